@@ -1,0 +1,16 @@
+//! LineMatch core: the ROS-agnostic library behind the nodes.
+//!
+//! | module | role |
+//! |---|---|
+//! | [`rig`] | cameras, projector, calibration file, two-view geometry |
+//! | [`scene`] | meshes, materials, built-in objects, mesh import, ray casting |
+//! | [`sim`] | the physically based scan simulator and its ground truth |
+//! | [`dataset`] | ZebraScan-like dataset layout, EXR/PNG I/O, splits |
+
+pub mod dataset;
+mod error;
+pub mod rig;
+pub mod scene;
+pub mod sim;
+
+pub use error::{Error, Result};
