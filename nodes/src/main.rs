@@ -1,1 +1,23 @@
-fn main(){}
+//! `linematch`: the command-line front end. Glue over the `scan` library: parse
+//! arguments, call the core, report progress, map errors to exit codes
+//! (2 = bad input, 1 = anything else).
+
+mod cli;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+fn main() -> ExitCode {
+    let args = cli::Cli::parse();
+    match cli::run(args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            let bad_input = e
+                .chain()
+                .any(|c| c.downcast_ref::<scan::Error>().is_some_and(scan::Error::is_bad_input));
+            ExitCode::from(if bad_input { 2 } else { 1 })
+        }
+    }
+}

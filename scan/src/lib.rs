@@ -8,6 +8,7 @@
 //! | [`dataset`] | ZebraScan-like dataset layout, EXR/PNG I/O, splits |
 
 pub mod dataset;
+pub mod io;
 mod error;
 pub mod rig;
 pub mod scene;

@@ -107,7 +107,7 @@ impl BuiltinObject {
             BuiltinObject::Box => cube(0.16),
             BuiltinObject::Vase => vase(),
             BuiltinObject::Gnome => star_shaped(Point3::origin(), 384, 192, gnome_radius),
-            BuiltinObject::Bust => star_shaped(Point3::new(0.0, 0.02, 0.0), 384, 192, bust_radius),
+            BuiltinObject::Bust => bust(),
             BuiltinObject::Blob => {
                 let bumps = blob_bumps(seed);
                 star_shaped(Point3::origin(), 288, 144, move |d| blob_radius(&bumps, d))
@@ -231,17 +231,27 @@ fn gnome_radius(d: &Vector3<f64>) -> f64 {
     smax(r, nose, 0.004).max(0.02)
 }
 
-fn bust_radius(d: &Vector3<f64>) -> f64 {
-    // Frame centred in the upper chest (+0.02 y); head up (−y).
-    let head = ellipsoid_exit(d, Vector3::new(0.0, -0.12, 0.0), Vector3::new(0.055, 0.07, 0.065));
-    let jaw = ellipsoid_exit(d, Vector3::new(0.0, -0.085, -0.012), Vector3::new(0.045, 0.04, 0.05));
-    let nose = ellipsoid_exit(d, Vector3::new(0.0, -0.115, -0.062), Vector3::new(0.01, 0.022, 0.012));
-    let neck = ellipsoid_exit(d, Vector3::new(0.0, -0.04, 0.005), Vector3::new(0.032, 0.06, 0.035));
-    let chest = ellipsoid_exit(d, Vector3::new(0.0, 0.04, 0.0), Vector3::new(0.13, 0.06, 0.07));
-    let r = smax(chest, neck, 0.015);
-    let r = smax(r, jaw, 0.01);
-    let r = smax(r, head, 0.01);
-    smax(r, nose, 0.004).max(0.02)
+/// Head-and-shoulders: a union of three closed star-shaped parts (head with
+/// nose, chin and brow; neck; chest and shoulders). Parts interpenetrate; only the
+/// outer surface is ever seen.
+fn bust() -> Mesh {
+    let head_c = Vector3::new(0.0, -0.075, 0.0);
+    let mut m = star_shaped(Point3::from(head_c), 288, 144, |d| {
+        let base = ellipsoid_exit(d, Vector3::zeros(), Vector3::new(0.052, 0.065, 0.06));
+        let bump = |dir: Vector3<f64>, amp: f64, width: f64| amp * ((d.dot(&dir.normalize()) - 1.0) / width).exp();
+        base + bump(Vector3::new(0.0, 0.05, -1.0), 0.016, 0.01) // nose
+            + bump(Vector3::new(0.0, 0.8, -0.6), 0.006, 0.02) // chin
+            + bump(Vector3::new(0.35, -0.35, -1.0), 0.004, 0.03) // brows
+            + bump(Vector3::new(-0.35, -0.35, -1.0), 0.004, 0.03)
+    });
+    m.append(&star_shaped(Point3::new(0.0, 0.0, 0.008), 96, 48, |d| {
+        ellipsoid_exit(d, Vector3::zeros(), Vector3::new(0.03, 0.06, 0.032))
+    }));
+    m.append(&star_shaped(Point3::new(0.0, 0.075, 0.0), 288, 144, |d| {
+        let r = ellipsoid_exit(d, Vector3::zeros(), Vector3::new(0.13, 0.06, 0.07));
+        r + 0.012 * ((d.dot(&Vector3::new(0.0, 0.3, -1.0).normalize()) - 1.0) / 0.08).exp()
+    }));
+    m
 }
 
 fn blob_bumps(seed: u64) -> Vec<(Vector3<f64>, f64, f64)> {

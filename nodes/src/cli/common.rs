@@ -1,0 +1,93 @@
+//! Options shared by several subcommands.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use scan::rig::{load_rig, rig_to_yaml, Rig};
+use scan::sim::SimParams;
+
+/// Rig selection.
+#[derive(Args, Debug, Clone)]
+pub struct RigArgs {
+    /// Rig calibration YAML (default: the built-in Table 1 rig, same as config/rig.yaml).
+    #[arg(long, value_name = "FILE")]
+    pub rig: Option<PathBuf>,
+    /// Image scale factor applied to cameras and projector (1.0 = 1328×1048 px;
+    /// 0.25 = 332×262 px), range 0.05–2.
+    #[arg(long, default_value_t = 1.0, value_name = "FACTOR")]
+    pub scale: f64,
+}
+
+impl RigArgs {
+    pub fn load(&self) -> anyhow::Result<Rig> {
+        if !(0.05..=2.0).contains(&self.scale) {
+            return Err(scan::Error::Invalid {
+                what: "--scale".into(),
+                reason: format!("must be in 0.05–2, got {}", self.scale),
+            }
+            .into());
+        }
+        let rig = match &self.rig {
+            Some(p) => load_rig(p).with_context(|| "loading the rig")?,
+            None => Rig::table1(),
+        };
+        Ok(if self.scale == 1.0 { rig } else { rig.scaled(self.scale) })
+    }
+}
+
+/// Renderer options.
+#[derive(Args, Debug, Clone)]
+pub struct RenderArgs {
+    /// Camera supersampling per pixel axis (rays per pixel = S²), 1–4.
+    #[arg(long, default_value_t = 2, value_name = "S")]
+    pub supersample: u32,
+    /// Number of line positions (frame pairs); 0 = half the projector width (640 at scale 1).
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub line_positions: u32,
+    /// Width of the projected line, projector pixels.
+    #[arg(long, default_value_t = 1.0, value_name = "PX")]
+    pub stripe_width: f64,
+    /// Projector optics blur (Gaussian sigma), projector pixels.
+    #[arg(long, default_value_t = 0.5, value_name = "PX")]
+    pub projector_blur: f64,
+    /// Uniform ambient light as a fraction of the line's peak irradiance, 0–10.
+    #[arg(long, default_value_t = 0.03, value_name = "FRACTION")]
+    pub ambient: f64,
+    /// Disable sensor noise (shot + read), e.g. for reference renders.
+    #[arg(long)]
+    pub no_noise: bool,
+}
+
+impl RenderArgs {
+    pub fn params(&self, seed: u64) -> SimParams {
+        SimParams {
+            supersample: self.supersample,
+            line_positions: self.line_positions,
+            stripe_width_proj_px: self.stripe_width,
+            projector_blur_proj_px: self.projector_blur,
+            ambient_fraction: self.ambient,
+            noise: !self.no_noise,
+            seed,
+            ..SimParams::default()
+        }
+    }
+}
+
+pub fn print_rig(a: RigArgs) -> anyhow::Result<()> {
+    print!("{}", rig_to_yaml(&a.load()?));
+    Ok(())
+}
+
+/// A progress bar on stderr (hidden when stderr is not a terminal).
+pub fn progress(len: u64, what: &str) -> ProgressBar {
+    let pb = ProgressBar::new(len);
+    if let Ok(style) = ProgressStyle::with_template(
+        "{msg:>12} [{elapsed_precise}] {bar:40} {pos}/{len} ({per_sec}, eta {eta})",
+    ) {
+        pb.set_style(style);
+    }
+    pb.set_message(what.to_string());
+    pb
+}

@@ -1,0 +1,43 @@
+//! Argument definitions and dispatch.
+
+mod bench;
+mod common;
+mod dataset;
+mod sim;
+
+use clap::{Parser, Subcommand};
+
+/// LineMatch: stereo structured-light scanning (simulator, matching, refinement, meshing).
+#[derive(Parser, Debug)]
+#[command(name = "linematch", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Render one simulated scan (textures, ground truth, optional frames) into a sample folder.
+    Sim(sim::SimArgs),
+    /// Dataset tools.
+    Dataset {
+        #[command(subcommand)]
+        command: dataset::DatasetCommand,
+    },
+    /// Print the default rig calibration (the paper's Table 1) as YAML.
+    Rig(common::RigArgs),
+    /// Benchmarks that print figures (never timed assertions).
+    Bench {
+        #[command(subcommand)]
+        command: bench::BenchCommand,
+    },
+}
+
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Sim(a) => sim::run(a),
+        Command::Dataset { command } => dataset::run(command),
+        Command::Rig(a) => common::print_rig(a),
+        Command::Bench { command } => bench::run(command),
+    }
+}

@@ -1,0 +1,125 @@
+//! The `linematch` binary: outputs, exit codes, atomic folders.
+
+use std::path::Path;
+use std::process::Command;
+
+fn linematch(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_linematch")).args(args).output().unwrap()
+}
+
+fn stderr(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn leftovers(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect()
+}
+
+#[test]
+fn sim_writes_a_complete_sample() {
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("vase");
+    let o = linematch(&["sim", "--object", "vase", "--scale", "0.15", "--frames", "--line-positions", "12", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in ["S_l.png", "S_r.png", "B.exr", "B_valid.png", "depth.exr", "mesh.ply", "meta.json", "rig.yaml", "frames/left_0000.png", "frames/right_0011.png", "frames/left_white.png"] {
+        assert!(out.join(f).is_file(), "missing {f}");
+    }
+    let meta: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("meta.json")).unwrap()).unwrap();
+    assert_eq!(meta["object"], "vase");
+    assert_eq!(meta["line_positions"], 12);
+    assert_eq!(meta["split"], "train");
+    // The sample's rig file is a valid rig of the requested size.
+    let rig = scan::rig::load_rig(&out.join("rig.yaml")).unwrap();
+    assert_eq!(rig.left.width_px, 199);
+    // Existing output is not overwritten without --force.
+    let o = linematch(&["sim", "--object", "vase", "--scale", "0.15", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--force"));
+}
+
+#[test]
+fn unknown_object_exits_2_and_writes_nothing() {
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("x");
+    let o = linematch(&["sim", "--object", "teapot", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("unknown object `teapot`"), "{}", stderr(&o));
+    assert!(leftovers(t.path()).is_empty());
+}
+
+#[test]
+fn bad_rig_file_exits_2_naming_file_and_field() {
+    let t = tempfile::tempdir().unwrap();
+    let rig = t.path().join("rig.yaml");
+    let yaml = scan::rig::rig_to_yaml(&scan::rig::Rig::table1()).replacen("f_number: 5.6", "f_number: -1.0", 1);
+    std::fs::write(&rig, yaml).unwrap();
+    let out = t.path().join("x");
+    let o = linematch(&["sim", "--object", "plane", "--rig", rig.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("rig.yaml") && e.contains("optics.f_number"), "{e}");
+    assert_eq!(leftovers(t.path()), vec!["rig.yaml".to_string()]);
+}
+
+#[test]
+fn malformed_mesh_exits_2_and_leaves_no_partial_output() {
+    let t = tempfile::tempdir().unwrap();
+    let mesh = t.path().join("broken.stl");
+    std::fs::write(&mesh, b"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0\n").unwrap();
+    let out = t.path().join("x");
+    let o = linematch(&["sim", "--mesh", mesh.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("broken.stl"));
+    assert_eq!(leftovers(t.path()), vec!["broken.stl".to_string()]);
+}
+
+#[test]
+fn imported_mesh_in_millimetres_renders() {
+    let t = tempfile::tempdir().unwrap();
+    let mesh = t.path().join("tile.obj");
+    std::fs::write(&mesh, "v -100 -100 0\nv 100 -100 0\nv 100 100 0\nv -100 100 0\nf 1 2 3\nf 1 3 4\n").unwrap();
+    let out = t.path().join("tile");
+    let o = linematch(&["sim", "--mesh", mesh.to_str().unwrap(), "--mesh-scale", "0.001", "--scale", "0.15", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let meta: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("meta.json")).unwrap()).unwrap();
+    assert!(meta["valid_fraction"].as_f64().unwrap() > 0.1, "{meta}");
+}
+
+#[test]
+fn dataset_generate_splits_by_object() {
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("ds");
+    let o = linematch(&["dataset", "generate", "--samples", "10", "--seed", "4", "--scale", "0.12", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let manifest: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("dataset.json")).unwrap()).unwrap();
+    let samples = manifest["samples"].as_array().unwrap();
+    assert_eq!(samples.len(), 10);
+    let objects = |split: &str| -> std::collections::BTreeSet<String> {
+        samples.iter().filter(|s| s["split"] == split).map(|s| s["object"].as_str().unwrap().to_string()).collect()
+    };
+    let (train, test) = (objects("train"), objects("test"));
+    assert!(!train.is_empty() && !test.is_empty());
+    assert!(train.is_disjoint(&test), "train {train:?} test {test:?}");
+    for s in samples {
+        assert!(out.join(s["path"].as_str().unwrap()).join("B.exr").is_file());
+    }
+    // Same seed, same plan.
+    let out2 = t.path().join("ds2");
+    let o = linematch(&["dataset", "generate", "--samples", "10", "--seed", "4", "--scale", "0.12", "--out", out2.to_str().unwrap()]);
+    assert!(o.status.success());
+    let m2: serde_json::Value = serde_json::from_slice(&std::fs::read(out2.join("dataset.json")).unwrap()).unwrap();
+    assert_eq!(manifest["samples"], m2["samples"]);
+    assert_eq!(std::fs::read(out.join("test/000009/S_l.png")).unwrap(), std::fs::read(out2.join("test/000009/S_l.png")).unwrap());
+}
+
+#[test]
+fn help_documents_units() {
+    let o = linematch(&["sim", "--help"]);
+    let h = String::from_utf8_lossy(&o.stdout);
+    for s in ["projector pixels", "metres", "--scale", "--frames", "--seed"] {
+        assert!(h.contains(s), "--help lacks `{s}`");
+    }
+}
