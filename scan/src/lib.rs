@@ -9,6 +9,12 @@
 
 pub mod dataset;
 pub mod io;
+pub mod matching;
+pub mod metrics;
+pub mod pipeline;
+pub mod recon;
+pub mod stripe;
+pub mod viz;
 mod error;
 pub mod rig;
 pub mod scene;

@@ -41,19 +41,20 @@ impl RigArgs {
 #[derive(Args, Debug, Clone)]
 pub struct RenderArgs {
     /// Camera supersampling per pixel axis (rays per pixel = S²), 1–4.
-    #[arg(long, default_value_t = 2, value_name = "S")]
+    #[arg(long, default_value_t = SimParams::default().supersample, value_name = "S")]
     pub supersample: u32,
     /// Number of line positions (frame pairs); 0 = half the projector width (640 at scale 1).
     #[arg(long, default_value_t = 0, value_name = "N")]
     pub line_positions: u32,
     /// Width of the projected line, projector pixels.
-    #[arg(long, default_value_t = 1.0, value_name = "PX")]
+    #[arg(long, default_value_t = SimParams::default().stripe_width_proj_px, value_name = "PX")]
     pub stripe_width: f64,
-    /// Projector optics blur (Gaussian sigma), projector pixels.
-    #[arg(long, default_value_t = 0.5, value_name = "PX")]
+    /// Residual projector lens blur at best focus (Gaussian sigma), projector pixels;
+    /// defocus away from 0.7 m is added to it (f/1.7 projector lens).
+    #[arg(long, default_value_t = SimParams::default().projector_blur_proj_px, value_name = "PX")]
     pub projector_blur: f64,
     /// Uniform ambient light as a fraction of the line's peak irradiance, 0–10.
-    #[arg(long, default_value_t = 0.03, value_name = "FRACTION")]
+    #[arg(long, default_value_t = SimParams::default().ambient_fraction, value_name = "FRACTION")]
     pub ambient: f64,
     /// Disable sensor noise (shot + read), e.g. for reference renders.
     #[arg(long)]

@@ -4,7 +4,9 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::{Args, Subcommand};
-use scan::dataset::{plan_samples, write_sample};
+use scan::dataset::{plan_samples, write_meta, write_sample};
+use scan::matching::{MatchParams, Method};
+use scan::pipeline::{match_scan, write_flow_with_mask};
 use scan::io::AtomicDir;
 use scan::rig::rig_to_yaml;
 use scan::scene::Scene;
@@ -74,7 +76,17 @@ fn generate(a: GenerateArgs) -> anyhow::Result<()> {
         let rel = format!("{}/{:06}", plan.split.name(), plan.index);
         let dir = out.path().join(&rel);
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-        let meta = write_sample(&dir, &scan, Some(plan.split), a.frames, &mut || {})?;
+        let mut meta = write_sample(&dir, &scan, Some(plan.split), a.frames, &mut || {})?;
+        // Rough flow: A.exr from the paper's method (the network's input), and the
+        // spacetime matcher's beside it for comparison.
+        for method in Method::ALL {
+            let r = match_scan(&scan, method, &MatchParams::default(), false, &mut || {})
+                .with_context(|| format!("matching sample {}", plan.index))?;
+            let stem = if method == Method::Paper { "A".to_string() } else { format!("A_{}", method.name()) };
+            write_flow_with_mask(&dir, &stem, &r.flow)?;
+        }
+        meta.rough_flow_method = Some(Method::Paper.name().to_string());
+        write_meta(&dir, &meta)?;
         index.push(serde_json::json!({
             "path": rel, "split": plan.split.name(), "object": meta.object,
             "pattern": meta.pattern, "valid_fraction": meta.valid_fraction,

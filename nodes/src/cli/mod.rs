@@ -3,6 +3,8 @@
 mod bench;
 mod common;
 mod dataset;
+mod eval;
+mod scan;
 mod sim;
 
 use clap::{Parser, Subcommand};
@@ -19,6 +21,10 @@ pub struct Cli {
 pub enum Command {
     /// Render one simulated scan (textures, ground truth, optional frames) into a sample folder.
     Sim(sim::SimArgs),
+    /// Simulate, match, reconstruct and measure one object (writes a report and pictures).
+    Scan(scan::ScanArgs),
+    /// Evaluate rough flow of a dataset split against ground truth (the paper's Table 2).
+    Eval(eval::EvalArgs),
     /// Dataset tools.
     Dataset {
         #[command(subcommand)]
@@ -36,6 +42,8 @@ pub enum Command {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Sim(a) => sim::run(a),
+        Command::Scan(a) => scan::run(a),
+        Command::Eval(a) => eval::run(a),
         Command::Dataset { command } => dataset::run(command),
         Command::Rig(a) => common::print_rig(a),
         Command::Bench { command } => bench::run(command),

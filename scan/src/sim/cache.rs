@@ -20,6 +20,8 @@ pub struct LineSample {
     pub line_dn: f32,
     /// Pixel index `row · width + col`.
     pub pixel: u32,
+    /// Blur of the line profile at this sample, projector pixels (sigma).
+    pub sigma_proj: f32,
     /// Blur level of the kernel table.
     pub level: u16,
     /// Supersample offset index `b · S + a`.
@@ -32,6 +34,8 @@ pub struct CameraCache {
     pub height: usize,
     /// Lit samples sorted by `u_proj`.
     pub samples: Vec<LineSample>,
+    /// Largest `sigma_proj` of any sample.
+    pub max_sigma_proj: f64,
     /// Ambient-only image (DN, noiseless, blurred): the line-off ("black") frame.
     pub ambient_dn: Vec<f32>,
     /// Mono image under full projector illumination plus ambient ("white" frame).
@@ -45,6 +49,7 @@ pub struct CameraCache {
 #[derive(Clone, Copy, Default)]
 struct Sub {
     u_proj: f32,
+    sigma_proj: f32,
     line_dn: f32,
     ambient_dn: f32,
     /// Albedo (linear RGB).
@@ -135,6 +140,8 @@ impl CameraCache {
                         let gain = 1.0 + material.gloss(&hit.normal, &to_light, &to_cam);
                         s.lit = true;
                         s.u_proj = pp.x as f32;
+                        let z_proj = rig.projector.rig_from_camera.inverse_transform_point(&hit.point).z;
+                        s.sigma_proj = params.projector_sigma_px(z_proj, rig.projector.fx_px) as f32;
                         s.light_dn = (peak * irr * gain) as f32;
                         s.line_dn = (peak * irr * gray * gain) as f32;
                     }
@@ -163,6 +170,7 @@ impl CameraCache {
                 let (sy, sx) = (i / sw, i % sw);
                 LineSample {
                     u_proj: s.u_proj,
+                    sigma_proj: s.sigma_proj,
                     line_dn: s.line_dn,
                     pixel: ((sy / ss) * w + sx / ss) as u32,
                     level: s.level,
@@ -171,7 +179,9 @@ impl CameraCache {
             })
             .collect();
         samples.par_sort_unstable_by(|a, b| a.u_proj.total_cmp(&b.u_proj));
+        let max_sigma_proj = samples.iter().map(|s| f64::from(s.sigma_proj)).fold(0.0, f64::max);
         CameraCache {
+            max_sigma_proj,
             width: w,
             height: h,
             samples,

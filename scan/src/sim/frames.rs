@@ -34,12 +34,11 @@ pub fn render_line_frame(
     noise: &SensorNoise,
     column: f64,
     width_px: f64,
-    sigma_px: f64,
     key: (u64, u64, u64),
     out: &mut [u8],
 ) {
     let (w, h) = (cache.width, cache.height);
-    let half = width_px / 2.0 + 5.0 * sigma_px;
+    let half = width_px / 2.0 + 5.0 * cache.max_sigma_proj;
     let lo = cache
         .samples
         .partition_point(|s| f64::from(s.u_proj) < column - half);
@@ -50,7 +49,7 @@ pub fn render_line_frame(
     let ss = cache.supersample;
     let norm = 1.0 / (ss * ss) as f32;
     for s in &cache.samples[lo..hi] {
-        let v = (f64::from(s.line_dn) * line_profile(f64::from(s.u_proj) - column, width_px, sigma_px)) as f32 * norm;
+        let v = (f64::from(s.line_dn) * line_profile(f64::from(s.u_proj) - column, width_px, f64::from(s.sigma_proj))) as f32 * norm;
         let (pj, pi) = ((s.pixel as usize / w) as isize, (s.pixel as usize % w) as isize);
         let (a, b) = (s.offset as usize % ss, s.offset as usize / ss);
         let wx = cache.kernels.weights(s.level, a);

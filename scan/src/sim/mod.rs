@@ -107,7 +107,6 @@ impl Scan {
             &self.noise,
             column,
             self.params.stripe_width_proj_px,
-            self.params.projector_blur_proj_px,
             (self.params.seed, side as u64, k as u64),
             out,
         );

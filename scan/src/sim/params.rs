@@ -13,8 +13,14 @@ pub struct SimParams {
     pub supersample: u32,
     /// Width of the projected line, projector pixels (one lit column = 1.0).
     pub stripe_width_proj_px: f64,
-    /// Gaussian blur of the projector optics, sigma in projector pixels.
+    /// Residual blur of the projector lens at best focus (Gaussian sigma), projector pixels.
     pub projector_blur_proj_px: f64,
+    /// Projector lens f-number (defocus of the line away from the focus distance).
+    pub projector_f_number: f64,
+    /// Distance the projector is focused at, metres.
+    pub projector_focus_m: f64,
+    /// Pixel (micromirror) pitch of the projector's light modulator, micrometres.
+    pub projector_pixel_pitch_um: f64,
     /// Number of line positions; 0 = half the projector width (640 at full size).
     pub line_positions: u32,
     /// Step between line positions, projector columns.
@@ -43,7 +49,10 @@ impl Default for SimParams {
         SimParams {
             supersample: 2,
             stripe_width_proj_px: 1.0,
-            projector_blur_proj_px: 0.5,
+            projector_blur_proj_px: 0.6,
+            projector_f_number: 1.7,
+            projector_focus_m: 0.7,
+            projector_pixel_pitch_um: 5.4,
             line_positions: 0,
             line_step_proj_px: 1.0,
             line_peak_dn: 200.0,
@@ -68,6 +77,9 @@ impl SimParams {
         for (f, v, lo, hi) in [
             ("stripe_width_proj_px", self.stripe_width_proj_px, 0.05, 50.0),
             ("projector_blur_proj_px", self.projector_blur_proj_px, 0.01, 20.0),
+            ("projector_f_number", self.projector_f_number, 0.5, 64.0),
+            ("projector_focus_m", self.projector_focus_m, 0.05, 100.0),
+            ("projector_pixel_pitch_um", self.projector_pixel_pitch_um, 0.5, 100.0),
             ("line_step_proj_px", self.line_step_proj_px, 0.01, 100.0),
             ("line_peak_dn", self.line_peak_dn, 1.0, 1000.0),
             ("reference_distance_m", self.reference_distance_m, 0.01, 100.0),
@@ -81,6 +93,18 @@ impl SimParams {
             }
         }
         Ok(())
+    }
+
+    /// Blur of the projected line (Gaussian sigma, projector pixels) on a surface at
+    /// `depth_m` along the projector axis: lens residual combined with defocus
+    /// (disc c = f² |d − s| / (N (s − f) d) on the modulator, σ = c / 4), where
+    /// `focal_px` is the projector focal length in pixels.
+    pub fn projector_sigma_px(&self, depth_m: f64, focal_px: f64) -> f64 {
+        let f_mm = focal_px * self.projector_pixel_pitch_um * 1e-3;
+        let s_mm = self.projector_focus_m * 1e3;
+        let d_mm = (depth_m * 1e3).max(f_mm * 1.01);
+        let coc_um = f_mm * f_mm / (self.projector_f_number * (s_mm - f_mm)) * (d_mm - s_mm).abs() / d_mm * 1e3;
+        self.projector_blur_proj_px.hypot(coc_um / 4.0 / self.projector_pixel_pitch_um)
     }
 
     /// Conversion gain, electrons per DN.

@@ -1,0 +1,159 @@
+//! The offline pipeline the CLI runs: simulator → matching → reconstruction →
+//! metrics, and the files it writes. Nodes will call the same pieces one message
+//! at a time.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::io::{save_png, write_flow_exr, write_mask_png, write_mesh, FlowImage, MeshFormat};
+use crate::matching::{MatchParams, MatchResult, Matcher, Method, Reference};
+use crate::metrics::{epe, surface_distance, EpeStats, SurfaceStats};
+use crate::recon::{grid_mesh, triangulate_flow, MeshParams, PointCloud};
+use crate::rig::Rig;
+use crate::scene::{Mesh, Tracer};
+use crate::sim::{Scan, Side};
+use crate::viz::{epe_per_pixel, flow_picture, heat_map};
+use crate::{Error, Result};
+
+/// Runs a matcher over the simulator's frames, streamed one pair at a time.
+/// `normalise` uses the scan's black/white reference frames.
+pub fn match_scan(
+    scan: &Scan,
+    method: Method,
+    params: &MatchParams,
+    normalise: bool,
+    on_frame: &mut dyn FnMut(),
+) -> Result<MatchResult> {
+    let mut m = Matcher::new(method, &scan.rig, scan.num_frames(), params)?;
+    if normalise {
+        let r = |s: Side| {
+            let (b, w) = scan.reference_frames(s);
+            Reference { black: b.into_raw(), white: w.into_raw() }
+        };
+        m = m.with_references(r(Side::Left), r(Side::Right))?;
+    }
+    let n = scan.cameras[0].width * scan.cameras[0].height;
+    let mut scratch = [scan.scratch(Side::Left), scan.scratch(Side::Right)];
+    let mut frames = [vec![0u8; n], vec![0u8; n]];
+    for k in 0..scan.num_frames() {
+        scan.frame_pair(k, &mut scratch, &mut frames);
+        m.push(&frames[0], &frames[1])?;
+        on_frame();
+    }
+    m.finish()
+}
+
+/// Accuracy of one flow field, in the terms of the paper's Table 2.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Evaluation {
+    pub method: String,
+    pub epe: EpeStats,
+    pub surface: SurfaceStats,
+    pub points: usize,
+    pub triangles: usize,
+}
+
+/// Reconstruction and metrics of a flow field.
+pub struct Reconstruction {
+    pub cloud: PointCloud,
+    pub mesh: Mesh,
+    pub evaluation: Evaluation,
+    /// Per-pixel surface distance, mm (NaN where no point).
+    pub sd_mm: Vec<f64>,
+}
+
+/// Triangulates `flow`, meshes it and measures it against ground truth.
+pub fn reconstruct_and_measure(
+    rig: &Rig,
+    method: &str,
+    flow: &FlowImage,
+    truth: &FlowImage,
+    reference: &Tracer,
+    mesh_params: &MeshParams,
+) -> Result<Reconstruction> {
+    let cloud = triangulate_flow(rig, flow, None)?;
+    let mesh = grid_mesh(&cloud, rig.left.fx_px, mesh_params);
+    let e = epe(flow, truth)?;
+    let (surface, _) = surface_distance(&cloud.points_m, reference);
+    let sd_mm: Vec<f64> = {
+        use rayon::prelude::*;
+        cloud
+            .points_m
+            .par_iter()
+            .map(|p| {
+                if p[0].is_finite() {
+                    reference.distance_m(&nalgebra::Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]))) * 1e3
+                } else {
+                    f64::NAN
+                }
+            })
+            .collect()
+    };
+    Ok(Reconstruction {
+        evaluation: Evaluation {
+            method: method.to_string(),
+            epe: e,
+            surface,
+            points: cloud.valid_count(),
+            triangles: mesh.triangles.len(),
+        },
+        cloud,
+        mesh,
+        sd_mm,
+    })
+}
+
+/// Writes a flow field as `A.exr`-style EXR plus its validity mask.
+pub fn write_flow_with_mask(dir: &Path, stem: &str, flow: &FlowImage) -> Result<()> {
+    write_flow_exr(&dir.join(format!("{stem}.exr")), flow)?;
+    write_mask_png(&dir.join(format!("{stem}_valid.png")), flow.width, flow.height, |i| flow.data[i][0].is_finite())
+}
+
+/// Writes one method's results into `dir`: flow, meshes, metrics, pictures.
+pub fn write_method_results(dir: &Path, flow: &FlowImage, truth: &FlowImage, rec: &Reconstruction) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    write_flow_with_mask(dir, "A", flow)?;
+    write_mesh(&dir.join("mesh.ply"), &rec.mesh, MeshFormat::PlyBinary)?;
+    write_mesh(&dir.join("mesh.stl"), &rec.mesh, MeshFormat::Stl)?;
+    let metrics = serde_json::to_string_pretty(&rec.evaluation).map_err(|e| Error::invalid("metrics", e.to_string()))?;
+    std::fs::write(dir.join("metrics.json"), metrics).map_err(|e| Error::io(dir.join("metrics.json"), e))?;
+    save_png(&dir.join("flow.png"), &flow_picture(flow))?;
+    let (w, h) = (flow.width, flow.height);
+    // Heat maps saturate at fixed, documented scales so pictures compare across runs.
+    save_png(&dir.join("epe.png"), &heat_map(w, h, &epe_per_pixel(flow, truth), 0.2))?;
+    save_png(&dir.join("sd.png"), &heat_map(w, h, &rec.sd_mm, 0.1))?;
+    Ok(())
+}
+
+/// A Markdown table in the shape of the paper's Table 2.
+pub fn table2_markdown(rows: &[(String, Vec<Evaluation>)]) -> String {
+    let methods: Vec<String> = rows.first().map(|r| r.1.iter().map(|e| e.method.clone()).collect()).unwrap_or_default();
+    let mut s = String::from("| object |");
+    for m in &methods {
+        s += &format!(" EPE {m} (px) |");
+    }
+    for m in &methods {
+        s += &format!(" SD {m} (mm) |");
+    }
+    for m in &methods {
+        s += &format!(" coverage {m} |");
+    }
+    s += "\n|---|";
+    s += &"---|".repeat(3 * methods.len());
+    s += "\n";
+    for (obj, evals) in rows {
+        s += &format!("| {obj} |");
+        for e in evals {
+            s += &format!(" {:.3} |", e.epe.mean_px);
+        }
+        for e in evals {
+            s += &format!(" {:.4} |", e.surface.mean_mm);
+        }
+        for e in evals {
+            s += &format!(" {:.1} % |", 100.0 * e.epe.coverage);
+        }
+        s += "\n";
+    }
+    s
+}

@@ -1,0 +1,65 @@
+//! Grid meshing of an organised point cloud: two triangles per 2×2 cell of valid
+//! points, dropping triangles that span a depth discontinuity.
+
+use nalgebra::Point3;
+use serde::{Deserialize, Serialize};
+
+use super::PointCloud;
+use crate::scene::Mesh;
+
+/// Meshing parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MeshParams {
+    /// Longest allowed triangle edge, as a multiple of the pixel footprint `z / f`
+    /// (1–100). 8 keeps surfaces up to ~80° from the view direction.
+    pub max_edge_factor: f64,
+}
+
+impl Default for MeshParams {
+    fn default() -> Self {
+        MeshParams { max_edge_factor: 8.0 }
+    }
+}
+
+/// Builds a mesh from `cloud`; `focal_px` is the left camera's focal length.
+pub fn grid_mesh(cloud: &PointCloud, focal_px: f64, params: &MeshParams) -> Mesh {
+    let (w, h) = (cloud.width, cloud.height);
+    let mut index = vec![u32::MAX; w * h];
+    let mut mesh = Mesh::default();
+    for (i, p) in cloud.points_m.iter().enumerate() {
+        if p[0].is_finite() && p[1].is_finite() && p[2].is_finite() {
+            index[i] = mesh.vertices_m.len() as u32;
+            mesh.vertices_m.push(Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])));
+        }
+    }
+    let ok = |a: u32, b: u32, c: u32| -> bool {
+        if a == u32::MAX || b == u32::MAX || c == u32::MAX {
+            return false;
+        }
+        let [pa, pb, pc] = [a, b, c].map(|k| mesh.vertices_m[k as usize]);
+        let z = (pa.z + pb.z + pc.z) / 3.0;
+        let max_len = params.max_edge_factor * z / focal_px;
+        let m2 = max_len * max_len;
+        (pa - pb).norm_squared() <= m2 && (pb - pc).norm_squared() <= m2 && (pc - pa).norm_squared() <= m2
+    };
+    let mut tris = Vec::new();
+    for y in 0..h.saturating_sub(1) {
+        for x in 0..w.saturating_sub(1) {
+            let (a, b, c, d) = (index[y * w + x], index[y * w + x + 1], index[(y + 1) * w + x + 1], index[(y + 1) * w + x]);
+            // Camera looks along +z with y down: (a, d, c) and (a, c, b) face the camera.
+            if ok(a, d, c) {
+                tris.push([a, d, c]);
+            } else if ok(a, d, b) {
+                tris.push([a, d, b]);
+            }
+            if ok(a, c, b) {
+                tris.push([a, c, b]);
+            } else if ok(d, c, b) && !ok(a, d, c) {
+                tris.push([d, c, b]);
+            }
+        }
+    }
+    mesh.triangles = tris;
+    mesh
+}

@@ -1,0 +1,7 @@
+//! Reconstruction: flow → organised point cloud (left-camera frame) → grid mesh.
+
+mod mesh;
+mod triangulate;
+
+pub use mesh::{grid_mesh, MeshParams};
+pub use triangulate::{triangulate_flow, PointCloud};
