@@ -5,6 +5,10 @@ use std::time::Instant;
 
 use clap::{Args, Subcommand};
 use scan::scene::{BuiltinObject, Scene};
+use scan::io::FlowImage;
+use scan::matching::{MatchParams, Matcher, Method};
+use scan::recon::{grid_mesh, triangulate_flow, MeshParams};
+use scan::scene::Tracer;
 use scan::sim::{Scan, Side};
 
 use super::common::{RenderArgs, RigArgs};
@@ -13,6 +17,8 @@ use super::common::{RenderArgs, RigArgs};
 pub enum BenchCommand {
     /// Full scan synthesis: ray casting + all frame pairs streamed, and peak memory.
     Sim(BenchSimArgs),
+    /// Line detection + matching throughput per core, reconstruction and surface-distance times.
+    Match(BenchSimArgs),
 }
 
 #[derive(Args, Debug)]
@@ -29,6 +35,7 @@ pub struct BenchSimArgs {
 pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
     match cmd {
         BenchCommand::Sim(a) => bench_sim(a),
+        BenchCommand::Match(a) => bench_match(a),
     }
 }
 
@@ -38,6 +45,17 @@ pub fn peak_rss_mib() -> Option<f64> {
     let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
     let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kb / 1024.0)
+}
+
+/// Frames per second of a plain copy of `frames`, cycled `count` times in order.
+pub fn memcpy_fps_of(frames: &[&[u8]], count: usize) -> f64 {
+    let mut dst = vec![0u8; frames.first().map_or(0, |f| f.len())];
+    let t = Instant::now();
+    for i in 0..count {
+        dst.copy_from_slice(frames[i % frames.len()]);
+        std::hint::black_box(&dst);
+    }
+    count as f64 / t.elapsed().as_secs_f64()
 }
 
 /// Frames per second of a plain copy of `bytes`-sized frames (the memory ceiling).
@@ -85,5 +103,75 @@ fn bench_sim(a: BenchSimArgs) -> anyhow::Result<()> {
     if let Some(m) = peak_rss_mib() {
         println!("  peak memory (VmHWM)        : {m:.0} MiB (target <= 2048 MiB)");
     }
+    Ok(())
+}
+
+fn bench_match(a: BenchSimArgs) -> anyhow::Result<()> {
+    let rig = a.rig.load()?;
+    let obj = BuiltinObject::from_name(&a.object).ok_or_else(|| scan::Error::Invalid {
+        what: "--object".into(),
+        reason: format!("unknown object `{}`", a.object),
+    })?;
+    let scan = Scan::render(&rig, &Scene::builtin(obj, 1), &a.render.params(1))?;
+    let (w, h) = (rig.left.width_px as usize, rig.left.height_px as usize);
+    let n = scan.num_frames();
+    // Keep a slice of the sequence in memory so rendering is not timed.
+    let held = 64.min(n);
+    let first = n / 2 - held / 2;
+    let frames: Vec<[Vec<u8>; 2]> = (first..first + held)
+        .map(|k| [scan.frame(Side::Left, k).into_raw(), scan.frame(Side::Right, k).into_raw()])
+        .collect();
+    let one_core = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    let views: Vec<&[u8]> = frames.iter().flat_map(|p| [p[0].as_slice(), p[1].as_slice()]).collect();
+    let copy = memcpy_fps_of(&views, 2 * n);
+    println!("bench match: object {}, {w}x{h} px, {n} line positions ({held} distinct pairs cycled), one core", a.object);
+    println!("  memcpy of the same frames      : {copy:.0} frames/s (physical ceiling for reading every frame once)");
+    for method in Method::ALL {
+        let pairs = if method == Method::Paper { n } else { n.min(160) };
+        let mut m = Matcher::new(method, &rig, pairs, &MatchParams::default())?;
+        let t = Instant::now();
+        one_core.install(|| -> anyhow::Result<()> {
+            for k in 0..pairs {
+                let [l, r] = &frames[k % held];
+                m.push(l, r)?;
+            }
+            Ok(())
+        })?;
+        let t_push = t.elapsed().as_secs_f64();
+        let t2 = Instant::now();
+        let res = one_core.install(|| m.finish())?;
+        let t_finish = t2.elapsed().as_secs_f64();
+        let fps = (2 * pairs) as f64 / (t_push + t_finish);
+        println!(
+            "  {:9} detection + matching : {fps:.0} frames/s per core ({:.2}x memcpy time; {} pairs in {:.3} s + finish {:.3} s, {} px matched)",
+            method.name(), copy / fps, pairs, t_push, t_finish, res.valid_count()
+        );
+        if method == Method::Paper {
+            println!("  paper method target            : >= 2000 frames/s per core, within 2.5x of memcpy; a {n}-position scan matches in {:.2} s", (2 * n) as f64 / fps);
+        }
+    }
+    let truth = FlowImage { width: w, height: h, data: scan.ground_truth.flow_px.clone() };
+    let t = Instant::now();
+    let cloud = triangulate_flow(&rig, &truth, None)?;
+    let mesh = grid_mesh(&cloud, rig.left.fx_px, &MeshParams::default());
+    let t_rec = t.elapsed().as_secs_f64();
+    println!("  reconstruction + meshing       : {:.0} ms for {} points, {} triangles ({} threads; target <= 200 ms)",
+        t_rec * 1e3, cloud.valid_count(), mesh.triangles.len(), rayon::current_num_threads());
+    // Surface distance: 1.4 M points against a ~100 k-triangle mesh.
+    let vase = BuiltinObject::Vase.mesh(0);
+    let tracer = Tracer::new(&vase)?;
+    let verts = &vase.vertices_m;
+    let pts: Vec<[f32; 3]> = (0..1_390_000usize)
+        .map(|i| {
+            let v = verts[(i * 7919) % verts.len()];
+            let o = ((i % 97) as f64 - 48.0) * 2e-6;
+            [(v.x + o) as f32, (v.y - o) as f32, (v.z + o) as f32]
+        })
+        .collect();
+    let t = Instant::now();
+    let (sd, _) = scan::metrics::surface_distance(&pts, &tracer);
+    let t_sd = t.elapsed().as_secs_f64();
+    println!("  surface distance               : {:.2} s for {} points vs {} triangles ({} threads; target <= 2 s)",
+        t_sd, sd.count, vase.triangles.len(), rayon::current_num_threads());
     Ok(())
 }

@@ -143,6 +143,20 @@ impl Matcher {
         })
     }
 
+    /// Matches a whole in-memory sequence of `(left, right)` frame pairs.
+    pub fn match_sequence<F: AsRef<[u8]>>(
+        method: Method,
+        rig: &Rig,
+        frames: &[(F, F)],
+        params: &MatchParams,
+    ) -> Result<MatchResult> {
+        let mut m = Matcher::new(method, rig, frames.len(), params)?;
+        for (l, r) in frames {
+            m.push(l.as_ref(), r.as_ref())?;
+        }
+        m.finish()
+    }
+
     /// Enables reflectance normalisation by black/white reference frames.
     pub fn with_references(mut self, left: Reference, right: Reference) -> Result<Matcher> {
         let n = self.width * self.height;

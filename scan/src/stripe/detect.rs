@@ -58,6 +58,19 @@ fn any_at_least(row: &[u8], t: u8) -> bool {
     row.chunks(64).any(|c| c.iter().fold(false, |acc, &v| acc | (v >= t)))
 }
 
+/// First index of `v` in `row`, searching 32-byte chunks with a vectorisable test.
+#[inline]
+fn first_index_of(row: &[u8], v: u8) -> Option<usize> {
+    let mut base = 0;
+    for c in row.chunks(32) {
+        if c.iter().fold(false, |acc, &x| acc | (x == v)) {
+            return c.iter().position(|&x| x == v).map(|k| base + k);
+        }
+        base += c.len();
+    }
+    None
+}
+
 /// Detects the line centre in each row of a `width × height` mono8 image.
 /// `out[y]` is `None` for rows with no line, an ambiguous line, or saturation.
 pub fn detect_rows(img: &[u8], width: usize, p: &DetectParams, out: &mut [Option<RowCentre>]) {
@@ -69,7 +82,7 @@ pub fn detect_rows(img: &[u8], width: usize, p: &DetectParams, out: &mut [Option
         if max < p.min_contrast_dn || max >= p.saturation_dn {
             continue;
         }
-        let Some(i) = row.iter().position(|&v| v == max) else {
+        let Some(i) = first_index_of(row, max) else {
             continue;
         };
         // Local background: the lower of the two values just outside the window.
