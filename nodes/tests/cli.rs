@@ -123,3 +123,54 @@ fn help_documents_units() {
         assert!(h.contains(s), "--help lacks `{s}`");
     }
 }
+
+#[test]
+fn scan_writes_meshes_metrics_and_pictures() {
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("gnome");
+    let o = linematch(&["scan", "--object", "gnome", "--scale", "0.2", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for m in ["paper", "spacetime"] {
+        for f in ["A.exr", "A_valid.png", "mesh.ply", "mesh.stl", "metrics.json", "flow.png", "epe.png", "sd.png"] {
+            assert!(out.join("results").join(m).join(f).is_file(), "missing results/{m}/{f}");
+        }
+    }
+    assert!(out.join("A.exr").is_file() && out.join("report.md").is_file());
+    let metrics: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("metrics.json")).unwrap()).unwrap();
+    let methods = metrics["methods"].as_array().unwrap();
+    assert_eq!(methods.len(), 2);
+    for m in methods {
+        let e = m["epe"]["mean_px"].as_f64().unwrap();
+        let sd = m["surface"]["mean_mm"].as_f64().unwrap();
+        assert!(e > 0.0 && e < 0.5, "EPE {e}");
+        assert!(sd > 0.0 && sd < 1.0, "SD {sd}");
+    }
+    let meta: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("meta.json")).unwrap()).unwrap();
+    assert_eq!(meta["rough_flow_method"], "paper");
+    // The reconstructed mesh opens with an independent reader.
+    let mesh = scan::scene::load_mesh(&out.join("results/paper/mesh.stl"), 1.0).unwrap();
+    assert!(mesh.triangles.len() > 100);
+}
+
+#[test]
+fn eval_prints_table2_and_names_corrupt_files() {
+    let t = tempfile::tempdir().unwrap();
+    let ds = t.path().join("ds");
+    let o = linematch(&["dataset", "generate", "--samples", "10", "--seed", "1", "--scale", "0.12", "--out", ds.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = linematch(&["eval", "--dataset", ds.to_str().unwrap(), "--split", "test"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(table.contains("EPE paper (px)") && table.contains("EPE spacetime (px)"), "{table}");
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(ds.join("eval_test.json")).unwrap()).unwrap();
+    assert!(!json["rows"].as_array().unwrap().is_empty());
+    assert!(ds.join("eval_test.md").is_file());
+    // Corrupt one rough flow: a clear error naming the file, exit status 2.
+    let sample = std::fs::read_dir(ds.join("test")).unwrap().next().unwrap().unwrap().path();
+    std::fs::write(sample.join("A.exr"), b"not an exr").unwrap();
+    let o = linematch(&["eval", "--dataset", ds.to_str().unwrap(), "--split", "test"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("A.exr"), "{}", stderr(&o));
+    let o = linematch(&["eval", "--dataset", ds.to_str().unwrap(), "--split", "nope"]);
+    assert_eq!(o.status.code(), Some(2));
+}

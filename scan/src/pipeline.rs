@@ -25,23 +25,42 @@ pub fn match_scan(
     normalise: bool,
     on_frame: &mut dyn FnMut(),
 ) -> Result<MatchResult> {
-    let mut m = Matcher::new(method, &scan.rig, scan.num_frames(), params)?;
-    if normalise {
-        let r = |s: Side| {
-            let (b, w) = scan.reference_frames(s);
-            Reference { black: b.into_raw(), white: w.into_raw() }
-        };
-        m = m.with_references(r(Side::Left), r(Side::Right))?;
+    let mut v = match_scan_methods(scan, &[method], params, normalise, on_frame)?;
+    v.pop().ok_or_else(|| Error::invalid("methods", "none given"))
+}
+
+/// Runs several matchers over one pass of the simulator's frames (each frame pair
+/// is synthesised once and pushed to every matcher).
+pub fn match_scan_methods(
+    scan: &Scan,
+    methods: &[Method],
+    params: &MatchParams,
+    normalise: bool,
+    on_frame: &mut dyn FnMut(),
+) -> Result<Vec<MatchResult>> {
+    let mut matchers = Vec::new();
+    for &method in methods {
+        let mut m = Matcher::new(method, &scan.rig, scan.num_frames(), params)?;
+        if normalise {
+            let r = |s: Side| {
+                let (b, w) = scan.reference_frames(s);
+                Reference { black: b.into_raw(), white: w.into_raw() }
+            };
+            m = m.with_references(r(Side::Left), r(Side::Right))?;
+        }
+        matchers.push(m);
     }
     let n = scan.cameras[0].width * scan.cameras[0].height;
     let mut scratch = [scan.scratch(Side::Left), scan.scratch(Side::Right)];
     let mut frames = [vec![0u8; n], vec![0u8; n]];
     for k in 0..scan.num_frames() {
         scan.frame_pair(k, &mut scratch, &mut frames);
-        m.push(&frames[0], &frames[1])?;
+        for m in &mut matchers {
+            m.push(&frames[0], &frames[1])?;
+        }
         on_frame();
     }
-    m.finish()
+    matchers.into_iter().map(Matcher::finish).collect()
 }
 
 /// Accuracy of one flow field, in the terms of the paper's Table 2.

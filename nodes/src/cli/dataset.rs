@@ -6,7 +6,7 @@ use anyhow::Context;
 use clap::{Args, Subcommand};
 use scan::dataset::{plan_samples, write_meta, write_sample};
 use scan::matching::{MatchParams, Method};
-use scan::pipeline::{match_scan, write_flow_with_mask};
+use scan::pipeline::{match_scan_methods, write_flow_with_mask};
 use scan::io::AtomicDir;
 use scan::rig::rig_to_yaml;
 use scan::scene::Scene;
@@ -79,10 +79,10 @@ fn generate(a: GenerateArgs) -> anyhow::Result<()> {
         let mut meta = write_sample(&dir, &scan, Some(plan.split), a.frames, &mut || {})?;
         // Rough flow: A.exr from the paper's method (the network's input), and the
         // spacetime matcher's beside it for comparison.
-        for method in Method::ALL {
-            let r = match_scan(&scan, method, &MatchParams::default(), false, &mut || {})
-                .with_context(|| format!("matching sample {}", plan.index))?;
-            let stem = if method == Method::Paper { "A".to_string() } else { format!("A_{}", method.name()) };
+        let results = match_scan_methods(&scan, &Method::ALL, &MatchParams::default(), false, &mut || {})
+            .with_context(|| format!("matching sample {}", plan.index))?;
+        for r in &results {
+            let stem = if r.method == Method::Paper { "A".to_string() } else { format!("A_{}", r.method.name()) };
             write_flow_with_mask(&dir, &stem, &r.flow)?;
         }
         meta.rough_flow_method = Some(Method::Paper.name().to_string());

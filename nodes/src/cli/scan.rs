@@ -5,7 +5,7 @@ use clap::{Args, ValueEnum};
 use scan::dataset::{write_meta, write_sample};
 use scan::io::{AtomicDir, FlowImage};
 use scan::matching::{MatchParams, Method};
-use scan::pipeline::{match_scan, reconstruct_and_measure, table2_markdown, write_flow_with_mask, write_method_results, Evaluation};
+use scan::pipeline::{match_scan_methods, reconstruct_and_measure, table2_markdown, write_flow_with_mask, write_method_results, Evaluation};
 use scan::recon::MeshParams;
 use scan::scene::Tracer;
 use scan::sim::Scan;
@@ -62,11 +62,13 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
     let reference = Tracer::new(&sim.mesh_left)?;
     let match_params = MatchParams::default();
     let mut evaluations: Vec<Evaluation> = Vec::new();
-    for (i, method) in a.method.methods().into_iter().enumerate() {
-        let pb = progress(sim.num_frames() as u64, method.name());
-        let result = match_scan(&sim, method, &match_params, a.normalise, &mut || pb.inc(1))
-            .with_context(|| format!("matching with the {} method", method.name()))?;
-        pb.finish_and_clear();
+    let methods = a.method.methods();
+    let pb = progress(sim.num_frames() as u64, "matching");
+    let results = match_scan_methods(&sim, &methods, &match_params, a.normalise, &mut || pb.inc(1))
+        .context("matching the frames")?;
+    pb.finish_and_clear();
+    for (i, result) in results.into_iter().enumerate() {
+        let method = result.method;
         let rec = reconstruct_and_measure(&rig, method.name(), &result.flow, &truth, &reference, &MeshParams::default())?;
         write_method_results(&out.path().join("results").join(method.name()), &result.flow, &truth, &rec)?;
         if i == 0 {
