@@ -14,9 +14,10 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            let bad_input = e
-                .chain()
-                .any(|c| c.downcast_ref::<scan::Error>().is_some_and(scan::Error::is_bad_input));
+            let bad_input = e.chain().any(|c| {
+                c.downcast_ref::<scan::Error>()
+                    .is_some_and(scan::Error::is_bad_input)
+            });
             ExitCode::from(if bad_input { 2 } else { 1 })
         }
     }

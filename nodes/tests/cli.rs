@@ -1,10 +1,14 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! The `linematch` binary: outputs, exit codes, atomic folders.
 
 use std::path::Path;
 use std::process::Command;
 
 fn linematch(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_linematch")).args(args).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_linematch"))
+        .args(args)
+        .output()
+        .unwrap()
 }
 
 fn stderr(o: &std::process::Output) -> String {
@@ -22,12 +26,36 @@ fn leftovers(dir: &Path) -> Vec<String> {
 fn sim_writes_a_complete_sample() {
     let t = tempfile::tempdir().unwrap();
     let out = t.path().join("vase");
-    let o = linematch(&["sim", "--object", "vase", "--scale", "0.15", "--frames", "--line-positions", "12", "--out", out.to_str().unwrap()]);
+    let o = linematch(&[
+        "sim",
+        "--object",
+        "vase",
+        "--scale",
+        "0.15",
+        "--frames",
+        "--line-positions",
+        "12",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    for f in ["S_l.png", "S_r.png", "B.exr", "B_valid.png", "depth.exr", "mesh.ply", "meta.json", "rig.yaml", "frames/left_0000.png", "frames/right_0011.png", "frames/left_white.png"] {
+    for f in [
+        "S_l.png",
+        "S_r.png",
+        "B.exr",
+        "B_valid.png",
+        "depth.exr",
+        "mesh.ply",
+        "meta.json",
+        "rig.yaml",
+        "frames/left_0000.png",
+        "frames/right_0011.png",
+        "frames/left_white.png",
+    ] {
         assert!(out.join(f).is_file(), "missing {f}");
     }
-    let meta: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("meta.json")).unwrap()).unwrap();
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("meta.json")).unwrap()).unwrap();
     assert_eq!(meta["object"], "vase");
     assert_eq!(meta["line_positions"], 12);
     assert_eq!(meta["split"], "train");
@@ -35,7 +63,15 @@ fn sim_writes_a_complete_sample() {
     let rig = scan::rig::load_rig(&out.join("rig.yaml")).unwrap();
     assert_eq!(rig.left.width_px, 199);
     // Existing output is not overwritten without --force.
-    let o = linematch(&["sim", "--object", "vase", "--scale", "0.15", "--out", out.to_str().unwrap()]);
+    let o = linematch(&[
+        "sim",
+        "--object",
+        "vase",
+        "--scale",
+        "0.15",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--force"));
 }
@@ -46,7 +82,11 @@ fn unknown_object_exits_2_and_writes_nothing() {
     let out = t.path().join("x");
     let o = linematch(&["sim", "--object", "teapot", "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("unknown object `teapot`"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("unknown object `teapot`"),
+        "{}",
+        stderr(&o)
+    );
     assert!(leftovers(t.path()).is_empty());
 }
 
@@ -54,13 +94,28 @@ fn unknown_object_exits_2_and_writes_nothing() {
 fn bad_rig_file_exits_2_naming_file_and_field() {
     let t = tempfile::tempdir().unwrap();
     let rig = t.path().join("rig.yaml");
-    let yaml = scan::rig::rig_to_yaml(&scan::rig::Rig::table1()).replacen("f_number: 5.6", "f_number: -1.0", 1);
+    let yaml = scan::rig::rig_to_yaml(&scan::rig::Rig::table1()).replacen(
+        "f_number: 5.6",
+        "f_number: -1.0",
+        1,
+    );
     std::fs::write(&rig, yaml).unwrap();
     let out = t.path().join("x");
-    let o = linematch(&["sim", "--object", "plane", "--rig", rig.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = linematch(&[
+        "sim",
+        "--object",
+        "plane",
+        "--rig",
+        rig.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     let e = stderr(&o);
-    assert!(e.contains("rig.yaml") && e.contains("optics.f_number"), "{e}");
+    assert!(
+        e.contains("rig.yaml") && e.contains("optics.f_number"),
+        "{e}"
+    );
     assert_eq!(leftovers(t.path()), vec!["rig.yaml".to_string()]);
 }
 
@@ -68,9 +123,19 @@ fn bad_rig_file_exits_2_naming_file_and_field() {
 fn malformed_mesh_exits_2_and_leaves_no_partial_output() {
     let t = tempfile::tempdir().unwrap();
     let mesh = t.path().join("broken.stl");
-    std::fs::write(&mesh, b"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0\n").unwrap();
+    std::fs::write(
+        &mesh,
+        b"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0\n",
+    )
+    .unwrap();
     let out = t.path().join("x");
-    let o = linematch(&["sim", "--mesh", mesh.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = linematch(&[
+        "sim",
+        "--mesh",
+        mesh.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("broken.stl"));
     assert_eq!(leftovers(t.path()), vec!["broken.stl".to_string()]);
@@ -80,11 +145,26 @@ fn malformed_mesh_exits_2_and_leaves_no_partial_output() {
 fn imported_mesh_in_millimetres_renders() {
     let t = tempfile::tempdir().unwrap();
     let mesh = t.path().join("tile.obj");
-    std::fs::write(&mesh, "v -100 -100 0\nv 100 -100 0\nv 100 100 0\nv -100 100 0\nf 1 2 3\nf 1 3 4\n").unwrap();
+    std::fs::write(
+        &mesh,
+        "v -100 -100 0\nv 100 -100 0\nv 100 100 0\nv -100 100 0\nf 1 2 3\nf 1 3 4\n",
+    )
+    .unwrap();
     let out = t.path().join("tile");
-    let o = linematch(&["sim", "--mesh", mesh.to_str().unwrap(), "--mesh-scale", "0.001", "--scale", "0.15", "--out", out.to_str().unwrap()]);
+    let o = linematch(&[
+        "sim",
+        "--mesh",
+        mesh.to_str().unwrap(),
+        "--mesh-scale",
+        "0.001",
+        "--scale",
+        "0.15",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let meta: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("meta.json")).unwrap()).unwrap();
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("meta.json")).unwrap()).unwrap();
     assert!(meta["valid_fraction"].as_f64().unwrap() > 0.1, "{meta}");
 }
 
@@ -92,34 +172,74 @@ fn imported_mesh_in_millimetres_renders() {
 fn dataset_generate_splits_by_object() {
     let t = tempfile::tempdir().unwrap();
     let out = t.path().join("ds");
-    let o = linematch(&["dataset", "generate", "--samples", "10", "--seed", "4", "--scale", "0.12", "--out", out.to_str().unwrap()]);
+    let o = linematch(&[
+        "dataset",
+        "generate",
+        "--samples",
+        "10",
+        "--seed",
+        "4",
+        "--scale",
+        "0.12",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let manifest: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("dataset.json")).unwrap()).unwrap();
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("dataset.json")).unwrap()).unwrap();
     let samples = manifest["samples"].as_array().unwrap();
     assert_eq!(samples.len(), 10);
     let objects = |split: &str| -> std::collections::BTreeSet<String> {
-        samples.iter().filter(|s| s["split"] == split).map(|s| s["object"].as_str().unwrap().to_string()).collect()
+        samples
+            .iter()
+            .filter(|s| s["split"] == split)
+            .map(|s| s["object"].as_str().unwrap().to_string())
+            .collect()
     };
     let (train, test) = (objects("train"), objects("test"));
     assert!(!train.is_empty() && !test.is_empty());
     assert!(train.is_disjoint(&test), "train {train:?} test {test:?}");
     for s in samples {
-        assert!(out.join(s["path"].as_str().unwrap()).join("B.exr").is_file());
+        assert!(out
+            .join(s["path"].as_str().unwrap())
+            .join("B.exr")
+            .is_file());
     }
     // Same seed, same plan.
     let out2 = t.path().join("ds2");
-    let o = linematch(&["dataset", "generate", "--samples", "10", "--seed", "4", "--scale", "0.12", "--out", out2.to_str().unwrap()]);
+    let o = linematch(&[
+        "dataset",
+        "generate",
+        "--samples",
+        "10",
+        "--seed",
+        "4",
+        "--scale",
+        "0.12",
+        "--out",
+        out2.to_str().unwrap(),
+    ]);
     assert!(o.status.success());
-    let m2: serde_json::Value = serde_json::from_slice(&std::fs::read(out2.join("dataset.json")).unwrap()).unwrap();
+    let m2: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out2.join("dataset.json")).unwrap()).unwrap();
     assert_eq!(manifest["samples"], m2["samples"]);
-    assert_eq!(std::fs::read(out.join("test/000009/S_l.png")).unwrap(), std::fs::read(out2.join("test/000009/S_l.png")).unwrap());
+    assert_eq!(
+        std::fs::read(out.join("test/000009/S_l.png")).unwrap(),
+        std::fs::read(out2.join("test/000009/S_l.png")).unwrap()
+    );
 }
 
 #[test]
 fn help_documents_units() {
     let o = linematch(&["sim", "--help"]);
     let h = String::from_utf8_lossy(&o.stdout);
-    for s in ["projector pixels", "metres", "--scale", "--frames", "--seed"] {
+    for s in [
+        "projector pixels",
+        "metres",
+        "--scale",
+        "--frames",
+        "--seed",
+    ] {
         assert!(h.contains(s), "--help lacks `{s}`");
     }
 }
@@ -128,15 +248,36 @@ fn help_documents_units() {
 fn scan_writes_meshes_metrics_and_pictures() {
     let t = tempfile::tempdir().unwrap();
     let out = t.path().join("gnome");
-    let o = linematch(&["scan", "--object", "gnome", "--scale", "0.2", "--out", out.to_str().unwrap()]);
+    let o = linematch(&[
+        "scan",
+        "--object",
+        "gnome",
+        "--scale",
+        "0.2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     for m in ["paper", "spacetime"] {
-        for f in ["A.exr", "A_valid.png", "mesh.ply", "mesh.stl", "metrics.json", "flow.png", "epe.png", "sd.png"] {
-            assert!(out.join("results").join(m).join(f).is_file(), "missing results/{m}/{f}");
+        for f in [
+            "A.exr",
+            "A_valid.png",
+            "mesh.ply",
+            "mesh.stl",
+            "metrics.json",
+            "flow.png",
+            "epe.png",
+            "sd.png",
+        ] {
+            assert!(
+                out.join("results").join(m).join(f).is_file(),
+                "missing results/{m}/{f}"
+            );
         }
     }
     assert!(out.join("A.exr").is_file() && out.join("report.md").is_file());
-    let metrics: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("metrics.json")).unwrap()).unwrap();
+    let metrics: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("metrics.json")).unwrap()).unwrap();
     let methods = metrics["methods"].as_array().unwrap();
     assert_eq!(methods.len(), 2);
     for m in methods {
@@ -145,7 +286,8 @@ fn scan_writes_meshes_metrics_and_pictures() {
         assert!(e > 0.0 && e < 0.5, "EPE {e}");
         assert!(sd > 0.0 && sd < 1.0, "SD {sd}");
     }
-    let meta: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("meta.json")).unwrap()).unwrap();
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("meta.json")).unwrap()).unwrap();
     assert_eq!(meta["rough_flow_method"], "paper");
     // The reconstructed mesh opens with an independent reader.
     let mesh = scan::scene::load_mesh(&out.join("results/paper/mesh.stl"), 1.0).unwrap();
@@ -156,17 +298,37 @@ fn scan_writes_meshes_metrics_and_pictures() {
 fn eval_prints_table2_and_names_corrupt_files() {
     let t = tempfile::tempdir().unwrap();
     let ds = t.path().join("ds");
-    let o = linematch(&["dataset", "generate", "--samples", "10", "--seed", "1", "--scale", "0.12", "--out", ds.to_str().unwrap()]);
+    let o = linematch(&[
+        "dataset",
+        "generate",
+        "--samples",
+        "10",
+        "--seed",
+        "1",
+        "--scale",
+        "0.12",
+        "--out",
+        ds.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let o = linematch(&["eval", "--dataset", ds.to_str().unwrap(), "--split", "test"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let table = String::from_utf8_lossy(&o.stdout);
-    assert!(table.contains("EPE paper (px)") && table.contains("EPE spacetime (px)"), "{table}");
-    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(ds.join("eval_test.json")).unwrap()).unwrap();
+    assert!(
+        table.contains("EPE paper (px)") && table.contains("EPE spacetime (px)"),
+        "{table}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(ds.join("eval_test.json")).unwrap()).unwrap();
     assert!(!json["rows"].as_array().unwrap().is_empty());
     assert!(ds.join("eval_test.md").is_file());
     // Corrupt one rough flow: a clear error naming the file, exit status 2.
-    let sample = std::fs::read_dir(ds.join("test")).unwrap().next().unwrap().unwrap().path();
+    let sample = std::fs::read_dir(ds.join("test"))
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
     std::fs::write(sample.join("A.exr"), b"not an exr").unwrap();
     let o = linematch(&["eval", "--dataset", ds.to_str().unwrap(), "--split", "test"]);
     assert_eq!(o.status.code(), Some(2));

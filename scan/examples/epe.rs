@@ -1,8 +1,9 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 use scan::io::FlowImage;
 use scan::matching::{MatchParams, Matcher, Method};
 use scan::rig::Rig;
 use scan::scene::{BuiltinObject, Pattern, Scene, Tracer};
-use scan::sim::{Scan, SimParams, Side};
+use scan::sim::{Scan, Side, SimParams};
 use std::time::Instant;
 
 fn main() {
@@ -13,15 +14,32 @@ fn main() {
     let noise = args.get(4).map(|a| a != "nonoise").unwrap_or(true);
     let rig = Rig::table1().scaled(s);
     let mut scene = Scene::builtin(BuiltinObject::from_name(obj).unwrap(), 1);
-    if let Some(p) = pat { scene.material = scan::scene::Material::matte(p, 1); }
-    let env = |k: &str, d: f64| std::env::var(k).ok().and_then(|v| v.parse().ok()).unwrap_or(d);
-    let params = SimParams { noise, stripe_width_proj_px: env("STRIPE", 1.0), projector_blur_proj_px: env("PBLUR", 0.6), ..SimParams::default() };
+    if let Some(p) = pat {
+        scene.material = scan::scene::Material::matte(p, 1);
+    }
+    let env = |k: &str, d: f64| {
+        std::env::var(k)
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(d)
+    };
+    let params = SimParams {
+        noise,
+        stripe_width_proj_px: env("STRIPE", 1.0),
+        projector_blur_proj_px: env("PBLUR", 0.6),
+        ..SimParams::default()
+    };
     let scan = Scan::render(&rig, &scene, &params).unwrap();
-    let gt = FlowImage { width: scan.ground_truth.width, height: scan.ground_truth.height, data: scan.ground_truth.flow_px.clone() };
+    let gt = FlowImage {
+        width: scan.ground_truth.width,
+        height: scan.ground_truth.height,
+        data: scan.ground_truth.flow_px.clone(),
+    };
     let tracer = Tracer::new(&scan.mesh_left).unwrap();
     for m in Method::ALL {
         let t = Instant::now();
-        let mut matcher = Matcher::new(m, &rig, scan.num_frames(), &MatchParams::default()).unwrap();
+        let mut matcher =
+            Matcher::new(m, &rig, scan.num_frames(), &MatchParams::default()).unwrap();
         for k in 0..scan.num_frames() {
             let l = scan.frame(Side::Left, k);
             let r = scan.frame(Side::Right, k);

@@ -8,16 +8,16 @@
 //! | [`dataset`] | ZebraScan-like dataset layout, EXR/PNG I/O, splits |
 
 pub mod dataset;
+mod error;
 pub mod io;
 pub mod matching;
 pub mod metrics;
 pub mod pipeline;
 pub mod recon;
-pub mod stripe;
-pub mod viz;
-mod error;
 pub mod rig;
 pub mod scene;
 pub mod sim;
+pub mod stripe;
+pub mod viz;
 
 pub use error::{Error, Result};

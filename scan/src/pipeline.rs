@@ -26,7 +26,8 @@ pub fn match_scan(
     on_frame: &mut dyn FnMut(),
 ) -> Result<MatchResult> {
     let mut v = match_scan_methods(scan, &[method], params, normalise, on_frame)?;
-    v.pop().ok_or_else(|| Error::invalid("methods", "none given"))
+    v.pop()
+        .ok_or_else(|| Error::invalid("methods", "none given"))
 }
 
 /// Runs several matchers over one pass of the simulator's frames (each frame pair
@@ -44,7 +45,10 @@ pub fn match_scan_methods(
         if normalise {
             let r = |s: Side| {
                 let (b, w) = scan.reference_frames(s);
-                Reference { black: b.into_raw(), white: w.into_raw() }
+                Reference {
+                    black: b.into_raw(),
+                    white: w.into_raw(),
+                }
             };
             m = m.with_references(r(Side::Left), r(Side::Right))?;
         }
@@ -102,7 +106,11 @@ pub fn reconstruct_and_measure(
             .par_iter()
             .map(|p| {
                 if p[0].is_finite() {
-                    reference.distance_m(&nalgebra::Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]))) * 1e3
+                    reference.distance_m(&nalgebra::Point3::new(
+                        f64::from(p[0]),
+                        f64::from(p[1]),
+                        f64::from(p[2]),
+                    )) * 1e3
                 } else {
                     f64::NAN
                 }
@@ -126,28 +134,46 @@ pub fn reconstruct_and_measure(
 /// Writes a flow field as `A.exr`-style EXR plus its validity mask.
 pub fn write_flow_with_mask(dir: &Path, stem: &str, flow: &FlowImage) -> Result<()> {
     write_flow_exr(&dir.join(format!("{stem}.exr")), flow)?;
-    write_mask_png(&dir.join(format!("{stem}_valid.png")), flow.width, flow.height, |i| flow.data[i][0].is_finite())
+    write_mask_png(
+        &dir.join(format!("{stem}_valid.png")),
+        flow.width,
+        flow.height,
+        |i| flow.data[i][0].is_finite(),
+    )
 }
 
 /// Writes one method's results into `dir`: flow, meshes, metrics, pictures.
-pub fn write_method_results(dir: &Path, flow: &FlowImage, truth: &FlowImage, rec: &Reconstruction) -> Result<()> {
+pub fn write_method_results(
+    dir: &Path,
+    flow: &FlowImage,
+    truth: &FlowImage,
+    rec: &Reconstruction,
+) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     write_flow_with_mask(dir, "A", flow)?;
     write_mesh(&dir.join("mesh.ply"), &rec.mesh, MeshFormat::PlyBinary)?;
     write_mesh(&dir.join("mesh.stl"), &rec.mesh, MeshFormat::Stl)?;
-    let metrics = serde_json::to_string_pretty(&rec.evaluation).map_err(|e| Error::invalid("metrics", e.to_string()))?;
-    std::fs::write(dir.join("metrics.json"), metrics).map_err(|e| Error::io(dir.join("metrics.json"), e))?;
+    let metrics = serde_json::to_string_pretty(&rec.evaluation)
+        .map_err(|e| Error::invalid("metrics", e.to_string()))?;
+    std::fs::write(dir.join("metrics.json"), metrics)
+        .map_err(|e| Error::io(dir.join("metrics.json"), e))?;
     save_png(&dir.join("flow.png"), &flow_picture(flow))?;
     let (w, h) = (flow.width, flow.height);
     // Heat maps saturate at fixed, documented scales so pictures compare across runs.
-    save_png(&dir.join("epe.png"), &heat_map(w, h, &epe_per_pixel(flow, truth), 0.2))?;
+    save_png(
+        &dir.join("epe.png"),
+        &heat_map(w, h, &epe_per_pixel(flow, truth), 0.2),
+    )?;
     save_png(&dir.join("sd.png"), &heat_map(w, h, &rec.sd_mm, 0.1))?;
     Ok(())
 }
 
 /// A Markdown table in the shape of the paper's Table 2.
 pub fn table2_markdown(rows: &[(String, Vec<Evaluation>)]) -> String {
-    let methods: Vec<String> = rows.first().map(|r| r.1.iter().map(|e| e.method.clone()).collect()).unwrap_or_default();
+    let methods: Vec<String> = rows
+        .first()
+        .map(|r| r.1.iter().map(|e| e.method.clone()).collect())
+        .unwrap_or_default();
     let mut s = String::from("| object |");
     for m in &methods {
         s += &format!(" EPE {m} (px) |");

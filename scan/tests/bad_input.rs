@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! Bad input gets a clear error naming the file and field, never a panic.
 
 use std::path::Path;
@@ -26,14 +27,20 @@ fn edit_after(yaml: &str, anchor: &str, from: &str, to: &str) -> String {
 fn missing_field_is_named() {
     let y = default_yaml().replacen("  image_height: 1048\n", "", 1);
     let e = err_of(&y);
-    assert!(e.contains("bad-rig.yaml") && e.contains("image_height"), "{e}");
+    assert!(
+        e.contains("bad-rig.yaml") && e.contains("image_height"),
+        "{e}"
+    );
 }
 
 #[test]
 fn non_positive_focal_length_is_named() {
     let y = edit_after(&default_yaml(), "left:", "- 2203.8567493112946", "- -5.0");
     let e = err_of(&y);
-    assert!(e.contains("left.camera_matrix.data[0]") && e.contains("positive"), "{e}");
+    assert!(
+        e.contains("left.camera_matrix.data[0]") && e.contains("positive"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -41,20 +48,34 @@ fn non_orthonormal_rotation_is_named() {
     let yaml = default_yaml();
     let y = edit_after(&yaml, "right:", "  rig_from_camera:\n    rotation:\n      rows: 3\n      cols: 3\n      data:\n      - ", "  rig_from_camera:\n    rotation:\n      rows: 3\n      cols: 3\n      data:\n      - 1.5 #");
     let e = err_of(&y);
-    assert!(e.contains("right.rig_from_camera.rotation") && e.contains("not a rotation"), "{e}");
+    assert!(
+        e.contains("right.rig_from_camera.rotation") && e.contains("not a rotation"),
+        "{e}"
+    );
 }
 
 #[test]
 fn image_size_that_disagrees_with_k_is_named() {
-    let y = edit_after(&default_yaml(), "left:", "image_width: 1328", "image_width: 400");
+    let y = edit_after(
+        &default_yaml(),
+        "left:",
+        "image_width: 1328",
+        "image_width: 400",
+    );
     let e = err_of(&y);
-    assert!(e.contains("left.camera_matrix") && e.contains("disagrees with K"), "{e}");
+    assert!(
+        e.contains("left.camera_matrix") && e.contains("disagrees with K"),
+        "{e}"
+    );
 }
 
 #[test]
 fn broken_yaml_is_a_parse_error_naming_the_file() {
     let e = err_of("optics: [unclosed\n");
-    assert!(e.contains("bad-rig.yaml") && e.contains("cannot parse"), "{e}");
+    assert!(
+        e.contains("bad-rig.yaml") && e.contains("cannot parse"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -84,7 +105,10 @@ fn bad_meshes_are_named() {
     let bad_index = dir.path().join("bad_index.ply");
     std::fs::write(&bad_index, b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 9\n").unwrap();
     let e = load_mesh(&bad_index, 1.0).unwrap_err().to_string();
-    assert!(e.contains("bad_index.ply") && e.contains("indexes a vertex"), "{e}");
+    assert!(
+        e.contains("bad_index.ply") && e.contains("indexes a vertex"),
+        "{e}"
+    );
 
     let stl = dir.path().join("truncated.stl");
     std::fs::write(&stl, [0u8; 90]).unwrap();
@@ -99,9 +123,19 @@ fn bad_meshes_are_named() {
 
 #[test]
 fn bad_simulator_parameters_are_named() {
-    let p = scan::sim::SimParams { supersample: 9, ..Default::default() };
+    let p = scan::sim::SimParams {
+        supersample: 9,
+        ..Default::default()
+    };
     let e = p.validate().unwrap_err().to_string();
     assert!(e.contains("supersample"), "{e}");
-    let p = scan::sim::SimParams { projector_blur_proj_px: f64::NAN, ..Default::default() };
-    assert!(p.validate().unwrap_err().to_string().contains("projector_blur_proj_px"));
+    let p = scan::sim::SimParams {
+        projector_blur_proj_px: f64::NAN,
+        ..Default::default()
+    };
+    assert!(p
+        .validate()
+        .unwrap_err()
+        .to_string()
+        .contains("projector_blur_proj_px"));
 }

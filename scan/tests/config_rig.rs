@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! config/rig.yaml is the built-in Table 1 rig; they must not drift apart.
 
 use std::path::Path;
@@ -12,12 +13,24 @@ fn shipped_rig_file_equals_table1() {
     assert_eq!(rig.left.width_px, 1328);
     assert_eq!(rig.left.height_px, 1048);
     assert_eq!(rig.projector.width_px, 1280);
-    for (a, b) in [(&rig.left, &t1.left), (&rig.right, &t1.right), (&rig.projector, &t1.projector)] {
+    for (a, b) in [
+        (&rig.left, &t1.left),
+        (&rig.right, &t1.right),
+        (&rig.projector, &t1.projector),
+    ] {
         assert!((a.fx_px - b.fx_px).abs() < 1e-9);
         assert!((a.cx_px - b.cx_px).abs() < 1e-9);
         assert_eq!(a.distortion, b.distortion);
-        assert!((a.rig_from_camera.translation.vector - b.rig_from_camera.translation.vector).norm() < 1e-12);
-        assert!(a.rig_from_camera.rotation.angle_to(&b.rig_from_camera.rotation) < 1e-9);
+        assert!(
+            (a.rig_from_camera.translation.vector - b.rig_from_camera.translation.vector).norm()
+                < 1e-12
+        );
+        assert!(
+            a.rig_from_camera
+                .rotation
+                .angle_to(&b.rig_from_camera.rotation)
+                < 1e-9
+        );
     }
     assert_eq!(rig.optics, t1.optics);
 }

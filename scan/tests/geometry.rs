@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! Rig geometry: round-trips, epipolar constraint, flow ↔ depth.
 
 use nalgebra::{Point2, Point3, Vector2};

@@ -1,6 +1,10 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! File round-trips: PNG, EXR (with NaN), meshes.
 
-use scan::io::{read_depth_exr, read_flow_exr, read_gray_png, read_rgb_png, save_png, write_depth_exr, write_flow_exr, write_mesh, FlowImage, MeshFormat};
+use scan::io::{
+    read_depth_exr, read_flow_exr, read_gray_png, read_rgb_png, save_png, write_depth_exr,
+    write_flow_exr, write_mesh, FlowImage, MeshFormat,
+};
 use scan::scene::{load_mesh, BuiltinObject};
 
 #[test]
@@ -9,9 +13,19 @@ fn flow_exr_round_trips_bit_exact_with_nan() {
     let p = dir.path().join("B.exr");
     let (w, h) = (37, 23);
     let data: Vec<[f32; 2]> = (0..w * h)
-        .map(|i| if i % 5 == 0 { [f32::NAN; 2] } else { [i as f32 * 0.37 - 100.0, -(i as f32) / 7.0] })
+        .map(|i| {
+            if i % 5 == 0 {
+                [f32::NAN; 2]
+            } else {
+                [i as f32 * 0.37 - 100.0, -(i as f32) / 7.0]
+            }
+        })
         .collect();
-    let flow = FlowImage { width: w, height: h, data };
+    let flow = FlowImage {
+        width: w,
+        height: h,
+        data,
+    };
     write_flow_exr(&p, &flow).unwrap();
     let back = read_flow_exr(&p).unwrap();
     assert_eq!((back.width, back.height), (w, h));
@@ -35,7 +49,9 @@ fn png_round_trips() {
     assert_eq!(read_gray_png(&dir.path().join("g.png")).unwrap(), g);
     assert_eq!(read_rgb_png(&dir.path().join("c.png")).unwrap(), c);
     // A colour PNG is refused where mono8 is expected, naming the file.
-    let e = read_gray_png(&dir.path().join("c.png")).unwrap_err().to_string();
+    let e = read_gray_png(&dir.path().join("c.png"))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("c.png") && e.contains("mono8"), "{e}");
 }
 
@@ -43,7 +59,12 @@ fn png_round_trips() {
 fn meshes_re_read_equal() {
     let dir = tempfile::tempdir().unwrap();
     let m = BuiltinObject::Box.mesh(0);
-    for (name, fmt) in [("a.ply", MeshFormat::PlyBinary), ("b.ply", MeshFormat::PlyAscii), ("c.stl", MeshFormat::Stl), ("d.obj", MeshFormat::Obj)] {
+    for (name, fmt) in [
+        ("a.ply", MeshFormat::PlyBinary),
+        ("b.ply", MeshFormat::PlyAscii),
+        ("c.stl", MeshFormat::Stl),
+        ("d.obj", MeshFormat::Obj),
+    ] {
         let p = dir.path().join(name);
         write_mesh(&p, &m, fmt).unwrap();
         let back = load_mesh(&p, 1.0).unwrap();

@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! Line matching, reconstruction and metrics against the simulator's ground truth.
 
 use nalgebra::{Point2, Point3, Vector3};
@@ -8,7 +9,7 @@ use scan::pipeline::match_scan;
 use scan::recon::{grid_mesh, triangulate_flow, MeshParams, PointCloud};
 use scan::rig::Rig;
 use scan::scene::{BuiltinObject, Material, Pattern, Scene, Tracer};
-use scan::sim::{Scan, SimParams, Side};
+use scan::sim::{Scan, Side, SimParams};
 
 fn plane_scan(scale: f64, material: Material) -> Scan {
     let rig = Rig::table1().scaled(scale);
@@ -53,7 +54,11 @@ fn band_epe(scan: &Scan, flow: &FlowImage, lo_m: f64, hi_m: f64) -> (f64, usize)
             if !(t[0].is_finite() && e[0].is_finite()) {
                 continue;
             }
-            let p = scan.rig.left.unproject_camera(Point2::new(i as f64, j as f64), f64::from(gt.depth_m[k])).unwrap();
+            let p = scan
+                .rig
+                .left
+                .unproject_camera(Point2::new(i as f64, j as f64), f64::from(gt.depth_m[k]))
+                .unwrap();
             let x = object_from_left.transform_point(&p).x.abs();
             if x < lo_m || x >= hi_m {
                 continue;
@@ -74,17 +79,29 @@ fn albedo_edge_biases_the_paper_method() {
     for yaw in [40.0, -40.0] {
         let rig = Rig::table1();
         let mut scene = Scene::builtin(BuiltinObject::Plane, 1);
-        scene.material = Material { dark: 0.15, ..Material::matte(Pattern::Edge, 1) };
+        scene.material = Material {
+            dark: 0.15,
+            ..Material::matte(Pattern::Edge, 1)
+        };
         scene.pose.yaw_deg = yaw;
-        let params = SimParams { line_positions: 80, ..SimParams::default() };
+        let params = SimParams {
+            line_positions: 80,
+            ..SimParams::default()
+        };
         let scan = Scan::render(&rig, &scene, &params).unwrap();
         let paper = run(&scan, Method::Paper);
         let (near, n_near) = band_epe(&scan, &paper.flow, 0.0, 0.0005);
         let (far, n_far) = band_epe(&scan, &paper.flow, 0.005, 1.0);
         eprintln!("yaw {yaw}: paper EPE within 0.5 mm of the edge {near:.4} px (n {n_near}), beyond 5 mm {far:.4} px (n {n_far})");
         assert!(n_near > 200 && n_far > 1000);
-        assert!(near > 0.08, "the paper method should show the albedo bias: {near}");
-        assert!(near > 2.5 * far, "bias near the edge {near} vs {far} away from it");
+        assert!(
+            near > 0.08,
+            "the paper method should show the albedo bias: {near}"
+        );
+        assert!(
+            near > 2.5 * far,
+            "bias near the edge {near} vs {far} away from it"
+        );
     }
 }
 
@@ -92,20 +109,43 @@ fn albedo_edge_biases_the_paper_method() {
 fn spacetime_is_less_sensitive_to_texture_than_the_paper_method() {
     // The bust's printed strokes are the densest albedo edges among the built-ins.
     let rig = Rig::table1().scaled(0.5);
-    let scan = Scan::render(&rig, &Scene::builtin(BuiltinObject::Bust, 1), &SimParams::default()).unwrap();
+    let scan = Scan::render(
+        &rig,
+        &Scene::builtin(BuiltinObject::Bust, 1),
+        &SimParams::default(),
+    )
+    .unwrap();
     let gt = truth(&scan);
     let p = epe(&run(&scan, Method::Paper).flow, &gt).unwrap();
     let s = epe(&run(&scan, Method::Spacetime).flow, &gt).unwrap();
-    eprintln!("bust at half size: paper {:.4} px, spacetime {:.4} px", p.mean_px, s.mean_px);
+    eprintln!(
+        "bust at half size: paper {:.4} px, spacetime {:.4} px",
+        p.mean_px, s.mean_px
+    );
     assert!(p.mean_px > 0.04, "paper {}", p.mean_px);
-    assert!(s.mean_px < 0.6 * p.mean_px, "spacetime {} vs paper {}", s.mean_px, p.mean_px);
-    assert!(p.p95_px > 2.0 * s.p95_px, "ridge errors show in the tail: paper p95 {} spacetime p95 {}", p.p95_px, s.p95_px);
+    assert!(
+        s.mean_px < 0.6 * p.mean_px,
+        "spacetime {} vs paper {}",
+        s.mean_px,
+        p.mean_px
+    );
+    assert!(
+        p.p95_px > 2.0 * s.p95_px,
+        "ridge errors show in the tail: paper p95 {} spacetime p95 {}",
+        p.p95_px,
+        s.p95_px
+    );
 }
 
 #[test]
 fn triangulated_ground_truth_lies_on_the_mesh() {
     let rig = Rig::table1().scaled(0.25);
-    let scan = Scan::render(&rig, &Scene::builtin(BuiltinObject::Gnome, 2), &SimParams::default()).unwrap();
+    let scan = Scan::render(
+        &rig,
+        &Scene::builtin(BuiltinObject::Gnome, 2),
+        &SimParams::default(),
+    )
+    .unwrap();
     let cloud = triangulate_flow(&rig, &truth(&scan), None).unwrap();
     let tracer = Tracer::new(&scan.mesh_left).unwrap();
     let (sd, _) = surface_distance(&cloud.points_m, &tracer);
@@ -145,7 +185,11 @@ fn reconstructed_mesh_files_re_read_equal() {
     let mesh = grid_mesh(&cloud, scan.rig.left.fx_px, &MeshParams::default());
     assert!(mesh.triangles.len() > 1000);
     let dir = tempfile::tempdir().unwrap();
-    for (name, fmt) in [("m.ply", scan::io::MeshFormat::PlyBinary), ("a.ply", scan::io::MeshFormat::PlyAscii), ("m.obj", scan::io::MeshFormat::Obj)] {
+    for (name, fmt) in [
+        ("m.ply", scan::io::MeshFormat::PlyBinary),
+        ("a.ply", scan::io::MeshFormat::PlyAscii),
+        ("m.obj", scan::io::MeshFormat::Obj),
+    ] {
         let p = dir.path().join(name);
         scan::io::write_mesh(&p, &mesh, fmt).unwrap();
         let back = scan::scene::load_mesh(&p, 1.0).unwrap();
@@ -153,7 +197,10 @@ fn reconstructed_mesh_files_re_read_equal() {
         // Compare triangle corners (OBJ readers may renumber vertices).
         for (ta, tb) in mesh.triangles.iter().zip(&back.triangles) {
             for k in 0..3 {
-                let (a, b) = (mesh.vertices_m[ta[k] as usize], back.vertices_m[tb[k] as usize]);
+                let (a, b) = (
+                    mesh.vertices_m[ta[k] as usize],
+                    back.vertices_m[tb[k] as usize],
+                );
                 assert!((a - b).norm() < 1e-6, "{name}: {a} vs {b}");
             }
         }
@@ -169,13 +216,28 @@ fn meshing_drops_triangles_across_depth_discontinuities() {
         .map(|i| {
             let (x, y) = ((i % w) as f64, (i / w) as f64);
             let z = if x < 20.0 { 0.7 } else { 0.75 };
-            [((x - 20.0) * z / f) as f32, ((y - 10.0) * z / f) as f32, z as f32]
+            [
+                ((x - 20.0) * z / f) as f32,
+                ((y - 10.0) * z / f) as f32,
+                z as f32,
+            ]
         })
         .collect();
-    let mesh = grid_mesh(&PointCloud { width: w, height: h, points_m }, f, &MeshParams::default());
+    let mesh = grid_mesh(
+        &PointCloud {
+            width: w,
+            height: h,
+            points_m,
+        },
+        f,
+        &MeshParams::default(),
+    );
     for t in &mesh.triangles {
         let zs: Vec<f64> = t.iter().map(|&k| mesh.vertices_m[k as usize].z).collect();
-        assert!(zs.iter().all(|z| (z - zs[0]).abs() < 1e-9), "triangle bridges the step: {zs:?}");
+        assert!(
+            zs.iter().all(|z| (z - zs[0]).abs() < 1e-9),
+            "triangle bridges the step: {zs:?}"
+        );
     }
     assert_eq!(mesh.triangles.len(), 2 * (w - 2) * (h - 1));
 }
@@ -186,7 +248,10 @@ fn wrong_frame_size_and_missing_frames_are_errors() {
     let n = (rig.left.width_px * rig.left.height_px) as usize;
     for method in Method::ALL {
         let mut m = Matcher::new(method, &rig, 3, &MatchParams::default()).unwrap();
-        let e = m.push(&vec![0u8; n - 1], &vec![0u8; n]).unwrap_err().to_string();
+        let e = m
+            .push(&vec![0u8; n - 1], &vec![0u8; n])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("left frame 0") && e.contains("mono8"), "{e}");
         m.push(&vec![0u8; n], &vec![0u8; n]).unwrap();
         let e = m.finish().unwrap_err().to_string();
@@ -214,7 +279,10 @@ fn dark_and_saturated_frames_give_invalid_pixels_not_panics() {
 fn rig_and_flow_size_mismatches_are_errors() {
     let mut rig = Rig::table1().scaled(0.1);
     rig.right.width_px += 2;
-    let e = Matcher::new(Method::Paper, &rig, 4, &MatchParams::default()).err().unwrap().to_string();
+    let e = Matcher::new(Method::Paper, &rig, 4, &MatchParams::default())
+        .err()
+        .unwrap()
+        .to_string();
     assert!(e.contains("same image size"), "{e}");
     let rig = Rig::table1().scaled(0.1);
     let flow = FlowImage::new_invalid(10, 10);
@@ -237,14 +305,30 @@ fn nan_and_infinite_flow_give_no_points() {
 #[test]
 fn streaming_equals_whole_sequence_and_is_deterministic() {
     let rig = Rig::table1().scaled(0.15);
-    let scan = Scan::render(&rig, &Scene::builtin(BuiltinObject::Vase, 1), &SimParams::default()).unwrap();
+    let scan = Scan::render(
+        &rig,
+        &Scene::builtin(BuiltinObject::Vase, 1),
+        &SimParams::default(),
+    )
+    .unwrap();
     let frames: Vec<(Vec<u8>, Vec<u8>)> = (0..scan.num_frames())
-        .map(|k| (scan.frame(Side::Left, k).into_raw(), scan.frame(Side::Right, k).into_raw()))
+        .map(|k| {
+            (
+                scan.frame(Side::Left, k).into_raw(),
+                scan.frame(Side::Right, k).into_raw(),
+            )
+        })
         .collect();
     for method in Method::ALL {
-        let whole = Matcher::match_sequence(method, &rig, &frames, &MatchParams::default()).unwrap();
+        let whole =
+            Matcher::match_sequence(method, &rig, &frames, &MatchParams::default()).unwrap();
         let streamed = run(&scan, method);
-        let same = whole.flow.data.iter().zip(&streamed.flow.data).all(|(a, b)| a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits());
+        let same = whole
+            .flow
+            .data
+            .iter()
+            .zip(&streamed.flow.data)
+            .all(|(a, b)| a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits());
         assert!(same, "{}", method.name());
         assert!(whole.valid_count() > 500);
     }
@@ -254,7 +338,14 @@ fn streaming_equals_whole_sequence_and_is_deterministic() {
 fn reflectance_normalisation_runs_and_stays_accurate() {
     let scan = plane_scan(0.25, Material::matte(Pattern::Checkers, 1));
     let gt = truth(&scan);
-    let r = match_scan(&scan, Method::Paper, &MatchParams::default(), true, &mut || {}).unwrap();
+    let r = match_scan(
+        &scan,
+        Method::Paper,
+        &MatchParams::default(),
+        true,
+        &mut || {},
+    )
+    .unwrap();
     let e = epe(&r.flow, &gt).unwrap();
     assert!(e.coverage > 0.5 && e.mean_px < 0.2, "{e:?}");
 }

@@ -1,8 +1,9 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! Simulator: determinism, physics sanity, streaming.
 
 use scan::rig::Rig;
 use scan::scene::{BuiltinObject, Pattern, Scene};
-use scan::sim::{Scan, SimParams, Side};
+use scan::sim::{Scan, Side, SimParams};
 
 fn render(seed: u64, object: BuiltinObject) -> Scan {
     let rig = Rig::table1().scaled(0.2);
@@ -25,7 +26,11 @@ fn renderer_is_deterministic_per_seed() {
         assert_eq!(a.frame(Side::Right, k), b.frame(Side::Right, k));
     }
     assert_eq!(a.texture(Side::Left), b.texture(Side::Left));
-    assert_ne!(a.frame(Side::Left, 17), c.frame(Side::Left, 17), "noise must depend on the seed");
+    assert_ne!(
+        a.frame(Side::Left, 17),
+        c.frame(Side::Left, 17),
+        "noise must depend on the seed"
+    );
     assert_eq!(a.ground_truth.flow_px.len(), b.ground_truth.flow_px.len());
     let same_gt = a
         .ground_truth
@@ -44,8 +49,16 @@ fn streamed_pairs_equal_single_frames() {
     let mut out = [vec![0u8; n], vec![0u8; n]];
     for k in 0..s.num_frames() {
         s.frame_pair(k, &mut scratch, &mut out);
-        assert_eq!(out[0].as_slice(), s.frame(Side::Left, k).as_raw().as_slice(), "frame {k}");
-        assert_eq!(out[1].as_slice(), s.frame(Side::Right, k).as_raw().as_slice(), "frame {k}");
+        assert_eq!(
+            out[0].as_slice(),
+            s.frame(Side::Left, k).as_raw().as_slice(),
+            "frame {k}"
+        );
+        assert_eq!(
+            out[1].as_slice(),
+            s.frame(Side::Right, k).as_raw().as_slice(),
+            "frame {k}"
+        );
     }
 }
 
@@ -56,7 +69,10 @@ fn the_line_lights_pixels_near_its_ground_truth_column() {
     let rig = Rig::table1().scaled(0.25);
     let mut scene = Scene::builtin(BuiltinObject::Plane, 1);
     scene.material = scan::scene::Material::matte(Pattern::Uniform, 1);
-    let params = SimParams { noise: false, ..SimParams::default() };
+    let params = SimParams {
+        noise: false,
+        ..SimParams::default()
+    };
     let s = Scan::render(&rig, &scene, &params).unwrap();
     let k = s.num_frames() / 2;
     let img = s.frame(Side::Left, k);
@@ -78,7 +94,11 @@ fn the_line_lights_pixels_near_its_ground_truth_column() {
         let p_rig = s.rig.left.rig_from_camera.transform_point(&p_left);
         let _ = (o, d);
         let pp = s.rig.projector.project_rig(&p_rig).unwrap();
-        assert!((pp.x - col).abs() < 1.5, "row {j}: projector column {} vs line {col}", pp.x);
+        assert!(
+            (pp.x - col).abs() < 1.5,
+            "row {j}: projector column {} vs line {col}",
+            pp.x
+        );
         rows += 1;
     }
     assert!(rows > 10, "line seen in only {rows} rows");
@@ -103,6 +123,11 @@ fn default_scan_has_640_positions_at_full_size() {
     let rig = Rig::table1();
     assert_eq!(rig.projector.width_px / 2, 640);
     let rig = Rig::table1().scaled(0.1);
-    let s = Scan::render(&rig, &Scene::builtin(BuiltinObject::Sphere, 1), &SimParams::default()).unwrap();
+    let s = Scan::render(
+        &rig,
+        &Scene::builtin(BuiltinObject::Sphere, 1),
+        &SimParams::default(),
+    )
+    .unwrap();
     assert_eq!(s.num_frames(), 64);
 }

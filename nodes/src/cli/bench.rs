@@ -4,11 +4,11 @@
 use std::time::Instant;
 
 use clap::{Args, Subcommand};
-use scan::scene::{BuiltinObject, Scene};
 use scan::io::FlowImage;
 use scan::matching::{MatchParams, Matcher, Method};
 use scan::recon::{grid_mesh, triangulate_flow, MeshParams};
 use scan::scene::Tracer;
+use scan::scene::{BuiltinObject, Scene};
 use scan::sim::{Scan, Side};
 
 use super::common::{RenderArgs, RigArgs};
@@ -94,12 +94,25 @@ fn bench_sim(a: BenchSimArgs) -> anyhow::Result<()> {
     let n = scan.num_frames();
     let copy = memcpy_fps(w * h, 2000);
     let synth_fps = (2 * n) as f64 / t_frames;
-    println!("bench sim: object {}, {w}x{h} px, {} rays/px, {n} line positions, {} threads",
-        a.object, params.supersample.pow(2), rayon::current_num_threads());
+    println!(
+        "bench sim: object {}, {w}x{h} px, {} rays/px, {n} line positions, {} threads",
+        a.object,
+        params.supersample.pow(2),
+        rayon::current_num_threads()
+    );
     println!("  ray casting + ground truth : {t_cast:.2} s");
-    println!("  {} frames synthesised      : {t_frames:.2} s ({synth_fps:.0} frames/s)", 2 * n);
-    println!("  total scan synthesis       : {:.2} s (target <= 10 s)", t_cast + t_frames);
-    println!("  memcpy of the same frames  : {copy:.0} frames/s on one core; synthesis is {:.1}x slower", copy / synth_fps);
+    println!(
+        "  {} frames synthesised      : {t_frames:.2} s ({synth_fps:.0} frames/s)",
+        2 * n
+    );
+    println!(
+        "  total scan synthesis       : {:.2} s (target <= 10 s)",
+        t_cast + t_frames
+    );
+    println!(
+        "  memcpy of the same frames  : {copy:.0} frames/s on one core; synthesis is {:.1}x slower",
+        copy / synth_fps
+    );
     if let Some(m) = peak_rss_mib() {
         println!("  peak memory (VmHWM)        : {m:.0} MiB (target <= 2048 MiB)");
     }
@@ -119,15 +132,27 @@ fn bench_match(a: BenchSimArgs) -> anyhow::Result<()> {
     let held = 64.min(n);
     let first = n / 2 - held / 2;
     let frames: Vec<[Vec<u8>; 2]> = (first..first + held)
-        .map(|k| [scan.frame(Side::Left, k).into_raw(), scan.frame(Side::Right, k).into_raw()])
+        .map(|k| {
+            [
+                scan.frame(Side::Left, k).into_raw(),
+                scan.frame(Side::Right, k).into_raw(),
+            ]
+        })
         .collect();
     let one_core = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
-    let views: Vec<&[u8]> = frames.iter().flat_map(|p| [p[0].as_slice(), p[1].as_slice()]).collect();
+    let views: Vec<&[u8]> = frames
+        .iter()
+        .flat_map(|p| [p[0].as_slice(), p[1].as_slice()])
+        .collect();
     let copy = memcpy_fps_of(&views, 2 * n);
     println!("bench match: object {}, {w}x{h} px, {n} line positions ({held} distinct pairs cycled), one core", a.object);
     println!("  memcpy of the same frames      : {copy:.0} frames/s (physical ceiling for reading every frame once)");
     for method in Method::ALL {
-        let pairs = if method == Method::Paper { n } else { n.min(160) };
+        let pairs = if method == Method::Paper {
+            n
+        } else {
+            n.min(160)
+        };
         let mut m = Matcher::new(method, &rig, pairs, &MatchParams::default())?;
         let t = Instant::now();
         one_core.install(|| -> anyhow::Result<()> {
@@ -150,7 +175,11 @@ fn bench_match(a: BenchSimArgs) -> anyhow::Result<()> {
             println!("  paper method target            : >= 2000 frames/s per core, within 2.5x of memcpy; a {n}-position scan matches in {:.2} s", (2 * n) as f64 / fps);
         }
     }
-    let truth = FlowImage { width: w, height: h, data: scan.ground_truth.flow_px.clone() };
+    let truth = FlowImage {
+        width: w,
+        height: h,
+        data: scan.ground_truth.flow_px.clone(),
+    };
     let t = Instant::now();
     let cloud = triangulate_flow(&rig, &truth, None)?;
     let mesh = grid_mesh(&cloud, rig.left.fx_px, &MeshParams::default());

@@ -33,7 +33,11 @@ impl RigArgs {
             Some(p) => load_rig(p).with_context(|| "loading the rig")?,
             None => Rig::table1(),
         };
-        Ok(if self.scale == 1.0 { rig } else { rig.scaled(self.scale) })
+        Ok(if self.scale == 1.0 {
+            rig
+        } else {
+            rig.scaled(self.scale)
+        })
     }
 }
 

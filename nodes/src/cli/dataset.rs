@@ -5,9 +5,9 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::{Args, Subcommand};
 use scan::dataset::{plan_samples, write_meta, write_sample};
+use scan::io::AtomicDir;
 use scan::matching::{MatchParams, Method};
 use scan::pipeline::{match_scan_methods, write_flow_with_mask};
-use scan::io::AtomicDir;
 use scan::rig::rig_to_yaml;
 use scan::scene::Scene;
 use scan::sim::Scan;
@@ -79,10 +79,20 @@ fn generate(a: GenerateArgs) -> anyhow::Result<()> {
         let mut meta = write_sample(&dir, &scan, Some(plan.split), a.frames, &mut || {})?;
         // Rough flow: A.exr from the paper's method (the network's input), and the
         // spacetime matcher's beside it for comparison.
-        let results = match_scan_methods(&scan, &Method::ALL, &MatchParams::default(), false, &mut || {})
-            .with_context(|| format!("matching sample {}", plan.index))?;
+        let results = match_scan_methods(
+            &scan,
+            &Method::ALL,
+            &MatchParams::default(),
+            false,
+            &mut || {},
+        )
+        .with_context(|| format!("matching sample {}", plan.index))?;
         for r in &results {
-            let stem = if r.method == Method::Paper { "A".to_string() } else { format!("A_{}", r.method.name()) };
+            let stem = if r.method == Method::Paper {
+                "A".to_string()
+            } else {
+                format!("A_{}", r.method.name())
+            };
             write_flow_with_mask(&dir, &stem, &r.flow)?;
         }
         meta.rough_flow_method = Some(Method::Paper.name().to_string());
@@ -97,15 +107,23 @@ fn generate(a: GenerateArgs) -> anyhow::Result<()> {
     std::fs::write(out.path().join("rig.yaml"), rig_to_yaml(&rig)).context("writing rig.yaml")?;
     let splits: serde_json::Map<String, serde_json::Value> = scan::dataset::Split::ALL
         .iter()
-        .map(|s| (s.name().to_string(), serde_json::json!(s.objects().iter().map(|o| o.name()).collect::<Vec<_>>())))
+        .map(|s| {
+            (
+                s.name().to_string(),
+                serde_json::json!(s.objects().iter().map(|o| o.name()).collect::<Vec<_>>()),
+            )
+        })
         .collect();
     let manifest = serde_json::json!({
         "format_version": scan::dataset::FORMAT_VERSION,
         "seed": a.seed, "samples": index, "split_objects": splits,
         "width": rig.left.width_px, "height": rig.left.height_px,
     });
-    std::fs::write(out.path().join("dataset.json"), serde_json::to_string_pretty(&manifest)?)
-        .context("writing dataset.json")?;
+    std::fs::write(
+        out.path().join("dataset.json"),
+        serde_json::to_string_pretty(&manifest)?,
+    )
+    .context("writing dataset.json")?;
     let dir = out.commit()?;
     let secs = started.elapsed().as_secs_f64();
     println!(

@@ -5,7 +5,10 @@ use clap::{Args, ValueEnum};
 use scan::dataset::{write_meta, write_sample};
 use scan::io::{AtomicDir, FlowImage};
 use scan::matching::{MatchParams, Method};
-use scan::pipeline::{match_scan_methods, reconstruct_and_measure, table2_markdown, write_flow_with_mask, write_method_results, Evaluation};
+use scan::pipeline::{
+    match_scan_methods, reconstruct_and_measure, table2_markdown, write_flow_with_mask,
+    write_method_results, Evaluation,
+};
 use scan::recon::MeshParams;
 use scan::scene::Tracer;
 use scan::sim::Scan;
@@ -51,7 +54,10 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
     let (scene, split) = scene_from_args(&a.sim)?;
     let params = a.sim.render.params(a.sim.seed);
     let out = AtomicDir::new(&a.sim.out, a.sim.force)?;
-    eprintln!("rendering {} at {}x{} px…", scene.name, rig.left.width_px, rig.left.height_px);
+    eprintln!(
+        "rendering {} at {}x{} px…",
+        scene.name, rig.left.width_px, rig.left.height_px
+    );
     let sim = Scan::render(&rig, &scene, &params).context("rendering the scan")?;
     let mut meta = write_sample(out.path(), &sim, split, a.sim.frames, &mut || {})?;
     let truth = FlowImage {
@@ -64,13 +70,27 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
     let mut evaluations: Vec<Evaluation> = Vec::new();
     let methods = a.method.methods();
     let pb = progress(sim.num_frames() as u64, "matching");
-    let results = match_scan_methods(&sim, &methods, &match_params, a.normalise, &mut || pb.inc(1))
-        .context("matching the frames")?;
+    let results = match_scan_methods(&sim, &methods, &match_params, a.normalise, &mut || {
+        pb.inc(1)
+    })
+    .context("matching the frames")?;
     pb.finish_and_clear();
     for (i, result) in results.into_iter().enumerate() {
         let method = result.method;
-        let rec = reconstruct_and_measure(&rig, method.name(), &result.flow, &truth, &reference, &MeshParams::default())?;
-        write_method_results(&out.path().join("results").join(method.name()), &result.flow, &truth, &rec)?;
+        let rec = reconstruct_and_measure(
+            &rig,
+            method.name(),
+            &result.flow,
+            &truth,
+            &reference,
+            &MeshParams::default(),
+        )?;
+        write_method_results(
+            &out.path().join("results").join(method.name()),
+            &result.flow,
+            &truth,
+            &rec,
+        )?;
         if i == 0 {
             write_flow_with_mask(out.path(), "A", &result.flow)?;
             meta.rough_flow_method = Some(method.name().to_string());
@@ -85,8 +105,13 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
         scene.name, meta.width, meta.height, meta.line_positions, a.sim.seed
     );
     std::fs::write(out.path().join("report.md"), &report).context("writing report.md")?;
-    let metrics = serde_json::json!({ "object": scene.name, "split": split, "methods": evaluations });
-    std::fs::write(out.path().join("metrics.json"), serde_json::to_string_pretty(&metrics)?).context("writing metrics.json")?;
+    let metrics =
+        serde_json::json!({ "object": scene.name, "split": split, "methods": evaluations });
+    std::fs::write(
+        out.path().join("metrics.json"),
+        serde_json::to_string_pretty(&metrics)?,
+    )
+    .context("writing metrics.json")?;
     let dir = out.commit()?;
     println!("{table}\nwrote {}", dir.display());
     Ok(())

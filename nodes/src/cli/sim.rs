@@ -64,31 +64,58 @@ pub fn scene_from_args(a: &SimArgs) -> anyhow::Result<(Scene, Option<Split>)> {
     let (mut scene, split) = match (&a.object, &a.mesh) {
         (Some(name), None) => {
             let obj = BuiltinObject::from_name(name).ok_or_else(|| {
-                bad("--object", format!("unknown object `{name}` (known: {})", BuiltinObject::names()))
+                bad(
+                    "--object",
+                    format!(
+                        "unknown object `{name}` (known: {})",
+                        BuiltinObject::names()
+                    ),
+                )
             })?;
             (Scene::builtin(obj, a.seed), Some(Split::of(obj)))
         }
         (None, Some(path)) => {
             let mesh = load_mesh(path, a.mesh_scale).context("loading --mesh")?;
-            let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-            (Scene::from_mesh(&name, mesh, Material::matte(Pattern::Strokes, a.seed)), None)
+            let name = path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            (
+                Scene::from_mesh(&name, mesh, Material::matte(Pattern::Strokes, a.seed)),
+                None,
+            )
         }
-        _ => return Err(bad("arguments", "give exactly one of --object or --mesh".into())),
+        _ => {
+            return Err(bad(
+                "arguments",
+                "give exactly one of --object or --mesh".into(),
+            ))
+        }
     };
     if let Some(t) = &a.texture {
         let p = Pattern::from_name(t).ok_or_else(|| {
             let known: Vec<_> = Pattern::ALL.iter().map(|p| p.name()).collect();
-            bad("--texture", format!("unknown pattern `{t}` (known: {})", known.join(", ")))
+            bad(
+                "--texture",
+                format!("unknown pattern `{t}` (known: {})", known.join(", ")),
+            )
         })?;
         scene.material.albedo = scan::scene::Albedo::Procedural(p);
     }
     if !(0.0..=1.0).contains(&a.specular) {
-        return Err(bad("--specular", format!("must be in 0–1, got {}", a.specular)));
+        return Err(bad(
+            "--specular",
+            format!("must be in 0–1, got {}", a.specular),
+        ));
     }
     scene.material.specular = a.specular;
     if let Some(p) = &a.pose {
-        scene.pose = Pose::parse(p)
-            .ok_or_else(|| bad("--pose", format!("expected 6 numbers x,y,z,yaw,pitch,roll, got `{p}`")))?;
+        scene.pose = Pose::parse(p).ok_or_else(|| {
+            bad(
+                "--pose",
+                format!("expected 6 numbers x,y,z,yaw,pitch,roll, got `{p}`"),
+            )
+        })?;
     }
     Ok((scene, split))
 }
@@ -106,7 +133,14 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         params.supersample * params.supersample
     );
     let scan = Scan::render(&rig, &scene, &params).context("rendering the scan")?;
-    let pb = progress(if a.frames { scan.num_frames() as u64 } else { 0 }, "frames");
+    let pb = progress(
+        if a.frames {
+            scan.num_frames() as u64
+        } else {
+            0
+        },
+        "frames",
+    );
     let meta = write_sample(out.path(), &scan, split, a.frames, &mut || pb.inc(1))?;
     pb.finish_and_clear();
     let dir = out.commit()?;

@@ -4,10 +4,12 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::io::{save_png, write_depth_exr, write_flow_exr, write_mask_png, write_mesh, FlowImage, MeshFormat};
+use crate::io::{
+    save_png, write_depth_exr, write_flow_exr, write_mask_png, write_mesh, FlowImage, MeshFormat,
+};
 use crate::rig::rig_to_yaml;
 use crate::scene::{hash64, BuiltinObject, Pattern, Pose};
-use crate::sim::{Scan, SimParams, Side};
+use crate::sim::{Scan, Side, SimParams};
 use crate::{Error, Result};
 
 use super::Split;
@@ -108,7 +110,13 @@ pub fn plan_samples(count: usize, seed: u64) -> Vec<SamplePlan> {
 
 /// Writes a rendered scan into `dir` (which must exist) in the sample layout.
 /// `frames` also writes the frame sequences.
-pub fn write_sample(dir: &Path, scan: &Scan, meta_split: Option<Split>, frames: bool, on_frame: &mut dyn FnMut()) -> Result<SampleMeta> {
+pub fn write_sample(
+    dir: &Path,
+    scan: &Scan,
+    meta_split: Option<Split>,
+    frames: bool,
+    on_frame: &mut dyn FnMut(),
+) -> Result<SampleMeta> {
     let gt = &scan.ground_truth;
     let (w, h) = (gt.width, gt.height);
     save_png(&dir.join("S_l.png"), &scan.texture(Side::Left))?;
@@ -121,14 +129,22 @@ pub fn write_sample(dir: &Path, scan: &Scan, meta_split: Option<Split>, frames: 
     write_flow_exr(&dir.join("B.exr"), &flow)?;
     write_mask_png(&dir.join("B_valid.png"), w, h, |i| gt.valid(i))?;
     write_depth_exr(&dir.join("depth.exr"), w, h, &gt.depth_m)?;
-    write_mesh(&dir.join("mesh.ply"), &scan.mesh_left, MeshFormat::PlyBinary)?;
-    std::fs::write(dir.join("rig.yaml"), rig_to_yaml(&scan.rig)).map_err(|e| Error::io(dir.join("rig.yaml"), e))?;
+    write_mesh(
+        &dir.join("mesh.ply"),
+        &scan.mesh_left,
+        MeshFormat::PlyBinary,
+    )?;
+    std::fs::write(dir.join("rig.yaml"), rig_to_yaml(&scan.rig))
+        .map_err(|e| Error::io(dir.join("rig.yaml"), e))?;
     if frames {
         let fdir = dir.join("frames");
         std::fs::create_dir_all(&fdir).map_err(|e| Error::io(&fdir, e))?;
         for k in 0..scan.num_frames() {
             for (side, name) in [(Side::Left, "left"), (Side::Right, "right")] {
-                save_png(&fdir.join(format!("{name}_{k:04}.png")), &scan.frame(side, k))?;
+                save_png(
+                    &fdir.join(format!("{name}_{k:04}.png")),
+                    &scan.frame(side, k),
+                )?;
             }
             on_frame();
         }
@@ -165,6 +181,7 @@ pub fn write_sample(dir: &Path, scan: &Scan, meta_split: Option<Split>, frames: 
 /// Writes `meta.json`.
 pub fn write_meta(dir: &Path, meta: &SampleMeta) -> Result<()> {
     let p = dir.join("meta.json");
-    let text = serde_json::to_string_pretty(meta).map_err(|e| Error::invalid("meta", e.to_string()))?;
+    let text =
+        serde_json::to_string_pretty(meta).map_err(|e| Error::invalid("meta", e.to_string()))?;
     std::fs::write(&p, text).map_err(|e| Error::io(&p, e))
 }

@@ -40,7 +40,11 @@ impl Split {
                 BuiltinObject::Plane,
             ],
             Split::Val => &[BuiltinObject::Relief],
-            Split::Test => &[BuiltinObject::TestField, BuiltinObject::Gnome, BuiltinObject::Bust],
+            Split::Test => &[
+                BuiltinObject::TestField,
+                BuiltinObject::Gnome,
+                BuiltinObject::Bust,
+            ],
         }
     }
 

@@ -20,7 +20,10 @@ impl AtomicDir {
         if target.exists() && !overwrite {
             return Err(Error::invalid(
                 "output folder",
-                format!("{} already exists (pass --force to replace it)", target.display()),
+                format!(
+                    "{} already exists (pass --force to replace it)",
+                    target.display()
+                ),
             ));
         }
         let parent = match target.parent() {

@@ -42,7 +42,10 @@ fn exr_err(path: &Path, e: impl std::fmt::Display) -> Error {
 /// Writes flow to `path`.
 pub fn write_flow_exr(path: &Path, flow: &FlowImage) -> Result<()> {
     if flow.data.len() != flow.width * flow.height {
-        return Err(Error::invalid("flow image", "data length disagrees with its size"));
+        return Err(Error::invalid(
+            "flow image",
+            "data length disagrees with its size",
+        ));
     }
     let w = flow.width;
     let pixels = SpecificChannels::build()
@@ -83,7 +86,10 @@ pub fn read_flow_exr(path: &Path) -> Result<FlowImage> {
 /// Writes depth (metres) to `path` as channel `Z`.
 pub fn write_depth_exr(path: &Path, width: usize, height: usize, depth_m: &[f32]) -> Result<()> {
     if depth_m.len() != width * height {
-        return Err(Error::invalid("depth image", "data length disagrees with its size"));
+        return Err(Error::invalid(
+            "depth image",
+            "data length disagrees with its size",
+        ));
     }
     let pixels = SpecificChannels::build()
         .with_channel("Z")
@@ -102,7 +108,13 @@ pub fn read_depth_exr(path: &Path) -> Result<(usize, usize, Vec<f32>)> {
         .specific_channels()
         .required("Z")
         .collect_pixels(
-            |res, _| (res.width(), res.height(), vec![f32::NAN; res.width() * res.height()]),
+            |res, _| {
+                (
+                    res.width(),
+                    res.height(),
+                    vec![f32::NAN; res.width() * res.height()],
+                )
+            },
             |img: &mut (usize, usize, Vec<f32>), p, (z,): (f32,)| {
                 let w = img.0;
                 img.2[p.y() * w + p.x()] = z;

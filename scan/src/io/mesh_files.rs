@@ -41,7 +41,11 @@ pub fn write_mesh(path: &Path, mesh: &Mesh, format: MeshFormat) -> Result<()> {
 }
 
 fn write_ply(w: &mut impl Write, m: &Mesh, binary: bool) -> std::io::Result<()> {
-    let fmt = if binary { "binary_little_endian" } else { "ascii" };
+    let fmt = if binary {
+        "binary_little_endian"
+    } else {
+        "ascii"
+    };
     write!(
         w,
         "ply\nformat {fmt} 1.0\ncomment LineMatch mesh, metres\nelement vertex {}\n\

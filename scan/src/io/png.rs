@@ -24,8 +24,15 @@ where
 }
 
 /// Writes a validity mask (255 valid, 0 invalid).
-pub fn write_mask_png(path: &Path, width: usize, height: usize, valid: impl Fn(usize) -> bool) -> Result<()> {
-    let data = (0..width * height).map(|i| if valid(i) { 255 } else { 0 }).collect();
+pub fn write_mask_png(
+    path: &Path,
+    width: usize,
+    height: usize,
+    valid: impl Fn(usize) -> bool,
+) -> Result<()> {
+    let data = (0..width * height)
+        .map(|i| if valid(i) { 255 } else { 0 })
+        .collect();
     let img = GrayImage::from_raw(width as u32, height as u32, data)
         .ok_or_else(|| Error::invalid("mask", "size overflow"))?;
     save_png(path, &img)
@@ -35,7 +42,10 @@ pub fn write_mask_png(path: &Path, width: usize, height: usize, valid: impl Fn(u
 pub fn read_gray_png(path: &Path) -> Result<GrayImage> {
     match image::open(path).map_err(|e| img_err(path, e))? {
         image::DynamicImage::ImageLuma8(g) => Ok(g),
-        other => Err(img_err(path, format!("expected mono8, got {:?}", other.color()))),
+        other => Err(img_err(
+            path,
+            format!("expected mono8, got {:?}", other.color()),
+        )),
     }
 }
 
@@ -43,6 +53,9 @@ pub fn read_gray_png(path: &Path) -> Result<GrayImage> {
 pub fn read_rgb_png(path: &Path) -> Result<RgbImage> {
     match image::open(path).map_err(|e| img_err(path, e))? {
         image::DynamicImage::ImageRgb8(g) => Ok(g),
-        other => Err(img_err(path, format!("expected rgb8, got {:?}", other.color()))),
+        other => Err(img_err(
+            path,
+            format!("expected rgb8, got {:?}", other.color()),
+        )),
     }
 }

@@ -25,7 +25,11 @@ impl UndistortMap {
                     .map_or([f64::NAN; 2], |n| [n.x, n.y])
             })
             .collect();
-        UndistortMap { width: w, height: h, map }
+        UndistortMap {
+            width: w,
+            height: h,
+            map,
+        }
     }
 
     /// Normalised coordinates of pixel centre `(x, y)`.
@@ -39,7 +43,7 @@ impl UndistortMap {
     /// (linear between pixel centres; error ≪ 1e-4 px for lens distortion).
     #[inline]
     pub fn at_row(&self, x: f64, y: usize) -> Option<Vector2<f64>> {
-        if !(x >= 0.0) || y >= self.height {
+        if x.is_nan() || x < 0.0 || y >= self.height {
             return None;
         }
         let i = (x.floor() as usize).min(self.width.saturating_sub(2));

@@ -121,16 +121,24 @@ impl Matcher {
     /// A matcher for `frames` line positions of `rig`'s cameras.
     pub fn new(method: Method, rig: &Rig, frames: usize, params: &MatchParams) -> Result<Matcher> {
         if rig.left.width_px != rig.right.width_px || rig.left.height_px != rig.right.height_px {
-            return Err(Error::invalid("rig", "left and right cameras must have the same image size"));
+            return Err(Error::invalid(
+                "rig",
+                "left and right cameras must have the same image size",
+            ));
         }
         if frames == 0 {
-            return Err(Error::invalid("frame count", "a scan needs at least one line position"));
+            return Err(Error::invalid(
+                "frame count",
+                "a scan needs at least one line position",
+            ));
         }
         let geo = EpipolarGeometry::new(rig);
         let (w, h) = (rig.left.width_px as usize, rig.left.height_px as usize);
         let inner = match method {
             Method::Paper => Inner::Paper(Box::new(PaperMatcher::new(geo, params.clone()))),
-            Method::Spacetime => Inner::Spacetime(Box::new(SpacetimeMatcher::new(geo, frames, params.clone()))),
+            Method::Spacetime => {
+                Inner::Spacetime(Box::new(SpacetimeMatcher::new(geo, frames, params.clone())))
+            }
         };
         Ok(Matcher {
             inner,
@@ -164,7 +172,10 @@ impl Matcher {
             if r.black.len() != n || r.white.len() != n {
                 return Err(Error::invalid(
                     "reference frames",
-                    format!("{name} black/white frames must be {}x{} mono8", self.width, self.height),
+                    format!(
+                        "{name} black/white frames must be {}x{} mono8",
+                        self.width, self.height
+                    ),
                 ));
             }
         }
@@ -199,7 +210,10 @@ impl Matcher {
         if self.received >= self.expected_frames {
             return Err(Error::invalid(
                 "frame",
-                format!("more frames than the {} line positions", self.expected_frames),
+                format!(
+                    "more frames than the {} line positions",
+                    self.expected_frames
+                ),
             ));
         }
         let k = self.received;
@@ -230,7 +244,10 @@ impl Matcher {
         if self.received != self.expected_frames {
             return Err(Error::invalid(
                 "frame sequence",
-                format!("got {} frame pairs, expected {} (one per line position)", self.received, self.expected_frames),
+                format!(
+                    "got {} frame pairs, expected {} (one per line position)",
+                    self.received, self.expected_frames
+                ),
             ));
         }
         Ok(match self.inner {

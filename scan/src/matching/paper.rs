@@ -137,7 +137,11 @@ impl PaperMatcher {
             if (x as f64) < lo.x_px || (x as f64) > hi.x_px {
                 continue;
             }
-            let t = if span > 0.0 { (x as f64 - lo.x_px) / span } else { 0.0 };
+            let t = if span > 0.0 {
+                (x as f64 - lo.x_px) / span
+            } else {
+                0.0
+            };
             let f = [
                 lo.flow[0] + (hi.flow[0] - lo.flow[0]) * t,
                 lo.flow[1] + (hi.flow[1] - lo.flow[1]) * t,

@@ -82,7 +82,11 @@ impl PeakTracker {
                 st += wgt * dt;
             }
             self.contrast[p] = f32::from(v - bg);
-            self.time[p] = if s > 0.0 && v < 255 { c as f32 + st / s } else { f32::NAN };
+            self.time[p] = if s > 0.0 && v < 255 {
+                c as f32 + st / s
+            } else {
+                f32::NAN
+            };
         }
     }
 }
@@ -125,10 +129,8 @@ impl SpacetimeMatcher {
         mask(&mut self.left);
         mask(&mut self.right);
         let (w, h) = (self.geo.left_map.width, self.geo.left_map.height);
-        let rows: Vec<(Vec<[f32; 2]>, Vec<f32>)> = (0..h)
-            .into_par_iter()
-            .map(|y| self.match_row(y))
-            .collect();
+        let rows: Vec<(Vec<[f32; 2]>, Vec<f32>)> =
+            (0..h).into_par_iter().map(|y| self.match_row(y)).collect();
         let mut flow = FlowImage::new_invalid(w, h);
         let mut confidence = vec![0.0; w * h];
         for (y, (f, c)) in rows.into_iter().enumerate() {
@@ -153,8 +155,15 @@ impl SpacetimeMatcher {
             return None;
         }
         let t = &self.right.time;
-        let q = [t[j * w + i], t[j * w + i + 1], t[(j + 1) * w + i], t[(j + 1) * w + i + 1]];
-        let (mn, mx) = q.iter().fold((f32::MAX, f32::MIN), |(a, b), v| (a.min(*v), b.max(*v)));
+        let q = [
+            t[j * w + i],
+            t[j * w + i + 1],
+            t[(j + 1) * w + i],
+            t[(j + 1) * w + i + 1],
+        ];
+        let (mn, mx) = q
+            .iter()
+            .fold((f32::MAX, f32::MIN), |(a, b), v| (a.min(*v), b.max(*v)));
         if !(mn.is_finite() && mx.is_finite()) || mx - mn > 3.0 {
             return None;
         }
@@ -198,7 +207,8 @@ impl SpacetimeMatcher {
             if let Some((_, p)) = found {
                 flow[x] = [(p.x - x as f64) as f32, (p.y - y as f64) as f32];
                 let ir = (p.y.round() as usize) * w + (p.x.round() as usize).min(w - 1);
-                conf[x] = self.left.contrast[y * w + x].min(self.right.contrast.get(ir).copied().unwrap_or(0.0));
+                conf[x] = self.left.contrast[y * w + x]
+                    .min(self.right.contrast.get(ir).copied().unwrap_or(0.0));
             }
         }
         (flow, conf)
@@ -254,4 +264,3 @@ fn scan_full(g: &Probe<'_>, from: f64, to: f64, step: f64) -> Option<(f64, Point
     }
     None
 }
-

@@ -56,14 +56,22 @@ pub fn epe(estimate: &FlowImage, truth: &FlowImage) -> Result<EpeStats> {
         }
     }
     let count = errs.len();
-    let mean = if count > 0 { errs.iter().sum::<f64>() / count as f64 } else { f64::NAN };
+    let mean = if count > 0 {
+        errs.iter().sum::<f64>() / count as f64
+    } else {
+        f64::NAN
+    };
     let median = super::quantile(&mut errs, 0.5);
     let p95 = super::quantile(&mut errs, 0.95);
     Ok(EpeStats {
         mean_px: mean,
         median_px: median,
         p95_px: p95,
-        coverage: if gt_count > 0 { count as f64 / gt_count as f64 } else { 0.0 },
+        coverage: if gt_count > 0 {
+            count as f64 / gt_count as f64
+        } else {
+            0.0
+        },
         count,
         gt_count,
     })

@@ -18,7 +18,9 @@ pub struct MeshParams {
 
 impl Default for MeshParams {
     fn default() -> Self {
-        MeshParams { max_edge_factor: 8.0 }
+        MeshParams {
+            max_edge_factor: 8.0,
+        }
     }
 }
 
@@ -30,7 +32,11 @@ pub fn grid_mesh(cloud: &PointCloud, focal_px: f64, params: &MeshParams) -> Mesh
     for (i, p) in cloud.points_m.iter().enumerate() {
         if p[0].is_finite() && p[1].is_finite() && p[2].is_finite() {
             index[i] = mesh.vertices_m.len() as u32;
-            mesh.vertices_m.push(Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])));
+            mesh.vertices_m.push(Point3::new(
+                f64::from(p[0]),
+                f64::from(p[1]),
+                f64::from(p[2]),
+            ));
         }
     }
     let ok = |a: u32, b: u32, c: u32| -> bool {
@@ -41,12 +47,19 @@ pub fn grid_mesh(cloud: &PointCloud, focal_px: f64, params: &MeshParams) -> Mesh
         let z = (pa.z + pb.z + pc.z) / 3.0;
         let max_len = params.max_edge_factor * z / focal_px;
         let m2 = max_len * max_len;
-        (pa - pb).norm_squared() <= m2 && (pb - pc).norm_squared() <= m2 && (pc - pa).norm_squared() <= m2
+        (pa - pb).norm_squared() <= m2
+            && (pb - pc).norm_squared() <= m2
+            && (pc - pa).norm_squared() <= m2
     };
     let mut tris = Vec::new();
     for y in 0..h.saturating_sub(1) {
         for x in 0..w.saturating_sub(1) {
-            let (a, b, c, d) = (index[y * w + x], index[y * w + x + 1], index[(y + 1) * w + x + 1], index[(y + 1) * w + x]);
+            let (a, b, c, d) = (
+                index[y * w + x],
+                index[y * w + x + 1],
+                index[(y + 1) * w + x + 1],
+                index[(y + 1) * w + x],
+            );
             // Camera looks along +z with y down: (a, d, c) and (a, c, b) face the camera.
             if ok(a, d, c) {
                 tris.push([a, d, c]);

@@ -30,12 +30,19 @@ impl PointCloud {
 /// Midpoint triangulation of every finite flow vector. Pixels whose flow is NaN or
 /// infinite, whose rays are parallel, or whose point lies behind a camera get NaN.
 /// `left_map` may be passed in to reuse the undistortion of the left pixel grid.
-pub fn triangulate_flow(rig: &Rig, flow: &FlowImage, left_map: Option<&UndistortMap>) -> Result<PointCloud> {
+pub fn triangulate_flow(
+    rig: &Rig,
+    flow: &FlowImage,
+    left_map: Option<&UndistortMap>,
+) -> Result<PointCloud> {
     let (w, h) = (rig.left.width_px as usize, rig.left.height_px as usize);
     if flow.width != w || flow.height != h || flow.data.len() != w * h {
         return Err(Error::invalid(
             "flow",
-            format!("flow is {}x{}, the rig's left camera {w}x{h}", flow.width, flow.height),
+            format!(
+                "flow is {}x{}, the rig's left camera {w}x{h}",
+                flow.width, flow.height
+            ),
         ));
     }
     let owned;
@@ -56,7 +63,8 @@ pub fn triangulate_flow(rig: &Rig, flow: &FlowImage, left_map: Option<&Undistort
                 if !(f[0].is_finite() && f[1].is_finite()) {
                     return [f32::NAN; 3];
                 }
-                let right = nalgebra::Point2::new(x as f64 + f64::from(f[0]), y as f64 + f64::from(f[1]));
+                let right =
+                    nalgebra::Point2::new(x as f64 + f64::from(f[0]), y as f64 + f64::from(f[1]));
                 let Some(nr) = rig.right.normalised_from_pixel(right) else {
                     return [f32::NAN; 3];
                 };
@@ -67,5 +75,9 @@ pub fn triangulate_flow(rig: &Rig, flow: &FlowImage, left_map: Option<&Undistort
             })
         })
         .collect();
-    Ok(PointCloud { width: w, height: h, points_m })
+    Ok(PointCloud {
+        width: w,
+        height: h,
+        points_m,
+    })
 }

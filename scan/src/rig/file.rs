@@ -128,7 +128,10 @@ pub fn parse_rig(text: &str, path: &Path) -> Result<Rig> {
         ("wavelength_nm", o.wavelength_nm),
     ] {
         if !(v.is_finite() && v > 0.0) {
-            return Err(cfg(format!("optics.{name}"), format!("must be positive, got {v}")));
+            return Err(cfg(
+                format!("optics.{name}"),
+                format!("must be positive, got {v}"),
+            ));
         }
     }
     Ok(Rig {
@@ -159,7 +162,10 @@ fn check_matrix(
         ));
     }
     if let Some(i) = m.data.iter().position(|v| !v.is_finite()) {
-        return Err(cfg(format!("{field}.data[{i}]"), format!("not finite: {}", m.data[i])));
+        return Err(cfg(
+            format!("{field}.data[{i}]"),
+            format!("not finite: {}", m.data[i]),
+        ));
     }
     Ok(())
 }
@@ -170,19 +176,40 @@ fn device(d: &DeviceYaml, name: &str, cfg: &dyn Fn(String, String) -> Error) -> 
         return Err(cfg(f("image_width"), "image size must be positive".into()));
     }
     check_matrix(&d.camera_matrix, 3, 3, &f("camera_matrix"), cfg)?;
-    check_matrix(&d.rectification_matrix, 3, 3, &f("rectification_matrix"), cfg)?;
+    check_matrix(
+        &d.rectification_matrix,
+        3,
+        3,
+        &f("rectification_matrix"),
+        cfg,
+    )?;
     check_matrix(&d.projection_matrix, 3, 4, &f("projection_matrix"), cfg)?;
-    check_matrix(&d.rig_from_camera.rotation, 3, 3, &f("rig_from_camera.rotation"), cfg)?;
+    check_matrix(
+        &d.rig_from_camera.rotation,
+        3,
+        3,
+        &f("rig_from_camera.rotation"),
+        cfg,
+    )?;
     let k = &d.camera_matrix.data;
     let (fx, fy, cx, cy) = (k[0], k[4], k[2], k[5]);
-    if !(fx > 0.0) {
-        return Err(cfg(f("camera_matrix.data[0]"), format!("focal length fx must be positive, got {fx}")));
+    if fx.is_nan() || fx <= 0.0 {
+        return Err(cfg(
+            f("camera_matrix.data[0]"),
+            format!("focal length fx must be positive, got {fx}"),
+        ));
     }
-    if !(fy > 0.0) {
-        return Err(cfg(f("camera_matrix.data[4]"), format!("focal length fy must be positive, got {fy}")));
+    if fy.is_nan() || fy <= 0.0 {
+        return Err(cfg(
+            f("camera_matrix.data[4]"),
+            format!("focal length fy must be positive, got {fy}"),
+        ));
     }
     if k[1] != 0.0 || k[3] != 0.0 || k[6] != 0.0 || k[7] != 0.0 || k[8] != 1.0 {
-        return Err(cfg(f("camera_matrix"), "expected [fx 0 cx; 0 fy cy; 0 0 1] (skew is not supported)".into()));
+        return Err(cfg(
+            f("camera_matrix"),
+            "expected [fx 0 cx; 0 fy cy; 0 0 1] (skew is not supported)".into(),
+        ));
     }
     let (w, h) = (f64::from(d.image_width), f64::from(d.image_height));
     if !(cx > 0.0 && cx < w && cy > 0.0 && cy < h) {
@@ -204,16 +231,25 @@ fn device(d: &DeviceYaml, name: &str, cfg: &dyn Fn(String, String) -> Error) -> 
     let dc = &d.distortion_coefficients;
     let model = d.distortion_model.as_str();
     if model != "plumb_bob" && model != "rational_polynomial" {
-        return Err(cfg(f("distortion_model"), format!("unsupported model `{model}` (use plumb_bob)")));
+        return Err(cfg(
+            f("distortion_model"),
+            format!("unsupported model `{model}` (use plumb_bob)"),
+        ));
     }
     if dc.data.len() < 5 || dc.data[5..].iter().any(|v| *v != 0.0) {
         return Err(cfg(
             f("distortion_coefficients"),
-            format!("expected 5 plumb_bob coefficients [k1 k2 p1 p2 k3], got {}", dc.data.len()),
+            format!(
+                "expected 5 plumb_bob coefficients [k1 k2 p1 p2 k3], got {}",
+                dc.data.len()
+            ),
         ));
     }
     if let Some(i) = dc.data.iter().position(|v| !v.is_finite()) {
-        return Err(cfg(format!("{}.data[{i}]", f("distortion_coefficients")), "not finite".into()));
+        return Err(cfg(
+            format!("{}.data[{i}]", f("distortion_coefficients")),
+            "not finite".into(),
+        ));
     }
     let r = &d.rectification_matrix.data;
     let identity = (0..9).all(|i| (r[i] - f64::from(u8::from(i % 4 == 0))).abs() < 1e-9);
@@ -229,7 +265,10 @@ fn device(d: &DeviceYaml, name: &str, cfg: &dyn Fn(String, String) -> Error) -> 
     if err > 1e-6 || (rot.determinant() - 1.0).abs() > 1e-6 {
         return Err(cfg(
             f("rig_from_camera.rotation"),
-            format!("not a rotation: |RᵀR − I| = {err:.2e}, det = {:.6}", rot.determinant()),
+            format!(
+                "not a rotation: |RᵀR − I| = {err:.2e}, det = {:.6}",
+                rot.determinant()
+            ),
         ));
     }
     let t = d.rig_from_camera.translation_m;
@@ -245,7 +284,9 @@ fn device(d: &DeviceYaml, name: &str, cfg: &dyn Fn(String, String) -> Error) -> 
         fy_px: fy,
         cx_px: cx,
         cy_px: cy,
-        distortion: Distortion::from_opencv([dc.data[0], dc.data[1], dc.data[2], dc.data[3], dc.data[4]]),
+        distortion: Distortion::from_opencv([
+            dc.data[0], dc.data[1], dc.data[2], dc.data[3], dc.data[4],
+        ]),
         rig_from_camera: Isometry3::from_parts(Translation3::new(t[0], t[1], t[2]), rotation),
     })
 }

@@ -13,7 +13,7 @@ mod stereo;
 pub use camera::Camera;
 pub use distortion::Distortion;
 pub use file::{load_rig, parse_rig, rig_to_yaml};
-pub use stereo::{flow_from_depth, depth_from_flow, Stereo};
+pub use stereo::{depth_from_flow, flow_from_depth, Stereo};
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};

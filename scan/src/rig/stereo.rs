@@ -39,7 +39,11 @@ impl<'a> Stereo<'a> {
     /// Essential matrix `E = [t]× R`: `n_rᵀ E n_l = 0` for normalised coordinates.
     pub fn essential(&self) -> Matrix3<f64> {
         skew(&self.right_from_left.translation.vector)
-            * self.right_from_left.rotation.to_rotation_matrix().into_inner()
+            * self
+                .right_from_left
+                .rotation
+                .to_rotation_matrix()
+                .into_inner()
     }
 
     /// Fundamental matrix for *undistorted* pixel coordinates: `K_r⁻ᵀ E K_l⁻¹`.
@@ -141,7 +145,11 @@ impl<'a> Stereo<'a> {
 }
 
 /// Depth (left-camera z, metres) of a left pixel whose flow is `flow_px`.
-pub fn depth_from_flow(stereo: &Stereo<'_>, left_px: Point2<f64>, flow_px: Vector2<f64>) -> Option<f64> {
+pub fn depth_from_flow(
+    stereo: &Stereo<'_>,
+    left_px: Point2<f64>,
+    flow_px: Vector2<f64>,
+) -> Option<f64> {
     stereo
         .triangulate_midpoint(left_px, left_px + flow_px)
         .map(|p| p.z)
@@ -149,7 +157,11 @@ pub fn depth_from_flow(stereo: &Stereo<'_>, left_px: Point2<f64>, flow_px: Vecto
 
 /// Flow (right − left pixel) of a left pixel seen at depth `z_m`; `None` when the
 /// point falls behind the right camera.
-pub fn flow_from_depth(stereo: &Stereo<'_>, left_px: Point2<f64>, z_m: f64) -> Option<Vector2<f64>> {
+pub fn flow_from_depth(
+    stereo: &Stereo<'_>,
+    left_px: Point2<f64>,
+    z_m: f64,
+) -> Option<Vector2<f64>> {
     let p_left = stereo.left.unproject_camera(left_px, z_m)?;
     let p_right = stereo.right_from_left.transform_point(&p_left);
     stereo.right.project_camera(&p_right).map(|r| r - left_px)

@@ -25,7 +25,11 @@ pub fn load_mesh(path: &Path, scale: f64) -> Result<Mesh> {
         "obj" => load_obj(path).map_err(bad)?,
         "ply" => load_ply(path).map_err(bad)?,
         "stl" => load_stl(path).map_err(bad)?,
-        other => return Err(bad(format!("unknown mesh format `.{other}` (use .obj, .ply or .stl)"))),
+        other => {
+            return Err(bad(format!(
+                "unknown mesh format `.{other}` (use .obj, .ply or .stl)"
+            )))
+        }
     };
     for v in &mut mesh.vertices_m {
         *v = Point3::from(v.coords * scale);
@@ -55,7 +59,11 @@ fn load_obj(path: &Path) -> Result<Mesh, String> {
                 .chunks_exact(3)
                 .map(|p| Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])))
                 .collect(),
-            triangles: part.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect(),
+            triangles: part
+                .indices
+                .chunks_exact(3)
+                .map(|t| [t[0], t[1], t[2]])
+                .collect(),
             uvs: (part.texcoords.len() == 2 * n).then(|| {
                 part.texcoords
                     .chunks_exact(2)

@@ -27,7 +27,11 @@ impl Mesh {
             return Err(Error::invalid(what, format!("vertex {i} is not finite")));
         }
         let n = self.vertices_m.len() as u32;
-        if let Some(i) = self.triangles.iter().position(|t| t.iter().any(|&k| k >= n)) {
+        if let Some(i) = self
+            .triangles
+            .iter()
+            .position(|t| t.iter().any(|&k| k >= n))
+        {
             return Err(Error::invalid(
                 what,
                 format!("triangle {i} indexes a vertex beyond the {n} vertices"),
@@ -44,7 +48,11 @@ impl Mesh {
     /// The mesh with every vertex mapped by `iso`.
     pub fn transformed(&self, iso: &Isometry3<f64>) -> Mesh {
         Mesh {
-            vertices_m: self.vertices_m.iter().map(|v| iso.transform_point(v)).collect(),
+            vertices_m: self
+                .vertices_m
+                .iter()
+                .map(|v| iso.transform_point(v))
+                .collect(),
             triangles: self.triangles.clone(),
             uvs: self.uvs.clone(),
         }
@@ -53,9 +61,11 @@ impl Mesh {
     /// Axis-aligned bounds `(min, max)`; `None` for an empty mesh.
     pub fn bounds(&self) -> Option<(Point3<f64>, Point3<f64>)> {
         let first = *self.vertices_m.first()?;
-        Some(self.vertices_m.iter().fold((first, first), |(lo, hi), v| {
-            (lo.inf(v), hi.sup(v))
-        }))
+        Some(
+            self.vertices_m
+                .iter()
+                .fold((first, first), |(lo, hi), v| (lo.inf(v), hi.sup(v))),
+        )
     }
 
     /// Total surface area, square metres.

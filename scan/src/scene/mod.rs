@@ -11,8 +11,8 @@ pub use import::load_mesh;
 pub use mesh::Mesh;
 pub use objects::BuiltinObject;
 pub use pose::Pose;
-pub use texture::{luminance, Albedo, ImageTexture, Material, Pattern};
 pub(crate) use texture::hash64;
+pub use texture::{luminance, Albedo, ImageTexture, Material, Pattern};
 pub use tracer::{Hit, Tracer};
 
 use nalgebra::Isometry3;

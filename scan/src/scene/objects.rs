@@ -124,7 +124,9 @@ impl BuiltinObject {
 
 /// A flat plate in the object z = 0 plane, facing −z.
 fn plate(w: f64, h: f64, ns: usize, nt: usize) -> Mesh {
-    Mesh::grid(ns, nt, |s, t| Point3::new((s - 0.5) * w, (t - 0.5) * h, 0.0))
+    Mesh::grid(ns, nt, |s, t| {
+        Point3::new((s - 0.5) * w, (t - 0.5) * h, 0.0)
+    })
 }
 
 /// Closed cube of side `a` centred on the origin.
@@ -145,7 +147,11 @@ fn cube(a: f64) -> Mesh {
     ];
     for (o, u, v) in faces {
         let mut f = Mesh::grid(8, 8, |s, t| {
-            Point3::new(o[0] + s * u[0] + t * v[0], o[1] + s * u[1] + t * v[1], o[2] + s * u[2] + t * v[2])
+            Point3::new(
+                o[0] + s * u[0] + t * v[0],
+                o[1] + s * u[1] + t * v[1],
+                o[2] + s * u[2] + t * v[2],
+            )
         });
         let n = Vector3::from(u).cross(&Vector3::from(v));
         let centre = Vector3::new(o[0], o[1], o[2]) + (Vector3::from(u) + Vector3::from(v)) * 0.5;
@@ -220,11 +226,31 @@ fn ellipsoid_exit(d: &Vector3<f64>, c: Vector3<f64>, r: Vector3<f64>) -> f64 {
 
 fn gnome_radius(d: &Vector3<f64>) -> f64 {
     // Body, head, hat (a stretched ellipsoid), nose, beard bulge.
-    let body = ellipsoid_exit(d, Vector3::new(0.0, 0.04, 0.0), Vector3::new(0.075, 0.085, 0.065));
-    let head = ellipsoid_exit(d, Vector3::new(0.0, -0.05, -0.005), Vector3::new(0.05, 0.048, 0.05));
-    let hat = ellipsoid_exit(d, Vector3::new(0.0, -0.10, 0.01), Vector3::new(0.035, 0.06, 0.035));
-    let nose = ellipsoid_exit(d, Vector3::new(0.0, -0.045, -0.05), Vector3::new(0.014, 0.012, 0.014));
-    let beard = ellipsoid_exit(d, Vector3::new(0.0, -0.005, -0.04), Vector3::new(0.04, 0.04, 0.03));
+    let body = ellipsoid_exit(
+        d,
+        Vector3::new(0.0, 0.04, 0.0),
+        Vector3::new(0.075, 0.085, 0.065),
+    );
+    let head = ellipsoid_exit(
+        d,
+        Vector3::new(0.0, -0.05, -0.005),
+        Vector3::new(0.05, 0.048, 0.05),
+    );
+    let hat = ellipsoid_exit(
+        d,
+        Vector3::new(0.0, -0.10, 0.01),
+        Vector3::new(0.035, 0.06, 0.035),
+    );
+    let nose = ellipsoid_exit(
+        d,
+        Vector3::new(0.0, -0.045, -0.05),
+        Vector3::new(0.014, 0.012, 0.014),
+    );
+    let beard = ellipsoid_exit(
+        d,
+        Vector3::new(0.0, -0.005, -0.04),
+        Vector3::new(0.04, 0.04, 0.03),
+    );
     let r = smax(body, head, 0.01);
     let r = smax(r, hat, 0.008);
     let r = smax(r, beard, 0.008);
@@ -238,7 +264,9 @@ fn bust() -> Mesh {
     let head_c = Vector3::new(0.0, -0.075, 0.0);
     let mut m = star_shaped(Point3::from(head_c), 288, 144, |d| {
         let base = ellipsoid_exit(d, Vector3::zeros(), Vector3::new(0.052, 0.065, 0.06));
-        let bump = |dir: Vector3<f64>, amp: f64, width: f64| amp * ((d.dot(&dir.normalize()) - 1.0) / width).exp();
+        let bump = |dir: Vector3<f64>, amp: f64, width: f64| {
+            amp * ((d.dot(&dir.normalize()) - 1.0) / width).exp()
+        };
         base + bump(Vector3::new(0.0, 0.05, -1.0), 0.016, 0.01) // nose
             + bump(Vector3::new(0.0, 0.8, -0.6), 0.006, 0.02) // chin
             + bump(Vector3::new(0.35, -0.35, -1.0), 0.004, 0.03) // brows
@@ -255,7 +283,10 @@ fn bust() -> Mesh {
 }
 
 fn blob_bumps(seed: u64) -> Vec<(Vector3<f64>, f64, f64)> {
-    let u = |k: u64| (super::texture::hash64(seed.wrapping_mul(31).wrapping_add(k)) >> 11) as f64 / (1u64 << 53) as f64;
+    let u = |k: u64| {
+        (super::texture::hash64(seed.wrapping_mul(31).wrapping_add(k)) >> 11) as f64
+            / (1u64 << 53) as f64
+    };
     (0..6)
         .map(|i| {
             let k = i * 4;
@@ -282,7 +313,9 @@ fn vase() -> Mesh {
     let height = 0.24;
     let profile = |t: f64| {
         // t = 0 at the top rim, 1 at the foot.
-        0.045 + 0.028 * (PI * (t * 1.3 + 0.1)).sin().max(0.0) + 0.02 * (1.0 - t).powi(6)
+        0.045
+            + 0.028 * (PI * (t * 1.3 + 0.1)).sin().max(0.0)
+            + 0.02 * (1.0 - t).powi(6)
             + 0.012 * (t * 9.0).sin() * t
     };
     let m = Mesh::grid(320, 160, |s, t| {
@@ -302,7 +335,11 @@ fn relief() -> Mesh {
     let (w, h) = (0.24, 0.30);
     let bump = |x: f64, y: f64, cx: f64, cy: f64, rx: f64, ry: f64| {
         let q = ((x - cx) / rx).powi(2) + ((y - cy) / ry).powi(2);
-        if q < 1.0 { (1.0 - q).powf(1.5) } else { 0.0 }
+        if q < 1.0 {
+            (1.0 - q).powf(1.5)
+        } else {
+            0.0
+        }
     };
     Mesh::grid(240, 300, |s, t| {
         let (x, y) = ((s - 0.5) * w, (t - 0.5) * h);

@@ -30,15 +30,25 @@ impl Pose {
 
     /// The isometry mapping object-frame points to the rig frame.
     pub fn rig_from_object(&self) -> Isometry3<f64> {
-        let r = UnitQuaternion::from_axis_angle(&nalgebra::Vector3::y_axis(), self.yaw_deg.to_radians())
-            * UnitQuaternion::from_axis_angle(&nalgebra::Vector3::x_axis(), self.pitch_deg.to_radians())
-            * UnitQuaternion::from_axis_angle(&nalgebra::Vector3::z_axis(), self.roll_deg.to_radians());
+        let r = UnitQuaternion::from_axis_angle(
+            &nalgebra::Vector3::y_axis(),
+            self.yaw_deg.to_radians(),
+        ) * UnitQuaternion::from_axis_angle(
+            &nalgebra::Vector3::x_axis(),
+            self.pitch_deg.to_radians(),
+        ) * UnitQuaternion::from_axis_angle(
+            &nalgebra::Vector3::z_axis(),
+            self.roll_deg.to_radians(),
+        );
         Isometry3::from_parts(Translation3::new(self.x_m, self.y_m, self.z_m), r)
     }
 
     /// Parses `x,y,z,yaw,pitch,roll` (metres and degrees).
     pub fn parse(s: &str) -> Option<Pose> {
-        let v: Vec<f64> = s.split(',').map(|t| t.trim().parse().ok()).collect::<Option<_>>()?;
+        let v: Vec<f64> = s
+            .split(',')
+            .map(|t| t.trim().parse().ok())
+            .collect::<Option<_>>()?;
         if v.len() != 6 || v.iter().any(|x| !x.is_finite()) {
             return None;
         }

@@ -126,7 +126,8 @@ impl Material {
             Pattern::Edge => self.mix(if p.x < 0.0 { 1.0 } else { 0.0 }),
             Pattern::Checkers => {
                 let c = 0.010;
-                let k = (p.x / c).floor() as i64 + (p.y / c).floor() as i64 + (p.z / c).floor() as i64;
+                let k =
+                    (p.x / c).floor() as i64 + (p.y / c).floor() as i64 + (p.z / c).floor() as i64;
                 self.mix(if k.rem_euclid(2) == 0 { 1.0 } else { 0.0 })
             }
             Pattern::Targets => {
@@ -150,7 +151,12 @@ impl Material {
 
     /// Gloss factor (added to the Lambertian 1) for light arriving along `to_light`
     /// and leaving along `to_viewer`, both unit, with unit `normal`.
-    pub fn gloss(&self, normal: &Vector3<f64>, to_light: &Vector3<f64>, to_viewer: &Vector3<f64>) -> f64 {
+    pub fn gloss(
+        &self,
+        normal: &Vector3<f64>,
+        to_light: &Vector3<f64>,
+        to_viewer: &Vector3<f64>,
+    ) -> f64 {
         if self.specular <= 0.0 {
             return 0.0;
         }
@@ -197,7 +203,11 @@ fn smoothstep(a: f64, b: f64, x: f64) -> f64 {
 fn value_noise(p: Point3<f64>, seed: u64) -> f64 {
     let (i, j, k) = (p.x.floor(), p.y.floor(), p.z.floor());
     let (fx, fy, fz) = (p.x - i, p.y - j, p.z - k);
-    let (ux, uy, uz) = (smoothstep(0.0, 1.0, fx), smoothstep(0.0, 1.0, fy), smoothstep(0.0, 1.0, fz));
+    let (ux, uy, uz) = (
+        smoothstep(0.0, 1.0, fx),
+        smoothstep(0.0, 1.0, fy),
+        smoothstep(0.0, 1.0, fz),
+    );
     let mut acc = 0.0;
     for dk in 0..2 {
         for dj in 0..2 {
@@ -218,7 +228,7 @@ fn in_stroke(p: &Point3<f64>, seed: u64) -> bool {
     let cell = 0.008;
     let (ci, cj) = ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64);
     let h = hash3(ci, cj, 7, seed);
-    if h % 7 == 0 {
+    if h.is_multiple_of(7) {
         return false; // word gaps
     }
     let (ox, oy) = (ci as f64 * cell, cj as f64 * cell);

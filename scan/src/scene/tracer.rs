@@ -40,9 +40,16 @@ impl Tracer {
     }
 
     /// First hit along the ray within `max_t_m`.
-    pub fn cast(&self, origin: &Point3<f64>, dir: &Unit<Vector3<f64>>, max_t_m: f64) -> Option<Hit> {
+    pub fn cast(
+        &self,
+        origin: &Point3<f64>,
+        dir: &Unit<Vector3<f64>>,
+        max_t_m: f64,
+    ) -> Option<Hit> {
         let ray = Ray::new(pv(origin), PVec::new(dir.x, dir.y, dir.z));
-        let hit = self.shape.cast_local_ray_and_get_normal(&ray, max_t_m, false)?;
+        let hit = self
+            .shape
+            .cast_local_ray_and_get_normal(&ray, max_t_m, false)?;
         let mut n = Vector3::new(hit.normal.x, hit.normal.y, hit.normal.z);
         if n.dot(dir) > 0.0 {
             n = -n;

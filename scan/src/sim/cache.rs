@@ -133,15 +133,24 @@ impl CameraCache {
                     s.level = kernels_ref.level(blur_sigma_px(optics, depth, params.extra_blur_px));
                     s.ambient_dn = (ambient * gray) as f32;
                     s.albedo = rgb.map(|c| c as f32);
-                    if let Some((pp, irr, to_light)) =
-                        projector_light(rig, tracer, &hit.point, &hit.normal, params.reference_distance_m)
-                    {
+                    if let Some((pp, irr, to_light)) = projector_light(
+                        rig,
+                        tracer,
+                        &hit.point,
+                        &hit.normal,
+                        params.reference_distance_m,
+                    ) {
                         let to_cam = Unit::new_normalize(centre - hit.point);
                         let gain = 1.0 + material.gloss(&hit.normal, &to_light, &to_cam);
                         s.lit = true;
                         s.u_proj = pp.x as f32;
-                        let z_proj = rig.projector.rig_from_camera.inverse_transform_point(&hit.point).z;
-                        s.sigma_proj = params.projector_sigma_px(z_proj, rig.projector.fx_px) as f32;
+                        let z_proj = rig
+                            .projector
+                            .rig_from_camera
+                            .inverse_transform_point(&hit.point)
+                            .z;
+                        s.sigma_proj =
+                            params.projector_sigma_px(z_proj, rig.projector.fx_px) as f32;
                         s.light_dn = (peak * irr * gain) as f32;
                         s.line_dn = (peak * irr * gray * gain) as f32;
                     }
@@ -179,7 +188,10 @@ impl CameraCache {
             })
             .collect();
         samples.par_sort_unstable_by(|a, b| a.u_proj.total_cmp(&b.u_proj));
-        let max_sigma_proj = samples.iter().map(|s| f64::from(s.sigma_proj)).fold(0.0, f64::max);
+        let max_sigma_proj = samples
+            .iter()
+            .map(|s| f64::from(s.sigma_proj))
+            .fold(0.0, f64::max);
         CameraCache {
             max_sigma_proj,
             width: w,

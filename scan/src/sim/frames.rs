@@ -49,8 +49,17 @@ pub fn render_line_frame(
     let ss = cache.supersample;
     let norm = 1.0 / (ss * ss) as f32;
     for s in &cache.samples[lo..hi] {
-        let v = (f64::from(s.line_dn) * line_profile(f64::from(s.u_proj) - column, width_px, f64::from(s.sigma_proj))) as f32 * norm;
-        let (pj, pi) = ((s.pixel as usize / w) as isize, (s.pixel as usize % w) as isize);
+        let v = (f64::from(s.line_dn)
+            * line_profile(
+                f64::from(s.u_proj) - column,
+                width_px,
+                f64::from(s.sigma_proj),
+            )) as f32
+            * norm;
+        let (pj, pi) = (
+            (s.pixel as usize / w) as isize,
+            (s.pixel as usize % w) as isize,
+        );
         let (a, b) = (s.offset as usize % ss, s.offset as usize / ss);
         let wx = cache.kernels.weights(s.level, a);
         let wy = cache.kernels.weights(s.level, b);

@@ -122,12 +122,7 @@ impl Scan {
     }
 
     /// Renders the left and right frame `k` in parallel.
-    pub fn frame_pair(
-        &self,
-        k: usize,
-        scratch: &mut [FrameScratch; 2],
-        out: &mut [Vec<u8>; 2],
-    ) {
+    pub fn frame_pair(&self, k: usize, scratch: &mut [FrameScratch; 2], out: &mut [Vec<u8>; 2]) {
         let [sl, sr] = scratch;
         let [ol, or] = out;
         rayon::join(
@@ -145,8 +140,10 @@ impl Scan {
         for c in 0..3 {
             for j in 0..h {
                 let src = &cache.texture_dn[j * w..(j + 1) * w];
-                let key = noise::row_key(self.params.seed ^ 0x7e47, side as u64, c as u64, j as u64);
-                self.noise.quantise_row(src.iter().map(|p| p[c]), key, &mut row);
+                let key =
+                    noise::row_key(self.params.seed ^ 0x7e47, side as u64, c as u64, j as u64);
+                self.noise
+                    .quantise_row(src.iter().map(|p| p[c]), key, &mut row);
                 for (i, v) in row.iter().enumerate() {
                     out[(j * w + i) * 3 + c] = *v;
                 }
@@ -165,7 +162,8 @@ impl Scan {
             let mut out = vec![0u8; w * cache.height];
             for (j, row) in out.chunks_mut(w).enumerate() {
                 let key = noise::row_key(self.params.seed, side as u64, frame, j as u64);
-                self.noise.quantise_row(src[j * w..(j + 1) * w].iter().copied(), key, row);
+                self.noise
+                    .quantise_row(src[j * w..(j + 1) * w].iter().copied(), key, row);
             }
             to_gray(cache, out)
         };

@@ -70,19 +70,43 @@ impl Default for SimParams {
 impl SimParams {
     /// Checks every field's range; the error names the field.
     pub fn validate(&self) -> Result<()> {
-        let bad = |f: &str, why: String| Err(Error::invalid(format!("simulator parameter `{f}`"), why));
+        let bad =
+            |f: &str, why: String| Err(Error::invalid(format!("simulator parameter `{f}`"), why));
         if !(1..=4).contains(&self.supersample) {
-            return bad("supersample", format!("must be 1–4, got {}", self.supersample));
+            return bad(
+                "supersample",
+                format!("must be 1–4, got {}", self.supersample),
+            );
         }
         for (f, v, lo, hi) in [
-            ("stripe_width_proj_px", self.stripe_width_proj_px, 0.05, 50.0),
-            ("projector_blur_proj_px", self.projector_blur_proj_px, 0.01, 20.0),
+            (
+                "stripe_width_proj_px",
+                self.stripe_width_proj_px,
+                0.05,
+                50.0,
+            ),
+            (
+                "projector_blur_proj_px",
+                self.projector_blur_proj_px,
+                0.01,
+                20.0,
+            ),
             ("projector_f_number", self.projector_f_number, 0.5, 64.0),
             ("projector_focus_m", self.projector_focus_m, 0.05, 100.0),
-            ("projector_pixel_pitch_um", self.projector_pixel_pitch_um, 0.5, 100.0),
+            (
+                "projector_pixel_pitch_um",
+                self.projector_pixel_pitch_um,
+                0.5,
+                100.0,
+            ),
             ("line_step_proj_px", self.line_step_proj_px, 0.01, 100.0),
             ("line_peak_dn", self.line_peak_dn, 1.0, 1000.0),
-            ("reference_distance_m", self.reference_distance_m, 0.01, 100.0),
+            (
+                "reference_distance_m",
+                self.reference_distance_m,
+                0.01,
+                100.0,
+            ),
             ("ambient_fraction", self.ambient_fraction, 0.0, 10.0),
             ("full_well_e", self.full_well_e, 100.0, 1e7),
             ("read_noise_e", self.read_noise_e, 0.0, 1e4),
@@ -103,8 +127,11 @@ impl SimParams {
         let f_mm = focal_px * self.projector_pixel_pitch_um * 1e-3;
         let s_mm = self.projector_focus_m * 1e3;
         let d_mm = (depth_m * 1e3).max(f_mm * 1.01);
-        let coc_um = f_mm * f_mm / (self.projector_f_number * (s_mm - f_mm)) * (d_mm - s_mm).abs() / d_mm * 1e3;
-        self.projector_blur_proj_px.hypot(coc_um / 4.0 / self.projector_pixel_pitch_um)
+        let coc_um = f_mm * f_mm / (self.projector_f_number * (s_mm - f_mm)) * (d_mm - s_mm).abs()
+            / d_mm
+            * 1e3;
+        self.projector_blur_proj_px
+            .hypot(coc_um / 4.0 / self.projector_pixel_pitch_um)
     }
 
     /// Conversion gain, electrons per DN.

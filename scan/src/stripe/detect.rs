@@ -55,7 +55,8 @@ fn row_max(row: &[u8]) -> u8 {
 
 #[inline]
 fn any_at_least(row: &[u8], t: u8) -> bool {
-    row.chunks(64).any(|c| c.iter().fold(false, |acc, &v| acc | (v >= t)))
+    row.chunks(64)
+        .any(|c| c.iter().fold(false, |acc, &v| acc | (v >= t)))
 }
 
 /// First index of `v` in `row`, searching 32-byte chunks with a vectorisable test.
