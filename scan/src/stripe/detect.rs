@@ -53,23 +53,10 @@ fn row_max(row: &[u8]) -> u8 {
     m.iter().copied().max().unwrap_or(0).max(tail)
 }
 
-#[inline]
-fn any_at_least(row: &[u8], t: u8) -> bool {
-    row.chunks(64)
-        .any(|c| c.iter().fold(false, |acc, &v| acc | (v >= t)))
-}
-
-/// First index of `v` in `row`, searching 32-byte chunks with a vectorisable test.
+/// First index of `v` in `row` (SIMD search through `memchr`).
 #[inline]
 fn first_index_of(row: &[u8], v: u8) -> Option<usize> {
-    let mut base = 0;
-    for c in row.chunks(32) {
-        if c.iter().fold(false, |acc, &x| acc | (x == v)) {
-            return c.iter().position(|&x| x == v).map(|k| base + k);
-        }
-        base += c.len();
-    }
-    None
+    memchr::memchr(v, row)
 }
 
 /// Detects the line centre in each row of a `width × height` mono8 image.
@@ -98,7 +85,7 @@ pub fn detect_rows(img: &[u8], width: usize, p: &DetectParams, out: &mut [Option
         let t = bg.saturating_add((f32::from(height) * p.ambiguity_ratio).ceil() as u8);
         let g0 = i.saturating_sub(p.guard_px);
         let g1 = (i + p.guard_px + 1).min(width);
-        if any_at_least(&row[..g0], t) || any_at_least(&row[g1..], t) {
+        if row_max(&row[..g0]) >= t || row_max(&row[g1..]) >= t {
             continue;
         }
         // Centre of gravity over the window, background removed.
