@@ -15,6 +15,23 @@ fn stderr(o: &std::process::Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// A 10-sample dataset at scale 0.12 (1 test, 1 val, 8 train samples).
+fn generate_small_dataset(out: &Path, seed: &str) {
+    let o = linematch(&[
+        "dataset",
+        "generate",
+        "--samples",
+        "10",
+        "--seed",
+        seed,
+        "--scale",
+        "0.12",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
 fn leftovers(dir: &Path) -> Vec<String> {
     std::fs::read_dir(dir)
         .unwrap()
@@ -172,19 +189,7 @@ fn imported_mesh_in_millimetres_renders() {
 fn dataset_generate_splits_by_object() {
     let t = tempfile::tempdir().unwrap();
     let out = t.path().join("ds");
-    let o = linematch(&[
-        "dataset",
-        "generate",
-        "--samples",
-        "10",
-        "--seed",
-        "4",
-        "--scale",
-        "0.12",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    generate_small_dataset(&out, "4");
     let manifest: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("dataset.json")).unwrap()).unwrap();
     let samples = manifest["samples"].as_array().unwrap();
@@ -207,19 +212,7 @@ fn dataset_generate_splits_by_object() {
     }
     // Same seed, same plan.
     let out2 = t.path().join("ds2");
-    let o = linematch(&[
-        "dataset",
-        "generate",
-        "--samples",
-        "10",
-        "--seed",
-        "4",
-        "--scale",
-        "0.12",
-        "--out",
-        out2.to_str().unwrap(),
-    ]);
-    assert!(o.status.success());
+    generate_small_dataset(&out2, "4");
     let m2: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out2.join("dataset.json")).unwrap()).unwrap();
     assert_eq!(manifest["samples"], m2["samples"]);
@@ -298,19 +291,7 @@ fn scan_writes_meshes_metrics_and_pictures() {
 fn eval_prints_table2_and_names_corrupt_files() {
     let t = tempfile::tempdir().unwrap();
     let ds = t.path().join("ds");
-    let o = linematch(&[
-        "dataset",
-        "generate",
-        "--samples",
-        "10",
-        "--seed",
-        "1",
-        "--scale",
-        "0.12",
-        "--out",
-        ds.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    generate_small_dataset(&ds, "1");
     let o = linematch(&["eval", "--dataset", ds.to_str().unwrap(), "--split", "test"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let table = String::from_utf8_lossy(&o.stdout);

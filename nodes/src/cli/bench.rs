@@ -11,7 +11,7 @@ use scan::scene::Tracer;
 use scan::scene::{BuiltinObject, Scene};
 use scan::sim::{Scan, Side};
 
-use super::common::{RenderArgs, RigArgs};
+use super::common::{builtin_object, RenderArgs, RigArgs};
 
 #[derive(Subcommand, Debug)]
 pub enum BenchCommand {
@@ -58,25 +58,9 @@ pub fn memcpy_fps_of(frames: &[&[u8]], count: usize) -> f64 {
     count as f64 / t.elapsed().as_secs_f64()
 }
 
-/// Frames per second of a plain copy of `bytes`-sized frames (the memory ceiling).
-pub fn memcpy_fps(bytes: usize, frames: usize) -> f64 {
-    let src = vec![7u8; bytes];
-    let mut dst = vec![0u8; bytes];
-    let t = Instant::now();
-    for i in 0..frames {
-        dst.copy_from_slice(&src);
-        dst[i % bytes] ^= 1;
-        std::hint::black_box(&dst);
-    }
-    frames as f64 / t.elapsed().as_secs_f64()
-}
-
 fn bench_sim(a: BenchSimArgs) -> anyhow::Result<()> {
     let rig = a.rig.load()?;
-    let obj = BuiltinObject::from_name(&a.object).ok_or_else(|| scan::Error::Invalid {
-        what: "--object".into(),
-        reason: format!("unknown object `{}`", a.object),
-    })?;
+    let obj = builtin_object(&a.object)?;
     let scene = Scene::builtin(obj, 1);
     let params = a.render.params(1);
     let t0 = Instant::now();
@@ -92,7 +76,7 @@ fn bench_sim(a: BenchSimArgs) -> anyhow::Result<()> {
     }
     let t_frames = t1.elapsed().as_secs_f64();
     let n = scan.num_frames();
-    let copy = memcpy_fps(w * h, 2000);
+    let copy = memcpy_fps_of(&[out[0].as_slice(), out[1].as_slice()], 2000);
     let synth_fps = (2 * n) as f64 / t_frames;
     println!(
         "bench sim: object {}, {w}x{h} px, {} rays/px, {n} line positions, {} threads",
@@ -110,7 +94,7 @@ fn bench_sim(a: BenchSimArgs) -> anyhow::Result<()> {
         t_cast + t_frames
     );
     println!(
-        "  memcpy of the same frames  : {copy:.0} frames/s on one core; synthesis is {:.1}x slower",
+        "  memcpy of the same frames  : {copy:.0} frames/s (hot cache) on one core; synthesis is {:.1}x slower",
         copy / synth_fps
     );
     if let Some(m) = peak_rss_mib() {
@@ -121,10 +105,7 @@ fn bench_sim(a: BenchSimArgs) -> anyhow::Result<()> {
 
 fn bench_match(a: BenchSimArgs) -> anyhow::Result<()> {
     let rig = a.rig.load()?;
-    let obj = BuiltinObject::from_name(&a.object).ok_or_else(|| scan::Error::Invalid {
-        what: "--object".into(),
-        reason: format!("unknown object `{}`", a.object),
-    })?;
+    let obj = builtin_object(&a.object)?;
     let scan = Scan::render(&rig, &Scene::builtin(obj, 1), &a.render.params(1))?;
     let (w, h) = (rig.left.width_px as usize, rig.left.height_px as usize);
     let n = scan.num_frames();

@@ -6,6 +6,7 @@ use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use scan::rig::{load_rig, rig_to_yaml, Rig};
+use scan::scene::BuiltinObject;
 use scan::sim::SimParams;
 
 /// Rig selection.
@@ -95,4 +96,18 @@ pub fn progress(len: u64, what: &str) -> ProgressBar {
     }
     pb.set_message(what.to_string());
     pb
+}
+
+/// Looks up a built-in object by name; the error lists the known names.
+pub fn builtin_object(name: &str) -> anyhow::Result<BuiltinObject> {
+    BuiltinObject::from_name(name).ok_or_else(|| {
+        scan::Error::Invalid {
+            what: "--object".into(),
+            reason: format!(
+                "unknown object `{name}` (known: {})",
+                BuiltinObject::names()
+            ),
+        }
+        .into()
+    })
 }

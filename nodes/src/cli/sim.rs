@@ -6,10 +6,10 @@ use anyhow::Context;
 use clap::Args;
 use scan::dataset::{write_sample, Split};
 use scan::io::AtomicDir;
-use scan::scene::{load_mesh, BuiltinObject, Material, Pattern, Pose, Scene};
+use scan::scene::{load_mesh, Material, Pattern, Pose, Scene};
 use scan::sim::Scan;
 
-use super::common::{progress, RenderArgs, RigArgs};
+use super::common::{builtin_object, progress, RenderArgs, RigArgs};
 
 #[derive(Args, Debug)]
 pub struct SimArgs {
@@ -63,15 +63,7 @@ fn bad(what: &str, reason: String) -> anyhow::Error {
 pub fn scene_from_args(a: &SimArgs) -> anyhow::Result<(Scene, Option<Split>)> {
     let (mut scene, split) = match (&a.object, &a.mesh) {
         (Some(name), None) => {
-            let obj = BuiltinObject::from_name(name).ok_or_else(|| {
-                bad(
-                    "--object",
-                    format!(
-                        "unknown object `{name}` (known: {})",
-                        BuiltinObject::names()
-                    ),
-                )
-            })?;
+            let obj = builtin_object(name)?;
             (Scene::builtin(obj, a.seed), Some(Split::of(obj)))
         }
         (None, Some(path)) => {
