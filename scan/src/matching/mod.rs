@@ -45,6 +45,16 @@ impl Method {
     }
 }
 
+/// How the spacetime matcher locates a pixel's temporal peak.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TemporalPeak {
+    /// Gaussian (log-parabola) fit through the peak frame and its two neighbours.
+    Gaussian,
+    /// Centre of gravity over the temporal window, background removed.
+    Centroid,
+}
+
 /// Matching parameters shared by both methods.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -55,6 +65,8 @@ pub struct MatchParams {
     pub max_gap_px: f64,
     /// Spacetime method: half width of the temporal window, frames, 1–6.
     pub temporal_half_window: usize,
+    /// Spacetime method: temporal peak estimator.
+    pub temporal_peak: TemporalPeak,
     /// Spacetime method: search range along the epipolar line, right pixels each side
     /// of the neighbour's match (a full search runs where no neighbour matched).
     pub search_px: usize,
@@ -66,6 +78,7 @@ impl Default for MatchParams {
             detect: DetectParams::default(),
             max_gap_px: 4.0,
             temporal_half_window: 2,
+            temporal_peak: TemporalPeak::Gaussian,
             search_px: 8,
         }
     }

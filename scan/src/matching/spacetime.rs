@@ -9,11 +9,12 @@ use rayon::prelude::*;
 
 use crate::io::FlowImage;
 
-use super::{EpipolarGeometry, MatchParams, MatchResult, Method};
+use super::{EpipolarGeometry, MatchParams, MatchResult, Method, TemporalPeak};
 
 /// Streaming temporal peak finder for one camera: keeps only the last `2r+1` frames.
 struct PeakTracker {
     r: usize,
+    peak: TemporalPeak,
     ring: Vec<Vec<u8>>,
     best: Vec<u8>,
     time: Vec<f32>,
@@ -22,9 +23,10 @@ struct PeakTracker {
 }
 
 impl PeakTracker {
-    fn new(n: usize, r: usize) -> PeakTracker {
+    fn new(n: usize, r: usize, peak: TemporalPeak) -> PeakTracker {
         PeakTracker {
             r,
+            peak,
             ring: vec![vec![0; n]; 2 * r + 1],
             best: vec![0; n],
             time: vec![f32::NAN; n],
@@ -82,6 +84,30 @@ impl PeakTracker {
                 st += wgt * dt;
             }
             self.contrast[p] = f32::from(v - bg);
+            if self.peak == TemporalPeak::Gaussian {
+                // Gaussian (log-parabola) fit through the peak and its neighbours.
+                let at = |d: isize| -> Option<f32> {
+                    let i = c as isize + d;
+                    if i < w0 as isize || i > w1 as isize {
+                        return None;
+                    }
+                    Some(f32::from(self.ring[i as usize % len][p] - bg).max(0.5))
+                };
+                self.time[p] = match (at(-1), at(0), at(1)) {
+                    (Some(a), Some(b), Some(cc)) if v < 255 => {
+                        let (la, lb, lc) = (a.ln(), b.ln(), cc.ln());
+                        let den = la - 2.0 * lb + lc;
+                        if den < 0.0 {
+                            c as f32 + 0.5 * (la - lc) / den
+                        } else {
+                            f32::NAN
+                        }
+                    }
+                    _ => f32::NAN,
+                };
+                continue;
+            }
+            // Centre of gravity over the window.
             self.time[p] = if s > 0.0 && v < 255 {
                 c as f32 + st / s
             } else {
@@ -103,8 +129,8 @@ impl SpacetimeMatcher {
         let n = geo.left_map.width * geo.left_map.height;
         let r = params.temporal_half_window.clamp(1, 6);
         SpacetimeMatcher {
-            left: PeakTracker::new(n, r),
-            right: PeakTracker::new(n, r),
+            left: PeakTracker::new(n, r, params.temporal_peak),
+            right: PeakTracker::new(n, r, params.temporal_peak),
             geo,
             params,
         }
