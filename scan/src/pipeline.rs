@@ -98,25 +98,7 @@ pub fn reconstruct_and_measure(
     let cloud = triangulate_flow(rig, flow, None)?;
     let mesh = grid_mesh(&cloud, rig.left.fx_px, mesh_params);
     let e = epe(flow, truth)?;
-    let (surface, _) = surface_distance(&cloud.points_m, reference);
-    let sd_mm: Vec<f64> = {
-        use rayon::prelude::*;
-        cloud
-            .points_m
-            .par_iter()
-            .map(|p| {
-                if p[0].is_finite() {
-                    reference.distance_m(&nalgebra::Point3::new(
-                        f64::from(p[0]),
-                        f64::from(p[1]),
-                        f64::from(p[2]),
-                    )) * 1e3
-                } else {
-                    f64::NAN
-                }
-            })
-            .collect()
-    };
+    let (surface, sd_mm) = surface_distance(&cloud.points_m, reference);
     Ok(Reconstruction {
         evaluation: Evaluation {
             method: method.to_string(),

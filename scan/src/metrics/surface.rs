@@ -17,34 +17,47 @@ pub struct SurfaceStats {
     pub count: usize,
 }
 
-/// Distances (mm) of every finite point to `reference`; also returns the per-point distances.
-pub fn surface_distance<'a>(
-    points_m: impl IntoParallelIterator<Item = &'a [f32; 3]>,
-    reference: &Tracer,
-) -> (SurfaceStats, Vec<f64>) {
+/// Distance (mm) of every point to `reference`, in input order (NaN for points with
+/// a non-finite coordinate, e.g. the holes of an organised cloud), and statistics
+/// over the finite ones.
+///
+/// ```
+/// use nalgebra::Point3;
+/// use scan::metrics::surface_distance;
+/// use scan::scene::{Mesh, Tracer};
+/// let plane = Mesh::grid(1, 1, |s, t| Point3::new(s - 0.5, t - 0.5, 0.0));
+/// let tracer = Tracer::new(&plane).unwrap();
+/// let (stats, d) = surface_distance(&[[0.1, 0.0, 0.001], [f32::NAN; 3]], &tracer);
+/// assert!((d[0] - 1.0).abs() < 1e-4 && d[1].is_nan());
+/// assert_eq!(stats.count, 1);
+/// ```
+pub fn surface_distance(points_m: &[[f32; 3]], reference: &Tracer) -> (SurfaceStats, Vec<f64>) {
     let d: Vec<f64> = points_m
-        .into_par_iter()
-        .filter(|p| p.iter().all(|c| c.is_finite()))
+        .par_iter()
         .map(|p| {
-            reference.distance_m(&Point3::new(
-                f64::from(p[0]),
-                f64::from(p[1]),
-                f64::from(p[2]),
-            )) * 1e3
+            if p.iter().all(|c| c.is_finite()) {
+                reference.distance_m(&Point3::new(
+                    f64::from(p[0]),
+                    f64::from(p[1]),
+                    f64::from(p[2]),
+                )) * 1e3
+            } else {
+                f64::NAN
+            }
         })
         .collect();
-    let n = d.len();
+    let mut finite: Vec<f64> = d.iter().copied().filter(|x| x.is_finite()).collect();
+    let n = finite.len();
     let (mean, rms) = if n > 0 {
         (
-            d.iter().sum::<f64>() / n as f64,
-            (d.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt(),
+            finite.iter().sum::<f64>() / n as f64,
+            (finite.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt(),
         )
     } else {
         (f64::NAN, f64::NAN)
     };
-    let mut sorted = d.clone();
-    let median = super::quantile(&mut sorted, 0.5);
-    let p95 = super::quantile(&mut sorted, 0.95);
+    let median = super::quantile(&mut finite, 0.5);
+    let p95 = super::quantile(&mut finite, 0.95);
     (
         SurfaceStats {
             mean_mm: mean,
