@@ -317,3 +317,126 @@ fn eval_prints_table2_and_names_corrupt_files() {
     let o = linematch(&["eval", "--dataset", ds.to_str().unwrap(), "--split", "nope"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+fn same_flow(a: &Path, b: &Path) -> bool {
+    let (fa, fb) = (
+        scan::io::read_flow_exr(a).unwrap(),
+        scan::io::read_flow_exr(b).unwrap(),
+    );
+    fa.width == fb.width
+        && fa.data.iter().zip(&fb.data).all(|(x, y)| {
+            (x[0].to_bits() == y[0].to_bits() || (x[0].is_nan() && y[0].is_nan()))
+                && (x[1].to_bits() == y[1].to_bits() || (x[1].is_nan() && y[1].is_nan()))
+        })
+}
+
+#[test]
+fn match_on_recorded_frames_equals_the_streamed_scan() {
+    let t = tempfile::tempdir().unwrap();
+    let sample = t.path().join("vase");
+    let args = [
+        "--object",
+        "vase",
+        "--scale",
+        "0.15",
+        "--line-positions",
+        "60",
+        "--seed",
+        "3",
+    ];
+    let o = linematch(
+        &[
+            &["sim", "--frames", "--out", sample.to_str().unwrap()][..],
+            &args[..],
+        ]
+        .concat(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let scanned = t.path().join("scanned");
+    let o = linematch(&[&["scan", "--out", scanned.to_str().unwrap()][..], &args[..]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = linematch(&[
+        "match",
+        "--sample",
+        sample.to_str().unwrap(),
+        "--mesh-format",
+        "ply,obj",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for m in ["paper", "spacetime"] {
+        let matched = sample.join("matched").join(m);
+        assert!(
+            same_flow(
+                &matched.join("A.exr"),
+                &scanned.join("results").join(m).join("A.exr")
+            ),
+            "{m}"
+        );
+        for f in [
+            "A_confidence.exr",
+            "mesh.ply",
+            "mesh.obj",
+            "metrics.json",
+            "epe.png",
+        ] {
+            assert!(matched.join(f).is_file(), "missing {m}/{f}");
+        }
+    }
+}
+
+#[test]
+fn match_names_bad_frames_and_keeps_nothing_half_written() {
+    let t = tempfile::tempdir().unwrap();
+    let sample = t.path().join("s");
+    let o = linematch(&[
+        "sim",
+        "--object",
+        "sphere",
+        "--scale",
+        "0.1",
+        "--line-positions",
+        "8",
+        "--frames",
+        "--out",
+        sample.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let frames = sample.join("frames");
+    let run = || linematch(&["match", "--sample", sample.to_str().unwrap(), "--force"]);
+    // A colour frame: wrong encoding.
+    let good = std::fs::read(frames.join("left_0003.png")).unwrap();
+    image::RgbImage::new(133, 105)
+        .save(frames.join("left_0003.png"))
+        .unwrap();
+    let o = run();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("left_0003.png") && stderr(&o).contains("mono8"),
+        "{}",
+        stderr(&o)
+    );
+    // A frame of the wrong size.
+    image::GrayImage::new(50, 40)
+        .save(frames.join("left_0003.png"))
+        .unwrap();
+    let o = run();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("left_0003.png is 50x40"),
+        "{}",
+        stderr(&o)
+    );
+    // Fewer frames than line positions.
+    std::fs::write(frames.join("left_0003.png"), good).unwrap();
+    std::fs::remove_file(frames.join("right_0005.png")).unwrap();
+    let o = run();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("5 complete frame pairs, expected 8")
+            && stderr(&o).contains("right_0005.png"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!sample.join("matched").exists());
+    assert!(leftovers(&sample).iter().all(|n| !n.contains("partial")));
+}

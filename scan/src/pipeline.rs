@@ -6,7 +6,9 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::io::{save_png, write_flow_exr, write_mask_png, write_mesh, FlowImage, MeshFormat};
+use crate::io::{
+    save_png, write_flow_exr, write_mask_png, write_mesh, write_scalar_exr, FlowImage, MeshFormat,
+};
 use crate::matching::{MatchParams, MatchResult, Matcher, Method, Reference};
 use crate::metrics::{epe, surface_distance, EpeStats, SurfaceStats};
 use crate::recon::{grid_mesh, triangulate_flow, MeshParams, PointCloud};
@@ -124,27 +126,55 @@ pub fn write_flow_with_mask(dir: &Path, stem: &str, flow: &FlowImage) -> Result<
     )
 }
 
-/// Writes one method's results into `dir`: flow, meshes, metrics, pictures.
+/// Writes a matcher's output into `dir`: `A.exr`, `A_valid.png`,
+/// `A_confidence.exr` (peak contrast, DN) and the colour-coded `flow.png`.
+pub fn write_match_outputs(dir: &Path, result: &MatchResult) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let flow = &result.flow;
+    write_flow_with_mask(dir, "A", flow)?;
+    write_scalar_exr(
+        &dir.join("A_confidence.exr"),
+        "confidence",
+        flow.width,
+        flow.height,
+        &result.confidence,
+    )?;
+    save_png(&dir.join("flow.png"), &flow_picture(flow))
+}
+
+/// Writes `mesh` in every format of `formats` as `dir/mesh.EXT` (`mesh_ascii.ply` for ASCII PLY).
+pub fn write_mesh_formats(dir: &Path, mesh: &Mesh, formats: &[MeshFormat]) -> Result<()> {
+    for f in formats {
+        let name = match f {
+            MeshFormat::PlyBinary => "mesh.ply",
+            MeshFormat::PlyAscii => "mesh_ascii.ply",
+            MeshFormat::Stl => "mesh.stl",
+            MeshFormat::Obj => "mesh.obj",
+        };
+        write_mesh(&dir.join(name), mesh, *f)?;
+    }
+    Ok(())
+}
+
+/// Writes one method's results into `dir`: match outputs, meshes, metrics, heat maps.
 pub fn write_method_results(
     dir: &Path,
-    flow: &FlowImage,
+    result: &MatchResult,
     truth: &FlowImage,
     rec: &Reconstruction,
+    formats: &[MeshFormat],
 ) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    write_flow_with_mask(dir, "A", flow)?;
-    write_mesh(&dir.join("mesh.ply"), &rec.mesh, MeshFormat::PlyBinary)?;
-    write_mesh(&dir.join("mesh.stl"), &rec.mesh, MeshFormat::Stl)?;
+    write_match_outputs(dir, result)?;
+    write_mesh_formats(dir, &rec.mesh, formats)?;
     let metrics = serde_json::to_string_pretty(&rec.evaluation)
         .map_err(|e| Error::invalid("metrics", e.to_string()))?;
     std::fs::write(dir.join("metrics.json"), metrics)
         .map_err(|e| Error::io(dir.join("metrics.json"), e))?;
-    save_png(&dir.join("flow.png"), &flow_picture(flow))?;
-    let (w, h) = (flow.width, flow.height);
+    let (w, h) = (result.flow.width, result.flow.height);
     // Heat maps saturate at fixed, documented scales so pictures compare across runs.
     save_png(
         &dir.join("epe.png"),
-        &heat_map(w, h, &epe_per_pixel(flow, truth), 0.2),
+        &heat_map(w, h, &epe_per_pixel(&result.flow, truth), 0.2),
     )?;
     save_png(&dir.join("sd.png"), &heat_map(w, h, &rec.sd_mm, 0.1))?;
     Ok(())

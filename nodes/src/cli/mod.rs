@@ -4,6 +4,7 @@ mod bench;
 mod common;
 mod dataset;
 mod eval;
+mod matchcmd;
 mod scan;
 mod sim;
 
@@ -23,6 +24,8 @@ pub enum Command {
     Sim(sim::SimArgs),
     /// Simulate, match, reconstruct and measure one object (writes a report and pictures).
     Scan(scan::ScanArgs),
+    /// Match frame sequences stored in a sample folder (frames/*.png) into rough flow and meshes.
+    Match(matchcmd::MatchArgs),
     /// Evaluate rough flow of a dataset split against ground truth (the paper's Table 2).
     Eval(eval::EvalArgs),
     /// Dataset tools.
@@ -44,6 +47,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Sim(a) => sim::run(a),
         Command::Scan(a) => scan::run(a),
         Command::Eval(a) => eval::run(a),
+        Command::Match(a) => matchcmd::run(a),
         Command::Dataset { command } => dataset::run(command),
         Command::Rig(a) => common::print_rig(a),
         Command::Bench { command } => bench::run(command),

@@ -3,7 +3,7 @@
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use scan::dataset::{write_meta, write_sample};
-use scan::io::{AtomicDir, FlowImage};
+use scan::io::{AtomicDir, FlowImage, MeshFormat};
 use scan::matching::{MatchParams, Method};
 use scan::pipeline::{
     match_scan_methods, reconstruct_and_measure, table2_markdown, write_flow_with_mask,
@@ -47,6 +47,34 @@ pub struct ScanArgs {
     /// Reflectance-normalise frames by black/white reference frames before matching.
     #[arg(long)]
     pub normalise: bool,
+    /// Mesh files to write per method (comma separated): ply, ply-ascii, stl, obj.
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [MeshFormatArg::Ply, MeshFormatArg::Stl])]
+    pub mesh_format: Vec<MeshFormatArg>,
+}
+
+/// A mesh file format.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum MeshFormatArg {
+    /// Binary little-endian PLY (mesh.ply).
+    Ply,
+    /// ASCII PLY (mesh_ascii.ply).
+    PlyAscii,
+    /// Binary STL (mesh.stl).
+    Stl,
+    /// Wavefront OBJ (mesh.obj).
+    Obj,
+}
+
+/// The library formats of a list of `--mesh-format` values.
+pub fn mesh_formats(v: &[MeshFormatArg]) -> Vec<MeshFormat> {
+    v.iter()
+        .map(|f| match f {
+            MeshFormatArg::Ply => MeshFormat::PlyBinary,
+            MeshFormatArg::PlyAscii => MeshFormat::PlyAscii,
+            MeshFormatArg::Stl => MeshFormat::Stl,
+            MeshFormatArg::Obj => MeshFormat::Obj,
+        })
+        .collect()
 }
 
 pub fn run(a: ScanArgs) -> anyhow::Result<()> {
@@ -87,9 +115,10 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
         )?;
         write_method_results(
             &out.path().join("results").join(method.name()),
-            &result.flow,
+            &result,
             &truth,
             &rec,
+            &mesh_formats(&a.mesh_format),
         )?;
         if i == 0 {
             write_flow_with_mask(out.path(), "A", &result.flow)?;

@@ -85,15 +85,26 @@ pub fn read_flow_exr(path: &Path) -> Result<FlowImage> {
 
 /// Writes depth (metres) to `path` as channel `Z`.
 pub fn write_depth_exr(path: &Path, width: usize, height: usize, depth_m: &[f32]) -> Result<()> {
-    if depth_m.len() != width * height {
+    write_scalar_exr(path, "Z", width, height, depth_m)
+}
+
+/// Writes one float channel named `channel`.
+pub fn write_scalar_exr(
+    path: &Path,
+    channel: &str,
+    width: usize,
+    height: usize,
+    data: &[f32],
+) -> Result<()> {
+    if data.len() != width * height {
         return Err(Error::invalid(
-            "depth image",
+            "float image",
             "data length disagrees with its size",
         ));
     }
     let pixels = SpecificChannels::build()
-        .with_channel("Z")
-        .with_pixel_fn(|p: Vec2<usize>| (depth_m[p.y() * width + p.x()],));
+        .with_channel(channel)
+        .with_pixel_fn(|p: Vec2<usize>| (data[p.y() * width + p.x()],));
     Image::from_channels((width, height), pixels)
         .write()
         .to_file(path)

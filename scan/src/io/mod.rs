@@ -6,6 +6,8 @@ mod mesh_files;
 mod png;
 
 pub use atomic::{replace_dir, AtomicDir};
-pub use exr::{read_depth_exr, read_flow_exr, write_depth_exr, write_flow_exr, FlowImage};
+pub use exr::{
+    read_depth_exr, read_flow_exr, write_depth_exr, write_flow_exr, write_scalar_exr, FlowImage,
+};
 pub use mesh_files::{write_mesh, MeshFormat};
 pub use png::{read_gray_png, read_rgb_png, save_png, write_mask_png};
