@@ -3,8 +3,10 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use clap::Args;
+use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
+use scan::io::MeshFormat;
+use scan::matching::Method;
 use scan::rig::{load_rig, rig_to_yaml, Rig};
 use scan::scene::BuiltinObject;
 use scan::sim::SimParams;
@@ -110,4 +112,67 @@ pub fn builtin_object(name: &str) -> anyhow::Result<BuiltinObject> {
         }
         .into()
     })
+}
+
+/// Which line matcher(s) to run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum MethodArg {
+    /// The paper's Algorithm 1 (per-frame line centres, epipolar intersection).
+    Paper,
+    /// Spacetime temporal-peak matching (Curless & Levoy 1995).
+    Spacetime,
+    /// Both, paper first.
+    All,
+}
+
+impl MethodArg {
+    pub fn methods(self) -> Vec<Method> {
+        match self {
+            MethodArg::Paper => vec![Method::Paper],
+            MethodArg::Spacetime => vec![Method::Spacetime],
+            MethodArg::All => Method::ALL.to_vec(),
+        }
+    }
+}
+
+/// Matching and output options shared by `scan` and `match`.
+#[derive(Args, Debug, Clone)]
+pub struct MatchOptions {
+    /// Line matching method.
+    #[arg(long, value_enum, default_value_t = MethodArg::All)]
+    pub method: MethodArg,
+    /// Reflectance-normalise frames by black/white reference frames before matching.
+    #[arg(long)]
+    pub normalise: bool,
+    /// Mesh files to write per method (comma separated): ply, ply-ascii, stl, obj.
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [MeshFormatArg::Ply, MeshFormatArg::Stl])]
+    pub mesh_format: Vec<MeshFormatArg>,
+}
+
+impl MatchOptions {
+    /// The library formats of `--mesh-format`.
+    pub fn mesh_formats(&self) -> Vec<MeshFormat> {
+        self.mesh_format
+            .iter()
+            .map(|f| match f {
+                MeshFormatArg::Ply => MeshFormat::PlyBinary,
+                MeshFormatArg::PlyAscii => MeshFormat::PlyAscii,
+                MeshFormatArg::Stl => MeshFormat::Stl,
+                MeshFormatArg::Obj => MeshFormat::Obj,
+            })
+            .collect()
+    }
+}
+
+/// A mesh file format.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum MeshFormatArg {
+    /// Binary little-endian PLY (mesh.ply).
+    Ply,
+    /// ASCII PLY (mesh_ascii.ply).
+    PlyAscii,
+    /// Binary STL (mesh.stl).
+    Stl,
+    /// Wavefront OBJ (mesh.obj).
+    Obj,
 }

@@ -16,8 +16,7 @@ use scan::recon::{grid_mesh, triangulate_flow, MeshParams};
 use scan::rig::{load_rig, Rig};
 use scan::scene::{load_mesh, Tracer};
 
-use super::common::progress;
-use super::scan::{mesh_formats, MeshFormatArg, MethodArg};
+use super::common::{progress, MatchOptions};
 
 #[derive(Args, Debug)]
 pub struct MatchArgs {
@@ -30,15 +29,8 @@ pub struct MatchArgs {
     /// Number of line positions (default: meta.json's line_positions, else the frames found).
     #[arg(long, value_name = "N")]
     pub frames: Option<usize>,
-    /// Line matching method.
-    #[arg(long, value_enum, default_value_t = MethodArg::All)]
-    pub method: MethodArg,
-    /// Reflectance-normalise by frames/{left,right}_{black,white}.png.
-    #[arg(long)]
-    pub normalise: bool,
-    /// Mesh files to write per method (comma separated): ply, ply-ascii, stl, obj.
-    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [MeshFormatArg::Ply, MeshFormatArg::Stl])]
-    pub mesh_format: Vec<MeshFormatArg>,
+    #[command(flatten)]
+    pub matching: MatchOptions,
     /// Output folder, written atomically (default: SAMPLE/matched).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -102,12 +94,12 @@ pub fn run(a: MatchArgs) -> anyhow::Result<()> {
             ),
         ));
     }
-    let methods = a.method.methods();
+    let methods = a.matching.method.methods();
     let params = MatchParams::default();
     let mut matchers = Vec::new();
     for &m in &methods {
         let mut matcher = Matcher::new(m, &rig, expected, &params)?;
-        if a.normalise {
+        if a.matching.normalise {
             let r = |side: &str| -> anyhow::Result<Reference> {
                 Ok(Reference {
                     black: read_frame(&fdir.join(format!("{side}_black.png")), &rig)?,
@@ -143,7 +135,7 @@ pub fn run(a: MatchArgs) -> anyhow::Result<()> {
     } else {
         None
     };
-    let formats = mesh_formats(&a.mesh_format);
+    let formats = a.matching.mesh_formats();
     let mut evaluations = Vec::new();
     for m in matchers {
         let result = m.finish()?;

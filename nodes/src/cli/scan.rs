@@ -1,10 +1,10 @@
 //! `linematch scan`: simulator → matching → reconstruction → metrics, one object.
 
 use anyhow::Context;
-use clap::{Args, ValueEnum};
+use clap::Args;
 use scan::dataset::{write_meta, write_sample};
-use scan::io::{AtomicDir, FlowImage, MeshFormat};
-use scan::matching::{MatchParams, Method};
+use scan::io::{AtomicDir, FlowImage};
+use scan::matching::MatchParams;
 use scan::pipeline::{
     match_scan_methods, reconstruct_and_measure, table2_markdown, write_flow_with_mask,
     write_method_results, Evaluation,
@@ -13,68 +13,15 @@ use scan::recon::MeshParams;
 use scan::scene::Tracer;
 use scan::sim::Scan;
 
-use super::common::progress;
+use super::common::{progress, MatchOptions};
 use super::sim::{scene_from_args, SimArgs};
-
-/// Which line matcher(s) to run.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum MethodArg {
-    /// The paper's Algorithm 1 (per-frame line centres, epipolar intersection).
-    Paper,
-    /// Spacetime temporal-peak matching (Curless & Levoy 1995).
-    Spacetime,
-    /// Both, paper first.
-    All,
-}
-
-impl MethodArg {
-    pub fn methods(self) -> Vec<Method> {
-        match self {
-            MethodArg::Paper => vec![Method::Paper],
-            MethodArg::Spacetime => vec![Method::Spacetime],
-            MethodArg::All => Method::ALL.to_vec(),
-        }
-    }
-}
 
 #[derive(Args, Debug)]
 pub struct ScanArgs {
     #[command(flatten)]
     pub sim: SimArgs,
-    /// Line matching method.
-    #[arg(long, value_enum, default_value_t = MethodArg::All)]
-    pub method: MethodArg,
-    /// Reflectance-normalise frames by black/white reference frames before matching.
-    #[arg(long)]
-    pub normalise: bool,
-    /// Mesh files to write per method (comma separated): ply, ply-ascii, stl, obj.
-    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [MeshFormatArg::Ply, MeshFormatArg::Stl])]
-    pub mesh_format: Vec<MeshFormatArg>,
-}
-
-/// A mesh file format.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum MeshFormatArg {
-    /// Binary little-endian PLY (mesh.ply).
-    Ply,
-    /// ASCII PLY (mesh_ascii.ply).
-    PlyAscii,
-    /// Binary STL (mesh.stl).
-    Stl,
-    /// Wavefront OBJ (mesh.obj).
-    Obj,
-}
-
-/// The library formats of a list of `--mesh-format` values.
-pub fn mesh_formats(v: &[MeshFormatArg]) -> Vec<MeshFormat> {
-    v.iter()
-        .map(|f| match f {
-            MeshFormatArg::Ply => MeshFormat::PlyBinary,
-            MeshFormatArg::PlyAscii => MeshFormat::PlyAscii,
-            MeshFormatArg::Stl => MeshFormat::Stl,
-            MeshFormatArg::Obj => MeshFormat::Obj,
-        })
-        .collect()
+    #[command(flatten)]
+    pub matching: MatchOptions,
 }
 
 pub fn run(a: ScanArgs) -> anyhow::Result<()> {
@@ -96,11 +43,15 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
     let reference = Tracer::new(&sim.mesh_left)?;
     let match_params = MatchParams::default();
     let mut evaluations: Vec<Evaluation> = Vec::new();
-    let methods = a.method.methods();
+    let methods = a.matching.method.methods();
     let pb = progress(sim.num_frames() as u64, "matching");
-    let results = match_scan_methods(&sim, &methods, &match_params, a.normalise, &mut || {
-        pb.inc(1)
-    })
+    let results = match_scan_methods(
+        &sim,
+        &methods,
+        &match_params,
+        a.matching.normalise,
+        &mut || pb.inc(1),
+    )
     .context("matching the frames")?;
     pb.finish_and_clear();
     for (i, result) in results.into_iter().enumerate() {
@@ -118,7 +69,7 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
             &result,
             &truth,
             &rec,
-            &mesh_formats(&a.mesh_format),
+            &a.matching.mesh_formats(),
         )?;
         if i == 0 {
             write_flow_with_mask(out.path(), "A", &result.flow)?;
