@@ -139,12 +139,15 @@ pub fn write_sample(
     if frames {
         let fdir = dir.join("frames");
         std::fs::create_dir_all(&fdir).map_err(|e| Error::io(&fdir, e))?;
+        let (w, h) = (scan.cameras[0].width, scan.cameras[0].height);
+        let mut scratch = [scan.scratch(Side::Left), scan.scratch(Side::Right)];
+        let mut pair = [vec![0u8; w * h], vec![0u8; w * h]];
         for k in 0..scan.num_frames() {
-            for (side, name) in [(Side::Left, "left"), (Side::Right, "right")] {
-                save_png(
-                    &fdir.join(format!("{name}_{k:04}.png")),
-                    &scan.frame(side, k),
-                )?;
+            scan.frame_pair(k, &mut scratch, &mut pair);
+            for (data, name) in pair.iter().zip(["left", "right"]) {
+                let img = image::GrayImage::from_raw(w as u32, h as u32, data.clone())
+                    .ok_or_else(|| Error::invalid("frame", "size overflow"))?;
+                save_png(&fdir.join(format!("{name}_{k:04}.png")), &img)?;
             }
             on_frame();
         }

@@ -106,7 +106,9 @@ pub struct Reference {
     pub white: Vec<u8>,
 }
 
-/// Reflectance-normalises a frame: `255 (v − black) / (white − black)`.
+/// Reflectance-normalises a frame: `255 (v − black) / (white − black)`, clamped to
+/// 254 so that normalised values never read as saturated (255 rejects a row).
+/// Pixels with less than 4 DN between black and white use 4 DN.
 pub fn normalise_frame(frame: &[u8], r: &Reference, out: &mut [u8]) {
     for (((o, &v), &b), &w) in out.iter_mut().zip(frame).zip(&r.black).zip(&r.white) {
         let range = f32::from(w.saturating_sub(b)).max(4.0);
