@@ -106,6 +106,36 @@ fn albedo_edge_biases_the_paper_method() {
 }
 
 #[test]
+fn wide_line_albedo_edge_spacetime_biased_less_than_paper() {
+    // Curless & Levoy's regime: a line much wider than the camera blur (5 projector
+    // columns ≈ 7 camera pixels), matchers' windows sized to it, centroid peaks. The
+    // paper method's centre follows the albedo across the whole line width; the
+    // spacetime time of a pixel only sees albedo through the camera blur.
+    for yaw in [40.0, -40.0] {
+        let rig = Rig::table1();
+        let mut scene = Scene::builtin(BuiltinObject::Plane, 1);
+        scene.material = Material { dark: 0.15, ..Material::matte(Pattern::Edge, 1) };
+        scene.pose.yaw_deg = yaw;
+        let params = SimParams { line_positions: 80, stripe_width_proj_px: 5.0, ..SimParams::default() };
+        let scan = Scan::render(&rig, &scene, &params).unwrap();
+        let mut mp = MatchParams::default();
+        mp.detect.window_half_px = 5;
+        mp.detect.guard_px = 7;
+        mp.temporal_half_window = 4;
+        mp.temporal_peak = scan::matching::TemporalPeak::Centroid;
+        let near = |m: Method| {
+            let r = match_scan(&scan, m, &mp, false, &mut || {}).unwrap();
+            band_epe(&scan, &r.flow, 0.0, 0.0005)
+        };
+        let ((p, np), (s, ns)) = (near(Method::Paper), near(Method::Spacetime));
+        eprintln!("yaw {yaw}: within 0.5 mm of the edge paper {p:.4} px (n {np}), spacetime {s:.4} px (n {ns})");
+        assert!(np > 1000 && ns > 1000);
+        assert!(p > 0.15, "paper bias at the edge {p}");
+        assert!(s < 0.7 * p, "spacetime {s} vs paper {p}");
+    }
+}
+
+#[test]
 fn spacetime_is_less_sensitive_to_texture_than_the_paper_method() {
     // The bust's printed strokes are the densest albedo edges among the built-ins.
     let rig = Rig::table1().scaled(0.5);
