@@ -440,3 +440,42 @@ fn match_names_bad_frames_and_keeps_nothing_half_written() {
     assert!(!sample.join("matched").exists());
     assert!(leftovers(&sample).iter().all(|n| !n.contains("partial")));
 }
+
+#[test]
+fn regression_match_refuses_to_write_over_its_own_input() {
+    let t = tempfile::tempdir().unwrap();
+    let sample = t.path().join("s");
+    let o = linematch(&[
+        "sim",
+        "--object",
+        "sphere",
+        "--scale",
+        "0.1",
+        "--line-positions",
+        "4",
+        "--frames",
+        "--out",
+        sample.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for out in [sample.clone(), t.path().to_path_buf()] {
+        let o = linematch(&[
+            "match",
+            "--sample",
+            sample.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--force",
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(stderr(&o).contains("input sample"), "{}", stderr(&o));
+    }
+    assert!(sample.join("frames/left_0000.png").is_file() && sample.join("B.exr").is_file());
+    // A missing rig or malformed meta.json is bad input too.
+    let o = linematch(&["match", "--sample", "/nonexistent"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    std::fs::write(sample.join("meta.json"), b"{ not json").unwrap();
+    let o = linematch(&["match", "--sample", sample.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("meta.json"), "{}", stderr(&o));
+}

@@ -50,6 +50,15 @@ impl Error {
         }
     }
 
+    /// A failure while writing an output file: an environment problem (disk full,
+    /// permissions), not bad input.
+    pub(crate) fn write_failed(path: &std::path::Path, e: impl std::fmt::Display) -> Self {
+        Error::Io {
+            path: path.to_path_buf(),
+            source: std::io::Error::other(e.to_string()),
+        }
+    }
+
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Error::Io {
             path: path.into(),

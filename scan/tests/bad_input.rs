@@ -139,3 +139,22 @@ fn bad_simulator_parameters_are_named() {
         .to_string()
         .contains("projector_blur_proj_px"));
 }
+
+#[test]
+fn regression_rig_with_unequal_left_right_image_sizes_is_refused() {
+    // Frame buffers are sized from one camera: unequal sizes used to panic in `sim --frames`.
+    let yaml = default_yaml();
+    let y = edit_after(&yaml, "right:", "image_width: 1328", "image_width: 1320");
+    let e = err_of(&y);
+    assert!(
+        e.contains("right.image_width") && e.contains("1320x1048"),
+        "{e}"
+    );
+}
+
+#[test]
+fn missing_rig_file_is_bad_input_naming_it() {
+    let e = scan::rig::load_rig(Path::new("/nonexistent/rig.yaml")).unwrap_err();
+    assert!(e.is_bad_input());
+    assert!(e.to_string().contains("/nonexistent/rig.yaml"), "{e}");
+}

@@ -114,9 +114,16 @@ fn wide_line_albedo_edge_spacetime_biased_less_than_paper() {
     for yaw in [40.0, -40.0] {
         let rig = Rig::table1();
         let mut scene = Scene::builtin(BuiltinObject::Plane, 1);
-        scene.material = Material { dark: 0.15, ..Material::matte(Pattern::Edge, 1) };
+        scene.material = Material {
+            dark: 0.15,
+            ..Material::matte(Pattern::Edge, 1)
+        };
         scene.pose.yaw_deg = yaw;
-        let params = SimParams { line_positions: 80, stripe_width_proj_px: 5.0, ..SimParams::default() };
+        let params = SimParams {
+            line_positions: 80,
+            stripe_width_proj_px: 5.0,
+            ..SimParams::default()
+        };
         let scan = Scan::render(&rig, &scene, &params).unwrap();
         let mut mp = MatchParams::default();
         mp.detect.window_half_px = 5;
@@ -378,4 +385,22 @@ fn reflectance_normalisation_runs_and_stays_accurate() {
     .unwrap();
     let e = epe(&r.flow, &gt).unwrap();
     assert!(e.coverage > 0.5 && e.mean_px < 0.2, "{e:?}");
+}
+
+#[test]
+fn regression_mesher_never_emits_overlapping_triangles_in_a_quad() {
+    // a–b–d and a–c–b are both short enough but d–c is not: the mesher used to emit
+    // both a-d-b and a-c-b for the same grid quad.
+    let f = 8.0; // max edge = 8 · z / f = 1.0 at z = 1
+    let a = [0.0f32, 0.0, 1.0];
+    let b = [1.0, 0.0, 1.0];
+    let d = [0.5, 0.8, 1.0];
+    let c = [0.5, -0.8, 1.0];
+    let cloud = PointCloud {
+        width: 2,
+        height: 2,
+        points_m: vec![a, b, d, c],
+    };
+    let mesh = grid_mesh(&cloud, f, &MeshParams::default());
+    assert_eq!(mesh.triangles.len(), 1, "{:?}", mesh.triangles);
 }

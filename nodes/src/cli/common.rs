@@ -176,3 +176,18 @@ pub enum MeshFormatArg {
     /// Wavefront OBJ (mesh.obj).
     Obj,
 }
+
+/// Reads and parses a JSON file; unreadable or malformed files are bad input naming the file.
+pub fn read_json<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> anyhow::Result<T> {
+    let bytes = std::fs::read(path).map_err(|e| scan::Error::Parse {
+        path: path.to_path_buf(),
+        reason: format!("cannot read: {e}"),
+    })?;
+    serde_json::from_slice(&bytes).map_err(|e| {
+        scan::Error::Parse {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        }
+        .into()
+    })
+}

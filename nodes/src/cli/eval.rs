@@ -6,13 +6,14 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use clap::Args;
 use scan::dataset::{SampleMeta, Split};
-use scan::io::read_flow_exr;
+use scan::io::{read_flow_exr, write_file_atomic};
+use scan::metrics::{EpeStats, SurfaceStats};
 use scan::pipeline::{reconstruct_and_measure, table2_markdown, Evaluation};
 use scan::recon::MeshParams;
 use scan::rig::load_rig;
 use scan::scene::{load_mesh, Tracer};
 
-use super::common::progress;
+use super::common::{progress, read_json};
 
 #[derive(Args, Debug)]
 pub struct EvalArgs {
@@ -42,8 +43,43 @@ fn flow_files(dir: &Path, meta: &SampleMeta) -> Vec<(String, PathBuf)> {
     v
 }
 
-fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len().max(1) as f64
+/// Mean of the finite values (NaN when there are none).
+fn mean(v: impl Iterator<Item = f64>) -> f64 {
+    let (sum, n) = v
+        .filter(|x| x.is_finite())
+        .fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    if n == 0 {
+        f64::NAN
+    } else {
+        sum / n as f64
+    }
+}
+
+/// One object's row for one method: statistics averaged over its samples (samples
+/// with no matched pixel carry NaN and are left out of the means), counts summed.
+fn aggregate(method: &str, list: &[Evaluation]) -> Evaluation {
+    let m = |f: &dyn Fn(&Evaluation) -> f64| mean(list.iter().map(f));
+    let sum = |f: &dyn Fn(&Evaluation) -> usize| list.iter().map(f).sum::<usize>();
+    Evaluation {
+        method: method.to_string(),
+        epe: EpeStats {
+            mean_px: m(&|e| e.epe.mean_px),
+            median_px: m(&|e| e.epe.median_px),
+            p95_px: m(&|e| e.epe.p95_px),
+            coverage: m(&|e| e.epe.coverage),
+            count: sum(&|e| e.epe.count),
+            gt_count: sum(&|e| e.epe.gt_count),
+        },
+        surface: SurfaceStats {
+            mean_mm: m(&|e| e.surface.mean_mm),
+            rms_mm: m(&|e| e.surface.rms_mm),
+            median_mm: m(&|e| e.surface.median_mm),
+            p95_mm: m(&|e| e.surface.p95_mm),
+            count: sum(&|e| e.surface.count),
+        },
+        points: sum(&|e| e.points),
+        triangles: sum(&|e| e.triangles),
+    }
 }
 
 pub fn run(a: EvalArgs) -> anyhow::Result<()> {
@@ -52,11 +88,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         reason: format!("unknown split `{}` (train, val, test)", a.split),
     })?;
     let manifest_path = a.dataset.join("dataset.json");
-    let manifest: serde_json::Value = serde_json::from_slice(
-        &std::fs::read(&manifest_path)
-            .with_context(|| format!("reading {}", manifest_path.display()))?,
-    )
-    .with_context(|| format!("parsing {}", manifest_path.display()))?;
+    let manifest: serde_json::Value = read_json(&manifest_path)?;
     let samples: Vec<String> = manifest["samples"]
         .as_array()
         .map(|s| {
@@ -77,11 +109,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     let pb = progress(samples.len() as u64, "samples");
     for rel in &samples {
         let dir = a.dataset.join(rel);
-        let meta: SampleMeta = serde_json::from_slice(
-            &std::fs::read(dir.join("meta.json"))
-                .with_context(|| format!("reading {rel}/meta.json"))?,
-        )
-        .with_context(|| format!("parsing {rel}/meta.json"))?;
+        let meta: SampleMeta = read_json(&dir.join("meta.json"))?;
         let rig = load_rig(&dir.join("rig.yaml"))?;
         let truth = read_flow_exr(&dir.join("B.exr"))?;
         let reference = Tracer::new(&load_mesh(&dir.join("mesh.ply"), 1.0)?)?;
@@ -117,32 +145,9 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     let rows: Vec<(String, Vec<Evaluation>)> = per_object
         .iter()
         .map(|(obj, methods)| {
-            let evals = methods
-                .iter()
-                .map(|(m, list)| {
-                    let mut e = list[0].clone();
-                    e.method = m.clone();
-                    e.epe.mean_px = mean(&list.iter().map(|x| x.epe.mean_px).collect::<Vec<_>>());
-                    e.epe.median_px =
-                        mean(&list.iter().map(|x| x.epe.median_px).collect::<Vec<_>>());
-                    e.epe.p95_px = mean(&list.iter().map(|x| x.epe.p95_px).collect::<Vec<_>>());
-                    e.epe.coverage = mean(&list.iter().map(|x| x.epe.coverage).collect::<Vec<_>>());
-                    e.surface.mean_mm =
-                        mean(&list.iter().map(|x| x.surface.mean_mm).collect::<Vec<_>>());
-                    e.surface.rms_mm =
-                        mean(&list.iter().map(|x| x.surface.rms_mm).collect::<Vec<_>>());
-                    e.surface.p95_mm =
-                        mean(&list.iter().map(|x| x.surface.p95_mm).collect::<Vec<_>>());
-                    e
-                })
-                .collect();
-            (
-                format!(
-                    "{obj} (n = {})",
-                    methods.values().next().map_or(0, Vec::len)
-                ),
-                evals,
-            )
+            let evals = methods.iter().map(|(m, list)| aggregate(m, list)).collect();
+            let n = methods.values().next().map_or(0, Vec::len);
+            (format!("{obj} (n = {n})"), evals)
         })
         .collect();
     let table = table2_markdown(&rows);
@@ -155,14 +160,12 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         split.name(),
         a.dataset.display()
     );
-    std::fs::write(stem.with_extension("md"), &md)
-        .with_context(|| format!("writing {}.md", stem.display()))?;
     let json = serde_json::json!({ "split": split.name(), "rows": rows.iter().map(|(o, e)| serde_json::json!({"object": o, "methods": e})).collect::<Vec<_>>() });
-    std::fs::write(
-        stem.with_extension("json"),
-        serde_json::to_string_pretty(&json)?,
-    )
-    .with_context(|| format!("writing {}.json", stem.display()))?;
+    write_file_atomic(
+        &stem.with_extension("json"),
+        serde_json::to_string_pretty(&json)?.as_bytes(),
+    )?;
+    write_file_atomic(&stem.with_extension("md"), md.as_bytes())?;
     println!("{table}");
     Ok(())
 }

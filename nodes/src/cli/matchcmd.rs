@@ -16,7 +16,7 @@ use scan::recon::{grid_mesh, triangulate_flow, MeshParams};
 use scan::rig::{load_rig, Rig};
 use scan::scene::{load_mesh, Tracer};
 
-use super::common::{progress, MatchOptions};
+use super::common::{progress, read_json, MatchOptions};
 
 #[derive(Args, Debug)]
 pub struct MatchArgs {
@@ -37,6 +37,25 @@ pub struct MatchArgs {
     /// Replace the output folder if it exists.
     #[arg(long)]
     pub force: bool,
+}
+
+/// Refuses an output folder that is the sample folder or contains it: replacing it
+/// would delete the input.
+fn refuse_output_over_input(out: &Path, sample: &Path) -> anyhow::Result<()> {
+    let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let (o, s) = (abs(out), abs(sample));
+    let (o, s) = (o.canonicalize().unwrap_or(o), s.canonicalize().unwrap_or(s));
+    if s.starts_with(&o) {
+        return Err(bad(
+            "--out",
+            format!(
+                "{} is or contains the input sample {}; choose another folder",
+                out.display(),
+                sample.display()
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn bad(what: &str, reason: String) -> anyhow::Error {
@@ -68,13 +87,12 @@ fn read_frame(path: &Path, rig: &Rig) -> anyhow::Result<Vec<u8>> {
 pub fn run(a: MatchArgs) -> anyhow::Result<()> {
     let rig_path = a.rig.clone().unwrap_or_else(|| a.sample.join("rig.yaml"));
     let rig = load_rig(&rig_path).context("loading the rig")?;
-    let meta: Option<SampleMeta> = std::fs::read(a.sample.join("meta.json"))
-        .ok()
-        .map(|b| {
-            serde_json::from_slice(&b)
-                .with_context(|| format!("parsing {}", a.sample.join("meta.json").display()))
-        })
-        .transpose()?;
+    let meta_path = a.sample.join("meta.json");
+    let meta: Option<SampleMeta> = if meta_path.is_file() {
+        Some(read_json(&meta_path)?)
+    } else {
+        None
+    };
     let fdir = a.sample.join("frames");
     let frame_path = |side: &str, k: usize| fdir.join(format!("{side}_{k:04}.png"));
     let found = (0..)
@@ -110,10 +128,9 @@ pub fn run(a: MatchArgs) -> anyhow::Result<()> {
         }
         matchers.push(matcher);
     }
-    let out = AtomicDir::new(
-        &a.out.clone().unwrap_or_else(|| a.sample.join("matched")),
-        a.force,
-    )?;
+    let out_path = a.out.clone().unwrap_or_else(|| a.sample.join("matched"));
+    refuse_output_over_input(&out_path, &a.sample)?;
+    let out = AtomicDir::new(&out_path, a.force)?;
     let pb = progress(expected as u64, "frames");
     for k in 0..expected {
         let l = read_frame(&frame_path("left", k), &rig)?;

@@ -68,15 +68,38 @@ impl Drop for AtomicDir {
     }
 }
 
-/// Renames `from` to `to`, replacing an existing folder at `to`.
+/// Renames `from` to `to`, replacing an existing folder at `to`. The old folder is
+/// first moved to a hidden sibling; if the new one cannot take its place, the old
+/// one is put back. Failing to delete the old copy afterwards is not an error (the
+/// new output is in place); it stays as the hidden sibling.
 pub fn replace_dir(from: &Path, to: &Path) -> Result<()> {
-    if to.exists() {
-        let old = to.with_extension(format!("old-{}", std::process::id()));
-        std::fs::rename(to, &old).map_err(|e| Error::io(to, e))?;
-        std::fs::rename(from, to).map_err(|e| Error::io(to, e))?;
-        std::fs::remove_dir_all(&old).map_err(|e| Error::io(&old, e))?;
-    } else {
-        std::fs::rename(from, to).map_err(|e| Error::io(to, e))?;
+    if !to.exists() {
+        return std::fs::rename(from, to).map_err(|e| Error::io(to, e));
     }
+    let name = to
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let old = to.with_file_name(format!(".{name}.replaced-{}", std::process::id()));
+    std::fs::rename(to, &old).map_err(|e| Error::io(to, e))?;
+    if let Err(e) = std::fs::rename(from, to) {
+        let _ = std::fs::rename(&old, to);
+        return Err(Error::io(to, e));
+    }
+    let _ = std::fs::remove_dir_all(&old);
     Ok(())
+}
+
+/// Writes a file atomically: to a hidden temporary sibling, then renamed.
+pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let tmp = path.with_file_name(format!(".{name}.partial-{}", std::process::id()));
+    std::fs::write(&tmp, bytes).map_err(|e| Error::io(&tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        Error::io(path, e)
+    })
 }

@@ -58,7 +58,7 @@ pub fn write_flow_exr(path: &Path, flow: &FlowImage) -> Result<()> {
     Image::from_channels((flow.width, flow.height), pixels)
         .write()
         .to_file(path)
-        .map_err(|e| exr_err(path, e))
+        .map_err(|e| Error::write_failed(path, e))
 }
 
 /// Reads flow written by [`write_flow_exr`] (channels `u`, `v`).
@@ -108,7 +108,7 @@ pub fn write_scalar_exr(
     Image::from_channels((width, height), pixels)
         .write()
         .to_file(path)
-        .map_err(|e| exr_err(path, e))
+        .map_err(|e| Error::write_failed(path, e))
 }
 
 /// Reads depth written by [`write_depth_exr`]: `(width, height, data)`.

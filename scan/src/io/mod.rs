@@ -5,7 +5,7 @@ mod exr;
 mod mesh_files;
 mod png;
 
-pub use atomic::{replace_dir, AtomicDir};
+pub use atomic::{replace_dir, write_file_atomic, AtomicDir};
 pub use exr::{
     read_depth_exr, read_flow_exr, write_depth_exr, write_flow_exr, write_scalar_exr, FlowImage,
 };

@@ -20,7 +20,7 @@ where
     [P::Subpixel]: image::EncodableLayout,
     C: std::ops::Deref<Target = [P::Subpixel]>,
 {
-    img.save(path).map_err(|e| img_err(path, e))
+    img.save(path).map_err(|e| Error::write_failed(path, e))
 }
 
 /// Writes a validity mask (255 valid, 0 invalid).

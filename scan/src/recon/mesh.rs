@@ -61,15 +61,26 @@ pub fn grid_mesh(cloud: &PointCloud, focal_px: f64, params: &MeshParams) -> Mesh
                 index[(y + 1) * w + x],
             );
             // Camera looks along +z with y down: (a, d, c) and (a, c, b) face the camera.
-            if ok(a, d, c) {
-                tris.push([a, d, c]);
-            } else if ok(a, d, b) {
-                tris.push([a, d, b]);
+            // Split along a–c where both halves are valid, else along b–d, else
+            // keep the one valid half (never two overlapping triangles).
+            let (t1, t2) = (ok(a, d, c), ok(a, c, b));
+            if t1 && t2 {
+                tris.extend([[a, d, c], [a, c, b]]);
+                continue;
             }
-            if ok(a, c, b) {
-                tris.push([a, c, b]);
-            } else if ok(d, c, b) && !ok(a, d, c) {
-                tris.push([d, c, b]);
+            let (t3, t4) = (ok(a, d, b), ok(d, c, b));
+            if t3 && t4 {
+                tris.extend([[a, d, b], [d, c, b]]);
+            } else if let Some(t) = [
+                (t1, [a, d, c]),
+                (t2, [a, c, b]),
+                (t3, [a, d, b]),
+                (t4, [d, c, b]),
+            ]
+            .into_iter()
+            .find_map(|(valid, t)| valid.then_some(t))
+            {
+                tris.push(t);
             }
         }
     }

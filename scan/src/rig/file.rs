@@ -103,7 +103,11 @@ pub fn rig_to_yaml(rig: &Rig) -> String {
 
 /// Reads and validates a rig file.
 pub fn load_rig(path: &Path) -> Result<Rig> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    // A rig file the user named but that cannot be read is bad input (exit 2).
+    let text = std::fs::read_to_string(path).map_err(|e| Error::Parse {
+        path: path.to_path_buf(),
+        reason: format!("cannot read: {e}"),
+    })?;
     parse_rig(&text, path)
 }
 
@@ -134,9 +138,22 @@ pub fn parse_rig(text: &str, path: &Path) -> Result<Rig> {
             ));
         }
     }
+    let (left, right) = (
+        device(&y.left, "left", &cfg)?,
+        device(&y.right, "right", &cfg)?,
+    );
+    if (y.left.image_width, y.left.image_height) != (y.right.image_width, y.right.image_height) {
+        return Err(cfg(
+            "right.image_width".into(),
+            format!(
+                "right image {}x{} differs from left {}x{}: the stereo pair must share one size",
+                y.right.image_width, y.right.image_height, y.left.image_width, y.left.image_height
+            ),
+        ));
+    }
     Ok(Rig {
-        left: device(&y.left, "left", &cfg)?,
-        right: device(&y.right, "right", &cfg)?,
+        left,
+        right,
         projector: device(&y.projector, "projector", &cfg)?,
         optics: y.optics,
     })

@@ -52,6 +52,12 @@ impl Scan {
     /// Ray-casts the scene for both cameras and computes ground truth.
     pub fn render(rig: &Rig, scene: &Scene, params: &SimParams) -> Result<Scan> {
         params.validate()?;
+        if (rig.left.width_px, rig.left.height_px) != (rig.right.width_px, rig.right.height_px) {
+            return Err(crate::Error::invalid(
+                "rig",
+                "left and right cameras must have the same image size",
+            ));
+        }
         let mesh_rig = scene.mesh_object.transformed(&scene.rig_from_object());
         let tracer = Tracer::new(&mesh_rig)?;
         let n = if params.line_positions == 0 {

@@ -19,8 +19,9 @@ pub struct SimParams {
     pub projector_f_number: f64,
     /// Distance the projector is focused at, metres.
     pub projector_focus_m: f64,
-    /// Pixel (micromirror) pitch of the projector's light modulator, micrometres.
-    pub projector_pixel_pitch_um: f64,
+    /// Focal length of the projector lens, millimetres (with the projector's focal
+    /// length in pixels it gives the modulator pitch: 8.64 mm / 1600 px = 5.4 µm).
+    pub projector_focal_length_mm: f64,
     /// Number of line positions; 0 = half the projector width (640 at full size).
     pub line_positions: u32,
     /// Step between line positions, projector columns.
@@ -52,7 +53,7 @@ impl Default for SimParams {
             projector_blur_proj_px: 0.6,
             projector_f_number: 1.7,
             projector_focus_m: 0.7,
-            projector_pixel_pitch_um: 5.4,
+            projector_focal_length_mm: 8.64,
             line_positions: 0,
             line_step_proj_px: 1.0,
             line_peak_dn: 200.0,
@@ -94,10 +95,10 @@ impl SimParams {
             ("projector_f_number", self.projector_f_number, 0.5, 64.0),
             ("projector_focus_m", self.projector_focus_m, 0.05, 100.0),
             (
-                "projector_pixel_pitch_um",
-                self.projector_pixel_pitch_um,
-                0.5,
-                100.0,
+                "projector_focal_length_mm",
+                self.projector_focal_length_mm,
+                1.0,
+                200.0,
             ),
             ("line_step_proj_px", self.line_step_proj_px, 0.01, 100.0),
             ("line_peak_dn", self.line_peak_dn, 1.0, 1000.0),
@@ -122,16 +123,17 @@ impl SimParams {
     /// Blur of the projected line (Gaussian sigma, projector pixels) on a surface at
     /// `depth_m` along the projector axis: lens residual combined with defocus
     /// (disc c = f² |d − s| / (N (s − f) d) on the modulator, σ = c / 4), where
-    /// `focal_px` is the projector focal length in pixels.
+    /// `focal_px` is the projector focal length in pixels (so the modulator pitch,
+    /// and with it the blur in pixels, follows a scaled rig).
     pub fn projector_sigma_px(&self, depth_m: f64, focal_px: f64) -> f64 {
-        let f_mm = focal_px * self.projector_pixel_pitch_um * 1e-3;
+        let f_mm = self.projector_focal_length_mm;
+        let pitch_um = f_mm * 1e3 / focal_px;
         let s_mm = self.projector_focus_m * 1e3;
         let d_mm = (depth_m * 1e3).max(f_mm * 1.01);
         let coc_um = f_mm * f_mm / (self.projector_f_number * (s_mm - f_mm)) * (d_mm - s_mm).abs()
             / d_mm
             * 1e3;
-        self.projector_blur_proj_px
-            .hypot(coc_um / 4.0 / self.projector_pixel_pitch_um)
+        self.projector_blur_proj_px.hypot(coc_um / 4.0 / pitch_um)
     }
 
     /// Conversion gain, electrons per DN.
