@@ -32,6 +32,23 @@ fn generate_small_dataset(out: &Path, seed: &str) {
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
+/// A sphere sample at scale 0.1 (133×105 px) with `positions` frame pairs on disk.
+fn sphere_sample_with_frames(sample: &Path, positions: &str) {
+    let o = linematch(&[
+        "sim",
+        "--object",
+        "sphere",
+        "--scale",
+        "0.1",
+        "--line-positions",
+        positions,
+        "--frames",
+        "--out",
+        sample.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
 fn leftovers(dir: &Path) -> Vec<String> {
     std::fs::read_dir(dir)
         .unwrap()
@@ -388,19 +405,7 @@ fn match_on_recorded_frames_equals_the_streamed_scan() {
 fn match_names_bad_frames_and_keeps_nothing_half_written() {
     let t = tempfile::tempdir().unwrap();
     let sample = t.path().join("s");
-    let o = linematch(&[
-        "sim",
-        "--object",
-        "sphere",
-        "--scale",
-        "0.1",
-        "--line-positions",
-        "8",
-        "--frames",
-        "--out",
-        sample.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    sphere_sample_with_frames(&sample, "8");
     let frames = sample.join("frames");
     let run = || linematch(&["match", "--sample", sample.to_str().unwrap(), "--force"]);
     // A colour frame: wrong encoding.
@@ -445,19 +450,7 @@ fn match_names_bad_frames_and_keeps_nothing_half_written() {
 fn regression_match_refuses_to_write_over_its_own_input() {
     let t = tempfile::tempdir().unwrap();
     let sample = t.path().join("s");
-    let o = linematch(&[
-        "sim",
-        "--object",
-        "sphere",
-        "--scale",
-        "0.1",
-        "--line-positions",
-        "4",
-        "--frames",
-        "--out",
-        sample.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    sphere_sample_with_frames(&sample, "4");
     for out in [sample.clone(), t.path().to_path_buf()] {
         let o = linematch(&[
             "match",

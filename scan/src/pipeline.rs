@@ -41,18 +41,19 @@ pub fn match_scan_methods(
     normalise: bool,
     on_frame: &mut dyn FnMut(),
 ) -> Result<Vec<MatchResult>> {
+    let reference = |s: Side| {
+        let (b, w) = scan.reference_frames(s);
+        Reference {
+            black: b.into_raw(),
+            white: w.into_raw(),
+        }
+    };
+    let references = normalise.then(|| (reference(Side::Left), reference(Side::Right)));
     let mut matchers = Vec::new();
     for &method in methods {
         let mut m = Matcher::new(method, &scan.rig, scan.num_frames(), params)?;
-        if normalise {
-            let r = |s: Side| {
-                let (b, w) = scan.reference_frames(s);
-                Reference {
-                    black: b.into_raw(),
-                    white: w.into_raw(),
-                }
-            };
-            m = m.with_references(r(Side::Left), r(Side::Right))?;
+        if let Some((l, r)) = &references {
+            m = m.with_references(l.clone(), r.clone())?;
         }
         matchers.push(m);
     }

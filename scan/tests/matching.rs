@@ -70,6 +70,23 @@ fn band_epe(scan: &Scan, flow: &FlowImage, lo_m: f64, hi_m: f64) -> (f64, usize)
     (sum / n.max(1) as f64, n)
 }
 
+/// Full-size scan of a plane turned `yaw_deg` with one sharp albedo edge (ink 0.15
+/// on white 0.85) at its centre; 80 line positions of `stripe_columns` width around it.
+fn edge_plane_scan(yaw_deg: f64, stripe_columns: f64) -> Scan {
+    let mut scene = Scene::builtin(BuiltinObject::Plane, 1);
+    scene.material = Material {
+        dark: 0.15,
+        ..Material::matte(Pattern::Edge, 1)
+    };
+    scene.pose.yaw_deg = yaw_deg;
+    let params = SimParams {
+        line_positions: 80,
+        stripe_width_proj_px: stripe_columns,
+        ..SimParams::default()
+    };
+    Scan::render(&Rig::table1(), &scene, &params).unwrap()
+}
+
 #[test]
 fn albedo_edge_biases_the_paper_method() {
     // Full size (the line spans ~2–3 pixels, as in the real rig), 80 line positions
@@ -77,18 +94,7 @@ fn albedo_edge_biases_the_paper_method() {
     // is turned 40° so the two cameras see the line foreshortened differently: on a
     // fronto-parallel plane both line centres shift alike and the bias cancels.
     for yaw in [40.0, -40.0] {
-        let rig = Rig::table1();
-        let mut scene = Scene::builtin(BuiltinObject::Plane, 1);
-        scene.material = Material {
-            dark: 0.15,
-            ..Material::matte(Pattern::Edge, 1)
-        };
-        scene.pose.yaw_deg = yaw;
-        let params = SimParams {
-            line_positions: 80,
-            ..SimParams::default()
-        };
-        let scan = Scan::render(&rig, &scene, &params).unwrap();
+        let scan = edge_plane_scan(yaw, 1.0);
         let paper = run(&scan, Method::Paper);
         let (near, n_near) = band_epe(&scan, &paper.flow, 0.0, 0.0005);
         let (far, n_far) = band_epe(&scan, &paper.flow, 0.005, 1.0);
@@ -112,19 +118,7 @@ fn wide_line_albedo_edge_spacetime_biased_less_than_paper() {
     // paper method's centre follows the albedo across the whole line width; the
     // spacetime time of a pixel only sees albedo through the camera blur.
     for yaw in [40.0, -40.0] {
-        let rig = Rig::table1();
-        let mut scene = Scene::builtin(BuiltinObject::Plane, 1);
-        scene.material = Material {
-            dark: 0.15,
-            ..Material::matte(Pattern::Edge, 1)
-        };
-        scene.pose.yaw_deg = yaw;
-        let params = SimParams {
-            line_positions: 80,
-            stripe_width_proj_px: 5.0,
-            ..SimParams::default()
-        };
-        let scan = Scan::render(&rig, &scene, &params).unwrap();
+        let scan = edge_plane_scan(yaw, 5.0);
         let mut mp = MatchParams::default();
         mp.detect.window_half_px = 5;
         mp.detect.guard_px = 7;

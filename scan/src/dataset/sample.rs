@@ -145,8 +145,12 @@ pub fn write_sample(
         for k in 0..scan.num_frames() {
             scan.frame_pair(k, &mut scratch, &mut pair);
             for (data, name) in pair.iter().zip(["left", "right"]) {
-                let img = image::GrayImage::from_raw(w as u32, h as u32, data.clone())
-                    .ok_or_else(|| Error::invalid("frame", "size overflow"))?;
+                let img = image::ImageBuffer::<image::Luma<u8>, &[u8]>::from_raw(
+                    w as u32,
+                    h as u32,
+                    data.as_slice(),
+                )
+                .ok_or_else(|| Error::invalid("frame", "size overflow"))?;
                 save_png(&fdir.join(format!("{name}_{k:04}.png")), &img)?;
             }
             on_frame();
