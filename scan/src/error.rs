@@ -27,6 +27,13 @@ pub enum Error {
     /// An image file is unreadable or its size/encoding is wrong.
     #[error("{path}: bad image: {reason}")]
     Image { path: PathBuf, reason: String },
+    /// A refinement model file is missing, not ONNX, or breaks the contract.
+    #[error("{path}: bad model: {reason}")]
+    Model { path: PathBuf, reason: String },
+    /// The ONNX Runtime library is missing, too old or failed (an environment
+    /// problem, not bad input).
+    #[error("ONNX Runtime: {reason}")]
+    Runtime { reason: String },
     /// An I/O failure on a named path.
     #[error("{path}: {source}")]
     Io {
@@ -40,7 +47,7 @@ impl Error {
     /// True for errors caused by the caller's input (exit status 2), false for
     /// environment failures such as a full disk.
     pub fn is_bad_input(&self) -> bool {
-        !matches!(self, Error::Io { .. })
+        !matches!(self, Error::Io { .. } | Error::Runtime { .. })
     }
 
     pub(crate) fn invalid(what: impl Into<String>, reason: impl Into<String>) -> Self {
@@ -59,7 +66,7 @@ impl Error {
         }
     }
 
-    pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Error::Io {
             path: path.into(),
             source,

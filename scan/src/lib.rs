@@ -6,6 +6,7 @@
 //! | [`scene`] | meshes, materials, built-in objects, mesh import, ray casting |
 //! | [`sim`] | the physically based scan simulator and its ground truth |
 //! | [`dataset`] | ZebraScan-like dataset layout, EXR/PNG I/O, splits |
+//! | [`refine`] | LineMatchGAN inference (ONNX Runtime) and classical flow filters |
 
 pub mod dataset;
 mod error;
@@ -14,6 +15,7 @@ pub mod matching;
 pub mod metrics;
 pub mod pipeline;
 pub mod recon;
+pub mod refine;
 pub mod rig;
 pub mod scene;
 pub mod sim;

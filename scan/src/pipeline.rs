@@ -166,16 +166,42 @@ pub fn write_method_results(
     formats: &[MeshFormat],
 ) -> Result<()> {
     write_match_outputs(dir, result)?;
+    write_reconstruction_outputs(dir, &result.flow, truth, rec, formats)
+}
+
+/// Writes a refiner's output into `dir`: `B_hat.exr` + `B_hat_valid.png` (refined
+/// flow, NaN invalid), `flow.png`, meshes, metrics and heat maps.
+pub fn write_refined_results(
+    dir: &Path,
+    flow: &FlowImage,
+    truth: &FlowImage,
+    rec: &Reconstruction,
+    formats: &[MeshFormat],
+) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    write_flow_with_mask(dir, "B_hat", flow)?;
+    save_png(&dir.join("flow.png"), &flow_picture(flow))?;
+    write_reconstruction_outputs(dir, flow, truth, rec, formats)
+}
+
+/// Meshes, `metrics.json`, `epe.png` and `sd.png` of one flow's reconstruction.
+fn write_reconstruction_outputs(
+    dir: &Path,
+    flow: &FlowImage,
+    truth: &FlowImage,
+    rec: &Reconstruction,
+    formats: &[MeshFormat],
+) -> Result<()> {
     write_mesh_formats(dir, &rec.mesh, formats)?;
     let metrics = serde_json::to_string_pretty(&rec.evaluation)
         .map_err(|e| Error::invalid("metrics", e.to_string()))?;
     std::fs::write(dir.join("metrics.json"), metrics)
         .map_err(|e| Error::io(dir.join("metrics.json"), e))?;
-    let (w, h) = (result.flow.width, result.flow.height);
+    let (w, h) = (flow.width, flow.height);
     // Heat maps saturate at fixed, documented scales so pictures compare across runs.
     save_png(
         &dir.join("epe.png"),
-        &heat_map(w, h, &epe_per_pixel(&result.flow, truth), 0.2),
+        &heat_map(w, h, &epe_per_pixel(flow, truth), 0.2),
     )?;
     save_png(&dir.join("sd.png"), &heat_map(w, h, &rec.sd_mm, 0.1))?;
     Ok(())

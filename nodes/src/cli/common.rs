@@ -191,3 +191,28 @@ pub fn read_json<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> anyh
         .into()
     })
 }
+
+/// The shipped model, relative to the repository root.
+pub const SHIPPED_MODEL: &str = "models/linematchgan.onnx";
+
+/// LineMatchGAN refinement options of `scan` (and `refine`).
+#[derive(Args, Debug, Clone)]
+pub struct RefineOptions {
+    /// Refine the rough flow with a LineMatchGAN ONNX model (without a value: the
+    /// shipped models/linematchgan.onnx). Writes results/<method>-refined/.
+    #[arg(long, value_name = "MODEL", num_args = 0..=1, default_missing_value = SHIPPED_MODEL)]
+    pub refine: Option<PathBuf>,
+    /// ONNX Runtime intra-op threads, 0 = its default (all cores).
+    #[arg(long, default_value_t = 2, value_name = "N")]
+    pub threads: usize,
+}
+
+impl RefineOptions {
+    /// Loads the model, if one was asked for.
+    pub fn load(&self) -> anyhow::Result<Option<scan::refine::RefineModel>> {
+        match &self.refine {
+            None => Ok(None),
+            Some(p) => Ok(Some(scan::refine::RefineModel::load(p, self.threads)?)),
+        }
+    }
+}

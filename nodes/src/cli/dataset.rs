@@ -1,11 +1,12 @@
 //! `linematch dataset generate`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::{Args, Subcommand};
-use scan::dataset::{plan_samples, write_meta, write_sample};
-use scan::io::AtomicDir;
+use scan::dataset::{
+    plan_samples, write_meta, write_sample, Physics, PlanOptions, SampleObject, SamplePlan,
+};
 use scan::matching::{MatchParams, Method};
 use scan::pipeline::{match_scan_methods, write_flow_with_mask};
 use scan::rig::rig_to_yaml;
@@ -20,6 +21,16 @@ pub enum DatasetCommand {
     Generate(GenerateArgs),
 }
 
+/// Physics of the samples.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum PhysicsArg {
+    /// Default physics for every sample (with the render options below).
+    Default,
+    /// Each sample draws line width, projector blur, ambient, gloss, noise gain and
+    /// exposure from the documented ranges (docs/simulator.md).
+    Randomised,
+}
+
 #[derive(Args, Debug)]
 pub struct GenerateArgs {
     /// Number of samples (80 % train, 10 % val, 10 % test).
@@ -28,19 +39,42 @@ pub struct GenerateArgs {
     /// Seed of the sample plan (objects, poses, textures, noise).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Physics per sample: the same plan (objects, poses, textures) either way.
+    #[arg(long, value_enum, default_value_t = PhysicsArg::Default)]
+    pub physics: PhysicsArg,
+    /// Share of train samples that show a seeded procedural shape instead of a
+    /// built-in training object, 0–1.
+    #[arg(long, default_value_t = 0.5, value_name = "FRACTION")]
+    pub procedural_fraction: f64,
+    /// Folder of the user's own meshes (.stl, .obj, .ply) to train on: they replace
+    /// the built-in train/val objects (the last 10 % of the sorted files form val);
+    /// the test split keeps the built-in test objects.
+    #[arg(long, value_name = "DIR")]
+    pub mesh_dir: Option<PathBuf>,
+    /// Scale from the mesh files' units to metres (0.001 for millimetres).
+    #[arg(long, default_value_t = 1.0, value_name = "FACTOR")]
+    pub mesh_scale: f64,
     #[command(flatten)]
     pub rig: RigArgs,
     #[command(flatten)]
     pub render: RenderArgs,
+    /// Generate only the samples of this split (train, val or test) of the plan,
+    /// e.g. a default-physics copy of a randomised dataset's test split.
+    #[arg(long, value_name = "SPLIT", value_parser = parse_split)]
+    pub only_split: Option<scan::dataset::Split>,
     /// Also write frame sequences (large: 2 × N PNG per sample).
     #[arg(long)]
     pub frames: bool,
-    /// Output dataset folder (written atomically).
+    /// Output dataset folder. It is written as OUT.partial/ and renamed when complete.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
-    /// Replace the output folder if it exists.
+    /// Replace the output folder (and any unfinished OUT.partial/) if it exists.
     #[arg(long)]
     pub force: bool,
+    /// Continue an interrupted run in OUT.partial/ (same arguments): finished samples
+    /// are kept, the rest are generated.
+    #[arg(long)]
+    pub resume: bool,
 }
 
 pub fn run(cmd: DatasetCommand) -> anyhow::Result<()> {
@@ -49,62 +83,172 @@ pub fn run(cmd: DatasetCommand) -> anyhow::Result<()> {
     }
 }
 
+fn parse_split(s: &str) -> Result<scan::dataset::Split, String> {
+    scan::dataset::Split::from_name(s).ok_or_else(|| format!("unknown split `{s}` (train, val, test)"))
+}
+
+fn invalid(what: &str, reason: String) -> anyhow::Error {
+    scan::Error::Invalid {
+        what: what.into(),
+        reason,
+    }
+    .into()
+}
+
+/// The mesh files of `--mesh-dir`, sorted.
+fn mesh_files(dir: &Path, scale: f64) -> anyhow::Result<Vec<(PathBuf, f64)>> {
+    if !(scale.is_finite() && scale > 0.0) {
+        return Err(invalid("--mesh-scale", format!("must be > 0, got {scale}")));
+    }
+    let rd = std::fs::read_dir(dir).map_err(|e| scan::Error::io(dir, e))?;
+    let mut files = Vec::new();
+    for entry in rd {
+        let p = entry.map_err(|e| scan::Error::io(dir, e))?.path();
+        let ext = p
+            .extension()
+            .map(|e| e.to_string_lossy().to_lowercase())
+            .unwrap_or_default();
+        if matches!(ext.as_str(), "stl" | "obj" | "ply") {
+            files.push((p, scale));
+        }
+    }
+    if files.is_empty() {
+        return Err(invalid(
+            "--mesh-dir",
+            format!("{} holds no .stl, .obj or .ply file", dir.display()),
+        ));
+    }
+    files.sort_by(|a, b| a.0.cmp(&b.0));
+    Ok(files)
+}
+
+fn scene_of(plan: &SamplePlan) -> anyhow::Result<Scene> {
+    let material = scan::scene::Material {
+        specular: plan.specular,
+        ..scan::scene::Material::matte(plan.pattern, plan.material_seed)
+    };
+    let mut scene = match &plan.object {
+        SampleObject::Builtin(o) => Scene::builtin(*o, plan.material_seed),
+        SampleObject::Procedural { seed } => Scene::from_mesh(
+            &plan.object.name(),
+            scan::scene::shapes::procedural_shape(*seed),
+            material.clone(),
+        ),
+        SampleObject::MeshFile { path, scale } => {
+            let mesh = scan::scene::load_mesh(path, *scale)
+                .with_context(|| format!("loading mesh {}", path.display()))?;
+            Scene::from_mesh(&plan.object.name(), mesh, material.clone())
+        }
+    };
+    scene.pose = plan.pose;
+    scene.material = material;
+    Ok(scene)
+}
+
 fn generate(a: GenerateArgs) -> anyhow::Result<()> {
     if a.samples == 0 {
-        return Err(scan::Error::Invalid {
-            what: "--samples".into(),
-            reason: "must be at least 1".into(),
-        }
-        .into());
+        return Err(invalid("--samples", "must be at least 1".into()));
+    }
+    if !(0.0..=1.0).contains(&a.procedural_fraction) {
+        return Err(invalid(
+            "--procedural-fraction",
+            format!("must be in 0–1, got {}", a.procedural_fraction),
+        ));
     }
     let rig = a.rig.load()?;
-    let out = AtomicDir::new(&a.out, a.force)?;
-    let plans = plan_samples(a.samples, a.seed);
+    let meshes = match &a.mesh_dir {
+        Some(d) => mesh_files(d, a.mesh_scale)?,
+        None => Vec::new(),
+    };
+    let options = PlanOptions {
+        physics: match a.physics {
+            PhysicsArg::Default => Physics::Default,
+            PhysicsArg::Randomised => Physics::Randomised,
+        },
+        procedural_fraction: a.procedural_fraction,
+        meshes,
+    };
+    // What makes a run resumable: the same plan and renderer.
+    let fingerprint = serde_json::json!({
+        "samples": a.samples, "seed": a.seed, "physics": format!("{:?}", a.physics),
+        "procedural_fraction": a.procedural_fraction,
+        "meshes": options.meshes.iter().map(|(p, s)| format!("{}@{s}", p.display())).collect::<Vec<_>>(),
+        "rig": rig_to_yaml(&rig), "render": a.render.params(0), "frames": a.frames,
+        "only_split": a.only_split.map(|s| s.name()),
+    });
+    if a.out.exists() && !a.force {
+        return Err(invalid(
+            "output folder",
+            format!("{} already exists (pass --force to replace it)", a.out.display()),
+        ));
+    }
+    let partial = PathBuf::from(format!("{}.partial", a.out.display()));
+    let plan_file = partial.join("plan.json");
+    if partial.exists() {
+        if a.force && !a.resume {
+            std::fs::remove_dir_all(&partial).map_err(|e| scan::Error::io(&partial, e))?;
+        } else if a.resume {
+            let old: serde_json::Value = std::fs::read_to_string(&plan_file)
+                .ok()
+                .and_then(|t| serde_json::from_str(&t).ok())
+                .ok_or_else(|| {
+                    invalid(
+                        "--resume",
+                        format!("{} is missing or unreadable", plan_file.display()),
+                    )
+                })?;
+            if old != fingerprint {
+                return Err(invalid(
+                    "--resume",
+                    format!(
+                        "{} was started with other arguments (see {}); pass the same ones, or --force to start over",
+                        partial.display(),
+                        plan_file.display()
+                    ),
+                ));
+            }
+        } else {
+            return Err(invalid(
+                "output folder",
+                format!(
+                    "an unfinished run is in {} (pass --resume to continue it, or --force to start over)",
+                    partial.display()
+                ),
+            ));
+        }
+    }
+    std::fs::create_dir_all(&partial).map_err(|e| scan::Error::io(&partial, e))?;
+    std::fs::write(&plan_file, serde_json::to_string_pretty(&fingerprint)?)
+        .map_err(|e| scan::Error::io(&plan_file, e))?;
+    let plans: Vec<SamplePlan> = plan_samples(a.samples, a.seed, &options)
+        .into_iter()
+        .filter(|p| a.only_split.is_none_or(|s| p.split == s))
+        .collect();
     let pb = progress(plans.len() as u64, "samples");
     let started = std::time::Instant::now();
     let mut index = Vec::new();
+    let mut generated = 0usize;
     for plan in &plans {
-        let mut scene = Scene::builtin(plan.object, plan.material_seed);
-        scene.pose = plan.pose;
-        scene.material = scan::scene::Material {
-            specular: plan.specular,
-            ..scan::scene::Material::matte(plan.pattern, plan.material_seed)
-        };
-        let params = a.render.params(plan.noise_seed);
-        let scan = Scan::render(&rig, &scene, &params)
-            .with_context(|| format!("rendering sample {}", plan.index))?;
         let rel = format!("{}/{:06}", plan.split.name(), plan.index);
-        let dir = out.path().join(&rel);
-        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-        let mut meta = write_sample(&dir, &scan, Some(plan.split), a.frames, &mut || {})?;
-        // Rough flow: A.exr from the paper's method (the network's input), and the
-        // spacetime matcher's beside it for comparison.
-        let results = match_scan_methods(
-            &scan,
-            &Method::ALL,
-            &MatchParams::default(),
-            false,
-            &mut || {},
-        )
-        .with_context(|| format!("matching sample {}", plan.index))?;
-        for r in &results {
-            let stem = if r.method == Method::Paper {
-                "A".to_string()
-            } else {
-                format!("A_{}", r.method.name())
-            };
-            write_flow_with_mask(&dir, &stem, &r.flow)?;
+        let dir = partial.join(&rel);
+        let meta_path = dir.join("meta.json");
+        if !(dir.is_dir() && meta_path.is_file()) {
+            render_sample(&rig, &a, plan, &partial, &dir)?;
+            generated += 1;
         }
-        meta.rough_flow_method = Some(Method::Paper.name().to_string());
-        write_meta(&dir, &meta)?;
+        let meta: scan::dataset::SampleMeta = serde_json::from_str(
+            &std::fs::read_to_string(&meta_path).map_err(|e| scan::Error::io(&meta_path, e))?,
+        )
+        .map_err(|e| invalid(&meta_path.display().to_string(), e.to_string()))?;
         index.push(serde_json::json!({
             "path": rel, "split": plan.split.name(), "object": meta.object,
             "pattern": meta.pattern, "valid_fraction": meta.valid_fraction,
+            "physics": plan.physics,
         }));
         pb.inc(1);
     }
     pb.finish_and_clear();
-    std::fs::write(out.path().join("rig.yaml"), rig_to_yaml(&rig)).context("writing rig.yaml")?;
+    std::fs::write(partial.join("rig.yaml"), rig_to_yaml(&rig)).context("writing rig.yaml")?;
     let splits: serde_json::Map<String, serde_json::Value> = scan::dataset::Split::ALL
         .iter()
         .map(|s| {
@@ -114,24 +258,79 @@ fn generate(a: GenerateArgs) -> anyhow::Result<()> {
             )
         })
         .collect();
+    let secs = started.elapsed().as_secs_f64();
     let manifest = serde_json::json!({
         "format_version": scan::dataset::FORMAT_VERSION,
         "seed": a.seed, "samples": index, "split_objects": splits,
+        "physics": options.physics,
+        "procedural_fraction": a.procedural_fraction,
+        "mesh_dir": a.mesh_dir,
         "width": rig.left.width_px, "height": rig.left.height_px,
     });
     std::fs::write(
-        out.path().join("dataset.json"),
+        partial.join("dataset.json"),
         serde_json::to_string_pretty(&manifest)?,
     )
     .context("writing dataset.json")?;
-    let dir = out.commit()?;
-    let secs = started.elapsed().as_secs_f64();
+    let _ = std::fs::remove_file(&plan_file);
+    scan::io::replace_dir(&partial, &a.out)?;
     println!(
-        "wrote {} samples to {} in {:.1} s ({:.1} samples/min)",
+        "wrote {} samples to {} ({} generated now) in {:.1} s ({:.2} s per sample)",
         plans.len(),
-        dir.display(),
+        a.out.display(),
+        generated,
         secs,
-        plans.len() as f64 / secs * 60.0
+        secs / generated.max(1) as f64,
     );
+    Ok(())
+}
+
+/// Renders, matches and writes one sample: into a hidden sibling first, renamed to
+/// `dir` when complete, so an interrupted run never leaves a half sample.
+fn render_sample(
+    rig: &scan::rig::Rig,
+    a: &GenerateArgs,
+    plan: &SamplePlan,
+    partial: &Path,
+    dir: &Path,
+) -> anyhow::Result<()> {
+    let scene = scene_of(plan)?;
+    let mut params = a.render.params(plan.noise_seed);
+    if let Some(p) = &plan.physics {
+        p.apply(&mut params);
+    }
+    let scan = Scan::render(rig, &scene, &params)
+        .with_context(|| format!("rendering sample {}", plan.index))?;
+    let parent = dir.parent().unwrap_or(partial);
+    let tmp = parent.join(format!(".{:06}.tmp", plan.index));
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp).map_err(|e| scan::Error::io(&tmp, e))?;
+    }
+    std::fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+    let mut meta = write_sample(&tmp, &scan, Some(plan.split), a.frames, &mut || {})?;
+    // Rough flow: A.exr from the paper's method (the network's input), and the
+    // spacetime matcher's beside it for comparison.
+    let results = match_scan_methods(
+        &scan,
+        &Method::ALL,
+        &MatchParams::default(),
+        false,
+        &mut || {},
+    )
+    .with_context(|| format!("matching sample {}", plan.index))?;
+    for r in &results {
+        let stem = if r.method == Method::Paper {
+            "A".to_string()
+        } else {
+            format!("A_{}", r.method.name())
+        };
+        write_flow_with_mask(&tmp, &stem, &r.flow)?;
+    }
+    meta.rough_flow_method = Some(Method::Paper.name().to_string());
+    write_meta(&tmp, &meta)?;
+    if dir.exists() {
+        std::fs::remove_dir_all(dir).map_err(|e| scan::Error::io(dir, e))?;
+    }
+    std::fs::rename(&tmp, dir).map_err(|e| scan::Error::io(dir, e))?;
     Ok(())
 }

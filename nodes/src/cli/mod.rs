@@ -5,6 +5,7 @@ mod common;
 mod dataset;
 mod eval;
 mod matchcmd;
+mod refine;
 mod scan;
 mod sim;
 
@@ -26,7 +27,9 @@ pub enum Command {
     Scan(scan::ScanArgs),
     /// Match frame sequences stored in a sample folder (frames/*.png) into rough flow and meshes.
     Match(matchcmd::MatchArgs),
-    /// Evaluate rough flow of a dataset split against ground truth (the paper's Table 2).
+    /// Refine a sample folder's rough flow with a LineMatchGAN model (ONNX).
+    Refine(refine::RefineArgs),
+    /// Evaluate rough, classically filtered and refined flow of a dataset split (the paper's Table 2).
     Eval(eval::EvalArgs),
     /// Dataset tools.
     Dataset {
@@ -48,6 +51,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Scan(a) => scan::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Match(a) => matchcmd::run(a),
+        Command::Refine(a) => refine::run(a),
         Command::Dataset { command } => dataset::run(command),
         Command::Rig(a) => common::print_rig(a),
         Command::Bench { command } => bench::run(command),

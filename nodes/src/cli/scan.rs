@@ -7,13 +7,13 @@ use scan::io::{AtomicDir, FlowImage};
 use scan::matching::MatchParams;
 use scan::pipeline::{
     match_scan_methods, reconstruct_and_measure, table2_markdown, write_flow_with_mask,
-    write_method_results, Evaluation,
+    write_method_results, write_refined_results, Evaluation,
 };
 use scan::recon::MeshParams;
 use scan::scene::Tracer;
 use scan::sim::Scan;
 
-use super::common::{progress, MatchOptions};
+use super::common::{progress, MatchOptions, RefineOptions};
 use super::sim::{scene_from_args, SimArgs};
 
 #[derive(Args, Debug)]
@@ -22,10 +22,14 @@ pub struct ScanArgs {
     pub sim: SimArgs,
     #[command(flatten)]
     pub matching: MatchOptions,
+    #[command(flatten)]
+    pub refine: RefineOptions,
 }
 
 pub fn run(a: ScanArgs) -> anyhow::Result<()> {
     let rig = a.sim.rig.load()?;
+    // Load the model first: a bad model fails before minutes of rendering.
+    let mut model = a.refine.load()?;
     let (scene, split) = scene_from_args(&a.sim)?;
     let params = a.sim.render.params(a.sim.seed);
     let out = AtomicDir::new(&a.sim.out, a.sim.force)?;
@@ -34,6 +38,17 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
         scene.name, rig.left.width_px, rig.left.height_px
     );
     let sim = Scan::render(&rig, &scene, &params).context("rendering the scan")?;
+    if sim.ground_truth.valid_count() == 0 {
+        return Err(scan::Error::Invalid {
+            what: "scene".into(),
+            reason: format!(
+                "no pixel of `{}` is seen by both cameras and lit by the projector: the object is outside \
+                 the working volume (~300 mm around 0.7 m in front of the rig); check --pose",
+                scene.name
+            ),
+        }
+        .into());
+    }
     let mut meta = write_sample(out.path(), &sim, split, a.sim.frames, &mut || {})?;
     let truth = FlowImage {
         width: sim.ground_truth.width,
@@ -44,6 +59,19 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
     let match_params = MatchParams::default();
     let mut evaluations: Vec<Evaluation> = Vec::new();
     let methods = a.matching.method.methods();
+    if let Some(m) = &model {
+        let want = m.contract().rough_method.clone();
+        if !methods.iter().any(|x| x.name() == want) {
+            return Err(scan::Error::Invalid {
+                what: "--refine".into(),
+                reason: format!(
+                    "the model expects `{want}` rough flow, but --method runs {:?}",
+                    methods.iter().map(|x| x.name()).collect::<Vec<_>>()
+                ),
+            }
+            .into());
+        }
+    }
     let pb = progress(sim.num_frames() as u64, "matching");
     let results = match_scan_methods(
         &sim,
@@ -54,6 +82,9 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
     )
     .context("matching the frames")?;
     pb.finish_and_clear();
+    let textures = (sim.texture(scan::sim::Side::Left), sim.texture(scan::sim::Side::Right));
+    // Every method's flow, for the pixel-set table: (name, masked, unmasked).
+    let mut flows: Vec<(String, FlowImage, Option<FlowImage>)> = Vec::new();
     for (i, result) in results.into_iter().enumerate() {
         let method = result.method;
         let rec = reconstruct_and_measure(
@@ -76,23 +107,79 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
             meta.rough_flow_method = Some(method.name().to_string());
         }
         evaluations.push(rec.evaluation);
+        flows.push((method.name().to_string(), result.flow.clone(), None));
+        if let Some(m) = model.as_mut().filter(|m| m.contract().rough_method == method.name()) {
+            let started = std::time::Instant::now();
+            let refined = m
+                .refine(&result.flow, &textures.0, &textures.1)
+                .with_context(|| format!("refining with {}", m.path().display()))?;
+            eprintln!(
+                "refined {} flow in {:.2} s",
+                method.name(),
+                started.elapsed().as_secs_f64()
+            );
+            let name = format!("{}-refined", method.name());
+            let rec = reconstruct_and_measure(
+                &rig,
+                &name,
+                &refined.flow,
+                &truth,
+                &reference,
+                &MeshParams::default(),
+            )?;
+            write_refined_results(
+                &out.path().join("results").join(&name),
+                &refined.flow,
+                &truth,
+                &rec,
+                &a.matching.mesh_formats(),
+            )?;
+            evaluations.push(rec.evaluation);
+            flows.push((name, refined.flow, Some(refined.unmasked)));
+        }
     }
     write_meta(out.path(), &meta)?;
+    let band: Option<Vec<bool>> = scan::io::read_gray_png(&out.path().join("edge_band.png"))
+        .ok()
+        .map(|b| b.as_raw().iter().map(|&v| v > 127).collect());
+    let method_flows: Vec<scan::metrics::MethodFlow<'_>> = flows
+        .iter()
+        .map(|(m, f, u)| scan::metrics::MethodFlow {
+            method: m.clone(),
+            flow: f,
+            unmasked: u.as_ref(),
+        })
+        .collect();
+    let scores = scan::metrics::score_methods(&method_flows, &truth, band.as_deref(), |f| {
+        match scan::recon::triangulate_flow(&rig, f, None) {
+            Ok(c) => {
+                let (s, _) = scan::metrics::surface_distance(&c.points_m, &reference);
+                (s.mean_mm, s.rms_mm)
+            }
+            Err(_) => (f64::NAN, f64::NAN),
+        }
+    });
+    let sets = super::eval::tables_markdown(&[(scene.name.clone(), scores.clone())]);
     let table = table2_markdown(&[(scene.name.clone(), evaluations.clone())]);
     let report = format!(
-        "# Scan report: {}\n\n{}x{} px, {} line positions, seed {}. EPE over pixels valid in the ground truth; \
-         SD from reconstructed points to the ground-truth mesh.\n\n{table}",
+        "# Scan report: {}\n\n{}x{} px, {} line positions, seed {}.\n\n## Pixel sets\n\n`common` = valid in the \
+         ground truth and in every method below; `own` = valid in the ground truth and in this method (coverage = own \
+         / ground-truth pixels); `all` = every ground-truth pixel from a refiner's unmasked output; edge band = \
+         `common` within 0.5 mm of an albedo edge. SD: triangulated own points to the ground-truth mesh (mm).\n\n{sets}\n\
+         ## Per method (each on its own pixels)\n\n{table}",
         scene.name, meta.width, meta.height, meta.line_positions, a.sim.seed
     );
     std::fs::write(out.path().join("report.md"), &report).context("writing report.md")?;
-    let metrics =
-        serde_json::json!({ "object": scene.name, "split": split, "methods": evaluations });
+    let metrics = serde_json::json!({
+        "object": scene.name, "split": split, "methods": evaluations, "pixel_sets": scores,
+        "model": model.as_ref().map(|m| m.path().display().to_string()),
+    });
     std::fs::write(
         out.path().join("metrics.json"),
         serde_json::to_string_pretty(&metrics)?,
     )
     .context("writing metrics.json")?;
     let dir = out.commit()?;
-    println!("{table}\nwrote {}", dir.display());
+    println!("{sets}\nwrote {}", dir.display());
     Ok(())
 }

@@ -12,6 +12,8 @@
 //!     mesh.ply              ground-truth mesh, left-camera frame, metres
 //!     meta.json             object, pose, seeds, material, renderer parameters
 //!     A.exr, A_valid.png    rough flow of the line matcher (when it is run)
+//!     A_spacetime.exr, …    the spacetime matcher's rough flow (datasets)
+//!     edge_band.png         255 where the surface lies within 0.5 mm of an albedo edge
 //!     frames/left_0000.png  optional frame sequences Q_l, Q_r (mono8)
 //!     frames/right_0000.png
 //! ```
@@ -19,5 +21,8 @@
 mod sample;
 mod split;
 
-pub use sample::{plan_samples, write_meta, write_sample, SampleMeta, SamplePlan, FORMAT_VERSION};
+pub use sample::{
+    plan_samples, write_meta, write_sample, Physics, PhysicsDraw, PhysicsRanges, PlanOptions,
+    SampleMeta, SampleObject, SamplePlan, EDGE_BAND_RADIUS_M, FORMAT_VERSION,
+};
 pub use split::Split;

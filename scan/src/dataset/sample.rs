@@ -14,6 +14,10 @@ use crate::{Error, Result};
 
 use super::Split;
 
+/// Radius of the albedo-edge band written as `edge_band.png`, metres: the paper's
+/// ridges sit within about half a millimetre of a texture edge.
+pub const EDGE_BAND_RADIUS_M: f64 = 0.0005;
+
 /// Version of the sample layout.
 pub const FORMAT_VERSION: u32 = 1;
 
@@ -39,27 +43,153 @@ pub struct SampleMeta {
     pub rough_flow_method: Option<String>,
 }
 
+/// What a planned sample shows.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SampleObject {
+    /// A built-in object (its split is fixed by name: [`Split::objects`]).
+    Builtin(BuiltinObject),
+    /// A shape of the seeded procedural generator (train split only).
+    Procedural { seed: u64 },
+    /// A user's mesh file (`--mesh-dir`), in metres after `scale`.
+    MeshFile { path: std::path::PathBuf, scale: f64 },
+}
+
+impl SampleObject {
+    /// Name written to `meta.json` and `dataset.json`.
+    pub fn name(&self) -> String {
+        match self {
+            SampleObject::Builtin(o) => o.name().to_string(),
+            SampleObject::Procedural { seed } => format!("procedural-{seed:016x}"),
+            SampleObject::MeshFile { path, .. } => path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "mesh".into()),
+        }
+    }
+}
+
+/// How the physics of each sample is chosen.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Physics {
+    /// Every sample at the default parameters (`SimParams::default()` plus the
+    /// command line's render options).
+    Default,
+    /// Each sample draws its physics from [`PhysicsRanges::SCANNERS`].
+    Randomised,
+}
+
+/// Ranges that real line scanners span, drawn uniformly per sample under
+/// [`Physics::Randomised`]. The defaults of [`crate::sim::SimParams`] lie inside each.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PhysicsRanges {
+    /// Projected line width, projector pixels (1 = one DLP column; laser lines and
+    /// defocused projectors are 2–3 columns wide).
+    pub stripe_width_proj_px: (f64, f64),
+    /// Residual projector blur at best focus, projector pixels (sigma).
+    pub projector_blur_proj_px: (f64, f64),
+    /// Ambient light as a fraction of the line peak (enclosed cell … open shop floor).
+    pub ambient_fraction: (f64, f64),
+    /// Specular (gloss) weight of the material (matte plaster … glossy paint).
+    pub specular: (f64, f64),
+    /// Read noise, electrons RMS (sensor gain settings).
+    pub read_noise_e: (f64, f64),
+    /// Full-well capacity mapped to 255 DN, electrons (conversion gain).
+    pub full_well_e: (f64, f64),
+    /// Signal of a white surface in the line at the reference distance, DN (exposure).
+    pub line_peak_dn: (f64, f64),
+}
+
+impl PhysicsRanges {
+    /// The documented ranges (`docs/simulator.md`, "Randomised physics").
+    pub const SCANNERS: PhysicsRanges = PhysicsRanges {
+        stripe_width_proj_px: (1.0, 3.0),
+        projector_blur_proj_px: (0.4, 1.2),
+        ambient_fraction: (0.0, 0.15),
+        specular: (0.0, 0.5),
+        read_noise_e: (4.0, 16.0),
+        full_well_e: (5_000.0, 20_000.0),
+        line_peak_dn: (120.0, 250.0),
+    };
+}
+
+/// The physical parameters one sample draws (applied over the render options).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PhysicsDraw {
+    pub stripe_width_proj_px: f64,
+    pub projector_blur_proj_px: f64,
+    pub ambient_fraction: f64,
+    pub read_noise_e: f64,
+    pub full_well_e: f64,
+    pub line_peak_dn: f64,
+}
+
+impl PhysicsDraw {
+    /// Applies the draw to `params`.
+    pub fn apply(&self, params: &mut crate::sim::SimParams) {
+        params.stripe_width_proj_px = self.stripe_width_proj_px;
+        params.projector_blur_proj_px = self.projector_blur_proj_px;
+        params.ambient_fraction = self.ambient_fraction;
+        params.read_noise_e = self.read_noise_e;
+        params.full_well_e = self.full_well_e;
+        params.line_peak_dn = self.line_peak_dn;
+    }
+}
+
 /// One planned sample of a dataset.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SamplePlan {
     pub index: usize,
     pub split: Split,
-    pub object: BuiltinObject,
+    pub object: SampleObject,
     pub pose: Pose,
     pub pattern: Pattern,
     pub material_seed: u64,
     pub specular: f64,
     pub noise_seed: u64,
+    /// Physics of this sample; `None` = the render options unchanged (default physics).
+    pub physics: Option<PhysicsDraw>,
+}
+
+/// Options of [`plan_samples`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlanOptions {
+    pub physics: Physics,
+    /// Share of train samples showing a procedural shape instead of a built-in one, 0–1.
+    pub procedural_fraction: f64,
+    /// User meshes (`--mesh-dir`, with their scale to metres): when given, they
+    /// replace the built-in train/val objects (the last ⌈10 %⌉ of the sorted files
+    /// form the val split when there are at least two), and the test split keeps the
+    /// built-in test objects.
+    pub meshes: Vec<(std::path::PathBuf, f64)>,
+}
+
+impl Default for PlanOptions {
+    fn default() -> Self {
+        PlanOptions {
+            physics: Physics::Default,
+            procedural_fraction: 0.0,
+            meshes: Vec::new(),
+        }
+    }
 }
 
 fn unit(h: u64) -> f64 {
     (h >> 11) as f64 / (1u64 << 53) as f64
 }
 
+fn lerp(r: (f64, f64), t: f64) -> f64 {
+    r.0 + (r.1 - r.0) * t
+}
+
 /// Plans `count` samples from `seed`: 80 % train, 10 % val, 10 % test (at least one
 /// each when `count ≥ 3`), objects drawn within their split, poses jittered within
 /// the working volume, textures from the patterns that create ridge errors.
-pub fn plan_samples(count: usize, seed: u64) -> Vec<SamplePlan> {
+///
+/// Objects, poses, textures and seeds depend only on `count` and `seed` (not on
+/// `options.physics`), so a default-physics and a randomised-physics dataset of the
+/// same seed show the same scenes.
+pub fn plan_samples(count: usize, seed: u64, options: &PlanOptions) -> Vec<SamplePlan> {
     let n_test = if count >= 3 { (count / 10).max(1) } else { 0 };
     let n_val = if count >= 3 { (count / 10).max(1) } else { 0 };
     let patterns = [
@@ -70,6 +200,14 @@ pub fn plan_samples(count: usize, seed: u64) -> Vec<SamplePlan> {
         Pattern::Mixed,
         Pattern::Targets,
     ];
+    let mut files: Vec<(std::path::PathBuf, f64)> = options.meshes.clone();
+    files.sort_by(|a, b| a.0.cmp(&b.0));
+    let n_val_files = if files.len() >= 2 {
+        files.len().div_ceil(10)
+    } else {
+        0
+    };
+    let (train_files, val_files) = files.split_at(files.len() - n_val_files);
     (0..count)
         .map(|i| {
             let split = if i < count - n_test - n_val {
@@ -81,18 +219,60 @@ pub fn plan_samples(count: usize, seed: u64) -> Vec<SamplePlan> {
             };
             let h = |k: u64| hash64(seed ^ hash64((i as u64) << 8 | k));
             let objects = split.objects();
-            let object = objects[(h(1) % objects.len() as u64) as usize];
-            let mut pose = object.default_pose();
+            let builtin = objects[(h(1) % objects.len() as u64) as usize];
+            let pick = |fs: &[(std::path::PathBuf, f64)]| {
+                let (path, scale) = fs[(h(1) % fs.len() as u64) as usize].clone();
+                SampleObject::MeshFile { path, scale }
+            };
+            let object = match split {
+                Split::Test => SampleObject::Builtin(builtin),
+                Split::Val if !val_files.is_empty() => pick(val_files),
+                Split::Val if !train_files.is_empty() => pick(train_files),
+                Split::Train if !train_files.is_empty() => pick(train_files),
+                Split::Train if unit(h(12)) < options.procedural_fraction => {
+                    SampleObject::Procedural { seed: h(13) }
+                }
+                _ => SampleObject::Builtin(builtin),
+            };
+            let mut pose = match &object {
+                SampleObject::Builtin(o) => o.default_pose(),
+                _ => BuiltinObject::Blob.default_pose(),
+            };
             pose.x_m += (unit(h(2)) - 0.5) * 0.04;
             pose.y_m += (unit(h(3)) - 0.5) * 0.04;
             pose.z_m += (unit(h(4)) - 0.5) * 0.10;
             pose.yaw_deg += (unit(h(5)) - 0.5) * 40.0;
             pose.pitch_deg += (unit(h(6)) - 0.5) * 20.0;
             pose.roll_deg += (unit(h(7)) - 0.5) * 20.0;
-            let pattern = if split == Split::Test {
-                object.default_pattern()
-            } else {
-                patterns[(h(8) % patterns.len() as u64) as usize]
+            // Test samples vary their texture too (the object's own pattern half of
+            // the time), so the test split covers poses and textures.
+            let pattern = match &object {
+                SampleObject::Builtin(o) if split == Split::Test && unit(h(14)) < 0.5 => {
+                    o.default_pattern()
+                }
+                _ => patterns[(h(8) % patterns.len() as u64) as usize],
+            };
+            let r = PhysicsRanges::SCANNERS;
+            let physics = match options.physics {
+                Physics::Default => None,
+                Physics::Randomised => Some(PhysicsDraw {
+                    stripe_width_proj_px: lerp(r.stripe_width_proj_px, unit(h(20))),
+                    projector_blur_proj_px: lerp(r.projector_blur_proj_px, unit(h(21))),
+                    ambient_fraction: lerp(r.ambient_fraction, unit(h(22))),
+                    read_noise_e: lerp(r.read_noise_e, unit(h(23))),
+                    full_well_e: lerp(r.full_well_e, unit(h(24))),
+                    line_peak_dn: lerp(r.line_peak_dn, unit(h(25))),
+                }),
+            };
+            let specular = match options.physics {
+                Physics::Default => {
+                    if unit(h(10)) < 0.25 {
+                        0.3
+                    } else {
+                        0.0
+                    }
+                }
+                Physics::Randomised => lerp(r.specular, unit(h(26))),
             };
             SamplePlan {
                 index: i,
@@ -101,8 +281,9 @@ pub fn plan_samples(count: usize, seed: u64) -> Vec<SamplePlan> {
                 pose,
                 pattern,
                 material_seed: h(9),
-                specular: if unit(h(10)) < 0.25 { 0.3 } else { 0.0 },
+                specular,
                 noise_seed: h(11),
+                physics,
             }
         })
         .collect()
@@ -129,6 +310,8 @@ pub fn write_sample(
     write_flow_exr(&dir.join("B.exr"), &flow)?;
     write_mask_png(&dir.join("B_valid.png"), w, h, |i| gt.valid(i))?;
     write_depth_exr(&dir.join("depth.exr"), w, h, &gt.depth_m)?;
+    let band = crate::sim::albedo_edge_band(scan, EDGE_BAND_RADIUS_M)?;
+    write_mask_png(&dir.join("edge_band.png"), w, h, |i| band[i])?;
     write_mesh(
         &dir.join("mesh.ply"),
         &scan.mesh_left,

@@ -2,9 +2,11 @@
 //! ground-truth flow, and surface distance (SD, mm) against the ground-truth mesh.
 
 mod epe;
+mod sets;
 mod surface;
 
 pub use epe::{epe, EpeStats};
+pub use sets::{epe_over, score_methods, FlowScores, MethodFlow, SetEpe};
 pub use surface::{surface_distance, SurfaceStats};
 
 /// The `q`-quantile (0–1) of `v` (sorted in place; nearest rank).

@@ -4,13 +4,16 @@ mod import;
 mod mesh;
 mod objects;
 mod pose;
+pub mod procedural;
 mod texture;
 mod tracer;
 
+pub mod shapes;
 pub use import::load_mesh;
 pub use mesh::Mesh;
 pub use objects::BuiltinObject;
 pub use pose::Pose;
+pub use procedural::{procedural_default_pose, procedural_mesh, ProceduralShape};
 pub(crate) use texture::hash64;
 pub use texture::{luminance, Albedo, ImageTexture, Material, Pattern};
 pub use tracer::{Hit, Tracer};

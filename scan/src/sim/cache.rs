@@ -253,7 +253,7 @@ fn gather_blur(
     out
 }
 
-fn barycentric_uv(
+pub(crate) fn barycentric_uv(
     verts: &[nalgebra::Point3<f64>],
     tris: &[[u32; 3]],
     uvs: &[[f64; 2]],

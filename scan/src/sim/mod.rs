@@ -6,6 +6,7 @@
 //! line width, projector and lens blur, albedo varying across the line, shadows,
 //! and sensor noise.
 
+mod albedo_edges;
 mod blur;
 mod cache;
 mod frames;
@@ -13,6 +14,7 @@ mod ground_truth;
 mod noise;
 mod params;
 
+pub use albedo_edges::{albedo_edge_band, EDGE_RELATIVE_CHANGE};
 pub use blur::blur_sigma_px;
 pub use cache::CameraCache;
 pub use frames::{line_profile, FrameScratch};

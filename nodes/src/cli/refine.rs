@@ -1,0 +1,100 @@
+//! `linematch refine`: LineMatchGAN refinement of a sample folder's rough flow.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::Args;
+use scan::io::{read_flow_exr, read_rgb_png, AtomicDir, FlowImage, MeshFormat};
+use scan::pipeline::{reconstruct_and_measure, write_refined_results};
+use scan::recon::MeshParams;
+use scan::refine::RefineModel;
+use scan::rig::load_rig;
+use scan::scene::{load_mesh, Tracer};
+
+use super::common::SHIPPED_MODEL;
+
+#[derive(Args, Debug)]
+pub struct RefineArgs {
+    /// Sample folder (S_l.png, S_r.png, rig.yaml and the rough flow the model expects:
+    /// A.exr for `paper`, A_spacetime.exr for `spacetime`).
+    #[arg(long, value_name = "DIR")]
+    pub sample: PathBuf,
+    /// LineMatchGAN ONNX model.
+    #[arg(long, value_name = "MODEL", default_value = SHIPPED_MODEL)]
+    pub model: PathBuf,
+    /// ONNX Runtime intra-op threads, 0 = its default.
+    #[arg(long, default_value_t = 2, value_name = "N")]
+    pub threads: usize,
+    /// Output folder (default: SAMPLE/results/<method>-refined), written atomically.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Replace the output folder if it exists.
+    #[arg(long)]
+    pub force: bool,
+}
+
+pub fn run(a: RefineArgs) -> anyhow::Result<()> {
+    let mut model = RefineModel::load(&a.model, a.threads)?;
+    let method = model.contract().rough_method.clone();
+    let a_file = if method == "paper" && !a.sample.join("A_paper.exr").is_file() {
+        a.sample.join("A.exr")
+    } else {
+        a.sample.join(format!("A_{method}.exr"))
+    };
+    let rough = read_flow_exr(&a_file)?;
+    let left = read_rgb_png(&a.sample.join("S_l.png"))?;
+    let right = read_rgb_png(&a.sample.join("S_r.png"))?;
+    let rig = load_rig(&a.sample.join("rig.yaml"))?;
+    if (rig.left.width_px as usize, rig.left.height_px as usize) != (rough.width, rough.height) {
+        return Err(scan::Error::Image {
+            path: a_file.clone(),
+            reason: format!(
+                "{}×{} px disagrees with the rig's {}×{} px",
+                rough.width, rough.height, rig.left.width_px, rig.left.height_px
+            ),
+        }
+        .into());
+    }
+    let started = std::time::Instant::now();
+    let refined = model
+        .refine(&rough, &left, &right)
+        .with_context(|| format!("refining {}", a_file.display()))?;
+    let secs = started.elapsed().as_secs_f64();
+    let out_path = a
+        .out
+        .clone()
+        .unwrap_or_else(|| a.sample.join("results").join(format!("{method}-refined")));
+    let out = AtomicDir::new(&out_path, a.force)?;
+    // Metrics where the sample has ground truth.
+    let truth_path = a.sample.join("B.exr");
+    let truth = if truth_path.is_file() {
+        read_flow_exr(&truth_path)?
+    } else {
+        FlowImage::new_invalid(rough.width, rough.height)
+    };
+    let mesh_path = a.sample.join("mesh.ply");
+    if mesh_path.is_file() && truth_path.is_file() {
+        let reference = Tracer::new(&load_mesh(&mesh_path, 1.0)?)?;
+        let rec = reconstruct_and_measure(
+            &rig,
+            &format!("{method}-refined"),
+            &refined.flow,
+            &truth,
+            &reference,
+            &MeshParams::default(),
+        )?;
+        write_refined_results(out.path(), &refined.flow, &truth, &rec, &[MeshFormat::PlyBinary, MeshFormat::Stl])?;
+        println!(
+            "{method}-refined: EPE {:.4} px over {} own pixels (coverage {:.1} %), SD {:.4} mm",
+            rec.evaluation.epe.mean_px,
+            rec.evaluation.epe.count,
+            100.0 * rec.evaluation.epe.coverage,
+            rec.evaluation.surface.mean_mm
+        );
+    } else {
+        scan::pipeline::write_flow_with_mask(out.path(), "B_hat", &refined.flow)?;
+    }
+    let dir = out.commit()?;
+    println!("refined in {secs:.2} s; wrote {}", dir.display());
+    Ok(())
+}

@@ -1,0 +1,19 @@
+//! Refinement of rough flow: LineMatchGAN through ONNX Runtime, and the classical
+//! filters it is measured against.
+//!
+//! | file | role |
+//! |---|---|
+//! | [`contract`] | what a model promises (input channels, outputs, units), read from its metadata |
+//! | [`onnx`] | loading a model with ort (`load-dynamic`), padding/tiling, inference |
+//! | [`refiner`] | one interface over all refiners |
+//! | [`classical`] | normalised convolution and the edge-aware local plane fit |
+
+pub mod classical;
+pub mod contract;
+pub mod onnx;
+pub mod refiner;
+
+pub use classical::{normalized_convolution, plane_fit, texture_gradient, PlaneFitParams};
+pub use contract::{Contract, CHANNELS, CONTRACT_KEY, CONTRACT_VERSION};
+pub use onnx::{runtime_library_path, RefineModel, Refined};
+pub use refiner::{Refiner, RefinerOutput};
