@@ -1,0 +1,201 @@
+//! `linematch_msgs`: LineMatch's own package, only for what has no standard type:
+//! scan bookkeeping (`ScanEvent`, `FrameInfo`), the inspection verdict
+//! (`InspectionVerdict`, `Metric`) and the `Scan` action.
+//!
+//! The `.msg` / `.action` texts below are the package's definitions; a ROS 2
+//! workspace that wants to echo these topics builds a `linematch_msgs` package from
+//! them (file names `msg/ScanEvent.msg`, …, `action/Scan.action`).
+
+use serde::{Deserialize, Serialize};
+
+use crate::std_msgs::Header;
+use crate::{ros_message, RosAction};
+
+/// `linematch_msgs/msg/ScanEvent`: a scan started, completed or was aborted.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ScanEvent {
+    pub header: Header,
+    /// Unique id of the scan; every message of the scan carries it.
+    pub scan_id: String,
+    /// `ScanEvent::START`, `COMPLETE` or `ABORT`.
+    pub event: u8,
+    /// Frame pairs captured so far (0 at START, all of them at COMPLETE).
+    pub frame_count: u32,
+    /// Projector line positions the scan sweeps.
+    pub line_positions: u32,
+    /// Why the scan was aborted; empty otherwise.
+    pub message: String,
+}
+
+impl ScanEvent {
+    pub const START: u8 = 0;
+    pub const COMPLETE: u8 = 1;
+    pub const ABORT: u8 = 2;
+}
+
+/// `linematch_msgs/msg/FrameInfo`: what one captured frame pair shows. Its
+/// `header.stamp` equals the stamps of the left and right images it describes.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FrameInfo {
+    pub header: Header,
+    pub scan_id: String,
+    /// `FrameInfo::LINE`, `BLACK`, `WHITE` or `TEXTURE`.
+    pub kind: u8,
+    /// Index of the line frame in the sweep, from 0 (0 for the other kinds).
+    pub frame_index: u32,
+    /// Projector column of the line, projector pixels (0 unless kind is LINE).
+    pub projector_column: f64,
+}
+
+impl FrameInfo {
+    pub const LINE: u8 = 0;
+    pub const BLACK: u8 = 1;
+    pub const WHITE: u8 = 2;
+    pub const TEXTURE: u8 = 3;
+}
+
+/// `linematch_msgs/msg/Metric`: one named quality figure with its unit.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Metric {
+    /// e.g. `epe_mean`, `surface_distance_mean`, `coverage`.
+    pub name: String,
+    pub value: f64,
+    /// e.g. `px`, `mm`, `1` (a fraction).
+    pub unit: String,
+}
+
+/// `linematch_msgs/msg/InspectionVerdict`: pass/fail of one scan with the metrics
+/// it was judged on.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct InspectionVerdict {
+    pub header: Header,
+    pub scan_id: String,
+    pub pass: bool,
+    pub metrics: Vec<Metric>,
+    /// One line for an operator, e.g. which threshold failed.
+    pub summary: String,
+}
+
+/// Goal of the `Scan` action (`linematch_msgs/action/Scan_Goal`).
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ScanGoal {
+    /// Object to scan: a simulator object name; empty for whatever is in the cell.
+    pub object: String,
+}
+
+/// Result of the `Scan` action (`linematch_msgs/action/Scan_Result`).
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ScanResult {
+    pub scan_id: String,
+    /// Frame pairs captured.
+    pub frame_count: u32,
+    /// Frame pairs lost or incomplete.
+    pub dropped_frames: u32,
+}
+
+/// Feedback of the `Scan` action (`linematch_msgs/action/Scan_Feedback`).
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ScanFeedback {
+    pub frames_captured: u32,
+    pub frames_expected: u32,
+}
+
+/// `linematch_msgs/action/Scan`: capture one scan.
+#[derive(Clone, Copy, Debug)]
+pub struct Scan;
+
+impl RosAction for Scan {
+    type Goal = ScanGoal;
+    type Result = ScanResult;
+    type Feedback = ScanFeedback;
+    const PACKAGE: &'static str = "linematch_msgs";
+    const NAME: &'static str = "Scan";
+    const TYPE_NAME: &'static str = "linematch_msgs/action/Scan";
+    const ACTION_TEXT: &'static str = "string object\n\
+         ---\n\
+         string scan_id\n\
+         uint32 frame_count\n\
+         uint32 dropped_frames\n\
+         ---\n\
+         uint32 frames_captured\n\
+         uint32 frames_expected\n";
+}
+
+ros_message!(
+    ScanEvent,
+    "linematch_msgs",
+    "msg",
+    "ScanEvent",
+    "uint8 START=0\n\
+     uint8 COMPLETE=1\n\
+     uint8 ABORT=2\n\
+     \n\
+     std_msgs/Header header\n\
+     string scan_id\n\
+     uint8 event\n\
+     uint32 frame_count\n\
+     uint32 line_positions\n\
+     string message\n",
+    [Header]
+);
+ros_message!(
+    FrameInfo,
+    "linematch_msgs",
+    "msg",
+    "FrameInfo",
+    "uint8 LINE=0\n\
+     uint8 BLACK=1\n\
+     uint8 WHITE=2\n\
+     uint8 TEXTURE=3\n\
+     \n\
+     std_msgs/Header header\n\
+     string scan_id\n\
+     uint8 kind\n\
+     uint32 frame_index\n\
+     float64 projector_column\n",
+    [Header]
+);
+ros_message!(
+    Metric,
+    "linematch_msgs",
+    "msg",
+    "Metric",
+    "string name\nfloat64 value\nstring unit\n",
+    []
+);
+ros_message!(
+    InspectionVerdict,
+    "linematch_msgs",
+    "msg",
+    "InspectionVerdict",
+    "std_msgs/Header header\n\
+     string scan_id\n\
+     bool pass\n\
+     Metric[] metrics\n\
+     string summary\n",
+    [Header, Metric]
+);
+ros_message!(
+    ScanGoal,
+    "linematch_msgs",
+    "action",
+    "Scan_Goal",
+    "string object\n",
+    []
+);
+ros_message!(
+    ScanResult,
+    "linematch_msgs",
+    "action",
+    "Scan_Result",
+    "string scan_id\nuint32 frame_count\nuint32 dropped_frames\n",
+    []
+);
+ros_message!(
+    ScanFeedback,
+    "linematch_msgs",
+    "action",
+    "Scan_Feedback",
+    "uint32 frames_captured\nuint32 frames_expected\n",
+    []
+);
