@@ -27,7 +27,9 @@ fn dump<M: RosMessage>(out: &Out, msg: M) {
         .map_err(|e| e.to_string())
         .and_then(|payload| {
             std::fs::write(out.dir.join(format!("{stem}.cdr")), payload)
-                .and_then(|()| std::fs::write(out.dir.join(format!("{stem}.msg")), M::schema_text()))
+                .and_then(|()| {
+                    std::fs::write(out.dir.join(format!("{stem}.msg")), M::schema_text())
+                })
                 .map_err(|e| format!("{}: {e}", out.dir.display()))
         });
     if let Err(e) = r {

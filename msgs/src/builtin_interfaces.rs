@@ -8,14 +8,18 @@ const NANOS_PER_SEC: i64 = 1_000_000_000;
 
 /// `builtin_interfaces/msg/Time`: seconds and nanoseconds since the epoch
 /// (`nanosec` in `[0, 1e9)`; -1.7 s is `{sec: -2, nanosec: 3e8}`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize,
+)]
 pub struct Time {
     pub sec: i32,
     pub nanosec: u32,
 }
 
 /// `builtin_interfaces/msg/Duration`: same layout as [`Time`].
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize,
+)]
 pub struct Duration {
     pub sec: i32,
     pub nanosec: u32,

@@ -15,7 +15,9 @@ pub const CDR_BE_HEADER: [u8; 4] = [0x00, 0x00, 0x00, 0x00];
 /// Why a payload could not be encoded or decoded.
 #[derive(Debug, thiserror::Error)]
 pub enum CdrError {
-    #[error("{type_name}: CDR payload of {len} bytes is shorter than its 4-byte encapsulation header")]
+    #[error(
+        "{type_name}: CDR payload of {len} bytes is shorter than its 4-byte encapsulation header"
+    )]
     TooShort { type_name: &'static str, len: usize },
     #[error(
         "{type_name}: unsupported encapsulation {:02x} {:02x} (expected CDR_LE 00 01 or CDR_BE 00 00)",
@@ -32,7 +34,10 @@ pub enum CdrError {
         source: cdr_encoding::Error,
     },
     #[error("{type_name}: {extra} bytes left after the message (more than alignment padding)")]
-    TrailingBytes { type_name: &'static str, extra: usize },
+    TrailingBytes {
+        type_name: &'static str,
+        extra: usize,
+    },
     #[error("{type_name}: cannot encode CDR: {source}")]
     Encode {
         type_name: &'static str,

@@ -75,7 +75,11 @@ const CLOUD_WHAT: &str = "scan::recon::PointCloud";
 
 /// Checks an image's encoding, size, step and data length; returns
 /// `(width, height, step, big_endian)`.
-fn check_image(img: &Image, accepted: &[&str], bytes_per_pixel: usize) -> Result<(usize, usize, usize, bool)> {
+fn check_image(
+    img: &Image,
+    accepted: &[&str],
+    bytes_per_pixel: usize,
+) -> Result<(usize, usize, usize, bool)> {
     let what = Image::TYPE_NAME;
     if !accepted.contains(&img.encoding.as_str()) {
         return Err(ConvertError::new(
@@ -352,8 +356,8 @@ pub fn point_cloud_to_msg(
             ));
         }
     }
-    let width =
-        u32::try_from(w).map_err(|_| ConvertError::new(CLOUD_WHAT, "width", "does not fit in uint32"))?;
+    let width = u32::try_from(w)
+        .map_err(|_| ConvertError::new(CLOUD_WHAT, "width", "does not fit in uint32"))?;
     let height = u32::try_from(h)
         .map_err(|_| ConvertError::new(CLOUD_WHAT, "height", "does not fit in uint32"))?;
     let row_step = width
@@ -399,7 +403,8 @@ fn find_field<'a>(
     else {
         return Ok(None);
     };
-    let ok_type = f.datatype == PointField::FLOAT32 || (allow_uint32 && f.datatype == PointField::UINT32);
+    let ok_type =
+        f.datatype == PointField::FLOAT32 || (allow_uint32 && f.datatype == PointField::UINT32);
     if !ok_type {
         return Err(ConvertError::new(
             what,
@@ -504,11 +509,9 @@ pub fn point_cloud_from_msg(msg: &PointCloud2) -> Result<(PointCloud, Option<Rgb
         }
     }
     let colours = match colours {
-        Some(c) => Some(
-            RgbImage::from_raw(msg.width, msg.height, c).ok_or_else(|| {
-                ConvertError::new(what, "data", "colour buffer does not fit the size")
-            })?,
-        ),
+        Some(c) => Some(RgbImage::from_raw(msg.width, msg.height, c).ok_or_else(|| {
+            ConvertError::new(what, "data", "colour buffer does not fit the size")
+        })?),
         None => None,
     };
     Ok((
@@ -633,7 +636,11 @@ fn quaternion_to_msg(q: &UnitQuaternion<f64>) -> Quaternion {
 
 /// A unit quaternion from a message: finite, and of norm 1 within 1e-3
 /// (normalised; kept bit for bit when already unit to rounding).
-fn quaternion_from_msg(q: &Quaternion, what: &'static str, field: &str) -> Result<UnitQuaternion<f64>> {
+fn quaternion_from_msg(
+    q: &Quaternion,
+    what: &'static str,
+    field: &str,
+) -> Result<UnitQuaternion<f64>> {
     for (c, v) in [("x", q.x), ("y", q.y), ("z", q.z), ("w", q.w)] {
         if !v.is_finite() {
             return Err(ConvertError::new(
@@ -764,14 +771,20 @@ pub fn camera_from_camera_info(
         return Err(ConvertError::new(
             what,
             "distortion_model",
-            format!("`{}` is not supported (expected plumb_bob)", info.distortion_model),
+            format!(
+                "`{}` is not supported (expected plumb_bob)",
+                info.distortion_model
+            ),
         ));
     }
     if info.d.len() != 5 {
         return Err(ConvertError::new(
             what,
             "d",
-            format!("has {} coefficients, plumb_bob needs 5 (k1 k2 p1 p2 k3)", info.d.len()),
+            format!(
+                "has {} coefficients, plumb_bob needs 5 (k1 k2 p1 p2 k3)",
+                info.d.len()
+            ),
         ));
     }
     let finite = |field: &str, vals: &[f64]| -> Result<()> {
@@ -812,7 +825,11 @@ pub fn camera_from_camera_info(
                 format!(
                     "is {}, expected {expected} (K = [fx 0 cx; 0 fy cy; 0 0 1]{})",
                     k[i],
-                    if i == 1 { "; skew is not supported" } else { "" }
+                    if i == 1 {
+                        "; skew is not supported"
+                    } else {
+                        ""
+                    }
                 ),
             ));
         }
@@ -902,11 +919,9 @@ pub fn lookup_transform(tf: &TFMessage, parent: &str, child: &str) -> Result<Iso
         let backward = t.header.frame_id == child && t.child_frame_id == parent;
         if forward || backward {
             let iso = isometry_from_transform(&t.transform).map_err(|e| match e {
-                ConvertError::Field { field, reason, .. } => ConvertError::new(
-                    what,
-                    format!("transforms[{i}].transform.{field}"),
-                    reason,
-                ),
+                ConvertError::Field { field, reason, .. } => {
+                    ConvertError::new(what, format!("transforms[{i}].transform.{field}"), reason)
+                }
             })?;
             return Ok(if forward { iso } else { iso.inverse() });
         }

@@ -76,11 +76,7 @@ impl MessageDefinition {
     /// Every message type this one depends on, directly or not, once each, in the
     /// order rosbag2 writes them (depth first, in field order).
     pub fn all_dependencies(&self) -> Vec<&'static MessageDefinition> {
-        fn visit(
-            def: &MessageDefinition,
-            seen: &mut Vec<&'static MessageDefinition>,
-            root: &str,
-        ) {
+        fn visit(def: &MessageDefinition, seen: &mut Vec<&'static MessageDefinition>, root: &str) {
             for dep in def.dependencies {
                 if dep.type_name != root && !seen.iter().any(|s| s.type_name == dep.type_name) {
                     seen.push(dep);

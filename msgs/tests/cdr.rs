@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! CDR payloads against byte layouts worked out by hand from the CDR rules
 //! (OMG CDR / XCDR1 as ROS 2 uses it), and round trips of every type.
 //!
@@ -171,7 +172,10 @@ fn round_trip<M: RosMessage>(msg: M) {
     assert_eq!(from_cdr_body::<M>(&body).unwrap(), msg, "{}", M::TYPE_NAME);
     // Default values round-trip too.
     let d = M::default();
-    assert_eq!(from_cdr_payload::<M>(&to_cdr_payload(&d).unwrap()).unwrap(), d);
+    assert_eq!(
+        from_cdr_payload::<M>(&to_cdr_payload(&d).unwrap()).unwrap(),
+        d
+    );
 }
 
 #[test]
@@ -197,4 +201,34 @@ fn byte_arrays_are_plain_uint8_sequences() {
         ]) as usize,
         n
     );
+}
+
+/// The bytes are those ros2-client itself puts on the wire: its publishers write
+/// through RustDDS's `CDRSerializerAdapter<M, LittleEndian>` (`output_encoding`
+/// CDR_LE, i.e. the header `00 01 00 00`).
+#[cfg(feature = "ros2-client")]
+#[test]
+fn bytes_equal_what_rustdds_writes() {
+    use ros2_client::dds::rustdds::no_key::{DeserializerAdapter, SerializerAdapter};
+    use ros2_client::dds::rustdds::{
+        CDRDeserializerAdapter, CDRSerializerAdapter, RepresentationIdentifier,
+    };
+
+    fn check<M: RosMessage>(msg: M) {
+        type LE = byteorder::LittleEndian;
+        assert_eq!(
+            <CDRSerializerAdapter<M, LE> as SerializerAdapter<M>>::output_encoding(),
+            RepresentationIdentifier::CDR_LE
+        );
+        let theirs = <CDRSerializerAdapter<M, LE> as SerializerAdapter<M>>::to_bytes(&msg).unwrap();
+        let ours = to_cdr_payload(&msg).unwrap();
+        assert_eq!(&ours[4..], &theirs[..], "{}", M::TYPE_NAME);
+        let back: M = <CDRDeserializerAdapter<M> as DeserializerAdapter<M>>::from_bytes(
+            &ours[4..],
+            RepresentationIdentifier::CDR_LE,
+        )
+        .unwrap();
+        assert_eq!(back, msg, "{}", M::TYPE_NAME);
+    }
+    crate::for_each_sample!(check);
 }

@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! Conversions between messages and core types: round trips, and every
 //! validation failure as an error naming its field.
 
@@ -28,7 +29,9 @@ fn gray() -> GrayImage {
 }
 
 fn rgb() -> RgbImage {
-    RgbImage::from_fn(4, 3, |x, y| Rgb([(x * 50) as u8, (y * 80) as u8, (x + y) as u8]))
+    RgbImage::from_fn(4, 3, |x, y| {
+        Rgb([(x * 50) as u8, (y * 80) as u8, (x + y) as u8])
+    })
 }
 
 #[test]
@@ -79,7 +82,11 @@ fn mono8_validation() {
         m.data.pop();
     });
     assert_eq!(e.field(), "data");
-    assert!(e.to_string().contains("length 14 but step × height = 5 × 3 = 15"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("length 14 but step × height = 5 × 3 = 15"),
+        "{e}"
+    );
     // Height disagreeing with the data is the same error.
     assert_eq!(field_of(bad(&|m| m.height = 4)), "data");
     assert_eq!(field_of(bad(&|m| m.step = 6)), "data");
@@ -128,8 +135,7 @@ fn same_flow(a: &FlowImage, b: &FlowImage) -> bool {
     a.width == b.width
         && a.height == b.height
         && a.data.len() == b.data.len()
-        && a
-            .data
+        && a.data
             .iter()
             .zip(&b.data)
             .all(|(p, q)| p[0].to_bits() == q[0].to_bits() && p[1].to_bits() == q[1].to_bits())
@@ -192,7 +198,11 @@ fn cloud() -> PointCloud {
             if i % 5 == 2 {
                 [f32::NAN; 3]
             } else {
-                [i as f32 * 0.01 - 0.02, i as f32 * -0.003, 0.7 + i as f32 * 1e-4]
+                [
+                    i as f32 * 0.01 - 0.02,
+                    i as f32 * -0.003,
+                    0.7 + i as f32 * 1e-4,
+                ]
             }
         })
         .collect();
@@ -207,8 +217,7 @@ fn same_points(a: &PointCloud, b: &PointCloud) -> bool {
     a.width == b.width
         && a.height == b.height
         && a.points_m.len() == b.points_m.len()
-        && a
-            .points_m
+        && a.points_m
             .iter()
             .zip(&b.points_m)
             .all(|(p, q)| (0..3).all(|k| p[k].to_bits() == q[k].to_bits()))
@@ -232,7 +241,12 @@ fn organised_cloud_round_trip() {
         .collect();
     assert_eq!(
         names,
-        [("x", 0, 7, 1), ("y", 4, 7, 1), ("z", 8, 7, 1), ("rgb", 12, 7, 1)]
+        [
+            ("x", 0, 7, 1),
+            ("y", 4, 7, 1),
+            ("z", 8, 7, 1),
+            ("rgb", 12, 7, 1)
+        ]
     );
     // Point (1, 0): rgb of texture pixel (1, 0) = (50, 0, 1), packed 0x00_32_00_01.
     assert_eq!(&msg.data[16 + 12..16 + 16], &[0x01, 0x00, 0x32, 0x00]);
@@ -305,7 +319,10 @@ fn cloud_validation() {
         "fields[2].datatype"
     );
     assert_eq!(field_of(bad(&|m| m.fields[0].count = 2)), "fields[0].count");
-    assert_eq!(field_of(bad(&|m| m.fields[1].offset = 14)), "fields[1].offset");
+    assert_eq!(
+        field_of(bad(&|m| m.fields[1].offset = 14)),
+        "fields[1].offset"
+    );
     assert_eq!(field_of(bad(&|m| m.row_step = 60)), "row_step");
     assert_eq!(field_of(bad(&|m| m.row_step = 68)), "data");
     assert_eq!(
@@ -314,7 +331,8 @@ fn cloud_validation() {
         })),
         "data"
     );
-    let e = bad(&|m| m.data[16 * 5 + 8..16 * 5 + 12].copy_from_slice(&f32::NEG_INFINITY.to_le_bytes()));
+    let e =
+        bad(&|m| m.data[16 * 5 + 8..16 * 5 + 12].copy_from_slice(&f32::NEG_INFINITY.to_le_bytes()));
     assert_eq!(e.field(), "data[point (1, 1)].z");
 
     let mut c = cloud();
@@ -352,7 +370,10 @@ fn mesh_round_trip_and_marker() {
     assert_eq!(mesh_from_msg(&msg).unwrap(), m);
     let wire = from_cdr_payload(&to_cdr_payload(&msg).unwrap()).unwrap();
     assert_eq!(mesh_from_msg(&wire).unwrap(), m);
-    assert_eq!(mesh_from_msg(&Default::default()).unwrap(), CoreMesh::default());
+    assert_eq!(
+        mesh_from_msg(&Default::default()).unwrap(),
+        CoreMesh::default()
+    );
 
     let marker = mesh_to_marker(&m, header(), "scan", 3, ColorRGBA::new(0.8, 0.8, 0.8, 1.0));
     assert_eq!(marker.type_, Marker::TRIANGLE_LIST);
@@ -360,7 +381,10 @@ fn mesh_round_trip_and_marker() {
     assert_eq!(marker.points.len(), 6);
     assert_eq!(marker.points[1], msg.vertices[2]);
     assert_eq!(marker.pose.orientation.w, 1.0);
-    assert_eq!((marker.scale.x, marker.scale.y, marker.scale.z), (1.0, 1.0, 1.0));
+    assert_eq!(
+        (marker.scale.x, marker.scale.y, marker.scale.z),
+        (1.0, 1.0, 1.0)
+    );
 }
 
 #[test]
@@ -395,7 +419,10 @@ fn camera_info_round_trip() {
     let back = camera_from_camera_info(&info, "left", cam.rig_from_camera).unwrap();
     assert_eq!(&back, cam);
     let wire: CameraInfo = from_cdr_payload(&to_cdr_payload(&info).unwrap()).unwrap();
-    assert_eq!(&camera_from_camera_info(&wire, "left", cam.rig_from_camera).unwrap(), cam);
+    assert_eq!(
+        &camera_from_camera_info(&wire, "left", cam.rig_from_camera).unwrap(),
+        cam
+    );
 }
 
 #[test]
@@ -407,7 +434,10 @@ fn camera_info_validation() {
         f(&mut m);
         field_of(camera_from_camera_info(&m, "right", Isometry3::identity()).unwrap_err())
     };
-    assert_eq!(bad(&|m| m.distortion_model = "equidistant".into()), "distortion_model");
+    assert_eq!(
+        bad(&|m| m.distortion_model = "equidistant".into()),
+        "distortion_model"
+    );
     assert_eq!(bad(&|m| m.d.truncate(4)), "d");
     assert_eq!(bad(&|m| m.d[3] = f64::NAN), "d[3]");
     assert_eq!(bad(&|m| m.k[0] = 0.0), "k[0]");
@@ -443,7 +473,11 @@ fn rig_round_trip_through_tf_and_camera_info() {
         assert_eq!(&t.child_frame_id, child);
         let v = cam.rig_from_camera.translation.vector;
         assert_eq!(
-            (t.transform.translation.x, t.transform.translation.y, t.transform.translation.z),
+            (
+                t.transform.translation.x,
+                t.transform.translation.y,
+                t.transform.translation.z
+            ),
             (v.x, v.y, v.z)
         );
     }
@@ -482,7 +516,10 @@ fn pose_and_transform_round_trip() {
         Translation3::new(0.1, -0.2, 0.3),
         UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.4),
     );
-    assert_eq!(isometry_from_transform(&transform_from_isometry(&iso)).unwrap(), iso);
+    assert_eq!(
+        isometry_from_transform(&transform_from_isometry(&iso)).unwrap(),
+        iso
+    );
     assert_eq!(isometry_from_pose(&pose_from_isometry(&iso)).unwrap(), iso);
     let mut p = pose_from_isometry(&iso);
     p.orientation = Quaternion {
@@ -494,7 +531,10 @@ fn pose_and_transform_round_trip() {
     assert_eq!(field_of(isometry_from_pose(&p).unwrap_err()), "orientation");
     let mut t = transform_from_isometry(&iso);
     t.translation.y = f64::NAN;
-    assert_eq!(field_of(isometry_from_transform(&t).unwrap_err()), "translation.y");
+    assert_eq!(
+        field_of(isometry_from_transform(&t).unwrap_err()),
+        "translation.y"
+    );
     // Slightly off-unit quaternions (as written with few digits) are normalised.
     let mut q = transform_from_isometry(&iso);
     q.rotation.w *= 1.0 + 1e-6;

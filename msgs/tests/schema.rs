@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! Definitions: the schema text rosbag2 writes, and consistency of every type's
 //! `.msg` text with its Rust struct (field names and order) and its dependencies.
 
@@ -11,7 +12,8 @@ use msgs::visualization_msgs::Marker;
 use msgs::{all_definitions, ros2msg_schema, RosAction, RosMessage, RosService};
 use serde::de::{self, Visitor};
 
-const SEP: &str = "================================================================================";
+const SEP: &str =
+    "================================================================================";
 
 #[test]
 fn separator_is_80_equals() {
@@ -69,7 +71,9 @@ fn marker_dependencies_depth_first_once_each() {
     assert_eq!(s.matches(SEP).count(), names.len());
     assert_eq!(s.matches("MSG: std_msgs/Header\n").count(), 1);
     let camera = CameraInfo::schema_text();
-    assert!(camera.contains(&format!("{SEP}\nMSG: sensor_msgs/RegionOfInterest\nuint32 x_offset\n")));
+    assert!(camera.contains(&format!(
+        "{SEP}\nMSG: sensor_msgs/RegionOfInterest\nuint32 x_offset\n"
+    )));
 }
 
 /// The `.msg` field lines of a definition as (type, name); constants skipped.
@@ -137,8 +141,16 @@ fn dependencies_match_the_field_types() {
             def.type_name,
             format!("{}/{}/{}", def.package, def.interface, def.name)
         );
-        assert!(def.text.is_empty() || def.text.ends_with('\n'), "{}", def.type_name);
-        assert!(!def.text.contains('#'), "{}: comments are stripped", def.type_name);
+        assert!(
+            def.text.is_empty() || def.text.ends_with('\n'),
+            "{}",
+            def.type_name
+        );
+        assert!(
+            !def.text.contains('#'),
+            "{}: comments are stripped",
+            def.type_name
+        );
     }
 }
 
@@ -170,15 +182,25 @@ impl<'de> de::Deserializer<'de> for FieldNames<'_> {
 fn struct_fields<M: RosMessage>() -> Vec<&'static str> {
     let mut names = None;
     let _ = M::deserialize(FieldNames(&mut names));
-    names.unwrap_or_else(|| panic!("{} is not a struct", M::TYPE_NAME)).to_vec()
+    names
+        .unwrap_or_else(|| panic!("{} is not a struct", M::TYPE_NAME))
+        .to_vec()
 }
 
 fn fields_match_text<M: RosMessage>(_: M) {
-    let from_text: Vec<String> = msg_fields(M::MSG_TEXT).into_iter().map(|(_, n)| n).collect();
+    let from_text: Vec<String> = msg_fields(M::MSG_TEXT)
+        .into_iter()
+        .map(|(_, n)| n)
+        .collect();
     let mut from_struct: Vec<&str> = struct_fields::<M>();
     if from_text.is_empty() {
         // rosidl gives an empty structure one placeholder member.
-        assert_eq!(from_struct, ["structure_needs_at_least_one_member"], "{}", M::TYPE_NAME);
+        assert_eq!(
+            from_struct,
+            ["structure_needs_at_least_one_member"],
+            "{}",
+            M::TYPE_NAME
+        );
         from_struct.clear();
     }
     assert_eq!(from_struct, from_text, "{}", M::TYPE_NAME);
@@ -241,7 +263,10 @@ fn ros2_client_type_names() {
     let s = Trigger::service_type_name();
     assert_eq!((s.package_name(), s.type_name()), ("std_srvs", "Trigger"));
     let a = Scan::action_type_name();
-    assert_eq!((a.package_name(), a.type_name()), ("linematch_msgs", "Scan"));
+    assert_eq!(
+        (a.package_name(), a.type_name()),
+        ("linematch_msgs", "Scan")
+    );
 }
 
 /// Every type is a `ros2_client::Message`, so nodes can publish, serve and act with it.

@@ -312,13 +312,25 @@ fn eval_prints_table2_and_names_corrupt_files() {
     let o = linematch(&["eval", "--dataset", ds.to_str().unwrap(), "--split", "test"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let table = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        table.contains("EPE paper (px)") && table.contains("EPE spacetime (px)"),
-        "{table}"
-    );
+    assert!(table.contains("EPE common (px)"), "{table}");
     let json: serde_json::Value =
         serde_json::from_slice(&std::fs::read(ds.join("eval_test.json")).unwrap()).unwrap();
-    assert!(!json["rows"].as_array().unwrap().is_empty());
+    let rows = json["rows"].as_array().unwrap();
+    assert!(!rows.is_empty());
+    for row in rows {
+        let methods = row["methods"].as_array().unwrap();
+        let names: Vec<&str> = methods.iter().map(|m| m["method"].as_str().unwrap()).collect();
+        for want in ["paper", "spacetime", "paper+nc", "spacetime+nc", "paper+planefit", "spacetime+planefit"] {
+            assert!(names.contains(&want), "{names:?} lacks {want}");
+        }
+        // `common` is one pixel set for every method of a row: same count.
+        let counts: Vec<u64> = methods.iter().map(|m| m["epe_common"]["count"].as_u64().unwrap()).collect();
+        assert!(counts[0] > 0 && counts.iter().all(|&c| c == counts[0]), "{counts:?}");
+        // Own pixels are a superset of common ones, for every method.
+        for m in methods {
+            assert!(m["epe_own"]["count"].as_u64().unwrap() >= counts[0]);
+        }
+    }
     assert!(ds.join("eval_test.md").is_file());
     // Corrupt one rough flow: a clear error naming the file, exit status 2.
     let sample = std::fs::read_dir(ds.join("test"))

@@ -19,8 +19,12 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-import torch
+# Before torch starts OpenMP: threads that sleep instead of spinning at barriers. On a shared
+# 2-core machine spinning made 2-thread training steps 3-5x slower (see README).
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
 
 from . import model as M
 from . import synth
@@ -74,18 +78,26 @@ def main(argv=None) -> int:
         with tempfile.TemporaryDirectory() as d:
             path = Path(d) / "bench.onnx"
             export_onnx(G, path, contract(cfg, None, 0))
-            sess = ort_session(path, a.threads)
             k = cfg.size_multiple
             hp, wp = -(-h // k) * k, -(-w // k) * k
             x = synth.make_x(synth.make_sample(hp, wp, 1))
-            sess.run(None, {"x": x})
-            times = []
-            for _ in range(a.runs):
-                t = time.perf_counter()
+            for spin in ("1", "0"):
+                sess = ort_session(path, a.threads)
+                if spin == "0":
+                    import onnxruntime as ort
+
+                    so = ort.SessionOptions()
+                    so.intra_op_num_threads, so.inter_op_num_threads = a.threads, 1
+                    so.add_session_config_entry("session.intra_op.allow_spinning", "0")
+                    sess = ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
                 sess.run(None, {"x": x})
-                times.append(time.perf_counter() - t)
-        print(f"ONNX Runtime {wp}x{hp}, {a.threads} threads: min {min(times):.3f} s, median "
-              f"{statistics.median(times):.3f} s over {a.runs} runs; load {os.getloadavg()}")
+                times = []
+                for _ in range(a.runs):
+                    t = time.perf_counter()
+                    sess.run(None, {"x": x})
+                    times.append(time.perf_counter() - t)
+                print(f"ONNX Runtime {wp}x{hp}, {a.threads} threads, allow_spinning {spin}: min {min(times):.3f} s, "
+                      f"median {statistics.median(times):.3f} s over {a.runs} runs; load {os.getloadavg()}")
     return 0
 
 

@@ -86,13 +86,13 @@ def ort_session(path: Path, threads: int = 2):
     return ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
 
 
-def parity(G: torch.nn.Module, path: Path, h: int, w: int, seed: int = 0) -> dict:
+def parity(G: torch.nn.Module, path: Path, h: int, w: int, seed: int = 0, threads: int = 2) -> dict:
     """Max abs difference PyTorch vs ONNX Runtime on a synthetic input [1, 9, h, w]."""
     G.eval()
     x = synth.make_x(synth.make_sample(h, w, seed=seed))
     with torch.no_grad():
         f, v = M.ExportWrapper(G)(torch.from_numpy(x))
-    fo, vo = ort_session(path).run(["flow", "valid_logit"], {"x": x})
+    fo, vo = ort_session(path, threads).run(["flow", "valid_logit"], {"x": x})
     return {"h": h, "w": w, "flow_max_abs_diff_px": float(np.abs(fo - f.numpy()).max()),
             "valid_logit_max_abs_diff": float(np.abs(vo - v.numpy()).max())}
 
@@ -125,7 +125,7 @@ def main(argv=None) -> int:
     rng = np.random.default_rng(a.seed)
     lo, hi = max(1, 128 // k), max(2, 640 // k)  # a random size between ~128 and 640 px
     h, w = int(rng.integers(lo, hi + 1)) * k, int(rng.integers(lo, hi + 1)) * k
-    r = parity(G, a.out, h, w, seed=a.seed)
+    r = parity(G, a.out, h, w, seed=a.seed, threads=a.threads)
     print(f"wrote {a.out} (preset {G.cfg.preset}, size_multiple {k}, iteration {ck.get('iteration')})")
     print(f"parity PyTorch vs ONNX Runtime at {w}x{h}: flow max abs diff {r['flow_max_abs_diff_px']:.3g} px, "
           f"valid_logit {r['valid_logit_max_abs_diff']:.3g}")

@@ -40,8 +40,9 @@ def main(argv=None) -> int:
     p.add_argument("--height", type=int, default=48)
     p.add_argument("--width", type=int, default=64)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=2)
     a = p.parse_args(argv)
-    torch.set_num_threads(2)
+    torch.set_num_threads(a.threads)
     G = tiny_generator(a.seed)
     k = G.cfg.size_multiple
     if a.height % k or a.width % k:
@@ -56,7 +57,7 @@ def main(argv=None) -> int:
         flow, logit = M.ExportWrapper(G)(torch.from_numpy(x))
         base = G.run(torch.from_numpy(x))["base"]
     flow, logit = flow.numpy(), logit.numpy()
-    fo, vo = ort_session(out / "tiny.onnx").run(["flow", "valid_logit"], {"x": x})
+    fo, vo = ort_session(out / "tiny.onnx", a.threads).run(["flow", "valid_logit"], {"x": x})
     for name, arr in (("x", x), ("flow", flow), ("valid_logit", logit)):
         np.ascontiguousarray(arr, dtype="<f4").tofile(out / f"{name}.bin")
     info = {

@@ -20,8 +20,12 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-import torch
+# Before torch starts OpenMP: threads that sleep instead of spinning at barriers. On a shared
+# 2-core machine spinning made 2-thread training steps 3-5x slower (see README).
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
 import torch.nn.functional as F
 
 from . import model as M
@@ -383,7 +387,7 @@ def main(argv=None) -> int:
             t0 = time.time()
             save_atomic(state("ckpt"), ckpt_path)
             paused["s"] += time.time() - t0
-    if val_ds is not None and (it % args.val_every != 0) and reason == "iterations":
+    if val_ds is not None and (it % args.val_every != 0) and reason in ("iterations", "time budget"):
         validate()
     save_atomic(state("ckpt"), ckpt_path)
     if not best_path.exists():  # no validation split: the last state is the best we know

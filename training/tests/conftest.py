@@ -5,7 +5,9 @@ import pytest
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-torch.set_num_threads(2)
+# one thread: tiny tensors, and on a loaded 2-core machine two spinning OpenMP threads
+# make steps 10-100x slower
+torch.set_num_threads(1)
 
 from linematch_train import synth  # noqa: E402
 
@@ -17,7 +19,7 @@ def tiny_dataset(tmp_path_factory):
 
 
 RUN_ARGS = ["--batch", "2", "--patch", "32", "--width", "4", "--d-width", "4", "--log-every", "1",
-            "--val-every", "1000", "--seed", "3"]
+            "--val-every", "1000", "--seed", "3", "--threads", "1"]
 
 
 def run_training(ds, out, *extra):

@@ -21,7 +21,7 @@ def test_export_parity_and_contract_metadata(tiny_run, tmp_path):
         torch.nn.init.normal_(G.out.weight, std=0.2)
     torch.save({**ck, "G": G.state_dict()}, tmp_path / "perturbed.pt")
     out = tmp_path / "m.onnx"
-    assert E.main(["--ckpt", str(tmp_path / "perturbed.pt"), "--out", str(out), "--seed", "5"]) == 0
+    assert E.main(["--ckpt", str(tmp_path / "perturbed.pt"), "--out", str(out), "--seed", "5", "--threads", "1"]) == 0
 
     m = onnx.load(str(out))
     assert m.opset_import[0].version == E.OPSET
@@ -39,26 +39,26 @@ def test_export_parity_and_contract_metadata(tiny_run, tmp_path):
     assert c["train_samples"] == 3 and c["train_split"] == "train" and c["iterations"] == 4
     assert c["train_dataset_seed"] == 0
 
-    r = E.parity(G, out, 48, 80, seed=9)  # a second size, N = 1
+    r = E.parity(G, out, 48, 80, seed=9, threads=1)  # a second size, N = 1
     assert r["flow_max_abs_diff_px"] <= 1e-4 and r["valid_logit_max_abs_diff"] <= 1e-4
     x = np.concatenate([np.random.default_rng(0).random((2, 9, 32, 64), dtype=np.float32)])
     x[:, 2] = x[:, 2] > 0.3
     x[:, 0:2] = (x[:, 0:2] - 300) * x[:, 2:3]
-    fo, vo = E.ort_session(out).run(None, {"x": x})  # N = 2
+    fo, vo = E.ort_session(out, 1).run(None, {"x": x})  # N = 2
     with torch.no_grad():
         f, v = G(torch.from_numpy(x))
     assert fo.shape == (2, 2, 32, 64) and np.abs(fo - f.numpy()).max() <= 1e-4
 
 
 def test_fixture_files(tmp_path):
-    assert fixture.main(["--out", str(tmp_path)]) == 0
+    assert fixture.main(["--out", str(tmp_path), "--threads", "1"]) == 0
     info = json.loads((tmp_path / "fixture.json").read_text())
     assert info["shape_x"] == [1, 9, 48, 64] and info["shape_flow"] == [1, 2, 48, 64]
     assert info["shape_valid_logit"] == [1, 1, 48, 64]
     x = np.fromfile(tmp_path / "x.bin", "<f4").reshape(info["shape_x"])
     flow = np.fromfile(tmp_path / "flow.bin", "<f4").reshape(info["shape_flow"])
     logit = np.fromfile(tmp_path / "valid_logit.bin", "<f4").reshape(info["shape_valid_logit"])
-    fo, vo = E.ort_session(tmp_path / "tiny.onnx").run(None, {"x": x})
+    fo, vo = E.ort_session(tmp_path / "tiny.onnx", 1).run(None, {"x": x})
     assert np.abs(fo - flow).max() <= 1e-4 and np.abs(vo - logit).max() <= 1e-4
     assert info["max_abs_flow_minus_base_px"] > 0.01
     assert 0.3 < x[0, 2].mean() < 0.95  # holes in A
@@ -73,5 +73,5 @@ def test_paper_preset_exports(tmp_path):
     E.export_onnx(G, out, E.contract(cfg, None, 0))
     c = json.loads({p.key: p.value for p in onnx.load(str(out)).metadata_props}["linematch.contract"])
     assert c["preset"] == "paper" and c["size_multiple"] == 128 and CONTRACT_KEYS <= set(c)
-    r = E.parity(G, out, 128, 256)
+    r = E.parity(G, out, 128, 256, threads=1)
     assert r["flow_max_abs_diff_px"] <= 1e-4 and r["valid_logit_max_abs_diff"] <= 1e-4

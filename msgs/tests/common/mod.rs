@@ -148,7 +148,12 @@ pub fn mesh_triangle() -> MeshTriangle {
 }
 pub fn mesh() -> Mesh {
     Mesh {
-        triangles: vec![mesh_triangle(), MeshTriangle { vertex_indices: [1, 2, 3] }],
+        triangles: vec![
+            mesh_triangle(),
+            MeshTriangle {
+                vertex_indices: [1, 2, 3],
+            },
+        ],
         vertices: vec![
             point(),
             Point {
