@@ -1,12 +1,15 @@
 #!/usr/bin/env bash
 # Runs every test of the project. Installs what the tests need first: the cached
 # Python environment (PyTorch, ONNX Runtime, OpenEXR, pytest; scripts/python-env.sh)
-# whose onnxruntime wheel provides libonnxruntime.so for the Rust refinement.
+# whose onnxruntime wheel provides libonnxruntime.so for the Rust refinement, and
+# the small interop venv (Cyclone DDS's Python binding, tests/interop/requirements.txt)
+# whose Python the Cyclone DDS interop tests (nodes/tests/interop_cyclonedds.rs) run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 command -v cargo >/dev/null || { echo "cargo is required (https://rustup.rs)"; exit 1; }
 venv="$(bash scripts/python-env.sh)"
 ORT_DYLIB_PATH="$(ls "$venv"/lib/python3*/site-packages/onnxruntime/capi/libonnxruntime.so.* | head -1)"
-export ORT_DYLIB_PATH LINEMATCH_PYTHON="$venv/bin/python"
+interop="$(bash scripts/python-env.sh tests/interop/requirements.txt)"
+export ORT_DYLIB_PATH LINEMATCH_PYTHON="$venv/bin/python" LINEMATCH_INTEROP_PYTHON="$interop/bin/python"
 cargo test --workspace --locked
 (cd training && "$venv/bin/python" -m pytest -q)

@@ -293,8 +293,15 @@ fn scan_writes_meshes_metrics_and_pictures() {
     for m in methods {
         let e = m["epe"]["mean_px"].as_f64().unwrap();
         let sd = m["surface"]["mean_mm"].as_f64().unwrap();
-        assert!(e > 0.0 && e < 0.5, "EPE {e}");
-        assert!(sd > 0.0 && sd < 1.0, "SD {sd}");
+        // Stated tolerance: both matchers are sub-pixel matchers, better than a tenth
+        // of a pixel on noise-level errors (the simulator has no calibration error).
+        assert!(e > 0.0 && e < 0.1, "EPE {e}");
+        // Derived: a flow error of e px moves a point along the ray by at most
+        // z² e / (f b) (z 0.7 m, b 0.3 m, f = 2204 px × scale 0.2 = 441 px):
+        // 3.7 mm per px here; the mean distance to the surface cannot exceed that
+        // for the mean error, with a factor 2 for outliers of the mean.
+        let mm_per_px = 0.7 * 0.7 / (441.0 * 0.3) * 1e3;
+        assert!(sd > 0.0 && sd < 2.0 * mm_per_px * e, "SD {sd} mm vs EPE {e} px");
     }
     let meta: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("meta.json")).unwrap()).unwrap();

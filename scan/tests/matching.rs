@@ -44,9 +44,16 @@ fn untextured_plane_both_methods_under_0_02_px() {
 /// Mean EPE over pixels whose surface point lies at object |x| within `[lo_m, hi_m)`
 /// (the `edge` pattern switches albedo at x = 0).
 fn band_epe(scan: &Scan, flow: &FlowImage, lo_m: f64, hi_m: f64) -> (f64, usize) {
+    let (mean, _, n) = band_epe_stats(scan, flow, lo_m, hi_m);
+    (mean, n)
+}
+
+/// Mean, standard error of the mean and count of the EPE in the band (see
+/// [`band_epe`]).
+fn band_epe_stats(scan: &Scan, flow: &FlowImage, lo_m: f64, hi_m: f64) -> (f64, f64, usize) {
     let gt = &scan.ground_truth;
     let object_from_left = scan.scene.rig_from_object().inverse() * scan.rig.left.rig_from_camera;
-    let (mut sum, mut n) = (0.0, 0usize);
+    let (mut sum, mut sum2, mut n) = (0.0, 0.0, 0usize);
     for j in 0..gt.height {
         for i in 0..gt.width {
             let k = j * gt.width + i;
@@ -63,11 +70,16 @@ fn band_epe(scan: &Scan, flow: &FlowImage, lo_m: f64, hi_m: f64) -> (f64, usize)
             if x < lo_m || x >= hi_m {
                 continue;
             }
-            sum += f64::from(e[0] - t[0]).hypot(f64::from(e[1] - t[1]));
+            let err = f64::from(e[0] - t[0]).hypot(f64::from(e[1] - t[1]));
+            sum += err;
+            sum2 += err * err;
             n += 1;
         }
     }
-    (sum / n.max(1) as f64, n)
+    let nf = n.max(1) as f64;
+    let mean = sum / nf;
+    let var = (sum2 / nf - mean * mean).max(0.0);
+    (mean, (var / nf).sqrt(), n)
 }
 
 /// Full-size scan of a plane turned `yaw_deg` with one sharp albedo edge (ink 0.15
@@ -126,13 +138,17 @@ fn wide_line_albedo_edge_spacetime_biased_less_than_paper() {
         mp.temporal_peak = scan::matching::TemporalPeak::Centroid;
         let near = |m: Method| {
             let r = match_scan(&scan, m, &mp, false, &mut || {}).unwrap();
-            band_epe(&scan, &r.flow, 0.0, 0.0005)
+            band_epe_stats(&scan, &r.flow, 0.0, 0.0005)
         };
-        let ((p, np), (s, ns)) = (near(Method::Paper), near(Method::Spacetime));
-        eprintln!("yaw {yaw}: within 0.5 mm of the edge paper {p:.4} px (n {np}), spacetime {s:.4} px (n {ns})");
+        let ((p, sep, np), (s, ses, ns)) = (near(Method::Paper), near(Method::Spacetime));
+        eprintln!("yaw {yaw}: within 0.5 mm of the edge paper {p:.4} ± {sep:.4} px (n {np}), spacetime {s:.4} ± {ses:.4} px (n {ns})");
         assert!(np > 1000 && ns > 1000);
         assert!(p > 0.15, "paper bias at the edge {p}");
-        assert!(s < 0.7 * p, "spacetime {s} vs paper {p}");
+        // The claim is the ordering. Tolerance: the difference of the two means must
+        // exceed 3 standard errors of that difference (pixels treated as independent,
+        // so this is a lower bound on the true uncertainty; it is stated, not tuned).
+        let se = sep.hypot(ses);
+        assert!(p - s > 3.0 * se, "spacetime {s} vs paper {p}: difference within 3 standard errors ({se})");
     }
 }
 

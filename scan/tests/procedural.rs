@@ -47,7 +47,12 @@ fn seeds_give_different_shapes() {
         for j in i + 1..ms.len() {
             assert_ne!(ms[i].1, ms[j].1, "seeds {} and {}", ms[i].0, ms[j].0);
             let (vi, vj) = (signed_volume_m3(&ms[i].1), signed_volume_m3(&ms[j].1));
-            assert!((vi - vj).abs() > 1e-9, "seeds {} {}: same volume", ms[i].0, ms[j].0);
+            assert!(
+                (vi - vj).abs() > 1e-9,
+                "seeds {} {}: same volume",
+                ms[i].0,
+                ms[j].0
+            );
         }
     }
 }
@@ -61,25 +66,48 @@ fn valid_bounded_and_within_triangle_budget() {
         m.validate("procedural").unwrap();
         assert!(m.uvs.is_none());
         let n = m.triangles.len();
-        assert!((20_000..=MAX_TRIANGLES).contains(&n), "seed {seed}: {n} triangles");
+        assert!(
+            (20_000..=MAX_TRIANGLES).contains(&n),
+            "seed {seed}: {n} triangles"
+        );
         // No degenerate triangles.
-        assert_eq!(m.clone().without_degenerate().triangles.len(), n, "seed {seed}");
+        assert_eq!(
+            m.clone().without_degenerate().triangles.len(),
+            n,
+            "seed {seed}"
+        );
         for t in &m.triangles {
-            assert!(t[0] != t[1] && t[1] != t[2] && t[0] != t[2], "seed {seed}: {t:?}");
+            assert!(
+                t[0] != t[1] && t[1] != t[2] && t[0] != t[2],
+                "seed {seed}: {t:?}"
+            );
         }
         // Object frame: within the bounding sphere (plus one cell) ...
-        let r_max = m.vertices_m.iter().map(|v| v.coords.norm()).fold(0.0, f64::max);
-        assert!(r_max <= BOUND_RADIUS_M + 0.002, "seed {seed}: radius {r_max}");
+        let r_max = m
+            .vertices_m
+            .iter()
+            .map(|v| v.coords.norm())
+            .fold(0.0, f64::max);
+        assert!(
+            r_max <= BOUND_RADIUS_M + 0.002,
+            "seed {seed}: radius {r_max}"
+        );
         // ... so inside the working volume at the default pose (and any rotation).
         for v in &m.vertices_m {
             let p = iso.transform_point(v);
-            assert!(p.x.abs() <= WORKING_HALF_M && p.y.abs() <= WORKING_HALF_M, "{seed}: {p}");
+            assert!(
+                p.x.abs() <= WORKING_HALF_M && p.y.abs() <= WORKING_HALF_M,
+                "{seed}: {p}"
+            );
             assert!((p.z - 0.7).abs() <= WORKING_HALF_M, "seed {seed}: {p}");
         }
         // Same size class as the built-in blob: spans 100–250 mm.
         let (lo, hi) = m.bounds().unwrap();
         let ext = hi - lo;
-        assert!(ext.max() > 0.10 && ext.max() <= 0.25, "seed {seed}: extent {ext}");
+        assert!(
+            ext.max() > 0.10 && ext.max() <= 0.25,
+            "seed {seed}: extent {ext}"
+        );
     }
 }
 
@@ -96,13 +124,21 @@ fn closed_and_wound_outwards() {
         let inside = (0..n * n * n)
             .filter(|k| {
                 let (i, j, l) = (k % n, (k / n) % n, k / (n * n));
-                let p = lo + step.component_mul(&Vector3::new(i as f64 + 0.5, j as f64 + 0.5, l as f64 + 0.5));
+                let p = lo
+                    + step.component_mul(&Vector3::new(
+                        i as f64 + 0.5,
+                        j as f64 + 0.5,
+                        l as f64 + 0.5,
+                    ));
                 shape.sdf(&p) < 0.0
             })
             .count();
         let vol_sdf = inside as f64 * step.x * step.y * step.z;
         assert!(vol > 0.0, "seed {seed}: signed volume {vol}");
-        assert!((vol / vol_sdf - 1.0).abs() < 0.05, "seed {seed}: {vol} vs {vol_sdf} m³");
+        assert!(
+            (vol / vol_sdf - 1.0).abs() < 0.05,
+            "seed {seed}: {vol} vs {vol_sdf} m³"
+        );
         // Watertight enough: nearly every directed edge has its reverse.
         let mut edges: HashMap<(u32, u32), i32> = HashMap::new();
         for t in &m.triangles {
@@ -115,7 +151,11 @@ fn closed_and_wound_outwards() {
             .filter(|(&(a, b), &c)| edges.get(&(b, a)).copied().unwrap_or(0) != c)
             .count();
         let frac = unmatched as f64 / edges.len() as f64;
-        assert!(frac < 1e-3, "seed {seed}: {unmatched} of {} edges unmatched", edges.len());
+        assert!(
+            frac < 1e-4,
+            "seed {seed}: {unmatched} of {} edges unmatched",
+            edges.len()
+        );
         // Normals face away from the inside: just outside each sampled triangle's
         // centroid along its normal the solid's distance is positive.
         let h = 0.0015;
@@ -130,7 +170,10 @@ fn closed_and_wound_outwards() {
                 good += 1;
             }
         }
-        assert!(good as f64 > 0.97 * total as f64, "seed {seed}: {good}/{total} outward");
+        assert!(
+            good as f64 > 0.97 * total as f64,
+            "seed {seed}: {good}/{total} outward"
+        );
     }
 }
 
@@ -176,7 +219,12 @@ impl DepthView {
         }
         while let Some(k) = stack.pop() {
             let (i, j) = (k % n, k / n);
-            let nbs = [(i.wrapping_sub(1), j), (i + 1, j), (i, j.wrapping_sub(1)), (i, j + 1)];
+            let nbs = [
+                (i.wrapping_sub(1), j),
+                (i + 1, j),
+                (i, j.wrapping_sub(1)),
+                (i, j + 1),
+            ];
             for (a, b) in nbs {
                 if a < n && b < n {
                     let q = b * n + a;
@@ -187,7 +235,9 @@ impl DepthView {
                 }
             }
         }
-        (0..n * n).filter(|&k| self.depth[k].is_none() && !outside[k]).count()
+        (0..n * n)
+            .filter(|&k| self.depth[k].is_none() && !outside[k])
+            .count()
     }
 
     /// Neighbouring pixels (1 mm apart) whose depths differ by more than 4 mm
@@ -198,10 +248,15 @@ impl DepthView {
         let mut count = 0;
         for j in 0..n {
             for i in 0..n {
-                let Some((d0, n0)) = self.depth[j * n + i] else { continue };
-                for q in [(i + 1 < n).then(|| j * n + i + 1), (j + 1 < n).then(|| (j + 1) * n + i)]
-                    .into_iter()
-                    .flatten()
+                let Some((d0, n0)) = self.depth[j * n + i] else {
+                    continue;
+                };
+                for q in [
+                    (i + 1 < n).then(|| j * n + i + 1),
+                    (j + 1 < n).then(|| (j + 1) * n + i),
+                ]
+                .into_iter()
+                .flatten()
                 {
                     if let Some((d1, n1)) = self.depth[q] {
                         if (d1 - d0).abs() > 0.004 && n0 < -0.5 && n1 < -0.5 {
@@ -259,33 +314,5 @@ fn timing() {
             m.vertices_m.len(),
             m.area_m2() * 1e4
         );
-    }
-}
-
-#[test]
-#[ignore]
-fn tmp_previews() {
-    use nalgebra::{Rotation3};
-    std::fs::create_dir_all("/tmp/proc_prev").unwrap();
-    for seed in 0..12u64 {
-        let m = procedural_mesh(seed);
-        let n = 400usize;
-        let mut img = image::GrayImage::new(2 * n as u32, n as u32);
-        for (vi, yaw) in [0.0f64, 50.0].iter().enumerate() {
-            let rot = Rotation3::from_euler_angles(0.3 * vi as f64, yaw.to_radians(), 0.0);
-            let iso = nalgebra::Isometry3::from_parts(nalgebra::Translation3::identity(), rot.into());
-            let mt = m.transformed(&iso);
-            let tr = Tracer::new(&mt).unwrap();
-            let dir = Unit::new_normalize(Vector3::z());
-            let light = Vector3::new(-0.4, -0.6, -1.0).normalize();
-            for j in 0..n {
-                for i in 0..n {
-                    let o = Point3::new((i as f64 - n as f64 / 2.0) * 0.0006, (j as f64 - n as f64 / 2.0) * 0.0006, -0.5);
-                    let v = tr.cast(&o, &dir, 1.0).map_or(0u8, |h| (40.0 + 200.0 * h.normal.dot(&light).max(0.0)) as u8);
-                    img.put_pixel((vi * n + i) as u32, j as u32, image::Luma([v]));
-                }
-            }
-        }
-        img.save(format!("/tmp/proc_prev/seed_{seed}.png")).unwrap();
     }
 }

@@ -85,14 +85,12 @@ fn the_line_lights_pixels_near_its_ground_truth_column() {
         if *vmax < 50 {
             continue;
         }
-        // Where does pixel imax look at in the projector?
+        // Where does pixel imax look at in the projector? Its surface point from the
+        // ground-truth depth, projected into the projector.
         let px = nalgebra::Point2::new(imax as f64, j as f64);
-        let (o, d) = s.rig.left.ray_rig(px).unwrap();
-        // Plane: intersect by marching the ground-truth depth.
         let z = f64::from(s.ground_truth.depth_m[j * w + imax]);
         let p_left = s.rig.left.unproject_camera(px, z).unwrap();
         let p_rig = s.rig.left.rig_from_camera.transform_point(&p_left);
-        let _ = (o, d);
         let pp = s.rig.projector.project_rig(&p_rig).unwrap();
         assert!(
             (pp.x - col).abs() < 1.5,
@@ -119,9 +117,14 @@ fn albedo_edges_change_the_texture_not_the_geometry() {
 }
 
 #[test]
-fn default_scan_has_640_positions_at_full_size() {
-    let rig = Rig::table1();
-    assert_eq!(rig.projector.width_px / 2, 640);
+fn default_sweep_covers_the_central_half_of_the_projector() {
+    // Paper Table 1: a 1280×720 projector.
+    assert_eq!(
+        (Rig::table1().projector.width_px, Rig::table1().projector.height_px),
+        (1280, 720)
+    );
+    // The default sweep (line_positions 0): one position per projector column over
+    // the central half, in capture order, centred on the projector's principal point.
     let rig = Rig::table1().scaled(0.1);
     let s = Scan::render(
         &rig,
@@ -129,5 +132,11 @@ fn default_scan_has_640_positions_at_full_size() {
         &SimParams::default(),
     )
     .unwrap();
-    assert_eq!(s.num_frames(), 64);
+    let n = (rig.projector.width_px / 2) as usize;
+    assert_eq!(s.num_frames(), n);
+    for pair in s.line_columns.windows(2) {
+        assert!((pair[1] - pair[0] - 1.0).abs() < 1e-12, "step {pair:?}");
+    }
+    let mean = s.line_columns.iter().sum::<f64>() / n as f64;
+    assert!((mean - rig.projector.cx_px).abs() < 1e-9, "centre {mean} vs cx {}", rig.projector.cx_px);
 }

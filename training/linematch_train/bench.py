@@ -31,6 +31,32 @@ from . import synth
 from .train import train_step
 
 
+def eager_of(a) -> int:
+    """PyTorch eager forward time of the generator described by an exported model."""
+    import json
+
+    import onnx
+
+    meta = {p.key: p.value for p in onnx.load(str(a.eager_of), load_external_data=False).metadata_props}
+    c = json.loads(meta["linematch.contract"])
+    cfg = M.ModelConfig.from_dict(c["model_config"])
+    G = M.build_generator(cfg).eval()
+    w, h = (int(v) for v in a.onnx_size.lower().split("x"))
+    k = cfg.size_multiple
+    w, h = -(-w // k) * k, -(-h // k) * k
+    x = torch.from_numpy(synth.make_x(synth.make_sample(h, w, seed=3)))
+    times = []
+    with torch.no_grad():
+        M.ExportWrapper(G)(x)  # warm-up
+        for _ in range(a.runs):
+            t = time.perf_counter()
+            M.ExportWrapper(G)(x)
+            times.append(time.perf_counter() - t)
+    print(f"eager_seconds_min {min(times):.4f}")
+    print(f"eager_seconds_median {statistics.median(times):.4f}")
+    return 0
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m linematch_train.bench", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -45,8 +71,13 @@ def main(argv=None) -> int:
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--skip-train", action="store_true")
     p.add_argument("--skip-onnx", action="store_true")
+    p.add_argument("--eager-of", type=Path, metavar="MODEL.onnx",
+                   help="only time PyTorch eager inference of the architecture in this model's contract "
+                        "(weights do not change the cost); prints one line `eager_seconds_min S`")
     a = p.parse_args(argv)
     torch.set_num_threads(a.threads)
+    if a.eager_of is not None:
+        return eager_of(a)
     torch.manual_seed(0)
     cfg = M.preset_config(a.preset, width=a.width)
     G = M.build_generator(cfg)

@@ -48,6 +48,7 @@ def contract(cfg: M.ModelConfig, train: dict | None, iterations: int | None) -> 
         "git": train.get("git"),
         "padding": "edge replication at the bottom/right to multiples of size_multiple, crop after",
         "valid_threshold_logit": 0.0,
+        "model_config": cfg.to_dict(),
     }
 
 

@@ -19,6 +19,26 @@ pub enum BenchCommand {
     Sim(BenchSimArgs),
     /// Line detection + matching throughput per core, reconstruction and surface-distance times.
     Match(BenchSimArgs),
+    /// LineMatchGAN inference (ONNX Runtime) at 1024×768 beside PyTorch eager of the
+    /// same architecture (same run), and peak memory at 1328×1048.
+    Refine(BenchRefineArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct BenchRefineArgs {
+    /// Model to time.
+    #[arg(long, default_value = super::common::SHIPPED_MODEL)]
+    pub model: std::path::PathBuf,
+    /// ONNX Runtime (and PyTorch) threads.
+    #[arg(long, default_value_t = 2)]
+    pub threads: usize,
+    /// Timed runs (after one warm-up); the minimum is reported beside the median.
+    #[arg(long, default_value_t = 5)]
+    pub runs: usize,
+    /// Python with the training package's requirements for the PyTorch peer
+    /// (default: $LINEMATCH_PYTHON, else the cached venv of scripts/python-env.sh).
+    #[arg(long)]
+    pub python: Option<std::path::PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -36,7 +56,99 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
     match cmd {
         BenchCommand::Sim(a) => bench_sim(a),
         BenchCommand::Match(a) => bench_match(a),
+        BenchCommand::Refine(a) => bench_refine(a),
     }
+}
+
+/// A smooth synthetic rough flow with holes, and textures, of `w`×`h` px.
+fn synthetic_refine_input(w: usize, h: usize) -> (FlowImage, image::RgbImage, image::RgbImage) {
+    let flow = FlowImage {
+        width: w,
+        height: h,
+        data: (0..w * h)
+            .map(|k| {
+                let (x, y) = ((k % w) as f32, (k / w) as f32);
+                if ((x / 37.0).sin() * (y / 23.0).cos()) > 0.8 {
+                    [f32::NAN; 2]
+                } else {
+                    [-150.0 + 0.05 * x + 3.0 * (y / 90.0).sin(), 0.2]
+                }
+            })
+            .collect(),
+    };
+    let tex = image::RgbImage::from_fn(w as u32, h as u32, |x, y| {
+        image::Rgb([((x * 7) % 251) as u8, ((y * 5) % 241) as u8, (((x + y) * 3) % 239) as u8])
+    });
+    (flow, tex.clone(), tex)
+}
+
+fn bench_refine(a: BenchRefineArgs) -> anyhow::Result<()> {
+    use anyhow::Context;
+    let mut model = scan::refine::RefineModel::load(&a.model, a.threads)?;
+    let (w, h) = (1024usize, 768usize);
+    let (flow, l, r) = synthetic_refine_input(w, h);
+    model.refine(&flow, &l, &r)?; // warm-up
+    let mut times = Vec::new();
+    for _ in 0..a.runs.max(1) {
+        let t = Instant::now();
+        std::hint::black_box(model.refine(&flow, &l, &r)?);
+        times.push(t.elapsed().as_secs_f64());
+    }
+    times.sort_by(f64::total_cmp);
+    let (min, med) = (times[0], times[times.len() / 2]);
+    println!("refinement at {w}x{h}, {} threads, model {}", a.threads, a.model.display());
+    println!("  ONNX Runtime via ort (input build + run + blend): min {min:.3} s, median {med:.3} s (target <= 0.5 s)");
+    let python = a
+        .python
+        .clone()
+        .or_else(|| std::env::var_os("LINEMATCH_PYTHON").map(Into::into))
+        .or_else(|| {
+            scan::refine::runtime_library_path().and_then(|p| {
+                // …/venv-X/lib/python3.N/site-packages/onnxruntime/capi/lib… → …/venv-X/bin/python
+                p.ancestors().nth(6).map(|v| v.join("bin/python"))
+            })
+        });
+    match python {
+        Some(py) => {
+            let training = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../training");
+            let out = std::process::Command::new(&py)
+                .current_dir(&training)
+                .env("OMP_WAIT_POLICY", "PASSIVE")
+                .args(["-m", "linematch_train.bench", "--eager-of"])
+                .arg(std::fs::canonicalize(&a.model).with_context(|| a.model.display().to_string())?)
+                .args(["--onnx-size", &format!("{w}x{h}"), "--threads", &a.threads.to_string(), "--runs", &a.runs.to_string()])
+                .output()
+                .with_context(|| format!("running {}", py.display()))?;
+            let text = String::from_utf8_lossy(&out.stdout);
+            let eager = text
+                .lines()
+                .find_map(|l| l.strip_prefix("eager_seconds_min "))
+                .and_then(|v| v.trim().parse::<f64>().ok());
+            match eager {
+                Some(e) => println!(
+                    "  PyTorch eager, same architecture, same run: min {e:.3} s → ort takes {:.2}× PyTorch's time",
+                    min / e
+                ),
+                None => println!(
+                    "  PyTorch eager peer failed: {}",
+                    String::from_utf8_lossy(&out.stderr).lines().last().unwrap_or("")
+                ),
+            }
+        }
+        None => println!("  PyTorch eager peer skipped: no Python found (set LINEMATCH_PYTHON)"),
+    }
+    let (fw, fh) = (1328usize, 1048usize);
+    let (flow, l, r) = synthetic_refine_input(fw, fh);
+    let before = peak_rss_mib();
+    let t = Instant::now();
+    model.refine(&flow, &l, &r)?;
+    let full = t.elapsed().as_secs_f64();
+    if let (Some(b), Some(p)) = (before, peak_rss_mib()) {
+        println!(
+            "  full size {fw}x{fh}: {full:.3} s; peak memory of the process (VmHWM) {p:.0} MiB (before this run {b:.0} MiB; target <= 1024 MiB)"
+        );
+    }
+    Ok(())
 }
 
 /// Peak resident memory of this process (VmHWM), MiB.

@@ -6,6 +6,7 @@ use anyhow::Context;
 use clap::{Args, Subcommand};
 use scan::dataset::{
     plan_samples, write_meta, write_sample, Physics, PlanOptions, SampleObject, SamplePlan,
+    ShapeGenerator,
 };
 use scan::matching::{MatchParams, Method};
 use scan::pipeline::{match_scan_methods, write_flow_with_mask};
@@ -31,6 +32,13 @@ pub enum PhysicsArg {
     Randomised,
 }
 
+/// Procedural shape generator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ShapesArg {
+    Parts,
+    Sdf,
+}
+
 #[derive(Args, Debug)]
 pub struct GenerateArgs {
     /// Number of samples (80 % train, 10 % val, 10 % test).
@@ -46,6 +54,11 @@ pub struct GenerateArgs {
     /// built-in training object, 0–1.
     #[arg(long, default_value_t = 0.5, value_name = "FRACTION")]
     pub procedural_fraction: f64,
+    /// Procedural shape generator: `parts` (unions of displaced superquadrics and
+    /// tori; the shipped model's data) or `sdf` (implicit solids with terraces, step
+    /// blocks, through-holes and pockets, dual contouring).
+    #[arg(long, value_enum, default_value_t = ShapesArg::Parts)]
+    pub shapes: ShapesArg,
     /// Folder of the user's own meshes (.stl, .obj, .ply) to train on: they replace
     /// the built-in train/val objects (the last 10 % of the sorted files form val);
     /// the test split keeps the built-in test objects.
@@ -129,9 +142,9 @@ fn scene_of(plan: &SamplePlan) -> anyhow::Result<Scene> {
     };
     let mut scene = match &plan.object {
         SampleObject::Builtin(o) => Scene::builtin(*o, plan.material_seed),
-        SampleObject::Procedural { seed } => Scene::from_mesh(
+        SampleObject::Procedural { seed, generator } => Scene::from_mesh(
             &plan.object.name(),
-            scan::scene::shapes::procedural_shape(*seed),
+            generator.mesh(*seed),
             material.clone(),
         ),
         SampleObject::MeshFile { path, scale } => {
@@ -166,12 +179,17 @@ fn generate(a: GenerateArgs) -> anyhow::Result<()> {
             PhysicsArg::Randomised => Physics::Randomised,
         },
         procedural_fraction: a.procedural_fraction,
+        shape_generator: match a.shapes {
+            ShapesArg::Parts => ShapeGenerator::Parts,
+            ShapesArg::Sdf => ShapeGenerator::Sdf,
+        },
         meshes,
     };
     // What makes a run resumable: the same plan and renderer.
     let fingerprint = serde_json::json!({
         "samples": a.samples, "seed": a.seed, "physics": format!("{:?}", a.physics),
         "procedural_fraction": a.procedural_fraction,
+        "shapes": format!("{:?}", a.shapes),
         "meshes": options.meshes.iter().map(|(p, s)| format!("{}@{s}", p.display())).collect::<Vec<_>>(),
         "rig": rig_to_yaml(&rig), "render": a.render.params(0), "frames": a.frames,
         "only_split": a.only_split.map(|s| s.name()),

@@ -4,6 +4,7 @@ mod bench;
 mod common;
 mod dataset;
 mod eval;
+mod launch;
 mod matchcmd;
 mod refine;
 mod scan;
@@ -31,6 +32,8 @@ pub enum Command {
     Refine(refine::RefineArgs),
     /// Evaluate rough, classically filtered and refined flow of a dataset split (the paper's Table 2).
     Eval(eval::EvalArgs),
+    /// Start the ROS 2 nodes of a launch file (config/launch/demo.yaml) as processes.
+    Launch(launch::LaunchArgs),
     /// Dataset tools.
     Dataset {
         #[command(subcommand)]
@@ -52,6 +55,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Eval(a) => eval::run(a),
         Command::Match(a) => matchcmd::run(a),
         Command::Refine(a) => refine::run(a),
+        Command::Launch(a) => launch::run(a),
         Command::Dataset { command } => dataset::run(command),
         Command::Rig(a) => common::print_rig(a),
         Command::Bench { command } => bench::run(command),

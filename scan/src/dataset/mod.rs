@@ -23,6 +23,6 @@ mod split;
 
 pub use sample::{
     plan_samples, write_meta, write_sample, Physics, PhysicsDraw, PhysicsRanges, PlanOptions,
-    SampleMeta, SampleObject, SamplePlan, EDGE_BAND_RADIUS_M, FORMAT_VERSION,
+    SampleMeta, SampleObject, SamplePlan, ShapeGenerator, EDGE_BAND_RADIUS_M, FORMAT_VERSION,
 };
 pub use split::Split;

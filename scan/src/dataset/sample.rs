@@ -48,8 +48,8 @@ pub struct SampleMeta {
 pub enum SampleObject {
     /// A built-in object (its split is fixed by name: [`Split::objects`]).
     Builtin(BuiltinObject),
-    /// A shape of the seeded procedural generator (train split only).
-    Procedural { seed: u64 },
+    /// A shape of a seeded procedural generator (train split only).
+    Procedural { seed: u64, generator: ShapeGenerator },
     /// A user's mesh file (`--mesh-dir`), in metres after `scale`.
     MeshFile { path: std::path::PathBuf, scale: f64 },
 }
@@ -59,11 +59,35 @@ impl SampleObject {
     pub fn name(&self) -> String {
         match self {
             SampleObject::Builtin(o) => o.name().to_string(),
-            SampleObject::Procedural { seed } => format!("procedural-{seed:016x}"),
+            SampleObject::Procedural { seed, generator } => match generator {
+                ShapeGenerator::Parts => format!("procedural-{seed:016x}"),
+                ShapeGenerator::Sdf => format!("procedural-sdf-{seed:016x}"),
+            },
             SampleObject::MeshFile { path, .. } => path
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "mesh".into()),
+        }
+    }
+}
+
+/// Which procedural shape generator train samples use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ShapeGenerator {
+    /// Unions of displaced superquadrics and tori ([`crate::scene::shapes`]).
+    Parts,
+    /// Implicit solids with blends, terraces, step blocks, through-holes and
+    /// pockets, meshed by dual contouring ([`crate::scene::procedural`]).
+    Sdf,
+}
+
+impl ShapeGenerator {
+    /// The shape of `seed`, in its object frame.
+    pub fn mesh(self, seed: u64) -> crate::scene::Mesh {
+        match self {
+            ShapeGenerator::Parts => crate::scene::shapes::procedural_shape(seed),
+            ShapeGenerator::Sdf => crate::scene::procedural::procedural_mesh(seed),
         }
     }
 }
@@ -157,6 +181,8 @@ pub struct PlanOptions {
     pub physics: Physics,
     /// Share of train samples showing a procedural shape instead of a built-in one, 0–1.
     pub procedural_fraction: f64,
+    /// Generator of the procedural shapes.
+    pub shape_generator: ShapeGenerator,
     /// User meshes (`--mesh-dir`, with their scale to metres): when given, they
     /// replace the built-in train/val objects (the last ⌈10 %⌉ of the sorted files
     /// form the val split when there are at least two), and the test split keeps the
@@ -169,6 +195,7 @@ impl Default for PlanOptions {
         PlanOptions {
             physics: Physics::Default,
             procedural_fraction: 0.0,
+            shape_generator: ShapeGenerator::Parts,
             meshes: Vec::new(),
         }
     }
@@ -230,7 +257,10 @@ pub fn plan_samples(count: usize, seed: u64, options: &PlanOptions) -> Vec<Sampl
                 Split::Val if !train_files.is_empty() => pick(train_files),
                 Split::Train if !train_files.is_empty() => pick(train_files),
                 Split::Train if unit(h(12)) < options.procedural_fraction => {
-                    SampleObject::Procedural { seed: h(13) }
+                    SampleObject::Procedural {
+                        seed: h(13),
+                        generator: options.shape_generator,
+                    }
                 }
                 _ => SampleObject::Builtin(builtin),
             };

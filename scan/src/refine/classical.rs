@@ -77,10 +77,15 @@ pub struct PlaneFitParams {
 
 impl Default for PlaneFitParams {
     fn default() -> Self {
+        // Chosen on the validation split (15 val samples of the 500-sample
+        // randomised dataset, grid sigma {1, 1.5, 2, 3} × range {0.25, 0.5, 1, ∞} ×
+        // texture weight {0, 4}; `linematch eval --split val --tune-classical`): the
+        // lowest summed EPE of both rough methods was sigma 2, no range term, texture
+        // weight 4 (paper 0.0450 px, spacetime 0.0187 px on the rough flows' pixels).
         PlaneFitParams {
-            sigma_px: 1.5,
-            range_sigma_px: 0.5,
-            texture_weight: 0.0,
+            sigma_px: 2.0,
+            range_sigma_px: 1e6,
+            texture_weight: 4.0,
             fill_min_support: 0.3,
         }
     }

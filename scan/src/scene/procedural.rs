@@ -24,8 +24,8 @@
 //! creases sharp), and each crossed grid edge gives a quad. The cell size is picked
 //! per shape (0.6–1.5 mm, about 1 mm for a typical shape) so that the mesh has at
 //! most [`MAX_TRIANGLES`] triangles. The mesh is closed apart from pinches where the
-//! solid is thinner than a cell, wound counter-clockwise seen from outside; surface
-//! pieces that cuts detach from the body are dropped.
+//! solid is thinner than a cell, wound counter-clockwise seen from outside; pieces
+//! that cuts detach from the body are dropped.
 
 use std::f64::consts::PI;
 use std::ops::{Add, Div, Mul, Neg, Sub};
@@ -50,7 +50,8 @@ const COARSE_CELL_M: f64 = 0.003;
 /// The procedural shape of `seed` as a triangle mesh in its object frame
 /// (metres, same conventions and size class as [`super::BuiltinObject::Blob`]).
 ///
-/// Deterministic for a seed; about 0.2–0.5 s in release builds on one core.
+/// Deterministic for a seed; about 0.2–0.3 s in release builds on one core,
+/// ~170 k triangles.
 ///
 /// ```
 /// use scan::scene::{procedural_default_pose, procedural_mesh, procedural::BOUND_RADIUS_M};
@@ -112,9 +113,9 @@ impl ProceduralShape {
 
         // Body: main superquadric, mostly facing the rig.
         let main_r = Vector3::new(
-            rng.range(0.055, 0.085),
-            rng.range(0.055, 0.085),
-            rng.range(0.035, 0.07),
+            rng.range(0.05, 0.08),
+            rng.range(0.05, 0.08),
+            rng.range(0.035, 0.065),
         );
         let main_rot = Rotation3::from_euler_angles(
             rng.range(-0.25, 0.25),
@@ -137,11 +138,11 @@ impl ProceduralShape {
         // On (or inside) the main body at local direction `u`, depth factor `s`.
         let on_body = |u: Vector3<f64>, s: f64| main_c + main_rot * u.component_mul(&main_r) * s;
         for _ in 0..rng.int(2, 5) {
-            let c = on_body(rng.direction(), rng.range(0.3, 0.8));
+            let c = on_body(rng.direction(), rng.range(0.5, 0.95));
             let r = Vector3::new(
-                rng.range(0.018, 0.045),
-                rng.range(0.018, 0.045),
-                rng.range(0.018, 0.045),
+                rng.range(0.018, 0.05),
+                rng.range(0.018, 0.05),
+                rng.range(0.018, 0.05),
             );
             let rot = rng.rotation();
             let (e1, e2) = (rng.range(0.25, 1.3), rng.range(0.25, 1.3));
@@ -225,19 +226,34 @@ impl ProceduralShape {
             let rot = Rotation3::from_axis_angle(&Vector3::z_axis(), rng.range(-PI, PI));
             let tilt = tilt_rotation(&mut rng, 10f64.to_radians());
             let mut edges = vec![main_r.x * rng.range(-0.6, 0.2)];
-            let mut depths = vec![main_c.z - main_r.z * rng.range(0.3, 0.7)];
+            let mut depths = vec![main_c.z - main_r.z * rng.range(0.35, 0.75)];
             for _ in 1..steps {
                 let (x, d) = (edges[edges.len() - 1], depths[depths.len() - 1]);
                 edges.push(x + rng.range(0.012, 0.03));
                 depths.push(d + rng.range(0.006, 0.016));
             }
+            // The last tread runs out of the body, or ends in a riser.
+            let last = edges[edges.len() - 1];
+            edges.push(if rng.chance(0.5) {
+                1.0
+            } else {
+                last + rng.range(0.012, 0.03)
+            });
+            // Across the whole body, or a notch 30–80 mm wide.
+            let (half_width, offset) = if rng.chance(0.4) {
+                (1.0, 0.0)
+            } else {
+                (rng.range(0.015, 0.04), rng.range(-0.3, 0.3) * r_small)
+            };
+            let rot = tilt * rot;
             Terraces {
-                frame: Frame::new(Vector3::zeros(), tilt * rot),
+                frame: Frame::new(rot * Vector3::new(0.0, offset, 0.0), rot),
                 edges,
                 depths,
+                half_width,
             }
         });
-        f.terrace_steps = terraces.as_ref().map_or(0, |t| t.edges.len());
+        f.terrace_steps = terraces.as_ref().map_or(0, |t| t.depths.len());
 
         let mut cuts = Vec::new();
         if want_holes {
@@ -432,7 +448,12 @@ fn tilt_rotation(rng: &mut Rng, max_rad: f64) -> Rotation3<f64> {
 /// Scalars the distance function is written over: `f64`, or [`Dual`] for the
 /// value with its gradient.
 trait Real:
-    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
 {
     fn cst(x: f64) -> Self;
     fn val(self) -> f64;
@@ -531,6 +552,7 @@ impl Sub for Dual {
 }
 impl Mul for Dual {
     type Output = Dual;
+    #[allow(clippy::suspicious_arithmetic_impl)] // product rule
     fn mul(self, o: Dual) -> Dual {
         Dual {
             v: self.v * o.v,
@@ -607,6 +629,18 @@ fn norm3<T: Real>(p: &[T; 3]) -> T {
 fn smin<T: Real>(a: T, b: T, k: f64) -> T {
     let h = (T::cst(k) - (a - b).abs()).max(T::cst(0.0)).scale(1.0 / k);
     a.min(b) - (h * h).scale(k * 0.25)
+}
+
+/// Distance to a 3-D box given the per-axis offsets `|q| − half`.
+fn box3<T: Real>(a: [T; 3]) -> T {
+    let m = a[0].max(a[1]).max(a[2]);
+    if m.val() <= 0.0 {
+        m
+    } else {
+        let z = T::cst(0.0);
+        let o = a.map(|x| x.max(z));
+        (o[0] * o[0] + o[1] * o[1] + o[2] * o[2]).sqrt()
+    }
 }
 
 /// Distance to a 2-D box given the per-axis offsets `|q| − half`.
@@ -751,40 +785,31 @@ struct BoxShape {
 impl BoxShape {
     fn dist<T: Real>(&self, p: &[T; 3]) -> T {
         let q = self.frame.local(p);
-        let a = [0, 1, 2].map(|i| q[i].abs().add_c(-self.half[i]));
-        let m = a[0].max(a[1]).max(a[2]);
-        if m.val() <= 0.0 {
-            m
-        } else {
-            let z = T::cst(0.0);
-            let o = a.map(|x| x.max(z));
-            (o[0] * o[0] + o[1] * o[1] + o[2] * o[2]).sqrt()
-        }
+        box3([0, 1, 2].map(|i| q[i].abs().add_c(-self.half[i])))
     }
 }
 
-/// Staircase removed from the front: over local `x ∈ [edges[i], edges[i+1])`
-/// (the last to +∞) everything with local `z < depths[i]`.
+/// Staircase removed from the front: over local `x ∈ [edges[i], edges[i+1]]`,
+/// `|y| ≤ half_width`, everything with local `z < depths[i]`.
 #[derive(Clone, Debug)]
 struct Terraces {
     frame: Frame,
     edges: Vec<f64>,
     depths: Vec<f64>,
+    half_width: f64,
 }
 
 impl Terraces {
     fn removed_dist<T: Real>(&self, p: &[T; 3]) -> T {
         let q = self.frame.local(p);
-        let mut d: Option<T> = None;
-        for (i, (&x0, &depth)) in self.edges.iter().zip(&self.depths).enumerate() {
-            let dx = match self.edges.get(i + 1) {
-                Some(&x1) => (-q[0]).add_c(x0).max(q[0].add_c(-x1)),
-                None => (-q[0]).add_c(x0),
-            };
-            let di = box2(dx, q[2].add_c(-depth));
-            d = Some(d.map_or(di, |d| d.min(di)));
+        let dy = q[1].abs().add_c(-self.half_width);
+        let mut d = T::cst(1.0);
+        for (i, (x, &depth)) in self.edges.windows(2).zip(&self.depths).enumerate() {
+            let dx = (-q[0]).add_c(x[0]).max(q[0].add_c(-x[1]));
+            let di = box3([dx, dy, q[2].add_c(-depth)]);
+            d = if i == 0 { di } else { d.min(di) };
         }
-        d.unwrap_or(T::cst(1.0))
+        d
     }
 }
 
@@ -888,6 +913,11 @@ const CORNERS: [[i64; 3]; 8] = [
     [1, 1, 1],
 ];
 
+/// The cell holding grid points `p` and `q`, neighbours along direction `d`.
+fn seed_cell(p: [i64; 3], q: [i64; 3], d: [i64; 3]) -> [i64; 3] {
+    [0, 1, 2].map(|i| if d[i] == 0 { p[i] } else { p[i].min(q[i]) })
+}
+
 /// One grid edge crossed by the surface.
 struct Crossing {
     /// Lower grid point and axis.
@@ -980,9 +1010,7 @@ impl<'a> Contour<'a> {
                         let v = self.value(p);
                         if let Some((q, w)) = prev {
                             if (v < 0.0) != (w < 0.0) {
-                                let c = [0, 1, 2]
-                                    .map(|i| if d[i] == 0 { p[i] } else { p[i].min(q[i]) });
-                                self.add_cell(c);
+                                self.add_cell(seed_cell(p, q, d));
                             }
                         }
                         prev = Some((p, v));
@@ -1096,7 +1124,10 @@ impl<'a> Contour<'a> {
                     }
                     let lower = [c[0] + o[0], c[1] + o[1], c[2] + o[2]];
                     let owner = self.cells.get(lower);
-                    if let Some(e) = owned.get(owner as usize).and_then(|o| crossings.get(o[a] as usize)) {
+                    if let Some(e) = owned
+                        .get(owner as usize)
+                        .and_then(|o| crossings.get(o[a] as usize))
+                    {
                         planes.push(e);
                     }
                 }
@@ -1106,7 +1137,8 @@ impl<'a> Contour<'a> {
             let x = if planes.is_empty() {
                 (lo + hi) * 0.5
             } else {
-                let mass = planes.iter().map(|p| p.point).sum::<Vector3<f64>>() / planes.len() as f64;
+                let mass =
+                    planes.iter().map(|p| p.point).sum::<Vector3<f64>>() / planes.len() as f64;
                 let mut ata = Matrix3::identity() * (0.05 * planes.len() as f64);
                 let mut atb = Vector3::zeros();
                 for p in &planes {
@@ -1131,7 +1163,11 @@ impl<'a> Contour<'a> {
             let [Some(a), Some(b), Some(c), Some(d)] = around else {
                 continue;
             };
-            let q = if e.lower_inside { [a, b, c, d] } else { [d, c, b, a] };
+            let q = if e.lower_inside {
+                [a, b, c, d]
+            } else {
+                [d, c, b, a]
+            };
             let p = q.map(|i| vertices[i as usize]);
             let flatness = |t1: [usize; 3], t2: [usize; 3]| {
                 let n = |t: [usize; 3]| (p[t[1]] - p[t[0]]).cross(&(p[t[2]] - p[t[0]]));

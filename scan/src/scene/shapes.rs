@@ -29,6 +29,11 @@ fn spow(x: f64, e: f64) -> f64 {
     x.signum() * x.abs().powf(e)
 }
 
+/// Range of the bump phases, radians. Not TAU on purpose: 6.28 is what the shipped
+/// model's dataset was generated with, and changing it would change every shape.
+#[allow(clippy::approx_constant)]
+const PHASE_RANGE: f64 = 6.28;
+
 /// Largest extent of a shape, metres (the working volume is ~300 mm on a side).
 pub const MAX_EXTENT_M: f64 = 0.22;
 
@@ -59,7 +64,7 @@ pub fn procedural_shape(seed: u64) -> Mesh {
         let bumps: Vec<(f64, f64, f64, f64)> = (0..3)
             .map(|b| {
                 let q = |k: u64| g(20 + 4 * b + k);
-                (q(0) * 0.004, 2.0 + (q(1) * 5.0).floor(), 1.0 + (q(2) * 4.0).floor(), q(3) * 6.28)
+                (q(0) * 0.004, 2.0 + (q(1) * 5.0).floor(), 1.0 + (q(2) * 4.0).floor(), q(3) * PHASE_RANGE)
             })
             .collect();
         let bump = |s: f64, t: f64| -> f64 {

@@ -1,0 +1,169 @@
+//! `gan_refiner`: pairs each `flow/rough` with the scan's two textures (same
+//! stamp: every per-scan product carries the scan's START stamp), runs the
+//! LineMatchGAN model ([`scan::refine::RefineModel`]) and publishes
+//! `flow/refined` with the same header. Without a model (`model` empty) it is a
+//! flagged pass-through: the rough flow is republished unchanged at once, and
+//! `/diagnostics` says `mode: pass-through`.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use image::RgbImage;
+use msgs::convert::{flow_to_image, image_to_flow, image_to_rgb};
+use msgs::sensor_msgs::Image;
+use scan::refine::{RefineModel, Refiner};
+use serde::{Deserialize, Serialize};
+
+use super::params::{NodeParams, ParamSpec, Range};
+use super::{bounded_insert, stamp_key, topics, Drops, Msg, NodeError, Out};
+
+/// Parameters of `gan_refiner`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RefinerParams {
+    pub model: String,
+    pub threads: u32,
+    pub max_pending: u32,
+    pub scans: u32,
+    pub linger_s: f64,
+}
+
+impl Default for RefinerParams {
+    fn default() -> Self {
+        RefinerParams { model: String::new(), threads: 2, max_pending: 4, scans: 0, linger_s: 1.0 }
+    }
+}
+
+impl NodeParams for RefinerParams {
+    const NODE: &'static str = "gan_refiner";
+    fn specs() -> &'static [ParamSpec] {
+        const S: &[ParamSpec] = &[
+            ParamSpec { name: "model", description: "LineMatchGAN ONNX model (e.g. models/linematchgan.onnx); empty = pass-through (rough flow republished unchanged, flagged in /diagnostics)", unit: "path", range: Range::Any },
+            ParamSpec { name: "threads", description: "ONNX Runtime intra-op threads, 0 = its default", unit: "1", range: Range::Num(0.0, 256.0) },
+            ParamSpec { name: "max_pending", description: "scans (flows or texture pairs) held while waiting for their partner", unit: "1", range: Range::Num(1.0, 1000.0) },
+            ParamSpec { name: "scans", description: "flows to publish before exiting, 0 = run until stopped", unit: "1", range: Range::Num(0.0, 1e9) },
+            ParamSpec { name: "linger_s", description: "time to keep running after the last scan so reliable messages are delivered", unit: "s", range: Range::Num(0.0, 3600.0) },
+        ];
+        S
+    }
+}
+
+#[derive(Default)]
+struct Textures {
+    left: Option<RgbImage>,
+    right: Option<RgbImage>,
+}
+
+/// The refiner node's logic.
+pub struct GanRefiner {
+    pub params: RefinerParams,
+    refiner: Option<Refiner>,
+    textures: BTreeMap<i64, Textures>,
+    flows: BTreeMap<i64, Image>,
+    pub drops: Drops,
+    published: u32,
+}
+
+const NODE: &str = "gan_refiner";
+
+impl GanRefiner {
+    pub fn new(params: RefinerParams) -> Result<GanRefiner, NodeError> {
+        let refiner = if params.model.is_empty() {
+            None
+        } else {
+            Some(Refiner::Model(Box::new(RefineModel::load(Path::new(&params.model), params.threads as usize)?)))
+        };
+        Ok(GanRefiner { params, refiner, textures: BTreeMap::new(), flows: BTreeMap::new(), drops: Drops::default(), published: 0 })
+    }
+
+    /// `pass-through` or the refiner kind (`gan`).
+    pub fn mode(&self) -> &'static str {
+        self.refiner.as_ref().map_or("pass-through", Refiner::kind)
+    }
+
+    pub fn scans_done(&self) -> u32 {
+        self.published
+    }
+
+    pub fn finished(&self) -> bool {
+        self.params.scans > 0 && self.published >= self.params.scans
+    }
+
+    /// A texture, left (`side` 0) or right (1).
+    pub fn on_texture(&mut self, side: usize, img: Image) -> Vec<Out> {
+        if self.refiner.is_none() {
+            return Vec::new();
+        }
+        let rgb = match image_to_rgb(&img) {
+            Ok(t) => t,
+            Err(e) => {
+                self.drops.drop(NODE, "malformed texture", e);
+                return Vec::new();
+            }
+        };
+        let key = stamp_key(&img.header.stamp);
+        let mut t = self.textures.remove(&key).unwrap_or_default();
+        if side == 0 { t.left = Some(rgb) } else { t.right = Some(rgb) }
+        if bounded_insert(&mut self.textures, key, t, self.params.max_pending as usize) > 0 {
+            self.drops.drop(NODE, "unpaired texture", "textures of a scan whose flow never came");
+        }
+        self.try_refine(key)
+    }
+
+    pub fn on_rough(&mut self, img: Image) -> Vec<Out> {
+        let flow = match image_to_flow(&img) {
+            Ok(f) => f,
+            Err(e) => {
+                self.drops.drop(NODE, "malformed flow", e);
+                return Vec::new();
+            }
+        };
+        if !flow.data.iter().any(|f| f[0].is_finite() && f[1].is_finite()) {
+            self.drops.drop(NODE, "empty flow", "every pixel is NaN");
+            return Vec::new();
+        }
+        if self.refiner.is_none() {
+            self.published += 1;
+            return vec![Out::new(topics::FLOW_REFINED, Msg::Image(img))];
+        }
+        let key = stamp_key(&img.header.stamp);
+        if bounded_insert(&mut self.flows, key, img, self.params.max_pending as usize) > 0 {
+            self.drops.drop(NODE, "unpaired flow", "a rough flow whose textures never came");
+        }
+        self.try_refine(key)
+    }
+
+    fn try_refine(&mut self, key: i64) -> Vec<Out> {
+        let ready = self.flows.contains_key(&key) && self.textures.get(&key).is_some_and(|t| t.left.is_some() && t.right.is_some());
+        if !ready {
+            return Vec::new();
+        }
+        let (Some(img), Some(Textures { left: Some(l), right: Some(r) })) = (self.flows.remove(&key), self.textures.remove(&key)) else {
+            return Vec::new();
+        };
+        let Some(refiner) = self.refiner.as_mut() else { return Vec::new() };
+        let rough = match image_to_flow(&img) {
+            Ok(f) => f,
+            Err(e) => {
+                self.drops.drop(NODE, "malformed flow", e);
+                return Vec::new();
+            }
+        };
+        if (l.width() as usize, l.height() as usize) != (rough.width, rough.height) {
+            self.drops.drop(NODE, "size mismatch", format!("texture {}x{} but flow {}x{}", l.width(), l.height(), rough.width, rough.height));
+            return Vec::new();
+        }
+        let started = std::time::Instant::now();
+        match refiner.apply(&rough, &l, &r).map_err(|e| e.to_string()).and_then(|o| flow_to_image(&o.flow, img.header.clone()).map_err(|e| e.to_string())) {
+            Ok(out) => {
+                eprintln!("[{NODE}] refined {}x{} in {:.2} s", rough.width, rough.height, started.elapsed().as_secs_f64());
+                self.published += 1;
+                vec![Out::new(topics::FLOW_REFINED, Msg::Image(out))]
+            }
+            Err(e) => {
+                self.drops.drop(NODE, "refiner error", e);
+                Vec::new()
+            }
+        }
+    }
+}

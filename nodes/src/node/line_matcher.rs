@@ -1,0 +1,332 @@
+//! `line_matcher`: assembles each scan from `scan_events` (START … COMPLETE) and
+//! the frame topics — left image, right image and `FrameInfo` paired by exact
+//! stamp, the scan by `FrameInfo.scan_id` — and streams the pairs into
+//! [`scan::matching::Matcher`] as they arrive, in frame-index order (a bounded
+//! reorder buffer of `max_pending` pairs; a frame still missing when the buffer is
+//! full, or at COMPLETE, is lost and replaced by a dark frame). At COMPLETE it
+//! publishes `flow/rough` (`32FC2`, NaN invalid) stamped with the scan's stamp.
+
+use std::collections::BTreeMap;
+
+use msgs::convert::{flow_to_image, image_to_gray};
+use msgs::linematch_msgs::{FrameInfo, ScanEvent};
+use msgs::sensor_msgs::{CameraInfo, Image};
+use msgs::std_msgs::Header;
+use msgs::tf2_msgs::TFMessage;
+use scan::io::FlowImage;
+use scan::matching::{MatchParams, Matcher, Method};
+use serde::{Deserialize, Serialize};
+
+use super::params::{NodeParams, ParamSpec, Range};
+use super::{stamp_key, topics, Drops, Msg, NodeError, Out, RigSource};
+
+/// Parameters of `line_matcher`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MatcherParams {
+    pub method: String,
+    pub rig_file: String,
+    pub max_pending: u32,
+    pub max_unpaired: u32,
+    pub scans: u32,
+    pub linger_s: f64,
+}
+
+impl Default for MatcherParams {
+    fn default() -> Self {
+        MatcherParams {
+            method: "paper".into(),
+            rig_file: String::new(),
+            max_pending: 16,
+            max_unpaired: 64,
+            scans: 0,
+            linger_s: 1.0,
+        }
+    }
+}
+
+impl NodeParams for MatcherParams {
+    const NODE: &'static str = "line_matcher";
+    fn specs() -> &'static [ParamSpec] {
+        const S: &[ParamSpec] = &[
+            ParamSpec { name: "method", description: "line matcher: the paper's Algorithm 1 or spacetime (temporal peak)", unit: "-", range: Range::Choice(&["paper", "spacetime"]) },
+            ParamSpec { name: "rig_file", description: "rig calibration YAML; empty = from the camera_info topics and /tf_static", unit: "path", range: Range::Any },
+            ParamSpec { name: "max_pending", description: "frame pairs held to reorder before a missing one is declared lost", unit: "1", range: Range::Num(1.0, 4096.0) },
+            ParamSpec { name: "max_unpaired", description: "images / frame infos held while waiting for the rest of their pair", unit: "1", range: Range::Num(3.0, 65536.0) },
+            ParamSpec { name: "scans", description: "scans to match before exiting, 0 = run until stopped", unit: "1", range: Range::Num(0.0, 1e9) },
+            ParamSpec { name: "linger_s", description: "time to keep running after the last scan so reliable messages are delivered", unit: "s", range: Range::Num(0.0, 3600.0) },
+        ];
+        S
+    }
+}
+
+struct ScanState {
+    id: String,
+    header: Header,
+    matcher: Matcher,
+    expected: usize,
+    next: usize,
+    pending: BTreeMap<usize, (Vec<u8>, Vec<u8>)>,
+    lost: u32,
+    received: u32,
+    frame_len: usize,
+}
+
+#[derive(Default)]
+struct Partial {
+    left: Option<Vec<u8>>,
+    right: Option<Vec<u8>>,
+    info: Option<FrameInfo>,
+}
+
+/// What the last completed scan gave.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScanReport {
+    pub scan_id: String,
+    pub frames_received: u32,
+    pub frames_lost: u32,
+    pub valid_pixels: usize,
+}
+
+/// The matcher node's logic.
+pub struct LineMatcher {
+    pub params: MatcherParams,
+    method: Method,
+    pub rig: RigSource,
+    partial: BTreeMap<i64, Partial>,
+    scan: Option<ScanState>,
+    pub drops: Drops,
+    pub reports: Vec<ScanReport>,
+}
+
+const NODE: &str = "line_matcher";
+
+impl LineMatcher {
+    pub fn new(params: MatcherParams) -> Result<LineMatcher, NodeError> {
+        let method = Method::from_name(&params.method)
+            .ok_or_else(|| NodeError::param("method", format!("unknown method `{}`", params.method)))?;
+        Ok(LineMatcher { rig: RigSource::new(&params.rig_file)?, params, method, partial: BTreeMap::new(), scan: None, drops: Drops::default(), reports: Vec::new() })
+    }
+
+    /// Scans matched so far.
+    pub fn scans_done(&self) -> u32 {
+        self.reports.len() as u32
+    }
+
+    /// Whether every requested scan is done (never with `scans` 0).
+    pub fn finished(&self) -> bool {
+        self.params.scans > 0 && self.scans_done() >= self.params.scans
+    }
+
+    pub fn on_camera_info(&mut self, which: usize, info: CameraInfo) {
+        self.rig.on_camera_info(which, info);
+    }
+
+    pub fn on_tf(&mut self, tf: TFMessage) {
+        self.rig.on_tf(tf);
+    }
+
+    pub fn on_scan_event(&mut self, ev: ScanEvent) -> Vec<Out> {
+        match ev.event {
+            ScanEvent::START => {
+                if let Some(old) = self.scan.take() {
+                    self.drops.drop(NODE, "scan aborted", format!("{} restarted by {} before COMPLETE", old.id, ev.scan_id));
+                }
+                self.start(ev);
+                // Frames that arrived before START (reordered) are used now.
+                let keys: Vec<i64> = self.partial.keys().copied().collect();
+                for k in keys {
+                    self.try_pair(k);
+                }
+                Vec::new()
+            }
+            ScanEvent::COMPLETE => self.complete(&ev),
+            ScanEvent::ABORT => {
+                if self.scan.as_ref().is_some_and(|s| s.id == ev.scan_id) {
+                    self.scan = None;
+                }
+                Vec::new()
+            }
+            other => {
+                self.drops.drop(NODE, "bad scan event", format!("event {other}"));
+                Vec::new()
+            }
+        }
+    }
+
+    fn start(&mut self, ev: ScanEvent) {
+        let rig = match self.rig.rig() {
+            Ok(r) => r.clone(),
+            Err(why) => {
+                self.drops.drop(NODE, "no rig", format!("scan {}: {why}", ev.scan_id));
+                return;
+            }
+        };
+        let n = ev.line_positions as usize;
+        match Matcher::new(self.method, &rig, n, &MatchParams::default()) {
+            Ok(matcher) => {
+                self.scan = Some(ScanState {
+                    id: ev.scan_id,
+                    header: Header::new(ev.header.stamp, msgs::convert::RigFrames::default().left),
+                    matcher,
+                    expected: n,
+                    next: 0,
+                    pending: BTreeMap::new(),
+                    lost: 0,
+                    received: 0,
+                    frame_len: (rig.left.width_px * rig.left.height_px) as usize,
+                })
+            }
+            Err(e) => self.drops.drop(NODE, "bad scan event", format!("scan {}: {e}", ev.scan_id)),
+        }
+    }
+
+    fn frame_len(&mut self) -> Option<(u32, u32)> {
+        self.rig.rig().ok().map(|r| (r.left.width_px, r.left.height_px))
+    }
+
+    /// A left (`side` 0) or right (1) frame.
+    pub fn on_image(&mut self, side: usize, img: Image) -> Vec<Out> {
+        let gray = match image_to_gray(&img) {
+            Ok(g) => g,
+            Err(e) => {
+                self.drops.drop(NODE, "malformed image", e);
+                return Vec::new();
+            }
+        };
+        if let Some((w, h)) = self.frame_len() {
+            if gray.dimensions() != (w, h) {
+                self.drops.drop(NODE, "wrong image size", format!("{}x{} but the rig's cameras are {w}x{h}", gray.width(), gray.height()));
+                return Vec::new();
+            }
+        }
+        let key = stamp_key(&img.header.stamp);
+        let slot = self.partial.entry(key).or_default();
+        let data = gray.into_raw();
+        if side == 0 { slot.left = Some(data) } else { slot.right = Some(data) }
+        self.try_pair(key);
+        self.evict();
+        Vec::new()
+    }
+
+    pub fn on_frame_info(&mut self, info: FrameInfo) -> Vec<Out> {
+        let key = stamp_key(&info.header.stamp);
+        self.partial.entry(key).or_default().info = Some(info);
+        self.try_pair(key);
+        self.evict();
+        Vec::new()
+    }
+
+    fn evict(&mut self) {
+        let cap = self.params.max_unpaired as usize;
+        while self.partial.len() > cap {
+            if let Some((k, _)) = self.partial.pop_first() {
+                self.drops.drop(NODE, "unpaired frame", format!("stamp {k} ns never got its left image, right image and frame_info"));
+            }
+        }
+    }
+
+    fn try_pair(&mut self, key: i64) {
+        let complete = self.partial.get(&key).is_some_and(|p| p.left.is_some() && p.right.is_some() && p.info.is_some());
+        if !complete {
+            return;
+        }
+        let Some(Partial { left: Some(l), right: Some(r), info: Some(info) }) = self.partial.remove(&key) else {
+            return;
+        };
+        let Some(scan) = self.scan.as_mut() else {
+            // No scan open: keep it for a START that may come late (bounded).
+            let mut p = Partial { left: Some(l), right: Some(r), info: Some(info) };
+            if self.partial.len() < self.params.max_unpaired as usize {
+                self.partial.insert(key, std::mem::take(&mut p));
+            } else {
+                self.drops.drop(NODE, "unknown scan id", "frame pair outside any scan");
+            }
+            return;
+        };
+        if info.scan_id != scan.id {
+            self.drops.drop(NODE, "unknown scan id", format!("frame of `{}` during scan `{}`", info.scan_id, scan.id));
+            return;
+        }
+        if info.kind != FrameInfo::LINE {
+            return;
+        }
+        let k = info.frame_index as usize;
+        if k >= scan.expected || k < scan.next || scan.pending.contains_key(&k) {
+            self.drops.drop(NODE, "bad frame index", format!("frame {k} of {} (next {})", scan.expected, scan.next));
+            return;
+        }
+        scan.received += 1;
+        scan.pending.insert(k, (l, r));
+        let cap = self.params.max_pending as usize;
+        if let Err(e) = drain(scan, cap) {
+            self.drops.drop(NODE, "matcher error", e);
+        }
+    }
+
+    fn complete(&mut self, ev: &ScanEvent) -> Vec<Out> {
+        match &self.scan {
+            Some(s) if s.id == ev.scan_id => {}
+            _ => {
+                self.drops.drop(NODE, "unknown scan id", format!("COMPLETE of `{}` without its START", ev.scan_id));
+                return Vec::new();
+            }
+        }
+        let Some(mut scan) = self.scan.take() else { return Vec::new() };
+        if let Err(e) = drain(&mut scan, 0) {
+            self.drops.drop(NODE, "matcher error", e);
+            return Vec::new();
+        }
+        if scan.lost > 0 {
+            eprintln!("[{NODE}] scan {}: {} of {} frame pairs lost (replaced by dark frames)", scan.id, scan.lost, scan.expected);
+        }
+        let result = match scan.matcher.finish() {
+            Ok(r) => r,
+            Err(e) => {
+                self.drops.drop(NODE, "matcher error", e);
+                return Vec::new();
+            }
+        };
+        let report = ScanReport { scan_id: scan.id.clone(), frames_received: scan.received, frames_lost: scan.lost, valid_pixels: result.valid_count() };
+        self.reports.push(report);
+        match flow_to_image(&result.flow, scan.header.clone()) {
+            Ok(img) => vec![Out::new(topics::FLOW_ROUGH, Msg::Image(img))],
+            Err(e) => {
+                self.drops.drop(NODE, "matcher error", e);
+                Vec::new()
+            }
+        }
+    }
+
+    /// The flow of a finished scan, for tests: the last `flow/rough` as core type.
+    pub fn flow_of(out: &[Out]) -> Option<FlowImage> {
+        out.iter().find_map(|o| match &o.msg {
+            Msg::Image(i) if o.topic == topics::FLOW_ROUGH => msgs::convert::image_to_flow(i).ok(),
+            _ => None,
+        })
+    }
+}
+
+/// Pushes pending pairs in index order; while more than `cap` wait behind a gap
+/// (all of them when `cap` is 0, i.e. at COMPLETE), the gap is a lost frame.
+fn drain(scan: &mut ScanState, cap: usize) -> scan::Result<()> {
+    loop {
+        if let Some((l, r)) = scan.pending.remove(&scan.next) {
+            scan.matcher.push(&l, &r)?;
+            scan.next += 1;
+            continue;
+        }
+        let flush = if cap == 0 { scan.next < scan.expected } else { scan.pending.len() > cap };
+        if !flush {
+            return Ok(());
+        }
+        if scan.lost < 5 {
+            eprintln!("[{NODE}] scan {}: frame {} lost", scan.id, scan.next);
+        }
+        let dark = vec![0u8; scan.frame_len];
+        scan.matcher.push(&dark, &dark)?;
+        scan.lost += 1;
+        scan.next += 1;
+    }
+}
+

@@ -1,0 +1,239 @@
+//! `mesh_publisher`: triangulates `flow/refined` (or, by parameter, `flow/rough`)
+//! with the rig, publishes the organised `points` (PointCloud2, x y z rgb, coloured
+//! by the left texture of the same scan when it arrived), `mesh`
+//! (shape_msgs/Mesh) and `mesh_marker` (RViz TRIANGLE_LIST), and with
+//! `output_dir` writes per scan `<output_dir>/<scan_id>/`: the mesh files,
+//! `metrics.json` and `report.md`. Metrics (EPE, surface distance) are measured
+//! when the scan's START event names a folder holding ground truth (`B.exr`,
+//! `mesh.ply`), as `stereo_capture` does for simulated scans.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use image::RgbImage;
+use msgs::convert::{image_to_flow, image_to_rgb, mesh_to_marker, mesh_to_msg, point_cloud_to_msg};
+use msgs::linematch_msgs::ScanEvent;
+use msgs::sensor_msgs::{CameraInfo, Image};
+use msgs::std_msgs::ColorRGBA;
+use msgs::tf2_msgs::TFMessage;
+use scan::io::{read_flow_exr, MeshFormat};
+use scan::pipeline::{reconstruct_and_measure, write_mesh_formats, Evaluation};
+use scan::recon::{grid_mesh, triangulate_flow, MeshParams};
+use scan::scene::{load_mesh, Tracer};
+use serde::{Deserialize, Serialize};
+
+use super::params::{NodeParams, ParamSpec, Range};
+use super::{bounded_insert, stamp_key, topics, Drops, Msg, NodeError, Out, RigSource};
+
+/// Parameters of `mesh_publisher`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MeshParamsNode {
+    pub input: String,
+    pub rig_file: String,
+    pub output_dir: String,
+    pub mesh_formats: String,
+    pub max_edge_factor: f64,
+    pub scans: u32,
+    pub linger_s: f64,
+}
+
+impl Default for MeshParamsNode {
+    fn default() -> Self {
+        MeshParamsNode {
+            input: "refined".into(),
+            rig_file: String::new(),
+            output_dir: String::new(),
+            mesh_formats: "ply,stl".into(),
+            max_edge_factor: 8.0,
+            scans: 0,
+            linger_s: 1.0,
+        }
+    }
+}
+
+impl NodeParams for MeshParamsNode {
+    const NODE: &'static str = "mesh_publisher";
+    fn specs() -> &'static [ParamSpec] {
+        const S: &[ParamSpec] = &[
+            ParamSpec { name: "input", description: "which flow to triangulate: flow/refined or flow/rough", unit: "-", range: Range::Choice(&["refined", "rough"]) },
+            ParamSpec { name: "rig_file", description: "rig calibration YAML; empty = from the camera_info topics and /tf_static", unit: "path", range: Range::Any },
+            ParamSpec { name: "output_dir", description: "folder for per-scan outputs <output_dir>/<scan_id>/ (meshes, metrics.json, report.md); empty = publish only", unit: "path", range: Range::Any },
+            ParamSpec { name: "mesh_formats", description: "mesh files written per scan, comma separated: ply, ply-ascii, stl, obj", unit: "-", range: Range::Any },
+            ParamSpec { name: "max_edge_factor", description: "longest triangle edge as a multiple of the pixel footprint z/f", unit: "1", range: Range::Num(1.0, 100.0) },
+            ParamSpec { name: "scans", description: "scans to publish before exiting, 0 = run until stopped", unit: "1", range: Range::Num(0.0, 1e9) },
+            ParamSpec { name: "linger_s", description: "time to keep running after the last scan so reliable messages are delivered", unit: "s", range: Range::Num(0.0, 3600.0) },
+        ];
+        S
+    }
+}
+
+/// What one published scan gave.
+#[derive(Clone, Debug, Serialize)]
+pub struct MeshReport {
+    pub scan_id: String,
+    pub points: usize,
+    pub triangles: usize,
+    /// Metrics against ground truth, when the scan had it.
+    pub evaluation: Option<Evaluation>,
+    /// Where the outputs went.
+    pub output_dir: Option<PathBuf>,
+}
+
+/// The mesh publisher's logic.
+pub struct MeshPublisher {
+    pub params: MeshParamsNode,
+    formats: Vec<MeshFormat>,
+    pub rig: RigSource,
+    scans: BTreeMap<i64, ScanEvent>,
+    textures: BTreeMap<i64, RgbImage>,
+    pub drops: Drops,
+    pub reports: Vec<MeshReport>,
+}
+
+const NODE: &str = "mesh_publisher";
+
+fn parse_formats(s: &str) -> Result<Vec<MeshFormat>, NodeError> {
+    s.split(',')
+        .map(str::trim)
+        .filter(|f| !f.is_empty())
+        .map(|f| match f {
+            "ply" => Ok(MeshFormat::PlyBinary),
+            "ply-ascii" => Ok(MeshFormat::PlyAscii),
+            "stl" => Ok(MeshFormat::Stl),
+            "obj" => Ok(MeshFormat::Obj),
+            other => Err(NodeError::param("mesh_formats", format!("unknown format `{other}` (ply, ply-ascii, stl, obj)"))),
+        })
+        .collect()
+}
+
+impl MeshPublisher {
+    pub fn new(params: MeshParamsNode) -> Result<MeshPublisher, NodeError> {
+        Ok(MeshPublisher {
+            formats: parse_formats(&params.mesh_formats)?,
+            rig: RigSource::new(&params.rig_file)?,
+            params,
+            scans: BTreeMap::new(),
+            textures: BTreeMap::new(),
+            drops: Drops::default(),
+            reports: Vec::new(),
+        })
+    }
+
+    /// The flow topic this node listens to.
+    pub fn input_topic(&self) -> &'static str {
+        if self.params.input == "rough" { topics::FLOW_ROUGH } else { topics::FLOW_REFINED }
+    }
+
+    pub fn scans_done(&self) -> u32 {
+        self.reports.len() as u32
+    }
+
+    pub fn finished(&self) -> bool {
+        self.params.scans > 0 && self.scans_done() >= self.params.scans
+    }
+
+    pub fn on_camera_info(&mut self, which: usize, info: CameraInfo) {
+        self.rig.on_camera_info(which, info);
+    }
+
+    pub fn on_tf(&mut self, tf: TFMessage) {
+        self.rig.on_tf(tf);
+    }
+
+    pub fn on_scan_event(&mut self, ev: ScanEvent) {
+        if ev.event == ScanEvent::START {
+            bounded_insert(&mut self.scans, stamp_key(&ev.header.stamp), ev, 16);
+        }
+    }
+
+    pub fn on_left_texture(&mut self, img: Image) {
+        match image_to_rgb(&img) {
+            Ok(t) => {
+                bounded_insert(&mut self.textures, stamp_key(&img.header.stamp), t, 4);
+            }
+            Err(e) => self.drops.drop(NODE, "malformed texture", e),
+        }
+    }
+
+    /// A flow (of the `input` topic): triangulate, mesh, publish, write.
+    pub fn on_flow(&mut self, img: Image) -> Vec<Out> {
+        match self.handle_flow(img) {
+            Ok(out) => out,
+            Err((reason, detail)) => {
+                self.drops.drop(NODE, reason, detail);
+                Vec::new()
+            }
+        }
+    }
+
+    fn handle_flow(&mut self, img: Image) -> Result<Vec<Out>, (&'static str, String)> {
+        let flow = image_to_flow(&img).map_err(|e| ("malformed flow", e.to_string()))?;
+        if !flow.data.iter().any(|f| f[0].is_finite() && f[1].is_finite()) {
+            return Err(("empty flow", "every pixel is NaN".to_string()));
+        }
+        let key = stamp_key(&img.header.stamp);
+        let Some(event) = self.scans.remove(&key) else {
+            return Err(("unknown scan id", format!("flow stamped {key} ns matches no START event")));
+        };
+        let rig = self.rig.rig().map_err(|why| ("no rig", why))?.clone();
+        let cloud = triangulate_flow(&rig, &flow, None).map_err(|e| ("size mismatch", e.to_string()))?;
+        let mesh_params = MeshParams { max_edge_factor: self.params.max_edge_factor };
+        let mesh = grid_mesh(&cloud, rig.left.fx_px, &mesh_params);
+        let texture = self.textures.remove(&key).filter(|t| (t.width() as usize, t.height() as usize) == (cloud.width, cloud.height));
+        let header = img.header.clone();
+        let points = point_cloud_to_msg(&cloud, texture.as_ref(), header.clone()).map_err(|e| ("triangulation", e.to_string()))?;
+        let marker = mesh_to_marker(&mesh, header.clone(), "linematch", 0, ColorRGBA { r: 0.8, g: 0.8, b: 0.8, a: 1.0 });
+        let mut report = MeshReport { scan_id: event.scan_id.clone(), points: cloud.valid_count(), triangles: mesh.triangles.len(), evaluation: None, output_dir: None };
+        // Ground truth, when the START event names a folder that has it.
+        let gt_dir = Path::new(&event.message);
+        let has_gt = !event.message.is_empty() && gt_dir.join("B.exr").is_file() && gt_dir.join("mesh.ply").is_file();
+        if has_gt {
+            match evaluate(&rig, &flow, gt_dir, &mesh_params) {
+                Ok(e) => report.evaluation = Some(e),
+                Err(e) => eprintln!("[{NODE}] scan {}: no metrics: {e}", event.scan_id),
+            }
+        }
+        if !self.params.output_dir.is_empty() {
+            let dir = Path::new(&self.params.output_dir).join(&event.scan_id);
+            write_outputs(&dir, &mesh, &report, &self.formats, &self.params.input).map_err(|e| ("write error", e))?;
+            report.output_dir = Some(dir);
+        }
+        match &report.evaluation {
+            Some(e) => eprintln!(
+                "[{NODE}] scan {}: {} points, {} triangles; EPE {:.4} px (coverage {:.1} %), SD {:.4} mm",
+                report.scan_id, report.points, report.triangles, e.epe.mean_px, 100.0 * e.epe.coverage, e.surface.mean_mm
+            ),
+            None => eprintln!("[{NODE}] scan {}: {} points, {} triangles", report.scan_id, report.points, report.triangles),
+        }
+        self.reports.push(report);
+        Ok(vec![
+            Out::new(topics::POINTS, Msg::Cloud(points)),
+            Out::new(topics::MESH, Msg::Mesh(mesh_to_msg(&mesh))),
+            Out::new(topics::MESH_MARKER, Msg::Marker(marker)),
+        ])
+    }
+}
+
+fn evaluate(rig: &scan::rig::Rig, flow: &scan::io::FlowImage, gt: &Path, mp: &MeshParams) -> scan::Result<Evaluation> {
+    let truth = read_flow_exr(&gt.join("B.exr"))?;
+    let reference = Tracer::new(&load_mesh(&gt.join("mesh.ply"), 1.0)?)?;
+    Ok(reconstruct_and_measure(rig, "nodes", flow, &truth, &reference, mp)?.evaluation)
+}
+
+fn write_outputs(dir: &Path, mesh: &scan::scene::Mesh, r: &MeshReport, formats: &[MeshFormat], input: &str) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    write_mesh_formats(dir, mesh, formats).map_err(|e| e.to_string())?;
+    let json = serde_json::to_string_pretty(r).map_err(|e| e.to_string())?;
+    std::fs::write(dir.join("metrics.json"), json).map_err(|e| e.to_string())?;
+    let mut md = format!("# Scan `{}`\n\nFlow: `flow/{input}`. Points: {}. Triangles: {}.\n\n", r.scan_id, r.points, r.triangles);
+    match &r.evaluation {
+        Some(e) => {
+            md += "| metric | value |\n|---|---|\n";
+            md += &format!("| EPE mean (px) | {:.4} |\n| EPE median (px) | {:.4} |\n| EPE p95 (px) | {:.4} |\n| coverage | {:.1} % |\n", e.epe.mean_px, e.epe.median_px, e.epe.p95_px, 100.0 * e.epe.coverage);
+            md += &format!("| SD mean (mm) | {:.4} |\n| SD rms (mm) | {:.4} |\n| SD p95 (mm) | {:.4} |\n", e.surface.mean_mm, e.surface.rms_mm, e.surface.p95_mm);
+        }
+        None => md += "No ground truth for this scan: no metrics.\n",
+    }
+    std::fs::write(dir.join("report.md"), md).map_err(|e| e.to_string())
+}

@@ -1,0 +1,246 @@
+//! The four nodes of the suite as pure step functions, and what they share:
+//! parameters ([`params`]), outgoing messages ([`Out`]), topic names ([`topics`]),
+//! drop counters ([`Drops`]).
+//!
+//! A node here never touches DDS: its inputs are `on_*` calls with a message (and,
+//! where it stamps anything, the current time), its outputs are [`Out`] values that
+//! the executable (`nodes/src/bin/*.rs`, through [`ros`]) publishes.
+
+pub mod gan_refiner;
+pub mod line_matcher;
+pub mod mesh_publisher;
+pub mod params;
+pub mod ros;
+pub mod stereo_capture;
+
+use std::collections::BTreeMap;
+
+use msgs::builtin_interfaces::Time;
+use msgs::diagnostic_msgs::{DiagnosticStatus, KeyValue};
+use msgs::linematch_msgs::{FrameInfo, ScanEvent};
+use msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
+use msgs::shape_msgs::Mesh;
+use msgs::tf2_msgs::TFMessage;
+use msgs::visualization_msgs::Marker;
+
+/// Topic names, relative to the node's namespace (default `/scanner`) unless absolute.
+pub mod topics {
+    pub const LEFT_IMAGE: &str = "left/image_raw";
+    pub const RIGHT_IMAGE: &str = "right/image_raw";
+    pub const LEFT_TEXTURE: &str = "left/texture";
+    pub const RIGHT_TEXTURE: &str = "right/texture";
+    pub const LEFT_INFO: &str = "left/camera_info";
+    pub const RIGHT_INFO: &str = "right/camera_info";
+    pub const PROJECTOR_INFO: &str = "projector/camera_info";
+    pub const FRAME_INFO: &str = "frame_info";
+    pub const SCAN_EVENTS: &str = "scan_events";
+    pub const FLOW_ROUGH: &str = "flow/rough";
+    pub const FLOW_REFINED: &str = "flow/refined";
+    pub const POINTS: &str = "points";
+    pub const MESH: &str = "mesh";
+    pub const MESH_MARKER: &str = "mesh_marker";
+    pub const TF_STATIC: &str = "/tf_static";
+    pub const DIAGNOSTICS: &str = "/diagnostics";
+}
+
+/// Errors of node construction and parameters (messages that cannot be used are
+/// not errors: they are dropped and counted, see [`Drops`]).
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    #[error("parameter `{name}`: {reason}")]
+    Param { name: String, reason: String },
+    #[error("{0}")]
+    Scan(#[from] scan::Error),
+    #[error("{0}")]
+    Convert(#[from] msgs::ConvertError),
+    #[error("{what}: {reason}")]
+    Other { what: String, reason: String },
+}
+
+impl NodeError {
+    pub fn param(name: impl Into<String>, reason: impl Into<String>) -> NodeError {
+        NodeError::Param {
+            name: name.into(),
+            reason: reason.into(),
+        }
+    }
+    pub fn other(what: impl Into<String>, reason: impl Into<String>) -> NodeError {
+        NodeError::Other {
+            what: what.into(),
+            reason: reason.into(),
+        }
+    }
+}
+
+/// A message to publish.
+#[derive(Clone, Debug)]
+pub enum Msg {
+    Image(Image),
+    CameraInfo(CameraInfo),
+    Tf(TFMessage),
+    ScanEvent(ScanEvent),
+    FrameInfo(FrameInfo),
+    Cloud(PointCloud2),
+    Mesh(Mesh),
+    Marker(Marker),
+}
+
+/// A message and the topic (see [`topics`]) it goes to.
+#[derive(Clone, Debug)]
+pub struct Out {
+    pub topic: &'static str,
+    pub msg: Msg,
+}
+
+impl Out {
+    pub fn new(topic: &'static str, msg: Msg) -> Out {
+        Out { topic, msg }
+    }
+}
+
+/// Counts of dropped messages by reason, with rate-limited warnings on stderr
+/// (the first 3 of each reason, then every 100th).
+#[derive(Debug, Default)]
+pub struct Drops {
+    counts: BTreeMap<&'static str, u64>,
+    last: Option<String>,
+    /// Print warnings (off in tests that only look at the counts).
+    pub quiet: bool,
+}
+
+impl Drops {
+    /// Counts one dropped message and maybe warns.
+    pub fn drop(&mut self, node: &str, reason: &'static str, detail: impl std::fmt::Display) {
+        let n = self.counts.entry(reason).or_insert(0);
+        *n += 1;
+        let text = format!("{reason}: {detail}");
+        if !self.quiet && (*n <= 3 || n.is_multiple_of(100)) {
+            eprintln!("[{node}] warning: dropped a message ({text}; {n} so far)");
+        }
+        self.last = Some(text);
+    }
+
+    /// Dropped messages of one reason.
+    pub fn count(&self, reason: &str) -> u64 {
+        self.counts.get(reason).copied().unwrap_or(0)
+    }
+
+    /// All dropped messages.
+    pub fn total(&self) -> u64 {
+        self.counts.values().sum()
+    }
+
+    /// The counts, for diagnostics.
+    pub fn counts(&self) -> &BTreeMap<&'static str, u64> {
+        &self.counts
+    }
+
+    /// A diagnostics entry: OK without drops, WARN with them, naming the last one.
+    pub fn status(&self, name: &str, mut values: Vec<KeyValue>) -> DiagnosticStatus {
+        for (k, v) in &self.counts {
+            values.push(KeyValue::new(format!("dropped: {k}"), v.to_string()));
+        }
+        let (level, message) = match &self.last {
+            None => (DiagnosticStatus::OK, "ok".to_string()),
+            Some(l) => (
+                DiagnosticStatus::WARN,
+                format!("{} message(s) dropped; last: {l}", self.total()),
+            ),
+        };
+        DiagnosticStatus {
+            level,
+            name: name.to_string(),
+            message,
+            hardware_id: "linematch".to_string(),
+            values,
+        }
+    }
+}
+
+/// Nanoseconds of a stamp, the key that pairs messages of one frame or scan.
+pub fn stamp_key(t: &Time) -> i64 {
+    t.to_nanos()
+}
+
+/// Inserts into a map bounded to `cap` entries, evicting (and returning) the
+/// oldest keys.
+pub(crate) fn bounded_insert<V>(map: &mut BTreeMap<i64, V>, key: i64, value: V, cap: usize) -> usize {
+    map.insert(key, value);
+    let mut evicted = 0;
+    while map.len() > cap.max(1) {
+        map.pop_first();
+        evicted += 1;
+    }
+    evicted
+}
+
+/// The rig a node uses: from a rig file when given, else assembled from the three
+/// `camera_info` topics and `/tf_static` as they arrive.
+#[derive(Default)]
+pub struct RigSource {
+    pub fixed: Option<scan::rig::Rig>,
+    infos: [Option<CameraInfo>; 3],
+    tf: Option<TFMessage>,
+    built: Option<scan::rig::Rig>,
+}
+
+impl RigSource {
+    /// `rig_file` empty: wait for the messages.
+    pub fn new(rig_file: &str) -> Result<RigSource, NodeError> {
+        let fixed = if rig_file.is_empty() {
+            None
+        } else {
+            Some(scan::rig::load_rig(std::path::Path::new(rig_file))?)
+        };
+        Ok(RigSource {
+            fixed,
+            ..RigSource::default()
+        })
+    }
+
+    /// Index 0 left, 1 right, 2 projector.
+    pub fn on_camera_info(&mut self, which: usize, info: CameraInfo) {
+        if let Some(slot) = self.infos.get_mut(which) {
+            *slot = Some(info);
+            self.built = None;
+        }
+    }
+
+    /// Transforms are merged (several `/tf_static` publishers each send theirs).
+    pub fn on_tf(&mut self, tf: TFMessage) {
+        let merged = self.tf.get_or_insert_with(TFMessage::default);
+        for t in tf.transforms {
+            merged
+                .transforms
+                .retain(|o| o.child_frame_id != t.child_frame_id);
+            merged.transforms.push(t);
+        }
+        self.built = None;
+    }
+
+    /// The rig, or why there is none yet.
+    pub fn rig(&mut self) -> Result<&scan::rig::Rig, String> {
+        if let Some(r) = &self.fixed {
+            return Ok(r);
+        }
+        if self.built.is_none() {
+            let [Some(l), Some(r), Some(p)] = &self.infos else {
+                return Err("camera_info of left, right and projector not received yet".into());
+            };
+            let Some(tf) = &self.tf else {
+                return Err("/tf_static not received yet".into());
+            };
+            let rig = msgs::convert::rig_from_msgs(
+                l,
+                r,
+                p,
+                tf,
+                &msgs::convert::RigFrames::default(),
+                scan::rig::Rig::table1().optics,
+            )
+            .map_err(|e| e.to_string())?;
+            self.built = Some(rig);
+        }
+        self.built.as_ref().ok_or_else(|| "no rig".to_string())
+    }
+}

@@ -1,0 +1,334 @@
+//! The ros2-client runtime the node executables share: command line (namespace,
+//! remapping, parameter files, `--help` with the parameter table), the DDS
+//! context on `ROS_DOMAIN_ID`, QoS per topic, publishers for [`Out`] messages,
+//! `/diagnostics`, and SIGINT/SIGTERM handling.
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use clap::{CommandFactory, FromArgMatches, Parser};
+use msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus};
+use msgs::std_msgs::Header;
+use msgs::RosMessage;
+use ros2_client::qos::{Durability, History, WhenFull};
+use ros2_client::{Context, ContextOptions, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, Subscription};
+use serde::de::DeserializeOwned;
+use serde::Serialize;
+
+use super::params::{self, NodeParams};
+use super::{topics, Msg, NodeError, Out};
+
+/// Command line of every node executable.
+#[derive(Parser, Debug, Clone)]
+pub struct NodeArgs {
+    /// ROS 2 parameter file (`node_name: ros__parameters: {...}`; `/**` applies to
+    /// every node); repeatable, later files win.
+    #[arg(long = "params-file", value_name = "FILE")]
+    pub params_file: Vec<PathBuf>,
+    /// Parameter override NAME:=VALUE (after the files); repeatable.
+    #[arg(short = 'p', long = "param", value_name = "NAME:=VALUE")]
+    pub param: Vec<String>,
+    /// Namespace of the node and its relative topics.
+    #[arg(long, default_value = "/scanner", value_name = "NS")]
+    pub namespace: String,
+    /// Node name (default: the executable's).
+    #[arg(long, value_name = "NAME")]
+    pub name: Option<String>,
+    /// Topic remapping FROM:=TO (FROM as the node names it, e.g. `left/image_raw`;
+    /// TO relative to the namespace or absolute); repeatable.
+    #[arg(long = "remap", short = 'r', value_name = "FROM:=TO")]
+    pub remap: Vec<String>,
+    /// Print the default parameter file (the config/params/<node>.yaml form) and exit.
+    #[arg(long)]
+    pub print_params: bool,
+}
+
+/// Parses the command line of node `P::NODE`, prints `--print-params`, loads the
+/// parameters. `Ok(None)` when the program should exit 0 (printing done).
+pub fn parse_args<P: NodeParams>(about: &'static str) -> Result<Option<(NodeArgs, P)>, NodeError> {
+    let help = format!("Parameters (set in a --params-file or with -p NAME:=VALUE):\n\n{}", params::help_table::<P>());
+    let cmd = NodeArgs::command().name(P::NODE).about(about).after_help(help);
+    let matches = cmd.get_matches();
+    let args = NodeArgs::from_arg_matches(&matches).map_err(|e| NodeError::param("arguments", e.to_string()))?;
+    if args.print_params {
+        print!("{}", params::defaults_yaml::<P>()?);
+        return Ok(None);
+    }
+    let overrides = args.param.iter().map(|s| params::parse_override(s)).collect::<Result<Vec<_>, _>>()?;
+    let name = args.name.clone().unwrap_or_else(|| P::NODE.to_string());
+    let p = params::load::<P>(&name, &args.params_file, &overrides)?;
+    Ok(Some((args, p)))
+}
+
+/// The QoS of each topic (see docs/nodes.md for the reasons).
+pub fn qos_for(topic: &str) -> QosProfile {
+    let reliable = |depth: usize| {
+        QosProfile::publisher_default()
+            .reliability_reliable(WhenFull::Wait(Duration::from_millis(500)))
+            .durability(Durability::Volatile)
+            .history(History::KeepLast { depth })
+    };
+    match topic {
+        topics::TF_STATIC | topics::LEFT_INFO | topics::RIGHT_INFO | topics::PROJECTOR_INFO => QosProfile::publisher_default()
+            .reliability_reliable(WhenFull::Wait(Duration::from_millis(500)))
+            .durability(Durability::TransientLocal)
+            .history(History::KeepLast { depth: 1 }),
+        topics::LEFT_IMAGE | topics::RIGHT_IMAGE => reliable(64),
+        topics::FRAME_INFO => reliable(256),
+        topics::SCAN_EVENTS => reliable(32),
+        _ => reliable(4),
+    }
+}
+
+/// `ROS_DOMAIN_ID` (0 when unset); a value that is not 0–232 is an error.
+pub fn domain_id() -> Result<u16, NodeError> {
+    match std::env::var("ROS_DOMAIN_ID") {
+        Err(_) => Ok(0),
+        Ok(s) if s.trim().is_empty() => Ok(0),
+        Ok(s) => s
+            .trim()
+            .parse::<u16>()
+            .ok()
+            .filter(|d| *d <= 232)
+            .ok_or_else(|| NodeError::param("ROS_DOMAIN_ID", format!("`{s}` is not a domain id 0–232"))),
+    }
+}
+
+/// Set by SIGINT / SIGTERM.
+pub fn shutdown_flag() -> Result<Arc<AtomicBool>, NodeError> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let f = flag.clone();
+    ctrlc::set_handler(move || f.store(true, Ordering::SeqCst))
+        .map_err(|e| NodeError::other("signal handler", e.to_string()))?;
+    Ok(flag)
+}
+
+enum AnyPub {
+    Image(Publisher<msgs::sensor_msgs::Image>),
+    CameraInfo(Publisher<msgs::sensor_msgs::CameraInfo>),
+    Tf(Publisher<msgs::tf2_msgs::TFMessage>),
+    ScanEvent(Publisher<msgs::linematch_msgs::ScanEvent>),
+    FrameInfo(Publisher<msgs::linematch_msgs::FrameInfo>),
+    Cloud(Publisher<msgs::sensor_msgs::PointCloud2>),
+    Mesh(Publisher<msgs::shape_msgs::Mesh>),
+    Marker(Publisher<msgs::visualization_msgs::Marker>),
+}
+
+/// A running ros2-client node.
+pub struct RosNode {
+    pub node: Node,
+    _context: Context,
+    name: String,
+    namespace: String,
+    remaps: HashMap<String, String>,
+    pubs: HashMap<&'static str, AnyPub>,
+    diag: Publisher<DiagnosticArray>,
+    last_diag: Option<Instant>,
+    pub shutdown: Arc<AtomicBool>,
+}
+
+fn err(what: &str, e: impl std::fmt::Debug) -> NodeError {
+    NodeError::other(what, format!("{e:?}"))
+}
+
+impl RosNode {
+    /// Creates the context (on `ROS_DOMAIN_ID`), the node with its parameters
+    /// declared, and starts its spinner (parameter services, graph events).
+    pub fn new<P: NodeParams>(args: &NodeArgs, p: &P) -> Result<RosNode, NodeError> {
+        let shutdown = shutdown_flag()?;
+        let domain = domain_id()?;
+        let context = Context::with_options(ContextOptions::new().domain_id(domain)).map_err(|e| err("DDS context", e))?;
+        let name = args.name.clone().unwrap_or_else(|| P::NODE.to_string());
+        let ns = args.namespace.trim_end_matches('/');
+        let namespace = if ns.is_empty() { "/".to_string() } else if ns.starts_with('/') { ns.to_string() } else { format!("/{ns}") };
+        let mut options = NodeOptions::new().enable_rosout(true);
+        for (k, v) in params::declarations(p) {
+            options = options.declare_parameter(&k, v);
+        }
+        let node_name = NodeName::new(&namespace, &name).map_err(|e| err("node name", e))?;
+        let mut node = context.new_node(node_name, options).map_err(|e| err("node", e))?;
+        let mut remaps = HashMap::new();
+        for r in &args.remap {
+            let (from, to) = r.split_once(":=").ok_or_else(|| NodeError::param("--remap", format!("`{r}`: expected FROM:=TO")))?;
+            remaps.insert(from.trim().to_string(), to.trim().to_string());
+        }
+        let diag_topic = Self::topic_in(&mut node, &namespace, &remaps, topics::DIAGNOSTICS, DiagnosticArray::message_type_name())?;
+        let diag = node.create_publisher(&diag_topic, None).map_err(|e| err("publisher /diagnostics", e))?;
+        let spinner = node.spinner().map_err(|e| err("spinner", e))?;
+        std::thread::spawn(move || {
+            if let Err(e) = futures::executor::block_on(spinner.spin()) {
+                eprintln!("spinner stopped: {e:?}");
+            }
+        });
+        eprintln!("[{name}] up: node {namespace}/{name}, ROS_DOMAIN_ID {domain}");
+        Ok(RosNode { node, _context: context, name, namespace, remaps, pubs: HashMap::new(), diag, last_diag: None, shutdown })
+    }
+
+    /// The resolved (absolute) name of a topic: remapped, then put in the namespace.
+    pub fn resolve(&self, topic: &str) -> String {
+        resolve(&self.namespace, &self.remaps, topic)
+    }
+
+    fn topic_in(
+        node: &mut Node,
+        namespace: &str,
+        remaps: &HashMap<String, String>,
+        topic: &str,
+        type_name: ros2_client::MessageTypeName,
+    ) -> Result<ros2_client::dds::rustdds::Topic, NodeError> {
+        let full = resolve(namespace, remaps, topic);
+        let (ns, base) = full.rsplit_once('/').unwrap_or(("", full.as_str()));
+        let ns = if ns.is_empty() { "/" } else { ns };
+        let name = Name::new(ns, base).map_err(|e| err(&format!("topic name {full}"), e))?;
+        node.create_topic(&name, type_name, &qos_for(topic)).map_err(|e| err(&format!("topic {full}"), e))
+    }
+
+    fn topic<M: RosMessage>(&mut self, topic: &str) -> Result<ros2_client::dds::rustdds::Topic, NodeError> {
+        Self::topic_in(&mut self.node, &self.namespace, &self.remaps, topic, M::message_type_name())
+    }
+
+    fn publisher<M: RosMessage + Serialize>(&mut self, topic: &str) -> Result<Publisher<M>, NodeError> {
+        let t = self.topic::<M>(topic)?;
+        self.node.create_publisher(&t, None).map_err(|e| err(&format!("publisher {topic}"), e))
+    }
+
+    /// A subscription with the topic's QoS.
+    pub fn subscribe<M: RosMessage + DeserializeOwned + 'static>(&mut self, topic: &str) -> Result<Subscription<M>, NodeError> {
+        let t = self.topic::<M>(topic)?;
+        self.node.create_subscription(&t, None).map_err(|e| err(&format!("subscription {topic}"), e))
+    }
+
+    /// Creates the publisher of `topic` for messages like `sample` ahead of use
+    /// (so discovery has matched it before the first message).
+    pub fn advertise(&mut self, topic: &'static str, sample: &Msg) -> Result<(), NodeError> {
+        if self.pubs.contains_key(topic) {
+            return Ok(());
+        }
+        let p = match sample {
+            Msg::Image(_) => AnyPub::Image(self.publisher(topic)?),
+            Msg::CameraInfo(_) => AnyPub::CameraInfo(self.publisher(topic)?),
+            Msg::Tf(_) => AnyPub::Tf(self.publisher(topic)?),
+            Msg::ScanEvent(_) => AnyPub::ScanEvent(self.publisher(topic)?),
+            Msg::FrameInfo(_) => AnyPub::FrameInfo(self.publisher(topic)?),
+            Msg::Cloud(_) => AnyPub::Cloud(self.publisher(topic)?),
+            Msg::Mesh(_) => AnyPub::Mesh(self.publisher(topic)?),
+            Msg::Marker(_) => AnyPub::Marker(self.publisher(topic)?),
+        };
+        self.pubs.insert(topic, p);
+        Ok(())
+    }
+
+    /// Subscriptions matched by the publisher of `topic` (0 if not advertised).
+    pub fn subscription_count(&self, topic: &str) -> usize {
+        let Some(p) = self.pubs.get(topic) else { return 0 };
+        let n = &self.node;
+        match p {
+            AnyPub::Image(p) => p.get_subscription_count(n),
+            AnyPub::CameraInfo(p) => p.get_subscription_count(n),
+            AnyPub::Tf(p) => p.get_subscription_count(n),
+            AnyPub::ScanEvent(p) => p.get_subscription_count(n),
+            AnyPub::FrameInfo(p) => p.get_subscription_count(n),
+            AnyPub::Cloud(p) => p.get_subscription_count(n),
+            AnyPub::Mesh(p) => p.get_subscription_count(n),
+            AnyPub::Marker(p) => p.get_subscription_count(n),
+        }
+    }
+
+    /// Publishes each message on its topic (creating publishers on first use).
+    pub fn publish(&mut self, outs: Vec<Out>) -> Result<(), NodeError> {
+        for o in outs {
+            self.advertise(o.topic, &o.msg)?;
+            let Some(p) = self.pubs.get(o.topic) else { continue };
+            let r = match (p, o.msg) {
+                (AnyPub::Image(p), Msg::Image(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
+                (AnyPub::CameraInfo(p), Msg::CameraInfo(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
+                (AnyPub::Tf(p), Msg::Tf(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
+                (AnyPub::ScanEvent(p), Msg::ScanEvent(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
+                (AnyPub::FrameInfo(p), Msg::FrameInfo(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
+                (AnyPub::Cloud(p), Msg::Cloud(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
+                (AnyPub::Mesh(p), Msg::Mesh(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
+                (AnyPub::Marker(p), Msg::Marker(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
+                _ => Err(format!("message type does not match the topic {}", o.topic)),
+            };
+            if let Err(e) = r {
+                eprintln!("[{}] warning: publishing on {} failed: {e}", self.name, self.resolve(o.topic));
+            }
+        }
+        Ok(())
+    }
+
+    /// Publishes `/diagnostics` at most once a second.
+    pub fn diagnostics(&mut self, status: impl FnOnce() -> DiagnosticStatus) {
+        if self.last_diag.is_some_and(|t| t.elapsed() < Duration::from_secs(1)) {
+            return;
+        }
+        self.last_diag = Some(Instant::now());
+        let mut s = status();
+        s.name = format!("{}/{}", self.namespace.trim_end_matches('/'), s.name);
+        let msg = DiagnosticArray { header: Header::new(msgs::builtin_interfaces::Time::now(), String::new()), status: vec![s] };
+        if let Err(e) = self.diag.publish(msg) {
+            eprintln!("[{}] warning: /diagnostics: {e:?}", self.name);
+        }
+    }
+
+    /// Whether SIGINT / SIGTERM arrived.
+    pub fn stopping(&self) -> bool {
+        self.shutdown.load(Ordering::SeqCst)
+    }
+
+    /// Sleeps `secs` (to let reliable messages be delivered), waking on a signal.
+    pub fn linger(&self, secs: f64) {
+        let end = Instant::now() + Duration::from_secs_f64(secs.max(0.0));
+        while Instant::now() < end && !self.stopping() {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+}
+
+/// Remaps `topic` (as the node names it), then resolves it in `namespace`.
+pub fn resolve(namespace: &str, remaps: &HashMap<String, String>, topic: &str) -> String {
+    let t = remaps.get(topic).map_or(topic, String::as_str);
+    if t.starts_with('/') {
+        t.to_string()
+    } else if namespace == "/" {
+        format!("/{t}")
+    } else {
+        format!("{}/{t}", namespace.trim_end_matches('/'))
+    }
+}
+
+/// Every message waiting on `sub` (at most 256 per call); undecodable samples are
+/// counted in `bad`.
+pub fn take_all<M: 'static + DeserializeOwned>(sub: &Subscription<M>, bad: &mut u64) -> Vec<M> {
+    let mut out = Vec::new();
+    for _ in 0..256 {
+        match sub.take() {
+            Ok(Some((m, _))) => out.push(m),
+            Ok(None) => break,
+            Err(_) => *bad += 1,
+        }
+    }
+    out
+}
+
+/// Runs a node's main and maps its result to the exit code (2 bad parameters,
+/// 1 anything else).
+pub fn exit_code(r: Result<(), NodeError>, node: &str) -> std::process::ExitCode {
+    match r {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("[{node}] error: {e}");
+            std::process::ExitCode::from(match e {
+                NodeError::Param { .. } | NodeError::Scan(_) => 2,
+                _ => 1,
+            })
+        }
+    }
+}

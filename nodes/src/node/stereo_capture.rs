@@ -1,0 +1,328 @@
+//! `stereo_capture`: renders (source `sim`) or reads (source `dataset`) a scan and
+//! emits it as messages: `/tf_static` and the three `camera_info` once; per scan
+//! a `ScanEvent` START (its `message` is the folder holding the scan's ground
+//! truth, when one is written), the two textures (rgb8, stamped with the scan's
+//! stamp), one frame pair per step (mono8, identical stamps, plus a `FrameInfo`
+//! with the projector column), and a `ScanEvent` COMPLETE.
+
+use std::path::{Path, PathBuf};
+
+use image::{GrayImage, RgbImage};
+use msgs::builtin_interfaces::Time;
+use msgs::convert::{camera_info_from_camera, gray_to_image, rgb_to_image, rig_to_tf, RigFrames};
+use msgs::linematch_msgs::{FrameInfo, ScanEvent};
+use msgs::std_msgs::Header;
+use scan::io::{read_gray_png, read_rgb_png};
+use scan::rig::{load_rig, Rig};
+use scan::scene::{BuiltinObject, Scene};
+use scan::sim::{FrameScratch, Scan, Side, SimParams};
+use serde::{Deserialize, Serialize};
+
+use super::params::{NodeParams, ParamSpec, Range};
+use super::{topics, Msg, NodeError, Out};
+
+/// Parameters of `stereo_capture`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CaptureParams {
+    pub source: String,
+    pub object: String,
+    pub scale: f64,
+    pub line_positions: u32,
+    pub supersample: u32,
+    pub seed: u64,
+    pub rig_file: String,
+    pub dataset_dir: String,
+    pub rate_hz: f64,
+    pub scans: u32,
+    pub output_dir: String,
+    pub scan_id_prefix: String,
+    pub wait_for_subscribers: u32,
+    pub wait_timeout_s: f64,
+    pub start_delay_s: f64,
+    pub linger_s: f64,
+}
+
+impl Default for CaptureParams {
+    fn default() -> Self {
+        CaptureParams {
+            source: "sim".into(),
+            object: "gnome".into(),
+            scale: 1.0,
+            line_positions: 0,
+            supersample: 2,
+            seed: 1,
+            rig_file: String::new(),
+            dataset_dir: String::new(),
+            rate_hz: 120.0,
+            scans: 1,
+            output_dir: String::new(),
+            scan_id_prefix: "scan_".into(),
+            wait_for_subscribers: 0,
+            wait_timeout_s: 30.0,
+            start_delay_s: 0.5,
+            linger_s: 1.0,
+        }
+    }
+}
+
+impl NodeParams for CaptureParams {
+    const NODE: &'static str = "stereo_capture";
+    fn specs() -> &'static [ParamSpec] {
+        const S: &[ParamSpec] = &[
+            ParamSpec { name: "source", description: "where frames come from: the built-in simulator or a sample folder with frames/", unit: "-", range: Range::Choice(&["sim", "dataset"]) },
+            ParamSpec { name: "object", description: "simulated object (source sim): test-field, gnome, bust, relief, vase, blob, plane, sphere, box", unit: "-", range: Range::Any },
+            ParamSpec { name: "scale", description: "image scale of cameras and projector (1 = 1328x1048 px); source sim", unit: "1", range: Range::Num(0.05, 2.0) },
+            ParamSpec { name: "line_positions", description: "line positions (frame pairs) per scan, 0 = half the projector width; source sim", unit: "1", range: Range::Num(0.0, 4096.0) },
+            ParamSpec { name: "supersample", description: "camera supersampling per pixel axis; source sim", unit: "1", range: Range::Num(1.0, 4.0) },
+            ParamSpec { name: "seed", description: "sensor noise and texture seed; source sim", unit: "1", range: Range::Num(0.0, 1e15) },
+            ParamSpec { name: "rig_file", description: "rig calibration YAML (empty = the built-in Table 1 rig, scaled); source sim", unit: "path", range: Range::Any },
+            ParamSpec { name: "dataset_dir", description: "sample folder with S_l.png, S_r.png, rig.yaml, frames/left_NNNN.png …; source dataset", unit: "path", range: Range::Any },
+            ParamSpec { name: "rate_hz", description: "camera frame rate the frame pairs are paced at", unit: "Hz", range: Range::Num(0.1, 10000.0) },
+            ParamSpec { name: "scans", description: "scans to capture before exiting, 0 = continuous", unit: "1", range: Range::Num(0.0, 1e9) },
+            ParamSpec { name: "output_dir", description: "folder where each simulated scan's ground truth (sample layout) is written and announced in ScanEvent.message; empty = none", unit: "path", range: Range::Any },
+            ParamSpec { name: "scan_id_prefix", description: "scan ids are this prefix plus a 4-digit counter", unit: "-", range: Range::Any },
+            ParamSpec { name: "wait_for_subscribers", description: "before each scan, wait until scan_events has this many subscribers", unit: "1", range: Range::Num(0.0, 1000.0) },
+            ParamSpec { name: "wait_timeout_s", description: "longest wait for subscribers before scanning anyway", unit: "s", range: Range::Num(0.0, 3600.0) },
+            ParamSpec { name: "start_delay_s", description: "pause after the static messages and before the first scan", unit: "s", range: Range::Num(0.0, 3600.0) },
+            ParamSpec { name: "linger_s", description: "time to keep running after the last scan so reliable messages are delivered", unit: "s", range: Range::Num(0.0, 3600.0) },
+        ];
+        S
+    }
+}
+
+enum Source {
+    Sim {
+        scan: Box<Scan>,
+        scratch: Box<[FrameScratch; 2]>,
+        frames: [Vec<u8>; 2],
+    },
+    Dataset {
+        dir: PathBuf,
+        rig: Box<Rig>,
+        columns: Vec<f64>,
+    },
+}
+
+struct Running {
+    id: String,
+    next: usize,
+    sample_dir: String,
+}
+
+/// The capture node's logic.
+pub struct Capture {
+    pub params: CaptureParams,
+    source: Source,
+    frames: RigFrames,
+    scans_started: u32,
+    scans_done: u32,
+    running: Option<Running>,
+}
+
+fn header(stamp: Time, frame: &str) -> Header {
+    Header::new(stamp, frame.to_string())
+}
+
+impl Capture {
+    /// Renders the simulated scan (the expensive part, once) or opens the dataset.
+    pub fn new(params: CaptureParams) -> Result<Capture, NodeError> {
+        let source = match params.source.as_str() {
+            "sim" => {
+                let base = if params.rig_file.is_empty() {
+                    Rig::table1()
+                } else {
+                    load_rig(Path::new(&params.rig_file))?
+                };
+                let rig = if params.scale == 1.0 { base } else { base.scaled(params.scale) };
+                let object = BuiltinObject::from_name(&params.object).ok_or_else(|| {
+                    NodeError::param("object", format!("unknown object `{}` (known: {})", params.object, BuiltinObject::names()))
+                })?;
+                let scene = Scene::builtin(object, params.seed);
+                let sim = SimParams {
+                    supersample: params.supersample,
+                    line_positions: params.line_positions,
+                    seed: params.seed,
+                    ..SimParams::default()
+                };
+                let scan = Scan::render(&rig, &scene, &sim)?;
+                let n = scan.cameras[0].width * scan.cameras[0].height;
+                let scratch = Box::new([scan.scratch(Side::Left), scan.scratch(Side::Right)]);
+                Source::Sim { scan: Box::new(scan), scratch, frames: [vec![0; n], vec![0; n]] }
+            }
+            "dataset" => {
+                let dir = PathBuf::from(&params.dataset_dir);
+                if params.dataset_dir.is_empty() {
+                    return Err(NodeError::param("dataset_dir", "source `dataset` needs a sample folder"));
+                }
+                let rig = load_rig(&dir.join("rig.yaml"))?;
+                let meta: serde_json::Value = std::fs::read(dir.join("meta.json"))
+                    .ok()
+                    .and_then(|b| serde_json::from_slice(&b).ok())
+                    .unwrap_or_default();
+                let n = match meta.get("line_positions").and_then(serde_json::Value::as_u64) {
+                    Some(n) => n as usize,
+                    None => (0..).take_while(|k| dir.join(format!("frames/left_{k:04}.png")).is_file()).count(),
+                };
+                if n == 0 {
+                    return Err(NodeError::param("dataset_dir", format!("{}: no frames/left_0000.png", dir.display())));
+                }
+                let step = meta
+                    .pointer("/params/line_step_proj_px")
+                    .and_then(serde_json::Value::as_f64)
+                    .unwrap_or(1.0);
+                let first = rig.projector.cx_px - (n as f64 - 1.0) / 2.0 * step;
+                let columns = (0..n).map(|k| first + k as f64 * step).collect();
+                Source::Dataset { dir, rig: Box::new(rig), columns }
+            }
+            other => return Err(NodeError::param("source", format!("unknown source `{other}` (sim, dataset)"))),
+        };
+        Ok(Capture { params, source, frames: RigFrames::default(), scans_started: 0, scans_done: 0, running: None })
+    }
+
+    /// The rig the frames are taken with.
+    pub fn rig(&self) -> &Rig {
+        match &self.source {
+            Source::Sim { scan, .. } => &scan.rig,
+            Source::Dataset { rig, .. } => rig,
+        }
+    }
+
+    /// The simulated scan (source `sim`).
+    pub fn sim_scan(&self) -> Option<&Scan> {
+        match &self.source {
+            Source::Sim { scan, .. } => Some(scan),
+            Source::Dataset { .. } => None,
+        }
+    }
+
+    /// Frame pairs per scan.
+    pub fn num_frames(&self) -> usize {
+        match &self.source {
+            Source::Sim { scan, .. } => scan.num_frames(),
+            Source::Dataset { columns, .. } => columns.len(),
+        }
+    }
+
+    /// Scans completed so far.
+    pub fn scans_done(&self) -> u32 {
+        self.scans_done
+    }
+
+    /// Whether every requested scan is done (never with `scans` 0).
+    pub fn finished(&self) -> bool {
+        self.params.scans > 0 && self.scans_done >= self.params.scans
+    }
+
+    /// Whether a scan is in progress.
+    pub fn scanning(&self) -> bool {
+        self.running.is_some()
+    }
+
+    /// `/tf_static` and the three `camera_info` (transient local: published once).
+    pub fn static_messages(&self, now: Time) -> Vec<Out> {
+        let rig = self.rig();
+        let f = &self.frames;
+        vec![
+            Out::new(topics::TF_STATIC, Msg::Tf(rig_to_tf(rig, f, now))),
+            Out::new(topics::LEFT_INFO, Msg::CameraInfo(camera_info_from_camera(&rig.left, header(now, &f.left)))),
+            Out::new(topics::RIGHT_INFO, Msg::CameraInfo(camera_info_from_camera(&rig.right, header(now, &f.right)))),
+            Out::new(topics::PROJECTOR_INFO, Msg::CameraInfo(camera_info_from_camera(&rig.projector, header(now, &f.projector)))),
+        ]
+    }
+
+    /// Starts a scan stamped `now`: writes its ground truth (source `sim`, with
+    /// `output_dir`), emits START and the two textures.
+    pub fn start_scan(&mut self, now: Time) -> Result<Vec<Out>, NodeError> {
+        let id = format!("{}{:04}", self.params.scan_id_prefix, self.scans_started);
+        self.scans_started += 1;
+        let (textures, sample_dir) = match &self.source {
+            Source::Sim { scan, .. } => {
+                let dir = if self.params.output_dir.is_empty() {
+                    String::new()
+                } else {
+                    let d = Path::new(&self.params.output_dir).join(&id);
+                    std::fs::create_dir_all(&d).map_err(|e| NodeError::other(d.display().to_string(), e.to_string()))?;
+                    scan::dataset::write_sample(&d, scan, None, false, &mut || {})?;
+                    d.display().to_string()
+                };
+                ([scan.texture(Side::Left), scan.texture(Side::Right)], dir)
+            }
+            Source::Dataset { dir, .. } => {
+                let t: [RgbImage; 2] = [read_rgb_png(&dir.join("S_l.png"))?, read_rgb_png(&dir.join("S_r.png"))?];
+                (t, dir.display().to_string())
+            }
+        };
+        let n = self.num_frames() as u32;
+        let event = ScanEvent {
+            header: header(now, &self.frames.rig),
+            scan_id: id.clone(),
+            event: ScanEvent::START,
+            frame_count: 0,
+            line_positions: n,
+            message: sample_dir.clone(),
+        };
+        let [tl, tr] = textures;
+        let out = vec![
+            Out::new(topics::SCAN_EVENTS, Msg::ScanEvent(event)),
+            Out::new(topics::LEFT_TEXTURE, Msg::Image(rgb_to_image(tl, header(now, &self.frames.left)))),
+            Out::new(topics::RIGHT_TEXTURE, Msg::Image(rgb_to_image(tr, header(now, &self.frames.right)))),
+        ];
+        self.running = Some(Running { id, next: 0, sample_dir });
+        Ok(out)
+    }
+
+    /// One step of a running scan stamped `now`: the next frame pair, or COMPLETE
+    /// after the last one. Nothing when no scan runs.
+    pub fn step(&mut self, now: Time) -> Result<Vec<Out>, NodeError> {
+        let n = self.num_frames();
+        let Some(run) = self.running.as_mut() else {
+            return Ok(Vec::new());
+        };
+        if run.next >= n {
+            let event = ScanEvent {
+                header: header(now, &self.frames.rig),
+                scan_id: run.id.clone(),
+                event: ScanEvent::COMPLETE,
+                frame_count: n as u32,
+                line_positions: n as u32,
+                message: run.sample_dir.clone(),
+            };
+            self.running = None;
+            self.scans_done += 1;
+            return Ok(vec![Out::new(topics::SCAN_EVENTS, Msg::ScanEvent(event))]);
+        }
+        let k = run.next;
+        run.next += 1;
+        let id = run.id.clone();
+        let (left, right, column) = match &mut self.source {
+            Source::Sim { scan, scratch, frames } => {
+                scan.frame_pair(k, scratch, frames);
+                let (w, h) = (scan.cameras[0].width as u32, scan.cameras[0].height as u32);
+                let l = GrayImage::from_raw(w, h, frames[0].clone());
+                let r = GrayImage::from_raw(w, h, frames[1].clone());
+                match (l, r) {
+                    (Some(l), Some(r)) => (l, r, scan.line_columns[k]),
+                    _ => return Err(NodeError::other("frame", "size mismatch")),
+                }
+            }
+            Source::Dataset { dir, columns, .. } => (
+                read_gray_png(&dir.join(format!("frames/left_{k:04}.png")))?,
+                read_gray_png(&dir.join(format!("frames/right_{k:04}.png")))?,
+                columns[k],
+            ),
+        };
+        let info = FrameInfo {
+            header: header(now, &self.frames.left),
+            scan_id: id,
+            kind: FrameInfo::LINE,
+            frame_index: k as u32,
+            projector_column: column,
+        };
+        Ok(vec![
+            Out::new(topics::LEFT_IMAGE, Msg::Image(gray_to_image(left, header(now, &self.frames.left)))),
+            Out::new(topics::RIGHT_IMAGE, Msg::Image(gray_to_image(right, header(now, &self.frames.right)))),
+            Out::new(topics::FRAME_INFO, Msg::FrameInfo(info)),
+        ])
+    }
+}

@@ -1,0 +1,354 @@
+//! Interoperability with an independent DDS implementation: Eclipse Cyclone DDS
+//! (its Python binding, `tests/interop/`), as a ROS 2 peer on rmw_cyclonedds
+//! would see our nodes. `linematch launch` runs the demo profile small (scale
+//! 0.25, 40 line positions, 20 Hz) while `tests/interop/subscriber.py` subscribes with
+//! the standard ROS 2 DDS names and QoS and records what it received; this test
+//! checks that record against the rig and the scan.
+//!
+//! Needs the Python of the interop venv in `LINEMATCH_INTEROP_PYTHON` (set by
+//! `scripts/test.sh`, made by `scripts/python-env.sh tests/interop/requirements.txt`);
+//! without it the test says so and passes, so `cargo test` alone still works.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+const SCALE: f64 = 0.25;
+const LINE_POSITIONS: u64 = 40;
+/// Frame rate of the capture. At the default 120 Hz Cyclone's reliable readers lost
+/// frames in most runs (RustDDS's line_matcher none); at 20 Hz none were lost (see
+/// tests/interop/subscriber.py).
+const RATE_HZ: f64 = 20.0;
+
+fn interop_python() -> Option<PathBuf> {
+    match std::env::var_os("LINEMATCH_INTEROP_PYTHON") {
+        Some(p) if !p.is_empty() => Some(PathBuf::from(p)),
+        _ => {
+            eprintln!(
+                "SKIPPED: LINEMATCH_INTEROP_PYTHON is not set, so the Cyclone DDS interop test does not run. \
+                 scripts/test.sh sets it; by hand: \
+                 export LINEMATCH_INTEROP_PYTHON=\"$(bash scripts/python-env.sh tests/interop/requirements.txt)/bin/python\""
+            );
+            None
+        }
+    }
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// Starts `tests/interop/<script>` with `args` on `domain` and waits for its
+/// `ready` line (its readers / writers exist).
+fn start_peer(python: &Path, script: &str, args: &[&str], domain: u32) -> Child {
+    let dir = root().join("tests/interop");
+    let mut child = Command::new(python)
+        .arg(dir.join(script))
+        .args(args)
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot start {} {script}: {e}", python.display()));
+    let mut line = String::new();
+    BufReader::new(child.stdout.as_mut().unwrap()).read_line(&mut line).unwrap();
+    assert!(line.starts_with("ready"), "{script} did not start: `{line}`");
+    eprintln!("[{script}] {}", line.trim());
+    child
+}
+
+/// Closes the peer's stdin (its signal to finish) and waits up to `secs` for it.
+fn finish_peer(mut child: Child, secs: u64) {
+    drop(child.stdin.take());
+    let end = Instant::now() + Duration::from_secs(secs);
+    loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            let mut rest = String::new();
+            if let Some(out) = child.stdout.as_mut() {
+                std::io::Read::read_to_string(out, &mut rest).ok();
+            }
+            eprintln!("[peer] {}", rest.trim());
+            assert!(st.success(), "Cyclone DDS peer exited with {st:?}");
+            return;
+        }
+        if Instant::now() > end {
+            child.kill().ok();
+            panic!("Cyclone DDS peer did not finish in {secs} s");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// The demo launch file with its output under `dir`.
+fn demo_launch(dir: &Path) -> (PathBuf, PathBuf) {
+    let out = dir.join("demo");
+    let demo = std::fs::read_to_string(root().join("config/launch/demo.yaml")).unwrap();
+    let params_dir = root().join("config/params");
+    let launch = demo
+        .replace("out/demo", out.to_str().unwrap())
+        .replace("config/params", params_dir.to_str().unwrap());
+    let file = dir.join("demo.yaml");
+    std::fs::write(&file, launch).unwrap();
+    (file, out)
+}
+
+fn f64s(v: &Value) -> Vec<f64> {
+    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+}
+
+fn assert_close(a: &[f64], b: &[f64], what: &str) {
+    assert_eq!(a.len(), b.len(), "{what}: {a:?} vs {b:?}");
+    for (x, y) in a.iter().zip(b) {
+        assert!((x - y).abs() <= 1e-9 * (1.0 + y.abs()), "{what}: {a:?} vs {b:?}");
+    }
+}
+
+#[test]
+fn cyclonedds_receives_the_demo_scan() {
+    let Some(python) = interop_python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let (file, _out) = demo_launch(dir.path());
+    let record = dir.path().join("received.json");
+    // A domain of its own (launch_e2e uses 100–229).
+    let domain = 30 + std::process::id() % 60;
+    let peer = start_peer(&python, "subscriber.py", &["--out", record.to_str().unwrap(), "--timeout", "300"], domain);
+    let started = Instant::now();
+    // The capture waits for 3 scan_events subscribers: line_matcher, mesh_publisher, Cyclone.
+    let o = Command::new(env!("CARGO_BIN_EXE_linematch"))
+        .args(["launch", file.to_str().unwrap()])
+        .args(["-p", &format!("stereo_capture.scale:={SCALE}")])
+        .args(["-p", &format!("stereo_capture.line_positions:={LINE_POSITIONS}")])
+        .args(["-p", &format!("stereo_capture.rate_hz:={RATE_HZ}")])
+        .args(["-p", "stereo_capture.wait_for_subscribers:=3"])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .output()
+        .unwrap();
+    let log = String::from_utf8_lossy(&o.stderr);
+    eprintln!("{log}");
+    finish_peer(peer, 30);
+    assert!(o.status.success(), "launch failed: {:?}", o.status);
+    assert!(log.contains("(3 subscriber(s) of scan_events)"), "the capture did not see Cyclone's scan_events reader");
+
+    let r: Value = serde_json::from_slice(&std::fs::read(&record).unwrap()).unwrap();
+    assert_eq!(r["errors"].as_array().unwrap().len(), 0, "decode errors: {}", r["errors"]);
+    let t = &r["topics"];
+    let rig = scan::rig::Rig::table1().scaled(SCALE);
+    let (w, h) = (rig.left.width_px as u64, rig.left.height_px as u64);
+    assert_eq!((w, h), (332, 262));
+
+    // Frame pairs: every one, mono8, right size, identical stamps left and right.
+    for side in ["left", "right"] {
+        let img = &t[format!("/scanner/{side}/image_raw")];
+        assert_eq!(img["count"].as_u64(), Some(LINE_POSITIONS), "{side} frames: {img}");
+        let shapes = img["shapes"].as_object().unwrap();
+        assert_eq!(shapes.len(), 1, "{side}: frames of several shapes {shapes:?}");
+        let f = &img["first"];
+        assert_eq!(f["encoding"], "mono8");
+        assert_eq!((f["width"].as_u64().unwrap(), f["height"].as_u64().unwrap()), (w, h));
+        assert_eq!(f["is_bigendian"].as_u64(), Some(0));
+        assert_eq!(f["step"].as_u64().unwrap() * h, f["data_len"].as_u64().unwrap());
+        assert_eq!(f["step"].as_u64(), Some(w));
+        assert_eq!(f["frame_id"], format!("scanner_{side}_optical"));
+        assert_eq!(f["sha256"].as_str().unwrap().len(), 64);
+        assert!(img["sum_of_means"].as_f64().unwrap() > 0.0, "{side} frames are all black");
+    }
+    let stamps = |k: &str| t[k]["stamps"].as_array().unwrap().clone();
+    let left = stamps("/scanner/left/image_raw");
+    assert_eq!(left, stamps("/scanner/right/image_raw"), "left and right stamps differ");
+    let infos = t["/scanner/frame_info"]["items"].as_array().unwrap();
+    assert_eq!(infos.len() as u64, LINE_POSITIONS);
+    for (k, fi) in infos.iter().enumerate() {
+        assert_eq!(fi["index"].as_u64(), Some(k as u64));
+        assert_eq!(fi["stamp"], left[k], "frame_info {k} is not stamped like its pair");
+    }
+
+    // The scan's bookkeeping.
+    let events = t["/scanner/scan_events"]["items"].as_array().unwrap();
+    assert_eq!(events.len(), 2, "{events:?}");
+    assert_eq!((events[0]["event"].as_u64(), events[1]["event"].as_u64()), (Some(0), Some(1)));
+    assert_eq!(events[1]["frame_count"].as_u64(), Some(LINE_POSITIONS));
+    let scan_stamp = &events[0]["stamp"];
+
+    // camera_info (transient local, arrives although published before the scan): K of the rig.
+    for (topic, cam, frame) in [
+        ("/scanner/left/camera_info", &rig.left, "scanner_left_optical"),
+        ("/scanner/right/camera_info", &rig.right, "scanner_right_optical"),
+        ("/scanner/projector/camera_info", &rig.projector, "scanner_projector_optical"),
+    ] {
+        let ci = &t[topic];
+        assert_eq!(ci["count"].as_u64(), Some(1), "{topic}: {ci}");
+        let l = &ci["last"];
+        assert_eq!(l["frame_id"], frame);
+        assert_eq!(l["distortion_model"], "plumb_bob");
+        assert_eq!((l["width"].as_u64().unwrap(), l["height"].as_u64().unwrap()), (cam.width_px as u64, cam.height_px as u64));
+        let k = [cam.fx_px, 0.0, cam.cx_px, 0.0, cam.fy_px, cam.cy_px, 0.0, 0.0, 1.0];
+        assert_close(&f64s(&l["k"]), &k, &format!("{topic} K"));
+        assert_close(&f64s(&l["d"]), &cam.distortion.to_opencv(), &format!("{topic} D"));
+    }
+
+    // /tf_static: scanner_rig → the three optical frames, at the rig's poses.
+    let tf = &t["/tf_static"];
+    assert_eq!(tf["count"].as_u64(), Some(1), "{tf}");
+    let tfs = tf["last"].as_array().unwrap();
+    assert_eq!(tfs.len(), 3);
+    for (child, cam) in [
+        ("scanner_left_optical", &rig.left),
+        ("scanner_right_optical", &rig.right),
+        ("scanner_projector_optical", &rig.projector),
+    ] {
+        let x = tfs.iter().find(|x| x["child"] == child).unwrap_or_else(|| panic!("no transform to {child}: {tfs:?}"));
+        assert_eq!(x["parent"], "scanner_rig");
+        let tr = cam.rig_from_camera.translation.vector;
+        assert_close(&f64s(&x["translation"]), &[tr.x, tr.y, tr.z], &format!("{child} translation"));
+        let q = cam.rig_from_camera.rotation;
+        let got = f64s(&x["rotation"]);
+        let dot = got[0] * q.i + got[1] * q.j + got[2] * q.k + got[3] * q.w;
+        assert!((dot.abs() - 1.0).abs() < 1e-9, "{child} rotation {got:?} vs {q:?}");
+    }
+
+    // Flow (32FC2) and the organised point cloud on the image grid, stamped with the scan.
+    for topic in ["/scanner/flow/rough", "/scanner/flow/refined"] {
+        let f = &t[topic]["first"];
+        assert_eq!(f["encoding"], "32FC2", "{topic}");
+        assert_eq!((f["width"].as_u64().unwrap(), f["height"].as_u64().unwrap()), (w, h));
+        assert_eq!(f["data_len"].as_u64(), Some(w * h * 8));
+        assert_eq!(&f["stamp"], scan_stamp, "{topic} is not stamped with the scan");
+    }
+    let pc = &t["/scanner/points"];
+    assert_eq!(pc["count"].as_u64(), Some(1), "{pc}");
+    let p = &pc["last"];
+    assert_eq!((p["width"].as_u64().unwrap(), p["height"].as_u64().unwrap()), (w, h), "cloud not on the image grid");
+    let names: Vec<&str> = p["fields"].as_array().unwrap().iter().map(|f| f["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["x", "y", "z", "rgb"]);
+    assert!(p["fields"].as_array().unwrap().iter().all(|f| f["datatype"].as_u64() == Some(7)), "fields not float32");
+    let step = p["point_step"].as_u64().unwrap();
+    assert_eq!(step, 16);
+    assert_eq!(p["row_step"].as_u64(), Some(step * w));
+    assert_eq!(p["data_len"].as_u64(), Some(step * w * h));
+    assert_eq!(&p["stamp"], scan_stamp, "points not stamped with the scan");
+    assert_eq!(p["frame_id"], "scanner_left_optical");
+    let valid = p["valid_points"].as_u64().unwrap();
+    assert!(valid > 1000, "{valid} points");
+    assert!(log.contains(&format!("{valid} points")), "Cyclone counted {valid} points, mesh_publisher another number");
+    let mesh = &t["/scanner/mesh"]["last"];
+    assert!(mesh["triangles"].as_u64().unwrap() > 1000, "{mesh}");
+    assert_eq!(mesh["vertices"].as_u64(), Some(valid));
+    eprintln!(
+        "Cyclone DDS received {} + {} frames {w}x{h} mono8, 3 camera_info, /tf_static, cloud {w}x{h} with {valid} points, mesh {} triangles ({:.1} s)",
+        left.len(),
+        left.len(),
+        mesh["triangles"],
+        started.elapsed().as_secs_f64()
+    );
+}
+
+/// The reverse direction: Cyclone publishes a scan (the frames of a sample folder
+/// made by `linematch sim --frames`, camera_info, /tf_static, ScanEvent and
+/// FrameInfo as `linematch_msgs`), our line_matcher consumes it, and the flow it
+/// publishes equals the library's on the same frames.
+#[test]
+fn line_matcher_matches_a_scan_published_by_cyclonedds() {
+    use msgs::builtin_interfaces::Time;
+    use msgs::convert::{camera_info_from_camera, rig_to_tf, RigFrames};
+    use msgs::std_msgs::Header;
+    use scan::matching::{MatchParams, Matcher, Method};
+
+    let Some(python) = interop_python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let sample = dir.path().join("sample");
+    let o = Command::new(env!("CARGO_BIN_EXE_linematch"))
+        .args(["sim", "--object", "gnome", "--frames", "--scale", &SCALE.to_string()])
+        .args(["--line-positions", &LINE_POSITIONS.to_string(), "--out", sample.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "linematch sim: {}", String::from_utf8_lossy(&o.stderr));
+    let rig = scan::rig::load_rig(&sample.join("rig.yaml")).unwrap();
+    let n = LINE_POSITIONS as usize;
+    let raw = dir.path().join("raw");
+    std::fs::create_dir_all(&raw).unwrap();
+    let mut frames = Vec::new();
+    for k in 0..n {
+        let mut pair = Vec::new();
+        for side in ["left", "right"] {
+            let img = scan::io::read_gray_png(&sample.join(format!("frames/{side}_{k:04}.png"))).unwrap().into_raw();
+            std::fs::write(raw.join(format!("{side}_{k:04}.gray")), &img).unwrap();
+            pair.push(img);
+        }
+        let r = pair.pop().unwrap();
+        frames.push((pair.pop().unwrap(), r));
+    }
+    // Projector columns as stereo_capture's dataset source computes them.
+    let meta: Value = serde_json::from_slice(&std::fs::read(sample.join("meta.json")).unwrap()).unwrap();
+    let step = meta.pointer("/params/line_step_proj_px").and_then(Value::as_f64).unwrap_or(1.0);
+    let first = rig.projector.cx_px - (n as f64 - 1.0) / 2.0 * step;
+    let columns: Vec<f64> = (0..n).map(|k| first + k as f64 * step).collect();
+    let f = RigFrames::default();
+    let info = |cam, frame: &str| serde_json::to_value(camera_info_from_camera(cam, Header::new(Time::default(), frame.to_string()))).unwrap();
+    let spec = serde_json::json!({
+        "width": rig.left.width_px,
+        "height": rig.left.height_px,
+        "frames": n,
+        "columns": columns,
+        "left_info": info(&rig.left, &f.left),
+        "right_info": info(&rig.right, &f.right),
+        "projector_info": info(&rig.projector, &f.projector),
+        "tf": serde_json::to_value(rig_to_tf(&rig, &f, Time::default())).unwrap(),
+    });
+    let spec_file = dir.path().join("spec.json");
+    std::fs::write(&spec_file, serde_json::to_vec(&spec).unwrap()).unwrap();
+    let flow_file = dir.path().join("flow.bin");
+
+    // A domain of its own (the other test uses 30–89, launch_e2e 100–229).
+    let domain = 10 + std::process::id() % 20;
+    let peer = start_peer(
+        &python,
+        "publisher.py",
+        &["--spec", spec_file.to_str().unwrap(), "--raw-dir", raw.to_str().unwrap(), "--flow-out", flow_file.to_str().unwrap(), "--timeout", "240"],
+        domain,
+    );
+    let o = Command::new(env!("CARGO_BIN_EXE_line_matcher"))
+        .args(["-p", "scans:=1"])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .output()
+        .unwrap();
+    let log = String::from_utf8_lossy(&o.stderr);
+    eprintln!("{log}");
+    finish_peer(peer, 60);
+    assert!(o.status.success(), "line_matcher failed: {:?}", o.status);
+    assert!(log.contains(&format!("scan cyclone_0000: {n} frame pairs, 0 lost")), "line_matcher did not match the whole Cyclone scan");
+
+    let summary: Value = serde_json::from_slice(&std::fs::read(dir.path().join("flow.bin.json")).unwrap()).unwrap();
+    let (w, h) = (rig.left.width_px as usize, rig.left.height_px as usize);
+    assert_eq!(summary["encoding"], "32FC2");
+    assert_eq!((summary["width"].as_u64(), summary["height"].as_u64()), (Some(w as u64), Some(h as u64)));
+    assert_eq!(summary["stamped_with_scan"], true, "flow not stamped with the scan's START");
+    let bytes = std::fs::read(&flow_file).unwrap();
+    assert_eq!(bytes.len(), w * h * 8);
+    let got: Vec<[f32; 2]> = bytes
+        .chunks_exact(8)
+        .map(|c| [f32::from_le_bytes([c[0], c[1], c[2], c[3]]), f32::from_le_bytes([c[4], c[5], c[6], c[7]])])
+        .collect();
+    let lib = Matcher::match_sequence(Method::Paper, &rig, &frames, &MatchParams::default()).unwrap();
+    let (mut both, mut only_one, mut max_diff) = (0usize, 0usize, 0f32);
+    for (a, b) in got.iter().zip(&lib.flow.data) {
+        match (a[0].is_finite(), b[0].is_finite()) {
+            (true, true) => {
+                both += 1;
+                max_diff = max_diff.max((a[0] - b[0]).abs()).max((a[1] - b[1]).abs());
+            }
+            (false, false) => {}
+            _ => only_one += 1,
+        }
+    }
+    let lib_valid = lib.valid_count();
+    eprintln!("flow over Cyclone → line_matcher: {both} pixels valid in both, {only_one} in one only (library {lib_valid}), max |Δ| {max_diff:e} px");
+    assert!(lib_valid > 1000, "library flow has {lib_valid} valid pixels");
+    assert!(only_one * 100 <= lib_valid, "{only_one} pixels valid in only one of the flows (library {lib_valid})");
+    assert!(max_diff < 1e-3, "flows differ by up to {max_diff} px");
+}

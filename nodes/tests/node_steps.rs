@@ -1,0 +1,271 @@
+//! The nodes' step functions without DDS: capture → matcher → refiner
+//! (pass-through) → mesh publisher against the library pipeline on the same scene,
+//! malformed messages, and the parameter files.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use linematch_nodes::node::gan_refiner::{GanRefiner, RefinerParams};
+use linematch_nodes::node::line_matcher::{LineMatcher, MatcherParams};
+use linematch_nodes::node::mesh_publisher::{MeshParamsNode, MeshPublisher};
+use linematch_nodes::node::params::{self, NodeParams};
+use linematch_nodes::node::stereo_capture::{Capture, CaptureParams};
+use linematch_nodes::node::{topics, Msg, Out};
+use msgs::builtin_interfaces::Time;
+use msgs::linematch_msgs::ScanEvent;
+use scan::matching::{MatchParams, Method};
+use scan::metrics::epe;
+
+fn small_capture(out: &str) -> Capture {
+    Capture::new(CaptureParams {
+        scale: 0.25,
+        line_positions: 80,
+        output_dir: out.to_string(),
+        ..CaptureParams::default()
+    })
+    .unwrap()
+}
+
+/// Routes capture output into the other three nodes, as DDS would.
+struct Chain {
+    matcher: LineMatcher,
+    refiner: GanRefiner,
+    mesh: MeshPublisher,
+    published: Vec<Out>,
+}
+
+impl Chain {
+    fn new(out_dir: &str) -> Chain {
+        let mut matcher = LineMatcher::new(MatcherParams::default()).unwrap();
+        matcher.drops.quiet = true;
+        Chain {
+            matcher,
+            refiner: GanRefiner::new(RefinerParams::default()).unwrap(),
+            mesh: MeshPublisher::new(MeshParamsNode { output_dir: out_dir.to_string(), ..MeshParamsNode::default() }).unwrap(),
+            published: Vec::new(),
+        }
+    }
+
+    fn feed(&mut self, outs: Vec<Out>) {
+        let mut queue = outs;
+        while !queue.is_empty() {
+            let mut next = Vec::new();
+            for o in queue {
+                let which = match o.topic {
+                    topics::LEFT_INFO => Some(0),
+                    topics::RIGHT_INFO => Some(1),
+                    topics::PROJECTOR_INFO => Some(2),
+                    _ => None,
+                };
+                match (o.topic, o.msg.clone()) {
+                    (_, Msg::CameraInfo(ci)) => {
+                        let w = which.unwrap();
+                        self.matcher.on_camera_info(w, ci.clone());
+                        self.mesh.on_camera_info(w, ci);
+                    }
+                    (_, Msg::Tf(tf)) => {
+                        self.matcher.on_tf(tf.clone());
+                        self.mesh.on_tf(tf);
+                    }
+                    (_, Msg::ScanEvent(ev)) => {
+                        self.mesh.on_scan_event(ev.clone());
+                        next.extend(self.matcher.on_scan_event(ev));
+                    }
+                    (_, Msg::FrameInfo(fi)) => next.extend(self.matcher.on_frame_info(fi)),
+                    (topics::LEFT_IMAGE, Msg::Image(i)) => next.extend(self.matcher.on_image(0, i)),
+                    (topics::RIGHT_IMAGE, Msg::Image(i)) => next.extend(self.matcher.on_image(1, i)),
+                    (topics::LEFT_TEXTURE, Msg::Image(i)) => {
+                        self.mesh.on_left_texture(i.clone());
+                        next.extend(self.refiner.on_texture(0, i));
+                    }
+                    (topics::RIGHT_TEXTURE, Msg::Image(i)) => next.extend(self.refiner.on_texture(1, i)),
+                    (topics::FLOW_ROUGH, Msg::Image(i)) => {
+                        self.published.push(o.clone());
+                        next.extend(self.refiner.on_rough(i));
+                    }
+                    (topics::FLOW_REFINED, Msg::Image(i)) => {
+                        self.published.push(o.clone());
+                        next.extend(self.mesh.on_flow(i));
+                    }
+                    _ => self.published.push(o),
+                }
+            }
+            queue = next;
+        }
+    }
+}
+
+fn t(ns: i64) -> Time {
+    Time::from_nanos(1_700_000_000_000_000_000 + ns)
+}
+
+/// Runs one scan through the chain; `mangle` may alter or drop frame messages.
+fn run_scan(cap: &mut Capture, chain: &mut Chain, mut mangle: impl FnMut(usize, Out) -> Option<Out>) {
+    chain.feed(cap.static_messages(t(0)));
+    chain.feed(cap.start_scan(t(1_000)).unwrap());
+    let mut k = 0;
+    while cap.scanning() {
+        let outs = cap.step(t(1_000_000 + k as i64 * 8_333_333)).unwrap();
+        let outs = outs.into_iter().filter_map(|o| if o.topic == topics::SCAN_EVENTS { Some(o) } else { mangle(k, o) }).collect();
+        chain.feed(outs);
+        k += 1;
+    }
+}
+
+#[test]
+fn step_pipeline_matches_the_library_pipeline() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let mut cap = small_capture(dir.path().join("samples").to_str().unwrap());
+    let mut chain = Chain::new(out.to_str().unwrap());
+    run_scan(&mut cap, &mut chain, |_, o| Some(o));
+
+    // The library on the same rendered scene.
+    let scan = cap.sim_scan().unwrap();
+    let lib = scan::pipeline::match_scan(scan, Method::Paper, &MatchParams::default(), false, &mut || {}).unwrap();
+    let rough = LineMatcher::flow_of(&chain.published).expect("flow/rough published");
+    assert_eq!(rough.width, lib.flow.width);
+    // Same frames, same matcher: the flow is identical bit for bit (NaN where NaN).
+    let same = rough.data.iter().zip(&lib.flow.data).all(|(a, b)| {
+        (a[0].to_bits() == b[0].to_bits() || (a[0].is_nan() && b[0].is_nan()))
+            && (a[1].to_bits() == b[1].to_bits() || (a[1].is_nan() && b[1].is_nan()))
+    });
+    assert!(same, "node flow differs from scan::pipeline's");
+    assert_eq!(chain.matcher.reports[0].frames_lost, 0);
+
+    // Pass-through: refined = rough.
+    let refined = chain.published.iter().find(|o| o.topic == topics::FLOW_REFINED).unwrap();
+    let rough_img = chain.published.iter().find(|o| o.topic == topics::FLOW_ROUGH).unwrap();
+    match (&refined.msg, &rough_img.msg) {
+        (Msg::Image(a), Msg::Image(b)) => assert_eq!(a, b),
+        _ => panic!("not images"),
+    }
+
+    // Mesh publisher: cloud, mesh, marker, files and EPE equal to the library's.
+    let topics_out: Vec<_> = chain.published.iter().map(|o| o.topic).collect();
+    for tp in [topics::POINTS, topics::MESH, topics::MESH_MARKER] {
+        assert!(topics_out.contains(&tp), "{tp} not published");
+    }
+    let rep = &chain.mesh.reports[0];
+    assert!(rep.triangles > 1000, "{} triangles", rep.triangles);
+    let e = rep.evaluation.as_ref().expect("metrics with ground truth");
+    let truth = scan::io::FlowImage { width: scan.ground_truth.width, height: scan.ground_truth.height, data: scan.ground_truth.flow_px.clone() };
+    let lib_epe = epe(&lib.flow, &truth).unwrap();
+    // Tolerance 1e-9 px: the ground truth round-trips through B.exr (float32, exact).
+    assert!((e.epe.mean_px - lib_epe.mean_px).abs() < 1e-9, "node {} vs library {}", e.epe.mean_px, lib_epe.mean_px);
+    assert!(e.epe.mean_px < 0.2, "EPE {}", e.epe.mean_px);
+    let sdir = out.join("scan_0000");
+    for f in ["mesh.ply", "mesh.stl", "metrics.json", "report.md"] {
+        assert!(sdir.join(f).is_file(), "{f} missing");
+    }
+    eprintln!("nodes EPE {:.4} px, library {:.4} px, {} triangles", e.epe.mean_px, lib_epe.mean_px, rep.triangles);
+}
+
+#[test]
+fn lost_frames_are_tolerated_and_reported() {
+    let mut cap = small_capture("");
+    let mut chain = Chain::new("");
+    let mut held = Vec::new();
+    run_scan(&mut cap, &mut chain, |k, o| {
+        // Frame 10 lost entirely; frame 20 held back and never delivered.
+        if k == 10 {
+            return None;
+        }
+        if k == 20 {
+            held.push(o);
+            return None;
+        }
+        Some(o)
+    });
+    // (The delayed pair is never delivered here: counted as lost too.)
+    let r = &chain.matcher.reports[0];
+    assert_eq!(r.frames_lost, 2);
+    assert_eq!(r.frames_received, 78);
+    assert!(r.valid_pixels > 1000);
+    assert_eq!(held.len(), 3);
+}
+
+#[test]
+fn malformed_messages_are_dropped_and_counted() {
+    let mut cap = small_capture("");
+    let mut chain = Chain::new("");
+    run_scan(&mut cap, &mut chain, |k, o| match (k, o.topic, o.msg.clone()) {
+        // Wrong encoding on one frame, short data on another, an unknown scan id on a third.
+        (5, topics::LEFT_IMAGE, Msg::Image(mut i)) => {
+            i.encoding = "rgb8".into();
+            Some(Out::new(o.topic, Msg::Image(i)))
+        }
+        (6, topics::RIGHT_IMAGE, Msg::Image(mut i)) => {
+            i.data.truncate(i.data.len() - 7);
+            Some(Out::new(o.topic, Msg::Image(i)))
+        }
+        (7, topics::FRAME_INFO, Msg::FrameInfo(mut f)) => {
+            f.scan_id = "nonexistent".into();
+            Some(Out::new(o.topic, Msg::FrameInfo(f)))
+        }
+        _ => Some(o),
+    });
+    let d = &chain.matcher.drops;
+    assert_eq!(d.count("malformed image"), 2);
+    assert_eq!(d.count("unknown scan id"), 1);
+    // The scan still completes, those three frames lost.
+    assert_eq!(chain.matcher.reports[0].frames_lost, 3);
+    assert_eq!(chain.mesh.reports.len(), 1);
+
+    // COMPLETE for a scan never started, a flow that is all NaN, a flow with a
+    // wrong step: dropped, no panic.
+    let ev = ScanEvent { scan_id: "ghost".into(), event: ScanEvent::COMPLETE, ..ScanEvent::default() };
+    assert!(chain.matcher.on_scan_event(ev).is_empty());
+    let nan = scan::io::FlowImage::new_invalid(8, 4);
+    let img = msgs::convert::flow_to_image(&nan, Default::default()).unwrap();
+    assert!(chain.refiner.on_rough(img.clone()).is_empty());
+    assert!(chain.mesh.on_flow(img.clone()).is_empty());
+    let mut bad = img;
+    bad.step += 1;
+    assert!(chain.mesh.on_flow(bad.clone()).is_empty());
+    assert!(chain.refiner.on_rough(bad).is_empty());
+    assert_eq!(chain.refiner.drops.count("empty flow"), 1);
+    assert_eq!(chain.refiner.drops.count("malformed flow"), 1);
+    assert_eq!(chain.mesh.drops.count("empty flow"), 1);
+    assert_eq!(chain.mesh.drops.count("malformed flow"), 1);
+    // A flow whose stamp matches no scan.
+    let mut one = scan::io::FlowImage::new_invalid(8, 4);
+    one.data[0] = [1.0, 0.0];
+    let img = msgs::convert::flow_to_image(&one, Default::default()).unwrap();
+    assert!(chain.mesh.on_flow(img).is_empty());
+    assert_eq!(chain.mesh.drops.count("unknown scan id"), 1);
+}
+
+fn check_params_file<P: NodeParams>() {
+    let path = format!("{}/../config/params/{}.yaml", env!("CARGO_MANIFEST_DIR"), P::NODE);
+    let file = std::fs::read_to_string(&path).unwrap();
+    assert_eq!(file, params::defaults_yaml::<P>().unwrap(), "{path} is stale: regenerate with `{} --print-params`", P::NODE);
+    // The file loads to the defaults.
+    let loaded: P = params::load(P::NODE, &[&path], &[]).unwrap();
+    assert_eq!(serde_json::to_value(loaded).unwrap(), serde_json::to_value(P::default()).unwrap());
+    assert_eq!(P::specs().len(), serde_json::to_value(P::default()).unwrap().as_object().unwrap().len());
+}
+
+#[test]
+fn parameter_files_are_the_defaults() {
+    check_params_file::<CaptureParams>();
+    check_params_file::<MatcherParams>();
+    check_params_file::<RefinerParams>();
+    check_params_file::<MeshParamsNode>();
+}
+
+#[test]
+fn parameters_merge_and_are_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("p.yaml");
+    std::fs::write(&f, "/**:\n  ros__parameters:\n    scans: 3\nstereo_capture:\n  ros__parameters:\n    scale: 0.5\nother_node:\n  ros__parameters:\n    bogus: 1\n").unwrap();
+    let o = vec![params::parse_override("rate_hz:=30").unwrap()];
+    let p: CaptureParams = params::load("stereo_capture", &[&f], &o).unwrap();
+    assert_eq!((p.scans, p.scale, p.rate_hz), (3, 0.5, 30.0));
+    let bad = vec![params::parse_override("scale:=7").unwrap()];
+    let e = params::load::<CaptureParams>("stereo_capture", &[&f], &bad).unwrap_err();
+    assert!(e.to_string().contains("scale"), "{e}");
+    let unknown = vec![params::parse_override("nope:=1").unwrap()];
+    assert!(params::load::<CaptureParams>("stereo_capture", &[&f], &unknown).is_err());
+    let choice = vec![params::parse_override("method:=magic").unwrap()];
+    assert!(params::load::<MatcherParams>("line_matcher", &[&f], &choice).is_err());
+}
