@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
-# The main job: a full-size scan of a built-in object on the simulator, matched
-# with the paper's method and the spacetime method, refined by the shipped
-# LineMatchGAN model (models/linematchgan.onnx), reconstructed to meshes and
-# measured against ground truth. Output lands in out/demo/ (see README.md).
+# The main job: one full-size simulated scan (gnome, 1328×1048, 640 line positions)
+# through the four ROS 2 nodes over DDS (stereo_capture → line_matcher (spacetime)
+# → gan_refiner (the shipped LineMatchGAN, models/linematchgan.onnx) →
+# mesh_publisher), to a mesh and a metrics report under out/demo/scan_0000/; then
+# the same object through the library with every matcher and refiner for the
+# comparison table (out/demo/compare/report.md). Installs what it needs: the cached
+# Python environment whose onnxruntime wheel provides libonnxruntime.so.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 command -v cargo >/dev/null || { echo "cargo is required (https://rustup.rs)"; exit 1; }
@@ -10,5 +13,9 @@ venv="$(bash scripts/python-env.sh)"
 ORT_DYLIB_PATH="$(ls "$venv"/lib/python3*/site-packages/onnxruntime/capi/libonnxruntime.so.* | head -1)"
 export ORT_DYLIB_PATH
 cargo build --release --locked -p linematch-nodes
-./target/release/linematch scan --object "${OBJECT:-gnome}" --out out/demo --force --refine models/linematchgan.onnx "$@"
-echo "report: out/demo/report.md; meshes: out/demo/results/*/mesh.{ply,stl}"
+rm -rf out/demo
+./target/release/linematch launch config/launch/demo.yaml \
+  -p line_matcher.method:=spacetime -p gan_refiner.model:=models/linematchgan.onnx "$@"
+./target/release/linematch scan --object gnome --out out/demo/compare --force --refine models/linematchgan.onnx
+echo "through the nodes: out/demo/scan_0000/{mesh.ply,mesh.stl,report.md,metrics.json}"
+echo "comparison of all methods: out/demo/compare/report.md"

@@ -241,6 +241,7 @@ fn aggregate(method: &str, list: &[&FlowScores]) -> FlowScores {
         validity_iou: mean(list.iter().map(|s| s.validity_iou)),
         sd_mean_mm: mean(list.iter().map(|s| s.sd_mean_mm)),
         sd_rms_mm: mean(list.iter().map(|s| s.sd_rms_mm)),
+        sd_common_mean_mm: mean(list.iter().map(|s| s.sd_common_mean_mm)),
     }
 }
 
@@ -281,12 +282,12 @@ fn fmt(v: f64, digits: usize) -> String {
 pub fn tables_markdown(rows: &[(String, Vec<FlowScores>)]) -> String {
     let mut s = String::from(
         "| object | method | EPE common (px) | EPE own (px) | coverage own | EPE all (px) | coverage all | \
-         EPE edge band (px) | EPE off edge (px) | validity IoU | SD mean (mm) |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+         EPE edge band (px) | EPE off edge (px) | validity IoU | SD common (mm) | SD own (mm) |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for (obj, scores) in rows {
         for f in scores {
             s += &format!(
-                "| {obj} | {} | {} | {} | {} % | {} | {} | {} | {} | {} | {} |\n",
+                "| {obj} | {} | {} | {} | {} % | {} | {} | {} | {} | {} | {} | {} |\n",
                 f.method,
                 fmt(f.epe_common.mean_px, 4),
                 fmt(f.epe_own.mean_px, 4),
@@ -300,6 +301,7 @@ pub fn tables_markdown(rows: &[(String, Vec<FlowScores>)]) -> String {
                 fmt(f.epe_edge_band_common.mean_px, 4),
                 fmt(f.epe_off_edge_common.mean_px, 4),
                 fmt(f.validity_iou, 3),
+                fmt(f.sd_common_mean_mm, 4),
                 fmt(f.sd_mean_mm, 4),
             );
         }
@@ -388,7 +390,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         "# Evaluation: split `{}` of {}\n\nMean over samples of each sample's mean. Pixel sets: `common` = valid in the \
          ground truth and in every method of this table; `own` = valid in the ground truth and in this method; `all` = \
          every ground-truth pixel, from a refiner's unmasked output; edge band = `common` within 0.5 mm of an albedo \
-         edge (edge_band.png), off edge = the rest of `common`. SD: triangulated own points to the ground-truth mesh (mm).\n\n{table}",
+         edge (edge_band.png), off edge = the rest of `common`. SD common / own: triangulated points on common / own pixels to the ground-truth mesh (mm).\n\n{table}",
         split.name(),
         a.dataset.display()
     );

@@ -6,6 +6,7 @@
 //! | `common` | valid in the ground truth **and** in every method of the table |
 //! | `own` | valid in the ground truth and in this method's (masked) flow; with `coverage_own` = own / ground-truth pixels |
 //! | `all` | every ground-truth-valid pixel, scored on the method's unmasked output (refiners that predict everywhere: completion); with `coverage_all` |
+//! | SD common / SD own | surface distance (mm) of the triangulated points on `common` / `own` pixels |
 //! | `edge_band_common` / `off_edge_common` | `common` within 0.5 mm of an albedo edge (the simulator's `edge_band.png`) / the rest of `common` |
 
 use serde::{Deserialize, Serialize};
@@ -85,6 +86,9 @@ pub struct FlowScores {
     /// Mean surface distance of the own points to the ground-truth mesh, mm.
     pub sd_mean_mm: f64,
     pub sd_rms_mm: f64,
+    /// Mean surface distance of the points on `common` pixels only, mm (every
+    /// method of the table on the same pixels).
+    pub sd_common_mean_mm: f64,
 }
 
 /// One method's output on one sample: the masked flow (NaN = no estimate) and,
@@ -126,6 +130,14 @@ pub fn score_methods(
             let inter = (0..n).filter(|&i| gt[i] && valid(m.flow, i)).count();
             let union = (0..n).filter(|&i| gt[i] || valid(m.flow, i)).count();
             let (sd_mean_mm, sd_rms_mm) = sd(m.flow);
+            let on_common = FlowImage {
+                width: m.flow.width,
+                height: m.flow.height,
+                data: (0..n)
+                    .map(|i| if common[i] { m.flow.data[i] } else { [f32::NAN; 2] })
+                    .collect(),
+            };
+            let (sd_common_mean_mm, _) = sd(&on_common);
             FlowScores {
                 method: m.method.clone(),
                 epe_common: epe_over(m.flow, truth, |i| common[i]),
@@ -146,6 +158,7 @@ pub fn score_methods(
                 validity_iou: inter as f64 / union.max(1) as f64,
                 sd_mean_mm,
                 sd_rms_mm,
+                sd_common_mean_mm,
             }
         })
         .collect()
