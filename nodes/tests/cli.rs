@@ -491,3 +491,77 @@ fn regression_match_refuses_to_write_over_its_own_input() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("meta.json"), "{}", stderr(&o));
 }
+
+#[test]
+fn dataset_generation_resumes_and_trains_on_user_meshes() {
+    let t = tempfile::tempdir().unwrap();
+    // Two user meshes (an STL box and a sphere written by the library), millimetres.
+    let meshes = t.path().join("parts");
+    std::fs::create_dir_all(&meshes).unwrap();
+    for (name, obj) in [("bracket", scan::scene::BuiltinObject::Box), ("knob", scan::scene::BuiltinObject::Sphere)] {
+        let mut m = obj.mesh(1);
+        for v in &mut m.vertices_m {
+            *v = nalgebra::Point3::from(v.coords * 1000.0);
+        }
+        scan::io::write_mesh(&meshes.join(format!("{name}.stl")), &m, scan::io::MeshFormat::Stl).unwrap();
+    }
+    let out = t.path().join("ds");
+    let args = |extra: &[&str]| {
+        let mut v = vec![
+            "dataset", "generate", "--samples", "6", "--seed", "3", "--scale", "0.1",
+            "--physics", "randomised", "--mesh-dir", meshes.to_str().unwrap(), "--mesh-scale", "0.001",
+            "--out", out.to_str().unwrap(),
+        ];
+        v.extend_from_slice(extra);
+        v.into_iter().map(String::from).collect::<Vec<_>>()
+    };
+    let run = |extra: &[&str]| {
+        let a = args(extra);
+        linematch(&a.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    let o = run(&[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("dataset.json")).unwrap()).unwrap();
+    let samples = manifest["samples"].as_array().unwrap();
+    assert_eq!(samples.len(), 6);
+    for s in samples {
+        let object = s["object"].as_str().unwrap();
+        match s["split"].as_str().unwrap() {
+            // Sorted files: the last 10 % (one of two) is val, the rest train.
+            "train" => assert_eq!(object, "bracket"),
+            "val" => assert_eq!(object, "knob"),
+            _ => assert!(["test-field", "gnome", "bust"].contains(&object), "{object}"),
+        }
+        assert!(s["physics"]["stripe_width_proj_px"].as_f64().unwrap() >= 1.0);
+    }
+    // An interrupted run: the finished dataset moved back to OUT.partial (its
+    // plan.json records the arguments) with two samples removed; --resume
+    // regenerates exactly those, bit for bit.
+    let partial = t.path().join("ds.partial");
+    std::fs::rename(&out, &partial).unwrap();
+    let first = partial.join(samples[0]["path"].as_str().unwrap());
+    let a_before = scan::io::read_flow_exr(&first.join("A.exr")).unwrap();
+    let meta_before = std::fs::read(first.join("meta.json")).unwrap();
+    std::fs::remove_dir_all(&first).unwrap();
+    std::fs::remove_dir_all(partial.join(samples[5]["path"].as_str().unwrap())).unwrap();
+    // Other arguments than the partial run's (another seed): refused, naming --resume.
+    let mut other = args(&["--resume"]);
+    other[5] = "4".into();
+    let o = linematch(&other.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--resume"), "{}", stderr(&o));
+    // Without --resume: refused, the partial run is kept.
+    let o = run(&[]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(partial.is_dir());
+    let o = run(&["--resume"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("(2 generated now)"), "{}", String::from_utf8_lossy(&o.stdout));
+    let again = out.join(samples[0]["path"].as_str().unwrap());
+    assert_eq!(std::fs::read(again.join("meta.json")).unwrap(), meta_before);
+    let a_again = scan::io::read_flow_exr(&again.join("A.exr")).unwrap();
+    let same = a_again.data.iter().zip(&a_before.data).all(|(x, y)| x[0].to_bits() == y[0].to_bits() && x[1].to_bits() == y[1].to_bits());
+    assert!(same, "the regenerated sample's rough flow differs");
+    assert!(!partial.exists());
+}

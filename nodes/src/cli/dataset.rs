@@ -290,7 +290,7 @@ fn generate(a: GenerateArgs) -> anyhow::Result<()> {
         serde_json::to_string_pretty(&manifest)?,
     )
     .context("writing dataset.json")?;
-    let _ = std::fs::remove_file(&plan_file);
+
     scan::io::replace_dir(&partial, &a.out)?;
     println!(
         "wrote {} samples to {} ({} generated now) in {:.1} s ({:.2} s per sample)",

@@ -23,6 +23,7 @@ use super::{bounded_insert, stamp_key, topics, Drops, Msg, NodeError, Out};
 pub struct RefinerParams {
     pub model: String,
     pub threads: u32,
+    pub complete_holes: bool,
     pub max_pending: u32,
     pub scans: u32,
     pub linger_s: f64,
@@ -30,7 +31,7 @@ pub struct RefinerParams {
 
 impl Default for RefinerParams {
     fn default() -> Self {
-        RefinerParams { model: String::new(), threads: 2, max_pending: 4, scans: 0, linger_s: 1.0 }
+        RefinerParams { model: String::new(), threads: 2, complete_holes: false, max_pending: 4, scans: 0, linger_s: 1.0 }
     }
 }
 
@@ -40,6 +41,7 @@ impl NodeParams for RefinerParams {
         const S: &[ParamSpec] = &[
             ParamSpec { name: "model", description: "LineMatchGAN ONNX model (e.g. models/linematchgan.onnx); empty = pass-through (rough flow republished unchanged, flagged in /diagnostics)", unit: "path", range: Range::Any },
             ParamSpec { name: "threads", description: "ONNX Runtime intra-op threads, 0 = its default", unit: "1", range: Range::Num(0.0, 256.0) },
+            ParamSpec { name: "complete_holes", description: "publish the model's completion of pixels the rough flow lacks (off: refined flow only where the rough flow is valid; the shipped model's completion error is 5-7x its error elsewhere, models/README.md)", unit: "bool", range: Range::Any },
             ParamSpec { name: "max_pending", description: "scans (flows or texture pairs) held while waiting for their partner", unit: "1", range: Range::Num(1.0, 1000.0) },
             ParamSpec { name: "scans", description: "flows to publish before exiting, 0 = run until stopped", unit: "1", range: Range::Num(0.0, 1e9) },
             ParamSpec { name: "linger_s", description: "time to keep running after the last scan so reliable messages are delivered", unit: "s", range: Range::Num(0.0, 3600.0) },
@@ -154,7 +156,18 @@ impl GanRefiner {
             return Vec::new();
         }
         let started = std::time::Instant::now();
-        match refiner.apply(&rough, &l, &r).map_err(|e| e.to_string()).and_then(|o| flow_to_image(&o.flow, img.header.clone()).map_err(|e| e.to_string())) {
+        let complete = self.params.complete_holes;
+        let restrict = |mut o: scan::refine::RefinerOutput| {
+            if !complete {
+                for (f, r) in o.flow.data.iter_mut().zip(&rough.data) {
+                    if !r[0].is_finite() {
+                        *f = [f32::NAN; 2];
+                    }
+                }
+            }
+            o
+        };
+        match refiner.apply(&rough, &l, &r).map(restrict).map_err(|e| e.to_string()).and_then(|o| flow_to_image(&o.flow, img.header.clone()).map_err(|e| e.to_string())) {
             Ok(out) => {
                 eprintln!("[{NODE}] refined {}x{} in {:.2} s", rough.width, rough.height, started.elapsed().as_secs_f64());
                 self.published += 1;
