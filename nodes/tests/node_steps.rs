@@ -269,3 +269,47 @@ fn parameters_merge_and_are_checked() {
     let choice = vec![params::parse_override("method:=magic").unwrap()];
     assert!(params::load::<MatcherParams>("line_matcher", &[&f], &choice).is_err());
 }
+
+#[test]
+fn refiner_publishes_refined_flow_only_where_the_rough_flow_is_valid_unless_completing() {
+    // The fixture model of scan/tests (a tiny seeded LineMatchGAN, 64×48 px).
+    let model = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scan/tests/fixtures/refine/tiny.onnx");
+    let (w, h) = (64usize, 48usize);
+    let rough = scan::io::FlowImage {
+        width: w,
+        height: h,
+        data: (0..w * h)
+            .map(|k| {
+                let (x, y) = (k % w, k / w);
+                // A hole of 10×8 px in a smooth flow.
+                if (20..30).contains(&x) && (20..28).contains(&y) {
+                    [f32::NAN; 2]
+                } else {
+                    [-120.0 + 0.1 * x as f32, 0.3 + 0.01 * y as f32]
+                }
+            })
+            .collect(),
+    };
+    let tex = image::RgbImage::from_fn(w as u32, h as u32, |x, y| image::Rgb([(x * 4) as u8, (y * 5) as u8, 90]));
+    let header = msgs::std_msgs::Header { stamp: t(5), frame_id: "scanner_left_optical".into() };
+    let valid_counts = |complete_holes: bool| {
+        let params = RefinerParams { model: model.display().to_string(), threads: 1, complete_holes, ..RefinerParams::default() };
+        let mut r = GanRefiner::new(params).unwrap();
+        assert!(r.on_texture(0, msgs::convert::rgb_to_image(tex.clone(), header.clone())).is_empty());
+        assert!(r.on_texture(1, msgs::convert::rgb_to_image(tex.clone(), header.clone())).is_empty());
+        let out = r.on_rough(msgs::convert::flow_to_image(&rough, header.clone()).unwrap());
+        assert_eq!(out.len(), 1);
+        let Msg::Image(img) = &out[0].msg else { panic!("not an image") };
+        let refined = msgs::convert::image_to_flow(img).unwrap();
+        let in_hole = (0..w * h).filter(|&k| !rough.data[k][0].is_finite() && refined.data[k][0].is_finite()).count();
+        let total = refined.data.iter().filter(|f| f[0].is_finite()).count();
+        (in_hole, total)
+    };
+    let (in_hole, total) = valid_counts(false);
+    assert_eq!(in_hole, 0, "refined flow published inside the rough flow's hole");
+    assert!(total > 0);
+    // With completion on, the fixture model fills (part of) the hole: the same
+    // refiner, so the difference above is the parameter's doing.
+    let (in_hole_completing, _) = valid_counts(true);
+    assert!(in_hole_completing > 0, "the fixture model completes nothing: the test would not see the parameter");
+}
