@@ -161,7 +161,7 @@ pub fn read_sample(dir: &Path) -> anyhow::Result<SampleData> {
 }
 
 /// (mean, rms) surface distance in mm of `flow`'s triangulated points.
-fn sd_of(rig: &Rig, reference: &Tracer, flow: &FlowImage) -> (f64, f64) {
+pub fn sd_of(rig: &Rig, reference: &Tracer, flow: &FlowImage) -> (f64, f64) {
     match triangulate_flow(rig, flow, None) {
         Ok(cloud) => {
             let (s, _) = surface_distance(&cloud.points_m, reference);

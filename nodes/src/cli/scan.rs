@@ -151,13 +151,7 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
         })
         .collect();
     let scores = scan::metrics::score_methods(&method_flows, &truth, band.as_deref(), |f| {
-        match scan::recon::triangulate_flow(&rig, f, None) {
-            Ok(c) => {
-                let (s, _) = scan::metrics::surface_distance(&c.points_m, &reference);
-                (s.mean_mm, s.rms_mm)
-            }
-            Err(_) => (f64::NAN, f64::NAN),
-        }
+        super::eval::sd_of(&rig, &reference, f)
     });
     let sets = super::eval::tables_markdown(&[(scene.name.clone(), scores.clone())]);
     let table = table2_markdown(&[(scene.name.clone(), evaluations.clone())]);
