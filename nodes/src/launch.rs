@@ -190,15 +190,151 @@ fn terminate(children: &mut [(String, Child, Option<i32>)]) {
     }
 }
 
+/// What `linematch launch` adds to a launch file's nodes.
+#[derive(Clone, Debug, Default)]
+pub struct LaunchOptions {
+    /// `--rerun[=SINK]`: also start `rerun_bridge` with this sink (see [`rerun_node`]).
+    pub rerun: Option<String>,
+    /// `--record[=FILE]`: also start `bag_recorder` writing FILE (see [`record_node`]).
+    pub record: Option<String>,
+}
+
+/// The parameters node `exec` of the launch file would load (its parameter files,
+/// inline values, then the `NODE.NAME:=VALUE` overrides); `None` if it is absent
+/// or its parameters do not load (the node itself will say why).
+fn node_params<P: crate::node::params::NodeParams>(f: &LaunchFile, base: &Path, overrides: &[String], exec: &str) -> Option<P> {
+    use crate::node::params::{load, parse_override};
+    let n = &f.launch.iter().find(|e| e.node.exec == exec)?.node;
+    let name = n.display_name();
+    let mut files = Vec::new();
+    let mut values = Vec::new();
+    for p in &n.param {
+        match (&p.from, &p.name, &p.value) {
+            (Some(f), None, None) => files.push(if Path::new(f).exists() { PathBuf::from(f) } else { base.join(f) }),
+            (None, Some(k), Some(v)) => values.push(parse_override(&format!("{k}:={}", scalar(v))).ok()?),
+            _ => return None,
+        }
+    }
+    for o in overrides {
+        if let Some((node, rest)) = o.split_once('.') {
+            if node == name {
+                values.push(parse_override(rest).ok()?);
+            }
+        }
+    }
+    load(&name, &files, &values).ok()
+}
+
+/// The `rerun_bridge` entry of `--rerun[=SINK]`: in the namespace of the file's
+/// first node; with sink `rrd` it records to `<mesh_publisher's output_dir, else
+/// out>/scan.rrd`; it exits after as many scans as `stereo_capture` captures (0 =
+/// until stopped). Also returns the overrides it needs: a `stereo_capture` that
+/// waits for N > 0 subscribers of `scan_events` waits for N + 1 (the bridge), so
+/// the bridge sees the scan from its START. `-p rerun_bridge.NAME:=VALUE` still
+/// overrides every parameter.
+pub fn rerun_node(f: &LaunchFile, base: &Path, overrides: &[String], sink: &str) -> (NodeEntry, Vec<String>) {
+    use crate::node::mesh_publisher::MeshParamsNode;
+    use crate::node::stereo_capture::CaptureParams;
+    let out_dir = node_params::<MeshParamsNode>(f, base, overrides, "mesh_publisher").map(|p| p.output_dir).filter(|d| !d.is_empty()).unwrap_or_else(|| "out".into());
+    let capture = node_params::<CaptureParams>(f, base, overrides, "stereo_capture");
+    let value = |name: &str, v: serde_yaml_ng::Value| ParamEntry { from: None, name: Some(name.into()), value: Some(v) };
+    let mut param = vec![value("sink", sink.into())];
+    if sink == "rrd" {
+        param.push(value("rrd_path", Path::new(&out_dir).join("scan.rrd").display().to_string().into()));
+    }
+    let mut extra = Vec::new();
+    if let Some(c) = &capture {
+        param.push(value("scans", serde_yaml_ng::Value::Number(u64::from(c.scans).into())));
+        if c.wait_for_subscribers > 0 {
+            let name = f.launch.iter().find(|e| e.node.exec == "stereo_capture").map(|e| e.node.display_name()).unwrap_or_default();
+            extra.push(format!("{name}.wait_for_subscribers:={}", c.wait_for_subscribers + 1));
+        }
+    }
+    let node = NodeEntry {
+        pkg: "linematch".into(),
+        exec: "rerun_bridge".into(),
+        name: Some("rerun_bridge".into()),
+        namespace: f.launch.first().and_then(|e| e.node.namespace.clone()),
+        param,
+        remap: Vec::new(),
+    };
+    (node, extra)
+}
+
+/// The `bag_recorder` entry of `--record[=FILE]`: in the namespace of the file's
+/// first node, recording everything the suite publishes to FILE (empty: `<mesh_publisher's
+/// output_dir, else out>/scan.mcap`, replaced if it exists). It runs until every
+/// other node has finished (then the launcher stops it with SIGTERM, which closes
+/// the bag). Like [`rerun_node`] it returns the override that makes a waiting
+/// `stereo_capture` wait for it too. `-p bag_recorder.NAME:=VALUE`
+/// overrides every parameter.
+pub fn record_node(f: &LaunchFile, base: &Path, overrides: &[String], file: &str) -> (NodeEntry, Vec<String>) {
+    use crate::node::mesh_publisher::MeshParamsNode;
+    use crate::node::stereo_capture::CaptureParams;
+    let value = |name: &str, v: serde_yaml_ng::Value| ParamEntry { from: None, name: Some(name.into()), value: Some(v) };
+    let mut param = Vec::new();
+    if file.is_empty() {
+        let out_dir = node_params::<MeshParamsNode>(f, base, overrides, "mesh_publisher").map(|p| p.output_dir).filter(|d| !d.is_empty()).unwrap_or_else(|| "out".into());
+        param.push(value("output", Path::new(&out_dir).join("scan.mcap").display().to_string().into()));
+        param.push(value("overwrite", true.into()));
+    } else {
+        param.push(value("output", file.into()));
+    }
+    let mut extra = Vec::new();
+    if let Some(c) = node_params::<CaptureParams>(f, base, overrides, "stereo_capture") {
+        if c.wait_for_subscribers > 0 {
+            let name = f.launch.iter().find(|e| e.node.exec == "stereo_capture").map(|e| e.node.display_name()).unwrap_or_default();
+            // Counted after --rerun's own increment (the overrides are applied in order).
+            let already = overrides.iter().rev().find_map(|o| o.strip_prefix(&format!("{name}.wait_for_subscribers:=")).and_then(|v| v.parse::<u32>().ok()));
+            extra.push(format!("{name}.wait_for_subscribers:={}", already.unwrap_or(c.wait_for_subscribers) + 1));
+        }
+    }
+    let node = NodeEntry {
+        pkg: "linematch".into(),
+        exec: "bag_recorder".into(),
+        name: Some("bag_recorder".into()),
+        namespace: f.launch.first().and_then(|e| e.node.namespace.clone()),
+        param,
+        remap: Vec::new(),
+    };
+    (node, extra)
+}
+
 /// Runs a launch file; returns the exit code (0 all nodes exited 0, 1 a node
 /// failed, 130 interrupted).
 pub fn run(path: &Path, overrides: &[String], stop: Arc<AtomicBool>) -> Result<i32, LaunchError> {
-    let f = read(path)?;
+    run_with(path, overrides, &LaunchOptions::default(), stop)
+}
+
+/// [`run`] with the nodes [`LaunchOptions`] add.
+pub fn run_with(path: &Path, overrides: &[String], options: &LaunchOptions, stop: Arc<AtomicBool>) -> Result<i32, LaunchError> {
+    let mut f = read(path)?;
     let bin_dir = std::env::current_exe()
         .ok()
         .and_then(|p| p.parent().map(Path::to_path_buf))
         .ok_or_else(|| LaunchError::File { path: path.into(), reason: "cannot locate the executables".into() })?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mut overrides = overrides.to_vec();
+    if let Some(sink) = &options.rerun {
+        if !bin_dir.join("rerun_bridge").is_file() {
+            return Err(LaunchError::Node {
+                node: "rerun_bridge".into(),
+                reason: format!("--rerun: {} not found; build it with `cargo build --release -p linematch-rerun`", bin_dir.join("rerun_bridge").display()),
+            });
+        }
+        let (node, extra) = rerun_node(&f, &base, &overrides, sink);
+        overrides.extend(extra);
+        f.launch.push(Entry { node });
+    }
+    if let Some(file) = &options.record {
+        let (node, extra) = record_node(&f, &base, &overrides, file);
+        overrides.extend(extra);
+        f.launch.push(Entry { node });
+    }
+    // The recorder runs until the nodes it records have finished (then SIGTERM
+    // closes its bag); see the loop below.
+    let recorder = options.record.as_ref().map(|_| "bag_recorder".to_string());
+    let overrides = overrides.as_slice();
     let mut cmds = Vec::new();
     for e in &f.launch {
         cmds.push((e.node.display_name(), command_for(&e.node, &bin_dir, &base, overrides)?));
@@ -252,6 +388,22 @@ pub fn run(path: &Path, overrides: &[String], stop: Arc<AtomicBool>) -> Result<i
         }
         if children.iter().all(|c| c.2.is_some()) {
             break 0;
+        }
+        if let Some(r) = &recorder {
+            let others_done = children.iter().filter(|c| &c.0 != r).all(|c| c.2 == Some(0));
+            if others_done {
+                // Late messages (the mesh after COMPLETE) have been published by now;
+                // give them a moment on the wire, then close the bag.
+                std::thread::sleep(Duration::from_millis(500));
+                eprintln!("[launch] every recorded node finished: stopping {r}");
+                let i = children.iter().position(|c| &c.0 == r).unwrap_or(0);
+                terminate(&mut children[i..=i]);
+                let code = children[i].2.unwrap_or(-1);
+                if code != 0 && children.iter().all(|c| c.2.is_some()) {
+                    eprintln!("[launch] {r} exited with status {code}");
+                    break 1;
+                }
+            }
         }
         std::thread::sleep(Duration::from_millis(50));
     };

@@ -251,6 +251,8 @@ fn parameter_files_are_the_defaults() {
     check_params_file::<MatcherParams>();
     check_params_file::<RefinerParams>();
     check_params_file::<MeshParamsNode>();
+    check_params_file::<linematch_nodes::node::bag_recorder::RecorderParams>();
+    check_params_file::<linematch_nodes::node::bag_player::PlayerParams>();
 }
 
 #[test]

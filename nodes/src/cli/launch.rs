@@ -15,13 +15,23 @@ pub struct LaunchArgs {
     /// `stereo_capture.scale:=0.25`), after the launch file's; repeatable.
     #[arg(short = 'p', long = "param", value_name = "NODE.NAME:=VALUE")]
     pub param: Vec<String>,
+    /// Also start `rerun_bridge` (docs/rerun.md; build it with `cargo build --release
+    /// -p linematch-rerun`): SINK `rrd` (the default: `<mesh_publisher output_dir, else
+    /// out>/scan.rrd`), `connect` (a running viewer) or `spawn` (start the viewer).
+    #[arg(long, value_name = "SINK", num_args = 0..=1, require_equals = true, default_missing_value = "rrd", value_parser = ["rrd", "connect", "spawn"])]
+    pub rerun: Option<String>,
+    /// Also start `bag_recorder`, recording everything the suite publishes to FILE
+    /// (default `<mesh_publisher output_dir, else out>/scan.mcap`, replaced).
+    #[arg(long, value_name = "FILE", num_args = 0..=1, require_equals = true, default_missing_value = "")]
+    pub record: Option<String>,
 }
 
 pub fn run(a: LaunchArgs) -> anyhow::Result<()> {
     let stop = Arc::new(AtomicBool::new(false));
     let s = stop.clone();
     ctrlc::set_handler(move || s.store(true, Ordering::SeqCst))?;
-    let code = linematch_nodes::launch::run(&a.file, &a.param, stop)?;
+    let options = linematch_nodes::launch::LaunchOptions { rerun: a.rerun, record: a.record };
+    let code = linematch_nodes::launch::run_with(&a.file, &a.param, &options, stop)?;
     if code != 0 {
         std::process::exit(code);
     }

@@ -1,5 +1,6 @@
 //! Argument definitions and dispatch.
 
+mod bag;
 mod bench;
 mod common;
 mod dataset;
@@ -34,6 +35,15 @@ pub enum Command {
     Eval(eval::EvalArgs),
     /// Start the ROS 2 nodes of a launch file (config/launch/demo.yaml) as processes.
     Launch(launch::LaunchArgs),
+    /// Record the suite's topics into an MCAP bag (runs the bag_recorder node; FILE = its output).
+    Record(bag::NodeRunArgs),
+    /// Play an MCAP bag onto its topics (runs the bag_player node; FILE = the bag).
+    Play(bag::NodeRunArgs),
+    /// MCAP bag tools: info, recover.
+    Bag {
+        #[command(subcommand)]
+        command: bag::BagCommand,
+    },
     /// Dataset tools.
     Dataset {
         #[command(subcommand)]
@@ -56,6 +66,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Match(a) => matchcmd::run(a),
         Command::Refine(a) => refine::run(a),
         Command::Launch(a) => launch::run(a),
+        Command::Record(a) => bag::run_node("bag_recorder", "output", a),
+        Command::Play(a) => bag::run_node("bag_player", "bag", a),
+        Command::Bag { command } => bag::run(command),
         Command::Dataset { command } => dataset::run(command),
         Command::Rig(a) => common::print_rig(a),
         Command::Bench { command } => bench::run(command),

@@ -6,10 +6,13 @@
 //! where it stamps anything, the current time), its outputs are [`Out`] values that
 //! the executable (`nodes/src/bin/*.rs`, through [`ros`]) publishes.
 
+pub mod bag_player;
+pub mod bag_recorder;
 pub mod gan_refiner;
 pub mod line_matcher;
 pub mod mesh_publisher;
 pub mod params;
+pub mod raw;
 pub mod ros;
 pub mod stereo_capture;
 

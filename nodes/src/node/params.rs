@@ -144,7 +144,8 @@ pub fn parse_override(s: &str) -> Result<(String, Value), NodeError> {
         .split_once(":=")
         .or_else(|| s.split_once('='))
         .ok_or_else(|| NodeError::param(s, "expected NAME:=VALUE"))?;
-    let value: Value = serde_yaml_ng::from_str(v).unwrap_or_else(|_| Value::String(v.to_string()));
+    // `name:=` (nothing after) is the empty string, not YAML's null.
+    let value: Value = if v.trim().is_empty() { Value::String(String::new()) } else { serde_yaml_ng::from_str(v).unwrap_or_else(|_| Value::String(v.to_string())) };
     Ok((k.trim().to_string(), value))
 }
 
@@ -170,6 +171,17 @@ pub fn load<P: NodeParams>(
             (Value::String(_), Value::Bool(b)) => Value::String(b.to_string()),
             (_, v) => v,
         };
+        let kind = |v: &Value| match v {
+            Value::Null => "nothing",
+            Value::Bool(_) => "a boolean",
+            Value::Number(_) => "a number",
+            Value::String(_) => "a string",
+            Value::Array(_) => "a list",
+            Value::Object(_) => "a map",
+        };
+        if kind(slot) != kind(&v) {
+            return Err(NodeError::param(k, format!("expected {}, got {} (`{v}`)", kind(slot), kind(&v))));
+        }
         *slot = v;
         Ok(())
     };

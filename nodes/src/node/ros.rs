@@ -13,7 +13,6 @@ use clap::{CommandFactory, FromArgMatches, Parser};
 use msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus};
 use msgs::std_msgs::Header;
 use msgs::RosMessage;
-use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{Context, ContextOptions, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, Subscription};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
@@ -63,24 +62,10 @@ pub fn parse_args<P: NodeParams>(about: &'static str) -> Result<Option<(NodeArgs
     Ok(Some((args, p)))
 }
 
-/// The QoS of each topic (see docs/nodes.md for the reasons).
+/// The QoS of each topic (see docs/nodes.md for the reasons; the table is
+/// [`super::raw::qos_desc_for`], which the bags' `offered_qos_profiles` use too).
 pub fn qos_for(topic: &str) -> QosProfile {
-    let reliable = |depth: usize| {
-        QosProfile::publisher_default()
-            .reliability_reliable(WhenFull::Wait(Duration::from_millis(500)))
-            .durability(Durability::Volatile)
-            .history(History::KeepLast { depth })
-    };
-    match topic {
-        topics::TF_STATIC | topics::LEFT_INFO | topics::RIGHT_INFO | topics::PROJECTOR_INFO => QosProfile::publisher_default()
-            .reliability_reliable(WhenFull::Wait(Duration::from_millis(500)))
-            .durability(Durability::TransientLocal)
-            .history(History::KeepLast { depth: 1 }),
-        topics::LEFT_IMAGE | topics::RIGHT_IMAGE => reliable(64),
-        topics::FRAME_INFO => reliable(256),
-        topics::SCAN_EVENTS => reliable(32),
-        _ => reliable(4),
-    }
+    super::raw::qos_from_desc(&super::raw::qos_desc_for(topic))
 }
 
 /// `ROS_DOMAIN_ID` (0 when unset); a value that is not 0–232 is an error.

@@ -1,4 +1,5 @@
-//! `stereo_capture`: renders (source `sim`) or reads (source `dataset`) a scan and
+//! `stereo_capture`: renders (source `sim`) or reads (source `dataset`, or `bag`: the
+//! scans an MCAP bag holds, replayed with new stamps) a scan and
 //! emits it as messages: `/tf_static` and the three `camera_info` once; per scan
 //! a `ScanEvent` START (its `message` is the folder holding the scan's ground
 //! truth, when one is written), the two textures (rgb8, stamped with the scan's
@@ -9,7 +10,8 @@ use std::path::{Path, PathBuf};
 
 use image::{GrayImage, RgbImage};
 use msgs::builtin_interfaces::Time;
-use msgs::convert::{camera_info_from_camera, gray_to_image, rgb_to_image, rig_to_tf, RigFrames};
+use msgs::convert::{camera_info_from_camera, gray_to_image, image_to_rgb, rgb_to_image, rig_to_tf, RigFrames};
+use msgs::sensor_msgs::Image;
 use msgs::linematch_msgs::{FrameInfo, ScanEvent};
 use msgs::std_msgs::Header;
 use scan::io::{read_gray_png, read_rgb_png};
@@ -33,6 +35,7 @@ pub struct CaptureParams {
     pub seed: u64,
     pub rig_file: String,
     pub dataset_dir: String,
+    pub bag_file: String,
     pub rate_hz: f64,
     pub scans: u32,
     pub output_dir: String,
@@ -54,6 +57,7 @@ impl Default for CaptureParams {
             seed: 1,
             rig_file: String::new(),
             dataset_dir: String::new(),
+            bag_file: String::new(),
             rate_hz: 120.0,
             scans: 1,
             output_dir: String::new(),
@@ -70,7 +74,7 @@ impl NodeParams for CaptureParams {
     const NODE: &'static str = "stereo_capture";
     fn specs() -> &'static [ParamSpec] {
         const S: &[ParamSpec] = &[
-            ParamSpec { name: "source", description: "where frames come from: the built-in simulator or a sample folder with frames/", unit: "-", range: Range::Choice(&["sim", "dataset"]) },
+            ParamSpec { name: "source", description: "where frames come from: the built-in simulator, a sample folder with frames/, or the scans recorded in an MCAP bag", unit: "-", range: Range::Choice(&["sim", "dataset", "bag"]) },
             ParamSpec { name: "object", description: "simulated object (source sim): test-field, gnome, bust, relief, vase, blob, plane, sphere, box", unit: "-", range: Range::Any },
             ParamSpec { name: "scale", description: "image scale of cameras and projector (1 = 1328x1048 px); source sim", unit: "1", range: Range::Num(0.05, 2.0) },
             ParamSpec { name: "line_positions", description: "line positions (frame pairs) per scan, 0 = half the projector width; source sim", unit: "1", range: Range::Num(0.0, 4096.0) },
@@ -78,6 +82,7 @@ impl NodeParams for CaptureParams {
             ParamSpec { name: "seed", description: "sensor noise and texture seed; source sim", unit: "1", range: Range::Num(0.0, 1e15) },
             ParamSpec { name: "rig_file", description: "rig calibration YAML (empty = the built-in Table 1 rig, scaled); source sim", unit: "path", range: Range::Any },
             ParamSpec { name: "dataset_dir", description: "sample folder with S_l.png, S_r.png, rig.yaml, frames/left_NNNN.png …; source dataset", unit: "path", range: Range::Any },
+            ParamSpec { name: "bag_file", description: "MCAP bag recorded from the suite (bag_recorder): its camera_info, /tf_static, textures, frames and scan events; scans repeat in turn; source bag", unit: "path", range: Range::Any },
             ParamSpec { name: "rate_hz", description: "camera frame rate the frame pairs are paced at", unit: "Hz", range: Range::Num(0.1, 10000.0) },
             ParamSpec { name: "scans", description: "scans to capture before exiting, 0 = continuous", unit: "1", range: Range::Num(0.0, 1e9) },
             ParamSpec { name: "output_dir", description: "folder where each simulated scan's ground truth (sample layout) is written and announced in ScanEvent.message; empty = none", unit: "path", range: Range::Any },
@@ -102,6 +107,96 @@ enum Source {
         rig: Box<Rig>,
         columns: Vec<f64>,
     },
+    Bag {
+        rig: Box<Rig>,
+        scans: Vec<BagScan>,
+        current: usize,
+    },
+}
+
+/// One scan read from a bag.
+struct BagScan {
+    /// The START event's message (the recorded scan's ground-truth folder, if any).
+    sample_dir: String,
+    textures: [Image; 2],
+    /// Left image, right image, projector column, in frame order.
+    frames: Vec<(Image, Image, f64)>,
+}
+
+/// Reads the scans of a bag recorded from the suite: topics are recognised by
+/// their names relative to any namespace (`…/left/image_raw`, `/tf_static`, …).
+fn read_bag_scans(path: &Path) -> Result<(Rig, Vec<BagScan>), NodeError> {
+    use std::collections::BTreeMap;
+    let bad = |r: String| NodeError::param("bag_file", format!("{}: {r}", path.display()));
+    let bag = bag::Bag::open_nonempty(path).map_err(|e| NodeError::param("bag_file", e.to_string()))?;
+    if let Some(d) = &bag.damage {
+        eprintln!("[stereo_capture] warning: {}: {d}; using the readable part", path.display());
+    }
+    let ends = |name: &str, t: &str| name == t || name.ends_with(&format!("/{t}"));
+    let mut infos: [Option<msgs::sensor_msgs::CameraInfo>; 3] = [None, None, None];
+    let mut tf = msgs::tf2_msgs::TFMessage::default();
+    let mut scans: Vec<BagScan> = Vec::new();
+    let mut open: Option<(BagScan, [Option<Image>; 2], BTreeMap<i64, (Option<Image>, Option<Image>, Option<FrameInfo>)>)> = None;
+    let close = |o: (BagScan, [Option<Image>; 2], BTreeMap<i64, (Option<Image>, Option<Image>, Option<FrameInfo>)>), scans: &mut Vec<BagScan>| {
+        let (mut s, tex, frames) = o;
+        let [Some(tl), Some(tr)] = tex else { return };
+        s.textures = [tl, tr];
+        let mut f: Vec<(u32, Image, Image, f64)> = frames.into_values().filter_map(|(l, r, i)| Some((i.as_ref()?.frame_index, l?, r?, i?.projector_column))).collect();
+        f.sort_by_key(|x| x.0);
+        s.frames = f.into_iter().map(|(_, l, r, c)| (l, r, c)).collect();
+        if !s.frames.is_empty() {
+            scans.push(s);
+        }
+    };
+    for m in &bag.messages {
+        let name = bag.topic_of(m).name.clone();
+        let d = |e: bag::BagError| bad(e.to_string());
+        if ends(&name, topics::TF_STATIC) {
+            for t in bag.decode::<msgs::tf2_msgs::TFMessage>(m).map_err(d)?.transforms {
+                tf.transforms.retain(|o| o.child_frame_id != t.child_frame_id);
+                tf.transforms.push(t);
+            }
+        } else if let Some(i) = [topics::LEFT_INFO, topics::RIGHT_INFO, topics::PROJECTOR_INFO].iter().position(|t| ends(&name, t)) {
+            infos[i] = Some(bag.decode(m).map_err(d)?);
+        } else if ends(&name, topics::SCAN_EVENTS) {
+            let ev: ScanEvent = bag.decode(m).map_err(d)?;
+            if ev.event == ScanEvent::START {
+                if let Some(o) = open.take() {
+                    close(o, &mut scans);
+                }
+                let s = BagScan { sample_dir: ev.message, textures: Default::default(), frames: Vec::new() };
+                open = Some((s, [None, None], BTreeMap::new()));
+            } else if ev.event == ScanEvent::COMPLETE {
+                if let Some(o) = open.take() {
+                    close(o, &mut scans);
+                }
+            }
+        } else if let Some((_, tex, frames)) = open.as_mut() {
+            if let Some(i) = [topics::LEFT_TEXTURE, topics::RIGHT_TEXTURE].iter().position(|t| ends(&name, t)) {
+                tex[i] = Some(bag.decode(m).map_err(d)?);
+            } else if ends(&name, topics::LEFT_IMAGE) || ends(&name, topics::RIGHT_IMAGE) {
+                let img: Image = bag.decode(m).map_err(d)?;
+                let e = frames.entry(super::stamp_key(&img.header.stamp)).or_default();
+                if ends(&name, topics::LEFT_IMAGE) { e.0 = Some(img) } else { e.1 = Some(img) }
+            } else if ends(&name, topics::FRAME_INFO) {
+                let fi: FrameInfo = bag.decode(m).map_err(d)?;
+                let key = super::stamp_key(&fi.header.stamp);
+                frames.entry(key).or_default().2 = Some(fi);
+            }
+        }
+    }
+    if let Some(o) = open.take() {
+        eprintln!("[stereo_capture] warning: {}: the last scan has no COMPLETE event; using its frames", path.display());
+        close(o, &mut scans);
+    }
+    let [Some(l), Some(r), Some(p)] = &infos else {
+        return Err(bad("the bag lacks the camera_info of left, right or projector".into()));
+    };
+    let rig = msgs::convert::rig_from_msgs(l, r, p, &tf, &RigFrames::default(), Rig::table1().optics).map_err(|e| bad(format!("rig from the bag's camera_info and /tf_static: {e}")))?;
+    if scans.is_empty() {
+        return Err(bad("the bag holds no complete scan (START, both textures, frame pairs with their frame_info)".into()));
+    }
+    Ok((rig, scans))
 }
 
 struct Running {
@@ -175,7 +270,14 @@ impl Capture {
                 let columns = (0..n).map(|k| first + k as f64 * step).collect();
                 Source::Dataset { dir, rig: Box::new(rig), columns }
             }
-            other => return Err(NodeError::param("source", format!("unknown source `{other}` (sim, dataset)"))),
+            "bag" => {
+                if params.bag_file.is_empty() {
+                    return Err(NodeError::param("bag_file", "source `bag` needs a bag file"));
+                }
+                let (rig, scans) = read_bag_scans(Path::new(&params.bag_file))?;
+                Source::Bag { rig: Box::new(rig), scans, current: 0 }
+            }
+            other => return Err(NodeError::param("source", format!("unknown source `{other}` (sim, dataset, bag)"))),
         };
         Ok(Capture { params, source, frames: RigFrames::default(), scans_started: 0, scans_done: 0, running: None })
     }
@@ -184,7 +286,7 @@ impl Capture {
     pub fn rig(&self) -> &Rig {
         match &self.source {
             Source::Sim { scan, .. } => &scan.rig,
-            Source::Dataset { rig, .. } => rig,
+            Source::Dataset { rig, .. } | Source::Bag { rig, .. } => rig,
         }
     }
 
@@ -192,7 +294,7 @@ impl Capture {
     pub fn sim_scan(&self) -> Option<&Scan> {
         match &self.source {
             Source::Sim { scan, .. } => Some(scan),
-            Source::Dataset { .. } => None,
+            Source::Dataset { .. } | Source::Bag { .. } => None,
         }
     }
 
@@ -201,6 +303,7 @@ impl Capture {
         match &self.source {
             Source::Sim { scan, .. } => scan.num_frames(),
             Source::Dataset { columns, .. } => columns.len(),
+            Source::Bag { scans, current, .. } => scans.get(*current).map_or(0, |s| s.frames.len()),
         }
     }
 
@@ -236,7 +339,7 @@ impl Capture {
     pub fn start_scan(&mut self, now: Time) -> Result<Vec<Out>, NodeError> {
         let id = format!("{}{:04}", self.params.scan_id_prefix, self.scans_started);
         self.scans_started += 1;
-        let (textures, sample_dir) = match &self.source {
+        let (textures, sample_dir) = match &mut self.source {
             Source::Sim { scan, .. } => {
                 let dir = if self.params.output_dir.is_empty() {
                     String::new()
@@ -251,6 +354,12 @@ impl Capture {
             Source::Dataset { dir, .. } => {
                 let t: [RgbImage; 2] = [read_rgb_png(&dir.join("S_l.png"))?, read_rgb_png(&dir.join("S_r.png"))?];
                 (t, dir.display().to_string())
+            }
+            Source::Bag { scans, current, .. } => {
+                *current = (self.scans_started as usize - 1) % scans.len().max(1);
+                let s = &scans[*current];
+                let t = [image_to_rgb(&s.textures[0])?, image_to_rgb(&s.textures[1])?];
+                (t, s.sample_dir.clone())
             }
         };
         let n = self.num_frames() as u32;
@@ -302,15 +411,22 @@ impl Capture {
                 let l = GrayImage::from_raw(w, h, frames[0].clone());
                 let r = GrayImage::from_raw(w, h, frames[1].clone());
                 match (l, r) {
-                    (Some(l), Some(r)) => (l, r, scan.line_columns[k]),
+                    (Some(l), Some(r)) => (gray_to_image(l, header(now, &self.frames.left)), gray_to_image(r, header(now, &self.frames.right)), scan.line_columns[k]),
                     _ => return Err(NodeError::other("frame", "size mismatch")),
                 }
             }
             Source::Dataset { dir, columns, .. } => (
-                read_gray_png(&dir.join(format!("frames/left_{k:04}.png")))?,
-                read_gray_png(&dir.join(format!("frames/right_{k:04}.png")))?,
+                gray_to_image(read_gray_png(&dir.join(format!("frames/left_{k:04}.png")))?, header(now, &self.frames.left)),
+                gray_to_image(read_gray_png(&dir.join(format!("frames/right_{k:04}.png")))?, header(now, &self.frames.right)),
                 columns[k],
             ),
+            Source::Bag { scans, current, .. } => {
+                let (l, r, c) = &scans[*current].frames[k];
+                let (mut l, mut r) = (l.clone(), r.clone());
+                l.header = header(now, &self.frames.left);
+                r.header = header(now, &self.frames.right);
+                (l, r, *c)
+            }
         };
         let info = FrameInfo {
             header: header(now, &self.frames.left),
@@ -320,8 +436,8 @@ impl Capture {
             projector_column: column,
         };
         Ok(vec![
-            Out::new(topics::LEFT_IMAGE, Msg::Image(gray_to_image(left, header(now, &self.frames.left)))),
-            Out::new(topics::RIGHT_IMAGE, Msg::Image(gray_to_image(right, header(now, &self.frames.right)))),
+            Out::new(topics::LEFT_IMAGE, Msg::Image(left)),
+            Out::new(topics::RIGHT_IMAGE, Msg::Image(right)),
             Out::new(topics::FRAME_INFO, Msg::FrameInfo(info)),
         ])
     }

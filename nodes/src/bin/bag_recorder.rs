@@ -1,0 +1,77 @@
+//! `bag_recorder` node: records the suite's topics (or chosen ones) into an MCAP
+//! bag (see `linematch_nodes::node::bag_recorder`).
+
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use linematch_nodes::node::bag_recorder::{recorded_topics, Recorder, RecorderParams};
+use linematch_nodes::node::params::NodeParams;
+use linematch_nodes::node::raw::{qos_from_desc, subscribe_raw};
+use linematch_nodes::node::ros::{exit_code, parse_args, RosNode};
+use linematch_nodes::node::NodeError;
+use msgs::diagnostic_msgs::{DiagnosticStatus, KeyValue};
+
+fn now_ns() -> u64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64)
+}
+
+fn run() -> Result<(), NodeError> {
+    let Some((args, p)) = parse_args::<RecorderParams>("Bag recorder: the suite's topics (or chosen ones) into an MCAP bag in the rosbag2 profile")? else {
+        return Ok(());
+    };
+    let mut ros = RosNode::new(&args, &p)?;
+    let name = ros.name().to_string();
+    let topics = recorded_topics(&p, |t| ros.resolve(t))?;
+    let mut subs = Vec::new();
+    for t in &topics {
+        subs.push(subscribe_raw(&mut ros, &t.name, &t.type_name, &qos_from_desc(&t.qos))?);
+    }
+    let mut rec = Recorder::new(p.clone(), topics)?;
+    eprintln!("[{name}] recording {} topics to {}", rec.topics().len(), p.output);
+    let mut bad = 0u64;
+    let mut done_at: Option<Instant> = None;
+    let mut error = None;
+    'outer: while !ros.stopping() {
+        let mut busy = false;
+        for (i, s) in subs.iter().enumerate() {
+            for (cdr, source_ns) in s.take_raw(&mut bad) {
+                busy = true;
+                let now = now_ns();
+                let publish = source_ns.and_then(|t| u64::try_from(t).ok()).unwrap_or(now);
+                if let Err(e) = rec.on_message(i, &cdr, now, publish) {
+                    error = Some(e);
+                    break 'outer;
+                }
+            }
+        }
+        if rec.done() && done_at.is_none() {
+            done_at = Some(Instant::now());
+        }
+        if done_at.is_some_and(|t| t.elapsed().as_secs_f64() >= p.linger_s) {
+            break;
+        }
+        let (n, scans) = (rec.messages(), rec.scans_complete());
+        ros.diagnostics(|| DiagnosticStatus {
+            level: if bad == 0 { DiagnosticStatus::OK } else { DiagnosticStatus::WARN },
+            name: name.clone(),
+            message: if bad == 0 { "recording".into() } else { format!("{bad} samples could not be taken") },
+            hardware_id: "linematch".into(),
+            values: vec![KeyValue::new("messages", n.to_string()), KeyValue::new("scans complete", scans.to_string()), KeyValue::new("output", p.output.clone())],
+        });
+        if !busy {
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+    let n = rec.messages();
+    let files = rec.finish()?;
+    let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+    eprintln!("[{name}] wrote {n} messages ({} scans) to {}", rec.scans_complete(), names.join(", "));
+    match error {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
+fn main() -> ExitCode {
+    exit_code(run(), RecorderParams::NODE)
+}
