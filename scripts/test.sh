@@ -3,13 +3,17 @@
 # Python environment (PyTorch, ONNX Runtime, OpenEXR, pytest; scripts/python-env.sh)
 # whose onnxruntime wheel provides libonnxruntime.so for the Rust refinement, and
 # the small interop venv (Cyclone DDS's Python binding, tests/interop/requirements.txt)
-# whose Python the Cyclone DDS interop tests (nodes/tests/interop_cyclonedds.rs) run.
+# whose Python the Cyclone DDS interop tests (nodes/tests/interop_cyclonedds.rs) run,
+# and the peers venv (tests/peers/requirements.txt: rosbags, mcap-ros2-support,
+# rerun-sdk) whose Python the bag readers and the .rrd check run. Every bag in bags/
+# is replayed through the nodes (nodes/tests/bags.rs).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 command -v cargo >/dev/null || { echo "cargo is required (https://rustup.rs)"; exit 1; }
 venv="$(bash scripts/python-env.sh)"
 ORT_DYLIB_PATH="$(ls "$venv"/lib/python3*/site-packages/onnxruntime/capi/libonnxruntime.so.* | head -1)"
 interop="$(bash scripts/python-env.sh tests/interop/requirements.txt)"
-export ORT_DYLIB_PATH LINEMATCH_PYTHON="$venv/bin/python" LINEMATCH_INTEROP_PYTHON="$interop/bin/python"
+peers="$(bash scripts/python-env.sh tests/peers/requirements.txt)"
+export ORT_DYLIB_PATH LINEMATCH_PYTHON="$venv/bin/python" LINEMATCH_INTEROP_PYTHON="$interop/bin/python" LINEMATCH_PEERS_PYTHON="$peers/bin/python"
 cargo test --workspace --locked
 (cd training && "$venv/bin/python" -m pytest -q)

@@ -5,8 +5,8 @@ use std::path::PathBuf;
 /// What went wrong with a bag, naming the file and the cause.
 #[derive(Debug, thiserror::Error)]
 pub enum BagError {
-    #[error("{path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    #[error("{path}: {reason}")]
+    Io { path: PathBuf, reason: String },
     #[error("{path}: not an MCAP file ({reason})")]
     NotMcap { path: PathBuf, reason: String },
     #[error("{path}: {reason}")]
@@ -25,6 +25,6 @@ pub enum BagError {
 
 impl BagError {
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> BagError {
-        BagError::Io { path: path.into(), source }
+        BagError::Io { path: path.into(), reason: source.to_string() }
     }
 }

@@ -134,7 +134,7 @@ impl Bag {
                     } else {
                         match definition(&type_name) {
                             None => Some(format!("unknown message type `{type_name}`")),
-                            Some(def) => schema_difference(&schema_text, &msgs::ros2msg_schema(def)).map(|d| format!("its schema disagrees with linematch-msgs' {type_name}: {d}")),
+                            Some(def) => schema_difference(&schema_text, &msgs::ros2msg_schema(def), &type_name).map(|d| format!("its schema disagrees with linematch-msgs' {type_name}: {d}")),
                         }
                     }
                     .or(qos_err.map(|e| format!("bad QoS metadata: {e}")));
@@ -187,11 +187,29 @@ impl Bag {
     }
 }
 
+const PRIMITIVES: &[&str] = &["bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64", "string", "wstring"];
+
+/// A field's type with its package: `Vector3` in `geometry_msgs` is
+/// `geometry_msgs/Vector3`, `pkg/msg/T` is `pkg/T`; primitives (with their array
+/// and bound suffixes) stay as they are.
+fn qualify(ty: &str, package: &str) -> String {
+    let ty = ty.replace("/msg/", "/");
+    let base_end = ty.find(['[', '<']).unwrap_or(ty.len());
+    let (base, suffix) = ty.split_at(base_end);
+    if base.contains('/') || PRIMITIVES.contains(&base) || package.is_empty() {
+        ty.clone()
+    } else {
+        format!("{package}/{base}{suffix}")
+    }
+}
+
 /// The definitions of a `ros2msg` schema, normalised: per type (`""` for the main
-/// one), its field and constant lines without comments and extra spaces.
-fn normalise(schema: &str) -> HashMap<String, Vec<String>> {
+/// one, of package `package`), its field and constant lines without comments and
+/// extra spaces, field types qualified with their package.
+fn normalise(schema: &str, package: &str) -> HashMap<String, Vec<String>> {
     let mut out: HashMap<String, Vec<String>> = HashMap::new();
     let mut current = String::new();
+    let mut pkg = package.to_string();
     for line in schema.lines() {
         let l = line.split('#').next().unwrap_or("").trim();
         if l.is_empty() {
@@ -202,13 +220,19 @@ fn normalise(schema: &str) -> HashMap<String, Vec<String>> {
         }
         if let Some(name) = l.strip_prefix("MSG:") {
             current = name.trim().replace("/msg/", "/");
+            pkg = current.split('/').next().unwrap_or("").to_string();
             out.entry(current.clone()).or_default();
             continue;
         }
         // Constants `uint8 OK = 0` and `uint8 OK=0` are the same.
         let norm = match l.split_once('=') {
             Some((lhs, rhs)) => format!("{}={}", lhs.split_whitespace().collect::<Vec<_>>().join(" "), rhs.trim()),
-            None => l.split_whitespace().collect::<Vec<_>>().join(" "),
+            None => {
+                // `type name [default]`: a default value is not on the wire.
+                let mut w = l.split_whitespace();
+                let ty = w.next().unwrap_or("");
+                format!("{} {}", qualify(ty, &pkg), w.next().unwrap_or(""))
+            }
         };
         out.entry(current.clone()).or_default().push(norm);
     }
@@ -217,10 +241,12 @@ fn normalise(schema: &str) -> HashMap<String, Vec<String>> {
 
 /// Where schema `a` (from a bag) and `b` (ours) differ, or `None` when they define
 /// the same fields and constants (comments, blank lines, spacing and the order of
-/// dependencies aside). Dependencies that `a` does not carry are not a difference
+/// dependencies aside, default values aside, and `Vector3` = `geometry_msgs/Vector3`
+/// inside `geometry_msgs`) of type `type_name`. Dependencies that `a` does not carry are not a difference
 /// (a reader may know them from a type store).
-pub fn schema_difference(a: &str, b: &str) -> Option<String> {
-    let (na, nb) = (normalise(a), normalise(b));
+pub fn schema_difference(a: &str, b: &str, type_name: &str) -> Option<String> {
+    let package = type_name.split('/').next().unwrap_or("");
+    let (na, nb) = (normalise(a, package), normalise(b, package));
     let main_a = na.get("").cloned().unwrap_or_default();
     let main_b = nb.get("").cloned().unwrap_or_default();
     if main_a != main_b {

@@ -264,3 +264,21 @@ fn a_full_disk_is_a_clear_error() {
     let s = e.to_string();
     assert!(s.contains("/dev/full"), "{s}");
 }
+
+/// rosbags writes schemas from its own type store: field types qualified with their
+/// package (`geometry_msgs/Vector3` inside geometry_msgs) and no default values.
+/// Those are the same definitions as ours; a changed field type is not.
+#[test]
+fn schemas_as_rosbags_writes_them_agree_with_ours() {
+    use bag::read::schema_difference;
+    use msgs::tf2_msgs::TFMessage;
+    let ours = msgs::ros2msg_schema(TFMessage::DEFINITION);
+    let theirs = ours
+        .replace("\nVector3 translation", "\ngeometry_msgs/Vector3 translation")
+        .replace("\nQuaternion rotation", "\ngeometry_msgs/msg/Quaternion rotation")
+        .replace("float64 w 1", "float64 w");
+    assert_ne!(ours, theirs, "the variant must differ textually");
+    assert_eq!(schema_difference(&theirs, &ours, TFMessage::TYPE_NAME), None);
+    let changed = ours.replace("float64 w 1", "float32 w");
+    assert!(schema_difference(&changed, &ours, TFMessage::TYPE_NAME).unwrap().contains("float32 w"));
+}
