@@ -22,6 +22,9 @@ pub enum BenchCommand {
     /// LineMatchGAN inference (ONNX Runtime) at 1024×768 beside PyTorch eager of the
     /// same architecture (same run), and peak memory at 1328×1048.
     Refine(BenchRefineArgs),
+    /// Recording full-size mono8 stereo frames into an MCAP bag (each compression)
+    /// beside the disk's raw sequential write speed (same run).
+    Record(super::bench_record::BenchRecordArgs),
 }
 
 #[derive(Args, Debug)]
@@ -57,6 +60,7 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Sim(a) => bench_sim(a),
         BenchCommand::Match(a) => bench_match(a),
         BenchCommand::Refine(a) => bench_refine(a),
+        BenchCommand::Record(a) => super::bench_record::run(a),
     }
 }
 

@@ -2,6 +2,7 @@
 
 mod bag;
 mod bench;
+mod bench_record;
 mod common;
 mod dataset;
 mod eval;
