@@ -2,7 +2,8 @@
 # The main job: one full-size simulated scan (gnome, 1328×1048, 640 line positions)
 # through the four ROS 2 nodes over DDS (stereo_capture → line_matcher (spacetime)
 # → gan_refiner (the shipped LineMatchGAN, models/linematchgan.onnx) →
-# mesh_publisher), to a mesh and a metrics report under out/demo/scan_0000/; then
+# mesh_publisher), to a mesh and a metrics report under out/demo/scan_0000/ and an
+# MCAP bag of every topic (out/demo/scan.mcap, --record); then
 # the same object through the library with every matcher and refiner for the
 # comparison table (out/demo/compare/report.md). Installs what it needs: the cached
 # Python environment whose onnxruntime wheel provides libonnxruntime.so.
@@ -19,7 +20,8 @@ rm -rf out/demo
 # (README "Known limits"); at 30 fps none were.
 ./target/release/linematch launch config/launch/demo.yaml \
   -p line_matcher.method:=spacetime -p gan_refiner.model:=models/linematchgan.onnx \
-  -p stereo_capture.rate_hz:=30 "$@"
+  -p stereo_capture.rate_hz:=30 --record "$@"
 ./target/release/linematch scan --object gnome --out out/demo/compare --force --refine models/linematchgan.onnx
 echo "through the nodes: out/demo/scan_0000/{mesh.ply,mesh.stl,report.md,metrics.json}"
 echo "comparison of all methods: out/demo/compare/report.md"
+echo "MCAP bag of the scan: out/demo/scan.mcap (linematch bag info out/demo/scan.mcap; Foxglove; docs/bags.md)"
