@@ -1,6 +1,8 @@
 //! Bags: write → read round trips, split files, damaged files (truncated at every
 //! size, a recorder that never closed its file, flipped bytes), recovery, bad input.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::path::Path;
 
 use bag::{recover, Bag, BagError, BagInfo, BagWriter, Compression, QosDesc, WriteOptions};

@@ -61,8 +61,10 @@ fn parse_plane_fit(s: &str) -> Result<PlaneFitParams, String> {
         return Err("expected four comma-separated numbers".into());
     };
     if !(0.3..=10.0).contains(&sigma_px)
-        || !(range_sigma_px > 0.0)
-        || !(texture_weight >= 0.0)
+        || range_sigma_px.is_nan()
+        || range_sigma_px <= 0.0
+        || texture_weight.is_nan()
+        || texture_weight < 0.0
         || !(0.0..=1.0).contains(&fill_min_support)
     {
         return Err("sigma 0.3–10 px, range > 0 px, texture weight ≥ 0, support 0–1".into());

@@ -145,7 +145,7 @@ fn make_pub<M: RosMessage + 'static>(ros: &mut RosNode, full: &str, qos: &QosPro
 /// Whether `type_name` is one of msgs' types.
 pub fn known_type(type_name: &str) -> bool {
     fn yes<M: RosMessage>() -> bool {
-        true
+        !M::TYPE_NAME.is_empty()
     }
     with_type!(type_name, yes, (), false)
 }

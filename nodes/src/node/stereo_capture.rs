@@ -123,10 +123,14 @@ struct BagScan {
     frames: Vec<(Image, Image, f64)>,
 }
 
+/// Frames of a scan being read from a bag, by stamp: left, right, frame_info.
+type PendingFrames = std::collections::BTreeMap<i64, (Option<Image>, Option<Image>, Option<FrameInfo>)>;
+/// A scan being read from a bag: the scan, its textures so far, its frames so far.
+type OpenScan = (BagScan, [Option<Image>; 2], PendingFrames);
+
 /// Reads the scans of a bag recorded from the suite: topics are recognised by
 /// their names relative to any namespace (`…/left/image_raw`, `/tf_static`, …).
 fn read_bag_scans(path: &Path) -> Result<(Rig, Vec<BagScan>), NodeError> {
-    use std::collections::BTreeMap;
     let bad = |r: String| NodeError::param("bag_file", format!("{}: {r}", path.display()));
     let bag = bag::Bag::open_nonempty(path).map_err(|e| NodeError::param("bag_file", e.to_string()))?;
     if let Some(d) = &bag.damage {
@@ -136,8 +140,8 @@ fn read_bag_scans(path: &Path) -> Result<(Rig, Vec<BagScan>), NodeError> {
     let mut infos: [Option<msgs::sensor_msgs::CameraInfo>; 3] = [None, None, None];
     let mut tf = msgs::tf2_msgs::TFMessage::default();
     let mut scans: Vec<BagScan> = Vec::new();
-    let mut open: Option<(BagScan, [Option<Image>; 2], BTreeMap<i64, (Option<Image>, Option<Image>, Option<FrameInfo>)>)> = None;
-    let close = |o: (BagScan, [Option<Image>; 2], BTreeMap<i64, (Option<Image>, Option<Image>, Option<FrameInfo>)>), scans: &mut Vec<BagScan>| {
+    let mut open: Option<OpenScan> = None;
+    let close = |o: OpenScan, scans: &mut Vec<BagScan>| {
         let (mut s, tex, frames) = o;
         let [Some(tl), Some(tr)] = tex else { return };
         s.textures = [tl, tr];
@@ -165,7 +169,7 @@ fn read_bag_scans(path: &Path) -> Result<(Rig, Vec<BagScan>), NodeError> {
                     close(o, &mut scans);
                 }
                 let s = BagScan { sample_dir: ev.message, textures: Default::default(), frames: Vec::new() };
-                open = Some((s, [None, None], BTreeMap::new()));
+                open = Some((s, [None, None], PendingFrames::new()));
             } else if ev.event == ScanEvent::COMPLETE {
                 if let Some(o) = open.take() {
                     close(o, &mut scans);
