@@ -23,6 +23,8 @@ stereo_capture:
     rate_hz: 120.0
     # scans to capture before exiting, 0 = continuous [unit: 1; range: 0 – 1000000000]
     scans: 1
+    # auto: each scan starts on its own (after wait_for_subscribers); trigger: each scan starts on a call of the std_srvs/Trigger service ~/capture [unit: -; range: auto / trigger]
+    start: "auto"
     # folder where each simulated scan's ground truth (sample layout) is written and announced in ScanEvent.message; empty = none [unit: path; range: any]
     output_dir: ""
     # scan ids are this prefix plus a 4-digit counter [unit: -; range: any]

@@ -5,7 +5,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use linematch_nodes::node::params::NodeParams;
-use linematch_nodes::node::ros::{exit_code, parse_args, RosNode};
+use linematch_nodes::node::ros::{exit_code, parse_args, CaptureServer, RosNode};
 use linematch_nodes::node::stereo_capture::{Capture, CaptureParams};
 use linematch_nodes::node::{topics, Drops, Msg, NodeError};
 use msgs::builtin_interfaces::Time;
@@ -27,6 +27,7 @@ fn run() -> Result<(), NodeError> {
     ros.advertise(topics::FRAME_INFO, &Msg::FrameInfo(Default::default()))?;
     ros.advertise(topics::SCAN_EVENTS, &Msg::ScanEvent(Default::default()))?;
     ros.publish(cap.static_messages(Time::now()))?;
+    let capture_srv = ros.capture_service()?;
     let drops = Drops::default();
     let period = Duration::from_secs_f64(1.0 / p.rate_hz);
     ros.linger(p.start_delay_s);
@@ -45,6 +46,11 @@ fn run() -> Result<(), NodeError> {
         {
             std::thread::sleep(Duration::from_millis(20));
         }
+        // With start: trigger, wait for a ~/capture call; calls are answered at
+        // every step (during a scan: busy).
+        while !ros.stopping() && !answer(&capture_srv, &mut cap) {
+            std::thread::sleep(Duration::from_millis(10));
+        }
         if ros.stopping() {
             break;
         }
@@ -62,12 +68,34 @@ fn run() -> Result<(), NodeError> {
             next += period;
             let out = cap.step(Time::now())?;
             ros.publish(out)?;
+            answer(&capture_srv, &mut cap);
             ros.diagnostics(|| drops.status(&name, vec![KeyValue::new("scans done", cap.scans_done().to_string())]));
         }
         eprintln!("[{name}] scan {} done: {} frame pairs in {:.2} s", cap.scans_done(), cap.num_frames(), started.elapsed().as_secs_f64());
     }
     ros.linger(p.linger_s);
     Ok(())
+}
+
+/// Answers pending `~/capture` calls; whether a scan may start now.
+fn answer(srv: &CaptureServer, cap: &mut Capture) -> bool {
+    loop {
+        match srv.receive_request() {
+            Ok(Some((id, _req))) => {
+                let r = cap.on_trigger();
+                eprintln!("[stereo_capture] ~/capture: {}", r.message);
+                if let Err(e) = srv.send_response(id, r) {
+                    eprintln!("[stereo_capture] warning: ~/capture response not sent: {e:?}");
+                }
+            }
+            Ok(None) => break,
+            Err(e) => {
+                eprintln!("[stereo_capture] warning: ~/capture request unreadable: {e:?}");
+                break;
+            }
+        }
+    }
+    !cap.scanning() && cap.take_trigger()
 }
 
 fn main() -> ExitCode {

@@ -275,7 +275,27 @@ impl RosNode {
     pub fn name(&self) -> &str {
         &self.name
     }
+
+    /// The node's private name `~/NAME` (`/namespace/node/NAME`).
+    pub fn private_name(&self, base: &str) -> Result<Name, NodeError> {
+        let ns = format!("{}/{}", self.namespace.trim_end_matches('/'), self.name);
+        Name::new(&ns, base).map_err(|e| err(&format!("name ~/{base}"), e))
+    }
+
+    /// The `~/capture` service (std_srvs/Trigger, ServiceMapping::Enhanced as
+    /// ros2-client's parameter services).
+    pub fn capture_service(&mut self) -> Result<CaptureServer, NodeError> {
+        use msgs::RosService;
+        let name = self.private_name("capture")?;
+        let qos = QosProfile::publisher_default().reliability_reliable(ros2_client::qos::WhenFull::Wait(Duration::from_millis(100)));
+        self.node
+            .create_server::<msgs::std_srvs::TriggerRequest, msgs::std_srvs::TriggerResponse>(ros2_client::ServiceMapping::Enhanced, &name, &msgs::std_srvs::Trigger::service_type_name(), qos.clone(), qos)
+            .map_err(|e| err("service ~/capture", e))
+    }
 }
+
+/// The server of `~/capture`.
+pub type CaptureServer = ros2_client::Server<msgs::std_srvs::TriggerRequest, msgs::std_srvs::TriggerResponse>;
 
 /// Remaps `topic` (as the node names it), then resolves it in `namespace`.
 pub fn resolve(namespace: &str, remaps: &HashMap<String, String>, topic: &str) -> String {

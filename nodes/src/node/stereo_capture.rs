@@ -38,6 +38,7 @@ pub struct CaptureParams {
     pub bag_file: String,
     pub rate_hz: f64,
     pub scans: u32,
+    pub start: String,
     pub output_dir: String,
     pub scan_id_prefix: String,
     pub wait_for_subscribers: u32,
@@ -60,6 +61,7 @@ impl Default for CaptureParams {
             bag_file: String::new(),
             rate_hz: 120.0,
             scans: 1,
+            start: "auto".into(),
             output_dir: String::new(),
             scan_id_prefix: "scan_".into(),
             wait_for_subscribers: 0,
@@ -85,6 +87,7 @@ impl NodeParams for CaptureParams {
             ParamSpec { name: "bag_file", description: "MCAP bag recorded from the suite (bag_recorder): its camera_info, /tf_static, textures, frames and scan events; scans repeat in turn; source bag", unit: "path", range: Range::Any },
             ParamSpec { name: "rate_hz", description: "camera frame rate the frame pairs are paced at", unit: "Hz", range: Range::Num(0.1, 10000.0) },
             ParamSpec { name: "scans", description: "scans to capture before exiting, 0 = continuous", unit: "1", range: Range::Num(0.0, 1e9) },
+            ParamSpec { name: "start", description: "auto: each scan starts on its own (after wait_for_subscribers); trigger: each scan starts on a call of the std_srvs/Trigger service ~/capture", unit: "-", range: Range::Choice(&["auto", "trigger"]) },
             ParamSpec { name: "output_dir", description: "folder where each simulated scan's ground truth (sample layout) is written and announced in ScanEvent.message; empty = none", unit: "path", range: Range::Any },
             ParamSpec { name: "scan_id_prefix", description: "scan ids are this prefix plus a 4-digit counter", unit: "-", range: Range::Any },
             ParamSpec { name: "wait_for_subscribers", description: "before each scan, wait until scan_events has this many subscribers", unit: "1", range: Range::Num(0.0, 1000.0) },
@@ -217,6 +220,7 @@ pub struct Capture {
     scans_started: u32,
     scans_done: u32,
     running: Option<Running>,
+    triggered: bool,
 }
 
 fn header(stamp: Time, frame: &str) -> Header {
@@ -283,7 +287,7 @@ impl Capture {
             }
             other => return Err(NodeError::param("source", format!("unknown source `{other}` (sim, dataset, bag)"))),
         };
-        Ok(Capture { params, source, frames: RigFrames::default(), scans_started: 0, scans_done: 0, running: None })
+        Ok(Capture { params, source, frames: RigFrames::default(), scans_started: 0, scans_done: 0, running: None, triggered: false })
     }
 
     /// The rig the frames are taken with.
@@ -319,6 +323,33 @@ impl Capture {
     /// Whether every requested scan is done (never with `scans` 0).
     pub fn finished(&self) -> bool {
         self.params.scans > 0 && self.scans_done >= self.params.scans
+    }
+
+    /// A call of `~/capture` (std_srvs/Trigger): accepted when `start` is `trigger`,
+    /// no scan runs or waits and scans remain; the scan then starts at the next
+    /// [`Capture::take_trigger`].
+    pub fn on_trigger(&mut self) -> msgs::std_srvs::TriggerResponse {
+        let no = |m: String| msgs::std_srvs::TriggerResponse { success: false, message: m };
+        if self.params.start != "trigger" {
+            return no("start is `auto`: scans start on their own (set start: trigger to start them with ~/capture)".into());
+        }
+        if self.finished() {
+            return no(format!("all {} scans are done", self.params.scans));
+        }
+        if self.running.is_some() || self.triggered {
+            return no("a scan is in progress".into());
+        }
+        self.triggered = true;
+        msgs::std_srvs::TriggerResponse { success: true, message: format!("{}{:04} starts ({} frame pairs)", self.params.scan_id_prefix, self.scans_started, self.num_frames()) }
+    }
+
+    /// Whether the next scan may start now: always with `start: auto`, after an
+    /// accepted `~/capture` call with `start: trigger` (consumed).
+    pub fn take_trigger(&mut self) -> bool {
+        if self.params.start != "trigger" {
+            return true;
+        }
+        std::mem::take(&mut self.triggered)
     }
 
     /// Whether a scan is in progress.
