@@ -1,0 +1,122 @@
+//! Kill and restart: each processing node, killed with SIGKILL during a scan and
+//! started again, takes up the next scan (camera_info and /tf_static are
+//! transient local, so the new process gets the rig; the scan it missed is lost,
+//! nothing else). The capture runs 3 scans of a small simulated object; the node
+//! under test is killed during scan 0 and restarted; scan 2 must come out of
+//! mesh_publisher with its metrics. A killed capture restarted for one scan gives
+//! a complete scan_0000 through the same, still running, nodes.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin(n: &str) -> PathBuf {
+    Path::new(env!("CARGO_BIN_EXE_linematch")).with_file_name(n)
+}
+
+fn start(n: &str, dom: &str, args: &[String]) -> Child {
+    Command::new(bin(n)).args(args).env("ROS_DOMAIN_ID", dom).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap()
+}
+
+fn stop(mut c: Child) {
+    unsafe {
+        libc::kill(c.id() as i32, libc::SIGTERM);
+    }
+    let t0 = Instant::now();
+    while c.try_wait().unwrap().is_none() {
+        if t0.elapsed() > Duration::from_secs(5) {
+            let _ = c.kill();
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = c.wait();
+}
+
+fn run(victim: &str, dom: &str) {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let samples = tmp.path().join("samples");
+    let p = |s: String| ["-p".to_string(), s];
+    let args = |n: &str| -> Vec<String> {
+        match n {
+            "line_matcher" => vec![],
+            "gan_refiner" => vec![],
+            "mesh_publisher" => p(format!("output_dir:={}", out.display())).to_vec(),
+            _ => unreachable!(),
+        }
+    };
+    let mut nodes: Vec<(String, Child)> = ["line_matcher", "gan_refiner", "mesh_publisher"].iter().map(|n| (n.to_string(), start(n, dom, &args(n)))).collect();
+    // 3 scans of 60 pairs at 40 Hz: 1.5 s each; a 1 s pause between them comes from
+    // waiting for the two scan_events subscribers (matcher and mesh publisher).
+    let mut cap_args: Vec<String> = Vec::new();
+    for s in ["scale:=0.2", "line_positions:=60", "rate_hz:=40", "scans:=3", "wait_for_subscribers:=2", "start_delay_s:=1.0", "linger_s:=2.0"] {
+        cap_args.extend(p(s.to_string()));
+    }
+    cap_args.extend(p(format!("output_dir:={}", samples.display())));
+    let mut cap = start("stereo_capture", dom, &cap_args);
+    // Kill the victim once scan 0 runs (its ground truth folder appears at START).
+    let t0 = Instant::now();
+    while !samples.join("scan_0000").is_dir() {
+        assert!(t0.elapsed() < Duration::from_secs(60), "scan 0 never started");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    let expect = if victim == "stereo_capture" {
+        // The capture itself: a new one (1 scan) starts over at scan_0000; the
+        // matcher and the mesh publisher drop the scan that never completed.
+        cap.kill().unwrap();
+        cap.wait().unwrap();
+        std::thread::sleep(Duration::from_millis(300));
+        let mut again = cap_args.clone();
+        again.extend(p("scans:=1".to_string()));
+        cap = start("stereo_capture", dom, &again);
+        "scan_0000"
+    } else {
+        let i = nodes.iter().position(|n| n.0 == victim).unwrap();
+        nodes[i].1.kill().unwrap(); // SIGKILL
+        nodes[i].1.wait().unwrap();
+        std::thread::sleep(Duration::from_millis(300));
+        nodes[i].1 = start(victim, dom, &args(victim));
+        "scan_0002"
+    };
+    let status = cap.wait().unwrap();
+    assert!(status.success());
+    let metrics = out.join(expect).join("metrics.json");
+    let t0 = Instant::now();
+    while !metrics.is_file() && t0.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    for (_, c) in nodes {
+        stop(c);
+    }
+    assert!(metrics.is_file(), "{victim} restarted: {expect} produced no metrics");
+    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(&metrics).unwrap()).unwrap();
+    let epe = m.pointer("/evaluation/epe/mean_px").and_then(serde_json::Value::as_f64).unwrap();
+    // Stated tolerance: the pass-through (no model) paper matcher on a small
+    // simulated gnome lands at 0.02-0.07 px (README); 0.2 px would mean a broken scan.
+    assert!(epe < 0.2, "{victim} restarted: EPE of scan 2 {epe} px");
+    eprintln!("{victim} killed in scan 0 and restarted: {expect} EPE {epe:.4} px");
+}
+
+#[test]
+fn a_killed_and_restarted_line_matcher_takes_up_the_next_scan() {
+    run("line_matcher", &(40 + std::process::id() % 20).to_string());
+}
+
+#[test]
+fn a_killed_and_restarted_gan_refiner_takes_up_the_next_scan() {
+    run("gan_refiner", &(60 + std::process::id() % 20).to_string());
+}
+
+#[test]
+fn a_killed_and_restarted_mesh_publisher_takes_up_the_next_scan() {
+    run("mesh_publisher", &(80 + std::process::id() % 20).to_string());
+}
+
+#[test]
+fn a_killed_and_restarted_capture_scans_again_through_the_running_nodes() {
+    run("stereo_capture", &(100 + std::process::id() % 20).to_string());
+}
