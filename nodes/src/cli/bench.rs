@@ -25,6 +25,9 @@ pub enum BenchCommand {
     /// Recording full-size mono8 stereo frames into an MCAP bag (each compression)
     /// beside the disk's raw sequential write speed (same run).
     Record(super::bench_record::BenchRecordArgs),
+    /// Full-size stereo frames over DDS (the suite's QoS) at several rates: delivered,
+    /// dropped, latency, beside memcpy (same run).
+    Transport(super::bench_transport::BenchTransportArgs),
 }
 
 #[derive(Args, Debug)]
@@ -61,6 +64,7 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Match(a) => bench_match(a),
         BenchCommand::Refine(a) => bench_refine(a),
         BenchCommand::Record(a) => super::bench_record::run(a),
+        BenchCommand::Transport(a) => super::bench_transport::run(a),
     }
 }
 

@@ -3,6 +3,7 @@
 mod bag;
 mod bench;
 mod bench_record;
+mod bench_transport;
 mod common;
 mod dataset;
 mod eval;
