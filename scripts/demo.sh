@@ -3,7 +3,8 @@
 # through the four ROS 2 nodes over DDS (stereo_capture → line_matcher (spacetime)
 # → gan_refiner (the shipped LineMatchGAN, models/linematchgan.onnx) →
 # mesh_publisher), to a mesh and a metrics report under out/demo/scan_0000/ and an
-# MCAP bag of every topic (out/demo/scan.mcap, --record); then
+# MCAP bag of every topic (out/demo/scan.mcap, --record) and a rerun recording
+# (out/demo/scan.rrd, --rerun: rerun_bridge, docs/rerun.md); then
 # the same object through the library with every matcher and refiner for the
 # comparison table (out/demo/compare/report.md). Installs what it needs: the cached
 # Python environment whose onnxruntime wheel provides libonnxruntime.so.
@@ -13,15 +14,16 @@ command -v cargo >/dev/null || { echo "cargo is required (https://rustup.rs)"; e
 venv="$(bash scripts/python-env.sh)"
 ORT_DYLIB_PATH="$(ls "$venv"/lib/python3*/site-packages/onnxruntime/capi/libonnxruntime.so.* | head -1)"
 export ORT_DYLIB_PATH
-cargo build --release --locked -p linematch-nodes
+cargo build --release --locked -p linematch-nodes -p linematch-rerun
 rm -rf out/demo
 # 30 fps, not the cameras' 120: at 120 fps and full size on a 2-core machine the
 # capture, the matcher and DDS share the cores and 397 of 640 pairs were lost
 # (README "Known limits"); at 30 fps none were.
 ./target/release/linematch launch config/launch/demo.yaml \
   -p line_matcher.method:=spacetime -p gan_refiner.model:=models/linematchgan.onnx \
-  -p stereo_capture.rate_hz:=30 --record "$@"
+  -p stereo_capture.rate_hz:=30 --record --rerun "$@"
 ./target/release/linematch scan --object gnome --out out/demo/compare --force --refine models/linematchgan.onnx
 echo "through the nodes: out/demo/scan_0000/{mesh.ply,mesh.stl,report.md,metrics.json}"
 echo "comparison of all methods: out/demo/compare/report.md"
 echo "MCAP bag of the scan: out/demo/scan.mcap (linematch bag info out/demo/scan.mcap; Foxglove; docs/bags.md)"
+echo "rerun recording: out/demo/scan.rrd (pip install rerun-sdk==0.36.3 && rerun out/demo/scan.rrd; docs/rerun.md)"

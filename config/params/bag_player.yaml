@@ -3,7 +3,7 @@ bag_player:
   ros__parameters:
     # MCAP bag to play (rosbag2 profile) [unit: path; range: any]
     bag: ""
-    # rate factor on the recorded timing (1 = original, 2 = twice as fast); 0 = as fast as publishing goes [unit: 1; range: 0 – 1000]
+    # rate factor on the recorded timing (1 = original, 2 = twice as fast); 0 = as fast as the subscribers keep up (each message waits for every matched reader's acknowledgement) [unit: 1; range: 0 – 1000]
     rate: 1.0
     # comma-separated topics of the bag to play; empty = all [unit: -; range: any]
     topics: ""

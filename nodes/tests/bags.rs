@@ -111,6 +111,25 @@ fn every_bag_replays_to_its_expected_metrics_deterministically() {
     }
 }
 
+/// `rate: 0`: as fast as the subscribers keep up (each message acknowledged before
+/// the next): nothing lost, the bag's expected metrics, in less than the recorded time.
+#[test]
+fn an_as_fast_as_possible_replay_loses_nothing() {
+    if !have_ort() {
+        return;
+    }
+    let b = root().join("bags/gnome");
+    let expected: Value = serde_json::from_slice(&std::fs::read(b.join("expected.json")).unwrap()).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let bag_param = format!("bag_player.bag:={}", b.join("scan.mcap").display());
+    let out_param = format!("mesh_publisher.output_dir:={}", out.display());
+    let log = launch(&["config/launch/replay.yaml", "-p", &bag_param, "-p", "bag_player.rate:=0", "-p", &out_param], &domain(40));
+    assert!(log.contains("160 frame pairs, 0 lost"), "{log}");
+    check_against_expected("gnome at rate 0", &metrics(&out), &expected);
+    eprintln!("{}", log.lines().find(|l| l.contains("published")).unwrap_or(""));
+}
+
 /// `stereo_capture` with source `bag` publishes the bag's scan with new stamps; the
 /// demo profile on it gives the bag's expected metrics.
 #[test]

@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 
 use linematch_nodes::node::bag_player::{Player, PlayerParams};
 use linematch_nodes::node::params::NodeParams;
-use linematch_nodes::node::raw::{publisher_raw, qos_from_desc};
+use linematch_nodes::node::raw::{publisher_raw, publisher_raw_acked, qos_from_desc};
 use linematch_nodes::node::ros::{exit_code, parse_args, RosNode};
 use linematch_nodes::node::NodeError;
 use msgs::diagnostic_msgs::KeyValue;
@@ -20,7 +20,10 @@ fn run() -> Result<(), NodeError> {
     let name = ros.name().to_string();
     let mut pubs = Vec::new();
     for t in player.topics() {
-        pubs.push(publisher_raw(&mut ros, &t.name, &t.type_name, &qos_from_desc(&t.qos))?);
+        // rate 0: as fast as the subscribers keep up (each message acknowledged
+        // by every matched reader before the next).
+        let qos = qos_from_desc(&t.qos);
+        pubs.push(if p.rate == 0.0 { publisher_raw_acked(&mut ros, &t.name, &t.type_name, &qos)? } else { publisher_raw(&mut ros, &t.name, &t.type_name, &qos)? });
     }
     eprintln!("[{name}] playing {} messages on {} topics from {}", player.len(), pubs.len(), p.bag);
     let wait_start = Instant::now();

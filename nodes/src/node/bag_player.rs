@@ -37,7 +37,7 @@ impl NodeParams for PlayerParams {
     fn specs() -> &'static [ParamSpec] {
         const S: &[ParamSpec] = &[
             ParamSpec { name: "bag", description: "MCAP bag to play (rosbag2 profile)", unit: "path", range: Range::Any },
-            ParamSpec { name: "rate", description: "rate factor on the recorded timing (1 = original, 2 = twice as fast); 0 = as fast as publishing goes", unit: "1", range: Range::Num(0.0, 1000.0) },
+            ParamSpec { name: "rate", description: "rate factor on the recorded timing (1 = original, 2 = twice as fast); 0 = as fast as the subscribers keep up (each message waits for every matched reader's acknowledgement)", unit: "1", range: Range::Num(0.0, 1000.0) },
             ParamSpec { name: "topics", description: "comma-separated topics of the bag to play; empty = all", unit: "-", range: Range::Any },
             ParamSpec { name: "remap", description: "comma-separated FROM:=TO renames of the bag's (absolute) topics", unit: "-", range: Range::Any },
             ParamSpec { name: "loop", description: "start over at the end", unit: "bool", range: Range::Any },

@@ -159,3 +159,47 @@ pub fn subscribe_raw(ros: &mut RosNode, full: &str, type_name: &str, qos: &QosPr
 pub fn publisher_raw(ros: &mut RosNode, full: &str, type_name: &str, qos: &QosProfile) -> Result<Box<dyn RawPublisher>, NodeError> {
     with_type!(type_name, make_pub, (ros, full, qos), Err(unknown(type_name)))
 }
+
+/// A writer that waits, after each message, until every matched reliable reader
+/// has acknowledged it: the player's "as fast as the subscribers keep up" (a plain
+/// DDS writer on the same topic as ros2-client's, which does not expose the
+/// acknowledgements).
+pub struct AckedPublisher<M: RosMessage> {
+    writer: ros2_client::dds::rustdds::no_key::DataWriterCdr<M>,
+    /// A ros2-client publisher of the same topic that never publishes: RustDDS's
+    /// own writer cannot count its matched readers (a placeholder in 0.15).
+    counter: Publisher<M>,
+    max_wait: Duration,
+}
+
+impl<M: RosMessage + 'static> RawPublisher for AckedPublisher<M> {
+    fn publish_raw(&self, cdr: &[u8]) -> Result<(), String> {
+        let m: M = msgs::from_cdr_payload(cdr).map_err(|e| format!("does not decode as {}: {e}", M::TYPE_NAME))?;
+        self.writer.write(m, None).map_err(|e| format!("{e:?}"))?;
+        match self.writer.wait_for_acknowledgments(self.max_wait) {
+            Ok(true) => Ok(()),
+            Ok(false) => Err(format!("not acknowledged by every subscriber within {:.1} s", self.max_wait.as_secs_f64())),
+            Err(e) => Err(format!("{e:?}")),
+        }
+    }
+    fn subscriptions(&self, node: &ros2_client::Node) -> usize {
+        self.counter.get_subscription_count(node)
+    }
+}
+
+fn make_acked<M: RosMessage + 'static>(ros: &mut RosNode, full: &str, qos: &QosProfile) -> Result<Box<dyn RawPublisher>, NodeError> {
+    let e = |what: &str, x: &dyn std::fmt::Debug| NodeError::other(format!("{what} {full}"), format!("{x:?}"));
+    let topic = ros.node.create_topic(&ros_name(full)?, M::message_type_name(), qos).map_err(|x| e("topic", &x))?;
+    let policies: ros2_client::dds::rustdds::QosPolicies = qos.into();
+    let publisher = ros.participant().create_publisher(&policies).map_err(|x| e("DDS publisher", &x))?;
+    let writer = publisher.create_datawriter_no_key_cdr::<M>(&topic, None).map_err(|x| e("DDS writer", &x))?;
+    let counter: Publisher<M> = ros.node.create_publisher(&topic, None).map_err(|x| e("publisher", &x))?;
+    Ok(Box::new(AckedPublisher { writer, counter, max_wait: Duration::from_secs(10) }))
+}
+
+/// A raw publisher of `full` that waits for every matched reader's acknowledgement
+/// after each message (see [`AckedPublisher`]).
+pub fn publisher_raw_acked(ros: &mut RosNode, full: &str, type_name: &str, qos: &QosProfile) -> Result<Box<dyn RawPublisher>, NodeError> {
+    with_type!(type_name, make_acked, (ros, full, qos), Err(unknown(type_name)))
+}
+

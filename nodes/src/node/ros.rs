@@ -276,6 +276,12 @@ impl RosNode {
         &self.name
     }
 
+    /// The DDS participant under the node (for writers ros2-client does not offer,
+    /// such as the player's acknowledgement-paced ones).
+    pub fn participant(&self) -> ros2_client::dds::rustdds::DomainParticipant {
+        self._context.domain_participant()
+    }
+
     /// The node's private name `~/NAME` (`/namespace/node/NAME`).
     pub fn private_name(&self, base: &str) -> Result<Name, NodeError> {
         let ns = format!("{}/{}", self.namespace.trim_end_matches('/'), self.name);

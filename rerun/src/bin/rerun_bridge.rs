@@ -1,0 +1,151 @@
+//! `rerun_bridge` node: logs the scanner's topics to a rerun recording (see
+//! `linematch_rerun`).
+
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use linematch_nodes::node::params::NodeParams;
+use linematch_nodes::node::ros::{exit_code, parse_args, take_all, RosNode};
+use linematch_nodes::node::{topics, NodeError};
+use linematch_rerun::{open_recording, BridgeParams, FlowKind, RerunBridge};
+use msgs::diagnostic_msgs::KeyValue;
+use msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
+use ros2_client::Subscription;
+
+struct Subs {
+    infos: [Subscription<CameraInfo>; 3],
+    tf: Subscription<msgs::tf2_msgs::TFMessage>,
+    events: Subscription<msgs::linematch_msgs::ScanEvent>,
+    frame_info: Subscription<msgs::linematch_msgs::FrameInfo>,
+    raw: [Subscription<Image>; 2],
+    textures: [Subscription<Image>; 2],
+    rough: Subscription<Image>,
+    refined: Subscription<Image>,
+    points: Subscription<PointCloud2>,
+    mesh: Subscription<msgs::shape_msgs::Mesh>,
+}
+
+/// Takes every waiting message into the bridge; whether there was any.
+fn poll(s: &Subs, b: &mut RerunBridge, start: Instant, bad: &mut u64) -> bool {
+    let now = || start.elapsed().as_secs_f64();
+    let mut busy = false;
+    for (i, sub) in s.infos.iter().enumerate() {
+        for info in take_all(sub, bad) {
+            b.on_camera_info(i, info);
+        }
+    }
+    for t in take_all(&s.tf, bad) {
+        b.on_tf(t);
+    }
+    // Events before frames and products, so a START is known when its data comes.
+    for ev in take_all(&s.events, bad) {
+        busy = true;
+        b.on_scan_event(ev, now());
+    }
+    for fi in take_all(&s.frame_info, bad) {
+        busy = true;
+        b.on_frame_info(fi);
+    }
+    for (side, sub) in s.raw.iter().enumerate() {
+        for img in take_all(sub, bad) {
+            busy = true;
+            b.on_image_raw(side, img);
+        }
+    }
+    for (side, sub) in s.textures.iter().enumerate() {
+        for img in take_all(sub, bad) {
+            busy = true;
+            b.on_texture(side, img);
+        }
+    }
+    for img in take_all(&s.rough, bad) {
+        busy = true;
+        b.on_flow(FlowKind::Rough, img);
+    }
+    for img in take_all(&s.refined, bad) {
+        busy = true;
+        b.on_flow(FlowKind::Refined, img);
+    }
+    for pc in take_all(&s.points, bad) {
+        busy = true;
+        b.on_points(pc, now());
+    }
+    for m in take_all(&s.mesh, bad) {
+        busy = true;
+        b.on_mesh(m, now());
+    }
+    b.tick(now());
+    busy
+}
+
+fn run() -> Result<(), NodeError> {
+    let Some((args, p)) = parse_args::<BridgeParams>("rerun bridge: logs frames, textures, flows, points, mesh and the rig to a rerun recording (.rrd file or viewer)")? else {
+        return Ok(());
+    };
+    let mut ros = RosNode::new(&args, &p)?;
+    let name = ros.name().to_string();
+    let rec = open_recording(&p)?;
+    match p.sink.as_str() {
+        "rrd" => eprintln!("[{name}] recording to {}", p.rrd_path),
+        "connect" => eprintln!("[{name}] streaming to the viewer at {}", p.url),
+        _ => eprintln!("[{name}] streaming to a spawned viewer"),
+    }
+    let mut b = RerunBridge::new(p.clone(), rec)?;
+    let subs = Subs {
+        infos: [ros.subscribe(topics::LEFT_INFO)?, ros.subscribe(topics::RIGHT_INFO)?, ros.subscribe(topics::PROJECTOR_INFO)?],
+        tf: ros.subscribe(topics::TF_STATIC)?,
+        events: ros.subscribe(topics::SCAN_EVENTS)?,
+        frame_info: ros.subscribe(topics::FRAME_INFO)?,
+        raw: [ros.subscribe(topics::LEFT_IMAGE)?, ros.subscribe(topics::RIGHT_IMAGE)?],
+        textures: [ros.subscribe(topics::LEFT_TEXTURE)?, ros.subscribe(topics::RIGHT_TEXTURE)?],
+        rough: ros.subscribe(topics::FLOW_ROUGH)?,
+        refined: ros.subscribe(topics::FLOW_REFINED)?,
+        points: ros.subscribe(topics::POINTS)?,
+        mesh: ros.subscribe(topics::MESH)?,
+    };
+    let start = Instant::now();
+    let mut bad = 0u64;
+    while !ros.stopping() && !b.finished() {
+        let busy = poll(&subs, &mut b, start, &mut bad);
+        let (done, st) = (b.scans_done(), b.stats.clone());
+        ros.diagnostics(|| {
+            b.drops.status(
+                &name,
+                vec![
+                    KeyValue::new("scans logged", done.to_string()),
+                    KeyValue::new("frames logged", format!("{} + {}", st.frames_logged[0], st.frames_logged[1])),
+                    KeyValue::new("undecodable samples", bad.to_string()),
+                ],
+            )
+        });
+        if !busy {
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+    // Keep logging what is still in flight, then close the recording.
+    let end = Instant::now() + Duration::from_secs_f64(p.linger_s.max(0.0));
+    while Instant::now() < end && !ros.stopping() {
+        if !poll(&subs, &mut b, start, &mut bad) {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+    b.flush()?;
+    let st = &b.stats;
+    eprintln!(
+        "[{name}] done: {} scan(s); frames {} + {}, textures {}, flows {} + {}, clouds {}, meshes {}; {} message(s) dropped",
+        b.scans_done(),
+        st.frames_logged[0],
+        st.frames_logged[1],
+        st.textures_logged,
+        st.flows_logged[0],
+        st.flows_logged[1],
+        st.clouds_logged,
+        st.meshes_logged,
+        b.drops.total()
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    exit_code(run(), BridgeParams::NODE)
+}
