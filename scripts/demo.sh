@@ -16,12 +16,15 @@ ORT_DYLIB_PATH="$(ls "$venv"/lib/python3*/site-packages/onnxruntime/capi/libonnx
 export ORT_DYLIB_PATH
 cargo build --release --locked -p linematch-nodes -p linematch-rerun
 rm -rf out/demo
-# 30 fps, not the cameras' 120: at 120 fps and full size on a 2-core machine the
-# capture, the matcher and DDS share the cores and 397 of 640 pairs were lost
-# (README "Known limits"); at 30 fps none were.
+# 20 fps, not the cameras' 120: on a 2-core machine the capture, the matcher,
+# the recorder, the rerun bridge and DDS share the cores. Measured here (README
+# "Known limits"): at 120 fps without recorder and bridge 397 of 640 pairs were
+# lost; at 30 fps with them 0, 53 and 33 of 640 in three runs, and the recorder and
+# the bridge missed the 9-27 MB points/mesh/marker messages; at 20 fps 0 lost and
+# every message recorded.
 ./target/release/linematch launch config/launch/demo.yaml \
   -p line_matcher.method:=spacetime -p gan_refiner.model:=models/linematchgan.onnx \
-  -p stereo_capture.rate_hz:=30 --record --rerun "$@"
+  -p stereo_capture.rate_hz:=20 --record --rerun "$@"
 ./target/release/linematch scan --object gnome --out out/demo/compare --force --refine models/linematchgan.onnx
 echo "through the nodes: out/demo/scan_0000/{mesh.ply,mesh.stl,report.md,metrics.json}"
 echo "comparison of all methods: out/demo/compare/report.md"

@@ -242,9 +242,20 @@ pub fn rerun_node(f: &LaunchFile, base: &Path, overrides: &[String], sink: &str)
     if sink == "rrd" {
         param.push(value("rrd_path", Path::new(&out_dir).join("scan.rrd").display().to_string().into()));
     }
-    let mut extra = Vec::new();
     if let Some(c) = &capture {
         param.push(value("scans", serde_yaml_ng::Value::Number(u64::from(c.scans).into())));
+    }
+    added_node(f, base, overrides, "rerun_bridge", param)
+}
+
+/// A node that `--rerun` / `--record` add: named after its executable, in the
+/// namespace of the file's first node; with the override that makes a
+/// `stereo_capture` waiting for N > 0 subscribers of `scan_events` wait for one
+/// more (the overrides so far already hold the other added nodes' increments).
+fn added_node(f: &LaunchFile, base: &Path, overrides: &[String], exec: &str, param: Vec<ParamEntry>) -> (NodeEntry, Vec<String>) {
+    use crate::node::stereo_capture::CaptureParams;
+    let mut extra = Vec::new();
+    if let Some(c) = node_params::<CaptureParams>(f, base, overrides, "stereo_capture") {
         if c.wait_for_subscribers > 0 {
             let name = f.launch.iter().find(|e| e.node.exec == "stereo_capture").map(|e| e.node.display_name()).unwrap_or_default();
             extra.push(format!("{name}.wait_for_subscribers:={}", c.wait_for_subscribers + 1));
@@ -252,8 +263,8 @@ pub fn rerun_node(f: &LaunchFile, base: &Path, overrides: &[String], sink: &str)
     }
     let node = NodeEntry {
         pkg: "linematch".into(),
-        exec: "rerun_bridge".into(),
-        name: Some("rerun_bridge".into()),
+        exec: exec.into(),
+        name: Some(exec.into()),
         namespace: f.launch.first().and_then(|e| e.node.namespace.clone()),
         param,
         remap: Vec::new(),
@@ -270,7 +281,6 @@ pub fn rerun_node(f: &LaunchFile, base: &Path, overrides: &[String], sink: &str)
 /// overrides every parameter.
 pub fn record_node(f: &LaunchFile, base: &Path, overrides: &[String], file: &str) -> (NodeEntry, Vec<String>) {
     use crate::node::mesh_publisher::MeshParamsNode;
-    use crate::node::stereo_capture::CaptureParams;
     let value = |name: &str, v: serde_yaml_ng::Value| ParamEntry { from: None, name: Some(name.into()), value: Some(v) };
     let mut param = Vec::new();
     if file.is_empty() {
@@ -280,24 +290,7 @@ pub fn record_node(f: &LaunchFile, base: &Path, overrides: &[String], file: &str
     } else {
         param.push(value("output", file.into()));
     }
-    let mut extra = Vec::new();
-    if let Some(c) = node_params::<CaptureParams>(f, base, overrides, "stereo_capture") {
-        if c.wait_for_subscribers > 0 {
-            let name = f.launch.iter().find(|e| e.node.exec == "stereo_capture").map(|e| e.node.display_name()).unwrap_or_default();
-            // Counted after --rerun's own increment (the overrides are applied in order).
-            let already = overrides.iter().rev().find_map(|o| o.strip_prefix(&format!("{name}.wait_for_subscribers:=")).and_then(|v| v.parse::<u32>().ok()));
-            extra.push(format!("{name}.wait_for_subscribers:={}", already.unwrap_or(c.wait_for_subscribers) + 1));
-        }
-    }
-    let node = NodeEntry {
-        pkg: "linematch".into(),
-        exec: "bag_recorder".into(),
-        name: Some("bag_recorder".into()),
-        namespace: f.launch.first().and_then(|e| e.node.namespace.clone()),
-        param,
-        remap: Vec::new(),
-    };
-    (node, extra)
+    added_node(f, base, overrides, "bag_recorder", param)
 }
 
 /// Runs a launch file; returns the exit code (0 all nodes exited 0, 1 a node

@@ -71,6 +71,15 @@ fn launch(args: &[&str], dom: &str) -> String {
 const EPE_TOL_PX: f64 = 1e-4;
 const SD_TOL_MM: f64 = 1e-4;
 
+/// The expected metrics of bags/`name`, and a fresh output folder.
+fn expected_and_out(name: &str) -> (Value, tempfile::TempDir, PathBuf) {
+    let b = root().join("bags").join(name);
+    let expected: Value = serde_json::from_slice(&std::fs::read(b.join("expected.json")).unwrap()).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    (expected, tmp, out)
+}
+
 fn check_against_expected(name: &str, m: &Value, e: &Value) {
     assert_eq!(m["points"], e["points"], "{name}: points");
     assert_eq!(m["triangles"], e["triangles"], "{name}: triangles");
@@ -118,11 +127,8 @@ fn an_as_fast_as_possible_replay_loses_nothing() {
     if !have_ort() {
         return;
     }
-    let b = root().join("bags/gnome");
-    let expected: Value = serde_json::from_slice(&std::fs::read(b.join("expected.json")).unwrap()).unwrap();
-    let tmp = tempfile::tempdir().unwrap();
-    let out = tmp.path().join("out");
-    let bag_param = format!("bag_player.bag:={}", b.join("scan.mcap").display());
+    let (expected, _tmp, out) = expected_and_out("gnome");
+    let bag_param = format!("bag_player.bag:={}", root().join("bags/gnome/scan.mcap").display());
     let out_param = format!("mesh_publisher.output_dir:={}", out.display());
     let log = launch(&["config/launch/replay.yaml", "-p", &bag_param, "-p", "bag_player.rate:=0", "-p", &out_param], &domain(40));
     assert!(log.contains("160 frame pairs, 0 lost"), "{log}");
@@ -137,11 +143,8 @@ fn a_bag_is_a_source_of_stereo_capture() {
     if !have_ort() {
         return;
     }
-    let b = root().join("bags/gnome");
-    let expected: Value = serde_json::from_slice(&std::fs::read(b.join("expected.json")).unwrap()).unwrap();
-    let tmp = tempfile::tempdir().unwrap();
-    let out = tmp.path().join("out");
-    let bag_param = format!("stereo_capture.bag_file:={}", b.join("scan.mcap").display());
+    let (expected, _tmp, out) = expected_and_out("gnome");
+    let bag_param = format!("stereo_capture.bag_file:={}", root().join("bags/gnome/scan.mcap").display());
     let out_param = format!("mesh_publisher.output_dir:={}", out.display());
     let log = launch(
         &["config/launch/demo.yaml", "-p", "stereo_capture.source:=bag", "-p", &bag_param, "-p", "stereo_capture.output_dir:=''", "-p", "stereo_capture.rate_hz:=60",
