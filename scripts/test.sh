@@ -15,5 +15,8 @@ ORT_DYLIB_PATH="$(ls "$venv"/lib/python3*/site-packages/onnxruntime/capi/libonnx
 interop="$(bash scripts/python-env.sh tests/interop/requirements.txt)"
 peers="$(bash scripts/python-env.sh tests/peers/requirements.txt)"
 export ORT_DYLIB_PATH LINEMATCH_PYTHON="$venv/bin/python" LINEMATCH_INTEROP_PYTHON="$interop/bin/python" LINEMATCH_PEERS_PYTHON="$peers/bin/python"
+rm -f target/tmp/bag-replay-times.txt
 cargo test --workspace --locked
+# The bag replays' wall times (a benchmark figure the replay test writes; printed, not asserted).
+[ -f target/tmp/bag-replay-times.txt ] && { echo "bag replays through the nodes over DDS:"; cat target/tmp/bag-replay-times.txt; }
 (cd training && "$venv/bin/python" -m pytest -q)

@@ -98,6 +98,7 @@ fn every_bag_replays_to_its_expected_metrics_deterministically() {
     let bags = bags();
     assert!(bags.len() >= 3, "bags/ holds {} bags", bags.len());
     let tmp = tempfile::tempdir().unwrap();
+    let mut times = Vec::new();
     for (i, b) in bags.iter().enumerate() {
         let name = b.file_name().unwrap().to_string_lossy().into_owned();
         let expected: Value = serde_json::from_slice(&std::fs::read(b.join("expected.json")).unwrap()).unwrap();
@@ -110,14 +111,19 @@ fn every_bag_replays_to_its_expected_metrics_deterministically() {
             let log = launch(&["config/launch/replay.yaml", "-p", &bag_param, "-p", &out_param], &domain(i as u32 * 2 + pass));
             assert!(log.contains(" 0 lost"), "{name}: frames lost in the replay:\n{log}");
             let m = metrics(&out);
-            // Replay wall time: the benchmark figure the issue asks the test run to print.
-            eprintln!("replay {name} (pass {pass}): {:.2} s wall, EPE {:.5} px, SD {:.5} mm, {} points", started.elapsed().as_secs_f64(), f(&m, "/evaluation/epe/mean_px"), f(&m, "/evaluation/surface/mean_mm"), m["points"]);
+            // Replay wall time, a benchmark figure (printed, never asserted): also
+            // appended to target/tmp/bag-replay-times.txt, which scripts/test.sh prints.
+            let line = format!("replay {name} (pass {pass}): {:.2} s wall, EPE {:.5} px, SD {:.5} mm, {} points", started.elapsed().as_secs_f64(), f(&m, "/evaluation/epe/mean_px"), f(&m, "/evaluation/surface/mean_mm"), m["points"]);
+            eprintln!("{line}");
+            times.push(line);
             check_against_expected(&name, &m, &expected);
             runs.push((m, std::fs::read(out.join("scan_0000/mesh.ply")).unwrap()));
         }
         assert_eq!(runs[0].0["evaluation"], runs[1].0["evaluation"], "{name}: two replays of one bag differ");
         assert!(runs[0].1 == runs[1].1, "{name}: two replays wrote different meshes");
     }
+    let file = Path::new(env!("CARGO_TARGET_TMPDIR")).join("bag-replay-times.txt");
+    std::fs::write(&file, times.join("\n") + "\n").unwrap();
 }
 
 /// `rate: 0`: as fast as the subscribers keep up (each message acknowledged before
