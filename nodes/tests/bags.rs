@@ -26,6 +26,14 @@ fn linematch() -> Command {
     c
 }
 
+/// The DDS replays of this file run one at a time: run side by side on 2 cores
+/// (beside a build) their pipelines starved each other and a replay lost frames.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 fn have_ort() -> bool {
     if std::env::var_os("ORT_DYLIB_PATH").is_some_and(|p| !p.is_empty()) {
         return true;
@@ -92,6 +100,7 @@ fn check_against_expected(name: &str, m: &Value, e: &Value) {
 
 #[test]
 fn every_bag_replays_to_its_expected_metrics_deterministically() {
+    let _serial = serial();
     if !have_ort() {
         return;
     }
@@ -130,6 +139,7 @@ fn every_bag_replays_to_its_expected_metrics_deterministically() {
 /// the next): nothing lost, the bag's expected metrics, in less than the recorded time.
 #[test]
 fn an_as_fast_as_possible_replay_loses_nothing() {
+    let _serial = serial();
     if !have_ort() {
         return;
     }
@@ -146,6 +156,7 @@ fn an_as_fast_as_possible_replay_loses_nothing() {
 /// demo profile on it gives the bag's expected metrics.
 #[test]
 fn a_bag_is_a_source_of_stereo_capture() {
+    let _serial = serial();
     if !have_ort() {
         return;
     }
@@ -166,6 +177,7 @@ fn a_bag_is_a_source_of_stereo_capture() {
 /// `bag recover` writes a valid bag with the same messages.
 #[test]
 fn a_recorder_killed_mid_scan_leaves_a_readable_recoverable_bag() {
+    let _serial = serial();
     let tmp = tempfile::tempdir().unwrap();
     let bagfile = tmp.path().join("killed.mcap");
     let dom = domain(60);

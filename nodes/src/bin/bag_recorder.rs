@@ -12,7 +12,7 @@ use linematch_nodes::node::NodeError;
 use msgs::diagnostic_msgs::{DiagnosticStatus, KeyValue};
 
 fn now_ns() -> u64 {
-    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64)
+    u64::try_from(msgs::builtin_interfaces::Time::now().to_nanos()).unwrap_or(0)
 }
 
 fn run() -> Result<(), NodeError> {

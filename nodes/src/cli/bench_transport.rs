@@ -39,7 +39,7 @@ pub struct BenchTransportArgs {
 }
 
 fn now_ns() -> i64 {
-    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as i64)
+    Time::now().to_nanos()
 }
 
 fn percentile(v: &mut [f64], p: f64) -> f64 {
@@ -126,8 +126,7 @@ pub fn run(a: BenchTransportArgs) -> anyhow::Result<()> {
                 std::thread::sleep(next - now);
             }
             next += period;
-            let t = now_ns();
-            let stamp = Time { sec: (t / 1_000_000_000) as i32, nanosec: (t % 1_000_000_000) as u32 };
+            let stamp = Time::now();
             for (i, p) in pubs.iter().enumerate() {
                 let mut data = vec![0u8; frame];
                 data[(k as usize * 13 + i) % frame] = 255;

@@ -4,10 +4,10 @@
 
 use msgs::RosMessage;
 use ros2_client::qos::{Durability, History, WhenFull};
-use ros2_client::{Name, Publisher, QosProfile, Subscription};
+use ros2_client::{Publisher, QosProfile, Subscription};
 use std::time::Duration;
 
-use super::ros::RosNode;
+use super::ros::{topic_name, RosNode};
 use super::{topics, NodeError};
 
 /// The QoS each of the suite's topics is offered with (see docs/nodes.md): the one
@@ -124,20 +124,14 @@ fn unknown(type_name: &str) -> NodeError {
     NodeError::other("message type", format!("`{type_name}` is not among linematch-msgs' types"))
 }
 
-fn ros_name(full: &str) -> Result<Name, NodeError> {
-    let (ns, base) = full.rsplit_once('/').unwrap_or(("", full));
-    let ns = if ns.is_empty() { "/" } else { ns };
-    Name::new(ns, base).map_err(|e| NodeError::other(format!("topic name {full}"), format!("{e:?}")))
-}
-
 fn make_sub<M: RosMessage + 'static>(ros: &mut RosNode, full: &str, qos: &QosProfile) -> Result<Box<dyn RawSubscription>, NodeError> {
-    let topic = ros.node.create_topic(&ros_name(full)?, M::message_type_name(), qos).map_err(|e| NodeError::other(format!("topic {full}"), format!("{e:?}")))?;
+    let topic = ros.node.create_topic(&topic_name(full)?, M::message_type_name(), qos).map_err(|e| NodeError::other(format!("topic {full}"), format!("{e:?}")))?;
     let s: Subscription<M> = ros.node.create_subscription(&topic, None).map_err(|e| NodeError::other(format!("subscription {full}"), format!("{e:?}")))?;
     Ok(Box::new(s))
 }
 
 fn make_pub<M: RosMessage + 'static>(ros: &mut RosNode, full: &str, qos: &QosProfile) -> Result<Box<dyn RawPublisher>, NodeError> {
-    let topic = ros.node.create_topic(&ros_name(full)?, M::message_type_name(), qos).map_err(|e| NodeError::other(format!("topic {full}"), format!("{e:?}")))?;
+    let topic = ros.node.create_topic(&topic_name(full)?, M::message_type_name(), qos).map_err(|e| NodeError::other(format!("topic {full}"), format!("{e:?}")))?;
     let p: Publisher<M> = ros.node.create_publisher(&topic, None).map_err(|e| NodeError::other(format!("publisher {full}"), format!("{e:?}")))?;
     Ok(Box::new(p))
 }
@@ -189,7 +183,7 @@ impl<M: RosMessage + 'static> RawPublisher for AckedPublisher<M> {
 
 fn make_acked<M: RosMessage + 'static>(ros: &mut RosNode, full: &str, qos: &QosProfile) -> Result<Box<dyn RawPublisher>, NodeError> {
     let e = |what: &str, x: &dyn std::fmt::Debug| NodeError::other(format!("{what} {full}"), format!("{x:?}"));
-    let topic = ros.node.create_topic(&ros_name(full)?, M::message_type_name(), qos).map_err(|x| e("topic", &x))?;
+    let topic = ros.node.create_topic(&topic_name(full)?, M::message_type_name(), qos).map_err(|x| e("topic", &x))?;
     let policies: ros2_client::dds::rustdds::QosPolicies = qos.into();
     let publisher = ros.participant().create_publisher(&policies).map_err(|x| e("DDS publisher", &x))?;
     let writer = publisher.create_datawriter_no_key_cdr::<M>(&topic, None).map_err(|x| e("DDS writer", &x))?;

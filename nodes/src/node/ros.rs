@@ -165,9 +165,7 @@ impl RosNode {
         type_name: ros2_client::MessageTypeName,
     ) -> Result<ros2_client::dds::rustdds::Topic, NodeError> {
         let full = resolve(namespace, remaps, topic);
-        let (ns, base) = full.rsplit_once('/').unwrap_or(("", full.as_str()));
-        let ns = if ns.is_empty() { "/" } else { ns };
-        let name = Name::new(ns, base).map_err(|e| err(&format!("topic name {full}"), e))?;
+        let name = topic_name(&full)?;
         node.create_topic(&name, type_name, &qos_for(topic)).map_err(|e| err(&format!("topic {full}"), e))
     }
 
@@ -302,6 +300,13 @@ impl RosNode {
 
 /// The server of `~/capture`.
 pub type CaptureServer = ros2_client::Server<msgs::std_srvs::TriggerRequest, msgs::std_srvs::TriggerResponse>;
+
+/// The ros2-client name of an absolute topic `/a/b/c` (namespace `/a/b`, base `c`).
+pub fn topic_name(full: &str) -> Result<Name, NodeError> {
+    let (ns, base) = full.rsplit_once('/').unwrap_or(("", full));
+    let ns = if ns.is_empty() { "/" } else { ns };
+    Name::new(ns, base).map_err(|e| err(&format!("topic name {full}"), e))
+}
 
 /// Remaps `topic` (as the node names it), then resolves it in `namespace`.
 pub fn resolve(namespace: &str, remaps: &HashMap<String, String>, topic: &str) -> String {

@@ -140,8 +140,7 @@ fn read_bag_scans(path: &Path) -> Result<(Rig, Vec<BagScan>), NodeError> {
         eprintln!("[stereo_capture] warning: {}: {d}; using the readable part", path.display());
     }
     let ends = |name: &str, t: &str| name == t || name.ends_with(&format!("/{t}"));
-    let mut infos: [Option<msgs::sensor_msgs::CameraInfo>; 3] = [None, None, None];
-    let mut tf = msgs::tf2_msgs::TFMessage::default();
+    let mut rig_source = super::RigSource::default();
     let mut scans: Vec<BagScan> = Vec::new();
     let mut open: Option<OpenScan> = None;
     let close = |o: OpenScan, scans: &mut Vec<BagScan>| {
@@ -159,12 +158,9 @@ fn read_bag_scans(path: &Path) -> Result<(Rig, Vec<BagScan>), NodeError> {
         let name = bag.topic_of(m).name.clone();
         let d = |e: bag::BagError| bad(e.to_string());
         if ends(&name, topics::TF_STATIC) {
-            for t in bag.decode::<msgs::tf2_msgs::TFMessage>(m).map_err(d)?.transforms {
-                tf.transforms.retain(|o| o.child_frame_id != t.child_frame_id);
-                tf.transforms.push(t);
-            }
+            rig_source.on_tf(bag.decode(m).map_err(d)?);
         } else if let Some(i) = [topics::LEFT_INFO, topics::RIGHT_INFO, topics::PROJECTOR_INFO].iter().position(|t| ends(&name, t)) {
-            infos[i] = Some(bag.decode(m).map_err(d)?);
+            rig_source.on_camera_info(i, bag.decode(m).map_err(d)?);
         } else if ends(&name, topics::SCAN_EVENTS) {
             let ev: ScanEvent = bag.decode(m).map_err(d)?;
             if ev.event == ScanEvent::START {
@@ -196,10 +192,7 @@ fn read_bag_scans(path: &Path) -> Result<(Rig, Vec<BagScan>), NodeError> {
         eprintln!("[stereo_capture] warning: {}: the last scan has no COMPLETE event; using its frames", path.display());
         close(o, &mut scans);
     }
-    let [Some(l), Some(r), Some(p)] = &infos else {
-        return Err(bad("the bag lacks the camera_info of left, right or projector".into()));
-    };
-    let rig = msgs::convert::rig_from_msgs(l, r, p, &tf, &RigFrames::default(), Rig::table1().optics).map_err(|e| bad(format!("rig from the bag's camera_info and /tf_static: {e}")))?;
+    let rig = rig_source.rig().map_err(|e| bad(format!("no rig from the bag's camera_info and /tf_static: {e}")))?.clone();
     if scans.is_empty() {
         return Err(bad("the bag holds no complete scan (START, both textures, frame pairs with their frame_info)".into()));
     }
