@@ -23,7 +23,7 @@ stereo_capture:
     rate_hz: 120.0
     # scans to capture before exiting, 0 = continuous [unit: 1; range: 0 – 1000000000]
     scans: 1
-    # auto: each scan starts on its own (after wait_for_subscribers); trigger: each scan starts on a call of the std_srvs/Trigger service ~/capture [unit: -; range: auto / trigger]
+    # auto: each scan starts on its own (after wait_for_subscribers); trigger: each scan starts on a call of the std_srvs/Trigger service ~/capture or a goal of the linematch_msgs/action/Scan action ~/scan [unit: -; range: auto / trigger]
     start: "auto"
     # folder where each simulated scan's ground truth (sample layout) is written and announced in ScanEvent.message; empty = none [unit: path; range: any]
     output_dir: ""

@@ -91,6 +91,8 @@ pub struct ScanResult {
     pub frame_count: u32,
     /// Frame pairs lost or incomplete.
     pub dropped_frames: u32,
+    /// One line for an operator: what happened, or why the scan did not finish.
+    pub message: String,
 }
 
 /// Feedback of the `Scan` action (`linematch_msgs/action/Scan_Feedback`).
@@ -116,6 +118,7 @@ impl RosAction for Scan {
          string scan_id\n\
          uint32 frame_count\n\
          uint32 dropped_frames\n\
+         string message\n\
          ---\n\
          uint32 frames_captured\n\
          uint32 frames_expected\n";
@@ -188,7 +191,7 @@ ros_message!(
     "linematch_msgs",
     "action",
     "Scan_Result",
-    "string scan_id\nuint32 frame_count\nuint32 dropped_frames\n",
+    "string scan_id\nuint32 frame_count\nuint32 dropped_frames\nstring message\n",
     []
 );
 ros_message!(

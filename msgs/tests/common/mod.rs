@@ -289,6 +289,7 @@ pub fn scan_result() -> ScanResult {
         scan_id: "scan-0042".into(),
         frame_count: 640,
         dropped_frames: 2,
+        message: "2 frame pairs not published".into(),
     }
 }
 pub fn scan_feedback() -> ScanFeedback {

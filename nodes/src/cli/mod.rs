@@ -10,6 +10,7 @@ mod eval;
 mod launch;
 mod matchcmd;
 mod refine;
+mod request;
 mod scan;
 mod sim;
 
@@ -41,6 +42,11 @@ pub enum Command {
     Record(bag::NodeRunArgs),
     /// Play an MCAP bag onto its topics (runs the bag_player node; FILE = the bag).
     Play(bag::NodeRunArgs),
+    /// Start a scan on a running stereo_capture (start: trigger): the ~/scan action or ~/capture.
+    Request {
+        #[command(subcommand)]
+        command: request::RequestCommand,
+    },
     /// MCAP bag tools: info, recover.
     Bag {
         #[command(subcommand)]
@@ -70,6 +76,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Launch(a) => launch::run(a),
         Command::Record(a) => bag::run_node("bag_recorder", "output", a),
         Command::Play(a) => bag::run_node("bag_player", "bag", a),
+        Command::Request { command } => request::run(command),
         Command::Bag { command } => bag::run(command),
         Command::Dataset { command } => dataset::run(command),
         Command::Rig(a) => common::print_rig(a),

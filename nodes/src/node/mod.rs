@@ -14,6 +14,7 @@ pub mod mesh_publisher;
 pub mod params;
 pub mod raw;
 pub mod ros;
+pub mod scan_action;
 pub mod stereo_capture;
 
 use std::collections::BTreeMap;

@@ -220,8 +220,10 @@ impl RosNode {
         }
     }
 
-    /// Publishes each message on its topic (creating publishers on first use).
-    pub fn publish(&mut self, outs: Vec<Out>) -> Result<(), NodeError> {
+    /// Publishes each message on its topic (creating publishers on first use);
+    /// returns how many could not be published (each is warned about).
+    pub fn publish(&mut self, outs: Vec<Out>) -> Result<usize, NodeError> {
+        let mut failed = 0;
         for o in outs {
             self.advertise(o.topic, &o.msg)?;
             let Some(p) = self.pubs.get(o.topic) else { continue };
@@ -237,10 +239,11 @@ impl RosNode {
                 _ => Err(format!("message type does not match the topic {}", o.topic)),
             };
             if let Err(e) = r {
+                failed += 1;
                 eprintln!("[{}] warning: publishing on {} failed: {e}", self.name, self.resolve(o.topic));
             }
         }
-        Ok(())
+        Ok(failed)
     }
 
     /// Publishes `/diagnostics` at most once a second.
@@ -295,6 +298,30 @@ impl RosNode {
         self.node
             .create_server::<msgs::std_srvs::TriggerRequest, msgs::std_srvs::TriggerResponse>(ros2_client::ServiceMapping::Enhanced, &name, &msgs::std_srvs::Trigger::service_type_name(), qos.clone(), qos)
             .map_err(|e| err("service ~/capture", e))
+    }
+
+    /// The `~/scan` action server (linematch_msgs/action/Scan, ServiceMapping::Enhanced
+    /// like `~/capture`): services reliable, status transient local (late clients
+    /// see the goals' states), feedback reliable keep last 10.
+    pub fn scan_action_server(&mut self) -> Result<super::scan_action::ScanServer, NodeError> {
+        use msgs::RosAction;
+        let name = self.private_name("scan")?;
+        let reliable = QosProfile::publisher_default().reliability_reliable(ros2_client::qos::WhenFull::Wait(Duration::from_millis(100)));
+        let status = reliable
+            .clone()
+            .durability(ros2_client::qos::Durability::TransientLocal)
+            .history(ros2_client::qos::History::KeepLast { depth: 1 });
+        let feedback = reliable.clone().history(ros2_client::qos::History::KeepLast { depth: 10 });
+        let qos = ros2_client::action::ActionServerQosPolicies {
+            goal_service: reliable.clone(),
+            result_service: reliable.clone(),
+            cancel_service: reliable,
+            feedback_publisher: feedback,
+            status_publisher: status,
+        };
+        self.node
+            .create_action_server(ros2_client::ServiceMapping::Enhanced, &name, &msgs::linematch_msgs::Scan::action_type_name(), qos)
+            .map_err(|e| err("action ~/scan", e))
     }
 }
 

@@ -87,7 +87,7 @@ impl NodeParams for CaptureParams {
             ParamSpec { name: "bag_file", description: "MCAP bag recorded from the suite (bag_recorder): its camera_info, /tf_static, textures, frames and scan events; scans repeat in turn; source bag", unit: "path", range: Range::Any },
             ParamSpec { name: "rate_hz", description: "camera frame rate the frame pairs are paced at", unit: "Hz", range: Range::Num(0.1, 10000.0) },
             ParamSpec { name: "scans", description: "scans to capture before exiting, 0 = continuous", unit: "1", range: Range::Num(0.0, 1e9) },
-            ParamSpec { name: "start", description: "auto: each scan starts on its own (after wait_for_subscribers); trigger: each scan starts on a call of the std_srvs/Trigger service ~/capture", unit: "-", range: Range::Choice(&["auto", "trigger"]) },
+            ParamSpec { name: "start", description: "auto: each scan starts on its own (after wait_for_subscribers); trigger: each scan starts on a call of the std_srvs/Trigger service ~/capture or a goal of the linematch_msgs/action/Scan action ~/scan", unit: "-", range: Range::Choice(&["auto", "trigger"]) },
             ParamSpec { name: "output_dir", description: "folder where each simulated scan's ground truth (sample layout) is written and announced in ScanEvent.message; empty = none", unit: "path", range: Range::Any },
             ParamSpec { name: "scan_id_prefix", description: "scan ids are this prefix plus a 4-digit counter", unit: "-", range: Range::Any },
             ParamSpec { name: "wait_for_subscribers", description: "before each scan, wait until scan_events has this many subscribers", unit: "1", range: Range::Num(0.0, 1000.0) },
@@ -318,22 +318,97 @@ impl Capture {
         self.params.scans > 0 && self.scans_done >= self.params.scans
     }
 
-    /// A call of `~/capture` (std_srvs/Trigger): accepted when `start` is `trigger`,
-    /// no scan runs or waits and scans remain; the scan then starts at the next
-    /// [`Capture::take_trigger`].
-    pub fn on_trigger(&mut self) -> msgs::std_srvs::TriggerResponse {
-        let no = |m: String| msgs::std_srvs::TriggerResponse { success: false, message: m };
+    /// Whether a requested scan (a `~/capture` call or a `~/scan` goal) may be
+    /// taken now: `start` is `trigger`, no scan runs or waits, scans remain.
+    pub fn can_request(&self) -> Result<(), String> {
         if self.params.start != "trigger" {
-            return no("start is `auto`: scans start on their own (set start: trigger to start them with ~/capture)".into());
+            return Err("start is `auto`: scans start on their own (set start: trigger to start them with ~/capture or ~/scan)".into());
         }
         if self.finished() {
-            return no(format!("all {} scans are done", self.params.scans));
+            return Err(format!("all {} scans are done", self.params.scans));
         }
         if self.running.is_some() || self.triggered {
-            return no("a scan is in progress".into());
+            return Err("a scan is in progress".into());
         }
+        Ok(())
+    }
+
+    /// Whether a `~/scan` goal's object can be scanned: empty (the configured
+    /// one) or, with source `sim`, a built-in object's name.
+    pub fn check_object(&self, object: &str) -> Result<(), String> {
+        if object.is_empty() || object == self.params.object && self.params.source == "sim" {
+            return Ok(());
+        }
+        if self.params.source != "sim" {
+            return Err(format!("source `{}` scans what it holds; the goal's object must be empty (got `{object}`)", self.params.source));
+        }
+        BuiltinObject::from_name(object)
+            .map(|_| ())
+            .ok_or_else(|| format!("unknown object `{object}` (known: {})", BuiltinObject::names()))
+    }
+
+    /// Marks a requested scan to start at the next [`Capture::take_trigger`]
+    /// (after [`Capture::can_request`] said yes).
+    pub fn request_scan(&mut self) {
         self.triggered = true;
+    }
+
+    /// Withdraws a requested scan that has not started (its goal was canceled).
+    pub fn clear_request(&mut self) {
+        self.triggered = false;
+    }
+
+    /// Switches the simulated object (source `sim`), rendering its scan; nothing
+    /// for an empty name or the current object.
+    pub fn set_object(&mut self, object: &str) -> Result<(), NodeError> {
+        if object.is_empty() || object == self.params.object {
+            return Ok(());
+        }
+        self.check_object(object).map_err(|r| NodeError::param("object", r))?;
+        let mut p = self.params.clone();
+        p.object = object.to_string();
+        let fresh = Capture::new(p)?;
+        self.params = fresh.params;
+        self.source = fresh.source;
+        Ok(())
+    }
+
+    /// A call of `~/capture` (std_srvs/Trigger): accepted when
+    /// [`Capture::can_request`]; the scan then starts at the next
+    /// [`Capture::take_trigger`].
+    pub fn on_trigger(&mut self) -> msgs::std_srvs::TriggerResponse {
+        if let Err(m) = self.can_request() {
+            return msgs::std_srvs::TriggerResponse { success: false, message: m };
+        }
+        self.request_scan();
         msgs::std_srvs::TriggerResponse { success: true, message: format!("{}{:04} starts ({} frame pairs)", self.params.scan_id_prefix, self.scans_started, self.num_frames()) }
+    }
+
+    /// The running scan's id.
+    pub fn scan_id(&self) -> Option<&str> {
+        self.running.as_ref().map(|r| r.id.as_str())
+    }
+
+    /// Frame pairs of the running scan emitted so far.
+    pub fn frames_sent(&self) -> Option<usize> {
+        self.running.as_ref().map(|r| r.next.min(self.num_frames()))
+    }
+
+    /// Stops the running scan stamped `now`: a `ScanEvent` ABORT with the frame
+    /// pairs sent (the matcher discards the scan). The scan does not count as done.
+    pub fn abort(&mut self, now: Time, why: &str) -> Vec<Out> {
+        let Some(run) = self.running.take() else {
+            return Vec::new();
+        };
+        let event = ScanEvent {
+            header: header(now, &self.frames.rig),
+            scan_id: run.id,
+            event: ScanEvent::ABORT,
+            frame_count: run.next as u32,
+            line_positions: self.num_frames() as u32,
+            message: why.to_string(),
+        };
+        vec![Out::new(topics::SCAN_EVENTS, Msg::ScanEvent(event))]
     }
 
     /// Whether the next scan may start now: always with `start: auto`, after an
