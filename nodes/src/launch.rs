@@ -143,11 +143,12 @@ pub fn command_for(n: &NodeEntry, bin_dir: &Path, base: &Path, overrides: &[Stri
     Ok(c)
 }
 
-fn forward(name: String, stream: impl Read + Send + 'static) -> std::thread::JoinHandle<()> {
+fn forward(name: String, stream: impl Read + Send + 'static, quiet: bool) -> std::thread::JoinHandle<()> {
     std::thread::spawn(move || {
         for line in BufReader::new(stream).lines() {
             match line {
-                Ok(l) => eprintln!("[{name}] {l}"),
+                Ok(l) if !quiet || l.contains("warning") || l.contains("error") => eprintln!("[{name}] {l}"),
+                Ok(_) => {}
                 Err(_) => break,
             }
         }
@@ -197,7 +198,17 @@ pub struct LaunchOptions {
     pub rerun: Option<String>,
     /// `--record[=FILE]`: also start `bag_recorder` writing FILE (see [`record_node`]).
     pub record: Option<String>,
+    /// Environment set for every node (e.g. `ROS_DOMAIN_ID`).
+    pub env: Vec<(String, String)>,
+    /// Forward only the nodes' lines that contain `warning` or `error`.
+    pub quiet: bool,
+    /// Filled with each node's name and process id as it starts (benchmarks read
+    /// the nodes' memory from /proc).
+    pub pids: Option<NodePids>,
 }
+
+/// Node names and process ids, shared with whoever watches the nodes.
+pub type NodePids = Arc<std::sync::Mutex<Vec<(String, u32)>>>;
 
 /// The parameters node `exec` of the launch file would load (its parameter files,
 /// inline values, then the `NODE.NAME:=VALUE` overrides); `None` if it is absent
@@ -336,14 +347,22 @@ pub fn run_with(path: &Path, overrides: &[String], options: &LaunchOptions, stop
     let mut threads = Vec::new();
     for (name, mut cmd) in cmds {
         cmd.stdout(Stdio::piped()).stderr(Stdio::piped()).stdin(Stdio::null());
+        cmd.envs(options.env.iter().map(|(k, v)| (k.as_str(), v.as_str())));
         match cmd.spawn() {
             Ok(mut child) => {
-                eprintln!("[launch] started {name} (pid {})", child.id());
+                if !options.quiet {
+                    eprintln!("[launch] started {name} (pid {})", child.id());
+                }
+                if let Some(p) = &options.pids {
+                    if let Ok(mut v) = p.lock() {
+                        v.push((name.clone(), child.id()));
+                    }
+                }
                 if let Some(o) = child.stdout.take() {
-                    threads.push(forward(name.clone(), o));
+                    threads.push(forward(name.clone(), o, options.quiet));
                 }
                 if let Some(e) = child.stderr.take() {
-                    threads.push(forward(name.clone(), e));
+                    threads.push(forward(name.clone(), e, options.quiet));
                 }
                 children.push((name, child, None));
             }

@@ -206,10 +206,15 @@ fn malformed_messages_are_dropped_and_counted() {
     });
     let d = &chain.matcher.drops;
     assert_eq!(d.count("malformed image"), 2);
-    assert_eq!(d.count("unknown scan id"), 1);
+    // The pair of the unknown scan is held for a scan that may yet start...
+    assert_eq!(d.count("unknown scan id"), 0);
     // The scan still completes, those three frames lost.
     assert_eq!(chain.matcher.reports[0].frames_lost, 3);
     assert_eq!(chain.mesh.reports.len(), 1);
+    // ...and dropped as unknown when another scan starts instead.
+    let start = ScanEvent { scan_id: "next".into(), event: ScanEvent::START, line_positions: 80, ..ScanEvent::default() };
+    chain.matcher.on_scan_event(start);
+    assert_eq!(chain.matcher.drops.count("unknown scan id"), 1);
 
     // COMPLETE for a scan never started, a flow that is all NaN, a flow with a
     // wrong step: dropped, no panic.
@@ -233,6 +238,57 @@ fn malformed_messages_are_dropped_and_counted() {
     let img = msgs::convert::flow_to_image(&one, Default::default()).unwrap();
     assert!(chain.mesh.on_flow(img).is_empty());
     assert_eq!(chain.mesh.drops.count("unknown scan id"), 1);
+}
+
+/// Regression (the 400-scan `bench suite` run): with back-to-back scans the
+/// matcher took the next scan's first frames before that scan's START (frames and
+/// events are separate topics) and dropped them as of an unknown scan, so every
+/// few scans lost its first frames. They are now held until their START.
+#[test]
+fn frames_of_the_next_scan_before_its_start_are_kept_for_it() {
+    let mut cap = Capture::new(CaptureParams { scale: 0.25, line_positions: 12, scans: 2, ..CaptureParams::default() }).unwrap();
+    let mut chain = Chain::new("");
+    chain.feed(cap.static_messages(t(0)));
+    // First scan: everything but its COMPLETE, which is held back.
+    chain.feed(cap.start_scan(t(1_000)).unwrap());
+    let mut complete = Vec::new();
+    let mut k = 0;
+    while cap.scanning() {
+        let out = cap.step(t(1_000_000 + k * 8_333_333)).unwrap();
+        let (ev, frames): (Vec<Out>, Vec<Out>) = out.into_iter().partition(|o| o.topic == topics::SCAN_EVENTS);
+        complete.extend(ev);
+        chain.feed(frames);
+        k += 1;
+    }
+    assert_eq!(complete.len(), 1);
+    // Second scan: its first three frame pairs arrive while the first scan is still
+    // open (its COMPLETE and this START not yet taken).
+    let start = cap.start_scan(t(2_000_000_000)).unwrap();
+    let (events, textures): (Vec<Out>, Vec<Out>) = start.into_iter().partition(|o| o.topic == topics::SCAN_EVENTS);
+    chain.feed(textures);
+    let mut held = Some([complete, events].concat());
+    let mut k = 0;
+    let mut fifth = Vec::new();
+    while cap.scanning() {
+        let out = cap.step(t(2_001_000_000 + k * 8_333_333)).unwrap();
+        if k == 5 {
+            fifth = out.clone();
+        }
+        chain.feed(out);
+        k += 1;
+        if k == 3 {
+            chain.feed(held.take().unwrap());
+        }
+    }
+    assert_eq!(chain.matcher.reports.len(), 2);
+    for r in &chain.matcher.reports {
+        assert_eq!((r.frames_received, r.frames_lost), (12, 0), "{r:?}");
+    }
+    assert_eq!(chain.matcher.drops.total(), 0);
+
+    // A frame pair of a scan that has ended is late: dropped, not held.
+    chain.feed(fifth);
+    assert_eq!(chain.matcher.drops.count("late frame"), 1);
 }
 
 fn check_params_file<P: NodeParams>() {

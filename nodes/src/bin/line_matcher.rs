@@ -6,9 +6,16 @@ use std::time::Duration;
 
 use linematch_nodes::node::line_matcher::{LineMatcher, MatcherParams};
 use linematch_nodes::node::params::NodeParams;
-use linematch_nodes::node::ros::{exit_code, parse_args, take_all, RosNode};
+use linematch_nodes::node::ros::{exit_code, parse_args, take_all, take_all_stamped, RosNode};
 use linematch_nodes::node::{topics, NodeError};
 use msgs::diagnostic_msgs::KeyValue;
+
+/// A frame-topic or scan-event sample of one loop round.
+enum Input {
+    Image(usize, msgs::sensor_msgs::Image),
+    Info(msgs::linematch_msgs::FrameInfo),
+    Event(msgs::linematch_msgs::ScanEvent),
+}
 
 fn run() -> Result<(), NodeError> {
     let Some((args, p)) = parse_args::<MatcherParams>("Line matcher: assembles scans from frame pairs and publishes the rough flow")? else {
@@ -30,7 +37,6 @@ fn run() -> Result<(), NodeError> {
     ros.advertise(topics::FLOW_ROUGH, &linematch_nodes::node::Msg::Image(Default::default()))?;
     let mut bad = 0u64;
     while !ros.stopping() && !m.finished() {
-        let mut busy = false;
         for (i, s) in infos.iter().enumerate() {
             for info in take_all(s, &mut bad) {
                 m.on_camera_info(i, info);
@@ -39,28 +45,30 @@ fn run() -> Result<(), NodeError> {
         for t in take_all(&tf, &mut bad) {
             m.on_tf(t);
         }
-        // Frames before events: a COMPLETE taken in this round finds its last frames in.
-        for img in take_all(&left, &mut bad) {
-            busy = true;
-            ros.publish(m.on_image(0, img))?;
-        }
-        for img in take_all(&right, &mut bad) {
-            busy = true;
-            ros.publish(m.on_image(1, img))?;
-        }
-        for fi in take_all(&frame_info, &mut bad) {
-            busy = true;
-            ros.publish(m.on_frame_info(fi))?;
-        }
-        for ev in take_all(&events, &mut bad) {
-            busy = true;
-            let out = m.on_scan_event(ev);
-            if !out.is_empty() {
-                if let Some(r) = m.reports.last() {
-                    eprintln!("[{name}] scan {}: {} frame pairs, {} lost, {} valid pixels", r.scan_id, r.frames_received, r.frames_lost, r.valid_pixels);
+        // Frames and events of this round in the order the capture wrote them (its
+        // source timestamps): a COMPLETE finds its scan's last frames in, and the
+        // next scan's first frames come after its START (continuous scanning).
+        let mut round: Vec<(i64, Input)> = Vec::new();
+        round.extend(take_all_stamped(&left, &mut bad).into_iter().map(|(m, t)| (t, Input::Image(0, m))));
+        round.extend(take_all_stamped(&right, &mut bad).into_iter().map(|(m, t)| (t, Input::Image(1, m))));
+        round.extend(take_all_stamped(&frame_info, &mut bad).into_iter().map(|(m, t)| (t, Input::Info(m))));
+        round.extend(take_all_stamped(&events, &mut bad).into_iter().map(|(m, t)| (t, Input::Event(m))));
+        round.sort_by_key(|(t, _)| *t);
+        let busy = !round.is_empty();
+        for (_, input) in round {
+            match input {
+                Input::Image(side, img) => ros.publish(m.on_image(side, img))?,
+                Input::Info(fi) => ros.publish(m.on_frame_info(fi))?,
+                Input::Event(ev) => {
+                    let out = m.on_scan_event(ev);
+                    if !out.is_empty() {
+                        if let Some(r) = m.reports.last() {
+                            eprintln!("[{name}] scan {}: {} frame pairs, {} lost, {} valid pixels", r.scan_id, r.frames_received, r.frames_lost, r.valid_pixels);
+                        }
+                    }
+                    ros.publish(out)?
                 }
-            }
-            ros.publish(out)?;
+            };
         }
         let (scans, lost) = (m.scans_done(), m.reports.iter().map(|r| r.frames_lost).sum::<u32>());
         ros.diagnostics(|| {

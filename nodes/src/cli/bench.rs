@@ -28,6 +28,9 @@ pub enum BenchCommand {
     /// Full-size stereo frames over DDS (the suite's QoS) at several rates: delivered,
     /// dropped, latency, beside memcpy (same run).
     Transport(super::bench_transport::BenchTransportArgs),
+    /// The four nodes over DDS scanning continuously: last/first frame → mesh latency
+    /// per scan beside the capture's duration, and each node's memory per scan.
+    Suite(super::bench_suite::BenchSuiteArgs),
 }
 
 #[derive(Args, Debug)]
@@ -65,6 +68,7 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Refine(a) => bench_refine(a),
         BenchCommand::Record(a) => super::bench_record::run(a),
         BenchCommand::Transport(a) => super::bench_transport::run(a),
+        BenchCommand::Suite(a) => super::bench_suite::run(a),
     }
 }
 

@@ -3,6 +3,7 @@
 mod bag;
 mod bench;
 mod bench_record;
+mod bench_suite;
 mod bench_transport;
 mod common;
 mod dataset;

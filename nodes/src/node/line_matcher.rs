@@ -95,6 +95,7 @@ pub struct LineMatcher {
     pub rig: RigSource,
     partial: BTreeMap<i64, Partial>,
     scan: Option<ScanState>,
+    finished_ids: std::collections::VecDeque<String>,
     pub drops: Drops,
     pub reports: Vec<ScanReport>,
 }
@@ -105,7 +106,7 @@ impl LineMatcher {
     pub fn new(params: MatcherParams) -> Result<LineMatcher, NodeError> {
         let method = Method::from_name(&params.method)
             .ok_or_else(|| NodeError::param("method", format!("unknown method `{}`", params.method)))?;
-        Ok(LineMatcher { rig: RigSource::new(&params.rig_file)?, params, method, partial: BTreeMap::new(), scan: None, drops: Drops::default(), reports: Vec::new() })
+        Ok(LineMatcher { rig: RigSource::new(&params.rig_file)?, params, method, partial: BTreeMap::new(), scan: None, finished_ids: Default::default(), drops: Drops::default(), reports: Vec::new() })
     }
 
     /// Scans matched so far.
@@ -133,10 +134,25 @@ impl LineMatcher {
                     self.drops.drop(NODE, "scan aborted", format!("{} restarted by {} before COMPLETE", old.id, ev.scan_id));
                 }
                 self.start(ev);
-                // Frames that arrived before START (reordered) are used now.
+                // Frames that arrived before START (reordered) are used now; held
+                // pairs of any other scan are stale (that scan never started before
+                // this one did).
                 let keys: Vec<i64> = self.partial.keys().copied().collect();
                 for k in keys {
                     self.try_pair(k);
+                }
+                let id = self.scan.as_ref().map(|s| s.id.clone());
+                let stale: Vec<i64> = self
+                    .partial
+                    .iter()
+                    .filter(|(_, p)| p.left.is_some() && p.right.is_some() && p.info.as_ref().is_some_and(|i| Some(&i.scan_id) != id.as_ref()))
+                    .map(|(k, _)| *k)
+                    .collect();
+                for k in stale {
+                    if let Some(Partial { info: Some(i), .. }) = self.partial.remove(&k) {
+                        let during = id.as_deref().unwrap_or("none");
+                        self.drops.drop(NODE, "unknown scan id", format!("frame of `{}`, a scan that never started (now: `{during}`)", i.scan_id));
+                    }
                 }
                 Vec::new()
             }
@@ -145,6 +161,7 @@ impl LineMatcher {
                 if self.scan.as_ref().is_some_and(|s| s.id == ev.scan_id) {
                     self.scan = None;
                 }
+                self.remember_finished(ev.scan_id);
                 Vec::new()
             }
             other => {
@@ -152,6 +169,15 @@ impl LineMatcher {
                 Vec::new()
             }
         }
+    }
+
+    /// Keeps the ids of the last few ended scans (their late frames are dropped
+    /// as late, not held for a scan to come).
+    fn remember_finished(&mut self, id: String) {
+        if self.finished_ids.len() >= 16 {
+            self.finished_ids.pop_front();
+        }
+        self.finished_ids.push_back(id);
     }
 
     fn start(&mut self, ev: ScanEvent) {
@@ -234,20 +260,21 @@ impl LineMatcher {
         let Some(Partial { left: Some(l), right: Some(r), info: Some(info) }) = self.partial.remove(&key) else {
             return;
         };
-        let Some(scan) = self.scan.as_mut() else {
-            // No scan open: keep it for a START that may come late (bounded).
-            let mut p = Partial { left: Some(l), right: Some(r), info: Some(info) };
-            if self.partial.len() < self.params.max_unpaired as usize {
-                self.partial.insert(key, std::mem::take(&mut p));
+        let current = self.scan.as_ref().map(|s| s.id.clone());
+        if current.as_deref() != Some(info.scan_id.as_str()) {
+            if self.finished_ids.contains(&info.scan_id) {
+                self.drops.drop(NODE, "late frame", format!("frame {} of `{}` after its scan ended", info.frame_index, info.scan_id));
+            } else if self.partial.len() < self.params.max_unpaired as usize {
+                // A scan not started yet (its START still on the way: the frames and
+                // the events are separate topics): keep the pair for it, bounded.
+                self.partial.insert(key, Partial { left: Some(l), right: Some(r), info: Some(info) });
             } else {
-                self.drops.drop(NODE, "unknown scan id", "frame pair outside any scan");
+                let during = current.map_or("outside any scan".to_string(), |c| format!("during scan `{c}`"));
+                self.drops.drop(NODE, "unknown scan id", format!("frame of `{}` {during}", info.scan_id));
             }
             return;
-        };
-        if info.scan_id != scan.id {
-            self.drops.drop(NODE, "unknown scan id", format!("frame of `{}` during scan `{}`", info.scan_id, scan.id));
-            return;
         }
+        let Some(scan) = self.scan.as_mut() else { return };
         if info.kind != FrameInfo::LINE {
             return;
         }
@@ -273,6 +300,7 @@ impl LineMatcher {
             }
         }
         let Some(mut scan) = self.scan.take() else { return Vec::new() };
+        self.remember_finished(scan.id.clone());
         if let Err(e) = drain(&mut scan, 0) {
             self.drops.drop(NODE, "matcher error", e);
             return Vec::new();

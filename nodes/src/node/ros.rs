@@ -350,10 +350,17 @@ pub fn resolve(namespace: &str, remaps: &HashMap<String, String>, topic: &str) -
 /// Every message waiting on `sub` (at most 256 per call); undecodable samples are
 /// counted in `bad`.
 pub fn take_all<M: 'static + DeserializeOwned>(sub: &Subscription<M>, bad: &mut u64) -> Vec<M> {
+    take_all_stamped(sub, bad).into_iter().map(|(m, _)| m).collect()
+}
+
+/// [`take_all`] with each sample's DDS source timestamp (ns since the epoch; 0
+/// when the writer sent none): samples of several topics from one publisher can
+/// be put back in the order they were written.
+pub fn take_all_stamped<M: 'static + DeserializeOwned>(sub: &Subscription<M>, bad: &mut u64) -> Vec<(M, i64)> {
     let mut out = Vec::new();
     for _ in 0..256 {
         match sub.take() {
-            Ok(Some((m, _))) => out.push(m),
+            Ok(Some((m, info))) => out.push((m, info.source_timestamp().map_or(0, |t| t.to_nanos()))),
             Ok(None) => break,
             Err(_) => *bad += 1,
         }
