@@ -9,6 +9,8 @@ line_matcher:
     max_pending: 16
     # images / frame infos held while waiting for the rest of their pair [unit: 1; range: 3 – 65536]
     max_unpaired: 64
+    # after a scan's COMPLETE, longest wait for its frame pairs still on the way (frames and events are separate topics) before the missing ones are declared lost; 0 = none [unit: s; range: 0 – 60]
+    complete_wait_s: 0.5
     # scans to match before exiting, 0 = run until stopped [unit: 1; range: 0 – 1000000000]
     scans: 0
     # time to keep running after the last scan so reliable messages are delivered [unit: s; range: 0 – 3600]

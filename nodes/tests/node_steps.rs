@@ -35,7 +35,10 @@ struct Chain {
 
 impl Chain {
     fn new(out_dir: &str) -> Chain {
-        let mut matcher = LineMatcher::new(MatcherParams::default()).unwrap();
+        // Messages arrive here in the order they were made, so a COMPLETE with
+        // pairs missing means they were lost: end at once (the wait for late
+        // pairs is tested in `a_complete_before_the_last_pairs_waits_for_them`).
+        let mut matcher = LineMatcher::new(MatcherParams { complete_wait_s: 0.0, ..MatcherParams::default() }).unwrap();
         matcher.drops.quiet = true;
         Chain {
             matcher,
@@ -289,6 +292,82 @@ fn frames_of_the_next_scan_before_its_start_are_kept_for_it() {
     // A frame pair of a scan that has ended is late: dropped, not held.
     chain.feed(fifth);
     assert_eq!(chain.matcher.drops.count("late frame"), 1);
+}
+
+/// Regression (bench suite at 120 Hz from a full-size bag): the last pairs of a
+/// scan arrived after its COMPLETE (separate topics) and were dropped as late;
+/// the matcher now waits `complete_wait_s` for them.
+#[test]
+fn a_complete_before_the_last_pairs_waits_for_them() {
+    let mut cap = Capture::new(CaptureParams { scale: 0.25, line_positions: 10, scans: 2, ..CaptureParams::default() }).unwrap();
+    let mut m = LineMatcher::new(MatcherParams::default()).unwrap();
+    assert_eq!(m.params.complete_wait_s, 0.5);
+    let feed = |m: &mut LineMatcher, outs: Vec<Out>| -> Vec<Out> {
+        let mut r = Vec::new();
+        for o in outs {
+            r.extend(match o.msg {
+                Msg::CameraInfo(ci) => {
+                    let w = [topics::LEFT_INFO, topics::RIGHT_INFO, topics::PROJECTOR_INFO].iter().position(|t| *t == o.topic).unwrap();
+                    m.on_camera_info(w, ci);
+                    Vec::new()
+                }
+                Msg::Tf(tf) => {
+                    m.on_tf(tf);
+                    Vec::new()
+                }
+                Msg::ScanEvent(ev) => m.on_scan_event(ev),
+                Msg::FrameInfo(fi) => m.on_frame_info(fi),
+                Msg::Image(i) if o.topic == topics::LEFT_IMAGE => m.on_image(0, i),
+                Msg::Image(i) if o.topic == topics::RIGHT_IMAGE => m.on_image(1, i),
+                _ => Vec::new(),
+            });
+        }
+        r
+    };
+    let sec = |s: f64| Time::from_nanos(1_700_000_000_000_000_000 + (s * 1e9) as i64);
+    feed(&mut m, cap.static_messages(sec(0.0)));
+    // Scan 1: the last two pairs come after COMPLETE.
+    for scan in 0..2 {
+        feed(&mut m, cap.start_scan(sec(1.0 + scan as f64)).unwrap());
+        let mut late = Vec::new();
+        let mut k = 0;
+        let mut flow = Vec::new();
+        while cap.scanning() {
+            let out = cap.step(sec(1.1 + scan as f64 + k as f64 * 0.01)).unwrap();
+            if out.iter().any(|o| o.topic == topics::SCAN_EVENTS) {
+                flow.extend(feed(&mut m, out));
+            } else if k >= 8 {
+                late.extend(out);
+            } else {
+                flow.extend(feed(&mut m, out));
+            }
+            k += 1;
+        }
+        assert!(flow.is_empty(), "COMPLETE with two pairs missing publishes nothing yet");
+        assert!(m.tick(sec(5.0 + 10.0 * scan as f64)).is_empty(), "the first tick starts the wait");
+        if scan == 0 {
+            // The late pairs arrive within the wait: the scan ends with none lost.
+            let out = feed(&mut m, late);
+            assert!(LineMatcher::flow_of(&out).is_some());
+            assert_eq!(m.reports[0].frames_lost, 0);
+        } else {
+            // They never come: after complete_wait_s the scan ends with them lost.
+            assert!(m.tick(sec(15.4)).is_empty(), "0.4 s < 0.5 s");
+            let out = m.tick(sec(15.5));
+            assert!(LineMatcher::flow_of(&out).is_some());
+            assert_eq!((m.reports[1].frames_received, m.reports[1].frames_lost), (8, 2));
+        }
+    }
+}
+
+#[test]
+fn a_kernel_receive_limit_below_the_dds_request_is_warned_about() {
+    use linematch_nodes::node::ros::{socket_buffer_warning, DDS_RECEIVE_BUFFER_BYTES};
+    // The threshold is what RustDDS asks for (8 MiB); Linux grants at most rmem_max.
+    let w = socket_buffer_warning(Some(4_194_304)).unwrap();
+    assert!(w.contains("4194304") && w.contains("sysctl -w net.core.rmem_max=8388608"), "{w}");
+    assert!(socket_buffer_warning(Some(DDS_RECEIVE_BUFFER_BYTES)).is_none());
+    assert!(socket_buffer_warning(None).is_none(), "no /proc: nothing to say");
 }
 
 fn check_params_file<P: NodeParams>() {

@@ -8,6 +8,7 @@ use linematch_nodes::node::line_matcher::{LineMatcher, MatcherParams};
 use linematch_nodes::node::params::NodeParams;
 use linematch_nodes::node::ros::{exit_code, parse_args, take_all, take_all_stamped, RosNode};
 use linematch_nodes::node::{topics, NodeError};
+use msgs::builtin_interfaces::Time;
 use msgs::diagnostic_msgs::KeyValue;
 
 /// A frame-topic or scan-event sample of one loop round.
@@ -55,21 +56,20 @@ fn run() -> Result<(), NodeError> {
         round.extend(take_all_stamped(&events, &mut bad).into_iter().map(|(m, t)| (t, Input::Event(m))));
         round.sort_by_key(|(t, _)| *t);
         let busy = !round.is_empty();
+        let mut outs = Vec::new();
         for (_, input) in round {
-            match input {
-                Input::Image(side, img) => ros.publish(m.on_image(side, img))?,
-                Input::Info(fi) => ros.publish(m.on_frame_info(fi))?,
-                Input::Event(ev) => {
-                    let out = m.on_scan_event(ev);
-                    if !out.is_empty() {
-                        if let Some(r) = m.reports.last() {
-                            eprintln!("[{name}] scan {}: {} frame pairs, {} lost, {} valid pixels", r.scan_id, r.frames_received, r.frames_lost, r.valid_pixels);
-                        }
-                    }
-                    ros.publish(out)?
-                }
-            };
+            outs.extend(match input {
+                Input::Image(side, img) => m.on_image(side, img),
+                Input::Info(fi) => m.on_frame_info(fi),
+                Input::Event(ev) => m.on_scan_event(ev),
+            });
         }
+        outs.extend(m.tick(Time::now()));
+        let flows = outs.iter().filter(|o| o.topic == topics::FLOW_ROUGH).count();
+        for r in &m.reports[m.reports.len().saturating_sub(flows)..] {
+            eprintln!("[{name}] scan {}: {} frame pairs, {} lost, {} valid pixels", r.scan_id, r.frames_received, r.frames_lost, r.valid_pixels);
+        }
+        ros.publish(outs)?;
         let (scans, lost) = (m.scans_done(), m.reports.iter().map(|r| r.frames_lost).sum::<u32>());
         ros.diagnostics(|| {
             m.drops.status(&name, vec![

@@ -31,6 +31,9 @@ pub enum BenchCommand {
     /// The four nodes over DDS scanning continuously: last/first frame → mesh latency
     /// per scan beside the capture's duration, and each node's memory per scan.
     Suite(super::bench_suite::BenchSuiteArgs),
+    /// Large scan products (a full-size flow, 11 MB) between two participants while
+    /// frames stream into the sender, beside the same with no frames (same run).
+    Products(super::bench_products::BenchProductsArgs),
 }
 
 #[derive(Args, Debug)]
@@ -69,6 +72,7 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Record(a) => super::bench_record::run(a),
         BenchCommand::Transport(a) => super::bench_transport::run(a),
         BenchCommand::Suite(a) => super::bench_suite::run(a),
+        BenchCommand::Products(a) => super::bench_products::run(a),
     }
 }
 

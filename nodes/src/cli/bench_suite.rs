@@ -180,6 +180,7 @@ pub fn run(a: BenchSuiteArgs) -> anyhow::Result<()> {
         a.domain,
         a.launch.display()
     );
+    println!("  {}", linematch_nodes::node::ros::socket_limit_line());
     let started = Instant::now();
     let mut scans: Vec<ScanSeen> = Vec::new();
     // COMPLETE seen, mesh not yet: the next mesh is the oldest of these.

@@ -66,6 +66,7 @@ pub fn run(a: BenchTransportArgs) -> anyhow::Result<()> {
     let memcpy_fps = copies as f64 / t0.elapsed().as_secs_f64();
     println!("transport benchmark: {w}x{h} mono8 ({:.2} MB) stereo frames, RustDDS on loopback, QoS of left/right image_raw (reliable, keep last 64), {:.1} s per rate", frame as f64 / 1e6, a.seconds);
     println!("  memcpy of a frame, one core: {memcpy_fps:.0} frames/s ({:.1} GB/s)", memcpy_fps * frame as f64 / 1e9);
+    println!("  {}", linematch_nodes::node::ros::socket_limit_line());
     println!("  {:>8} {:>8} {:>10} {:>8} {:>10} {:>10} {:>10} {:>10} {:>11}", "pairs/s", "sent", "received", "dropped", "got fps", "lat p50", "lat p95", "lat max", "vs memcpy");
     for fps in &a.fps {
         let ctx_pub = Context::with_options(ContextOptions::new().domain_id(a.domain)).map_err(|e| anyhow!("{e:?}"))?;

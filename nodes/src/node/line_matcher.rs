@@ -3,11 +3,16 @@
 //! stamp, the scan by `FrameInfo.scan_id` — and streams the pairs into
 //! [`scan::matching::Matcher`] as they arrive, in frame-index order (a bounded
 //! reorder buffer of `max_pending` pairs; a frame still missing when the buffer is
-//! full, or at COMPLETE, is lost and replaced by a dark frame). At COMPLETE it
-//! publishes `flow/rough` (`32FC2`, NaN invalid) stamped with the scan's stamp.
+//! full, or at the end of the scan, is lost and replaced by a dark frame). The
+//! scan ends at COMPLETE when every pair is in, else when the missing pairs have
+//! come or `complete_wait_s` after COMPLETE (frames and events are separate
+//! topics: the last pairs may arrive after COMPLETE); it then publishes
+//! `flow/rough` (`32FC2`, NaN invalid) stamped with the scan's stamp. Pairs of a
+//! scan whose START has not arrived yet are held for it (bounded).
 
 use std::collections::BTreeMap;
 
+use msgs::builtin_interfaces::Time;
 use msgs::convert::{flow_to_image, image_to_gray};
 use msgs::linematch_msgs::{FrameInfo, ScanEvent};
 use msgs::sensor_msgs::{CameraInfo, Image};
@@ -28,6 +33,7 @@ pub struct MatcherParams {
     pub rig_file: String,
     pub max_pending: u32,
     pub max_unpaired: u32,
+    pub complete_wait_s: f64,
     pub scans: u32,
     pub linger_s: f64,
 }
@@ -39,6 +45,7 @@ impl Default for MatcherParams {
             rig_file: String::new(),
             max_pending: 16,
             max_unpaired: 64,
+            complete_wait_s: 0.5,
             scans: 0,
             linger_s: 1.0,
         }
@@ -53,6 +60,7 @@ impl NodeParams for MatcherParams {
             ParamSpec { name: "rig_file", description: "rig calibration YAML; empty = from the camera_info topics and /tf_static", unit: "path", range: Range::Any },
             ParamSpec { name: "max_pending", description: "frame pairs held to reorder before a missing one is declared lost", unit: "1", range: Range::Num(1.0, 4096.0) },
             ParamSpec { name: "max_unpaired", description: "images / frame infos held while waiting for the rest of their pair", unit: "1", range: Range::Num(3.0, 65536.0) },
+            ParamSpec { name: "complete_wait_s", description: "after a scan's COMPLETE, longest wait for its frame pairs still on the way (frames and events are separate topics) before the missing ones are declared lost; 0 = none", unit: "s", range: Range::Num(0.0, 60.0) },
             ParamSpec { name: "scans", description: "scans to match before exiting, 0 = run until stopped", unit: "1", range: Range::Num(0.0, 1e9) },
             ParamSpec { name: "linger_s", description: "time to keep running after the last scan so reliable messages are delivered", unit: "s", range: Range::Num(0.0, 3600.0) },
         ];
@@ -70,6 +78,10 @@ struct ScanState {
     lost: u32,
     received: u32,
     frame_len: usize,
+    /// COMPLETE came while frame pairs were missing: waiting for them.
+    completing: bool,
+    /// The first [`LineMatcher::tick`] after COMPLETE.
+    completing_since: Option<i64>,
 }
 
 #[derive(Default)]
@@ -130,6 +142,8 @@ impl LineMatcher {
     pub fn on_scan_event(&mut self, ev: ScanEvent) -> Vec<Out> {
         match ev.event {
             ScanEvent::START => {
+                // A scan still waiting for its last frames ends now (they are lost).
+                let mut out = if self.scan.as_ref().is_some_and(|s| s.completing) { self.finish() } else { Vec::new() };
                 if let Some(old) = self.scan.take() {
                     self.drops.drop(NODE, "scan aborted", format!("{} restarted by {} before COMPLETE", old.id, ev.scan_id));
                 }
@@ -139,7 +153,7 @@ impl LineMatcher {
                 // this one did).
                 let keys: Vec<i64> = self.partial.keys().copied().collect();
                 for k in keys {
-                    self.try_pair(k);
+                    out.extend(self.try_pair(k));
                 }
                 let id = self.scan.as_ref().map(|s| s.id.clone());
                 let stale: Vec<i64> = self
@@ -154,7 +168,7 @@ impl LineMatcher {
                         self.drops.drop(NODE, "unknown scan id", format!("frame of `{}`, a scan that never started (now: `{during}`)", i.scan_id));
                     }
                 }
-                Vec::new()
+                out
             }
             ScanEvent::COMPLETE => self.complete(&ev),
             ScanEvent::ABORT => {
@@ -201,6 +215,8 @@ impl LineMatcher {
                     lost: 0,
                     received: 0,
                     frame_len: (rig.left.width_px * rig.left.height_px) as usize,
+                    completing: false,
+                    completing_since: None,
                 })
             }
             Err(e) => self.drops.drop(NODE, "bad scan event", format!("scan {}: {e}", ev.scan_id)),
@@ -230,17 +246,33 @@ impl LineMatcher {
         let slot = self.partial.entry(key).or_default();
         let data = gray.into_raw();
         if side == 0 { slot.left = Some(data) } else { slot.right = Some(data) }
-        self.try_pair(key);
+        let out = self.try_pair(key);
         self.evict();
-        Vec::new()
+        out
     }
 
     pub fn on_frame_info(&mut self, info: FrameInfo) -> Vec<Out> {
         let key = stamp_key(&info.header.stamp);
         self.partial.entry(key).or_default().info = Some(info);
-        self.try_pair(key);
+        let out = self.try_pair(key);
         self.evict();
-        Vec::new()
+        out
+    }
+
+    /// Called every loop round with the current time: a scan whose COMPLETE came
+    /// while frame pairs were missing ends `complete_wait_s` after the first tick
+    /// that saw it waiting (the missing pairs are lost).
+    pub fn tick(&mut self, now: Time) -> Vec<Out> {
+        let wait_ns = (self.params.complete_wait_s * 1e9) as i64;
+        let Some(scan) = self.scan.as_mut().filter(|s| s.completing) else {
+            return Vec::new();
+        };
+        let since = *scan.completing_since.get_or_insert(now.to_nanos());
+        if now.to_nanos() - since >= wait_ns {
+            self.finish()
+        } else {
+            Vec::new()
+        }
     }
 
     fn evict(&mut self) {
@@ -252,13 +284,13 @@ impl LineMatcher {
         }
     }
 
-    fn try_pair(&mut self, key: i64) {
+    fn try_pair(&mut self, key: i64) -> Vec<Out> {
         let complete = self.partial.get(&key).is_some_and(|p| p.left.is_some() && p.right.is_some() && p.info.is_some());
         if !complete {
-            return;
+            return Vec::new();
         }
         let Some(Partial { left: Some(l), right: Some(r), info: Some(info) }) = self.partial.remove(&key) else {
-            return;
+            return Vec::new();
         };
         let current = self.scan.as_ref().map(|s| s.id.clone());
         if current.as_deref() != Some(info.scan_id.as_str()) {
@@ -272,16 +304,16 @@ impl LineMatcher {
                 let during = current.map_or("outside any scan".to_string(), |c| format!("during scan `{c}`"));
                 self.drops.drop(NODE, "unknown scan id", format!("frame of `{}` {during}", info.scan_id));
             }
-            return;
+            return Vec::new();
         }
-        let Some(scan) = self.scan.as_mut() else { return };
+        let Some(scan) = self.scan.as_mut() else { return Vec::new() };
         if info.kind != FrameInfo::LINE {
-            return;
+            return Vec::new();
         }
         let k = info.frame_index as usize;
         if k >= scan.expected || k < scan.next || scan.pending.contains_key(&k) {
             self.drops.drop(NODE, "bad frame index", format!("frame {k} of {} (next {})", scan.expected, scan.next));
-            return;
+            return Vec::new();
         }
         scan.received += 1;
         scan.pending.insert(k, (l, r));
@@ -289,16 +321,32 @@ impl LineMatcher {
         if let Err(e) = drain(scan, cap) {
             self.drops.drop(NODE, "matcher error", e);
         }
+        if scan.completing && all_in(scan) {
+            return self.finish();
+        }
+        Vec::new()
     }
 
     fn complete(&mut self, ev: &ScanEvent) -> Vec<Out> {
-        match &self.scan {
-            Some(s) if s.id == ev.scan_id => {}
+        let wait = self.params.complete_wait_s > 0.0;
+        match self.scan.as_mut() {
+            Some(s) if s.id == ev.scan_id => {
+                if wait && !all_in(s) {
+                    // Some pairs are still on the way: wait for them (see tick).
+                    s.completing = true;
+                    return Vec::new();
+                }
+            }
             _ => {
                 self.drops.drop(NODE, "unknown scan id", format!("COMPLETE of `{}` without its START", ev.scan_id));
                 return Vec::new();
             }
         }
+        self.finish()
+    }
+
+    /// Ends the current scan: missing pairs are lost, the flow is published.
+    fn finish(&mut self) -> Vec<Out> {
         let Some(mut scan) = self.scan.take() else { return Vec::new() };
         self.remember_finished(scan.id.clone());
         if let Err(e) = drain(&mut scan, 0) {
@@ -333,6 +381,11 @@ impl LineMatcher {
             _ => None,
         })
     }
+}
+
+/// Whether every expected pair of the scan has been pushed or is pending.
+fn all_in(scan: &ScanState) -> bool {
+    scan.next + scan.pending.len() >= scan.expected
 }
 
 /// Pushes pending pairs in index order; while more than `cap` wait behind a gap

@@ -149,6 +149,9 @@ impl RosNode {
             }
         });
         eprintln!("[{name}] up: node {namespace}/{name}, ROS_DOMAIN_ID {domain}");
+        if let Some(w) = socket_buffer_warning(read_sysctl_bytes("/proc/sys/net/core/rmem_max")) {
+            eprintln!("[{name}] warning: {w}");
+        }
         Ok(RosNode { node, _context: context, name, namespace, remaps, pubs: HashMap::new(), diag, last_diag: None, shutdown })
     }
 
@@ -323,6 +326,37 @@ impl RosNode {
             .create_action_server(ros2_client::ServiceMapping::Enhanced, &name, &msgs::linematch_msgs::Scan::action_type_name(), qos)
             .map_err(|e| err("action ~/scan", e))
     }
+}
+
+/// The socket receive buffer RustDDS asks for (`DomainParticipantBuilder`'s
+/// default, 8 MiB); Linux grants at most `net.core.rmem_max`.
+pub const DDS_RECEIVE_BUFFER_BYTES: u64 = 8 * 1024 * 1024;
+
+/// A `/proc/sys` number, if readable.
+pub fn read_sysctl_bytes(path: &str) -> Option<u64> {
+    std::fs::read_to_string(path).ok()?.trim().parse().ok()
+}
+
+/// The warning for a kernel receive-buffer limit below what DDS asks for: a
+/// full-size flow (11 MB) then overflows the socket while frames stream, and
+/// RustDDS's fragment repair takes seconds (measured: `linematch bench products`).
+pub fn socket_buffer_warning(rmem_max: Option<u64>) -> Option<String> {
+    let m = rmem_max?;
+    (m < DDS_RECEIVE_BUFFER_BYTES).then(|| {
+        format!(
+            "net.core.rmem_max is {m} bytes, below the {DDS_RECEIVE_BUFFER_BYTES} DDS asks for: full-size products (flow, cloud, mesh) can stall for seconds while frames stream; \
+             raise it with `sudo sysctl -w net.core.rmem_max={DDS_RECEIVE_BUFFER_BYTES} net.core.wmem_max={DDS_RECEIVE_BUFFER_BYTES}` (docs/nodes.md, kernel buffers)"
+        )
+    })
+}
+
+/// `net.core.rmem_max` beside what DDS asks for, for benchmark output.
+pub fn socket_limit_line() -> String {
+    let rmem = read_sysctl_bytes("/proc/sys/net/core/rmem_max");
+    format!(
+        "kernel socket receive limit net.core.rmem_max: {} (DDS asks for {DDS_RECEIVE_BUFFER_BYTES} bytes)",
+        rmem.map_or("unknown".to_string(), |v| format!("{v} bytes"))
+    )
 }
 
 /// The server of `~/capture`.
