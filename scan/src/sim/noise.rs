@@ -4,20 +4,39 @@
 
 use crate::scene::hash64;
 
-/// Standard normal CDF Φ(x) (Abramowitz & Stegun 7.1.26 erf, |error| < 1.5e-7).
+/// Standard normal CDF Φ(x), from `libm`'s `erfc` (the musl implementation,
+/// within about one ulp; `erfc` keeps the tails accurate where `1 + erf` cancels).
+///
+/// ```
+/// use scan::sim::normal_cdf;
+/// assert_eq!(normal_cdf(0.0), 0.5);
+/// // Φ(1.96) = 0.9750021048517795 (tables of the normal distribution).
+/// assert!((normal_cdf(1.96) - 0.975_002_104_851_779_5).abs() < 1e-15);
+/// ```
 pub fn normal_cdf(x: f64) -> f64 {
-    let z = x / std::f64::consts::SQRT_2;
-    let t = 1.0 / (1.0 + 0.327_591_1 * z.abs());
-    let poly = t
-        * (0.254_829_592
-            + t * (-0.284_496_736
-                + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
-    let erf = 1.0 - poly * (-z * z).exp();
-    0.5 * (1.0 + if z >= 0.0 { erf } else { -erf })
+    0.5 * libm::erfc(-x / std::f64::consts::SQRT_2)
 }
 
-/// Inverse standard normal CDF (Acklam's rational approximation, rel. error < 1.2e-9).
+/// Inverse standard normal CDF: Acklam's rational approximation (rel. error <
+/// 1.2e-9) refined by one Halley step on [`normal_cdf`] (Acklam's own
+/// refinement; then limited by `erfc`'s accuracy).
+///
+/// ```
+/// use scan::sim::{normal_cdf, normal_quantile};
+/// assert!((normal_quantile(0.975) - 1.959_963_984_540_054).abs() < 1e-13);
+/// assert!((normal_cdf(normal_quantile(1e-6)) - 1e-6).abs() < 1e-18);
+/// ```
 pub fn normal_quantile(p: f64) -> f64 {
+    let x = acklam_quantile(p);
+    if !x.is_finite() {
+        return x;
+    }
+    let e = normal_cdf(x) - p;
+    let u = e * (2.0 * std::f64::consts::PI).sqrt() * (x * x / 2.0).exp();
+    x - u / (1.0 + x * u / 2.0)
+}
+
+fn acklam_quantile(p: f64) -> f64 {
     const A: [f64; 6] = [
         -3.969683028665376e1,
         2.209460984245205e2,
@@ -58,7 +77,7 @@ pub fn normal_quantile(p: f64) -> f64 {
         (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
             / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
     } else {
-        -normal_quantile(1.0 - p)
+        -acklam_quantile(1.0 - p)
     }
 }
 
