@@ -130,9 +130,18 @@ impl RosNode {
         let ns = args.namespace.trim_end_matches('/');
         let namespace = if ns.is_empty() { "/".to_string() } else if ns.starts_with('/') { ns.to_string() } else { format!("/{ns}") };
         let mut options = NodeOptions::new().enable_rosout(true);
-        for (k, v) in params::declarations(p) {
-            options = options.declare_parameter(&k, v);
+        let declared = params::declarations(p);
+        for (k, v) in &declared {
+            options = options.declare_parameter(k, v.clone());
         }
+        // Parameters are read once at start: a set through the parameter services
+        // (`ros2 param set`) is refused with the reason instead of being stored
+        // and silently ignored. The declared values themselves pass.
+        let fixed: HashMap<String, ros2_client::ParameterValue> = declared.into_iter().collect();
+        options = options.parameter_validator(Box::new(move |name, value| match fixed.get(name) {
+            Some(v) if v == value => Ok(()),
+            _ => Err(read_only_reason(name)),
+        }));
         let node_name = NodeName::new(&namespace, &name).map_err(|e| err("node name", e))?;
         let mut node = context.new_node(node_name, options).map_err(|e| err("node", e))?;
         let mut remaps = HashMap::new();
@@ -357,6 +366,11 @@ pub fn socket_limit_line() -> String {
         "kernel socket receive limit net.core.rmem_max: {} (DDS asks for {DDS_RECEIVE_BUFFER_BYTES} bytes)",
         rmem.map_or("unknown".to_string(), |v| format!("{v} bytes"))
     )
+}
+
+/// Why a parameter cannot be set while the node runs.
+pub fn read_only_reason(name: &str) -> String {
+    format!("`{name}` is read when the node starts: set it in the parameter file or with -p {name}:=VALUE and restart the node")
 }
 
 /// The server of `~/capture`.
