@@ -21,7 +21,15 @@ rm -rf out/demo
 # "Known limits"): at 120 fps without recorder and bridge 397 of 640 pairs were
 # lost; at 30 fps with them 0, 53 and 33 of 640 in three runs, and the recorder and
 # the bridge missed the 9-27 MB points/mesh/marker messages; at 20 fps 0 lost and
-# every message recorded.
+# every message recorded. With the kernel's socket receive limit below the 8 MiB
+# DDS asks for, full-size products can stall (docs/nodes.md, kernel buffers): one
+# demo run at 4 MiB lost 26 of 640 pairs and the bridge missed the mesh; at 8 MiB
+# 640 of 640 and every message delivered. The nodes warn; this says it once.
+rmem="$(cat /proc/sys/net/core/rmem_max 2>/dev/null || echo 0)"
+if [ "$rmem" -lt 8388608 ]; then
+  echo "note: net.core.rmem_max is $rmem; for full-size scans set it to at least 8388608:" \
+       "sudo sysctl -w net.core.rmem_max=8388608 net.core.wmem_max=8388608 (docs/nodes.md)"
+fi
 ./target/release/linematch launch config/launch/demo.yaml \
   -p line_matcher.method:=spacetime -p gan_refiner.model:=models/linematchgan.onnx \
   -p stereo_capture.rate_hz:=20 --record --rerun "$@"
