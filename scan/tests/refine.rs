@@ -7,6 +7,8 @@
 //! library: ORT_DYLIB_PATH, or the cached venv of scripts/python-env.sh
 //! (scripts/test.sh sets ORT_DYLIB_PATH).
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::path::{Path, PathBuf};
 
 use image::RgbImage;
