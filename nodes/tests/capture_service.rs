@@ -4,7 +4,10 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::io::Read;
+mod common;
+
+use common::log_of;
+
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -53,13 +56,6 @@ impl Caller {
         }
         panic!("no response to ~/capture in 20 s");
     }
-}
-
-fn log_of(mut c: Child) -> (std::process::ExitStatus, String) {
-    let status = c.wait().unwrap();
-    let mut s = String::new();
-    c.stderr.take().unwrap().read_to_string(&mut s).unwrap();
-    (status, s)
 }
 
 #[test]

@@ -5,7 +5,10 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::io::Read;
+mod common;
+
+use common::log_of;
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -36,13 +39,6 @@ fn request(dom: u16, args: &[&str]) -> Output {
 
 fn text(o: &Output) -> String {
     format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
-
-fn log_of(mut c: Child) -> (std::process::ExitStatus, String) {
-    let status = c.wait().unwrap();
-    let mut s = String::new();
-    c.stderr.take().unwrap().read_to_string(&mut s).unwrap();
-    (status, s)
 }
 
 #[test]

@@ -15,9 +15,9 @@ use msgs::builtin_interfaces::Time;
 use msgs::sensor_msgs::Image;
 use msgs::std_msgs::Header;
 use msgs::RosMessage;
-use ros2_client::{Context, ContextOptions, Name, Node, NodeName, NodeOptions, Publisher, Subscription};
+use ros2_client::{Context, ContextOptions, Node, NodeName, NodeOptions, Publisher, Subscription};
 
-use linematch_nodes::node::ros::qos_for;
+use linematch_nodes::node::ros::{qos_for, topic_name};
 use linematch_nodes::node::topics;
 
 #[derive(Args, Debug)]
@@ -48,17 +48,18 @@ fn node(ctx: &Context, name: &str) -> anyhow::Result<Node> {
     ctx.new_node(NodeName::new("/bench", name).map_err(|e| anyhow!("{e:?}"))?, NodeOptions::new()).map_err(|e| anyhow!("{e:?}"))
 }
 
+fn image_topic(n: &mut Node, t: &str) -> anyhow::Result<ros2_client::dds::rustdds::Topic> {
+    let name = topic_name(&format!("/bench/{t}"))?;
+    n.create_topic(&name, Image::message_type_name(), &qos_for(t)).map_err(|e| anyhow!("{e:?}"))
+}
+
 fn image_pub(n: &mut Node, t: &str) -> anyhow::Result<Publisher<Image>> {
-    let (dir, base) = t.rsplit_once('/').unwrap_or(("", t));
-    let name = Name::new(&format!("/bench/{dir}"), base).or_else(|_| Name::new("/bench", base)).map_err(|e| anyhow!("{e:?}"))?;
-    let topic = n.create_topic(&name, Image::message_type_name(), &qos_for(t)).map_err(|e| anyhow!("{e:?}"))?;
+    let topic = image_topic(n, t)?;
     n.create_publisher::<Image>(&topic, None).map_err(|e| anyhow!("{e:?}"))
 }
 
 fn image_sub(n: &mut Node, t: &str) -> anyhow::Result<Subscription<Image>> {
-    let (dir, base) = t.rsplit_once('/').unwrap_or(("", t));
-    let name = Name::new(&format!("/bench/{dir}"), base).or_else(|_| Name::new("/bench", base)).map_err(|e| anyhow!("{e:?}"))?;
-    let topic = n.create_topic(&name, Image::message_type_name(), &qos_for(t)).map_err(|e| anyhow!("{e:?}"))?;
+    let topic = image_topic(n, t)?;
     n.create_subscription::<Image>(&topic, None).map_err(|e| anyhow!("{e:?}"))
 }
 

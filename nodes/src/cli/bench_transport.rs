@@ -15,9 +15,9 @@ use msgs::builtin_interfaces::Time;
 use msgs::sensor_msgs::Image;
 use msgs::std_msgs::Header;
 use msgs::RosMessage;
-use ros2_client::{Context, ContextOptions, Name, NodeName, NodeOptions};
+use ros2_client::{Context, ContextOptions, NodeName, NodeOptions};
 
-use linematch_nodes::node::ros::qos_for;
+use linematch_nodes::node::ros::{qos_for, topic_name};
 use linematch_nodes::node::topics;
 
 #[derive(Args, Debug)]
@@ -76,8 +76,7 @@ pub fn run(a: BenchTransportArgs) -> anyhow::Result<()> {
         let mut pubs = Vec::new();
         let mut subs = Vec::new();
         for t in [topics::LEFT_IMAGE, topics::RIGHT_IMAGE] {
-            let (dir, base) = t.rsplit_once('/').unwrap_or(("", t));
-            let name = Name::new(&format!("/bench/{dir}"), base).map_err(|e| anyhow!("{e:?}"))?;
+            let name = topic_name(&format!("/bench/{t}"))?;
             let tp = np.create_topic(&name, Image::message_type_name(), &qos_for(t)).map_err(|e| anyhow!("{e:?}"))?;
             let ts = ns.create_topic(&name, Image::message_type_name(), &qos_for(t)).map_err(|e| anyhow!("{e:?}"))?;
             pubs.push(np.create_publisher::<Image>(&tp, None).map_err(|e| anyhow!("{e:?}"))?);

@@ -10,7 +10,9 @@ use msgs::linematch_msgs::{Scan, ScanFeedback, ScanGoal, ScanResult};
 use msgs::std_srvs::{Trigger, TriggerRequest, TriggerResponse};
 use msgs::{RosAction, RosService};
 use ros2_client::action::{ActionClientQosPolicies, GoalStatusEnum};
-use ros2_client::{Context, ContextOptions, Name, NodeName, NodeOptions, QosProfile, ServiceMapping};
+use ros2_client::{Context, ContextOptions, Name, NodeName, NodeOptions, ServiceMapping};
+
+use linematch_nodes::node::ros::{scan_action_topic_qos, service_qos};
 
 #[derive(Subcommand, Debug)]
 pub enum RequestCommand {
@@ -98,10 +100,6 @@ fn private_name(node: &str, base: &str) -> anyhow::Result<Name> {
     Name::new(node, base).map_err(|e| anyhow::anyhow!("--node `{node}`: {e:?}"))
 }
 
-fn reliable() -> QosProfile {
-    QosProfile::publisher_default().reliability_reliable(ros2_client::qos::WhenFull::Wait(Duration::from_millis(100)))
-}
-
 const POLL: Duration = Duration::from_millis(10);
 
 pub fn run(cmd: RequestCommand) -> anyhow::Result<()> {
@@ -116,7 +114,7 @@ fn capture(t: &TargetArgs) -> anyhow::Result<()> {
     let name = private_name(&t.node, "capture")?;
     let client = c
         .node
-        .create_client::<TriggerRequest, TriggerResponse>(ServiceMapping::Enhanced, &name, &Trigger::service_type_name(), reliable(), reliable())
+        .create_client::<TriggerRequest, TriggerResponse>(ServiceMapping::Enhanced, &name, &Trigger::service_type_name(), service_qos(), service_qos())
         .map_err(|e| anyhow::anyhow!("client {}/capture: {e:?}", t.node))?;
     if !c.wait_for(&client) {
         bail!("no {}/capture service found in {} s (is stereo_capture running on this ROS_DOMAIN_ID?)", t.node, t.timeout_s);
@@ -143,14 +141,12 @@ fn scan(a: &ScanRequestArgs) -> anyhow::Result<()> {
     let t = &a.target;
     let mut c = Caller::new(t)?;
     let name = private_name(&t.node, "scan")?;
-    let status = reliable()
-        .durability(ros2_client::qos::Durability::TransientLocal)
-        .history(ros2_client::qos::History::KeepLast { depth: 1 });
+    let (feedback, status) = scan_action_topic_qos();
     let qos = ActionClientQosPolicies {
-        goal_service: reliable(),
-        result_service: reliable(),
-        cancel_service: reliable(),
-        feedback_subscription: reliable().history(ros2_client::qos::History::KeepLast { depth: 10 }),
+        goal_service: service_qos(),
+        result_service: service_qos(),
+        cancel_service: service_qos(),
+        feedback_subscription: feedback,
         status_subscription: status,
     };
     let client = c

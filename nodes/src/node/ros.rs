@@ -158,7 +158,7 @@ impl RosNode {
             }
         });
         eprintln!("[{name}] up: node {namespace}/{name}, ROS_DOMAIN_ID {domain}");
-        if let Some(w) = socket_buffer_warning(read_sysctl_bytes("/proc/sys/net/core/rmem_max")) {
+        if let Some(w) = socket_buffer_warning(rmem_max()) {
             eprintln!("[{name}] warning: {w}");
         }
         Ok(RosNode { node, _context: context, name, namespace, remaps, pubs: HashMap::new(), diag, last_diag: None, shutdown })
@@ -306,7 +306,7 @@ impl RosNode {
     pub fn capture_service(&mut self) -> Result<CaptureServer, NodeError> {
         use msgs::RosService;
         let name = self.private_name("capture")?;
-        let qos = QosProfile::publisher_default().reliability_reliable(ros2_client::qos::WhenFull::Wait(Duration::from_millis(100)));
+        let qos = service_qos();
         self.node
             .create_server::<msgs::std_srvs::TriggerRequest, msgs::std_srvs::TriggerResponse>(ros2_client::ServiceMapping::Enhanced, &name, &msgs::std_srvs::Trigger::service_type_name(), qos.clone(), qos)
             .map_err(|e| err("service ~/capture", e))
@@ -318,16 +318,11 @@ impl RosNode {
     pub fn scan_action_server(&mut self) -> Result<super::scan_action::ScanServer, NodeError> {
         use msgs::RosAction;
         let name = self.private_name("scan")?;
-        let reliable = QosProfile::publisher_default().reliability_reliable(ros2_client::qos::WhenFull::Wait(Duration::from_millis(100)));
-        let status = reliable
-            .clone()
-            .durability(ros2_client::qos::Durability::TransientLocal)
-            .history(ros2_client::qos::History::KeepLast { depth: 1 });
-        let feedback = reliable.clone().history(ros2_client::qos::History::KeepLast { depth: 10 });
+        let (feedback, status) = scan_action_topic_qos();
         let qos = ros2_client::action::ActionServerQosPolicies {
-            goal_service: reliable.clone(),
-            result_service: reliable.clone(),
-            cancel_service: reliable,
+            goal_service: service_qos(),
+            result_service: service_qos(),
+            cancel_service: service_qos(),
             feedback_publisher: feedback,
             status_publisher: status,
         };
@@ -337,13 +332,30 @@ impl RosNode {
     }
 }
 
+/// QoS of the suite's services and the services of its actions (both ends):
+/// reliable, a write waits at most 100 ms for room.
+pub fn service_qos() -> QosProfile {
+    QosProfile::publisher_default().reliability_reliable(ros2_client::qos::WhenFull::Wait(Duration::from_millis(100)))
+}
+
+/// QoS of the `~/scan` action's topics (server and client): feedback reliable
+/// keep last 10, status reliable, transient local (late clients see the goals'
+/// states), keep last 1.
+pub fn scan_action_topic_qos() -> (QosProfile, QosProfile) {
+    let feedback = service_qos().history(ros2_client::qos::History::KeepLast { depth: 10 });
+    let status = service_qos()
+        .durability(ros2_client::qos::Durability::TransientLocal)
+        .history(ros2_client::qos::History::KeepLast { depth: 1 });
+    (feedback, status)
+}
+
 /// The socket receive buffer RustDDS asks for (`DomainParticipantBuilder`'s
 /// default, 8 MiB); Linux grants at most `net.core.rmem_max`.
 pub const DDS_RECEIVE_BUFFER_BYTES: u64 = 8 * 1024 * 1024;
 
-/// A `/proc/sys` number, if readable.
-pub fn read_sysctl_bytes(path: &str) -> Option<u64> {
-    std::fs::read_to_string(path).ok()?.trim().parse().ok()
+/// The kernel's socket receive limit `net.core.rmem_max`, bytes, if readable.
+pub fn rmem_max() -> Option<u64> {
+    std::fs::read_to_string("/proc/sys/net/core/rmem_max").ok()?.trim().parse().ok()
 }
 
 /// The warning for a kernel receive-buffer limit below what DDS asks for: a
@@ -361,7 +373,7 @@ pub fn socket_buffer_warning(rmem_max: Option<u64>) -> Option<String> {
 
 /// `net.core.rmem_max` beside what DDS asks for, for benchmark output.
 pub fn socket_limit_line() -> String {
-    let rmem = read_sysctl_bytes("/proc/sys/net/core/rmem_max");
+    let rmem = rmem_max();
     format!(
         "kernel socket receive limit net.core.rmem_max: {} (DDS asks for {DDS_RECEIVE_BUFFER_BYTES} bytes)",
         rmem.map_or("unknown".to_string(), |v| format!("{v} bytes"))

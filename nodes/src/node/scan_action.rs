@@ -21,6 +21,7 @@ use ros2_client::action::{
 };
 use ros2_client::action_msgs::{CancelGoalResponseEnum, GoalStatus, GoalStatusArray};
 use ros2_client::builtin_interfaces::Time as RosTime;
+use ros2_client::service::RmwRequestId;
 use serde::{Deserialize, Serialize};
 
 /// Finished goals whose results are kept for late result requests.
@@ -244,7 +245,7 @@ pub type ScanServer = ActionServer<ScanGoal, ScanResult, ScanFeedback>;
 /// [`ScanActionPort::poll`] at every step.
 pub struct ScanActionPort {
     server: ScanServer,
-    pub goals: ScanGoals<ros2_client::service::RmwRequestId>,
+    pub goals: ScanGoals<RmwRequestId>,
     node: String,
 }
 
@@ -260,68 +261,57 @@ impl ScanActionPort {
     /// Answers pending goal, cancel and result requests; `admit` decides on each
     /// new goal (the capture's state), `now` stamps acceptances.
     pub fn poll(&mut self, now: RosTime, mut admit: impl FnMut(&ScanGoal) -> Result<(), String>) {
-        loop {
-            match self.server.receive_goal() {
-                Ok(Some((rid, req))) => {
-                    let decision = if self.goals.pending() || self.goals.executing().is_some() {
-                        Err("another ~/scan goal is pending or running".to_string())
-                    } else {
-                        admit(&req.goal)
-                    };
-                    let (resp, why) = self.goals.on_goal(req.goal_id, req.goal, now, decision);
-                    match &why {
-                        Ok(()) => eprintln!("[{}] ~/scan: goal {:?} accepted", self.node, req.goal_id),
-                        Err(w) => eprintln!("[{}] ~/scan: goal {:?} rejected: {w}", self.node, req.goal_id),
-                    }
-                    if let Err(e) = self.server.send_goal_response(rid, resp) {
-                        self.warn("goal response not sent", e);
-                    }
-                }
-                Ok(None) => break,
-                Err(e) => {
-                    self.warn("goal request unreadable", e);
-                    break;
-                }
+        for (rid, req) in self.waiting("goal", || self.server.receive_goal()) {
+            let decision = if self.goals.pending() || self.goals.executing().is_some() {
+                Err("another ~/scan goal is pending or running".to_string())
+            } else {
+                admit(&req.goal)
+            };
+            let (resp, why) = self.goals.on_goal(req.goal_id, req.goal, now, decision);
+            match &why {
+                Ok(()) => eprintln!("[{}] ~/scan: goal {:?} accepted", self.node, req.goal_id),
+                Err(w) => eprintln!("[{}] ~/scan: goal {:?} rejected: {w}", self.node, req.goal_id),
+            }
+            if let Err(e) = self.server.send_goal_response(rid, resp) {
+                self.warn("goal response not sent", e);
             }
         }
-        loop {
-            match self.server.receive_cancel_request() {
-                Ok(Some((rid, req))) => {
-                    let (resp, replies) = match cancel_target(&req) {
-                        Ok(target) => self.goals.on_cancel(&target),
-                        Err(e) => {
-                            self.warn("cancel request unreadable", e);
-                            (CancelGoalResponse { return_code: CancelGoalResponseEnum::Rejected, goals_canceling: Vec::new() }, Vec::new())
-                        }
-                    };
-                    eprintln!("[{}] ~/scan: cancel request: {} goal(s) canceling", self.node, resp.goals_canceling.len());
-                    if let Err(e) = self.server.send_cancel_response(rid, resp) {
-                        self.warn("cancel response not sent", e);
-                    }
-                    self.send_results(replies);
-                }
-                Ok(None) => break,
+        for (rid, req) in self.waiting("cancel", || self.server.receive_cancel_request()) {
+            let (resp, replies) = match cancel_target(&req) {
+                Ok(target) => self.goals.on_cancel(&target),
                 Err(e) => {
                     self.warn("cancel request unreadable", e);
-                    break;
+                    (CancelGoalResponse { return_code: CancelGoalResponseEnum::Rejected, goals_canceling: Vec::new() }, Vec::new())
                 }
+            };
+            eprintln!("[{}] ~/scan: cancel request: {} goal(s) canceling", self.node, resp.goals_canceling.len());
+            if let Err(e) = self.server.send_cancel_response(rid, resp) {
+                self.warn("cancel response not sent", e);
             }
+            self.send_results(replies);
         }
-        loop {
-            match self.server.receive_result_request() {
-                Ok(Some((rid, req))) => {
-                    if let Some(r) = self.goals.on_result_request(rid, req.goal_id) {
-                        self.send_results(vec![r]);
-                    }
-                }
-                Ok(None) => break,
-                Err(e) => {
-                    self.warn("result request unreadable", e);
-                    break;
-                }
+        for (rid, req) in self.waiting("result", || self.server.receive_result_request()) {
+            if let Some(r) = self.goals.on_result_request(rid, req.goal_id) {
+                self.send_results(vec![r]);
             }
         }
         self.publish_statuses();
+    }
+
+    /// The requests waiting on one of the action's services, in arrival order;
+    /// reading stops at the first unreadable one (warned about).
+    fn waiting<T>(&self, what: &str, mut receive: impl FnMut() -> ros2_client::ReadResult<Option<(RmwRequestId, T)>>) -> Vec<(RmwRequestId, T)> {
+        let mut out = Vec::new();
+        loop {
+            match receive() {
+                Ok(Some(r)) => out.push(r),
+                Ok(None) => return out,
+                Err(e) => {
+                    self.warn(&format!("{what} request unreadable"), e);
+                    return out;
+                }
+            }
+        }
     }
 
     /// Feedback of the executing goal.
@@ -338,7 +328,7 @@ impl ScanActionPort {
         self.publish_statuses();
     }
 
-    fn send_results(&self, replies: Vec<ResultReply<ros2_client::service::RmwRequestId>>) {
+    fn send_results(&self, replies: Vec<ResultReply<RmwRequestId>>) {
         for (rid, resp) in replies {
             if let Err(e) = self.server.send_result(rid, resp) {
                 self.warn("result not sent", e);
