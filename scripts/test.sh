@@ -16,6 +16,9 @@ interop="$(bash scripts/python-env.sh tests/interop/requirements.txt)"
 peers="$(bash scripts/python-env.sh tests/peers/requirements.txt)"
 export ORT_DYLIB_PATH LINEMATCH_PYTHON="$venv/bin/python" LINEMATCH_INTEROP_PYTHON="$interop/bin/python" LINEMATCH_PEERS_PYTHON="$peers/bin/python"
 rm -f target/tmp/bag-replay-times.txt
+# A CI run builds once from clean: incremental state would only take disk.
+[ -n "${CI:-}" ] && export CARGO_INCREMENTAL=0
+echo "disk before the build: $(df -h --output=avail . | tail -1 | tr -d ' ') free"
 cargo test --workspace --locked
 # The bag replays' wall times (a benchmark figure the replay test writes; printed, not asserted).
 [ -f target/tmp/bag-replay-times.txt ] && { echo "bag replays through the nodes over DDS:"; cat target/tmp/bag-replay-times.txt; }

@@ -4,6 +4,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+use linematch_nodes::node::chain::Chain;
 use linematch_nodes::node::gan_refiner::{GanRefiner, RefinerParams};
 use linematch_nodes::node::line_matcher::{LineMatcher, MatcherParams};
 use linematch_nodes::node::mesh_publisher::{MeshParamsNode, MeshPublisher};
@@ -25,76 +26,18 @@ fn small_capture(out: &str) -> Capture {
     .unwrap()
 }
 
-/// Routes capture output into the other three nodes, as DDS would.
-struct Chain {
-    matcher: LineMatcher,
-    refiner: GanRefiner,
-    mesh: MeshPublisher,
-    published: Vec<Out>,
-}
-
-impl Chain {
-    fn new(out_dir: &str) -> Chain {
-        // Messages arrive here in the order they were made, so a COMPLETE with
-        // pairs missing means they were lost: end at once (the wait for late
-        // pairs is tested in `a_complete_before_the_last_pairs_waits_for_them`).
-        let mut matcher = LineMatcher::new(MatcherParams { complete_wait_s: 0.0, ..MatcherParams::default() }).unwrap();
-        matcher.drops.quiet = true;
-        Chain {
-            matcher,
-            refiner: GanRefiner::new(RefinerParams::default()).unwrap(),
-            mesh: MeshPublisher::new(MeshParamsNode { output_dir: out_dir.to_string(), ..MeshParamsNode::default() }).unwrap(),
-            published: Vec::new(),
-        }
-    }
-
-    fn feed(&mut self, outs: Vec<Out>) {
-        let mut queue = outs;
-        while !queue.is_empty() {
-            let mut next = Vec::new();
-            for o in queue {
-                let which = match o.topic {
-                    topics::LEFT_INFO => Some(0),
-                    topics::RIGHT_INFO => Some(1),
-                    topics::PROJECTOR_INFO => Some(2),
-                    _ => None,
-                };
-                match (o.topic, o.msg.clone()) {
-                    (_, Msg::CameraInfo(ci)) => {
-                        let w = which.unwrap();
-                        self.matcher.on_camera_info(w, ci.clone());
-                        self.mesh.on_camera_info(w, ci);
-                    }
-                    (_, Msg::Tf(tf)) => {
-                        self.matcher.on_tf(tf.clone());
-                        self.mesh.on_tf(tf);
-                    }
-                    (_, Msg::ScanEvent(ev)) => {
-                        self.mesh.on_scan_event(ev.clone());
-                        next.extend(self.matcher.on_scan_event(ev));
-                    }
-                    (_, Msg::FrameInfo(fi)) => next.extend(self.matcher.on_frame_info(fi)),
-                    (topics::LEFT_IMAGE, Msg::Image(i)) => next.extend(self.matcher.on_image(0, i)),
-                    (topics::RIGHT_IMAGE, Msg::Image(i)) => next.extend(self.matcher.on_image(1, i)),
-                    (topics::LEFT_TEXTURE, Msg::Image(i)) => {
-                        self.mesh.on_left_texture(i.clone());
-                        next.extend(self.refiner.on_texture(0, i));
-                    }
-                    (topics::RIGHT_TEXTURE, Msg::Image(i)) => next.extend(self.refiner.on_texture(1, i)),
-                    (topics::FLOW_ROUGH, Msg::Image(i)) => {
-                        self.published.push(o.clone());
-                        next.extend(self.refiner.on_rough(i));
-                    }
-                    (topics::FLOW_REFINED, Msg::Image(i)) => {
-                        self.published.push(o.clone());
-                        next.extend(self.mesh.on_flow(i));
-                    }
-                    _ => self.published.push(o),
-                }
-            }
-            queue = next;
-        }
-    }
+/// The other three nodes, routed as DDS would.
+fn new_chain(out_dir: &str) -> Chain {
+    // Messages arrive here in the order they were made, so a COMPLETE with
+    // pairs missing means they were lost: end at once (the wait for late
+    // pairs is tested in `a_complete_before_the_last_pairs_waits_for_them`).
+    let mut matcher = LineMatcher::new(MatcherParams { complete_wait_s: 0.0, ..MatcherParams::default() }).unwrap();
+    matcher.drops.quiet = true;
+    Chain::new(
+        matcher,
+        GanRefiner::new(RefinerParams::default()).unwrap(),
+        MeshPublisher::new(MeshParamsNode { output_dir: out_dir.to_string(), ..MeshParamsNode::default() }).unwrap(),
+    )
 }
 
 fn t(ns: i64) -> Time {
@@ -102,16 +45,18 @@ fn t(ns: i64) -> Time {
 }
 
 /// Runs one scan through the chain; `mangle` may alter or drop frame messages.
-fn run_scan(cap: &mut Capture, chain: &mut Chain, mut mangle: impl FnMut(usize, Out) -> Option<Out>) {
-    chain.feed(cap.static_messages(t(0)));
-    chain.feed(cap.start_scan(t(1_000)).unwrap());
+/// Returns what the chain's nodes published.
+fn run_scan(cap: &mut Capture, chain: &mut Chain, mut mangle: impl FnMut(usize, Out) -> Option<Out>) -> Vec<Out> {
+    let mut published = chain.feed(cap.static_messages(t(0)));
+    published.extend(chain.feed(cap.start_scan(t(1_000)).unwrap()));
     let mut k = 0;
     while cap.scanning() {
         let outs = cap.step(t(1_000_000 + k as i64 * 8_333_333)).unwrap();
         let outs = outs.into_iter().filter_map(|o| if o.topic == topics::SCAN_EVENTS { Some(o) } else { mangle(k, o) }).collect();
-        chain.feed(outs);
+        published.extend(chain.feed(outs));
         k += 1;
     }
+    published
 }
 
 #[test]
@@ -119,13 +64,13 @@ fn step_pipeline_matches_the_library_pipeline() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     let mut cap = small_capture(dir.path().join("samples").to_str().unwrap());
-    let mut chain = Chain::new(out.to_str().unwrap());
-    run_scan(&mut cap, &mut chain, |_, o| Some(o));
+    let mut chain = new_chain(out.to_str().unwrap());
+    let published = run_scan(&mut cap, &mut chain, |_, o| Some(o));
 
     // The library on the same rendered scene.
     let scan = cap.sim_scan().unwrap();
     let lib = scan::pipeline::match_scan(scan, Method::Paper, &MatchParams::default(), false, &mut || {}).unwrap();
-    let rough = LineMatcher::flow_of(&chain.published).expect("flow/rough published");
+    let rough = LineMatcher::flow_of(&published).expect("flow/rough published");
     assert_eq!(rough.width, lib.flow.width);
     // Same frames, same matcher: the flow is identical bit for bit (NaN where NaN).
     let same = rough.data.iter().zip(&lib.flow.data).all(|(a, b)| {
@@ -136,15 +81,15 @@ fn step_pipeline_matches_the_library_pipeline() {
     assert_eq!(chain.matcher.reports[0].frames_lost, 0);
 
     // Pass-through: refined = rough.
-    let refined = chain.published.iter().find(|o| o.topic == topics::FLOW_REFINED).unwrap();
-    let rough_img = chain.published.iter().find(|o| o.topic == topics::FLOW_ROUGH).unwrap();
+    let refined = published.iter().find(|o| o.topic == topics::FLOW_REFINED).unwrap();
+    let rough_img = published.iter().find(|o| o.topic == topics::FLOW_ROUGH).unwrap();
     match (&refined.msg, &rough_img.msg) {
         (Msg::Image(a), Msg::Image(b)) => assert_eq!(a, b),
         _ => panic!("not images"),
     }
 
     // Mesh publisher: cloud, mesh, marker, files and EPE equal to the library's.
-    let topics_out: Vec<_> = chain.published.iter().map(|o| o.topic).collect();
+    let topics_out: Vec<_> = published.iter().map(|o| o.topic).collect();
     for tp in [topics::POINTS, topics::MESH, topics::MESH_MARKER] {
         assert!(topics_out.contains(&tp), "{tp} not published");
     }
@@ -166,7 +111,7 @@ fn step_pipeline_matches_the_library_pipeline() {
 #[test]
 fn lost_frames_are_tolerated_and_reported() {
     let mut cap = small_capture("");
-    let mut chain = Chain::new("");
+    let mut chain = new_chain("");
     let mut held = Vec::new();
     run_scan(&mut cap, &mut chain, |k, o| {
         // Frame 10 lost entirely; frame 20 held back and never delivered.
@@ -190,7 +135,7 @@ fn lost_frames_are_tolerated_and_reported() {
 #[test]
 fn malformed_messages_are_dropped_and_counted() {
     let mut cap = small_capture("");
-    let mut chain = Chain::new("");
+    let mut chain = new_chain("");
     run_scan(&mut cap, &mut chain, |k, o| match (k, o.topic, o.msg.clone()) {
         // Wrong encoding on one frame, short data on another, an unknown scan id on a third.
         (5, topics::LEFT_IMAGE, Msg::Image(mut i)) => {
@@ -250,7 +195,7 @@ fn malformed_messages_are_dropped_and_counted() {
 #[test]
 fn frames_of_the_next_scan_before_its_start_are_kept_for_it() {
     let mut cap = Capture::new(CaptureParams { scale: 0.25, line_positions: 12, scans: 2, ..CaptureParams::default() }).unwrap();
-    let mut chain = Chain::new("");
+    let mut chain = new_chain("");
     chain.feed(cap.static_messages(t(0)));
     // First scan: everything but its COMPLETE, which is held back.
     chain.feed(cap.start_scan(t(1_000)).unwrap());

@@ -32,9 +32,7 @@ fn t(ns: i64) -> Time {
 
 /// The four nodes and the bridge, routed as DDS would (the bridge gets everything).
 struct Chain {
-    matcher: LineMatcher,
-    refiner: GanRefiner,
-    mesh: MeshPublisher,
+    nodes: linematch_nodes::node::chain::Chain,
     bridge: RerunBridge,
     now_s: f64,
 }
@@ -62,44 +60,13 @@ impl Chain {
         }
     }
 
+    /// The bridge sees every message, in the order a subscriber to every topic would.
     fn feed(&mut self, outs: Vec<Out>) {
-        let mut queue = outs;
-        while !queue.is_empty() {
-            let mut next = Vec::new();
-            for o in queue {
-                self.route_to_bridge(&o);
-                let which = match o.topic {
-                    topics::LEFT_INFO => 0,
-                    topics::RIGHT_INFO => 1,
-                    _ => 2,
-                };
-                match (o.topic, o.msg) {
-                    (_, Msg::CameraInfo(ci)) => {
-                        self.matcher.on_camera_info(which, ci.clone());
-                        self.mesh.on_camera_info(which, ci);
-                    }
-                    (_, Msg::Tf(tf)) => {
-                        self.matcher.on_tf(tf.clone());
-                        self.mesh.on_tf(tf);
-                    }
-                    (_, Msg::ScanEvent(ev)) => {
-                        self.mesh.on_scan_event(ev.clone());
-                        next.extend(self.matcher.on_scan_event(ev));
-                    }
-                    (_, Msg::FrameInfo(fi)) => next.extend(self.matcher.on_frame_info(fi)),
-                    (topics::LEFT_IMAGE, Msg::Image(i)) => next.extend(self.matcher.on_image(0, i)),
-                    (topics::RIGHT_IMAGE, Msg::Image(i)) => next.extend(self.matcher.on_image(1, i)),
-                    (topics::LEFT_TEXTURE, Msg::Image(i)) => {
-                        self.mesh.on_left_texture(i.clone());
-                        next.extend(self.refiner.on_texture(0, i));
-                    }
-                    (topics::RIGHT_TEXTURE, Msg::Image(i)) => next.extend(self.refiner.on_texture(1, i)),
-                    (topics::FLOW_ROUGH, Msg::Image(i)) => next.extend(self.refiner.on_rough(i)),
-                    (topics::FLOW_REFINED, Msg::Image(i)) => next.extend(self.mesh.on_flow(i)),
-                    _ => {}
-                }
-            }
-            queue = next;
+        for o in &outs {
+            self.route_to_bridge(o);
+        }
+        for o in &self.nodes.feed(outs) {
+            self.route_to_bridge(o);
         }
     }
 }
@@ -136,9 +103,11 @@ fn a_small_scan_is_logged_and_reads_back_in_the_rerun_python_sdk() {
     let mut matcher = LineMatcher::new(MatcherParams::default()).unwrap();
     matcher.drops.quiet = true;
     let mut chain = Chain {
-        matcher,
-        refiner: GanRefiner::new(RefinerParams::default()).unwrap(),
-        mesh: MeshPublisher::new(MeshParamsNode::default()).unwrap(),
+        nodes: linematch_nodes::node::chain::Chain::new(
+            matcher,
+            GanRefiner::new(RefinerParams::default()).unwrap(),
+            MeshPublisher::new(MeshParamsNode::default()).unwrap(),
+        ),
         bridge: RerunBridge::new(params, rec).unwrap(),
         now_s: 0.0,
     };
@@ -155,7 +124,7 @@ fn a_small_scan_is_logged_and_reads_back_in_the_rerun_python_sdk() {
     assert_eq!(pairs, LINE_POSITIONS as usize);
     let b = &chain.bridge;
     let st = b.stats.clone();
-    let report = chain.mesh.reports[0].clone();
+    let report = chain.nodes.mesh.reports[0].clone();
     let logged = pairs.div_ceil(DECIMATION as usize) as u64;
     eprintln!("bridge stats: {st:?}; {:.1} s", started.elapsed().as_secs_f64());
     assert_eq!(b.drops.total(), 0, "{:?}", b.drops.counts());

@@ -8,6 +8,7 @@
 
 pub mod bag_player;
 pub mod bag_recorder;
+pub mod chain;
 pub mod gan_refiner;
 pub mod line_matcher;
 pub mod mesh_publisher;

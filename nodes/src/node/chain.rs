@@ -1,0 +1,76 @@
+//! The three downstream nodes (`line_matcher`, `gan_refiner`, `mesh_publisher`) in
+//! one process, wired as their topics wire them over DDS, for driving a scan through
+//! the step functions without DDS (tests, tools).
+
+use super::gan_refiner::GanRefiner;
+use super::line_matcher::LineMatcher;
+use super::mesh_publisher::MeshPublisher;
+use super::{topics, Msg, Out};
+
+/// The matcher, the refiner and the mesh publisher, with DDS's routing between them.
+pub struct Chain {
+    pub matcher: LineMatcher,
+    pub refiner: GanRefiner,
+    pub mesh: MeshPublisher,
+}
+
+impl Chain {
+    pub fn new(matcher: LineMatcher, refiner: GanRefiner, mesh: MeshPublisher) -> Chain {
+        Chain { matcher, refiner, mesh }
+    }
+
+    /// Delivers `outs` (what the capture published) to the nodes that subscribe to
+    /// their topics, then what those publish, and so on until nothing is left.
+    /// Returns everything the three nodes published, breadth first: the order in
+    /// which a subscriber to every topic would see it after `outs`.
+    pub fn feed(&mut self, outs: Vec<Out>) -> Vec<Out> {
+        let mut published = Vec::new();
+        let mut queue = outs;
+        while !queue.is_empty() {
+            let mut next = Vec::new();
+            for o in queue {
+                next.extend(self.deliver(o));
+            }
+            published.extend(next.iter().cloned());
+            queue = next;
+        }
+        published
+    }
+
+    /// One message to its subscribers; returns what they publish.
+    fn deliver(&mut self, o: Out) -> Vec<Out> {
+        let mut next = Vec::new();
+        match (o.topic, o.msg) {
+            (t, Msg::CameraInfo(ci)) => {
+                let which = match t {
+                    topics::LEFT_INFO => 0,
+                    topics::RIGHT_INFO => 1,
+                    topics::PROJECTOR_INFO => 2,
+                    _ => return next,
+                };
+                self.matcher.on_camera_info(which, ci.clone());
+                self.mesh.on_camera_info(which, ci);
+            }
+            (_, Msg::Tf(tf)) => {
+                self.matcher.on_tf(tf.clone());
+                self.mesh.on_tf(tf);
+            }
+            (_, Msg::ScanEvent(ev)) => {
+                self.mesh.on_scan_event(ev.clone());
+                next.extend(self.matcher.on_scan_event(ev));
+            }
+            (_, Msg::FrameInfo(fi)) => next.extend(self.matcher.on_frame_info(fi)),
+            (topics::LEFT_IMAGE, Msg::Image(i)) => next.extend(self.matcher.on_image(0, i)),
+            (topics::RIGHT_IMAGE, Msg::Image(i)) => next.extend(self.matcher.on_image(1, i)),
+            (topics::LEFT_TEXTURE, Msg::Image(i)) => {
+                self.mesh.on_left_texture(i.clone());
+                next.extend(self.refiner.on_texture(0, i));
+            }
+            (topics::RIGHT_TEXTURE, Msg::Image(i)) => next.extend(self.refiner.on_texture(1, i)),
+            (topics::FLOW_ROUGH, Msg::Image(i)) => next.extend(self.refiner.on_rough(i)),
+            (topics::FLOW_REFINED, Msg::Image(i)) => next.extend(self.mesh.on_flow(i)),
+            _ => {}
+        }
+        next
+    }
+}
