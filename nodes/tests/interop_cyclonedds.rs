@@ -25,6 +25,15 @@ const LINE_POSITIONS: u64 = 40;
 /// tests/interop/subscriber.py).
 const RATE_HZ: f64 = 20.0;
 
+/// The two tests run one after the other: each runs a Cyclone peer beside our
+/// nodes, and on 2 cores two such pairs at once starve the Python peers (the CI
+/// failure `cyclonedds_receives_the_demo_scan` with no mesh received was one).
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
 fn interop_python() -> Option<PathBuf> {
     match std::env::var_os("LINEMATCH_INTEROP_PYTHON") {
         Some(p) if !p.is_empty() => Some(PathBuf::from(p)),
@@ -112,12 +121,20 @@ fn assert_close(a: &[f64], b: &[f64], what: &str) {
 #[test]
 fn cyclonedds_receives_the_demo_scan() {
     let Some(python) = interop_python() else { return };
+    let _serial = serial();
     let dir = tempfile::tempdir().unwrap();
     let (file, _out) = demo_launch(dir.path());
     let record = dir.path().join("received.json");
     // A domain of its own (launch_e2e uses 100–229).
     let domain = 30 + std::process::id() % 60;
-    let peer = start_peer(&python, "subscriber.py", &["--out", record.to_str().unwrap(), "--timeout", "300"], domain);
+    // The scan's products are published last, just before the nodes exit: the
+    // peer keeps reading after the launch until it has each of them (at most 15 s).
+    let peer = start_peer(
+        &python,
+        "subscriber.py",
+        &["--out", record.to_str().unwrap(), "--timeout", "300", "--until", "flow/rough,flow/refined,points,mesh"],
+        domain,
+    );
     let started = Instant::now();
     // The capture waits for 3 scan_events subscribers: line_matcher, mesh_publisher, Cyclone.
     let o = Command::new(env!("CARGO_BIN_EXE_linematch"))
@@ -126,6 +143,9 @@ fn cyclonedds_receives_the_demo_scan() {
         .args(["-p", &format!("stereo_capture.line_positions:={LINE_POSITIONS}")])
         .args(["-p", &format!("stereo_capture.rate_hz:={RATE_HZ}")])
         .args(["-p", "stereo_capture.wait_for_subscribers:=3"])
+        // Time for RustDDS to repair fragments of the last products that a busy
+        // Cyclone reader lost (repair heartbeats come every 100 ms while a reader is behind).
+        .args(["-p", "mesh_publisher.linger_s:=3"])
         .env("ROS_DOMAIN_ID", domain.to_string())
         .output()
         .unwrap();
@@ -249,6 +269,7 @@ fn cyclonedds_receives_the_demo_scan() {
     let valid = p["valid_points"].as_u64().unwrap();
     assert!(valid > 1000, "{valid} points");
     assert!(log.contains(&format!("{valid} points")), "Cyclone counted {valid} points, mesh_publisher another number");
+    assert_eq!(t["/scanner/mesh"]["count"].as_u64(), Some(1), "mesh: {} (peer stopped by: {})", t["/scanner/mesh"], r["stopped_by"]);
     let mesh = &t["/scanner/mesh"]["last"];
     assert!(mesh["triangles"].as_u64().unwrap() > 1000, "{mesh}");
     assert_eq!(mesh["vertices"].as_u64(), Some(valid));
@@ -273,6 +294,7 @@ fn line_matcher_matches_a_scan_published_by_cyclonedds() {
     use scan::matching::{MatchParams, Matcher, Method};
 
     let Some(python) = interop_python() else { return };
+    let _serial = serial();
     let dir = tempfile::tempdir().unwrap();
     let sample = dir.path().join("sample");
     let o = Command::new(env!("CARGO_BIN_EXE_linematch"))
@@ -364,4 +386,59 @@ fn line_matcher_matches_a_scan_published_by_cyclonedds() {
     assert!(lib_valid > 1000, "library flow has {lib_valid} valid pixels");
     assert!(only_one * 100 <= lib_valid, "{only_one} pixels valid in only one of the flows (library {lib_valid})");
     assert!(max_diff < 1e-3, "flows differ by up to {max_diff} px");
+}
+
+/// `ros2 param list / get / describe` on rmw_cyclonedds_cpp: with
+/// `RMW_IMPLEMENTATION=rmw_cyclonedds_cpp` the node serves its parameter services
+/// in rmw_cyclonedds's request/reply mapping, and a Cyclone DDS client that calls
+/// them as rmw_cyclonedds does (`tests/interop/param_client.py`) gets every
+/// parameter, the values given with -p, and the spec's description, unit and range.
+#[test]
+fn ros2_param_on_rmw_cyclonedds_lists_gets_and_describes_the_parameters() {
+    use linematch_nodes::node::line_matcher::MatcherParams;
+    use linematch_nodes::node::params::{NodeParams, Range};
+
+    let Some(python) = interop_python() else { return };
+    let _serial = serial();
+    // A domain of its own (the other tests here use 10–89, launch_e2e 100–229).
+    let domain = 90 + std::process::id() % 10;
+    let mut node = Command::new(env!("CARGO_BIN_EXE_line_matcher"))
+        .args(["-p", "max_pending:=20", "-p", "method:=spacetime"])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env("RMW_IMPLEMENTATION", "rmw_cyclonedds_cpp")
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let o = Command::new(&python)
+        .arg(root().join("tests/interop/param_client.py"))
+        .args(["--node", "/scanner/line_matcher", "--get", "max_pending,method", "--describe", "max_pending,complete_wait_s,method"])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .output()
+        .unwrap();
+    node.kill().ok();
+    node.wait().ok();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "param_client: {stdout} {}", String::from_utf8_lossy(&o.stderr));
+    let r: Value = serde_json::from_str(stdout.trim()).unwrap();
+
+    let listed: Vec<&str> = r["list"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+    for s in MatcherParams::specs() {
+        assert!(listed.contains(&s.name), "`{}` not listed: {listed:?}", s.name);
+    }
+    assert_eq!(r["get"]["max_pending"].as_i64(), Some(20));
+    assert_eq!(r["get"]["method"].as_str(), Some("spacetime"));
+
+    let d = r["describe"].as_array().unwrap();
+    assert_eq!(d.len(), 3);
+    let spec = |n: &str| *MatcherParams::specs().iter().find(|s| s.name == n).unwrap();
+    assert_eq!(d[0]["name"], "max_pending");
+    assert_eq!(d[0]["type"].as_u64(), Some(2), "INTEGER");
+    assert!(d[0]["description"].as_str().unwrap().starts_with(spec("max_pending").description), "{}", d[0]);
+    assert_eq!(d[0]["read_only"], true);
+    let Range::Num(lo, hi) = spec("max_pending").range else { panic!("numeric range") };
+    assert_eq!(d[0]["integer_range"], serde_json::json!([[lo as i64, hi as i64, 0]]));
+    assert_eq!(d[1]["type"].as_u64(), Some(3), "DOUBLE");
+    assert!(d[1]["description"].as_str().unwrap().ends_with("[unit: s]"), "{}", d[1]);
+    assert_eq!(d[1]["floating_point_range"].as_array().unwrap().len(), 1);
+    assert!(d[2]["additional_constraints"].as_str().unwrap().contains("one of: paper, spacetime"), "{}", d[2]);
 }

@@ -2,7 +2,8 @@
 //! param list/get/set` on rmw_fastrtps (ROS 2's default RMW; the same
 //! ServiceMapping::Enhanced ros2-client serves them with) would call them: every
 //! declared parameter is listed with its value, and a set is refused with the
-//! reason (parameters are read at start).
+//! reason (parameters are read at start); `describe` gives each one's description,
+//! unit and range from the node's params struct.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -15,8 +16,8 @@ use linematch_nodes::node::params::NodeParams;
 use ros2_client::parameters::raw;
 use ros2_client::parameters::ParameterValue;
 use ros2_client::rcl_interfaces::{
-    GetParametersRequest, GetParametersResponse, ListParametersRequest, ListParametersResponse, SetParametersRequest,
-    SetParametersResponse,
+    DescribeParametersRequest, DescribeParametersResponse, GetParametersRequest, GetParametersResponse, ListParametersRequest,
+    ListParametersResponse, SetParametersRequest, SetParametersResponse,
 };
 use ros2_client::{Client, Context, ContextOptions, Message, Name, NodeName, NodeOptions, QosProfile, ServiceMapping, ServiceTypeName};
 
@@ -60,6 +61,9 @@ fn parameters_are_listed_with_their_values_and_a_set_is_refused_with_the_reason(
     let get = node
         .create_client::<GetParametersRequest, GetParametersResponse>(ServiceMapping::Enhanced, &name("get_parameters"), &ty("GetParameters"), qos.clone(), qos.clone())
         .unwrap();
+    let describe = node
+        .create_client::<DescribeParametersRequest, DescribeParametersResponse>(ServiceMapping::Enhanced, &name("describe_parameters"), &ty("DescribeParameters"), qos.clone(), qos.clone())
+        .unwrap();
     let set = node
         .create_client::<SetParametersRequest, SetParametersResponse>(ServiceMapping::Enhanced, &name("set_parameters"), &ty("SetParameters"), qos.clone(), qos)
         .unwrap();
@@ -81,6 +85,19 @@ fn parameters_are_listed_with_their_values_and_a_set_is_refused_with_the_reason(
             ParameterValue::Integer(0),
         ]
     );
+
+    // `ros2 param describe`: the spec's description and unit, its range, read only.
+    let d = call(&describe, DescribeParametersRequest { names: vec!["max_pending".into(), "complete_wait_s".into()] }).values;
+    let spec = |n: &str| *MatcherParams::specs().iter().find(|s| s.name == n).unwrap();
+    assert_eq!(d.len(), 2);
+    assert_eq!(d[0].name, "max_pending");
+    assert!(d[0].description.starts_with(spec("max_pending").description), "{}", d[0].description);
+    assert!(d[0].read_only);
+    let linematch_nodes::node::params::Range::Num(lo, hi) = spec("max_pending").range else { panic!("numeric range") };
+    assert_eq!(d[0].integer_range.len(), 1, "{:?}", d[0]);
+    assert_eq!((d[0].integer_range[0].from_value as f64, d[0].integer_range[0].to_value as f64), (lo, hi));
+    assert!(d[1].description.contains("[unit: s]"), "{}", d[1].description);
+    assert_eq!(d[1].floating_point_range.len(), 1, "{:?}", d[1]);
 
     let change = raw::Parameter { name: "max_pending".into(), value: ParameterValue::Integer(99).into() };
     let r = call(&set, SetParametersRequest { parameter: vec![change] }).results;

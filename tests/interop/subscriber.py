@@ -187,6 +187,11 @@ def main() -> int:
     ap.add_argument("--namespace", default="/scanner")
     ap.add_argument("--timeout", type=float, default=120.0, help="seconds before giving up")
     ap.add_argument("--drain", type=float, default=1.0, help="seconds to keep reading after stdin closes")
+    ap.add_argument("--until", default="",
+                    help="comma-separated topics (relative, e.g. points,mesh): after stdin closes keep reading "
+                         "past --drain until each has a sample, for at most --drain-max seconds")
+    ap.add_argument("--drain-max", type=float, default=15.0,
+                    help="upper bound in seconds on the drain that --until extends")
     ap.add_argument("--settle", type=float, default=2.5,
                     help="seconds between matching the frame writers and creating the scan_events reader")
     args = ap.parse_args()
@@ -233,6 +238,12 @@ def main() -> int:
     print(f"ready domain {domain}", flush=True)
     deadline = started + args.timeout
     drain_until = None
+    drain_limit = None
+    awaited = [resolve(args.namespace, n.strip()) for n in args.until.split(",") if n.strip()]
+    unknown = [k for k in awaited if k not in received]
+    if unknown:
+        print(f"--until names topics this peer does not follow: {unknown}", file=sys.stderr, flush=True)
+        return 2
     reason = "timeout"
     while True:
         now = time.monotonic()
@@ -243,9 +254,17 @@ def main() -> int:
             break
         if stdin_closed.is_set() and drain_until is None:
             drain_until = now + args.drain
+            drain_limit = now + max(args.drain, args.drain_max)
         if drain_until is not None and now > drain_until:
-            reason = "stdin closed"
-            break
+            # A large last message (the mesh) can still be in repair or being
+            # decoded when the publishers exit: wait for what --until names.
+            missing = [k for k in awaited if received[k]["count"] == 0]
+            if not missing:
+                reason = "stdin closed"
+                break
+            if now > drain_limit:
+                reason = "stdin closed; drain limit reached without " + ", ".join(missing)
+                break
         if gate["opened_after_s"] is None:
             if all(len(r.get_matched_publications()) > 0 for r in frame_readers):
                 matched_since = matched_since or now

@@ -10,9 +10,9 @@ use msgs::linematch_msgs::{Scan, ScanFeedback, ScanGoal, ScanResult};
 use msgs::std_srvs::{Trigger, TriggerRequest, TriggerResponse};
 use msgs::{RosAction, RosService};
 use ros2_client::action::{ActionClientQosPolicies, GoalStatusEnum};
-use ros2_client::{Context, ContextOptions, Name, NodeName, NodeOptions, ServiceMapping};
+use ros2_client::{Context, ContextOptions, Name, NodeName, NodeOptions};
 
-use linematch_nodes::node::ros::{scan_action_topic_qos, service_qos};
+use linematch_nodes::node::ros::{scan_action_topic_qos, service_mapping, service_qos};
 
 #[derive(Subcommand, Debug)]
 pub enum RequestCommand {
@@ -114,7 +114,7 @@ fn capture(t: &TargetArgs) -> anyhow::Result<()> {
     let name = private_name(&t.node, "capture")?;
     let client = c
         .node
-        .create_client::<TriggerRequest, TriggerResponse>(ServiceMapping::Enhanced, &name, &Trigger::service_type_name(), service_qos(), service_qos())
+        .create_client::<TriggerRequest, TriggerResponse>(service_mapping(), &name, &Trigger::service_type_name(), service_qos(), service_qos())
         .map_err(|e| anyhow::anyhow!("client {}/capture: {e:?}", t.node))?;
     if !c.wait_for(&client) {
         bail!("no {}/capture service found in {} s (is stereo_capture running on this ROS_DOMAIN_ID?)", t.node, t.timeout_s);
@@ -151,7 +151,7 @@ fn scan(a: &ScanRequestArgs) -> anyhow::Result<()> {
     };
     let client = c
         .node
-        .create_action_client::<ScanGoal, ScanResult, ScanFeedback>(ServiceMapping::Enhanced, &name, &Scan::action_type_name(), qos)
+        .create_action_client::<ScanGoal, ScanResult, ScanFeedback>(service_mapping(), &name, &Scan::action_type_name(), qos)
         .map_err(|e| anyhow::anyhow!("action client {}/scan: {e:?}", t.node))?;
     // The goal and result services must be matched before the goal goes out.
     if !(c.wait_for(client.goal_client()) && c.wait_for(client.result_client())) {

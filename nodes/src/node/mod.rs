@@ -12,6 +12,7 @@ pub mod chain;
 pub mod gan_refiner;
 pub mod line_matcher;
 pub mod mesh_publisher;
+pub mod param_services;
 pub mod params;
 pub mod raw;
 pub mod ros;

@@ -18,6 +18,8 @@ use serde::de::DeserializeOwned;
 use serde::Serialize;
 
 use super::params::{self, NodeParams};
+use super::param_services::{ParamServices, ParamTable};
+pub use super::param_services::read_only_reason;
 use super::{topics, Msg, NodeError, Out};
 
 /// Command line of every node executable.
@@ -106,6 +108,7 @@ enum AnyPub {
 pub struct RosNode {
     pub node: Node,
     _context: Context,
+    _param_services: ParamServices,
     name: String,
     namespace: String,
     remaps: HashMap<String, String>,
@@ -129,7 +132,9 @@ impl RosNode {
         let name = args.name.clone().unwrap_or_else(|| P::NODE.to_string());
         let ns = args.namespace.trim_end_matches('/');
         let namespace = if ns.is_empty() { "/".to_string() } else if ns.starts_with('/') { ns.to_string() } else { format!("/{ns}") };
-        let mut options = NodeOptions::new().enable_rosout(true);
+        // The parameter services are ours (param_services.rs): ros2-client's
+        // describe_parameters has no description, unit or range.
+        let mut options = NodeOptions::new().enable_rosout(true).start_parameter_services(false);
         let declared = params::declarations(p);
         for (k, v) in &declared {
             options = options.declare_parameter(k, v.clone());
@@ -149,6 +154,8 @@ impl RosNode {
             let (from, to) = r.split_once(":=").ok_or_else(|| NodeError::param("--remap", format!("`{r}`: expected FROM:=TO")))?;
             remaps.insert(from.trim().to_string(), to.trim().to_string());
         }
+        let fully_qualified = format!("{}/{name}", namespace.trim_end_matches('/'));
+        let param_services = ParamServices::start(&mut node, &fully_qualified, ParamTable::new(p), Arc::clone(&shutdown))?;
         let diag_topic = Self::topic_in(&mut node, &namespace, &remaps, topics::DIAGNOSTICS, DiagnosticArray::message_type_name())?;
         let diag = node.create_publisher(&diag_topic, None).map_err(|e| err("publisher /diagnostics", e))?;
         let spinner = node.spinner().map_err(|e| err("spinner", e))?;
@@ -161,7 +168,7 @@ impl RosNode {
         if let Some(w) = socket_buffer_warning(rmem_max()) {
             eprintln!("[{name}] warning: {w}");
         }
-        Ok(RosNode { node, _context: context, name, namespace, remaps, pubs: HashMap::new(), diag, last_diag: None, shutdown })
+        Ok(RosNode { node, _context: context, _param_services: param_services, name, namespace, remaps, pubs: HashMap::new(), diag, last_diag: None, shutdown })
     }
 
     /// The resolved (absolute) name of a topic: remapped, then put in the namespace.
@@ -301,18 +308,18 @@ impl RosNode {
         Name::new(&ns, base).map_err(|e| err(&format!("name ~/{base}"), e))
     }
 
-    /// The `~/capture` service (std_srvs/Trigger, ServiceMapping::Enhanced as
+    /// The `~/capture` service (std_srvs/Trigger, in the [`service_mapping`] of
     /// ros2-client's parameter services).
     pub fn capture_service(&mut self) -> Result<CaptureServer, NodeError> {
         use msgs::RosService;
         let name = self.private_name("capture")?;
         let qos = service_qos();
         self.node
-            .create_server::<msgs::std_srvs::TriggerRequest, msgs::std_srvs::TriggerResponse>(ros2_client::ServiceMapping::Enhanced, &name, &msgs::std_srvs::Trigger::service_type_name(), qos.clone(), qos)
+            .create_server::<msgs::std_srvs::TriggerRequest, msgs::std_srvs::TriggerResponse>(service_mapping(), &name, &msgs::std_srvs::Trigger::service_type_name(), qos.clone(), qos)
             .map_err(|e| err("service ~/capture", e))
     }
 
-    /// The `~/scan` action server (linematch_msgs/action/Scan, ServiceMapping::Enhanced
+    /// The `~/scan` action server (linematch_msgs/action/Scan, in the [`service_mapping`]
     /// like `~/capture`): services reliable, status transient local (late clients
     /// see the goals' states), feedback reliable keep last 10.
     pub fn scan_action_server(&mut self) -> Result<super::scan_action::ScanServer, NodeError> {
@@ -327,8 +334,25 @@ impl RosNode {
             status_publisher: status,
         };
         self.node
-            .create_action_server(ros2_client::ServiceMapping::Enhanced, &name, &msgs::linematch_msgs::Scan::action_type_name(), qos)
+            .create_action_server(service_mapping(), &name, &msgs::linematch_msgs::Scan::action_type_name(), qos)
             .map_err(|e| err("action ~/scan", e))
+    }
+}
+
+/// The request/reply mapping of our services and clients (parameters,
+/// `~/capture`, `~/scan`), chosen as a ROS 2 system chooses its RMW: by
+/// `RMW_IMPLEMENTATION`. `rmw_cyclonedds_cpp` puts its own request header in
+/// the payload (ServiceMapping::Cyclone); anything else, and unset, gets the
+/// mapping of rmw_fastrtps_cpp, ROS 2's default (ServiceMapping::Enhanced).
+pub fn service_mapping() -> ros2_client::ServiceMapping {
+    service_mapping_for(std::env::var("RMW_IMPLEMENTATION").ok().as_deref())
+}
+
+/// [`service_mapping`] for a given `RMW_IMPLEMENTATION` value.
+pub fn service_mapping_for(rmw: Option<&str>) -> ros2_client::ServiceMapping {
+    match rmw.map(str::trim) {
+        Some("rmw_cyclonedds_cpp") => ros2_client::ServiceMapping::Cyclone,
+        _ => ros2_client::ServiceMapping::Enhanced,
     }
 }
 
@@ -378,11 +402,6 @@ pub fn socket_limit_line() -> String {
         "kernel socket receive limit net.core.rmem_max: {} (DDS asks for {DDS_RECEIVE_BUFFER_BYTES} bytes)",
         rmem.map_or("unknown".to_string(), |v| format!("{v} bytes"))
     )
-}
-
-/// Why a parameter cannot be set while the node runs.
-pub fn read_only_reason(name: &str) -> String {
-    format!("`{name}` is read when the node starts: set it in the parameter file or with -p {name}:=VALUE and restart the node")
 }
 
 /// The server of `~/capture`.
@@ -440,5 +459,19 @@ pub fn exit_code(r: Result<(), NodeError>, node: &str) -> std::process::ExitCode
                 _ => 1,
             })
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::service_mapping_for;
+    use ros2_client::ServiceMapping;
+
+    #[test]
+    fn rmw_implementation_picks_the_service_mapping() {
+        assert!(matches!(service_mapping_for(None), ServiceMapping::Enhanced));
+        assert!(matches!(service_mapping_for(Some("rmw_fastrtps_cpp")), ServiceMapping::Enhanced));
+        assert!(matches!(service_mapping_for(Some("rmw_cyclonedds_cpp")), ServiceMapping::Cyclone));
+        assert!(matches!(service_mapping_for(Some(" rmw_cyclonedds_cpp\n")), ServiceMapping::Cyclone));
     }
 }
