@@ -391,7 +391,7 @@ fn line_matcher_matches_a_scan_published_by_cyclonedds() {
 /// `ros2 param list / get / describe` on rmw_cyclonedds_cpp: with
 /// `RMW_IMPLEMENTATION=rmw_cyclonedds_cpp` the node serves its parameter services
 /// in rmw_cyclonedds's request/reply mapping, and a Cyclone DDS client that calls
-/// them as rmw_cyclonedds does (`tests/interop/param_client.py`) gets every
+/// them as rmw_cyclonedds does (`tests/interop/rmw_cyclonedds_client.py`) gets every
 /// parameter, the values given with -p, and the spec's description, unit and range.
 #[test]
 fn ros2_param_on_rmw_cyclonedds_lists_gets_and_describes_the_parameters() {
@@ -410,15 +410,15 @@ fn ros2_param_on_rmw_cyclonedds_lists_gets_and_describes_the_parameters() {
         .spawn()
         .unwrap();
     let o = Command::new(&python)
-        .arg(root().join("tests/interop/param_client.py"))
-        .args(["--node", "/scanner/line_matcher", "--get", "max_pending,method", "--describe", "max_pending,complete_wait_s,method"])
+        .arg(root().join("tests/interop/rmw_cyclonedds_client.py"))
+        .args(["params", "--node", "/scanner/line_matcher", "--get", "max_pending,method", "--describe", "max_pending,complete_wait_s,method"])
         .env("ROS_DOMAIN_ID", domain.to_string())
         .output()
         .unwrap();
     node.kill().ok();
     node.wait().ok();
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "param_client: {stdout} {}", String::from_utf8_lossy(&o.stderr));
+    assert!(o.status.success(), "rmw_cyclonedds_client: {stdout} {}", String::from_utf8_lossy(&o.stderr));
     let r: Value = serde_json::from_str(stdout.trim()).unwrap();
 
     let listed: Vec<&str> = r["list"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
@@ -441,4 +441,50 @@ fn ros2_param_on_rmw_cyclonedds_lists_gets_and_describes_the_parameters() {
     assert!(d[1]["description"].as_str().unwrap().ends_with("[unit: s]"), "{}", d[1]);
     assert_eq!(d[1]["floating_point_range"].as_array().unwrap().len(), 1);
     assert!(d[2]["additional_constraints"].as_str().unwrap().contains("one of: paper, spacetime"), "{}", d[2]);
+}
+
+/// `ros2 service call /scanner/stereo_capture/capture std_srvs/srv/Trigger` on
+/// rmw_cyclonedds_cpp: the capture (`start: trigger`, in Cyclone's mapping by
+/// `RMW_IMPLEMENTATION`) starts a scan on a Cyclone DDS client's call and answers it.
+#[test]
+fn capture_service_on_rmw_cyclonedds_starts_a_scan() {
+    let Some(python) = interop_python() else { return };
+    let _serial = serial();
+    // A domain of its own (the other tests here use 10–99, launch_e2e 100–229).
+    let domain = 230 + std::process::id() % 3;
+    let mut capture = Command::new(env!("CARGO_BIN_EXE_stereo_capture"))
+        .args(["-p", "start:=trigger", "-p", "scans:=1", "-p", "scale:=0.1", "-p", "line_positions:=8", "-p", "supersample:=1"])
+        .args(["-p", "rate_hz:=100", "-p", "start_delay_s:=0.2", "-p", "linger_s:=0.5"])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env("RMW_IMPLEMENTATION", "rmw_cyclonedds_cpp")
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let o = Command::new(&python)
+        .arg(root().join("tests/interop/rmw_cyclonedds_client.py"))
+        .args(["trigger", "--service", "/scanner/stereo_capture/capture"])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .output()
+        .unwrap();
+    // One scan, then the capture exits by itself (scans: 1).
+    let end = Instant::now() + Duration::from_secs(60);
+    let status = loop {
+        if let Some(st) = capture.try_wait().unwrap() {
+            break Some(st);
+        }
+        if Instant::now() > end {
+            capture.kill().ok();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let mut log = String::new();
+    std::io::Read::read_to_string(capture.stderr.as_mut().unwrap(), &mut log).ok();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "client: {stdout} {}\ncapture: {log}", String::from_utf8_lossy(&o.stderr));
+    let r: Value = serde_json::from_str(stdout.trim()).unwrap();
+    assert_eq!(r["success"], true, "{r}");
+    assert!(r["message"].as_str().unwrap().contains("scan_0000 starts (8 frame pairs)"), "{r}");
+    assert!(status.is_some_and(|s| s.success()), "the capture did not finish its one scan: {status:?}\n{log}");
+    assert!(log.contains("scan 1 done: 8 frame pairs"), "{log}");
 }

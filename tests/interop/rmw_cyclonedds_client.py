@@ -1,19 +1,21 @@
 #!/usr/bin/env python3
-"""`ros2 param list / get / describe` as rmw_cyclonedds_cpp makes the calls, from
-Eclipse Cyclone DDS's Python binding: an independent peer of a node's parameter
-services.
+"""Service calls as rmw_cyclonedds_cpp makes them, from Eclipse Cyclone DDS's
+Python binding: an independent peer of a node's services, standing in for `ros2
+param` and `ros2 service call` on a ROS 2 system with RMW_IMPLEMENTATION=rmw_cyclonedds_cpp.
 
 rmw_cyclonedds puts a request header in front of each request and reply payload
 (`cdds_request_header_t { uint64 guid; int64 seq; }`, rmw_cyclonedds_cpp
 src/serdata.hpp) on the topics `rq/<node>/<service>Request` and
-`rr/<node>/<service>Reply` with the types `rcl_interfaces::srv::dds_::<Srv>_Request_`
+`rr/<node>/<service>Reply` with the types `<pkg>::srv::dds_::<Srv>_Request_`
 / `_Response_`. This client does the same, sends each request (again every
 second until answered), takes the reply whose header echoes its guid and
 sequence number, and prints one JSON object:
 
-    {"list": [names...], "get": {name: value...}, "describe": [{name, type, description, ...}...]}
+    params:  {"list": [names...], "get": {name: value...}, "describe": [{name, type, description, ...}...]}
+    trigger: {"success": bool, "message": str}
 
-    python param_client.py --node /scanner/line_matcher --get max_pending,method --describe max_pending
+    python rmw_cyclonedds_client.py params --node /scanner/line_matcher --get max_pending,method --describe max_pending
+    python rmw_cyclonedds_client.py trigger --service /scanner/stereo_capture/capture
 """
 
 import argparse
@@ -129,6 +131,22 @@ class DescribeParametersResponse(IdlStruct, typename="rcl_interfaces::srv::dds_:
     values: sequence[ParameterDescriptor] = _default(list)
 
 
+# std_srvs/srv/Trigger with the header.
+@dataclass
+class TriggerRequest(IdlStruct, typename="std_srvs::srv::dds_::Trigger_Request_"):
+    guid: uint64 = 0
+    seq: int64 = 0
+    structure_needs_at_least_one_member: uint8 = 0
+
+
+@dataclass
+class TriggerResponse(IdlStruct, typename="std_srvs::srv::dds_::Trigger_Response_"):
+    guid: uint64 = 0
+    seq: int64 = 0
+    success: bool = False
+    message: str = ""
+
+
 QOS = Qos(
     Policy.Reliability.Reliable(duration(seconds=1)),
     Policy.Durability.Volatile,
@@ -143,9 +161,10 @@ def value_of(v: ParameterValue):
 class Caller:
     """One service of the node, called as rmw_cyclonedds calls it."""
 
-    def __init__(self, dp, node: str, service: str, req_type, resp_type):
-        self.writer = DataWriter(dp, Topic(dp, f"rq{node}/{service}Request", req_type), qos=QOS)
-        self.reader = DataReader(dp, Topic(dp, f"rr{node}/{service}Reply", resp_type), qos=QOS)
+    def __init__(self, dp, service: str, req_type, resp_type):
+        """`service`: the fully qualified service name, e.g. /scanner/line_matcher/get_parameters."""
+        self.writer = DataWriter(dp, Topic(dp, f"rq{service}Request", req_type), qos=QOS)
+        self.reader = DataReader(dp, Topic(dp, f"rr{service}Reply", resp_type), qos=QOS)
         self.service = service
 
     def call(self, request, deadline: float):
@@ -167,40 +186,54 @@ class Caller:
         raise TimeoutError(f"{self.service}: no reply")
 
 
+def params(dp, args, deadline: float) -> dict:
+    split = lambda s: [x for x in s.split(",") if x]
+    out = {}
+    c = Caller(dp, f"{args.node}/list_parameters", ListParametersRequest, ListParametersResponse)
+    out["list"] = list(c.call(ListParametersRequest(prefixes=[], depth=0), deadline).result.names)
+    c = Caller(dp, f"{args.node}/get_parameters", GetParametersRequest, GetParametersResponse)
+    names = split(args.get)
+    r = c.call(GetParametersRequest(names=names), deadline)
+    out["get"] = {n: value_of(v) for n, v in zip(names, r.values)}
+    c = Caller(dp, f"{args.node}/describe_parameters", DescribeParametersRequest, DescribeParametersResponse)
+    r = c.call(DescribeParametersRequest(names=split(args.describe)), deadline)
+    out["describe"] = [
+        {
+            "name": d.name,
+            "type": d.type,
+            "description": d.description,
+            "additional_constraints": d.additional_constraints,
+            "read_only": d.read_only,
+            "integer_range": [[x.from_value, x.to_value, x.step] for x in d.integer_range],
+            "floating_point_range": [[x.from_value, x.to_value, x.step] for x in d.floating_point_range],
+        }
+        for d in r.values
+    ]
+    return out
+
+
+def trigger(dp, args, deadline: float) -> dict:
+    r = Caller(dp, args.service, TriggerRequest, TriggerResponse).call(TriggerRequest(), deadline)
+    return {"success": r.success, "message": r.message}
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--node", required=True, help="fully qualified node name, e.g. /scanner/line_matcher")
-    ap.add_argument("--get", default="", help="comma-separated names to get")
-    ap.add_argument("--describe", default="", help="comma-separated names to describe")
     ap.add_argument("--timeout", type=float, default=60.0)
+    sub = ap.add_subparsers(dest="mode", required=True)
+    p = sub.add_parser("params", help="list, get and describe a node's parameters")
+    p.add_argument("--node", required=True, help="fully qualified node name, e.g. /scanner/line_matcher")
+    p.add_argument("--get", default="", help="comma-separated names to get")
+    p.add_argument("--describe", default="", help="comma-separated names to describe")
+    t = sub.add_parser("trigger", help="call a std_srvs/Trigger service")
+    t.add_argument("--service", required=True, help="fully qualified service name, e.g. /scanner/stereo_capture/capture")
     args = ap.parse_args()
-    split = lambda s: [x for x in s.split(",") if x]
     dp = DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID", "0") or 0))
     deadline = time.monotonic() + args.timeout
-    out = {}
     try:
-        c = Caller(dp, args.node, "list_parameters", ListParametersRequest, ListParametersResponse)
-        out["list"] = list(c.call(ListParametersRequest(prefixes=[], depth=0), deadline).result.names)
-        c = Caller(dp, args.node, "get_parameters", GetParametersRequest, GetParametersResponse)
-        names = split(args.get)
-        r = c.call(GetParametersRequest(names=names), deadline)
-        out["get"] = {n: value_of(v) for n, v in zip(names, r.values)}
-        c = Caller(dp, args.node, "describe_parameters", DescribeParametersRequest, DescribeParametersResponse)
-        r = c.call(DescribeParametersRequest(names=split(args.describe)), deadline)
-        out["describe"] = [
-            {
-                "name": d.name,
-                "type": d.type,
-                "description": d.description,
-                "additional_constraints": d.additional_constraints,
-                "read_only": d.read_only,
-                "integer_range": [[x.from_value, x.to_value, x.step] for x in d.integer_range],
-                "floating_point_range": [[x.from_value, x.to_value, x.step] for x in d.floating_point_range],
-            }
-            for d in r.values
-        ]
+        out = params(dp, args, deadline) if args.mode == "params" else trigger(dp, args, deadline)
     except TimeoutError as e:
-        print(json.dumps({"error": str(e), **out}), flush=True)
+        print(json.dumps({"error": str(e)}), flush=True)
         return 1
     print(json.dumps(out), flush=True)
     return 0
