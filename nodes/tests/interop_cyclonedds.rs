@@ -400,7 +400,7 @@ fn ros2_param_on_rmw_cyclonedds_lists_gets_and_describes_the_parameters() {
 
     let Some(python) = interop_python() else { return };
     let _serial = serial();
-    // A domain of its own (the other tests here use 10–89, launch_e2e 100–229).
+    // A domain of its own (the other tests here use 10–89 and 100–109, 230–232).
     let domain = 90 + std::process::id() % 10;
     let mut node = Command::new(env!("CARGO_BIN_EXE_line_matcher"))
         .args(["-p", "max_pending:=20", "-p", "method:=spacetime"])
@@ -443,30 +443,26 @@ fn ros2_param_on_rmw_cyclonedds_lists_gets_and_describes_the_parameters() {
     assert!(d[2]["additional_constraints"].as_str().unwrap().contains("one of: paper, spacetime"), "{}", d[2]);
 }
 
-/// `ros2 service call /scanner/stereo_capture/capture std_srvs/srv/Trigger` on
-/// rmw_cyclonedds_cpp: the capture (`start: trigger`, in Cyclone's mapping by
-/// `RMW_IMPLEMENTATION`) starts a scan on a Cyclone DDS client's call and answers it.
-#[test]
-fn capture_service_on_rmw_cyclonedds_starts_a_scan() {
-    let Some(python) = interop_python() else { return };
-    let _serial = serial();
-    // A domain of its own (the other tests here use 10–99, launch_e2e 100–229).
-    let domain = 230 + std::process::id() % 3;
+/// Runs `stereo_capture` (trigger mode, one scan of `frames` pairs at `rate_hz`,
+/// scale 0.1) on `domain` with `RMW_IMPLEMENTATION=rmw_cyclonedds_cpp`, and the
+/// Cyclone client with `client_args`; the client's JSON, and the capture's exit
+/// status and log once it has finished its scan (at most 60 s).
+fn capture_called_from_cyclone(python: &Path, domain: u32, frames: u32, rate_hz: u32, client_args: &[&str]) -> (Value, Option<std::process::ExitStatus>, String) {
     let mut capture = Command::new(env!("CARGO_BIN_EXE_stereo_capture"))
-        .args(["-p", "start:=trigger", "-p", "scans:=1", "-p", "scale:=0.1", "-p", "line_positions:=8", "-p", "supersample:=1"])
-        .args(["-p", "rate_hz:=100", "-p", "start_delay_s:=0.2", "-p", "linger_s:=0.5"])
+        .args(["-p", "start:=trigger", "-p", "scans:=1", "-p", "scale:=0.1", "-p", "supersample:=1"])
+        .args(["-p", &format!("line_positions:={frames}"), "-p", &format!("rate_hz:={rate_hz}")])
+        .args(["-p", "start_delay_s:=0.2", "-p", "linger_s:=0.5"])
         .env("ROS_DOMAIN_ID", domain.to_string())
         .env("RMW_IMPLEMENTATION", "rmw_cyclonedds_cpp")
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let o = Command::new(&python)
+    let o = Command::new(python)
         .arg(root().join("tests/interop/rmw_cyclonedds_client.py"))
-        .args(["trigger", "--service", "/scanner/stereo_capture/capture"])
+        .args(client_args)
         .env("ROS_DOMAIN_ID", domain.to_string())
         .output()
         .unwrap();
-    // One scan, then the capture exits by itself (scans: 1).
     let end = Instant::now() + Duration::from_secs(60);
     let status = loop {
         if let Some(st) = capture.try_wait().unwrap() {
@@ -482,9 +478,44 @@ fn capture_service_on_rmw_cyclonedds_starts_a_scan() {
     std::io::Read::read_to_string(capture.stderr.as_mut().unwrap(), &mut log).ok();
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "client: {stdout} {}\ncapture: {log}", String::from_utf8_lossy(&o.stderr));
-    let r: Value = serde_json::from_str(stdout.trim()).unwrap();
+    (serde_json::from_str(stdout.trim()).unwrap(), status, log)
+}
+
+/// `ros2 service call /scanner/stereo_capture/capture std_srvs/srv/Trigger` on
+/// rmw_cyclonedds_cpp: the capture (`start: trigger`, in Cyclone's mapping by
+/// `RMW_IMPLEMENTATION`) starts a scan on a Cyclone DDS client's call and answers it.
+#[test]
+fn capture_service_on_rmw_cyclonedds_starts_a_scan() {
+    let Some(python) = interop_python() else { return };
+    let _serial = serial();
+    // A domain of its own (the other tests here use 10–109).
+    let domain = 230 + std::process::id() % 3;
+    let (r, status, log) = capture_called_from_cyclone(&python, domain, 8, 100, &["trigger", "--service", "/scanner/stereo_capture/capture"]);
     assert_eq!(r["success"], true, "{r}");
     assert!(r["message"].as_str().unwrap().contains("scan_0000 starts (8 frame pairs)"), "{r}");
     assert!(status.is_some_and(|s| s.success()), "the capture did not finish its one scan: {status:?}\n{log}");
     assert!(log.contains("scan 1 done: 8 frame pairs"), "{log}");
+}
+
+/// `ros2 action send_goal /scanner/stereo_capture/scan linematch_msgs/action/Scan
+/// "{}" --feedback` on rmw_cyclonedds_cpp: the goal is accepted, feedback counts
+/// the frame pairs up to all of them, and the result names the scan.
+#[test]
+fn scan_action_on_rmw_cyclonedds_runs_a_goal_with_feedback_and_result() {
+    let Some(python) = interop_python() else { return };
+    let _serial = serial();
+    // A domain of its own (the other tests here use 10–99 and 230–232).
+    let domain = 100 + std::process::id() % 10;
+    // 40 pairs at 40 Hz: a 1 s scan, long enough for several feedbacks (every 50 ms).
+    let (r, status, log) = capture_called_from_cyclone(&python, domain, 40, 40, &["action", "--action", "/scanner/stereo_capture/scan"]);
+    assert_eq!(r["accepted"], true, "{r}");
+    // action_msgs/GoalStatus: 4 = SUCCEEDED.
+    assert_eq!(r["status"].as_i64(), Some(4), "{r}");
+    assert_eq!(r["scan_id"], "scan_0000", "{r}");
+    assert_eq!((r["frame_count"].as_u64(), r["dropped_frames"].as_u64()), (Some(40), Some(0)), "{r}");
+    let fb = r["feedback"].as_array().unwrap();
+    assert!(!fb.is_empty(), "no feedback: {r}");
+    assert!(fb.iter().all(|f| f[1].as_u64() == Some(40) && f[0].as_u64().unwrap() <= 40), "{r}");
+    assert_eq!(fb.last().unwrap()[0].as_u64(), Some(40), "the last feedback counts every pair: {r}");
+    assert!(status.is_some_and(|s| s.success()), "the capture did not finish its one scan: {status:?}\n{log}");
 }

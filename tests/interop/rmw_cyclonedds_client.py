@@ -13,9 +13,11 @@ sequence number, and prints one JSON object:
 
     params:  {"list": [names...], "get": {name: value...}, "describe": [{name, type, description, ...}...]}
     trigger: {"success": bool, "message": str}
+    action:  {"accepted": bool, "feedback": [[captured, expected]...], "status": int, "scan_id": str, ...}
 
     python rmw_cyclonedds_client.py params --node /scanner/line_matcher --get max_pending,method --describe max_pending
     python rmw_cyclonedds_client.py trigger --service /scanner/stereo_capture/capture
+    python rmw_cyclonedds_client.py action --action /scanner/stereo_capture/scan
 """
 
 import argparse
@@ -29,11 +31,13 @@ from dataclasses import dataclass, field
 from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import float64, int64, sequence, uint8, uint64
+from cyclonedds.idl.types import array, float64, int8, int64, sequence, uint8, uint32, uint64
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
+
+from ros2_types import Time
 
 
 def _default(f):
@@ -147,6 +151,68 @@ class TriggerResponse(IdlStruct, typename="std_srvs::srv::dds_::Trigger_Response
     message: str = ""
 
 
+# linematch_msgs/action/Scan as rmw maps an action: two services and a feedback topic.
+@dataclass
+class UUID(IdlStruct, typename="unique_identifier_msgs::msg::dds_::UUID_"):
+    uuid: array[uint8, 16] = _default(lambda: [0] * 16)
+
+
+@dataclass
+class ScanGoal(IdlStruct, typename="linematch_msgs::action::dds_::Scan_Goal_"):
+    object: str = ""
+
+
+@dataclass
+class ScanResult(IdlStruct, typename="linematch_msgs::action::dds_::Scan_Result_"):
+    scan_id: str = ""
+    frame_count: uint32 = 0
+    dropped_frames: uint32 = 0
+    message: str = ""
+
+
+@dataclass
+class ScanFeedback(IdlStruct, typename="linematch_msgs::action::dds_::Scan_Feedback_"):
+    frames_captured: uint32 = 0
+    frames_expected: uint32 = 0
+
+
+@dataclass
+class ScanSendGoalRequest(IdlStruct, typename="linematch_msgs::action::dds_::Scan_SendGoal_Request_"):
+    guid: uint64 = 0
+    seq: int64 = 0
+    goal_id: UUID = _default(UUID)
+    goal: ScanGoal = _default(ScanGoal)
+
+
+@dataclass
+class ScanSendGoalResponse(IdlStruct, typename="linematch_msgs::action::dds_::Scan_SendGoal_Response_"):
+    guid: uint64 = 0
+    seq: int64 = 0
+    accepted: bool = False
+    stamp: Time = _default(Time)
+
+
+@dataclass
+class ScanGetResultRequest(IdlStruct, typename="linematch_msgs::action::dds_::Scan_GetResult_Request_"):
+    guid: uint64 = 0
+    seq: int64 = 0
+    goal_id: UUID = _default(UUID)
+
+
+@dataclass
+class ScanGetResultResponse(IdlStruct, typename="linematch_msgs::action::dds_::Scan_GetResult_Response_"):
+    guid: uint64 = 0
+    seq: int64 = 0
+    status: int8 = 0
+    result: ScanResult = _default(ScanResult)
+
+
+@dataclass
+class ScanFeedbackMessage(IdlStruct, typename="linematch_msgs::action::dds_::Scan_FeedbackMessage_"):
+    goal_id: UUID = _default(UUID)
+    feedback: ScanFeedback = _default(ScanFeedback)
+
+
 QOS = Qos(
     Policy.Reliability.Reliable(duration(seconds=1)),
     Policy.Durability.Volatile,
@@ -217,6 +283,31 @@ def trigger(dp, args, deadline: float) -> dict:
     return {"success": r.success, "message": r.message}
 
 
+def action(dp, args, deadline: float) -> dict:
+    """One goal of the Scan action: send it, count its feedback, get its result."""
+    base = args.action
+    feedback = DataReader(dp, Topic(dp, f"rt{base}/_action/feedback", ScanFeedbackMessage), qos=QOS)
+    while not feedback.get_matched_publications():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"{base}/_action/feedback: no publisher")
+        time.sleep(0.05)
+    goal_id = UUID(uuid=[random.getrandbits(8) for _ in range(16)])
+    sent = Caller(dp, f"{base}/_action/send_goal", ScanSendGoalRequest, ScanSendGoalResponse)
+    r = sent.call(ScanSendGoalRequest(goal_id=goal_id, goal=ScanGoal(object=args.object)), deadline)
+    out = {"accepted": r.accepted, "feedback": []}
+    if not r.accepted:
+        return out
+    # The result service answers once the goal has ended (ROS 2 semantics).
+    res = Caller(dp, f"{base}/_action/get_result", ScanGetResultRequest, ScanGetResultResponse)
+    g = res.call(ScanGetResultRequest(goal_id=goal_id), deadline)
+    for f in feedback.take(N=1000):
+        if list(f.goal_id.uuid) == list(goal_id.uuid):
+            out["feedback"].append([f.feedback.frames_captured, f.feedback.frames_expected])
+    out.update(status=g.status, scan_id=g.result.scan_id, frame_count=g.result.frame_count,
+               dropped_frames=g.result.dropped_frames, message=g.result.message)
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--timeout", type=float, default=60.0)
@@ -227,11 +318,14 @@ def main() -> int:
     p.add_argument("--describe", default="", help="comma-separated names to describe")
     t = sub.add_parser("trigger", help="call a std_srvs/Trigger service")
     t.add_argument("--service", required=True, help="fully qualified service name, e.g. /scanner/stereo_capture/capture")
+    a = sub.add_parser("action", help="send one goal of linematch_msgs/action/Scan and wait for its result")
+    a.add_argument("--action", required=True, help="fully qualified action name, e.g. /scanner/stereo_capture/scan")
+    a.add_argument("--object", default="", help="the goal's object (empty = the configured one)")
     args = ap.parse_args()
     dp = DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID", "0") or 0))
     deadline = time.monotonic() + args.timeout
     try:
-        out = params(dp, args, deadline) if args.mode == "params" else trigger(dp, args, deadline)
+        out = {"params": params, "trigger": trigger, "action": action}[args.mode](dp, args, deadline)
     except TimeoutError as e:
         print(json.dumps({"error": str(e)}), flush=True)
         return 1
