@@ -33,6 +33,7 @@ from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
 from cyclonedds.idl.types import array, float64, int8, int64, sequence, uint8, uint32, uint64
 from cyclonedds.pub import DataWriter
+from cyclonedds.internal import InvalidSample
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
@@ -224,6 +225,11 @@ def value_of(v: ParameterValue):
     return {1: v.bool_value, 2: v.integer_value, 3: v.double_value, 4: v.string_value}.get(v.type)
 
 
+def valid(samples):
+    """The samples with data (a writer that goes away shows up as an InvalidSample)."""
+    return [x for x in samples if not isinstance(x, InvalidSample)]
+
+
 class Caller:
     """One service of the node, called as rmw_cyclonedds calls it."""
 
@@ -242,7 +248,7 @@ class Caller:
                 self.writer.write(request)
                 resend = time.monotonic() + 1.0
                 while time.monotonic() < min(resend, deadline):
-                    for r in self.reader.take(N=16):
+                    for r in valid(self.reader.take(N=16)):
                         if r.guid == request.guid and r.seq == request.seq:
                             return r
                     time.sleep(0.02)
@@ -300,7 +306,7 @@ def action(dp, args, deadline: float) -> dict:
     # The result service answers once the goal has ended (ROS 2 semantics).
     res = Caller(dp, f"{base}/_action/get_result", ScanGetResultRequest, ScanGetResultResponse)
     g = res.call(ScanGetResultRequest(goal_id=goal_id), deadline)
-    for f in feedback.take(N=1000):
+    for f in valid(feedback.take(N=1000)):
         if list(f.goal_id.uuid) == list(goal_id.uuid):
             out["feedback"].append([f.feedback.frames_captured, f.feedback.frames_expected])
     out.update(status=g.status, scan_id=g.result.scan_id, frame_count=g.result.frame_count,
