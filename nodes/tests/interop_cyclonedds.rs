@@ -75,20 +75,26 @@ fn start_peer(python: &Path, script: &str, args: &[&str], domain: u32) -> Child 
 /// Closes the peer's stdin (its signal to finish) and waits up to `secs` for it.
 fn finish_peer(mut child: Child, secs: u64) {
     drop(child.stdin.take());
+    let Some(st) = wait_at_most(&mut child, secs) else { panic!("Cyclone DDS peer did not finish in {secs} s") };
+    let mut rest = String::new();
+    if let Some(out) = child.stdout.as_mut() {
+        std::io::Read::read_to_string(out, &mut rest).ok();
+    }
+    eprintln!("[peer] {}", rest.trim());
+    assert!(st.success(), "Cyclone DDS peer exited with {st:?}");
+}
+
+/// Waits up to `secs` for `child` to exit; kills it and gives None if it has not.
+fn wait_at_most(child: &mut Child, secs: u64) -> Option<std::process::ExitStatus> {
     let end = Instant::now() + Duration::from_secs(secs);
     loop {
         if let Some(st) = child.try_wait().unwrap() {
-            let mut rest = String::new();
-            if let Some(out) = child.stdout.as_mut() {
-                std::io::Read::read_to_string(out, &mut rest).ok();
-            }
-            eprintln!("[peer] {}", rest.trim());
-            assert!(st.success(), "Cyclone DDS peer exited with {st:?}");
-            return;
+            return Some(st);
         }
         if Instant::now() > end {
             child.kill().ok();
-            panic!("Cyclone DDS peer did not finish in {secs} s");
+            child.wait().ok();
+            return None;
         }
         std::thread::sleep(Duration::from_millis(50));
     }
@@ -463,17 +469,7 @@ fn capture_called_from_cyclone(python: &Path, domain: u32, frames: u32, rate_hz:
         .env("ROS_DOMAIN_ID", domain.to_string())
         .output()
         .unwrap();
-    let end = Instant::now() + Duration::from_secs(60);
-    let status = loop {
-        if let Some(st) = capture.try_wait().unwrap() {
-            break Some(st);
-        }
-        if Instant::now() > end {
-            capture.kill().ok();
-            break None;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    };
+    let status = wait_at_most(&mut capture, 60);
     let mut log = String::new();
     std::io::Read::read_to_string(capture.stderr.as_mut().unwrap(), &mut log).ok();
     let stdout = String::from_utf8_lossy(&o.stdout);

@@ -30,7 +30,7 @@ use ros2_client::rcl_interfaces::{
 };
 use ros2_client::{Name, Node, QosProfile, Server, ServiceTypeName};
 
-use super::params::{declarations, NodeParams, ParamSpec, Range};
+use super::params::{spec_values, NodeParams, ParamSpec, Range};
 use super::ros::service_mapping;
 use super::NodeError;
 
@@ -63,11 +63,7 @@ fn type_of(v: &ParameterValue) -> u8 {
 impl ParamTable {
     /// The table of `p`'s values, in spec order, then `use_sim_time`.
     pub fn new<P: NodeParams>(p: &P) -> ParamTable {
-        let values = declarations(p);
-        let mut entries: Vec<Entry> = P::specs()
-            .iter()
-            .filter_map(|s| values.iter().find(|(n, _)| n == s.name).map(|(_, v)| Entry { spec: *s, value: v.clone() }))
-            .collect();
+        let mut entries: Vec<Entry> = spec_values(p).into_iter().map(|(spec, value)| Entry { spec, value }).collect();
         entries.push(Entry {
             spec: ParamSpec {
                 name: USE_SIM_TIME,
@@ -185,8 +181,6 @@ impl ParamTable {
     }
 }
 
-type Srv<Q, P> = Server<Q, P>;
-
 /// The six services on DDS, answered by a thread of their own until the node
 /// stops (dropping [`ParamServices`] or the shutdown flag).
 pub struct ParamServices {
@@ -194,12 +188,12 @@ pub struct ParamServices {
 }
 
 struct Servers {
-    list: Srv<ListParametersRequest, ListParametersResponse>,
-    get: Srv<GetParametersRequest, GetParametersResponse>,
-    types: Srv<GetParameterTypesRequest, GetParameterTypesResponse>,
-    describe: Srv<DescribeParametersRequest, DescribeParametersResponse>,
-    set: Srv<SetParametersRequest, SetParametersResponse>,
-    set_atomically: Srv<SetParametersRequest, SetParametersAtomicallyResponse>,
+    list: Server<ListParametersRequest, ListParametersResponse>,
+    get: Server<GetParametersRequest, GetParametersResponse>,
+    types: Server<GetParameterTypesRequest, GetParameterTypesResponse>,
+    describe: Server<DescribeParametersRequest, DescribeParametersResponse>,
+    set: Server<SetParametersRequest, SetParametersResponse>,
+    set_atomically: Server<SetParametersRequest, SetParametersAtomicallyResponse>,
 }
 
 /// QoS of the parameter services: ros2-client's own (reliable, keep last 1).
@@ -251,7 +245,7 @@ impl Drop for ParamServices {
 }
 
 /// Answers every waiting request of `server` with `answer`; whether there was one.
-fn answer<Q, P>(server: &Srv<Q, P>, who: &str, what: &str, answer: impl Fn(Q) -> P) -> bool
+fn answer<Q, P>(server: &Server<Q, P>, who: &str, what: &str, answer: impl Fn(Q) -> P) -> bool
 where
     Q: ros2_client::Message + 'static,
     P: ros2_client::Message + 'static,

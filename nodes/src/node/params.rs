@@ -1,6 +1,6 @@
 //! One parameter struct per node feeds three things: the ROS 2 parameter file
 //! (`config/params/<node>.yaml`, `node_name: ros__parameters: {...}`), the
-//! ros2-client parameter declarations, and the `--help` table.
+//! values the parameter services serve (`param_services.rs`), and the `--help` table.
 //!
 //! A struct implements [`NodeParams`]: serde with defaults, plus a [`ParamSpec`]
 //! per field (description, unit, range). [`load`] merges defaults, parameter
@@ -215,8 +215,9 @@ fn check_range(spec: &ParamSpec, v: &Value) -> Result<(), NodeError> {
     }
 }
 
-/// The ros2-client parameter values of a loaded struct, in spec order.
-pub fn declarations<P: NodeParams>(p: &P) -> Vec<(String, ros2_client::ParameterValue)> {
+/// Each spec of a loaded struct with its value as a ROS 2 parameter value, in
+/// spec order (what the parameter services serve).
+pub fn spec_values<P: NodeParams>(p: &P) -> Vec<(ParamSpec, ros2_client::ParameterValue)> {
     use ros2_client::ParameterValue as PV;
     let Ok(Value::Object(obj)) = serde_json::to_value(p) else {
         return Vec::new();
@@ -232,7 +233,7 @@ pub fn declarations<P: NodeParams>(p: &P) -> Vec<(String, ros2_client::Parameter
                 Value::String(t) => PV::String(t.clone()),
                 _ => PV::NotSet,
             };
-            Some((s.name.to_string(), pv))
+            Some((*s, pv))
         })
         .collect()
 }

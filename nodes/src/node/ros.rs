@@ -19,7 +19,6 @@ use serde::Serialize;
 
 use super::params::{self, NodeParams};
 use super::param_services::{ParamServices, ParamTable};
-pub use super::param_services::read_only_reason;
 use super::{topics, Msg, NodeError, Out};
 
 /// Command line of every node executable.
@@ -132,21 +131,10 @@ impl RosNode {
         let name = args.name.clone().unwrap_or_else(|| P::NODE.to_string());
         let ns = args.namespace.trim_end_matches('/');
         let namespace = if ns.is_empty() { "/".to_string() } else if ns.starts_with('/') { ns.to_string() } else { format!("/{ns}") };
-        // The parameter services are ours (param_services.rs): ros2-client's
-        // describe_parameters has no description, unit or range.
-        let mut options = NodeOptions::new().enable_rosout(true).start_parameter_services(false);
-        let declared = params::declarations(p);
-        for (k, v) in &declared {
-            options = options.declare_parameter(k, v.clone());
-        }
-        // Parameters are read once at start: a set through the parameter services
-        // (`ros2 param set`) is refused with the reason instead of being stored
-        // and silently ignored. The declared values themselves pass.
-        let fixed: HashMap<String, ros2_client::ParameterValue> = declared.into_iter().collect();
-        options = options.parameter_validator(Box::new(move |name, value| match fixed.get(name) {
-            Some(v) if v == value => Ok(()),
-            _ => Err(read_only_reason(name)),
-        }));
+        // The parameter services are ours (param_services.rs, from `p`'s specs):
+        // ros2-client's describe_parameters has no description, unit or range,
+        // so its services and its parameter store are not used.
+        let options = NodeOptions::new().enable_rosout(true).start_parameter_services(false);
         let node_name = NodeName::new(&namespace, &name).map_err(|e| err("node name", e))?;
         let mut node = context.new_node(node_name, options).map_err(|e| err("node", e))?;
         let mut remaps = HashMap::new();
@@ -308,8 +296,8 @@ impl RosNode {
         Name::new(&ns, base).map_err(|e| err(&format!("name ~/{base}"), e))
     }
 
-    /// The `~/capture` service (std_srvs/Trigger, in the [`service_mapping`] of
-    /// ros2-client's parameter services).
+    /// The `~/capture` service (std_srvs/Trigger, in the [`service_mapping`] like
+    /// the parameter services).
     pub fn capture_service(&mut self) -> Result<CaptureServer, NodeError> {
         use msgs::RosService;
         let name = self.private_name("capture")?;
