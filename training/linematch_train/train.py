@@ -65,6 +65,9 @@ def parse_args(argv=None):
     p.add_argument("--l1", type=float, default=100.0, help="lambda of the L1 term (px), relative to the cGAN term")
     p.add_argument("--valid-weight", type=float, default=1.0, help="weight of the validity BCE")
     p.add_argument("--lr", type=float, default=2e-4)
+    p.add_argument("--lr-decay-start", type=float, default=1.0,
+                   help="fraction of --iterations after which the learning rate decays linearly to 0 at "
+                   "--iterations (pix2pix's schedule: 0.5); 1.0 = constant (the default)")
     p.add_argument("--batch", type=int, default=8)
     p.add_argument("--patch", type=int, default=128, help="crop size, a multiple of size_multiple")
     p.add_argument("--aug-gain", type=float, default=0.05,
@@ -89,6 +92,17 @@ def parse_args(argv=None):
 def l1_px(flow, target, valid):
     """Mean absolute error in px over ground-truth-valid pixels and both channels."""
     return ((flow - target).abs() * valid).sum() / (2.0 * valid.sum()).clamp_min(1.0)
+
+
+def lr_factor(it: int, iterations: int, decay_start: float) -> float:
+    """Learning-rate multiplier at iteration `it`: 1 until `decay_start * iterations`, then linear
+    to 0 at `iterations` (pix2pix's constant-then-linear schedule). `decay_start >= 1` = constant."""
+    if decay_start >= 1.0 or iterations <= 0:
+        return 1.0
+    start = decay_start * iterations
+    if it <= start:
+        return 1.0
+    return max(0.0, (iterations - it) / max(iterations - start, 1e-9))
 
 
 def gan_loss(logits, real: bool):
@@ -366,6 +380,10 @@ def main(argv=None) -> int:
             reason = "time budget"
             break
         xb, tb, vb, _eb = (torch.from_numpy(a) for a in sampler.batch(rng, args.batch))
+        lr_now = args.lr * lr_factor(it, args.iterations, args.lr_decay_start)
+        for opt in (opt_g, opt_d):
+            for group in opt.param_groups:
+                group["lr"] = lr_now
         losses = train_step(G, D, opt_g, opt_d, xb, tb, vb, args.l1, args.valid_weight, args.gan)
         it += 1
         for k, v in losses.items():
@@ -374,7 +392,7 @@ def main(argv=None) -> int:
             n = it - it_log
             dt = time.time() - t_log - paused["s"]
             rec = {"kind": "train", "iter": it, **{k: v / max(n, 1) for k, v in sums.items()},
-                   "it_per_s": n / max(dt, 1e-9), "s_per_it": dt / max(n, 1), "time": time.time()}
+                   "it_per_s": n / max(dt, 1e-9), "s_per_it": dt / max(n, 1), "lr": lr_now, "time": time.time()}
             log(rec)
             print(f"it {it:6d} | {rec['it_per_s']:.2f} it/s ({rec['s_per_it']:.3f} s/it) | loss_g "
                   f"{rec['loss_g']:.4f} l1 {rec['l1_px']:.4f} px bce {rec['bce_valid']:.4f} gan_g "

@@ -63,3 +63,13 @@ def test_resume_continues_iterations_and_matches_a_straight_run(tiny_dataset, ti
 def test_time_budget_stops_cleanly(tiny_dataset, tmp_path):
     assert run_training(tiny_dataset, tmp_path / "r", "--iterations", "1000000", "--minutes", "0") == 0
     assert torch.load(tmp_path / "r" / "ckpt.pt", weights_only=False)["iteration"] == 0
+
+
+def test_lr_schedule_is_constant_then_linear_to_zero():
+    # pix2pix's schedule: constant for the first half, then a straight line to 0 at the end.
+    assert T.lr_factor(0, 100, 1.0) == 1.0 and T.lr_factor(99, 100, 1.0) == 1.0  # default: constant
+    assert T.lr_factor(50, 100, 0.5) == 1.0
+    assert abs(T.lr_factor(75, 100, 0.5) - 0.5) < 1e-12
+    assert T.lr_factor(100, 100, 0.5) == 0.0 and T.lr_factor(120, 100, 0.5) == 0.0
+    factors = [T.lr_factor(i, 100, 0.3) for i in range(101)]
+    assert all(a >= b for a, b in zip(factors, factors[1:]))  # never rises
