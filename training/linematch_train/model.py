@@ -23,6 +23,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
+import math
+
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
@@ -55,6 +57,14 @@ class ModelConfig:
     base_order: int = 1  # 0: normalised average; 1: local plane fit
     nc_min_weight: float = 0.3  # kernel coverage above which the NC fit is used fully
     fill_levels: int = 8  # push-pull pyramid levels (1/256 at 8)
+    # hole fill of order 1 (0: push-pull only, the models trained before it): a pyramid of
+    # Gaussian-weighted moments of A (binomial 5-tap, stride 2 per level; moments about each
+    # node, so exact in float32), a plane fitted at every node (sigma 1, 2.2, 4.6, 9.2 px at
+    # levels 1-4), blended coarse to fine over the push-pull fill where a node's fit has
+    # support and is well conditioned (bilinear upsampling of plane samples is exact for a plane)
+    fill_order: int = 1
+    fill_plane_levels: int = 4  # needs image sizes divisible by 2**levels (size_multiple)
+    fill_min_weight: float = 0.05  # kernel coverage at which a fill scale is used fully
     valid_init_threshold: float = 0.25  # initial valid_logit > 0 where coverage > this
     valid_init_gain: float = 12.0
     # paper preset: A_norm = (A - flow_offset_px) / flow_range_px; flow = tanh * range + offset
@@ -72,7 +82,9 @@ class ModelConfig:
     @classmethod
     def from_dict(cls, d: dict) -> "ModelConfig":
         names = {f.name for f in fields(cls)}
-        return cls(**{k: v for k, v in d.items() if k in names})
+        kw = {k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items() if k in names}
+        kw.setdefault("fill_order", 0)  # configs from before the order-1 fill had push-pull only
+        return cls(**kw)
 
 
 PRESETS = {
@@ -140,6 +152,29 @@ class ClassicalBase(nn.Module):
         b = torch.tensor([1.0, 2.0, 1.0])
         pyr = (b[:, None] * b[None, :]) / 16.0
         self.register_buffer("k_pyr", pyr[None, None].repeat(2, 1, 1, 1), persistent=False)  # [2, 1, 3, 3]
+        self.fill_levels1 = cfg.fill_plane_levels if cfg.fill_order >= 1 else 0
+        if self.fill_levels1 > cfg.depth:
+            raise ValueError(f"fill_plane_levels {self.fill_levels1} needs size_multiple >= 2**{self.fill_levels1}")
+        bt = torch.tensor([1.0, 4.0, 6.0, 4.0, 1.0], dtype=torch.float64) / 16.0  # variance 1 (child units)
+        for lvl in range(1, self.fill_levels1 + 1):
+            d = (torch.arange(5, dtype=torch.float64) - 2.0) * 2.0 ** (lvl - 1)  # child offsets, finest px
+            # moment channels: 0 M0, 1 Mx, 2 My, 3 Mxx, 4 Mxy, 5 Myy, then u: 6 F, 7 Fx, 8 Fy; v: 9, 10, 11
+            kx = torch.zeros(12, 12, 5, dtype=torch.float64)
+            ky = torch.zeros(12, 12, 5, dtype=torch.float64)
+            for k, o in ((kx, 1), (ky, 2)):  # o: the first-moment channel along this pass's axis
+                oo = 3 if o == 1 else 5  # its second moment
+                other = 2 if o == 1 else 1
+                for c in range(12):
+                    k[c, c] = bt
+                k[o, 0] = bt * d
+                k[oo, o] = 2 * bt * d
+                k[oo, 0] = bt * d * d
+                k[4, other] = bt * d  # Mxy gains d * (the other axis' first moment)
+                for f in (6, 9):
+                    k[f + o, f] = bt * d
+            self.register_buffer(f"fill_kx{lvl}", kx[:, :, None, :].float(), persistent=False)
+            self.register_buffer(f"fill_ky{lvl}", ky[:, :, :, None].float(), persistent=False)
+        self.fill_var = [(4.0**lvl - 1.0) / 3.0 for lvl in range(self.fill_levels1 + 1)]  # sigma^2 at each level
 
     def push_pull(self, a0, m):  # a0 [N, 2, H, W] (times m), m [N, 1, H, W] -> [N, 2, H, W]
         nums, dens = [a0], [m]
@@ -152,6 +187,43 @@ class ClassicalBase(nn.Module):
             alpha = (dens[lvl] * 4.0).clamp(max=1.0)  # level 0: alpha = m, so the fill keeps A where valid
             v = alpha * (nums[lvl] / dens[lvl].clamp_min(EPS)) + (1.0 - alpha) * up
         return v
+
+    def plane_fill(self, a0, m, fallback):
+        """Order-1 hole fill: a0 [N, 2, H, W] (times m), m [N, 1, H, W], fallback [N, 2, H, W]
+        (push-pull) -> [N, 2, H, W]. H and W divisible by 2**fill_plane_levels; one zero row and
+        column are appended so that node k of level l sits on pixel k * 2**l, last node included."""
+        src = F.pad(torch.cat([m, a0], 1), (0, 1, 0, 1))  # [N, 3, H+1, W+1]
+        z = torch.zeros_like(src[:, 0:1])
+        mo = torch.cat([src[:, 0:1], z, z, z, z, z, src[:, 1:2], z, z, src[:, 2:3], z, z], 1)
+        planes, weights = [], []
+        for lvl in range(1, self.fill_levels1 + 1):
+            mo = F.conv2d(mo, getattr(self, f"fill_kx{lvl}"), stride=(1, 2), padding=(0, 2))
+            mo = F.conv2d(mo, getattr(self, f"fill_ky{lvl}"), stride=(2, 1), padding=(2, 0))
+            Wt = mo[:, 0:1]
+            Wc = Wt.clamp_min(EPS)
+            mx, my = mo[:, 1:2] / Wc, mo[:, 2:3] / Wc
+            sxx = mo[:, 3:4] / Wc - mx * mx
+            sxy = mo[:, 4:5] / Wc - mx * my
+            syy = mo[:, 5:6] / Wc - my * my
+            f0 = torch.cat([mo[:, 6:7], mo[:, 9:10]], 1) / Wc
+            fx = torch.cat([mo[:, 7:8], mo[:, 10:11]], 1) / Wc - mx * f0
+            fy = torch.cat([mo[:, 8:9], mo[:, 11:12]], 1) / Wc - my * f0
+            det = sxx * syy - sxy * sxy
+            detc = det.clamp_min(EPS)
+            bx = (syy * fx - sxy * fy) / detc
+            by = (sxx * fy - sxy * fx) / detc
+            var = self.fill_var[lvl]
+            weight = (Wt / self.cfg.fill_min_weight).clamp(0.0, 1.0) * ((det / (var * var) - 0.05) / 0.1).clamp(0.0, 1.0)
+            plane = f0 - bx * mx - by * my  # the node's plane at the node
+            planes.append(torch.where(weight > 0, plane, torch.zeros_like(plane)))
+            weights.append(weight)
+        step = 2**self.fill_levels1
+        v = F.pad(fallback, (0, 1, 0, 1), mode="replicate")[..., ::step, ::step]
+        for plane, weight in zip(reversed(planes), reversed(weights)):  # coarse to fine
+            v = F.interpolate(v, size=plane.shape[-2:], mode="bilinear", align_corners=True)
+            v = weight * plane + (1.0 - weight) * v
+        v = F.interpolate(v, size=src.shape[-2:], mode="bilinear", align_corners=True)
+        return v[..., :-1, :-1]
 
     def forward(self, a, m):
         """a [N, 2, H, W] px (0 where invalid), m [N, 1, H, W] -> dict of base [N, 2, H, W] px,
@@ -166,6 +238,9 @@ class ClassicalBase(nn.Module):
         W = mo[:, 0:1]
         Wc = W.clamp_min(EPS)
         f0 = torch.cat([fv[:, 0:1], fv[:, 3:4]], 1) / Wc  # normalised Gaussian average [N, 2, H, W]
+        fill = self.push_pull(a0, m)
+        if self.fill_levels1:
+            fill = self.plane_fill(a0, m, fill)
         if cfg.base_order >= 1:
             mx, my = mo[:, 1:2] / Wc, mo[:, 2:3] / Wc
             sxx = mo[:, 3:4] / Wc - mx * mx
@@ -179,10 +254,10 @@ class ClassicalBase(nn.Module):
             by = (sxx * fy - sxy * fx) / detc
             plane = f0 - bx * mx - by * my  # value of the fitted plane at the centre pixel
             beta = ((det / self.det_full - 0.05) / 0.1).clamp(0.0, 1.0)  # plane where well conditioned
-            nc = beta * plane + (1.0 - beta) * f0
+            # where the 5x5 plane is ill conditioned: the order-1 fill (or, without it, the average)
+            nc = beta * plane + (1.0 - beta) * (fill if self.fill_levels1 else f0)
         else:
             nc = f0
-        fill = self.push_pull(a0, m)
         alpha = (W / cfg.nc_min_weight).clamp(0.0, 1.0)
         base0 = alpha * nc + (1.0 - alpha) * fill
         return {"base": base0 + offset, "base0": base0, "a0": a0, "offset": offset, "coverage": W}
