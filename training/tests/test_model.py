@@ -76,3 +76,38 @@ def test_base_plane_fit_reproduces_planes_next_to_holes():
     err = (out["base"] - plane).abs()
     assert float(err[full.expand_as(err)].max()) < 2e-3
     assert torch.isfinite(out["base"]).all()
+
+
+def test_order1_fill_reproduces_a_plane_in_holes_that_push_pull_flattens():
+    # A planar flow field (the flow of a plane seen by a rectified pair is affine in the pixel),
+    # ~300 px like the rig's, with a 10 px wide strip and a 10 x 20 px block missing. Every node of
+    # every pyramid level has valid data around it, so the order-1 fill is exact up to float32
+    # rounding of the moments (relative 1e-7 of 300 px flows times the kernel sums: 1e-3 px is
+    # a generous bound); push-pull's zeroth-order fill is off by up to slope x distance (~3 px).
+    h, w = 64, 96
+    ys, xs = torch.meshgrid(torch.arange(h, dtype=torch.float32), torch.arange(w, dtype=torch.float32), indexing="ij")
+    a = torch.stack([300 + 0.7 * xs - 0.2 * ys, 3 + 0.05 * xs + 0.3 * ys])[None]
+    m = torch.ones(1, 1, h, w)
+    m[..., :, 40:50] = 0
+    m[..., 10:20, 10:30] = 0
+    hole = m[0, 0] == 0
+    err = {}
+    for order in (0, 1):
+        base = M.ClassicalBase(M.ModelConfig(fill_order=order))(a * m, m)["base"]
+        err[order] = (base - a).abs().amax(1)[0]
+    assert float(err[1][hole].max()) < 1e-3
+    assert float(err[0][hole].max()) > 1.0  # the old fill is far off: the test can tell them apart
+    assert float(err[1][~hole].max()) < 1e-3  # the 5x5 plane fit keeps a plane where A is valid
+
+
+def test_configs_from_before_the_order1_fill_load_as_push_pull():
+    old = M.ModelConfig().to_dict()
+    del old["fill_order"], old["fill_plane_levels"]
+    assert M.ModelConfig.from_dict(old).fill_order == 0
+    assert M.ModelConfig.from_dict(M.ModelConfig().to_dict()).fill_order == 1
+    try:
+        M.ClassicalBase(M.ModelConfig(depth=3, fill_plane_levels=4))
+    except ValueError as e:
+        assert "size_multiple" in str(e)
+    else:
+        raise AssertionError("fill levels beyond the size multiple must be refused")
