@@ -61,6 +61,8 @@ def parse_args(argv=None):
     p.add_argument("--depth", type=int, help="U-Net levels; size_multiple = 2**depth")
     p.add_argument("--d-width", type=int, help="discriminator base width")
     p.add_argument("--residual-scale", type=float, help="linematch: px per unit of network output")
+    p.add_argument("--fill-order", type=int, choices=[0, 1],
+                   help="linematch: hole fill of the classical base, 1 = plane pyramid (default), 0 = push-pull")
     p.add_argument("--gan", type=float, default=1.0, help="weight of the cGAN term (0 = off, pure L1 + BCE)")
     p.add_argument("--l1", type=float, default=100.0, help="lambda of the L1 term (px), relative to the cGAN term")
     p.add_argument("--valid-weight", type=float, default=1.0, help="weight of the validity BCE")
@@ -282,7 +284,7 @@ def main(argv=None) -> int:
         cfg = M.ModelConfig.from_dict(ckpt["model_config"])
     else:
         cfg = M.preset_config(args.preset, width=args.width, depth=args.depth, d_width=args.d_width,
-                              residual_scale_px=args.residual_scale)
+                              residual_scale_px=args.residual_scale, fill_order=args.fill_order)
         if cfg.preset == "paper":  # fixed affine map of the flow range seen in training, with a margin
             vals = np.concatenate([s.b[:, s.b_valid].ravel() for s in (train_ds[i] for i in range(len(train_ds)))])
             lo, hi = float(vals.min()), float(vals.max())
