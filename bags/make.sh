@@ -22,6 +22,8 @@ test-field test-field 7
 bust bust 3"
 capture_topics=/tf_static,left/camera_info,right/camera_info,projector/camera_info,scan_events,left/texture,right/texture,left/image_raw,right/image_raw,frame_info
 expected_only=""
+run=""
+trap 'if [ -n "$expected_only" ] && [ -n "$run" ]; then rm -rf "$run"; fi' EXIT
 if [ "${1:-}" = "--expected-only" ]; then expected_only=1; shift; fi
 bin="${LINEMATCH_BIN:-./target/release/linematch}"
 want="${*:-}"
@@ -42,9 +44,9 @@ while read -r name object seed; do
     -p line_matcher.method:=spacetime -p gan_refiner.model:=models/linematchgan.onnx
     -p bag_recorder.topics:="$capture_topics")
   echo "== $name: ${cmd[*]}"
-  "${cmd[@]}"
+  "${cmd[@]}" </dev/null
   if [ -n "$expected_only" ]; then
-    diff -r "$run/gt" "$dir/gt" >/dev/null || { echo "make.sh: $name: the live capture's ground truth differs from $dir/gt; re-record the bag (without --expected-only)" >&2; exit 1; }
+    diff -rq "$run/gt" "$dir/gt" >&2 || { echo "make.sh: $name: the live capture's ground truth differs from $dir/gt; re-record the bag (without --expected-only)" >&2; exit 1; }
     echo "== $name: ground truth identical to $dir/gt; rewriting $dir/expected.json only"
   fi
   python3 - "$dir" "$run" "${cmd[*]//$run/$dir}" "$expected_only" <<'PY'

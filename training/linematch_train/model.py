@@ -23,8 +23,6 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
-import math
-
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
@@ -217,6 +215,13 @@ class ClassicalBase(nn.Module):
             plane = f0 - bx * mx - by * my  # the node's plane at the node
             planes.append(torch.where(weight > 0, plane, torch.zeros_like(plane)))
             weights.append(weight)
+        # Where no level's plane has support and conditioning (far from data, and also on
+        # isolated valid pixels and 1 px lines, whose moments are degenerate at every level) the
+        # fallback enters through its samples at the coarsest nodes, so there a valid pixel's
+        # own value is replaced by a coarse push-pull value. Measured on 12 validation samples
+        # (spacetime rough): a variant that keeps the full-resolution fallback instead gives the
+        # same base EPE to 1e-5 px on common pixels (0.02109 vs 0.02110) and 0.0343 vs 0.0344 px
+        # on all; the models trained with this fill use this form.
         step = 2**self.fill_levels1
         v = F.pad(fallback, (0, 1, 0, 1), mode="replicate")[..., ::step, ::step]
         for plane, weight in zip(reversed(planes), reversed(weights)):  # coarse to fine

@@ -69,7 +69,8 @@ def parse_args(argv=None):
     p.add_argument("--lr", type=float, default=2e-4)
     p.add_argument("--lr-decay-start", type=float, default=1.0,
                    help="fraction of --iterations after which the learning rate decays linearly to 0 at "
-                   "--iterations (pix2pix's schedule: 0.5); 1.0 = constant (the default)")
+                   "--iterations (pix2pix's schedule: 0.5); 1.0 = constant (the default). It counts "
+                   "iterations, not --minutes: set --iterations to what the time budget reaches")
     p.add_argument("--batch", type=int, default=8)
     p.add_argument("--patch", type=int, default=128, help="crop size, a multiple of size_multiple")
     p.add_argument("--aug-gain", type=float, default=0.05,
@@ -84,7 +85,10 @@ def parse_args(argv=None):
     p.add_argument("--val-samples", type=int, default=0, help="validate on the first N val samples (0 = all)")
     p.add_argument("--best-metric", default="model_all", choices=BEST_METRICS)
     p.add_argument("--limit-train", type=int, default=0, help="use only the first N train samples (0 = all)")
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    if not 0.0 <= args.lr_decay_start <= 1.0:
+        p.error(f"--lr-decay-start {args.lr_decay_start} is outside [0, 1]")
+    return args
 
 
 # -----------------------------------------------------------------------------
@@ -308,6 +312,11 @@ def main(argv=None) -> int:
         opt_d.load_state_dict(ckpt["opt_d"])
         it, best = ckpt["iteration"], ckpt.get("best", math.inf)
         elapsed_before = ckpt.get("train_seconds", 0.0)
+        before = ckpt.get("train", {}).get("args", {})
+        for k in ("lr", "lr_decay_start", "iterations"):
+            if k in before and before[k] != str(getattr(args, k)):
+                print(f"warning: --resume with {k} {getattr(args, k)} (the checkpoint's run had {before[k]}): "
+                      "the learning-rate schedule follows this command line", file=sys.stderr)
         rng.bit_generator.state = ckpt["numpy_rng"]
         torch.set_rng_state(ckpt["torch_rng"])
         print(f"resumed {ckpt_path} at iteration {it}")

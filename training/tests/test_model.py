@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 import torch
 
 from linematch_train import model as M
@@ -105,9 +106,5 @@ def test_configs_from_before_the_order1_fill_load_as_push_pull():
     del old["fill_order"], old["fill_plane_levels"]
     assert M.ModelConfig.from_dict(old).fill_order == 0
     assert M.ModelConfig.from_dict(M.ModelConfig().to_dict()).fill_order == 1
-    try:
+    with pytest.raises(ValueError, match="size_multiple"):  # fill levels beyond the size multiple
         M.ClassicalBase(M.ModelConfig(depth=3, fill_plane_levels=4))
-    except ValueError as e:
-        assert "size_multiple" in str(e)
-    else:
-        raise AssertionError("fill levels beyond the size multiple must be refused")
