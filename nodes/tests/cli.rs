@@ -311,6 +311,36 @@ fn scan_writes_meshes_metrics_and_pictures() {
     assert!(mesh.triangles.len() > 100);
 }
 
+/// What broke: `linematch refine --sample` on a `linematch scan` folder said
+/// "A_spacetime.exr: No such file" for a spacetime model, although the scan had written
+/// that rough flow as results/spacetime/A.exr.
+#[test]
+fn regression_refine_reads_the_rough_flow_of_a_scan_folder() {
+    if std::env::var_os("ORT_DYLIB_PATH").is_none_or(|p| p.is_empty()) {
+        assert!(std::env::var_os("CI").is_none(), "ORT_DYLIB_PATH is not set under CI (scripts/test.sh sets it)");
+        eprintln!("SKIPPED: ORT_DYLIB_PATH is not set; scripts/test.sh sets it");
+        return;
+    }
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("sphere");
+    let o = linematch(&["scan", "--object", "sphere", "--scale", "0.2", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!out.join("A_spacetime.exr").exists() && out.join("results/spacetime/A.exr").is_file());
+    // An untrained model of the default preset: its output is the classical base of the
+    // spacetime rough flow (training/README.md), a spacetime model small enough for a test.
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/ablations/lm-st-base-f1.onnx");
+    let o = linematch(&["refine", "--sample", out.to_str().unwrap(), "--model", model.to_str().unwrap(), "--threads", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("results/spacetime-refined/metrics.json")).unwrap()).unwrap();
+    let refined = m["epe"]["mean_px"].as_f64().unwrap();
+    // Stated tolerance, as for the scan above: a sub-pixel result is better than a tenth
+    // of a pixel (the refined flow's own pixels are not the rough flow's, so the two
+    // means are not compared). Had refine read no or another flow, it would fail or miss.
+    assert!(refined > 0.0 && refined < 0.1, "refined EPE {refined} px");
+    assert!(m["epe"]["count"].as_u64().unwrap() > 1000, "{m}"); // a 266x210 px scan of a sphere
+}
+
 #[test]
 fn eval_prints_table2_and_names_corrupt_files() {
     let t = tempfile::tempdir().unwrap();

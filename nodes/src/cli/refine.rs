@@ -16,7 +16,8 @@ use super::common::SHIPPED_MODEL;
 #[derive(Args, Debug)]
 pub struct RefineArgs {
     /// Sample folder (S_l.png, S_r.png, rig.yaml and the rough flow the model expects:
-    /// A.exr for `paper`, A_spacetime.exr for `spacetime`).
+    /// A.exr for `paper`, A_spacetime.exr for `spacetime`; in a `linematch scan` folder
+    /// results/<method>/A.exr).
     #[arg(long, value_name = "DIR")]
     pub sample: PathBuf,
     /// LineMatchGAN ONNX model.
@@ -33,14 +34,22 @@ pub struct RefineArgs {
     pub force: bool,
 }
 
+/// The rough flow of `method` in a sample folder: a dataset sample's `A_<method>.exr`
+/// (`A.exr` for `paper`), else a `linematch scan` folder's `results/<method>/A.exr`.
+/// When none exists, the first name, so the error names the file a dataset has.
+fn rough_file(sample: &std::path::Path, method: &str) -> PathBuf {
+    let mut names = vec![sample.join(format!("A_{method}.exr"))];
+    if method == "paper" {
+        names.push(sample.join("A.exr"));
+    }
+    names.push(sample.join("results").join(method).join("A.exr"));
+    names.iter().find(|p| p.is_file()).unwrap_or(&names[0]).clone()
+}
+
 pub fn run(a: RefineArgs) -> anyhow::Result<()> {
     let mut model = RefineModel::load(&a.model, a.threads)?;
     let method = model.contract().rough_method.clone();
-    let a_file = if method == "paper" && !a.sample.join("A_paper.exr").is_file() {
-        a.sample.join("A.exr")
-    } else {
-        a.sample.join(format!("A_{method}.exr"))
-    };
+    let a_file = rough_file(&a.sample, &method);
     let rough = read_flow_exr(&a_file)?;
     let left = read_rgb_png(&a.sample.join("S_l.png"))?;
     let right = read_rgb_png(&a.sample.join("S_r.png"))?;
