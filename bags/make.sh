@@ -6,10 +6,6 @@
 # a replay against. Run from anywhere; needs the release binaries and the
 # Python environment's libonnxruntime (scripts/python-env.sh):
 #   cargo build --release -p linematch-nodes && bash bags/make.sh [NAME ...]
-# With --expected-only (first argument) the bags stay as they are: the same live
-# run is made into a temporary folder, its ground truth must equal the bag's gt/
-# byte for byte (the capture is the bag's), and only expected.json is rewritten:
-# for a new shipped model, without new binary bags in git.
 # LINEMATCH_BIN overrides the binary (default ./target/release/linematch).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -21,44 +17,27 @@ all="gnome gnome 1
 test-field test-field 7
 bust bust 3"
 capture_topics=/tf_static,left/camera_info,right/camera_info,projector/camera_info,scan_events,left/texture,right/texture,left/image_raw,right/image_raw,frame_info
-expected_only=""
-run=""
-trap 'if [ -n "$expected_only" ] && [ -n "$run" ]; then rm -rf "$run"; fi' EXIT
-if [ "${1:-}" = "--expected-only" ]; then expected_only=1; shift; fi
 bin="${LINEMATCH_BIN:-./target/release/linematch}"
 want="${*:-}"
 while read -r name object seed; do
   if [ -n "$want" ] && ! [[ " $want " == *" $name "* ]]; then continue; fi
   dir="bags/$name"
-  run="$dir"
-  if [ -n "$expected_only" ]; then
-    [ -f "$dir/scan.mcap" ] && [ -d "$dir/gt" ] || { echo "make.sh: --expected-only needs $dir/scan.mcap and $dir/gt" >&2; exit 1; }
-    run="$(mktemp -d)"
-  else
-    rm -rf "$dir" && mkdir -p "$dir"
-  fi
-  cmd=("$bin" launch config/launch/demo.yaml "--record=$run/scan.mcap"
+  rm -rf "$dir" && mkdir -p "$dir"
+  cmd=("$bin" launch config/launch/demo.yaml "--record=$dir/scan.mcap"
     -p stereo_capture.object:="$object" -p stereo_capture.seed:="$seed"
     -p stereo_capture.scale:=0.25 -p stereo_capture.line_positions:=160 -p stereo_capture.rate_hz:=60
-    -p stereo_capture.output_dir:="$run/gt" -p mesh_publisher.output_dir:="$run/live"
+    -p stereo_capture.output_dir:="$dir/gt" -p mesh_publisher.output_dir:="$dir/live"
     -p line_matcher.method:=spacetime -p gan_refiner.model:=models/linematchgan.onnx
     -p bag_recorder.topics:="$capture_topics")
   echo "== $name: ${cmd[*]}"
   "${cmd[@]}" </dev/null
-  if [ -n "$expected_only" ]; then
-    diff -rq "$run/gt" "$dir/gt" >&2 || { echo "make.sh: $name: the live capture's ground truth differs from $dir/gt; re-record the bag (without --expected-only)" >&2; exit 1; }
-    echo "== $name: ground truth identical to $dir/gt; rewriting $dir/expected.json only"
-  fi
-  python3 - "$dir" "$run" "${cmd[*]//$run/$dir}" "$expected_only" <<'PY'
+  python3 - "$dir" "${cmd[*]}" <<'PY'
 import json, sys
-d, run, cmd, expected_only = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4]
-m = json.load(open(f"{run}/live/scan_0000/metrics.json"))
+d, cmd = sys.argv[1], sys.argv[2]
+m = json.load(open(f"{d}/live/scan_0000/metrics.json"))
 out = {
     "command": cmd,
-    "note": ("metrics of a live run (capture, spacetime matcher, shipped LineMatchGAN, mesh_publisher over DDS) "
-             + ("whose capture is this bag's (its ground truth equals gt/ byte for byte; bags/make.sh --expected-only)"
-                if expected_only else "that recorded this bag")
-             + "; EPE and SD over the refined flow's own pixels (valid in the ground truth and in the published flow)"),
+    "note": "metrics of the live run (capture, spacetime matcher, shipped LineMatchGAN, mesh_publisher over DDS) that recorded this bag; EPE and SD over the refined flow's own pixels (valid in the ground truth and in the published flow)",
     "points": m["points"],
     "triangles": m["triangles"],
     "epe_own_mean_px": m["evaluation"]["epe"]["mean_px"],
@@ -69,5 +48,4 @@ json.dump(out, open(f"{d}/expected.json", "w"), indent=2)
 print(json.dumps(out, indent=2))
 PY
   rm -rf "$dir/live"
-  if [ -n "$expected_only" ]; then rm -rf "$run"; fi
 done <<< "$all"
