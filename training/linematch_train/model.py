@@ -124,6 +124,26 @@ class InvertedResidual(nn.Module):
         return x + self.body(x)
 
 
+def plane_from_moments(m, f, fx, fy):
+    """Weighted least-squares plane from moments about a centre: m [N, 6, ...] = sums of w,
+    wx, wy, wxx, wxy, wyy; f, fx, fy [N, C, ...] = sums of wf, wxf, wyf. -> (the plane's value
+    at the centre, the weighted mean f0, det of the weighted position covariance; small det =
+    ill conditioned, the plane is then meaningless and callers weight it out)."""
+    Wc = m[:, 0:1].clamp_min(EPS)
+    mx, my = m[:, 1:2] / Wc, m[:, 2:3] / Wc
+    sxx = m[:, 3:4] / Wc - mx * mx
+    sxy = m[:, 4:5] / Wc - mx * my
+    syy = m[:, 5:6] / Wc - my * my
+    f0 = f / Wc
+    gx = fx / Wc - mx * f0
+    gy = fy / Wc - my * f0
+    det = sxx * syy - sxy * sxy
+    detc = det.clamp_min(EPS)
+    bx = (syy * gx - sxy * gy) / detc
+    by = (sxx * gy - sxy * gx) / detc
+    return f0 - bx * mx - by * my, f0, det
+
+
 class ClassicalBase(nn.Module):
     """The classical fill/filter of A, with no learned parameters.
 
@@ -198,21 +218,11 @@ class ClassicalBase(nn.Module):
             mo = F.conv2d(mo, getattr(self, f"fill_kx{lvl}"), stride=(1, 2), padding=(0, 2))
             mo = F.conv2d(mo, getattr(self, f"fill_ky{lvl}"), stride=(2, 1), padding=(2, 0))
             Wt = mo[:, 0:1]
-            Wc = Wt.clamp_min(EPS)
-            mx, my = mo[:, 1:2] / Wc, mo[:, 2:3] / Wc
-            sxx = mo[:, 3:4] / Wc - mx * mx
-            sxy = mo[:, 4:5] / Wc - mx * my
-            syy = mo[:, 5:6] / Wc - my * my
-            f0 = torch.cat([mo[:, 6:7], mo[:, 9:10]], 1) / Wc
-            fx = torch.cat([mo[:, 7:8], mo[:, 10:11]], 1) / Wc - mx * f0
-            fy = torch.cat([mo[:, 8:9], mo[:, 11:12]], 1) / Wc - my * f0
-            det = sxx * syy - sxy * sxy
-            detc = det.clamp_min(EPS)
-            bx = (syy * fx - sxy * fy) / detc
-            by = (sxx * fy - sxy * fx) / detc
+            plane, _, det = plane_from_moments(  # the node's plane at the node
+                mo[:, 0:6], torch.cat([mo[:, 6:7], mo[:, 9:10]], 1),
+                torch.cat([mo[:, 7:8], mo[:, 10:11]], 1), torch.cat([mo[:, 8:9], mo[:, 11:12]], 1))
             var = self.fill_var[lvl]
             weight = (Wt / self.cfg.fill_min_weight).clamp(0.0, 1.0) * ((det / (var * var) - 0.05) / 0.1).clamp(0.0, 1.0)
-            plane = f0 - bx * mx - by * my  # the node's plane at the node
             planes.append(torch.where(weight > 0, plane, torch.zeros_like(plane)))
             weights.append(weight)
         # Where no level's plane has support and conditioning (far from data, and also on
@@ -241,23 +251,13 @@ class ClassicalBase(nn.Module):
         mo = F.conv2d(m, self.k_mask, padding=r)  # [N, 6, H, W]: sums of w, wx, wy, wxx, wxy, wyy
         fv = F.conv2d(a0, self.k_val, padding=r, groups=2)  # [N, 6, H, W]: u: wf, wxf, wyf; v: same
         W = mo[:, 0:1]
-        Wc = W.clamp_min(EPS)
-        f0 = torch.cat([fv[:, 0:1], fv[:, 3:4]], 1) / Wc  # normalised Gaussian average [N, 2, H, W]
+        plane, f0, det = plane_from_moments(  # f0: normalised Gaussian average [N, 2, H, W]
+            mo, torch.cat([fv[:, 0:1], fv[:, 3:4]], 1), torch.cat([fv[:, 1:2], fv[:, 4:5]], 1),
+            torch.cat([fv[:, 2:3], fv[:, 5:6]], 1))
         fill = self.push_pull(a0, m)
         if self.fill_levels1:
             fill = self.plane_fill(a0, m, fill)
-        if cfg.base_order >= 1:
-            mx, my = mo[:, 1:2] / Wc, mo[:, 2:3] / Wc
-            sxx = mo[:, 3:4] / Wc - mx * mx
-            sxy = mo[:, 4:5] / Wc - mx * my
-            syy = mo[:, 5:6] / Wc - my * my
-            fx = torch.cat([fv[:, 1:2], fv[:, 4:5]], 1) / Wc - mx * f0
-            fy = torch.cat([fv[:, 2:3], fv[:, 5:6]], 1) / Wc - my * f0
-            det = sxx * syy - sxy * sxy
-            detc = det.clamp_min(EPS)
-            bx = (syy * fx - sxy * fy) / detc
-            by = (sxx * fy - sxy * fx) / detc
-            plane = f0 - bx * mx - by * my  # value of the fitted plane at the centre pixel
+        if cfg.base_order >= 1:  # plane: value of the fitted plane at the centre pixel
             beta = ((det / self.det_full - 0.05) / 0.1).clamp(0.0, 1.0)  # plane where well conditioned
             # where the 5x5 plane is ill conditioned: the order-1 fill (or, without it, the average)
             nc = beta * plane + (1.0 - beta) * (fill if self.fill_levels1 else f0)
