@@ -80,7 +80,7 @@ class ModelConfig:
     @classmethod
     def from_dict(cls, d: dict) -> "ModelConfig":
         names = {f.name for f in fields(cls)}
-        kw = {k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items() if k in names}
+        kw = {k: v for k, v in d.items() if k in names}
         kw.setdefault("fill_order", 0)  # configs from before the order-1 fill had push-pull only
         return cls(**kw)
 
