@@ -184,6 +184,36 @@ class FlowDataset:
         return self
 
 
+class ConcatDataset:
+    """The train samples of several datasets as one (e.g. scale 0.5 plus full-size
+    samples, or the built-in data plus a cell's own parts); `parts[k]` is the
+    dataset index of each sample, for per-dataset patch shares."""
+
+    def __init__(self, datasets: list[FlowDataset]):
+        if not datasets:
+            raise ValueError("ConcatDataset needs at least one dataset")
+        self.datasets = list(datasets)
+        self.root = self.datasets[0].root
+        self.seed = self.datasets[0].seed
+        self.index = [(k, i) for k, d in enumerate(self.datasets) for i in range(len(d))]
+        # the first dataset's names stay relative (to `root`), the others' absolute
+        self.names = [self.datasets[k].names[i] if k == 0 else str(self.datasets[k].root / self.datasets[k].names[i])
+                      for k, i in self.index]
+        self.parts = np.array([k for k, _ in self.index])
+
+    def __len__(self):
+        return len(self.index)
+
+    def __getitem__(self, i: int) -> Sample:
+        k, j = self.index[i]
+        return self.datasets[k][j]
+
+    def load_all(self):
+        for d in self.datasets:
+            d.load_all()
+        return self
+
+
 class PatchSampler:
     """Random crops for training: batches of x [N, 9, p, p], target [N, 2, p, p],
     b_valid [N, 1, p, p], edge [N, 1, p, p] (zeros when the dataset has no edge band).
@@ -191,19 +221,38 @@ class PatchSampler:
     Only geometry-preserving augmentation: one photometric gain for both textures of a
     patch (no flips or rotations: they would break the epipolar geometry)."""
 
-    def __init__(self, ds: FlowDataset, patch: int = 128, gain: float = 0.0, min_valid: float = 0.1):
+    def __init__(self, ds, patch: int = 128, gain: float = 0.0, min_valid: float = 0.1,
+                 shares: list[float] | None = None):
+        """`ds` a FlowDataset or ConcatDataset; `shares` (ConcatDataset only): the
+        fraction of patches drawn from each of its datasets (summing to 1); without
+        it every sample is equally likely."""
         self.ds, self.patch, self.gain, self.min_valid = ds, patch, gain, min_valid
         for i in range(len(ds)):
             h, w = ds[i].shape
             if h < patch or w < patch:
                 raise DatasetError(f"{ds.root / ds.names[i]}: {w}x{h} is smaller than the patch {patch}")
+        self.p = None
+        if shares is not None:
+            parts = getattr(ds, "parts", None)
+            if parts is None or len(shares) != len(ds.datasets):
+                raise ValueError("shares need a ConcatDataset with one share per dataset")
+            if any(not (0.0 <= f <= 1.0) for f in shares) or abs(sum(shares) - 1.0) > 1e-6:
+                raise ValueError(f"shares must lie in [0, 1] and sum to 1, got {shares}")
+            counts = np.bincount(parts, minlength=len(shares)).astype(np.float64)
+            self.p = np.array([shares[k] / counts[k] for k in parts])
+            self.p /= self.p.sum()
+
+    def _pick(self, rng: np.random.Generator) -> int:
+        if self.p is None:
+            return int(rng.integers(len(self.ds)))
+        return int(rng.choice(len(self.ds), p=self.p))
 
     def batch(self, rng: np.random.Generator, n: int):
         p = self.patch
         xs, bs, vs, es = [], [], [], []
         for _ in range(n):
             for _attempt in range(10):  # prefer crops with some ground truth
-                s = self.ds[int(rng.integers(len(self.ds)))]
+                s = self.ds[self._pick(rng)]
                 h, w = s.shape
                 y0, x0 = int(rng.integers(h - p + 1)), int(rng.integers(w - p + 1))
                 bv = s.b_valid[y0:y0 + p, x0:x0 + p]

@@ -44,6 +44,8 @@ def contract(cfg: M.ModelConfig, train: dict | None, iterations: int | None) -> 
         "train_dataset_seed": train.get("dataset_seed"),
         "train_samples": train.get("samples"),
         "train_split": "train",
+        "train_added_datasets": train.get("added_datasets") or [],
+        "init_checkpoint": train.get("init"),
         "iterations": iterations,
         "git": train.get("git"),
         "padding": "edge replication at the bottom/right to multiples of size_multiple, crop after",

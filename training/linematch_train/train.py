@@ -29,7 +29,7 @@ import torch  # noqa: E402
 import torch.nn.functional as F
 
 from . import model as M
-from .data import FlowDataset, PatchSampler
+from .data import ConcatDataset, FlowDataset, PatchSampler
 
 BEST_METRICS = ("model_all", "model_common")
 
@@ -55,6 +55,16 @@ def parse_args(argv=None):
     p.add_argument("--out", required=True, type=Path, help="run folder (checkpoints, log, curves)")
     p.add_argument("--resume", action="store_true", help="continue from RUN_DIR/ckpt.pt (model, optimisers, "
                    "iteration, RNG); the model options then come from the checkpoint")
+    p.add_argument("--init", type=Path, metavar="CKPT",
+                   help="fine-tune: start from the weights and model config of this checkpoint (best.pt or "
+                        "ckpt.pt of a run, e.g. models/checkpoints/*.ckpt.pt) with fresh optimisers at iteration 0; "
+                        "--preset and the architecture options are then ignored")
+    p.add_argument("--add-train", type=Path, action="append", default=[], metavar="DIR",
+                   help="another dataset whose train split joins the training set (repeatable), e.g. full-size "
+                        "samples beside scale-0.5 ones, or a cell's own parts; validation stays on --dataset")
+    p.add_argument("--add-train-share", type=float, default=None, metavar="F",
+                   help="fraction of the training patches drawn from the --add-train datasets together, 0-1 "
+                        "(split between them by sample count); default: every sample equally likely")
     p.add_argument("--preset", default="linematch", choices=sorted(M.PRESETS))
     p.add_argument("--rough", default="paper", choices=["paper", "spacetime"], help="which rough flow A to feed")
     p.add_argument("--width", type=int, help="U-Net base width (preset default: linematch 16, paper 64)")
@@ -277,15 +287,37 @@ def main(argv=None) -> int:
             return 2
         ckpt = torch.load(ckpt_path, map_location="cpu", weights_only=False)
 
-    train_ds = FlowDataset(args.dataset, "train", args.rough, args.limit_train or None).load_all()
+    if args.resume and args.init:
+        print("error: --resume and --init exclude each other (resume continues a run, init starts one)",
+              file=sys.stderr)
+        return 2
+    if args.add_train_share is not None and not (args.add_train and 0.0 <= args.add_train_share <= 1.0):
+        print("error: --add-train-share needs --add-train and a value in [0, 1]", file=sys.stderr)
+        return 2
+    init = None
+    if args.init:
+        if not args.init.is_file():
+            print(f"error: --init {args.init}: no such checkpoint", file=sys.stderr)
+            return 2
+        init = torch.load(args.init, map_location="cpu", weights_only=False)
+        if not isinstance(init, dict) or "G" not in init or "model_config" not in init:
+            print(f"error: --init {args.init}: not a training checkpoint (no G / model_config)", file=sys.stderr)
+            return 2
+
+    main_ds = FlowDataset(args.dataset, "train", args.rough, args.limit_train or None).load_all()
+    if args.add_train:
+        train_ds = ConcatDataset([main_ds] + [FlowDataset(d, "train", args.rough).load_all()
+                                              for d in args.add_train])
+    else:
+        train_ds = main_ds
     try:
         val_ds = FlowDataset(args.dataset, "val", args.rough)
     except ValueError as e:
         print(f"warning: no validation ({e})")
         val_ds = None
 
-    if ckpt is not None:
-        cfg = M.ModelConfig.from_dict(ckpt["model_config"])
+    if ckpt is not None or init is not None:
+        cfg = M.ModelConfig.from_dict((ckpt or init)["model_config"])
     else:
         cfg = M.preset_config(args.preset, width=args.width, depth=args.depth, d_width=args.d_width,
                               residual_scale_px=args.residual_scale, fill_order=args.fill_order)
@@ -305,6 +337,11 @@ def main(argv=None) -> int:
     opt_g = torch.optim.Adam(G.parameters(), lr=args.lr, betas=(0.5, 0.999))
     opt_d = torch.optim.Adam(D.parameters(), lr=args.lr, betas=(0.5, 0.999))
     it, best, elapsed_before = 0, math.inf, 0.0
+    if init is not None:
+        G.load_state_dict(init["G"])
+        if "D" in init:
+            D.load_state_dict(init["D"])
+        print(f"initialised from {args.init} (its iteration {init.get('iteration')}); fresh optimisers")
     if ckpt is not None:
         G.load_state_dict(ckpt["G"])
         D.load_state_dict(ckpt["D"])
@@ -320,7 +357,12 @@ def main(argv=None) -> int:
         rng.bit_generator.state = ckpt["numpy_rng"]
         torch.set_rng_state(ckpt["torch_rng"])
         print(f"resumed {ckpt_path} at iteration {it}")
-    sampler = PatchSampler(train_ds, args.patch, gain=args.aug_gain)
+    shares = None
+    if args.add_train_share is not None:  # the added datasets share their fraction by sample count
+        added = train_ds.datasets[1:]
+        n_added = sum(len(d) for d in added)
+        shares = [1.0 - args.add_train_share] + [args.add_train_share * len(d) / n_added for d in added]
+    sampler = PatchSampler(train_ds, args.patch, gain=args.aug_gain, shares=shares)
     git = git_revision()
     print(f"preset {cfg.preset} rough {args.rough}: G {M.count_params(G) / 1e6:.3f} M params, "
           f"D {M.count_params(D) / 1e6:.3f} M; {len(train_ds)} train samples, "
@@ -341,6 +383,9 @@ def main(argv=None) -> int:
             "numpy_rng": rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
             "train_seconds": elapsed_before + (time.time() - t_start),
             "train": {"dataset": str(args.dataset), "dataset_seed": train_ds.seed, "samples": len(train_ds),
+                      "added_datasets": [{"dataset": str(d.root), "dataset_seed": d.seed, "samples": len(d)}
+                                         for d in getattr(train_ds, "datasets", [])[1:]],
+                      "init": str(args.init) if args.init else None,
                       "split": "train", "rough": args.rough, "args": {k: str(v) for k, v in vars(args).items()},
                       "git": git},
         }

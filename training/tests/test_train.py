@@ -6,7 +6,8 @@ import torch.nn.functional as F
 
 from linematch_train import model as M
 from linematch_train import train as T
-from linematch_train.data import FlowDataset, PatchSampler
+from linematch_train import synth
+from linematch_train.data import ConcatDataset, FlowDataset, PatchSampler
 
 from conftest import run_training
 
@@ -73,3 +74,40 @@ def test_lr_schedule_is_constant_then_linear_to_zero():
     assert T.lr_factor(100, 100, 0.5) == 0.0 and T.lr_factor(120, 100, 0.5) == 0.0
     factors = [T.lr_factor(i, 100, 0.3) for i in range(101)]
     assert all(a >= b for a, b in zip(factors, factors[1:]))  # never rises
+
+
+def test_init_fine_tunes_from_a_checkpoint_on_added_datasets(tiny_dataset, tiny_run, tmp_path):
+    # A second dataset of another image size (as full-size samples beside scale-0.5 ones).
+    big = synth.write_dataset(tmp_path / "big", 96, 128, (("train", 2), ("val", 1)))
+    out = tmp_path / "ft"
+    args = ("--iterations", "2", "--init", str(tiny_run / "ckpt.pt"), "--add-train", str(big),
+            "--add-train-share", "0.5", "--ckpt-every", "1")
+    assert run_training(tiny_dataset, out, *args) == 0
+    ck = torch.load(out / "ckpt.pt", weights_only=False)
+    src = torch.load(tiny_run / "ckpt.pt", weights_only=False)
+    assert ck["iteration"] == 2  # a new run: counted from 0, not from the source's 4
+    assert ck["model_config"] == src["model_config"]
+    assert any(not torch.equal(t, ck["G"][k]) for k, t in src["G"].items())  # it trained
+    assert ck["train"]["samples"] == 3 + 2 and ck["train"]["init"] == str(tiny_run / "ckpt.pt")
+    assert ck["train"]["added_datasets"] == [{"dataset": str(big), "dataset_seed": 0, "samples": 2}]
+    # --init with --resume, or a share without --add-train, is refused with exit status 2
+    assert run_training(tiny_dataset, out, "--iterations", "3", "--resume", "--init", str(tiny_run / "ckpt.pt")) == 2
+    assert run_training(tiny_dataset, tmp_path / "x", "--iterations", "1", "--add-train-share", "0.5") == 2
+    assert run_training(tiny_dataset, tmp_path / "y", "--iterations", "1", "--init", str(tmp_path / "none.pt")) == 2
+
+
+def test_patch_shares_follow_the_requested_fractions(tiny_dataset, tmp_path):
+    big = synth.write_dataset(tmp_path / "big", 96, 128, (("train", 2), ("val", 1)))
+    ds = ConcatDataset([FlowDataset(tiny_dataset, "train"), FlowDataset(big, "train")]).load_all()
+    s = PatchSampler(ds, 32, shares=[0.2, 0.8])
+    rng = np.random.default_rng(0)
+    n = 4000
+    added = sum(ds.parts[s._pick(rng)] == 1 for _ in range(n))
+    # binomial(4000, 0.8): standard deviation 25; 5 sigma either side
+    assert abs(added - 0.8 * n) < 5 * (n * 0.8 * 0.2) ** 0.5
+    try:
+        PatchSampler(ds, 32, shares=[0.5, 0.6])
+    except ValueError as e:
+        assert "sum to 1" in str(e)
+    else:
+        raise AssertionError("shares summing to 1.1 were accepted")
