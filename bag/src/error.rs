@@ -25,6 +25,9 @@ pub enum BagError {
 
 impl BagError {
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> BagError {
-        BagError::Io { path: path.into(), reason: source.to_string() }
+        BagError::Io {
+            path: path.into(),
+            reason: source.to_string(),
+        }
     }
 }

@@ -44,7 +44,17 @@ impl BagInfo {
         let summary = mcap::read::Summary::read(bytes).ok().flatten();
         let (chunks, compression) = match &summary {
             Some(s) => {
-                let mut c: Vec<String> = s.chunk_indexes.iter().map(|c| if c.compression.is_empty() { "none".to_string() } else { c.compression.clone() }).collect();
+                let mut c: Vec<String> = s
+                    .chunk_indexes
+                    .iter()
+                    .map(|c| {
+                        if c.compression.is_empty() {
+                            "none".to_string()
+                        } else {
+                            c.compression.clone()
+                        }
+                    })
+                    .collect();
                 c.sort();
                 c.dedup();
                 (Some(s.chunk_indexes.len() as u64), c)
@@ -68,7 +78,13 @@ impl BagInfo {
             topics: bag
                 .topics
                 .iter()
-                .map(|t| TopicInfo { topic: t.name.clone(), type_name: t.type_name.clone(), count: t.count, serialization_format: t.message_encoding.clone(), unusable: t.unusable.clone() })
+                .map(|t| TopicInfo {
+                    topic: t.name.clone(),
+                    type_name: t.type_name.clone(),
+                    count: t.count,
+                    serialization_format: t.message_encoding.clone(),
+                    unusable: t.unusable.clone(),
+                })
                 .collect(),
         }
     }
@@ -98,23 +114,55 @@ impl fmt::Display for BagInfo {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(f, "Files:             {}", self.path)?;
         writeln!(f, "Bag size:          {}", human(self.size_bytes))?;
-        writeln!(f, "Storage id:        mcap (profile `{}`, library `{}`)", self.profile, self.library)?;
+        writeln!(
+            f,
+            "Storage id:        mcap (profile `{}`, library `{}`)",
+            self.profile, self.library
+        )?;
         writeln!(f, "Duration:          {:.3}s", self.duration_s)?;
         if let (Some(a), Some(b)) = (self.start_ns, self.end_ns) {
-            writeln!(f, "Start:             {}.{:09} s", a / 1_000_000_000, a % 1_000_000_000)?;
-            writeln!(f, "End:               {}.{:09} s", b / 1_000_000_000, b % 1_000_000_000)?;
+            writeln!(
+                f,
+                "Start:             {}.{:09} s",
+                a / 1_000_000_000,
+                a % 1_000_000_000
+            )?;
+            writeln!(
+                f,
+                "End:               {}.{:09} s",
+                b / 1_000_000_000,
+                b % 1_000_000_000
+            )?;
         }
         writeln!(f, "Messages:          {}", self.messages)?;
         match self.chunks {
-            Some(c) => writeln!(f, "Chunks:            {c} ({})", self.compression.join(", "))?,
-            None => writeln!(f, "Chunks:            unknown (no summary section: the file was not closed)")?,
+            Some(c) => writeln!(
+                f,
+                "Chunks:            {c} ({})",
+                self.compression.join(", ")
+            )?,
+            None => writeln!(
+                f,
+                "Chunks:            unknown (no summary section: the file was not closed)"
+            )?,
         }
         if let Some(d) = &self.damage {
-            writeln!(f, "Damage:            {d}; `linematch bag recover` rewrites what is readable")?;
+            writeln!(
+                f,
+                "Damage:            {d}; `linematch bag recover` rewrites what is readable"
+            )?;
         }
         for (i, t) in self.topics.iter().enumerate() {
-            let head = if i == 0 { "Topic information: " } else { "                   " };
-            write!(f, "{head}Topic: {} | Type: {} | Count: {} | Serialization Format: {}", t.topic, t.type_name, t.count, t.serialization_format)?;
+            let head = if i == 0 {
+                "Topic information: "
+            } else {
+                "                   "
+            };
+            write!(
+                f,
+                "{head}Topic: {} | Type: {} | Count: {} | Serialization Format: {}",
+                t.topic, t.type_name, t.count, t.serialization_format
+            )?;
             if let Some(u) = &t.unusable {
                 write!(f, " | not decodable: {u}")?;
             }

@@ -56,5 +56,7 @@ pub const QOS_KEY: &str = "offered_qos_profiles";
 /// The definition of a message type by its full name (`sensor_msgs/msg/Image`), among
 /// the types [`msgs`] knows.
 pub fn definition(type_name: &str) -> Option<&'static msgs::MessageDefinition> {
-    msgs::all_definitions().into_iter().find(|d| d.type_name == type_name)
+    msgs::all_definitions()
+        .into_iter()
+        .find(|d| d.type_name == type_name)
 }

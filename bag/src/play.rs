@@ -47,12 +47,23 @@ impl Schedule {
         let offsets_s = log_times_ns
             .iter()
             .map(|&t| {
-                let o = if rate.is_finite() { t.saturating_sub(t0) as f64 * 1e-9 / rate } else { 0.0 };
+                let o = if rate.is_finite() {
+                    t.saturating_sub(t0) as f64 * 1e-9 / rate
+                } else {
+                    0.0
+                };
                 last = last.max(o);
                 last
             })
             .collect();
-        Schedule { offsets_s, pace, looping, next: 0, start_s: None, passes: 0 }
+        Schedule {
+            offsets_s,
+            pace,
+            looping,
+            next: 0,
+            start_s: None,
+            passes: 0,
+        }
     }
 
     /// The index of the next message if it is due at `now_s`, advancing past it.

@@ -45,7 +45,10 @@ pub struct RosDuration {
 }
 
 /// rosbag2's "infinite" duration (`RMW_DURATION_INFINITE`).
-pub const INFINITE: RosDuration = RosDuration { sec: 9_223_372_036, nsec: 854_775_807 };
+pub const INFINITE: RosDuration = RosDuration {
+    sec: 9_223_372_036,
+    nsec: 854_775_807,
+};
 
 /// One offered QoS profile.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -91,7 +94,10 @@ impl QosDesc {
 
     /// Reliable, transient local, keep last `depth` (latched topics such as `/tf_static`).
     pub fn latched(depth: u32) -> QosDesc {
-        QosDesc { durability: Durability::TransientLocal, ..QosDesc::reliable(depth) }
+        QosDesc {
+            durability: Durability::TransientLocal,
+            ..QosDesc::reliable(depth)
+        }
     }
 
     /// The `offered_qos_profiles` YAML of publishers offering these profiles.
@@ -102,7 +108,8 @@ impl QosDesc {
     /// assert_eq!(bag::QosDesc::from_yaml(&y).unwrap(), vec![bag::QosDesc::latched(1)]);
     /// ```
     pub fn to_yaml(profiles: &[QosDesc]) -> Result<String, BagError> {
-        serde_yaml_ng::to_string(profiles).map_err(|e| BagError::Invalid(format!("QoS profile: {e}")))
+        serde_yaml_ng::to_string(profiles)
+            .map_err(|e| BagError::Invalid(format!("QoS profile: {e}")))
     }
 
     /// Parses `offered_qos_profiles` (an empty string is no profile).
@@ -110,6 +117,7 @@ impl QosDesc {
         if text.trim().is_empty() || text.trim() == "[]" {
             return Ok(Vec::new());
         }
-        serde_yaml_ng::from_str(text).map_err(|e| BagError::Invalid(format!("offered_qos_profiles: {e}")))
+        serde_yaml_ng::from_str(text)
+            .map_err(|e| BagError::Invalid(format!("offered_qos_profiles: {e}")))
     }
 }

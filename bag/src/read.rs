@@ -79,7 +79,10 @@ impl Bag {
         let b = Bag::open(path)?;
         if b.messages.is_empty() {
             return Err(match b.damage {
-                Some(d) => BagError::Format { path: path.into(), reason: format!("no readable message ({d})") },
+                Some(d) => BagError::Format {
+                    path: path.into(),
+                    reason: format!("no readable message ({d})"),
+                },
                 None => BagError::Empty { path: path.into() },
             });
         }
@@ -89,12 +92,30 @@ impl Bag {
     /// Reads a bag held in memory (`path` names it in messages).
     pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Bag, BagError> {
         if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
-            let reason = if bytes.is_empty() { "the file is empty".to_string() } else { "it does not start with the MCAP magic".to_string() };
-            return Err(BagError::NotMcap { path: path.into(), reason });
+            let reason = if bytes.is_empty() {
+                "the file is empty".to_string()
+            } else {
+                "it does not start with the MCAP magic".to_string()
+            };
+            return Err(BagError::NotMcap {
+                path: path.into(),
+                reason,
+            });
         }
-        let mut bag = Bag { path: path.into(), profile: String::new(), library: String::new(), topics: Vec::new(), messages: Vec::new(), damage: None, size_bytes: bytes.len() as u64 };
+        let mut bag = Bag {
+            path: path.into(),
+            profile: String::new(),
+            library: String::new(),
+            topics: Vec::new(),
+            messages: Vec::new(),
+            damage: None,
+            size_bytes: bytes.len() as u64,
+        };
         let reader = ChunkFlattener::new_with_options(bytes, Options::IgnoreEndMagic.into())
-            .map_err(|e| BagError::NotMcap { path: path.into(), reason: e.to_string() })?;
+            .map_err(|e| BagError::NotMcap {
+                path: path.into(),
+                reason: e.to_string(),
+            })?;
         let mut schemas: HashMap<u16, (String, String, String)> = HashMap::new();
         let mut channels: HashMap<u16, usize> = HashMap::new();
         let mut records = 0u64;
@@ -102,7 +123,10 @@ impl Bag {
             let rec = match rec {
                 Ok(r) => r,
                 Err(e) => {
-                    bag.damage = Some(format!("reading stopped after {records} records and {} messages: {e}", bag.messages.len()));
+                    bag.damage = Some(format!(
+                        "reading stopped after {records} records and {} messages: {e}",
+                        bag.messages.len()
+                    ));
                     break;
                 }
             };
@@ -113,14 +137,26 @@ impl Bag {
                     bag.library = h.library;
                 }
                 Record::Schema { header, data } => {
-                    schemas.insert(header.id, (header.name, header.encoding, String::from_utf8_lossy(&data).into_owned()));
+                    schemas.insert(
+                        header.id,
+                        (
+                            header.name,
+                            header.encoding,
+                            String::from_utf8_lossy(&data).into_owned(),
+                        ),
+                    );
                 }
                 Record::Channel(c) => {
                     if channels.contains_key(&c.id) {
                         continue;
                     }
-                    let (type_name, schema_encoding, schema_text) = schemas.get(&c.schema_id).cloned().unwrap_or_default();
-                    let qos = c.metadata.get(QOS_KEY).map(|y| QosDesc::from_yaml(y)).transpose();
+                    let (type_name, schema_encoding, schema_text) =
+                        schemas.get(&c.schema_id).cloned().unwrap_or_default();
+                    let qos = c
+                        .metadata
+                        .get(QOS_KEY)
+                        .map(|y| QosDesc::from_yaml(y))
+                        .transpose();
                     let (qos, qos_err) = match qos {
                         Ok(q) => (q.unwrap_or_default(), None),
                         Err(e) => (Vec::new(), Some(e.to_string())),
@@ -128,27 +164,60 @@ impl Bag {
                     let unusable = if c.schema_id == 0 || type_name.is_empty() {
                         Some("the channel has no schema".to_string())
                     } else if schema_encoding != SCHEMA_ENCODING {
-                        Some(format!("schema encoding `{schema_encoding}`, not {SCHEMA_ENCODING}"))
+                        Some(format!(
+                            "schema encoding `{schema_encoding}`, not {SCHEMA_ENCODING}"
+                        ))
                     } else if c.message_encoding != MESSAGE_ENCODING {
-                        Some(format!("message encoding `{}`, not {MESSAGE_ENCODING}", c.message_encoding))
+                        Some(format!(
+                            "message encoding `{}`, not {MESSAGE_ENCODING}",
+                            c.message_encoding
+                        ))
                     } else {
                         match definition(&type_name) {
                             None => Some(format!("unknown message type `{type_name}`")),
-                            Some(def) => schema_difference(&schema_text, &msgs::ros2msg_schema(def), &type_name).map(|d| format!("its schema disagrees with linematch-msgs' {type_name}: {d}")),
+                            Some(def) => schema_difference(
+                                &schema_text,
+                                &msgs::ros2msg_schema(def),
+                                &type_name,
+                            )
+                            .map(|d| {
+                                format!(
+                                    "its schema disagrees with linematch-msgs' {type_name}: {d}"
+                                )
+                            }),
                         }
                     }
                     .or(qos_err.map(|e| format!("bad QoS metadata: {e}")));
                     let i = bag.topics.len();
-                    bag.topics.push(Topic { name: c.topic, type_name, schema_text, schema_encoding, message_encoding: c.message_encoding, metadata: c.metadata, qos, count: 0, unusable });
+                    bag.topics.push(Topic {
+                        name: c.topic,
+                        type_name,
+                        schema_text,
+                        schema_encoding,
+                        message_encoding: c.message_encoding,
+                        metadata: c.metadata,
+                        qos,
+                        count: 0,
+                        unusable,
+                    });
                     channels.insert(c.id, i);
                 }
                 Record::Message { header, data } => {
                     let Some(&i) = channels.get(&header.channel_id) else {
-                        bag.damage = Some(format!("message on unknown channel {} (record {records})", header.channel_id));
+                        bag.damage = Some(format!(
+                            "message on unknown channel {} (record {records})",
+                            header.channel_id
+                        ));
                         break;
                     };
                     bag.topics[i].count += 1;
-                    bag.messages.push(BagMessage { topic: i, sequence: header.sequence, log_time_ns: header.log_time, publish_time_ns: header.publish_time, data: data.into_owned() });
+                    bag.messages.push(BagMessage {
+                        topic: i,
+                        sequence: header.sequence,
+                        log_time_ns: header.log_time,
+                        publish_time_ns: header.publish_time,
+                        data: data.into_owned(),
+                    });
                 }
                 _ => {}
             }
@@ -171,12 +240,25 @@ impl Bag {
     pub fn decode<M: RosMessage>(&self, m: &BagMessage) -> Result<M, BagError> {
         let t = self.topic_of(m);
         if t.type_name != M::TYPE_NAME {
-            return Err(BagError::Topic { topic: t.name.clone(), reason: format!("holds {}, not {}", t.type_name, M::TYPE_NAME) });
+            return Err(BagError::Topic {
+                topic: t.name.clone(),
+                reason: format!("holds {}, not {}", t.type_name, M::TYPE_NAME),
+            });
         }
         if let Some(u) = &t.unusable {
-            return Err(BagError::Topic { topic: t.name.clone(), reason: u.clone() });
+            return Err(BagError::Topic {
+                topic: t.name.clone(),
+                reason: u.clone(),
+            });
         }
-        msgs::from_cdr_payload::<M>(&m.data).map_err(|e| BagError::Topic { topic: t.name.clone(), reason: format!("message {} does not decode as {}: {e}", m.sequence, M::TYPE_NAME) })
+        msgs::from_cdr_payload::<M>(&m.data).map_err(|e| BagError::Topic {
+            topic: t.name.clone(),
+            reason: format!(
+                "message {} does not decode as {}: {e}",
+                m.sequence,
+                M::TYPE_NAME
+            ),
+        })
     }
 
     /// Log time of the first and last message.
@@ -187,7 +269,10 @@ impl Bag {
     }
 }
 
-const PRIMITIVES: &[&str] = &["bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64", "string", "wstring"];
+const PRIMITIVES: &[&str] = &[
+    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32",
+    "uint32", "int64", "uint64", "string", "wstring",
+];
 
 /// A field's type with its package: `Vector3` in `geometry_msgs` is
 /// `geometry_msgs/Vector3`, `pkg/msg/T` is `pkg/T`; primitives (with their array
@@ -226,7 +311,11 @@ fn normalise(schema: &str, package: &str) -> HashMap<String, Vec<String>> {
         }
         // Constants `uint8 OK = 0` and `uint8 OK=0` are the same.
         let norm = match l.split_once('=') {
-            Some((lhs, rhs)) => format!("{}={}", lhs.split_whitespace().collect::<Vec<_>>().join(" "), rhs.trim()),
+            Some((lhs, rhs)) => format!(
+                "{}={}",
+                lhs.split_whitespace().collect::<Vec<_>>().join(" "),
+                rhs.trim()
+            ),
             None => {
                 // `type name [default]`: a default value is not on the wire.
                 let mut w = l.split_whitespace();
@@ -268,7 +357,12 @@ fn first_difference(what: &str, a: &[String], b: &[String]) -> String {
     for i in 0..a.len().max(b.len()) {
         let (x, y) = (a.get(i), b.get(i));
         if x != y {
-            return format!("{what}, line {}: bag has `{}`, ours `{}`", i + 1, x.map_or("(nothing)", |s| s.as_str()), y.map_or("(nothing)", |s| s.as_str()));
+            return format!(
+                "{what}, line {}: bag has `{}`, ours `{}`",
+                i + 1,
+                x.map_or("(nothing)", |s| s.as_str()),
+                y.map_or("(nothing)", |s| s.as_str())
+            );
         }
     }
     format!("{what} differs")

@@ -22,9 +22,16 @@ pub struct RecoverReport {
 /// their metadata) and messages, unchanged, into `output` (a new, closed file).
 /// An input without one readable message is an error; so is an existing `output`
 /// unless `overwrite`.
-pub fn recover(input: &Path, output: &Path, compression: Compression, overwrite: bool) -> Result<RecoverReport, BagError> {
+pub fn recover(
+    input: &Path,
+    output: &Path,
+    compression: Compression,
+    overwrite: bool,
+) -> Result<RecoverReport, BagError> {
     if input == output {
-        return Err(BagError::Invalid("recover writes a new file: give an output path other than the input".into()));
+        return Err(BagError::Invalid(
+            "recover writes a new file: give an output path other than the input".into(),
+        ));
     }
     let bag = Bag::open_nonempty(input)?;
     let file = {
@@ -37,11 +44,22 @@ pub fn recover(input: &Path, output: &Path, compression: Compression, overwrite:
         }
         oo.open(output).map_err(|e| BagError::io(output, e))?
     };
-    let werr = |e: mcap::McapError| BagError::Write { path: output.into(), reason: e.to_string() };
-    let profile = if bag.profile.is_empty() { PROFILE.to_string() } else { bag.profile.clone() };
+    let werr = |e: mcap::McapError| BagError::Write {
+        path: output.into(),
+        reason: e.to_string(),
+    };
+    let profile = if bag.profile.is_empty() {
+        PROFILE.to_string()
+    } else {
+        bag.profile.clone()
+    };
     let mut w = mcap::WriteOptions::new()
         .profile(profile)
-        .library(concat!("linematch-bag ", env!("CARGO_PKG_VERSION"), " (recovered)"))
+        .library(concat!(
+            "linematch-bag ",
+            env!("CARGO_PKG_VERSION"),
+            " (recovered)"
+        ))
         .compression(match compression {
             Compression::None => None,
             Compression::Lz4 => Some(mcap::Compression::Lz4),
@@ -51,14 +69,34 @@ pub fn recover(input: &Path, output: &Path, compression: Compression, overwrite:
         .map_err(werr)?;
     let mut ids: HashMap<usize, u16> = HashMap::new();
     for (i, t) in bag.topics.iter().enumerate() {
-        let schema = if t.type_name.is_empty() { 0 } else { w.add_schema(&t.type_name, &t.schema_encoding, t.schema_text.as_bytes()).map_err(werr)? };
-        ids.insert(i, w.add_channel(schema, &t.name, &t.message_encoding, &t.metadata).map_err(werr)?);
+        let schema = if t.type_name.is_empty() {
+            0
+        } else {
+            w.add_schema(&t.type_name, &t.schema_encoding, t.schema_text.as_bytes())
+                .map_err(werr)?
+        };
+        ids.insert(
+            i,
+            w.add_channel(schema, &t.name, &t.message_encoding, &t.metadata)
+                .map_err(werr)?,
+        );
     }
     for m in &bag.messages {
         let channel_id = ids[&m.topic];
-        let h = mcap::records::MessageHeader { channel_id, sequence: m.sequence, log_time: m.log_time_ns, publish_time: m.publish_time_ns };
+        let h = mcap::records::MessageHeader {
+            channel_id,
+            sequence: m.sequence,
+            log_time: m.log_time_ns,
+            publish_time: m.publish_time_ns,
+        };
         w.write_to_known_channel(&h, &m.data).map_err(werr)?;
     }
     w.finish().map_err(werr)?;
-    Ok(RecoverReport { input: input.into(), output: output.into(), messages: bag.messages.len() as u64, topics: bag.topics.len(), damage: bag.damage })
+    Ok(RecoverReport {
+        input: input.into(),
+        output: output.into(),
+        messages: bag.messages.len() as u64,
+        topics: bag.topics.len(),
+        damage: bag.damage,
+    })
 }

@@ -29,7 +29,9 @@ impl FromStr for Compression {
             "none" => Ok(Compression::None),
             "lz4" => Ok(Compression::Lz4),
             "zstd" => Ok(Compression::Zstd),
-            o => Err(BagError::Invalid(format!("compression `{o}`: expected none, lz4 or zstd"))),
+            o => Err(BagError::Invalid(format!(
+                "compression `{o}`: expected none, lz4 or zstd"
+            ))),
         }
     }
 }
@@ -60,7 +62,13 @@ pub struct WriteOptions {
 
 impl Default for WriteOptions {
     fn default() -> Self {
-        WriteOptions { compression: Compression::Zstd, chunk_size_bytes: 4 << 20, split_size_bytes: 0, split_duration_ns: 0, overwrite: false }
+        WriteOptions {
+            compression: Compression::Zstd,
+            chunk_size_bytes: 4 << 20,
+            split_size_bytes: 0,
+            split_duration_ns: 0,
+            overwrite: false,
+        }
     }
 }
 
@@ -103,7 +111,16 @@ impl BagWriter {
         if options.chunk_size_bytes == 0 {
             return Err(BagError::Invalid("chunk size must be > 0".into()));
         }
-        let mut w = BagWriter { base: path.to_path_buf(), options, topics: Vec::new(), sequence: Vec::new(), file: None, files: Vec::new(), failed: None, messages: 0 };
+        let mut w = BagWriter {
+            base: path.to_path_buf(),
+            options,
+            topics: Vec::new(),
+            sequence: Vec::new(),
+            file: None,
+            files: Vec::new(),
+            failed: None,
+            messages: 0,
+        };
         w.open_next()?;
         Ok(w)
     }
@@ -116,8 +133,13 @@ impl BagWriter {
         if !self.split() {
             return self.base.clone();
         }
-        let stem = self.base.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "bag".into());
-        self.base.with_file_name(format!("{stem}_{}.mcap", self.files.len()))
+        let stem = self
+            .base
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "bag".into());
+        self.base
+            .with_file_name(format!("{stem}_{}.mcap", self.files.len()))
     }
 
     fn open_next(&mut self) -> Result<(), BagError> {
@@ -144,8 +166,17 @@ impl BagWriter {
             .library(concat!("linematch-bag ", env!("CARGO_PKG_VERSION")))
             .compression(self.options.compression.mcap())
             .chunk_size(Some(self.options.chunk_size_bytes));
-        let writer = opts.create(file).map_err(|e| BagError::Write { path: path.clone(), reason: e.to_string() })?;
-        let mut f = OpenFile { path: path.clone(), writer, channels: HashMap::new(), first_log_ns: None, data_bytes: 0 };
+        let writer = opts.create(file).map_err(|e| BagError::Write {
+            path: path.clone(),
+            reason: e.to_string(),
+        })?;
+        let mut f = OpenFile {
+            path: path.clone(),
+            writer,
+            channels: HashMap::new(),
+            first_log_ns: None,
+            data_bytes: 0,
+        };
         for (i, t) in self.topics.iter().enumerate() {
             let id = add_channel(&mut f, t)?;
             f.channels.insert(i, id);
@@ -156,19 +187,41 @@ impl BagWriter {
     }
 
     /// Adds a topic of a type [`msgs`] knows, with the QoS its publisher offers.
-    pub fn add_topic(&mut self, topic: &str, type_name: &str, qos: &QosDesc) -> Result<TopicId, BagError> {
+    pub fn add_topic(
+        &mut self,
+        topic: &str,
+        type_name: &str,
+        qos: &QosDesc,
+    ) -> Result<TopicId, BagError> {
         if let Some(i) = self.topics.iter().position(|t| t.topic == topic) {
             return if self.topics[i].type_name == type_name {
                 Ok(TopicId(i))
             } else {
-                Err(BagError::Topic { topic: topic.into(), reason: format!("already recorded as {}, not {type_name}", self.topics[i].type_name) })
+                Err(BagError::Topic {
+                    topic: topic.into(),
+                    reason: format!(
+                        "already recorded as {}, not {type_name}",
+                        self.topics[i].type_name
+                    ),
+                })
             };
         }
         let def = definition(type_name).ok_or_else(|| BagError::UnknownType(type_name.into()))?;
         let mut metadata = BTreeMap::new();
-        metadata.insert(QOS_KEY.to_string(), QosDesc::to_yaml(std::slice::from_ref(qos))?);
-        let spec = TopicSpec { topic: topic.into(), type_name: type_name.into(), schema: msgs::ros2msg_schema(def), metadata };
-        let f = self.file.as_mut().ok_or_else(|| BagError::Invalid("bag already finished".into()))?;
+        metadata.insert(
+            QOS_KEY.to_string(),
+            QosDesc::to_yaml(std::slice::from_ref(qos))?,
+        );
+        let spec = TopicSpec {
+            topic: topic.into(),
+            type_name: type_name.into(),
+            schema: msgs::ros2msg_schema(def),
+            metadata,
+        };
+        let f = self
+            .file
+            .as_mut()
+            .ok_or_else(|| BagError::Invalid("bag already finished".into()))?;
         let id = add_channel(f, &spec)?;
         let i = self.topics.len();
         f.channels.insert(i, id);
@@ -180,17 +233,29 @@ impl BagWriter {
     /// Writes one message: `cdr` is the wire payload (encapsulation header + CDR),
     /// times in nanoseconds since the epoch (log: when received; publish: the
     /// publisher's source time).
-    pub fn write(&mut self, topic: TopicId, log_time_ns: u64, publish_time_ns: u64, cdr: &[u8]) -> Result<(), BagError> {
+    pub fn write(
+        &mut self,
+        topic: TopicId,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+        cdr: &[u8],
+    ) -> Result<(), BagError> {
         if let Some(reason) = &self.failed {
-            return Err(BagError::Write { path: self.current_path(), reason: reason.clone() });
+            return Err(BagError::Write {
+                path: self.current_path(),
+                reason: reason.clone(),
+            });
         }
         if topic.0 >= self.topics.len() {
             return Err(BagError::Invalid(format!("unknown topic id {}", topic.0)));
         }
         if let Some(f) = &self.file {
-            let too_big = self.options.split_size_bytes > 0 && f.data_bytes >= self.options.split_size_bytes;
+            let too_big =
+                self.options.split_size_bytes > 0 && f.data_bytes >= self.options.split_size_bytes;
             let too_long = self.options.split_duration_ns > 0
-                && f.first_log_ns.is_some_and(|t0| log_time_ns.saturating_sub(t0) >= self.options.split_duration_ns);
+                && f.first_log_ns.is_some_and(|t0| {
+                    log_time_ns.saturating_sub(t0) >= self.options.split_duration_ns
+                });
             if too_big || too_long {
                 self.close_current()?;
                 self.open_next()?;
@@ -198,13 +263,27 @@ impl BagWriter {
         }
         let seq = self.sequence[topic.0];
         self.sequence[topic.0] = seq.wrapping_add(1);
-        let f = self.file.as_mut().ok_or_else(|| BagError::Invalid("bag already finished".into()))?;
-        let channel_id = *f.channels.get(&topic.0).ok_or_else(|| BagError::Invalid("topic without channel".into()))?;
-        let header = mcap::records::MessageHeader { channel_id, sequence: seq, log_time: log_time_ns, publish_time: publish_time_ns };
+        let f = self
+            .file
+            .as_mut()
+            .ok_or_else(|| BagError::Invalid("bag already finished".into()))?;
+        let channel_id = *f
+            .channels
+            .get(&topic.0)
+            .ok_or_else(|| BagError::Invalid("topic without channel".into()))?;
+        let header = mcap::records::MessageHeader {
+            channel_id,
+            sequence: seq,
+            log_time: log_time_ns,
+            publish_time: publish_time_ns,
+        };
         if let Err(e) = f.writer.write_to_known_channel(&header, cdr) {
             let reason = e.to_string();
             self.failed = Some(reason.clone());
-            return Err(BagError::Write { path: f.path.clone(), reason });
+            return Err(BagError::Write {
+                path: f.path.clone(),
+                reason,
+            });
         }
         f.first_log_ns.get_or_insert(log_time_ns);
         f.data_bytes += cdr.len() as u64;
@@ -220,7 +299,10 @@ impl BagWriter {
         if let Some(f) = self.file.as_mut() {
             if let Err(e) = f.writer.flush() {
                 self.failed = Some(e.to_string());
-                return Err(BagError::Write { path: f.path.clone(), reason: e.to_string() });
+                return Err(BagError::Write {
+                    path: f.path.clone(),
+                    reason: e.to_string(),
+                });
             }
         }
         Ok(())
@@ -228,13 +310,18 @@ impl BagWriter {
 
     fn close_current(&mut self) -> Result<(), BagError> {
         if let Some(mut f) = self.file.take() {
-            f.writer.finish().map_err(|e| BagError::Write { path: f.path.clone(), reason: e.to_string() })?;
+            f.writer.finish().map_err(|e| BagError::Write {
+                path: f.path.clone(),
+                reason: e.to_string(),
+            })?;
         }
         Ok(())
     }
 
     fn current_path(&self) -> PathBuf {
-        self.file.as_ref().map_or_else(|| self.base.clone(), |f| f.path.clone())
+        self.file
+            .as_ref()
+            .map_or_else(|| self.base.clone(), |f| f.path.clone())
     }
 
     /// Messages written.
@@ -250,7 +337,10 @@ impl BagWriter {
     /// Writes the summary and closes the (last) file; returns every file.
     pub fn finish(mut self) -> Result<Vec<PathBuf>, BagError> {
         if let Some(reason) = self.failed.take() {
-            return Err(BagError::Write { path: self.current_path(), reason });
+            return Err(BagError::Write {
+                path: self.current_path(),
+                reason,
+            });
         }
         self.close_current()?;
         Ok(std::mem::take(&mut self.files))
@@ -258,8 +348,19 @@ impl BagWriter {
 }
 
 fn add_channel(f: &mut OpenFile, t: &TopicSpec) -> Result<u16, BagError> {
-    let w = |e: mcap::McapError| BagError::Write { path: f.path.clone(), reason: e.to_string() };
-    let schema = f.writer.add_schema(&t.type_name, SCHEMA_ENCODING, t.schema.as_bytes()).map_err(w)?;
-    let w = |e: mcap::McapError| BagError::Write { path: f.path.clone(), reason: e.to_string() };
-    f.writer.add_channel(schema, &t.topic, MESSAGE_ENCODING, &t.metadata).map_err(w)
+    let w = |e: mcap::McapError| BagError::Write {
+        path: f.path.clone(),
+        reason: e.to_string(),
+    };
+    let schema = f
+        .writer
+        .add_schema(&t.type_name, SCHEMA_ENCODING, t.schema.as_bytes())
+        .map_err(w)?;
+    let w = |e: mcap::McapError| BagError::Write {
+        path: f.path.clone(),
+        reason: e.to_string(),
+    };
+    f.writer
+        .add_channel(schema, &t.topic, MESSAGE_ENCODING, &t.metadata)
+        .map_err(w)
 }

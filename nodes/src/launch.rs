@@ -91,27 +91,47 @@ impl NodeEntry {
 fn scalar(v: &serde_yaml_ng::Value) -> String {
     match v {
         serde_yaml_ng::Value::String(s) => s.clone(),
-        other => serde_yaml_ng::to_string(other).unwrap_or_default().trim().to_string(),
+        other => serde_yaml_ng::to_string(other)
+            .unwrap_or_default()
+            .trim()
+            .to_string(),
     }
 }
 
 /// Reads a launch file.
 pub fn read(path: &Path) -> Result<LaunchFile, LaunchError> {
-    let text = std::fs::read_to_string(path).map_err(|e| LaunchError::File { path: path.into(), reason: e.to_string() })?;
-    let f: LaunchFile = serde_yaml_ng::from_str(&text).map_err(|e| LaunchError::File { path: path.into(), reason: e.to_string() })?;
+    let text = std::fs::read_to_string(path).map_err(|e| LaunchError::File {
+        path: path.into(),
+        reason: e.to_string(),
+    })?;
+    let f: LaunchFile = serde_yaml_ng::from_str(&text).map_err(|e| LaunchError::File {
+        path: path.into(),
+        reason: e.to_string(),
+    })?;
     if f.launch.is_empty() {
-        return Err(LaunchError::File { path: path.into(), reason: "`launch` lists no node".into() });
+        return Err(LaunchError::File {
+            path: path.into(),
+            reason: "`launch` lists no node".into(),
+        });
     }
     Ok(f)
 }
 
 /// The command line of one node. `overrides` are `NODE.NAME:=VALUE` strings; those
 /// naming this node are appended as `-p NAME:=VALUE`.
-pub fn command_for(n: &NodeEntry, bin_dir: &Path, base: &Path, overrides: &[String]) -> Result<Command, LaunchError> {
+pub fn command_for(
+    n: &NodeEntry,
+    bin_dir: &Path,
+    base: &Path,
+    overrides: &[String],
+) -> Result<Command, LaunchError> {
     let name = n.display_name();
     let exe = bin_dir.join(&n.exec);
     if !exe.is_file() {
-        return Err(LaunchError::Node { node: name, reason: format!("executable {} not found (pkg {})", exe.display(), n.pkg) });
+        return Err(LaunchError::Node {
+            node: name,
+            reason: format!("executable {} not found (pkg {})", exe.display(), n.pkg),
+        });
     }
     let mut c = Command::new(exe);
     c.arg("--name").arg(&name);
@@ -121,13 +141,22 @@ pub fn command_for(n: &NodeEntry, bin_dir: &Path, base: &Path, overrides: &[Stri
     for p in &n.param {
         match (&p.from, &p.name, &p.value) {
             (Some(f), None, None) => {
-                let path = if Path::new(f).exists() { PathBuf::from(f) } else { base.join(f) };
+                let path = if Path::new(f).exists() {
+                    PathBuf::from(f)
+                } else {
+                    base.join(f)
+                };
                 c.arg("--params-file").arg(path);
             }
             (None, Some(k), Some(v)) => {
                 c.arg("-p").arg(format!("{k}:={}", scalar(v)));
             }
-            _ => return Err(LaunchError::Node { node: name, reason: "each `param` entry needs either `from` or `name` and `value`".into() }),
+            _ => {
+                return Err(LaunchError::Node {
+                    node: name,
+                    reason: "each `param` entry needs either `from` or `name` and `value`".into(),
+                })
+            }
         }
     }
     for r in &n.remap {
@@ -143,11 +172,17 @@ pub fn command_for(n: &NodeEntry, bin_dir: &Path, base: &Path, overrides: &[Stri
     Ok(c)
 }
 
-fn forward(name: String, stream: impl Read + Send + 'static, quiet: bool) -> std::thread::JoinHandle<()> {
+fn forward(
+    name: String,
+    stream: impl Read + Send + 'static,
+    quiet: bool,
+) -> std::thread::JoinHandle<()> {
     std::thread::spawn(move || {
         for line in BufReader::new(stream).lines() {
             match line {
-                Ok(l) if !quiet || l.contains("warning") || l.contains("error") => eprintln!("[{name}] {l}"),
+                Ok(l) if !quiet || l.contains("warning") || l.contains("error") => {
+                    eprintln!("[{name}] {l}")
+                }
                 Ok(_) => {}
                 Err(_) => break,
             }
@@ -178,7 +213,9 @@ fn terminate(children: &mut [(String, Child, Option<i32>)]) {
                     *status = Some(s.code().unwrap_or(-1));
                     break;
                 }
-                Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(20)),
+                Ok(None) if Instant::now() < deadline => {
+                    std::thread::sleep(Duration::from_millis(20))
+                }
                 _ => {
                     eprintln!("[launch] {name} did not stop within 5 s: killing it");
                     let _ = c.kill();
@@ -213,7 +250,12 @@ pub type NodePids = Arc<std::sync::Mutex<Vec<(String, u32)>>>;
 /// The parameters node `exec` of the launch file would load (its parameter files,
 /// inline values, then the `NODE.NAME:=VALUE` overrides); `None` if it is absent
 /// or its parameters do not load (the node itself will say why).
-fn node_params<P: crate::node::params::NodeParams>(f: &LaunchFile, base: &Path, overrides: &[String], exec: &str) -> Option<P> {
+fn node_params<P: crate::node::params::NodeParams>(
+    f: &LaunchFile,
+    base: &Path,
+    overrides: &[String],
+    exec: &str,
+) -> Option<P> {
     use crate::node::params::{load, parse_override};
     let n = &f.launch.iter().find(|e| e.node.exec == exec)?.node;
     let name = n.display_name();
@@ -221,8 +263,14 @@ fn node_params<P: crate::node::params::NodeParams>(f: &LaunchFile, base: &Path, 
     let mut values = Vec::new();
     for p in &n.param {
         match (&p.from, &p.name, &p.value) {
-            (Some(f), None, None) => files.push(if Path::new(f).exists() { PathBuf::from(f) } else { base.join(f) }),
-            (None, Some(k), Some(v)) => values.push(parse_override(&format!("{k}:={}", scalar(v))).ok()?),
+            (Some(f), None, None) => files.push(if Path::new(f).exists() {
+                PathBuf::from(f)
+            } else {
+                base.join(f)
+            }),
+            (None, Some(k), Some(v)) => {
+                values.push(parse_override(&format!("{k}:={}", scalar(v))).ok()?)
+            }
             _ => return None,
         }
     }
@@ -243,18 +291,40 @@ fn node_params<P: crate::node::params::NodeParams>(f: &LaunchFile, base: &Path, 
 /// waits for N > 0 subscribers of `scan_events` waits for N + 1 (the bridge), so
 /// the bridge sees the scan from its START. `-p rerun_bridge.NAME:=VALUE` still
 /// overrides every parameter.
-pub fn rerun_node(f: &LaunchFile, base: &Path, overrides: &[String], sink: &str) -> (NodeEntry, Vec<String>) {
+pub fn rerun_node(
+    f: &LaunchFile,
+    base: &Path,
+    overrides: &[String],
+    sink: &str,
+) -> (NodeEntry, Vec<String>) {
     use crate::node::mesh_publisher::MeshParamsNode;
     use crate::node::stereo_capture::CaptureParams;
-    let out_dir = node_params::<MeshParamsNode>(f, base, overrides, "mesh_publisher").map(|p| p.output_dir).filter(|d| !d.is_empty()).unwrap_or_else(|| "out".into());
+    let out_dir = node_params::<MeshParamsNode>(f, base, overrides, "mesh_publisher")
+        .map(|p| p.output_dir)
+        .filter(|d| !d.is_empty())
+        .unwrap_or_else(|| "out".into());
     let capture = node_params::<CaptureParams>(f, base, overrides, "stereo_capture");
-    let value = |name: &str, v: serde_yaml_ng::Value| ParamEntry { from: None, name: Some(name.into()), value: Some(v) };
+    let value = |name: &str, v: serde_yaml_ng::Value| ParamEntry {
+        from: None,
+        name: Some(name.into()),
+        value: Some(v),
+    };
     let mut param = vec![value("sink", sink.into())];
     if sink == "rrd" {
-        param.push(value("rrd_path", Path::new(&out_dir).join("scan.rrd").display().to_string().into()));
+        param.push(value(
+            "rrd_path",
+            Path::new(&out_dir)
+                .join("scan.rrd")
+                .display()
+                .to_string()
+                .into(),
+        ));
     }
     if let Some(c) = &capture {
-        param.push(value("scans", serde_yaml_ng::Value::Number(u64::from(c.scans).into())));
+        param.push(value(
+            "scans",
+            serde_yaml_ng::Value::Number(u64::from(c.scans).into()),
+        ));
     }
     added_node(f, base, overrides, "rerun_bridge", param)
 }
@@ -263,13 +333,27 @@ pub fn rerun_node(f: &LaunchFile, base: &Path, overrides: &[String], sink: &str)
 /// namespace of the file's first node; with the override that makes a
 /// `stereo_capture` waiting for N > 0 subscribers of `scan_events` wait for one
 /// more (the overrides so far already hold the other added nodes' increments).
-fn added_node(f: &LaunchFile, base: &Path, overrides: &[String], exec: &str, param: Vec<ParamEntry>) -> (NodeEntry, Vec<String>) {
+fn added_node(
+    f: &LaunchFile,
+    base: &Path,
+    overrides: &[String],
+    exec: &str,
+    param: Vec<ParamEntry>,
+) -> (NodeEntry, Vec<String>) {
     use crate::node::stereo_capture::CaptureParams;
     let mut extra = Vec::new();
     if let Some(c) = node_params::<CaptureParams>(f, base, overrides, "stereo_capture") {
         if c.wait_for_subscribers > 0 {
-            let name = f.launch.iter().find(|e| e.node.exec == "stereo_capture").map(|e| e.node.display_name()).unwrap_or_default();
-            extra.push(format!("{name}.wait_for_subscribers:={}", c.wait_for_subscribers + 1));
+            let name = f
+                .launch
+                .iter()
+                .find(|e| e.node.exec == "stereo_capture")
+                .map(|e| e.node.display_name())
+                .unwrap_or_default();
+            extra.push(format!(
+                "{name}.wait_for_subscribers:={}",
+                c.wait_for_subscribers + 1
+            ));
         }
     }
     let node = NodeEntry {
@@ -290,13 +374,32 @@ fn added_node(f: &LaunchFile, base: &Path, overrides: &[String], exec: &str, par
 /// the bag). Like [`rerun_node`] it returns the override that makes a waiting
 /// `stereo_capture` wait for it too. `-p bag_recorder.NAME:=VALUE`
 /// overrides every parameter.
-pub fn record_node(f: &LaunchFile, base: &Path, overrides: &[String], file: &str) -> (NodeEntry, Vec<String>) {
+pub fn record_node(
+    f: &LaunchFile,
+    base: &Path,
+    overrides: &[String],
+    file: &str,
+) -> (NodeEntry, Vec<String>) {
     use crate::node::mesh_publisher::MeshParamsNode;
-    let value = |name: &str, v: serde_yaml_ng::Value| ParamEntry { from: None, name: Some(name.into()), value: Some(v) };
+    let value = |name: &str, v: serde_yaml_ng::Value| ParamEntry {
+        from: None,
+        name: Some(name.into()),
+        value: Some(v),
+    };
     let mut param = Vec::new();
     if file.is_empty() {
-        let out_dir = node_params::<MeshParamsNode>(f, base, overrides, "mesh_publisher").map(|p| p.output_dir).filter(|d| !d.is_empty()).unwrap_or_else(|| "out".into());
-        param.push(value("output", Path::new(&out_dir).join("scan.mcap").display().to_string().into()));
+        let out_dir = node_params::<MeshParamsNode>(f, base, overrides, "mesh_publisher")
+            .map(|p| p.output_dir)
+            .filter(|d| !d.is_empty())
+            .unwrap_or_else(|| "out".into());
+        param.push(value(
+            "output",
+            Path::new(&out_dir)
+                .join("scan.mcap")
+                .display()
+                .to_string()
+                .into(),
+        ));
         param.push(value("overwrite", true.into()));
     } else {
         param.push(value("output", file.into()));
@@ -311,12 +414,20 @@ pub fn run(path: &Path, overrides: &[String], stop: Arc<AtomicBool>) -> Result<i
 }
 
 /// [`run`] with the nodes [`LaunchOptions`] add.
-pub fn run_with(path: &Path, overrides: &[String], options: &LaunchOptions, stop: Arc<AtomicBool>) -> Result<i32, LaunchError> {
+pub fn run_with(
+    path: &Path,
+    overrides: &[String],
+    options: &LaunchOptions,
+    stop: Arc<AtomicBool>,
+) -> Result<i32, LaunchError> {
     let mut f = read(path)?;
     let bin_dir = std::env::current_exe()
         .ok()
         .and_then(|p| p.parent().map(Path::to_path_buf))
-        .ok_or_else(|| LaunchError::File { path: path.into(), reason: "cannot locate the executables".into() })?;
+        .ok_or_else(|| LaunchError::File {
+            path: path.into(),
+            reason: "cannot locate the executables".into(),
+        })?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let mut overrides = overrides.to_vec();
     if let Some(sink) = &options.rerun {
@@ -341,12 +452,17 @@ pub fn run_with(path: &Path, overrides: &[String], options: &LaunchOptions, stop
     let overrides = overrides.as_slice();
     let mut cmds = Vec::new();
     for e in &f.launch {
-        cmds.push((e.node.display_name(), command_for(&e.node, &bin_dir, &base, overrides)?));
+        cmds.push((
+            e.node.display_name(),
+            command_for(&e.node, &bin_dir, &base, overrides)?,
+        ));
     }
     let mut children: Vec<(String, Child, Option<i32>)> = Vec::new();
     let mut threads = Vec::new();
     for (name, mut cmd) in cmds {
-        cmd.stdout(Stdio::piped()).stderr(Stdio::piped()).stdin(Stdio::null());
+        cmd.stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .stdin(Stdio::null());
         cmd.envs(options.env.iter().map(|(k, v)| (k.as_str(), v.as_str())));
         match cmd.spawn() {
             Ok(mut child) => {
@@ -368,7 +484,10 @@ pub fn run_with(path: &Path, overrides: &[String], options: &LaunchOptions, stop
             }
             Err(e) => {
                 terminate(&mut children);
-                return Err(LaunchError::Node { node: name, reason: format!("cannot start: {e}") });
+                return Err(LaunchError::Node {
+                    node: name,
+                    reason: format!("cannot start: {e}"),
+                });
             }
         }
     }
@@ -402,7 +521,10 @@ pub fn run_with(path: &Path, overrides: &[String], options: &LaunchOptions, stop
             break 0;
         }
         if let Some(r) = &recorder {
-            let others_done = children.iter().filter(|c| &c.0 != r).all(|c| c.2 == Some(0));
+            let others_done = children
+                .iter()
+                .filter(|c| &c.0 != r)
+                .all(|c| c.2 == Some(0));
             if others_done {
                 // Late messages (the mesh after COMPLETE) have been published by now;
                 // give them a moment on the wire, then close the bag.

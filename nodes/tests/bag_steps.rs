@@ -5,7 +5,9 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use linematch_nodes::node::bag_player::{Player, PlayerParams};
-use linematch_nodes::node::bag_recorder::{recorded_topics, Recorder, RecorderParams, SUITE_TOPICS};
+use linematch_nodes::node::bag_recorder::{
+    recorded_topics, Recorder, RecorderParams, SUITE_TOPICS,
+};
 use linematch_nodes::node::ros::resolve;
 use linematch_nodes::node::stereo_capture::{Capture, CaptureParams};
 use linematch_nodes::node::{Msg, Out};
@@ -35,18 +37,38 @@ fn payload(o: &Out) -> Vec<u8> {
 fn record_scan(dir: &std::path::Path, params: RecorderParams) -> (std::path::PathBuf, usize) {
     let path = dir.join("scan.mcap");
     let topics = recorded_topics(&params, resolver).unwrap();
-    let mut rec = Recorder::new(RecorderParams { output: path.display().to_string(), ..params }, topics.clone()).unwrap();
-    let mut cap = Capture::new(CaptureParams { scale: 0.1, line_positions: 12, supersample: 1, ..CaptureParams::default() }).unwrap();
+    let mut rec = Recorder::new(
+        RecorderParams {
+            output: path.display().to_string(),
+            ..params
+        },
+        topics.clone(),
+    )
+    .unwrap();
+    let mut cap = Capture::new(CaptureParams {
+        scale: 0.1,
+        line_positions: 12,
+        supersample: 1,
+        ..CaptureParams::default()
+    })
+    .unwrap();
     let mut outs = cap.static_messages(Time { sec: 1, nanosec: 0 });
     outs.extend(cap.start_scan(Time { sec: 2, nanosec: 0 }).unwrap());
     for k in 0..=12 {
-        outs.extend(cap.step(Time { sec: 3 + k, nanosec: 0 }).unwrap());
+        outs.extend(
+            cap.step(Time {
+                sec: 3 + k,
+                nanosec: 0,
+            })
+            .unwrap(),
+        );
     }
     let mut n = 0;
     for (i, o) in outs.iter().enumerate() {
         let full = resolver(o.topic);
         if let Some(t) = rec.topics().iter().position(|t| t.name == full) {
-            rec.on_message(t, &payload(o), 1_000_000_000 + i as u64 * 10_000_000, 7).unwrap();
+            rec.on_message(t, &payload(o), 1_000_000_000 + i as u64 * 10_000_000, 7)
+                .unwrap();
             n += 1;
         }
     }
@@ -59,14 +81,47 @@ fn record_scan(dir: &std::path::Path, params: RecorderParams) -> (std::path::Pat
 fn the_default_topics_are_everything_the_suite_publishes() {
     let t = recorded_topics(&RecorderParams::default(), resolver).unwrap();
     assert_eq!(t.len(), SUITE_TOPICS.len());
-    assert!(t.iter().any(|t| t.name == "/scanner/left/image_raw" && t.type_name == "sensor_msgs/msg/Image" && t.qos == bag::QosDesc::reliable(64)));
-    assert!(t.iter().any(|t| t.name == "/tf_static" && t.qos == bag::QosDesc::latched(1)));
-    let custom = RecorderParams { topics: "left/image_raw, /scanner/frame_info, /other/thing=std_msgs/msg/Header".into(), ..RecorderParams::default() };
+    assert!(t.iter().any(|t| t.name == "/scanner/left/image_raw"
+        && t.type_name == "sensor_msgs/msg/Image"
+        && t.qos == bag::QosDesc::reliable(64)));
+    assert!(t
+        .iter()
+        .any(|t| t.name == "/tf_static" && t.qos == bag::QosDesc::latched(1)));
+    let custom = RecorderParams {
+        topics: "left/image_raw, /scanner/frame_info, /other/thing=std_msgs/msg/Header".into(),
+        ..RecorderParams::default()
+    };
     let t = recorded_topics(&custom, resolver).unwrap();
-    assert_eq!(t.iter().map(|t| t.name.as_str()).collect::<Vec<_>>(), ["/scanner/left/image_raw", "/scanner/frame_info", "/other/thing"]);
-    let e = recorded_topics(&RecorderParams { topics: "/other/thing".into(), ..RecorderParams::default() }, resolver).unwrap_err().to_string();
-    assert!(e.contains("/other/thing") && e.contains("pkg/msg/Type"), "{e}");
-    let e = recorded_topics(&RecorderParams { topics: "/x=my_msgs/msg/Nope".into(), ..RecorderParams::default() }, resolver).unwrap_err().to_string();
+    assert_eq!(
+        t.iter().map(|t| t.name.as_str()).collect::<Vec<_>>(),
+        [
+            "/scanner/left/image_raw",
+            "/scanner/frame_info",
+            "/other/thing"
+        ]
+    );
+    let e = recorded_topics(
+        &RecorderParams {
+            topics: "/other/thing".into(),
+            ..RecorderParams::default()
+        },
+        resolver,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("/other/thing") && e.contains("pkg/msg/Type"),
+        "{e}"
+    );
+    let e = recorded_topics(
+        &RecorderParams {
+            topics: "/x=my_msgs/msg/Nope".into(),
+            ..RecorderParams::default()
+        },
+        resolver,
+    )
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("my_msgs/msg/Nope"), "{e}");
 }
 
@@ -80,11 +135,23 @@ fn a_recorded_scan_reads_back_and_replays_in_order_with_its_timing() {
     // 4 static + START + 2 textures + 12 × 3 + COMPLETE.
     assert_eq!(n, 4 + 1 + 2 + 36 + 1);
     assert_eq!(b.topic("/scanner/left/image_raw").unwrap().count, 12);
-    let ev: ScanEvent = b.decode(b.messages.iter().find(|m| b.topic_of(m).name == "/scanner/scan_events").unwrap()).unwrap();
+    let ev: ScanEvent = b
+        .decode(
+            b.messages
+                .iter()
+                .find(|m| b.topic_of(m).name == "/scanner/scan_events")
+                .unwrap(),
+        )
+        .unwrap();
     assert_eq!(ev.event, ScanEvent::START);
 
     // Twice as fast: messages 10 ms apart in the bag are due 5 ms apart.
-    let params = PlayerParams { bag: path.display().to_string(), rate: 2.0, remap: "/scanner/frame_info:=/elsewhere/frame_info".into(), ..PlayerParams::default() };
+    let params = PlayerParams {
+        bag: path.display().to_string(),
+        rate: 2.0,
+        remap: "/scanner/frame_info:=/elsewhere/frame_info".into(),
+        ..PlayerParams::default()
+    };
     let mut p = Player::new(params).unwrap();
     assert_eq!(p.len(), n);
     assert!(p.topics().iter().any(|t| t.name == "/elsewhere/frame_info"));
@@ -99,7 +166,10 @@ fn a_recorded_scan_reads_back_and_replays_in_order_with_its_timing() {
     assert_eq!(got.len(), n);
     for (k, w) in got.windows(2).enumerate() {
         let dt = w[1].0 - w[0].0;
-        assert!((dt - 0.005).abs() < 0.0011, "message {k}: due {dt} s after the previous (1 ms clock steps)");
+        assert!(
+            (dt - 0.005).abs() < 0.0011,
+            "message {k}: due {dt} s after the previous (1 ms clock steps)"
+        );
     }
     // Payloads come out byte for byte as recorded.
     for (g, m) in got.iter().zip(&b.messages) {
@@ -107,19 +177,40 @@ fn a_recorded_scan_reads_back_and_replays_in_order_with_its_timing() {
     }
 
     // Filter: only the frames; a topic the bag lacks is an error naming the bag's topics.
-    let only = PlayerParams { bag: path.display().to_string(), topics: "/scanner/left/image_raw".into(), rate: 0.0, ..PlayerParams::default() };
+    let only = PlayerParams {
+        bag: path.display().to_string(),
+        topics: "/scanner/left/image_raw".into(),
+        rate: 0.0,
+        ..PlayerParams::default()
+    };
     let mut p = Player::new(only).unwrap();
     assert_eq!(p.len(), 12);
     assert!(p.next(0.0).is_some(), "rate 0: every message due at once");
-    let e = Player::new(PlayerParams { bag: path.display().to_string(), topics: "/nope".into(), ..PlayerParams::default() }).err().unwrap().to_string();
-    assert!(e.contains("/nope") && e.contains("/scanner/left/image_raw"), "{e}");
+    let e = Player::new(PlayerParams {
+        bag: path.display().to_string(),
+        topics: "/nope".into(),
+        ..PlayerParams::default()
+    })
+    .err()
+    .unwrap()
+    .to_string();
+    assert!(
+        e.contains("/nope") && e.contains("/scanner/left/image_raw"),
+        "{e}"
+    );
 }
 
 #[test]
 fn a_looping_player_starts_over() {
     let dir = tempfile::tempdir().unwrap();
     let (path, n) = record_scan(dir.path(), RecorderParams::default());
-    let mut p = Player::new(PlayerParams { bag: path.display().to_string(), rate: 0.0, looping: true, ..PlayerParams::default() }).unwrap();
+    let mut p = Player::new(PlayerParams {
+        bag: path.display().to_string(),
+        rate: 0.0,
+        looping: true,
+        ..PlayerParams::default()
+    })
+    .unwrap();
     for _ in 0..(2 * n + 3) {
         assert!(p.next(0.0).is_some());
     }
@@ -131,8 +222,18 @@ fn bad_bags_are_parameter_errors_naming_the_file() {
     let dir = tempfile::tempdir().unwrap();
     let junk = dir.path().join("junk.mcap");
     std::fs::write(&junk, b"nope").unwrap();
-    for bagfile in [junk.display().to_string(), dir.path().join("missing.mcap").display().to_string(), String::new()] {
-        let e = Player::new(PlayerParams { bag: bagfile.clone(), ..PlayerParams::default() }).err().unwrap().to_string();
+    for bagfile in [
+        junk.display().to_string(),
+        dir.path().join("missing.mcap").display().to_string(),
+        String::new(),
+    ] {
+        let e = Player::new(PlayerParams {
+            bag: bagfile.clone(),
+            ..PlayerParams::default()
+        })
+        .err()
+        .unwrap()
+        .to_string();
         assert!(e.contains("bag"), "{e}");
         if !bagfile.is_empty() {
             assert!(e.contains(&bagfile), "{e}");
@@ -141,10 +242,29 @@ fn bad_bags_are_parameter_errors_naming_the_file() {
     // A capture from a bag that holds no scan.
     let empty = dir.path().join("empty.mcap");
     let mut w = bag::BagWriter::create(&empty, bag::WriteOptions::default()).unwrap();
-    let t = w.add_topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", &bag::QosDesc::reliable(4)).unwrap();
-    w.write(t, 1, 1, &msgs::to_cdr_payload(&msgs::diagnostic_msgs::DiagnosticArray::default()).unwrap()).unwrap();
+    let t = w
+        .add_topic(
+            "/diagnostics",
+            "diagnostic_msgs/msg/DiagnosticArray",
+            &bag::QosDesc::reliable(4),
+        )
+        .unwrap();
+    w.write(
+        t,
+        1,
+        1,
+        &msgs::to_cdr_payload(&msgs::diagnostic_msgs::DiagnosticArray::default()).unwrap(),
+    )
+    .unwrap();
     w.finish().unwrap();
-    let e = Capture::new(CaptureParams { source: "bag".into(), bag_file: empty.display().to_string(), ..CaptureParams::default() }).err().unwrap().to_string();
+    let e = Capture::new(CaptureParams {
+        source: "bag".into(),
+        bag_file: empty.display().to_string(),
+        ..CaptureParams::default()
+    })
+    .err()
+    .unwrap()
+    .to_string();
     assert!(e.contains("empty.mcap") && e.contains("camera_info"), "{e}");
 }
 
@@ -153,16 +273,36 @@ fn bad_bags_are_parameter_errors_naming_the_file() {
 fn capture_from_a_bag_replays_the_recorded_scan() {
     let dir = tempfile::tempdir().unwrap();
     let (path, _) = record_scan(dir.path(), RecorderParams::default());
-    let mut live = Capture::new(CaptureParams { scale: 0.1, line_positions: 12, supersample: 1, ..CaptureParams::default() }).unwrap();
-    let mut from_bag = Capture::new(CaptureParams { source: "bag".into(), bag_file: path.display().to_string(), ..CaptureParams::default() }).unwrap();
+    let mut live = Capture::new(CaptureParams {
+        scale: 0.1,
+        line_positions: 12,
+        supersample: 1,
+        ..CaptureParams::default()
+    })
+    .unwrap();
+    let mut from_bag = Capture::new(CaptureParams {
+        source: "bag".into(),
+        bag_file: path.display().to_string(),
+        ..CaptureParams::default()
+    })
+    .unwrap();
     assert_eq!(from_bag.num_frames(), 12);
     assert_eq!(live.rig().left.width_px, from_bag.rig().left.width_px);
     assert!((live.rig().left.fx_px - from_bag.rig().left.fx_px).abs() < 1e-9);
-    let now = Time { sec: 50, nanosec: 0 };
-    let (a, b) = (live.start_scan(now).unwrap(), from_bag.start_scan(now).unwrap());
+    let now = Time {
+        sec: 50,
+        nanosec: 0,
+    };
+    let (a, b) = (
+        live.start_scan(now).unwrap(),
+        from_bag.start_scan(now).unwrap(),
+    );
     assert_eq!(a.len(), b.len());
     for k in 0..13 {
-        let t = Time { sec: 60 + k, nanosec: 0 };
+        let t = Time {
+            sec: 60 + k,
+            nanosec: 0,
+        };
         let (x, y) = (live.step(t).unwrap(), from_bag.step(t).unwrap());
         assert_eq!(x.len(), y.len());
         for (o, p) in x.iter().zip(&y) {

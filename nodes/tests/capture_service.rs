@@ -14,11 +14,26 @@ use std::time::{Duration, Instant};
 
 use msgs::std_srvs::{Trigger, TriggerRequest, TriggerResponse};
 use msgs::RosService;
-use ros2_client::{Context, ContextOptions, Name, NodeName, NodeOptions, QosProfile, ServiceMapping};
+use ros2_client::{
+    Context, ContextOptions, Name, NodeName, NodeOptions, QosProfile, ServiceMapping,
+};
 
 fn capture(dom: &str, args: &[&str]) -> Child {
     Command::new(Path::new(env!("CARGO_BIN_EXE_linematch")).with_file_name("stereo_capture"))
-        .args(["-p", "scale:=0.1", "-p", "line_positions:=8", "-p", "supersample:=1", "-p", "rate_hz:=100", "-p", "start_delay_s:=0.2", "-p", "linger_s:=0.2"])
+        .args([
+            "-p",
+            "scale:=0.1",
+            "-p",
+            "line_positions:=8",
+            "-p",
+            "supersample:=1",
+            "-p",
+            "rate_hz:=100",
+            "-p",
+            "start_delay_s:=0.2",
+            "-p",
+            "linger_s:=0.2",
+        ])
         .args(args)
         .env("ROS_DOMAIN_ID", dom)
         .stderr(Stdio::piped())
@@ -35,11 +50,29 @@ struct Caller {
 impl Caller {
     fn new(dom: u16) -> Caller {
         let ctx = Context::with_options(ContextOptions::new().domain_id(dom)).unwrap();
-        let mut node = ctx.new_node(NodeName::new("/test", "caller").unwrap(), NodeOptions::new()).unwrap();
-        let qos = QosProfile::publisher_default().reliability_reliable(ros2_client::qos::WhenFull::Wait(Duration::from_millis(100)));
+        let mut node = ctx
+            .new_node(
+                NodeName::new("/test", "caller").unwrap(),
+                NodeOptions::new(),
+            )
+            .unwrap();
+        let qos = QosProfile::publisher_default()
+            .reliability_reliable(ros2_client::qos::WhenFull::Wait(Duration::from_millis(100)));
         let name = Name::new("/scanner/stereo_capture", "capture").unwrap();
-        let client = node.create_client(ServiceMapping::Enhanced, &name, &Trigger::service_type_name(), qos.clone(), qos).unwrap();
-        Caller { _ctx: ctx, _node: node, client }
+        let client = node
+            .create_client(
+                ServiceMapping::Enhanced,
+                &name,
+                &Trigger::service_type_name(),
+                qos.clone(),
+                qos,
+            )
+            .unwrap();
+        Caller {
+            _ctx: ctx,
+            _node: node,
+            client,
+        }
     }
 
     /// One call; the response (discovery must have matched: callers wait first).
@@ -61,21 +94,33 @@ impl Caller {
 #[test]
 fn trigger_mode_scans_once_per_call_and_auto_mode_refuses_calls() {
     let dom = (180 + std::process::id() % 50) as u16;
-    let mut child = capture(&dom.to_string(), &["-p", "start:=trigger", "-p", "scans:=2"]);
+    let mut child = capture(
+        &dom.to_string(),
+        &["-p", "start:=trigger", "-p", "scans:=2"],
+    );
     let caller = Caller::new(dom);
     // Discovery, and time in which an auto capture would have scanned.
     std::thread::sleep(Duration::from_secs(3));
-    assert!(child.try_wait().unwrap().is_none(), "the capture must wait for a call");
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the capture must wait for a call"
+    );
     let r = caller.call();
     assert!(r.success && r.message.contains("scan_0000 starts"), "{r:?}");
     // Busy while scanning or about to (8 pairs at 100 Hz: 80 ms) or accepted after.
     let r2 = caller.call();
-    assert!(r2.success == r2.message.contains("scan_0001 starts"), "{r2:?}");
+    assert!(
+        r2.success == r2.message.contains("scan_0001 starts"),
+        "{r2:?}"
+    );
     if !r2.success {
         assert!(r2.message.contains("in progress"), "{r2:?}");
         std::thread::sleep(Duration::from_millis(500));
         let r3 = caller.call();
-        assert!(r3.success && r3.message.contains("scan_0001 starts"), "{r3:?}");
+        assert!(
+            r3.success && r3.message.contains("scan_0001 starts"),
+            "{r3:?}"
+        );
     }
     let (status, log) = log_of(child);
     assert!(status.success(), "{log}");
@@ -83,7 +128,10 @@ fn trigger_mode_scans_once_per_call_and_auto_mode_refuses_calls() {
 
     // Auto mode: waits for a subscriber that never comes, and refuses calls.
     let dom2 = dom - 100;
-    let child = capture(&dom2.to_string(), &["-p", "wait_for_subscribers:=5", "-p", "wait_timeout_s:=8"]);
+    let child = capture(
+        &dom2.to_string(),
+        &["-p", "wait_for_subscribers:=5", "-p", "wait_timeout_s:=8"],
+    );
     let caller = Caller::new(dom2);
     std::thread::sleep(Duration::from_secs(3));
     let r = caller.call();

@@ -301,7 +301,10 @@ fn scan_writes_meshes_metrics_and_pictures() {
         // 3.7 mm per px here; the mean distance to the surface cannot exceed that
         // for the mean error, with a factor 2 for outliers of the mean.
         let mm_per_px = 0.7 * 0.7 / (441.0 * 0.3) * 1e3;
-        assert!(sd > 0.0 && sd < 2.0 * mm_per_px * e, "SD {sd} mm vs EPE {e} px");
+        assert!(
+            sd > 0.0 && sd < 2.0 * mm_per_px * e,
+            "SD {sd} mm vs EPE {e} px"
+        );
     }
     let meta: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("meta.json")).unwrap()).unwrap();
@@ -317,22 +320,44 @@ fn scan_writes_meshes_metrics_and_pictures() {
 #[test]
 fn regression_refine_reads_the_rough_flow_of_a_scan_folder() {
     if std::env::var_os("ORT_DYLIB_PATH").is_none_or(|p| p.is_empty()) {
-        assert!(std::env::var_os("CI").is_none(), "ORT_DYLIB_PATH is not set under CI (scripts/test.sh sets it)");
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "ORT_DYLIB_PATH is not set under CI (scripts/test.sh sets it)"
+        );
         eprintln!("SKIPPED: ORT_DYLIB_PATH is not set; scripts/test.sh sets it");
         return;
     }
     let t = tempfile::tempdir().unwrap();
     let out = t.path().join("sphere");
-    let o = linematch(&["scan", "--object", "sphere", "--scale", "0.2", "--out", out.to_str().unwrap()]);
+    let o = linematch(&[
+        "scan",
+        "--object",
+        "sphere",
+        "--scale",
+        "0.2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(!out.join("A_spacetime.exr").exists() && out.join("results/spacetime/A.exr").is_file());
     // An untrained model of the default preset: its output is the classical base of the
     // spacetime rough flow (training/README.md), a spacetime model small enough for a test.
-    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/ablations/lm-st-base-f1.onnx");
-    let o = linematch(&["refine", "--sample", out.to_str().unwrap(), "--model", model.to_str().unwrap(), "--threads", "1"]);
+    let model =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/ablations/lm-st-base-f1.onnx");
+    let o = linematch(&[
+        "refine",
+        "--sample",
+        out.to_str().unwrap(),
+        "--model",
+        model.to_str().unwrap(),
+        "--threads",
+        "1",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let m: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("results/spacetime-refined/metrics.json")).unwrap()).unwrap();
+    let m: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(out.join("results/spacetime-refined/metrics.json")).unwrap(),
+    )
+    .unwrap();
     let refined = m["epe"]["mean_px"].as_f64().unwrap();
     // Stated tolerance, as for the scan above: a sub-pixel result is better than a tenth
     // of a pixel (the refined flow's own pixels are not the rough flow's, so the two
@@ -356,13 +381,29 @@ fn eval_prints_table2_and_names_corrupt_files() {
     assert!(!rows.is_empty());
     for row in rows {
         let methods = row["methods"].as_array().unwrap();
-        let names: Vec<&str> = methods.iter().map(|m| m["method"].as_str().unwrap()).collect();
-        for want in ["paper", "spacetime", "paper+nc", "spacetime+nc", "paper+planefit", "spacetime+planefit"] {
+        let names: Vec<&str> = methods
+            .iter()
+            .map(|m| m["method"].as_str().unwrap())
+            .collect();
+        for want in [
+            "paper",
+            "spacetime",
+            "paper+nc",
+            "spacetime+nc",
+            "paper+planefit",
+            "spacetime+planefit",
+        ] {
             assert!(names.contains(&want), "{names:?} lacks {want}");
         }
         // `common` is one pixel set for every method of a row: same count.
-        let counts: Vec<u64> = methods.iter().map(|m| m["epe_common"]["count"].as_u64().unwrap()).collect();
-        assert!(counts[0] > 0 && counts.iter().all(|&c| c == counts[0]), "{counts:?}");
+        let counts: Vec<u64> = methods
+            .iter()
+            .map(|m| m["epe_common"]["count"].as_u64().unwrap())
+            .collect();
+        assert!(
+            counts[0] > 0 && counts.iter().all(|&c| c == counts[0]),
+            "{counts:?}"
+        );
         // Own pixels are a superset of common ones, for every method.
         for m in methods {
             assert!(m["epe_own"]["count"].as_u64().unwrap() >= counts[0]);
@@ -528,19 +569,40 @@ fn dataset_generation_resumes_and_trains_on_user_meshes() {
     // Two user meshes (an STL box and a sphere written by the library), millimetres.
     let meshes = t.path().join("parts");
     std::fs::create_dir_all(&meshes).unwrap();
-    for (name, obj) in [("bracket", scan::scene::BuiltinObject::Box), ("knob", scan::scene::BuiltinObject::Sphere)] {
+    for (name, obj) in [
+        ("bracket", scan::scene::BuiltinObject::Box),
+        ("knob", scan::scene::BuiltinObject::Sphere),
+    ] {
         let mut m = obj.mesh(1);
         for v in &mut m.vertices_m {
             *v = nalgebra::Point3::from(v.coords * 1000.0);
         }
-        scan::io::write_mesh(&meshes.join(format!("{name}.stl")), &m, scan::io::MeshFormat::Stl).unwrap();
+        scan::io::write_mesh(
+            &meshes.join(format!("{name}.stl")),
+            &m,
+            scan::io::MeshFormat::Stl,
+        )
+        .unwrap();
     }
     let out = t.path().join("ds");
     let args = |extra: &[&str]| {
         let mut v = vec![
-            "dataset", "generate", "--samples", "6", "--seed", "3", "--scale", "0.1",
-            "--physics", "randomised", "--mesh-dir", meshes.to_str().unwrap(), "--mesh-scale", "0.001",
-            "--out", out.to_str().unwrap(),
+            "dataset",
+            "generate",
+            "--samples",
+            "6",
+            "--seed",
+            "3",
+            "--scale",
+            "0.1",
+            "--physics",
+            "randomised",
+            "--mesh-dir",
+            meshes.to_str().unwrap(),
+            "--mesh-scale",
+            "0.001",
+            "--out",
+            out.to_str().unwrap(),
         ];
         v.extend_from_slice(extra);
         v.into_iter().map(String::from).collect::<Vec<_>>()
@@ -561,7 +623,10 @@ fn dataset_generation_resumes_and_trains_on_user_meshes() {
             // Sorted files: the last 10 % (one of two) is val, the rest train.
             "train" => assert_eq!(object, "bracket"),
             "val" => assert_eq!(object, "knob"),
-            _ => assert!(["test-field", "gnome", "bust"].contains(&object), "{object}"),
+            _ => assert!(
+                ["test-field", "gnome", "bust"].contains(&object),
+                "{object}"
+            ),
         }
         assert!(s["physics"]["stripe_width_proj_px"].as_f64().unwrap() >= 1.0);
     }
@@ -587,11 +652,71 @@ fn dataset_generation_resumes_and_trains_on_user_meshes() {
     assert!(partial.is_dir());
     let o = run(&["--resume"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(String::from_utf8_lossy(&o.stdout).contains("(2 generated now)"), "{}", String::from_utf8_lossy(&o.stdout));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("(2 generated now)"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
     let again = out.join(samples[0]["path"].as_str().unwrap());
     assert_eq!(std::fs::read(again.join("meta.json")).unwrap(), meta_before);
     let a_again = scan::io::read_flow_exr(&again.join("A.exr")).unwrap();
-    let same = a_again.data.iter().zip(&a_before.data).all(|(x, y)| x[0].to_bits() == y[0].to_bits() && x[1].to_bits() == y[1].to_bits());
+    let same = a_again
+        .data
+        .iter()
+        .zip(&a_before.data)
+        .all(|(x, y)| x[0].to_bits() == y[0].to_bits() && x[1].to_bits() == y[1].to_bits());
     assert!(same, "the regenerated sample's rough flow differs");
     assert!(!partial.exists());
+}
+
+#[test]
+fn eval_bins_a_refiners_completion_error_by_hole_distance() {
+    let t = tempfile::tempdir().unwrap();
+    let ds = t.path().join("ds");
+    generate_small_dataset(&ds, "2");
+    // The untrained default preset (its output is the classical base of the spacetime
+    // flow): small, and it predicts on every pixel.
+    let model =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/ablations/lm-st-base-f1.onnx");
+    let o = linematch(&[
+        "eval",
+        "--dataset",
+        ds.to_str().unwrap(),
+        "--split",
+        "test",
+        "--no-classical",
+        "--threads",
+        "1",
+        "--refine",
+        model.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("Completion: EPE over `all`"));
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(ds.join("eval_test.json")).unwrap()).unwrap();
+    for row in json["rows"].as_array().unwrap() {
+        let methods = row["methods"].as_array().unwrap();
+        let by = |name: &str| methods.iter().find(|m| m["method"] == name).unwrap();
+        let rough = by("spacetime");
+        assert!(rough["epe_all_by_hole_distance"]
+            .as_array()
+            .unwrap()
+            .is_empty());
+        let refined = by("spacetime+lm-st-base-f1");
+        let bins = refined["epe_all_by_hole_distance"].as_array().unwrap();
+        let count = |b: &serde_json::Value| b["epe"]["count"].as_u64().unwrap();
+        // The bins partition `all` (every ground-truth pixel; the output covers them all)...
+        assert_eq!(
+            bins.iter().map(count).sum::<u64>(),
+            refined["epe_all"]["count"].as_u64().unwrap()
+        );
+        // ...and distance 0 is exactly the rough input's support on the ground truth:
+        // the spacetime flow's `own` pixels.
+        assert_eq!(count(&bins[0]), rough["epe_own"]["count"].as_u64().unwrap());
+        let edges: Vec<u64> = bins
+            .iter()
+            .map(|b| b["from_px"].as_u64().unwrap())
+            .collect();
+        assert_eq!(edges, [0, 1, 2, 4, 8, 16]);
+    }
 }

@@ -31,7 +31,9 @@ const RATE_HZ: f64 = 20.0;
 static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn serial() -> std::sync::MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+    SERIAL
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
 fn interop_python() -> Option<PathBuf> {
@@ -66,8 +68,13 @@ fn start_peer(python: &Path, script: &str, args: &[&str], domain: u32) -> Child 
         .spawn()
         .unwrap_or_else(|e| panic!("cannot start {} {script}: {e}", python.display()));
     let mut line = String::new();
-    BufReader::new(child.stdout.as_mut().unwrap()).read_line(&mut line).unwrap();
-    assert!(line.starts_with("ready"), "{script} did not start: `{line}`");
+    BufReader::new(child.stdout.as_mut().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    assert!(
+        line.starts_with("ready"),
+        "{script} did not start: `{line}`"
+    );
     eprintln!("[{script}] {}", line.trim());
     child
 }
@@ -75,7 +82,9 @@ fn start_peer(python: &Path, script: &str, args: &[&str], domain: u32) -> Child 
 /// Closes the peer's stdin (its signal to finish) and waits up to `secs` for it.
 fn finish_peer(mut child: Child, secs: u64) {
     drop(child.stdin.take());
-    let Some(st) = wait_at_most(&mut child, secs) else { panic!("Cyclone DDS peer did not finish in {secs} s") };
+    let Some(st) = wait_at_most(&mut child, secs) else {
+        panic!("Cyclone DDS peer did not finish in {secs} s")
+    };
     let mut rest = String::new();
     if let Some(out) = child.stdout.as_mut() {
         std::io::Read::read_to_string(out, &mut rest).ok();
@@ -114,19 +123,28 @@ fn demo_launch(dir: &Path) -> (PathBuf, PathBuf) {
 }
 
 fn f64s(v: &Value) -> Vec<f64> {
-    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
 }
 
 fn assert_close(a: &[f64], b: &[f64], what: &str) {
     assert_eq!(a.len(), b.len(), "{what}: {a:?} vs {b:?}");
     for (x, y) in a.iter().zip(b) {
-        assert!((x - y).abs() <= 1e-9 * (1.0 + y.abs()), "{what}: {a:?} vs {b:?}");
+        assert!(
+            (x - y).abs() <= 1e-9 * (1.0 + y.abs()),
+            "{what}: {a:?} vs {b:?}"
+        );
     }
 }
 
 #[test]
 fn cyclonedds_receives_the_demo_scan() {
-    let Some(python) = interop_python() else { return };
+    let Some(python) = interop_python() else {
+        return;
+    };
     let _serial = serial();
     let dir = tempfile::tempdir().unwrap();
     let (file, _out) = demo_launch(dir.path());
@@ -138,7 +156,14 @@ fn cyclonedds_receives_the_demo_scan() {
     let peer = start_peer(
         &python,
         "subscriber.py",
-        &["--out", record.to_str().unwrap(), "--timeout", "300", "--until", "flow/rough,flow/refined,points,mesh"],
+        &[
+            "--out",
+            record.to_str().unwrap(),
+            "--timeout",
+            "300",
+            "--until",
+            "flow/rough,flow/refined,points,mesh",
+        ],
         domain,
     );
     let started = Instant::now();
@@ -146,7 +171,10 @@ fn cyclonedds_receives_the_demo_scan() {
     let o = Command::new(env!("CARGO_BIN_EXE_linematch"))
         .args(["launch", file.to_str().unwrap()])
         .args(["-p", &format!("stereo_capture.scale:={SCALE}")])
-        .args(["-p", &format!("stereo_capture.line_positions:={LINE_POSITIONS}")])
+        .args([
+            "-p",
+            &format!("stereo_capture.line_positions:={LINE_POSITIONS}"),
+        ])
         .args(["-p", &format!("stereo_capture.rate_hz:={RATE_HZ}")])
         .args(["-p", "stereo_capture.wait_for_subscribers:=3"])
         // Time for RustDDS to repair fragments of the last products that a busy
@@ -159,10 +187,18 @@ fn cyclonedds_receives_the_demo_scan() {
     eprintln!("{log}");
     finish_peer(peer, 30);
     assert!(o.status.success(), "launch failed: {:?}", o.status);
-    assert!(log.contains("(3 subscriber(s) of scan_events)"), "the capture did not see Cyclone's scan_events reader");
+    assert!(
+        log.contains("(3 subscriber(s) of scan_events)"),
+        "the capture did not see Cyclone's scan_events reader"
+    );
 
     let r: Value = serde_json::from_slice(&std::fs::read(&record).unwrap()).unwrap();
-    assert_eq!(r["errors"].as_array().unwrap().len(), 0, "decode errors: {}", r["errors"]);
+    assert_eq!(
+        r["errors"].as_array().unwrap().len(),
+        0,
+        "decode errors: {}",
+        r["errors"]
+    );
     let t = &r["topics"];
     let rig = scan::rig::Rig::table1().scaled(SCALE);
     let (w, h) = (rig.left.width_px as u64, rig.left.height_px as u64);
@@ -176,23 +212,46 @@ fn cyclonedds_receives_the_demo_scan() {
         // Until it is fixed, up to 10 % may be missing; every frame that arrives is
         // checked exactly.
         let count = img["count"].as_u64().unwrap();
-        assert!(count * 10 >= LINE_POSITIONS * 9 && count <= LINE_POSITIONS, "{side} frames: {img}");
+        assert!(
+            count * 10 >= LINE_POSITIONS * 9 && count <= LINE_POSITIONS,
+            "{side} frames: {img}"
+        );
         let shapes = img["shapes"].as_object().unwrap();
-        assert_eq!(shapes.len(), 1, "{side}: frames of several shapes {shapes:?}");
+        assert_eq!(
+            shapes.len(),
+            1,
+            "{side}: frames of several shapes {shapes:?}"
+        );
         let f = &img["first"];
         assert_eq!(f["encoding"], "mono8");
-        assert_eq!((f["width"].as_u64().unwrap(), f["height"].as_u64().unwrap()), (w, h));
+        assert_eq!(
+            (f["width"].as_u64().unwrap(), f["height"].as_u64().unwrap()),
+            (w, h)
+        );
         assert_eq!(f["is_bigendian"].as_u64(), Some(0));
-        assert_eq!(f["step"].as_u64().unwrap() * h, f["data_len"].as_u64().unwrap());
+        assert_eq!(
+            f["step"].as_u64().unwrap() * h,
+            f["data_len"].as_u64().unwrap()
+        );
         assert_eq!(f["step"].as_u64(), Some(w));
         assert_eq!(f["frame_id"], format!("scanner_{side}_optical"));
         assert_eq!(f["sha256"].as_str().unwrap().len(), 64);
-        assert!(img["sum_of_means"].as_f64().unwrap() > 0.0, "{side} frames are all black");
+        assert!(
+            img["sum_of_means"].as_f64().unwrap() > 0.0,
+            "{side} frames are all black"
+        );
     }
     let stamps = |k: &str| t[k]["stamps"].as_array().unwrap().clone();
-    let (left, right) = (stamps("/scanner/left/image_raw"), stamps("/scanner/right/image_raw"));
+    let (left, right) = (
+        stamps("/scanner/left/image_raw"),
+        stamps("/scanner/right/image_raw"),
+    );
     let infos = t["/scanner/frame_info"]["items"].as_array().unwrap();
-    assert!(infos.len() as u64 * 10 >= LINE_POSITIONS * 9, "frame_info: {} of {LINE_POSITIONS}", infos.len());
+    assert!(
+        infos.len() as u64 * 10 >= LINE_POSITIONS * 9,
+        "frame_info: {} of {LINE_POSITIONS}",
+        infos.len()
+    );
     // Each frame_info has a distinct index in range, and every image that arrived is
     // stamped like the frame_info of its index (the pair shares one stamp).
     let mut seen = std::collections::BTreeSet::new();
@@ -202,33 +261,62 @@ fn cyclonedds_receives_the_demo_scan() {
     }
     let info_stamps: Vec<&Value> = infos.iter().map(|fi| &fi["stamp"]).collect();
     let matched = |v: &[Value]| v.iter().filter(|s| info_stamps.contains(s)).count();
-    assert!(matched(&left) * 10 >= left.len() * 9 && matched(&right) * 10 >= right.len() * 9,
-        "frames not stamped like their frame_info");
+    assert!(
+        matched(&left) * 10 >= left.len() * 9 && matched(&right) * 10 >= right.len() * 9,
+        "frames not stamped like their frame_info"
+    );
     let common = left.iter().filter(|s| right.contains(s)).count() as u64;
-    assert!(common * 10 >= LINE_POSITIONS * 8, "left and right stamps differ: {common} in common");
+    assert!(
+        common * 10 >= LINE_POSITIONS * 8,
+        "left and right stamps differ: {common} in common"
+    );
 
     // The scan's bookkeeping.
     let events = t["/scanner/scan_events"]["items"].as_array().unwrap();
     assert_eq!(events.len(), 2, "{events:?}");
-    assert_eq!((events[0]["event"].as_u64(), events[1]["event"].as_u64()), (Some(0), Some(1)));
+    assert_eq!(
+        (events[0]["event"].as_u64(), events[1]["event"].as_u64()),
+        (Some(0), Some(1))
+    );
     assert_eq!(events[1]["frame_count"].as_u64(), Some(LINE_POSITIONS));
     let scan_stamp = &events[0]["stamp"];
 
     // camera_info (transient local, arrives although published before the scan): K of the rig.
     for (topic, cam, frame) in [
-        ("/scanner/left/camera_info", &rig.left, "scanner_left_optical"),
-        ("/scanner/right/camera_info", &rig.right, "scanner_right_optical"),
-        ("/scanner/projector/camera_info", &rig.projector, "scanner_projector_optical"),
+        (
+            "/scanner/left/camera_info",
+            &rig.left,
+            "scanner_left_optical",
+        ),
+        (
+            "/scanner/right/camera_info",
+            &rig.right,
+            "scanner_right_optical",
+        ),
+        (
+            "/scanner/projector/camera_info",
+            &rig.projector,
+            "scanner_projector_optical",
+        ),
     ] {
         let ci = &t[topic];
         assert_eq!(ci["count"].as_u64(), Some(1), "{topic}: {ci}");
         let l = &ci["last"];
         assert_eq!(l["frame_id"], frame);
         assert_eq!(l["distortion_model"], "plumb_bob");
-        assert_eq!((l["width"].as_u64().unwrap(), l["height"].as_u64().unwrap()), (cam.width_px as u64, cam.height_px as u64));
-        let k = [cam.fx_px, 0.0, cam.cx_px, 0.0, cam.fy_px, cam.cy_px, 0.0, 0.0, 1.0];
+        assert_eq!(
+            (l["width"].as_u64().unwrap(), l["height"].as_u64().unwrap()),
+            (cam.width_px as u64, cam.height_px as u64)
+        );
+        let k = [
+            cam.fx_px, 0.0, cam.cx_px, 0.0, cam.fy_px, cam.cy_px, 0.0, 0.0, 1.0,
+        ];
         assert_close(&f64s(&l["k"]), &k, &format!("{topic} K"));
-        assert_close(&f64s(&l["d"]), &cam.distortion.to_opencv(), &format!("{topic} D"));
+        assert_close(
+            &f64s(&l["d"]),
+            &cam.distortion.to_opencv(),
+            &format!("{topic} D"),
+        );
     }
 
     // /tf_static: scanner_rig → the three optical frames, at the rig's poses.
@@ -241,31 +329,63 @@ fn cyclonedds_receives_the_demo_scan() {
         ("scanner_right_optical", &rig.right),
         ("scanner_projector_optical", &rig.projector),
     ] {
-        let x = tfs.iter().find(|x| x["child"] == child).unwrap_or_else(|| panic!("no transform to {child}: {tfs:?}"));
+        let x = tfs
+            .iter()
+            .find(|x| x["child"] == child)
+            .unwrap_or_else(|| panic!("no transform to {child}: {tfs:?}"));
         assert_eq!(x["parent"], "scanner_rig");
         let tr = cam.rig_from_camera.translation.vector;
-        assert_close(&f64s(&x["translation"]), &[tr.x, tr.y, tr.z], &format!("{child} translation"));
+        assert_close(
+            &f64s(&x["translation"]),
+            &[tr.x, tr.y, tr.z],
+            &format!("{child} translation"),
+        );
         let q = cam.rig_from_camera.rotation;
         let got = f64s(&x["rotation"]);
         let dot = got[0] * q.i + got[1] * q.j + got[2] * q.k + got[3] * q.w;
-        assert!((dot.abs() - 1.0).abs() < 1e-9, "{child} rotation {got:?} vs {q:?}");
+        assert!(
+            (dot.abs() - 1.0).abs() < 1e-9,
+            "{child} rotation {got:?} vs {q:?}"
+        );
     }
 
     // Flow (32FC2) and the organised point cloud on the image grid, stamped with the scan.
     for topic in ["/scanner/flow/rough", "/scanner/flow/refined"] {
         let f = &t[topic]["first"];
         assert_eq!(f["encoding"], "32FC2", "{topic}");
-        assert_eq!((f["width"].as_u64().unwrap(), f["height"].as_u64().unwrap()), (w, h));
+        assert_eq!(
+            (f["width"].as_u64().unwrap(), f["height"].as_u64().unwrap()),
+            (w, h)
+        );
         assert_eq!(f["data_len"].as_u64(), Some(w * h * 8));
-        assert_eq!(&f["stamp"], scan_stamp, "{topic} is not stamped with the scan");
+        assert_eq!(
+            &f["stamp"], scan_stamp,
+            "{topic} is not stamped with the scan"
+        );
     }
     let pc = &t["/scanner/points"];
     assert_eq!(pc["count"].as_u64(), Some(1), "{pc}");
     let p = &pc["last"];
-    assert_eq!((p["width"].as_u64().unwrap(), p["height"].as_u64().unwrap()), (w, h), "cloud not on the image grid");
-    let names: Vec<&str> = p["fields"].as_array().unwrap().iter().map(|f| f["name"].as_str().unwrap()).collect();
+    assert_eq!(
+        (p["width"].as_u64().unwrap(), p["height"].as_u64().unwrap()),
+        (w, h),
+        "cloud not on the image grid"
+    );
+    let names: Vec<&str> = p["fields"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["name"].as_str().unwrap())
+        .collect();
     assert_eq!(names, ["x", "y", "z", "rgb"]);
-    assert!(p["fields"].as_array().unwrap().iter().all(|f| f["datatype"].as_u64() == Some(7)), "fields not float32");
+    assert!(
+        p["fields"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|f| f["datatype"].as_u64() == Some(7)),
+        "fields not float32"
+    );
     let step = p["point_step"].as_u64().unwrap();
     assert_eq!(step, 16);
     assert_eq!(p["row_step"].as_u64(), Some(step * w));
@@ -274,8 +394,17 @@ fn cyclonedds_receives_the_demo_scan() {
     assert_eq!(p["frame_id"], "scanner_left_optical");
     let valid = p["valid_points"].as_u64().unwrap();
     assert!(valid > 1000, "{valid} points");
-    assert!(log.contains(&format!("{valid} points")), "Cyclone counted {valid} points, mesh_publisher another number");
-    assert_eq!(t["/scanner/mesh"]["count"].as_u64(), Some(1), "mesh: {} (peer stopped by: {})", t["/scanner/mesh"], r["stopped_by"]);
+    assert!(
+        log.contains(&format!("{valid} points")),
+        "Cyclone counted {valid} points, mesh_publisher another number"
+    );
+    assert_eq!(
+        t["/scanner/mesh"]["count"].as_u64(),
+        Some(1),
+        "mesh: {} (peer stopped by: {})",
+        t["/scanner/mesh"],
+        r["stopped_by"]
+    );
     let mesh = &t["/scanner/mesh"]["last"];
     assert!(mesh["triangles"].as_u64().unwrap() > 1000, "{mesh}");
     assert_eq!(mesh["vertices"].as_u64(), Some(valid));
@@ -299,16 +428,34 @@ fn line_matcher_matches_a_scan_published_by_cyclonedds() {
     use msgs::std_msgs::Header;
     use scan::matching::{MatchParams, Matcher, Method};
 
-    let Some(python) = interop_python() else { return };
+    let Some(python) = interop_python() else {
+        return;
+    };
     let _serial = serial();
     let dir = tempfile::tempdir().unwrap();
     let sample = dir.path().join("sample");
     let o = Command::new(env!("CARGO_BIN_EXE_linematch"))
-        .args(["sim", "--object", "gnome", "--frames", "--scale", &SCALE.to_string()])
-        .args(["--line-positions", &LINE_POSITIONS.to_string(), "--out", sample.to_str().unwrap()])
+        .args([
+            "sim",
+            "--object",
+            "gnome",
+            "--frames",
+            "--scale",
+            &SCALE.to_string(),
+        ])
+        .args([
+            "--line-positions",
+            &LINE_POSITIONS.to_string(),
+            "--out",
+            sample.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
-    assert!(o.status.success(), "linematch sim: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "linematch sim: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let rig = scan::rig::load_rig(&sample.join("rig.yaml")).unwrap();
     let n = LINE_POSITIONS as usize;
     let raw = dir.path().join("raw");
@@ -317,7 +464,9 @@ fn line_matcher_matches_a_scan_published_by_cyclonedds() {
     for k in 0..n {
         let mut pair = Vec::new();
         for side in ["left", "right"] {
-            let img = scan::io::read_gray_png(&sample.join(format!("frames/{side}_{k:04}.png"))).unwrap().into_raw();
+            let img = scan::io::read_gray_png(&sample.join(format!("frames/{side}_{k:04}.png")))
+                .unwrap()
+                .into_raw();
             std::fs::write(raw.join(format!("{side}_{k:04}.gray")), &img).unwrap();
             pair.push(img);
         }
@@ -325,12 +474,22 @@ fn line_matcher_matches_a_scan_published_by_cyclonedds() {
         frames.push((pair.pop().unwrap(), r));
     }
     // Projector columns as stereo_capture's dataset source computes them.
-    let meta: Value = serde_json::from_slice(&std::fs::read(sample.join("meta.json")).unwrap()).unwrap();
-    let step = meta.pointer("/params/line_step_proj_px").and_then(Value::as_f64).unwrap_or(1.0);
+    let meta: Value =
+        serde_json::from_slice(&std::fs::read(sample.join("meta.json")).unwrap()).unwrap();
+    let step = meta
+        .pointer("/params/line_step_proj_px")
+        .and_then(Value::as_f64)
+        .unwrap_or(1.0);
     let first = rig.projector.cx_px - (n as f64 - 1.0) / 2.0 * step;
     let columns: Vec<f64> = (0..n).map(|k| first + k as f64 * step).collect();
     let f = RigFrames::default();
-    let info = |cam, frame: &str| serde_json::to_value(camera_info_from_camera(cam, Header::new(Time::default(), frame.to_string()))).unwrap();
+    let info = |cam, frame: &str| {
+        serde_json::to_value(camera_info_from_camera(
+            cam,
+            Header::new(Time::default(), frame.to_string()),
+        ))
+        .unwrap()
+    };
     let spec = serde_json::json!({
         "width": rig.left.width_px,
         "height": rig.left.height_px,
@@ -350,7 +509,16 @@ fn line_matcher_matches_a_scan_published_by_cyclonedds() {
     let peer = start_peer(
         &python,
         "publisher.py",
-        &["--spec", spec_file.to_str().unwrap(), "--raw-dir", raw.to_str().unwrap(), "--flow-out", flow_file.to_str().unwrap(), "--timeout", "240"],
+        &[
+            "--spec",
+            spec_file.to_str().unwrap(),
+            "--raw-dir",
+            raw.to_str().unwrap(),
+            "--flow-out",
+            flow_file.to_str().unwrap(),
+            "--timeout",
+            "240",
+        ],
         domain,
     );
     let o = Command::new(env!("CARGO_BIN_EXE_line_matcher"))
@@ -362,20 +530,36 @@ fn line_matcher_matches_a_scan_published_by_cyclonedds() {
     eprintln!("{log}");
     finish_peer(peer, 60);
     assert!(o.status.success(), "line_matcher failed: {:?}", o.status);
-    assert!(log.contains(&format!("scan cyclone_0000: {n} frame pairs, 0 lost")), "line_matcher did not match the whole Cyclone scan");
+    assert!(
+        log.contains(&format!("scan cyclone_0000: {n} frame pairs, 0 lost")),
+        "line_matcher did not match the whole Cyclone scan"
+    );
 
-    let summary: Value = serde_json::from_slice(&std::fs::read(dir.path().join("flow.bin.json")).unwrap()).unwrap();
+    let summary: Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("flow.bin.json")).unwrap()).unwrap();
     let (w, h) = (rig.left.width_px as usize, rig.left.height_px as usize);
     assert_eq!(summary["encoding"], "32FC2");
-    assert_eq!((summary["width"].as_u64(), summary["height"].as_u64()), (Some(w as u64), Some(h as u64)));
-    assert_eq!(summary["stamped_with_scan"], true, "flow not stamped with the scan's START");
+    assert_eq!(
+        (summary["width"].as_u64(), summary["height"].as_u64()),
+        (Some(w as u64), Some(h as u64))
+    );
+    assert_eq!(
+        summary["stamped_with_scan"], true,
+        "flow not stamped with the scan's START"
+    );
     let bytes = std::fs::read(&flow_file).unwrap();
     assert_eq!(bytes.len(), w * h * 8);
     let got: Vec<[f32; 2]> = bytes
         .chunks_exact(8)
-        .map(|c| [f32::from_le_bytes([c[0], c[1], c[2], c[3]]), f32::from_le_bytes([c[4], c[5], c[6], c[7]])])
+        .map(|c| {
+            [
+                f32::from_le_bytes([c[0], c[1], c[2], c[3]]),
+                f32::from_le_bytes([c[4], c[5], c[6], c[7]]),
+            ]
+        })
         .collect();
-    let lib = Matcher::match_sequence(Method::Paper, &rig, &frames, &MatchParams::default()).unwrap();
+    let lib =
+        Matcher::match_sequence(Method::Paper, &rig, &frames, &MatchParams::default()).unwrap();
     let (mut both, mut only_one, mut max_diff) = (0usize, 0usize, 0f32);
     for (a, b) in got.iter().zip(&lib.flow.data) {
         match (a[0].is_finite(), b[0].is_finite()) {
@@ -389,8 +573,14 @@ fn line_matcher_matches_a_scan_published_by_cyclonedds() {
     }
     let lib_valid = lib.valid_count();
     eprintln!("flow over Cyclone → line_matcher: {both} pixels valid in both, {only_one} in one only (library {lib_valid}), max |Δ| {max_diff:e} px");
-    assert!(lib_valid > 1000, "library flow has {lib_valid} valid pixels");
-    assert!(only_one * 100 <= lib_valid, "{only_one} pixels valid in only one of the flows (library {lib_valid})");
+    assert!(
+        lib_valid > 1000,
+        "library flow has {lib_valid} valid pixels"
+    );
+    assert!(
+        only_one * 100 <= lib_valid,
+        "{only_one} pixels valid in only one of the flows (library {lib_valid})"
+    );
     assert!(max_diff < 1e-3, "flows differ by up to {max_diff} px");
 }
 
@@ -404,7 +594,9 @@ fn ros2_param_on_rmw_cyclonedds_lists_gets_and_describes_the_parameters() {
     use linematch_nodes::node::line_matcher::MatcherParams;
     use linematch_nodes::node::params::{NodeParams, Range};
 
-    let Some(python) = interop_python() else { return };
+    let Some(python) = interop_python() else {
+        return;
+    };
     let _serial = serial();
     // A domain of its own (the other tests here use 10–89 and 100–109, 230–232).
     let domain = 90 + std::process::id() % 10;
@@ -417,19 +609,40 @@ fn ros2_param_on_rmw_cyclonedds_lists_gets_and_describes_the_parameters() {
         .unwrap();
     let o = Command::new(&python)
         .arg(root().join("tests/interop/rmw_cyclonedds_client.py"))
-        .args(["params", "--node", "/scanner/line_matcher", "--get", "max_pending,method", "--describe", "max_pending,complete_wait_s,method"])
+        .args([
+            "params",
+            "--node",
+            "/scanner/line_matcher",
+            "--get",
+            "max_pending,method",
+            "--describe",
+            "max_pending,complete_wait_s,method",
+        ])
         .env("ROS_DOMAIN_ID", domain.to_string())
         .output()
         .unwrap();
     node.kill().ok();
     node.wait().ok();
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "rmw_cyclonedds_client: {stdout} {}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "rmw_cyclonedds_client: {stdout} {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let r: Value = serde_json::from_str(stdout.trim()).unwrap();
 
-    let listed: Vec<&str> = r["list"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+    let listed: Vec<&str> = r["list"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
     for s in MatcherParams::specs() {
-        assert!(listed.contains(&s.name), "`{}` not listed: {listed:?}", s.name);
+        assert!(
+            listed.contains(&s.name),
+            "`{}` not listed: {listed:?}",
+            s.name
+        );
     }
     assert_eq!(r["get"]["max_pending"].as_i64(), Some(20));
     assert_eq!(r["get"]["method"].as_str(), Some("spacetime"));
@@ -439,24 +652,67 @@ fn ros2_param_on_rmw_cyclonedds_lists_gets_and_describes_the_parameters() {
     let spec = |n: &str| *MatcherParams::specs().iter().find(|s| s.name == n).unwrap();
     assert_eq!(d[0]["name"], "max_pending");
     assert_eq!(d[0]["type"].as_u64(), Some(2), "INTEGER");
-    assert!(d[0]["description"].as_str().unwrap().starts_with(spec("max_pending").description), "{}", d[0]);
+    assert!(
+        d[0]["description"]
+            .as_str()
+            .unwrap()
+            .starts_with(spec("max_pending").description),
+        "{}",
+        d[0]
+    );
     assert_eq!(d[0]["read_only"], true);
-    let Range::Num(lo, hi) = spec("max_pending").range else { panic!("numeric range") };
-    assert_eq!(d[0]["integer_range"], serde_json::json!([[lo as i64, hi as i64, 0]]));
+    let Range::Num(lo, hi) = spec("max_pending").range else {
+        panic!("numeric range")
+    };
+    assert_eq!(
+        d[0]["integer_range"],
+        serde_json::json!([[lo as i64, hi as i64, 0]])
+    );
     assert_eq!(d[1]["type"].as_u64(), Some(3), "DOUBLE");
-    assert!(d[1]["description"].as_str().unwrap().ends_with("[unit: s]"), "{}", d[1]);
+    assert!(
+        d[1]["description"].as_str().unwrap().ends_with("[unit: s]"),
+        "{}",
+        d[1]
+    );
     assert_eq!(d[1]["floating_point_range"].as_array().unwrap().len(), 1);
-    assert!(d[2]["additional_constraints"].as_str().unwrap().contains("one of: paper, spacetime"), "{}", d[2]);
+    assert!(
+        d[2]["additional_constraints"]
+            .as_str()
+            .unwrap()
+            .contains("one of: paper, spacetime"),
+        "{}",
+        d[2]
+    );
 }
 
 /// Runs `stereo_capture` (trigger mode, one scan of `frames` pairs at `rate_hz`,
 /// scale 0.1) on `domain` with `RMW_IMPLEMENTATION=rmw_cyclonedds_cpp`, and the
 /// Cyclone client with `client_args`; the client's JSON, and the capture's exit
 /// status and log once it has finished its scan (at most 60 s).
-fn capture_called_from_cyclone(python: &Path, domain: u32, frames: u32, rate_hz: u32, client_args: &[&str]) -> (Value, Option<std::process::ExitStatus>, String) {
+fn capture_called_from_cyclone(
+    python: &Path,
+    domain: u32,
+    frames: u32,
+    rate_hz: u32,
+    client_args: &[&str],
+) -> (Value, Option<std::process::ExitStatus>, String) {
     let mut capture = Command::new(env!("CARGO_BIN_EXE_stereo_capture"))
-        .args(["-p", "start:=trigger", "-p", "scans:=1", "-p", "scale:=0.1", "-p", "supersample:=1"])
-        .args(["-p", &format!("line_positions:={frames}"), "-p", &format!("rate_hz:={rate_hz}")])
+        .args([
+            "-p",
+            "start:=trigger",
+            "-p",
+            "scans:=1",
+            "-p",
+            "scale:=0.1",
+            "-p",
+            "supersample:=1",
+        ])
+        .args([
+            "-p",
+            &format!("line_positions:={frames}"),
+            "-p",
+            &format!("rate_hz:={rate_hz}"),
+        ])
         .args(["-p", "start_delay_s:=0.2", "-p", "linger_s:=0.5"])
         .env("ROS_DOMAIN_ID", domain.to_string())
         .env("RMW_IMPLEMENTATION", "rmw_cyclonedds_cpp")
@@ -473,7 +729,11 @@ fn capture_called_from_cyclone(python: &Path, domain: u32, frames: u32, rate_hz:
     let mut log = String::new();
     std::io::Read::read_to_string(capture.stderr.as_mut().unwrap(), &mut log).ok();
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "client: {stdout} {}\ncapture: {log}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "client: {stdout} {}\ncapture: {log}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     (serde_json::from_str(stdout.trim()).unwrap(), status, log)
 }
 
@@ -482,14 +742,31 @@ fn capture_called_from_cyclone(python: &Path, domain: u32, frames: u32, rate_hz:
 /// `RMW_IMPLEMENTATION`) starts a scan on a Cyclone DDS client's call and answers it.
 #[test]
 fn capture_service_on_rmw_cyclonedds_starts_a_scan() {
-    let Some(python) = interop_python() else { return };
+    let Some(python) = interop_python() else {
+        return;
+    };
     let _serial = serial();
     // A domain of its own (the other tests here use 10–109).
     let domain = 230 + std::process::id() % 3;
-    let (r, status, log) = capture_called_from_cyclone(&python, domain, 8, 100, &["trigger", "--service", "/scanner/stereo_capture/capture"]);
+    let (r, status, log) = capture_called_from_cyclone(
+        &python,
+        domain,
+        8,
+        100,
+        &["trigger", "--service", "/scanner/stereo_capture/capture"],
+    );
     assert_eq!(r["success"], true, "{r}");
-    assert!(r["message"].as_str().unwrap().contains("scan_0000 starts (8 frame pairs)"), "{r}");
-    assert!(status.is_some_and(|s| s.success()), "the capture did not finish its one scan: {status:?}\n{log}");
+    assert!(
+        r["message"]
+            .as_str()
+            .unwrap()
+            .contains("scan_0000 starts (8 frame pairs)"),
+        "{r}"
+    );
+    assert!(
+        status.is_some_and(|s| s.success()),
+        "the capture did not finish its one scan: {status:?}\n{log}"
+    );
     assert!(log.contains("scan 1 done: 8 frame pairs"), "{log}");
 }
 
@@ -498,20 +775,43 @@ fn capture_service_on_rmw_cyclonedds_starts_a_scan() {
 /// the frame pairs up to all of them, and the result names the scan.
 #[test]
 fn scan_action_on_rmw_cyclonedds_runs_a_goal_with_feedback_and_result() {
-    let Some(python) = interop_python() else { return };
+    let Some(python) = interop_python() else {
+        return;
+    };
     let _serial = serial();
     // A domain of its own (the other tests here use 10–99 and 230–232).
     let domain = 100 + std::process::id() % 10;
     // 40 pairs at 40 Hz: a 1 s scan, long enough for several feedbacks (every 50 ms).
-    let (r, status, log) = capture_called_from_cyclone(&python, domain, 40, 40, &["action", "--action", "/scanner/stereo_capture/scan"]);
+    let (r, status, log) = capture_called_from_cyclone(
+        &python,
+        domain,
+        40,
+        40,
+        &["action", "--action", "/scanner/stereo_capture/scan"],
+    );
     assert_eq!(r["accepted"], true, "{r}");
     // action_msgs/GoalStatus: 4 = SUCCEEDED.
     assert_eq!(r["status"].as_i64(), Some(4), "{r}");
     assert_eq!(r["scan_id"], "scan_0000", "{r}");
-    assert_eq!((r["frame_count"].as_u64(), r["dropped_frames"].as_u64()), (Some(40), Some(0)), "{r}");
+    assert_eq!(
+        (r["frame_count"].as_u64(), r["dropped_frames"].as_u64()),
+        (Some(40), Some(0)),
+        "{r}"
+    );
     let fb = r["feedback"].as_array().unwrap();
     assert!(!fb.is_empty(), "no feedback: {r}");
-    assert!(fb.iter().all(|f| f[1].as_u64() == Some(40) && f[0].as_u64().unwrap() <= 40), "{r}");
-    assert_eq!(fb.last().unwrap()[0].as_u64(), Some(40), "the last feedback counts every pair: {r}");
-    assert!(status.is_some_and(|s| s.success()), "the capture did not finish its one scan: {status:?}\n{log}");
+    assert!(
+        fb.iter()
+            .all(|f| f[1].as_u64() == Some(40) && f[0].as_u64().unwrap() <= 40),
+        "{r}"
+    );
+    assert_eq!(
+        fb.last().unwrap()[0].as_u64(),
+        Some(40),
+        "the last feedback counts every pair: {r}"
+    );
+    assert!(
+        status.is_some_and(|s| s.success()),
+        "the capture did not finish its one scan: {status:?}\n{log}"
+    );
 }

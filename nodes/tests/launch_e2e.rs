@@ -24,7 +24,12 @@ fn demo_profile_runs_one_scan_through_four_processes() {
     let started = Instant::now();
     let o = Command::new(env!("CARGO_BIN_EXE_linematch"))
         .args(["launch", file.to_str().unwrap()])
-        .args(["-p", "stereo_capture.scale:=0.25", "-p", "stereo_capture.line_positions:=80"])
+        .args([
+            "-p",
+            "stereo_capture.scale:=0.25",
+            "-p",
+            "stereo_capture.line_positions:=80",
+        ])
         .env("ROS_DOMAIN_ID", domain.to_string())
         .output()
         .unwrap();
@@ -35,16 +40,31 @@ fn demo_profile_runs_one_scan_through_four_processes() {
     for f in ["mesh.ply", "mesh.stl", "metrics.json", "report.md"] {
         assert!(scan.join(f).is_file(), "{f} missing");
     }
-    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(scan.join("metrics.json")).unwrap()).unwrap();
-    let epe = m.pointer("/evaluation/epe/mean_px").and_then(serde_json::Value::as_f64).unwrap();
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(scan.join("metrics.json")).unwrap()).unwrap();
+    let epe = m
+        .pointer("/evaluation/epe/mean_px")
+        .and_then(serde_json::Value::as_f64)
+        .unwrap();
     let tris = m["triangles"].as_u64().unwrap();
     assert!(epe > 0.0 && epe < 0.2, "EPE {epe}");
     assert!(tris > 1000, "{tris} triangles");
     assert!(log.contains("0 lost"), "frames were lost over DDS");
-    for n in ["stereo_capture", "line_matcher", "gan_refiner", "mesh_publisher"] {
-        assert!(log.contains(&format!("[launch] {n} finished")), "{n} did not finish");
+    for n in [
+        "stereo_capture",
+        "line_matcher",
+        "gan_refiner",
+        "mesh_publisher",
+    ] {
+        assert!(
+            log.contains(&format!("[launch] {n} finished")),
+            "{n} did not finish"
+        );
     }
-    eprintln!("end to end: EPE {epe:.4} px, {tris} triangles, {:.1} s", started.elapsed().as_secs_f64());
+    eprintln!(
+        "end to end: EPE {epe:.4} px, {tris} triangles, {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
 }
 
 #[test]
@@ -63,5 +83,8 @@ fn a_failing_node_stops_the_launch_and_is_named() {
         .unwrap();
     let log = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
-    assert!(log.contains("[launch] broken exited with status 2"), "{log}");
+    assert!(
+        log.contains("[launch] broken exited with status 2"),
+        "{log}"
+    );
 }

@@ -16,7 +16,12 @@ fn bin(n: &str) -> PathBuf {
 }
 
 fn ip(args: &[&str]) -> bool {
-    Command::new("ip").args(args).stdout(Stdio::null()).stderr(Stdio::null()).status().is_ok_and(|s| s.success())
+    Command::new("ip")
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
 }
 
 struct Net {
@@ -36,15 +41,34 @@ fn make_net(tag: u32) -> Option<Net> {
     if !ip(&["netns", "add", &a]) {
         return None;
     }
-    let net = Net { a: a.clone(), b: b.clone() };
+    let net = Net {
+        a: a.clone(),
+        b: b.clone(),
+    };
     let (va, vb) = (format!("v{tag}a"), format!("v{tag}b"));
     let sub = 10 + tag % 200;
     let ok = ip(&["netns", "add", &b])
         && ip(&["link", "add", &va, "type", "veth", "peer", "name", &vb])
         && ip(&["link", "set", &va, "netns", &a])
         && ip(&["link", "set", &vb, "netns", &b])
-        && ip(&["-n", &a, "addr", "add", &format!("10.77.{sub}.1/24"), "dev", &va])
-        && ip(&["-n", &b, "addr", "add", &format!("10.77.{sub}.2/24"), "dev", &vb])
+        && ip(&[
+            "-n",
+            &a,
+            "addr",
+            "add",
+            &format!("10.77.{sub}.1/24"),
+            "dev",
+            &va,
+        ])
+        && ip(&[
+            "-n",
+            &b,
+            "addr",
+            "add",
+            &format!("10.77.{sub}.2/24"),
+            "dev",
+            &vb,
+        ])
         && ip(&["-n", &a, "link", "set", &va, "up"])
         && ip(&["-n", &b, "link", "set", &vb, "up"])
         && ip(&["-n", &a, "link", "set", "lo", "up"])
@@ -55,11 +79,22 @@ fn make_net(tag: u32) -> Option<Net> {
 }
 
 fn in_ns(ns: &str, node: &str, args: &[String]) -> Child {
-    Command::new("ip").args(["netns", "exec", ns]).arg(bin(node)).args(args).env("ROS_DOMAIN_ID", "7").stderr(Stdio::piped()).stdout(Stdio::null()).spawn().unwrap()
+    Command::new("ip")
+        .args(["netns", "exec", ns])
+        .arg(bin(node))
+        .args(args)
+        .env("ROS_DOMAIN_ID", "7")
+        .stderr(Stdio::piped())
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap()
 }
 
 fn tx_bytes(ns: &str, dev: &str) -> u64 {
-    let o = Command::new("ip").args(["-n", ns, "-s", "-j", "link", "show", dev]).output().unwrap();
+    let o = Command::new("ip")
+        .args(["-n", ns, "-s", "-j", "link", "show", dev])
+        .output()
+        .unwrap();
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     v[0]["stats64"]["tx"]["bytes"].as_u64().unwrap_or(0)
 }
@@ -76,20 +111,39 @@ fn the_suite_runs_across_two_network_namespaces() {
     let consumers: Vec<Child> = [
         ("line_matcher", p("scans:=1".into())),
         ("gan_refiner", p("scans:=1".into())),
-        ("mesh_publisher", [p("scans:=1".into()), p(format!("output_dir:={}", tmp.path().join("out").display()))].concat()),
+        (
+            "mesh_publisher",
+            [
+                p("scans:=1".into()),
+                p(format!("output_dir:={}", tmp.path().join("out").display())),
+            ]
+            .concat(),
+        ),
     ]
     .into_iter()
     .map(|(n, a)| in_ns(&net.b, n, &a))
     .collect();
     let mut cap_args = Vec::new();
-    for s in ["scale:=0.25", "line_positions:=80", "rate_hz:=40", "wait_for_subscribers:=2", "wait_timeout_s:=30"] {
+    for s in [
+        "scale:=0.25",
+        "line_positions:=80",
+        "rate_hz:=40",
+        "wait_for_subscribers:=2",
+        "wait_timeout_s:=30",
+    ] {
         cap_args.extend(p(s.into()));
     }
-    cap_args.extend(p(format!("output_dir:={}", tmp.path().join("samples").display())));
+    cap_args.extend(p(format!(
+        "output_dir:={}",
+        tmp.path().join("samples").display()
+    )));
     let cap = in_ns(&net.a, "stereo_capture", &cap_args);
     let out = cap.wait_with_output().unwrap();
     let cap_log = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(out.status.success() && cap_log.contains("(2 subscriber(s) of scan_events)"), "{cap_log}");
+    assert!(
+        out.status.success() && cap_log.contains("(2 subscriber(s) of scan_events)"),
+        "{cap_log}"
+    );
     let mut logs = String::new();
     for c in consumers {
         let o = c.wait_with_output().unwrap();
@@ -99,8 +153,18 @@ fn the_suite_runs_across_two_network_namespaces() {
     assert!(logs.contains("80 frame pairs, 0 lost"), "{logs}");
     // 160 mono8 frames of 332×262 px went over the veth: at least their bytes.
     let sent = tx_bytes(&net.a, &format!("v{tag}a"));
-    assert!(sent >= 160 * 332 * 262, "only {sent} bytes left namespace {}", net.a);
-    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(tmp.path().join("out/scan_0000/metrics.json")).unwrap()).unwrap();
+    assert!(
+        sent >= 160 * 332 * 262,
+        "only {sent} bytes left namespace {}",
+        net.a
+    );
+    let m: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(tmp.path().join("out/scan_0000/metrics.json")).unwrap(),
+    )
+    .unwrap();
     assert!(m["points"].as_u64().unwrap() > 1000);
-    eprintln!("two namespaces: {sent} bytes over the veth, {} points", m["points"]);
+    eprintln!(
+        "two namespaces: {sent} bytes over the veth, {} points",
+        m["points"]
+    );
 }

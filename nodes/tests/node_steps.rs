@@ -31,12 +31,20 @@ fn new_chain(out_dir: &str) -> Chain {
     // Messages arrive here in the order they were made, so a COMPLETE with
     // pairs missing means they were lost: end at once (the wait for late
     // pairs is tested in `a_complete_before_the_last_pairs_waits_for_them`).
-    let mut matcher = LineMatcher::new(MatcherParams { complete_wait_s: 0.0, ..MatcherParams::default() }).unwrap();
+    let mut matcher = LineMatcher::new(MatcherParams {
+        complete_wait_s: 0.0,
+        ..MatcherParams::default()
+    })
+    .unwrap();
     matcher.drops.quiet = true;
     Chain::new(
         matcher,
         GanRefiner::new(RefinerParams::default()).unwrap(),
-        MeshPublisher::new(MeshParamsNode { output_dir: out_dir.to_string(), ..MeshParamsNode::default() }).unwrap(),
+        MeshPublisher::new(MeshParamsNode {
+            output_dir: out_dir.to_string(),
+            ..MeshParamsNode::default()
+        })
+        .unwrap(),
     )
 }
 
@@ -46,13 +54,26 @@ fn t(ns: i64) -> Time {
 
 /// Runs one scan through the chain; `mangle` may alter or drop frame messages.
 /// Returns what the chain's nodes published.
-fn run_scan(cap: &mut Capture, chain: &mut Chain, mut mangle: impl FnMut(usize, Out) -> Option<Out>) -> Vec<Out> {
+fn run_scan(
+    cap: &mut Capture,
+    chain: &mut Chain,
+    mut mangle: impl FnMut(usize, Out) -> Option<Out>,
+) -> Vec<Out> {
     let mut published = chain.feed(cap.static_messages(t(0)));
     published.extend(chain.feed(cap.start_scan(t(1_000)).unwrap()));
     let mut k = 0;
     while cap.scanning() {
         let outs = cap.step(t(1_000_000 + k as i64 * 8_333_333)).unwrap();
-        let outs = outs.into_iter().filter_map(|o| if o.topic == topics::SCAN_EVENTS { Some(o) } else { mangle(k, o) }).collect();
+        let outs = outs
+            .into_iter()
+            .filter_map(|o| {
+                if o.topic == topics::SCAN_EVENTS {
+                    Some(o)
+                } else {
+                    mangle(k, o)
+                }
+            })
+            .collect();
         published.extend(chain.feed(outs));
         k += 1;
     }
@@ -69,7 +90,14 @@ fn step_pipeline_matches_the_library_pipeline() {
 
     // The library on the same rendered scene.
     let scan = cap.sim_scan().unwrap();
-    let lib = scan::pipeline::match_scan(scan, Method::Paper, &MatchParams::default(), false, &mut || {}).unwrap();
+    let lib = scan::pipeline::match_scan(
+        scan,
+        Method::Paper,
+        &MatchParams::default(),
+        false,
+        &mut || {},
+    )
+    .unwrap();
     let rough = LineMatcher::flow_of(&published).expect("flow/rough published");
     assert_eq!(rough.width, lib.flow.width);
     // Same frames, same matcher: the flow is identical bit for bit (NaN where NaN).
@@ -81,8 +109,14 @@ fn step_pipeline_matches_the_library_pipeline() {
     assert_eq!(chain.matcher.reports[0].frames_lost, 0);
 
     // Pass-through: refined = rough.
-    let refined = published.iter().find(|o| o.topic == topics::FLOW_REFINED).unwrap();
-    let rough_img = published.iter().find(|o| o.topic == topics::FLOW_ROUGH).unwrap();
+    let refined = published
+        .iter()
+        .find(|o| o.topic == topics::FLOW_REFINED)
+        .unwrap();
+    let rough_img = published
+        .iter()
+        .find(|o| o.topic == topics::FLOW_ROUGH)
+        .unwrap();
     match (&refined.msg, &rough_img.msg) {
         (Msg::Image(a), Msg::Image(b)) => assert_eq!(a, b),
         _ => panic!("not images"),
@@ -96,16 +130,28 @@ fn step_pipeline_matches_the_library_pipeline() {
     let rep = &chain.mesh.reports[0];
     assert!(rep.triangles > 1000, "{} triangles", rep.triangles);
     let e = rep.evaluation.as_ref().expect("metrics with ground truth");
-    let truth = scan::io::FlowImage { width: scan.ground_truth.width, height: scan.ground_truth.height, data: scan.ground_truth.flow_px.clone() };
+    let truth = scan::io::FlowImage {
+        width: scan.ground_truth.width,
+        height: scan.ground_truth.height,
+        data: scan.ground_truth.flow_px.clone(),
+    };
     let lib_epe = epe(&lib.flow, &truth).unwrap();
     // Tolerance 1e-9 px: the ground truth round-trips through B.exr (float32, exact).
-    assert!((e.epe.mean_px - lib_epe.mean_px).abs() < 1e-9, "node {} vs library {}", e.epe.mean_px, lib_epe.mean_px);
+    assert!(
+        (e.epe.mean_px - lib_epe.mean_px).abs() < 1e-9,
+        "node {} vs library {}",
+        e.epe.mean_px,
+        lib_epe.mean_px
+    );
     assert!(e.epe.mean_px < 0.2, "EPE {}", e.epe.mean_px);
     let sdir = out.join("scan_0000");
     for f in ["mesh.ply", "mesh.stl", "metrics.json", "report.md"] {
         assert!(sdir.join(f).is_file(), "{f} missing");
     }
-    eprintln!("nodes EPE {:.4} px, library {:.4} px, {} triangles", e.epe.mean_px, lib_epe.mean_px, rep.triangles);
+    eprintln!(
+        "nodes EPE {:.4} px, library {:.4} px, {} triangles",
+        e.epe.mean_px, lib_epe.mean_px, rep.triangles
+    );
 }
 
 #[test]
@@ -136,21 +182,23 @@ fn lost_frames_are_tolerated_and_reported() {
 fn malformed_messages_are_dropped_and_counted() {
     let mut cap = small_capture("");
     let mut chain = new_chain("");
-    run_scan(&mut cap, &mut chain, |k, o| match (k, o.topic, o.msg.clone()) {
-        // Wrong encoding on one frame, short data on another, an unknown scan id on a third.
-        (5, topics::LEFT_IMAGE, Msg::Image(mut i)) => {
-            i.encoding = "rgb8".into();
-            Some(Out::new(o.topic, Msg::Image(i)))
+    run_scan(&mut cap, &mut chain, |k, o| {
+        match (k, o.topic, o.msg.clone()) {
+            // Wrong encoding on one frame, short data on another, an unknown scan id on a third.
+            (5, topics::LEFT_IMAGE, Msg::Image(mut i)) => {
+                i.encoding = "rgb8".into();
+                Some(Out::new(o.topic, Msg::Image(i)))
+            }
+            (6, topics::RIGHT_IMAGE, Msg::Image(mut i)) => {
+                i.data.truncate(i.data.len() - 7);
+                Some(Out::new(o.topic, Msg::Image(i)))
+            }
+            (7, topics::FRAME_INFO, Msg::FrameInfo(mut f)) => {
+                f.scan_id = "nonexistent".into();
+                Some(Out::new(o.topic, Msg::FrameInfo(f)))
+            }
+            _ => Some(o),
         }
-        (6, topics::RIGHT_IMAGE, Msg::Image(mut i)) => {
-            i.data.truncate(i.data.len() - 7);
-            Some(Out::new(o.topic, Msg::Image(i)))
-        }
-        (7, topics::FRAME_INFO, Msg::FrameInfo(mut f)) => {
-            f.scan_id = "nonexistent".into();
-            Some(Out::new(o.topic, Msg::FrameInfo(f)))
-        }
-        _ => Some(o),
     });
     let d = &chain.matcher.drops;
     assert_eq!(d.count("malformed image"), 2);
@@ -160,13 +208,22 @@ fn malformed_messages_are_dropped_and_counted() {
     assert_eq!(chain.matcher.reports[0].frames_lost, 3);
     assert_eq!(chain.mesh.reports.len(), 1);
     // ...and dropped as unknown when another scan starts instead.
-    let start = ScanEvent { scan_id: "next".into(), event: ScanEvent::START, line_positions: 80, ..ScanEvent::default() };
+    let start = ScanEvent {
+        scan_id: "next".into(),
+        event: ScanEvent::START,
+        line_positions: 80,
+        ..ScanEvent::default()
+    };
     chain.matcher.on_scan_event(start);
     assert_eq!(chain.matcher.drops.count("unknown scan id"), 1);
 
     // COMPLETE for a scan never started, a flow that is all NaN, a flow with a
     // wrong step: dropped, no panic.
-    let ev = ScanEvent { scan_id: "ghost".into(), event: ScanEvent::COMPLETE, ..ScanEvent::default() };
+    let ev = ScanEvent {
+        scan_id: "ghost".into(),
+        event: ScanEvent::COMPLETE,
+        ..ScanEvent::default()
+    };
     assert!(chain.matcher.on_scan_event(ev).is_empty());
     let nan = scan::io::FlowImage::new_invalid(8, 4);
     let img = msgs::convert::flow_to_image(&nan, Default::default()).unwrap();
@@ -194,7 +251,13 @@ fn malformed_messages_are_dropped_and_counted() {
 /// few scans lost its first frames. They are now held until their START.
 #[test]
 fn frames_of_the_next_scan_before_its_start_are_kept_for_it() {
-    let mut cap = Capture::new(CaptureParams { scale: 0.25, line_positions: 12, scans: 2, ..CaptureParams::default() }).unwrap();
+    let mut cap = Capture::new(CaptureParams {
+        scale: 0.25,
+        line_positions: 12,
+        scans: 2,
+        ..CaptureParams::default()
+    })
+    .unwrap();
     let mut chain = new_chain("");
     chain.feed(cap.static_messages(t(0)));
     // First scan: everything but its COMPLETE, which is held back.
@@ -203,7 +266,9 @@ fn frames_of_the_next_scan_before_its_start_are_kept_for_it() {
     let mut k = 0;
     while cap.scanning() {
         let out = cap.step(t(1_000_000 + k * 8_333_333)).unwrap();
-        let (ev, frames): (Vec<Out>, Vec<Out>) = out.into_iter().partition(|o| o.topic == topics::SCAN_EVENTS);
+        let (ev, frames): (Vec<Out>, Vec<Out>) = out
+            .into_iter()
+            .partition(|o| o.topic == topics::SCAN_EVENTS);
         complete.extend(ev);
         chain.feed(frames);
         k += 1;
@@ -212,7 +277,9 @@ fn frames_of_the_next_scan_before_its_start_are_kept_for_it() {
     // Second scan: its first three frame pairs arrive while the first scan is still
     // open (its COMPLETE and this START not yet taken).
     let start = cap.start_scan(t(2_000_000_000)).unwrap();
-    let (events, textures): (Vec<Out>, Vec<Out>) = start.into_iter().partition(|o| o.topic == topics::SCAN_EVENTS);
+    let (events, textures): (Vec<Out>, Vec<Out>) = start
+        .into_iter()
+        .partition(|o| o.topic == topics::SCAN_EVENTS);
     chain.feed(textures);
     let mut held = Some([complete, events].concat());
     let mut k = 0;
@@ -244,7 +311,13 @@ fn frames_of_the_next_scan_before_its_start_are_kept_for_it() {
 /// the matcher now waits `complete_wait_s` for them.
 #[test]
 fn a_complete_before_the_last_pairs_waits_for_them() {
-    let mut cap = Capture::new(CaptureParams { scale: 0.25, line_positions: 10, scans: 2, ..CaptureParams::default() }).unwrap();
+    let mut cap = Capture::new(CaptureParams {
+        scale: 0.25,
+        line_positions: 10,
+        scans: 2,
+        ..CaptureParams::default()
+    })
+    .unwrap();
     let mut m = LineMatcher::new(MatcherParams::default()).unwrap();
     assert_eq!(m.params.complete_wait_s, 0.5);
     let feed = |m: &mut LineMatcher, outs: Vec<Out>| -> Vec<Out> {
@@ -252,7 +325,14 @@ fn a_complete_before_the_last_pairs_waits_for_them() {
         for o in outs {
             r.extend(match o.msg {
                 Msg::CameraInfo(ci) => {
-                    let w = [topics::LEFT_INFO, topics::RIGHT_INFO, topics::PROJECTOR_INFO].iter().position(|t| *t == o.topic).unwrap();
+                    let w = [
+                        topics::LEFT_INFO,
+                        topics::RIGHT_INFO,
+                        topics::PROJECTOR_INFO,
+                    ]
+                    .iter()
+                    .position(|t| *t == o.topic)
+                    .unwrap();
                     m.on_camera_info(w, ci);
                     Vec::new()
                 }
@@ -288,8 +368,14 @@ fn a_complete_before_the_last_pairs_waits_for_them() {
             }
             k += 1;
         }
-        assert!(flow.is_empty(), "COMPLETE with two pairs missing publishes nothing yet");
-        assert!(m.tick(sec(5.0 + 10.0 * scan as f64)).is_empty(), "the first tick starts the wait");
+        assert!(
+            flow.is_empty(),
+            "COMPLETE with two pairs missing publishes nothing yet"
+        );
+        assert!(
+            m.tick(sec(5.0 + 10.0 * scan as f64)).is_empty(),
+            "the first tick starts the wait"
+        );
         if scan == 0 {
             // The late pairs arrive within the wait: the scan ends with none lost.
             let out = feed(&mut m, late);
@@ -300,7 +386,10 @@ fn a_complete_before_the_last_pairs_waits_for_them() {
             assert!(m.tick(sec(15.4)).is_empty(), "0.4 s < 0.5 s");
             let out = m.tick(sec(15.5));
             assert!(LineMatcher::flow_of(&out).is_some());
-            assert_eq!((m.reports[1].frames_received, m.reports[1].frames_lost), (8, 2));
+            assert_eq!(
+                (m.reports[1].frames_received, m.reports[1].frames_lost),
+                (8, 2)
+            );
         }
     }
 }
@@ -310,19 +399,44 @@ fn a_kernel_receive_limit_below_the_dds_request_is_warned_about() {
     use linematch_nodes::node::ros::{socket_buffer_warning, DDS_RECEIVE_BUFFER_BYTES};
     // The threshold is what RustDDS asks for (8 MiB); Linux grants at most rmem_max.
     let w = socket_buffer_warning(Some(4_194_304)).unwrap();
-    assert!(w.contains("4194304") && w.contains("sysctl -w net.core.rmem_max=8388608"), "{w}");
+    assert!(
+        w.contains("4194304") && w.contains("sysctl -w net.core.rmem_max=8388608"),
+        "{w}"
+    );
     assert!(socket_buffer_warning(Some(DDS_RECEIVE_BUFFER_BYTES)).is_none());
-    assert!(socket_buffer_warning(None).is_none(), "no /proc: nothing to say");
+    assert!(
+        socket_buffer_warning(None).is_none(),
+        "no /proc: nothing to say"
+    );
 }
 
 fn check_params_file<P: NodeParams>() {
-    let path = format!("{}/../config/params/{}.yaml", env!("CARGO_MANIFEST_DIR"), P::NODE);
+    let path = format!(
+        "{}/../config/params/{}.yaml",
+        env!("CARGO_MANIFEST_DIR"),
+        P::NODE
+    );
     let file = std::fs::read_to_string(&path).unwrap();
-    assert_eq!(file, params::defaults_yaml::<P>().unwrap(), "{path} is stale: regenerate with `{} --print-params`", P::NODE);
+    assert_eq!(
+        file,
+        params::defaults_yaml::<P>().unwrap(),
+        "{path} is stale: regenerate with `{} --print-params`",
+        P::NODE
+    );
     // The file loads to the defaults.
     let loaded: P = params::load(P::NODE, &[&path], &[]).unwrap();
-    assert_eq!(serde_json::to_value(loaded).unwrap(), serde_json::to_value(P::default()).unwrap());
-    assert_eq!(P::specs().len(), serde_json::to_value(P::default()).unwrap().as_object().unwrap().len());
+    assert_eq!(
+        serde_json::to_value(loaded).unwrap(),
+        serde_json::to_value(P::default()).unwrap()
+    );
+    assert_eq!(
+        P::specs().len(),
+        serde_json::to_value(P::default())
+            .unwrap()
+            .as_object()
+            .unwrap()
+            .len()
+    );
 }
 
 #[test]
@@ -355,7 +469,8 @@ fn parameters_merge_and_are_checked() {
 #[test]
 fn refiner_publishes_refined_flow_only_where_the_rough_flow_is_valid_unless_completing() {
     // The fixture model of scan/tests (a tiny seeded LineMatchGAN, 64×48 px).
-    let model = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scan/tests/fixtures/refine/tiny.onnx");
+    let model = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../scan/tests/fixtures/refine/tiny.onnx");
     let (w, h) = (64usize, 48usize);
     let rough = scan::io::FlowImage {
         width: w,
@@ -372,26 +487,50 @@ fn refiner_publishes_refined_flow_only_where_the_rough_flow_is_valid_unless_comp
             })
             .collect(),
     };
-    let tex = image::RgbImage::from_fn(w as u32, h as u32, |x, y| image::Rgb([(x * 4) as u8, (y * 5) as u8, 90]));
-    let header = msgs::std_msgs::Header { stamp: t(5), frame_id: "scanner_left_optical".into() };
+    let tex = image::RgbImage::from_fn(w as u32, h as u32, |x, y| {
+        image::Rgb([(x * 4) as u8, (y * 5) as u8, 90])
+    });
+    let header = msgs::std_msgs::Header {
+        stamp: t(5),
+        frame_id: "scanner_left_optical".into(),
+    };
     let valid_counts = |complete_holes: bool| {
-        let params = RefinerParams { model: model.display().to_string(), threads: 1, complete_holes, ..RefinerParams::default() };
+        let params = RefinerParams {
+            model: model.display().to_string(),
+            threads: 1,
+            complete_holes,
+            ..RefinerParams::default()
+        };
         let mut r = GanRefiner::new(params).unwrap();
-        assert!(r.on_texture(0, msgs::convert::rgb_to_image(tex.clone(), header.clone())).is_empty());
-        assert!(r.on_texture(1, msgs::convert::rgb_to_image(tex.clone(), header.clone())).is_empty());
+        assert!(r
+            .on_texture(0, msgs::convert::rgb_to_image(tex.clone(), header.clone()))
+            .is_empty());
+        assert!(r
+            .on_texture(1, msgs::convert::rgb_to_image(tex.clone(), header.clone()))
+            .is_empty());
         let out = r.on_rough(msgs::convert::flow_to_image(&rough, header.clone()).unwrap());
         assert_eq!(out.len(), 1);
-        let Msg::Image(img) = &out[0].msg else { panic!("not an image") };
+        let Msg::Image(img) = &out[0].msg else {
+            panic!("not an image")
+        };
         let refined = msgs::convert::image_to_flow(img).unwrap();
-        let in_hole = (0..w * h).filter(|&k| !rough.data[k][0].is_finite() && refined.data[k][0].is_finite()).count();
+        let in_hole = (0..w * h)
+            .filter(|&k| !rough.data[k][0].is_finite() && refined.data[k][0].is_finite())
+            .count();
         let total = refined.data.iter().filter(|f| f[0].is_finite()).count();
         (in_hole, total)
     };
     let (in_hole, total) = valid_counts(false);
-    assert_eq!(in_hole, 0, "refined flow published inside the rough flow's hole");
+    assert_eq!(
+        in_hole, 0,
+        "refined flow published inside the rough flow's hole"
+    );
     assert!(total > 0);
     // With completion on, the fixture model fills (part of) the hole: the same
     // refiner, so the difference above is the parameter's doing.
     let (in_hole_completing, _) = valid_counts(true);
-    assert!(in_hole_completing > 0, "the fixture model completes nothing: the test would not see the parameter");
+    assert!(
+        in_hole_completing > 0,
+        "the fixture model completes nothing: the test would not see the parameter"
+    );
 }

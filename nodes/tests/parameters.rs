@@ -16,10 +16,14 @@ use linematch_nodes::node::params::NodeParams;
 use ros2_client::parameters::raw;
 use ros2_client::parameters::ParameterValue;
 use ros2_client::rcl_interfaces::{
-    DescribeParametersRequest, DescribeParametersResponse, GetParametersRequest, GetParametersResponse, ListParametersRequest,
-    ListParametersResponse, SetParametersRequest, SetParametersResponse,
+    DescribeParametersRequest, DescribeParametersResponse, GetParametersRequest,
+    GetParametersResponse, ListParametersRequest, ListParametersResponse, SetParametersRequest,
+    SetParametersResponse,
 };
-use ros2_client::{Client, Context, ContextOptions, Message, Name, NodeName, NodeOptions, QosProfile, ServiceMapping, ServiceTypeName};
+use ros2_client::{
+    Client, Context, ContextOptions, Message, Name, NodeName, NodeOptions, QosProfile,
+    ServiceMapping, ServiceTypeName,
+};
 
 fn call<Q: Message + Clone + 'static, P: Message + 'static>(c: &Client<Q, P>, req: Q) -> P {
     // Discovery of the services may still be under way: resend once a second.
@@ -44,37 +48,91 @@ fn parameters_are_listed_with_their_values_and_a_set_is_refused_with_the_reason(
     let dom = (120 + std::process::id() % 25) as u16;
     let _node = KillOnDrop(
         Command::new(Path::new(env!("CARGO_BIN_EXE_linematch")).with_file_name("line_matcher"))
-            .args(["-p", "method:=spacetime", "-p", "max_pending:=20", "-p", "complete_wait_s:=0.25"])
+            .args([
+                "-p",
+                "method:=spacetime",
+                "-p",
+                "max_pending:=20",
+                "-p",
+                "complete_wait_s:=0.25",
+            ])
             .env("ROS_DOMAIN_ID", dom.to_string())
             .stderr(Stdio::null())
             .spawn()
             .unwrap(),
     );
     let ctx = Context::with_options(ContextOptions::new().domain_id(dom)).unwrap();
-    let mut node = ctx.new_node(NodeName::new("/test", "param_client").unwrap(), NodeOptions::new()).unwrap();
+    let mut node = ctx
+        .new_node(
+            NodeName::new("/test", "param_client").unwrap(),
+            NodeOptions::new(),
+        )
+        .unwrap();
     let qos = QosProfile::publisher_default();
     let name = |s: &str| Name::new("/scanner/line_matcher", s).unwrap();
     let ty = |s: &str| ServiceTypeName::new("rcl_interfaces", s);
     let list = node
-        .create_client::<ListParametersRequest, ListParametersResponse>(ServiceMapping::Enhanced, &name("list_parameters"), &ty("ListParameters"), qos.clone(), qos.clone())
+        .create_client::<ListParametersRequest, ListParametersResponse>(
+            ServiceMapping::Enhanced,
+            &name("list_parameters"),
+            &ty("ListParameters"),
+            qos.clone(),
+            qos.clone(),
+        )
         .unwrap();
     let get = node
-        .create_client::<GetParametersRequest, GetParametersResponse>(ServiceMapping::Enhanced, &name("get_parameters"), &ty("GetParameters"), qos.clone(), qos.clone())
+        .create_client::<GetParametersRequest, GetParametersResponse>(
+            ServiceMapping::Enhanced,
+            &name("get_parameters"),
+            &ty("GetParameters"),
+            qos.clone(),
+            qos.clone(),
+        )
         .unwrap();
     let describe = node
-        .create_client::<DescribeParametersRequest, DescribeParametersResponse>(ServiceMapping::Enhanced, &name("describe_parameters"), &ty("DescribeParameters"), qos.clone(), qos.clone())
+        .create_client::<DescribeParametersRequest, DescribeParametersResponse>(
+            ServiceMapping::Enhanced,
+            &name("describe_parameters"),
+            &ty("DescribeParameters"),
+            qos.clone(),
+            qos.clone(),
+        )
         .unwrap();
     let set = node
-        .create_client::<SetParametersRequest, SetParametersResponse>(ServiceMapping::Enhanced, &name("set_parameters"), &ty("SetParameters"), qos.clone(), qos)
+        .create_client::<SetParametersRequest, SetParametersResponse>(
+            ServiceMapping::Enhanced,
+            &name("set_parameters"),
+            &ty("SetParameters"),
+            qos.clone(),
+            qos,
+        )
         .unwrap();
 
-    let names = call(&list, ListParametersRequest { prefixes: vec![], depth: 0 }).result.names;
+    let names = call(
+        &list,
+        ListParametersRequest {
+            prefixes: vec![],
+            depth: 0,
+        },
+    )
+    .result
+    .names;
     for s in MatcherParams::specs() {
-        assert!(names.iter().any(|n| n == s.name), "`{}` not listed: {names:?}", s.name);
+        assert!(
+            names.iter().any(|n| n == s.name),
+            "`{}` not listed: {names:?}",
+            s.name
+        );
     }
 
     let want = ["method", "max_pending", "complete_wait_s", "scans"];
-    let values = call(&get, GetParametersRequest { names: want.iter().map(|s| s.to_string()).collect() }).values;
+    let values = call(
+        &get,
+        GetParametersRequest {
+            names: want.iter().map(|s| s.to_string()).collect(),
+        },
+    )
+    .values;
     let values: Vec<ParameterValue> = values.into_iter().map(ParameterValue::from).collect();
     assert_eq!(
         values,
@@ -87,26 +145,71 @@ fn parameters_are_listed_with_their_values_and_a_set_is_refused_with_the_reason(
     );
 
     // `ros2 param describe`: the spec's description and unit, its range, read only.
-    let d = call(&describe, DescribeParametersRequest { names: vec!["max_pending".into(), "complete_wait_s".into()] }).values;
+    let d = call(
+        &describe,
+        DescribeParametersRequest {
+            names: vec!["max_pending".into(), "complete_wait_s".into()],
+        },
+    )
+    .values;
     let spec = |n: &str| *MatcherParams::specs().iter().find(|s| s.name == n).unwrap();
     assert_eq!(d.len(), 2);
     assert_eq!(d[0].name, "max_pending");
-    assert!(d[0].description.starts_with(spec("max_pending").description), "{}", d[0].description);
+    assert!(
+        d[0].description
+            .starts_with(spec("max_pending").description),
+        "{}",
+        d[0].description
+    );
     assert!(d[0].read_only);
-    let linematch_nodes::node::params::Range::Num(lo, hi) = spec("max_pending").range else { panic!("numeric range") };
+    let linematch_nodes::node::params::Range::Num(lo, hi) = spec("max_pending").range else {
+        panic!("numeric range")
+    };
     assert_eq!(d[0].integer_range.len(), 1, "{:?}", d[0]);
-    assert_eq!((d[0].integer_range[0].from_value as f64, d[0].integer_range[0].to_value as f64), (lo, hi));
-    assert!(d[1].description.contains("[unit: s]"), "{}", d[1].description);
+    assert_eq!(
+        (
+            d[0].integer_range[0].from_value as f64,
+            d[0].integer_range[0].to_value as f64
+        ),
+        (lo, hi)
+    );
+    assert!(
+        d[1].description.contains("[unit: s]"),
+        "{}",
+        d[1].description
+    );
     assert_eq!(d[1].floating_point_range.len(), 1, "{:?}", d[1]);
 
-    let change = raw::Parameter { name: "max_pending".into(), value: ParameterValue::Integer(99).into() };
-    let r = call(&set, SetParametersRequest { parameter: vec![change] }).results;
+    let change = raw::Parameter {
+        name: "max_pending".into(),
+        value: ParameterValue::Integer(99).into(),
+    };
+    let r = call(
+        &set,
+        SetParametersRequest {
+            parameter: vec![change],
+        },
+    )
+    .results;
     assert_eq!(r.len(), 1);
     assert!(!r[0].successful);
-    assert!(r[0].reason.contains("read when the node starts"), "{}", r[0].reason);
+    assert!(
+        r[0].reason.contains("read when the node starts"),
+        "{}",
+        r[0].reason
+    );
     // Nothing changed.
-    let v = call(&get, GetParametersRequest { names: vec!["max_pending".into()] }).values;
-    assert_eq!(ParameterValue::from(v[0].clone()), ParameterValue::Integer(20));
+    let v = call(
+        &get,
+        GetParametersRequest {
+            names: vec!["max_pending".into()],
+        },
+    )
+    .values;
+    assert_eq!(
+        ParameterValue::from(v[0].clone()),
+        ParameterValue::Integer(20)
+    );
 }
 
 /// The node under test, stopped when the test ends, also by a failed assertion.

@@ -17,7 +17,13 @@ fn bin(n: &str) -> PathBuf {
 }
 
 fn start(n: &str, dom: &str, args: &[String]) -> Child {
-    Command::new(bin(n)).args(args).env("ROS_DOMAIN_ID", dom).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap()
+    Command::new(bin(n))
+        .args(args)
+        .env("ROS_DOMAIN_ID", dom)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
 }
 
 fn stop(mut c: Child) {
@@ -48,11 +54,22 @@ fn run(victim: &str, dom: &str) {
             _ => unreachable!(),
         }
     };
-    let mut nodes: Vec<(String, Child)> = ["line_matcher", "gan_refiner", "mesh_publisher"].iter().map(|n| (n.to_string(), start(n, dom, &args(n)))).collect();
+    let mut nodes: Vec<(String, Child)> = ["line_matcher", "gan_refiner", "mesh_publisher"]
+        .iter()
+        .map(|n| (n.to_string(), start(n, dom, &args(n))))
+        .collect();
     // 3 scans of 60 pairs at 40 Hz: 1.5 s each; a 1 s pause between them comes from
     // waiting for the two scan_events subscribers (matcher and mesh publisher).
     let mut cap_args: Vec<String> = Vec::new();
-    for s in ["scale:=0.2", "line_positions:=60", "rate_hz:=40", "scans:=3", "wait_for_subscribers:=2", "start_delay_s:=1.0", "linger_s:=2.0"] {
+    for s in [
+        "scale:=0.2",
+        "line_positions:=60",
+        "rate_hz:=40",
+        "scans:=3",
+        "wait_for_subscribers:=2",
+        "start_delay_s:=1.0",
+        "linger_s:=2.0",
+    ] {
         cap_args.extend(p(s.to_string()));
     }
     cap_args.extend(p(format!("output_dir:={}", samples.display())));
@@ -60,7 +77,10 @@ fn run(victim: &str, dom: &str) {
     // Kill the victim once scan 0 runs (its ground truth folder appears at START).
     let t0 = Instant::now();
     while !samples.join("scan_0000").is_dir() {
-        assert!(t0.elapsed() < Duration::from_secs(60), "scan 0 never started");
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "scan 0 never started"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     std::thread::sleep(Duration::from_millis(500));
@@ -92,9 +112,15 @@ fn run(victim: &str, dom: &str) {
     for (_, c) in nodes {
         stop(c);
     }
-    assert!(metrics.is_file(), "{victim} restarted: {expect} produced no metrics");
+    assert!(
+        metrics.is_file(),
+        "{victim} restarted: {expect} produced no metrics"
+    );
     let m: serde_json::Value = serde_json::from_slice(&std::fs::read(&metrics).unwrap()).unwrap();
-    let epe = m.pointer("/evaluation/epe/mean_px").and_then(serde_json::Value::as_f64).unwrap();
+    let epe = m
+        .pointer("/evaluation/epe/mean_px")
+        .and_then(serde_json::Value::as_f64)
+        .unwrap();
     // Stated tolerance: the pass-through (no model) paper matcher on a small
     // simulated gnome lands at 0.02-0.07 px (README); 0.2 px would mean a broken scan.
     assert!(epe < 0.2, "{victim} restarted: EPE of scan 2 {epe} px");
@@ -113,10 +139,16 @@ fn a_killed_and_restarted_gan_refiner_takes_up_the_next_scan() {
 
 #[test]
 fn a_killed_and_restarted_mesh_publisher_takes_up_the_next_scan() {
-    run("mesh_publisher", &(80 + std::process::id() % 20).to_string());
+    run(
+        "mesh_publisher",
+        &(80 + std::process::id() % 20).to_string(),
+    );
 }
 
 #[test]
 fn a_killed_and_restarted_capture_scans_again_through_the_running_nodes() {
-    run("stereo_capture", &(100 + std::process::id() % 20).to_string());
+    run(
+        "stereo_capture",
+        &(100 + std::process::id() % 20).to_string(),
+    );
 }

@@ -16,7 +16,9 @@ use std::time::{Duration, Instant};
 use msgs::linematch_msgs::{Scan, ScanFeedback, ScanGoal, ScanResult};
 use msgs::RosAction;
 use ros2_client::action::{ActionClientQosPolicies, GoalStatusEnum};
-use ros2_client::{Context, ContextOptions, Name, NodeName, NodeOptions, QosProfile, ServiceMapping};
+use ros2_client::{
+    Context, ContextOptions, Name, NodeName, NodeOptions, QosProfile, ServiceMapping,
+};
 
 fn bin(name: &str) -> PathBuf {
     Path::new(env!("CARGO_BIN_EXE_linematch")).with_file_name(name)
@@ -25,8 +27,26 @@ fn bin(name: &str) -> PathBuf {
 /// A small trigger-mode capture: `frames` line positions at `rate` Hz.
 fn capture(dom: u16, frames: u32, rate: u32, scans: u32) -> Child {
     Command::new(bin("stereo_capture"))
-        .args(["-p", "scale:=0.1", "-p", "supersample:=1", "-p", "start:=trigger", "-p", "start_delay_s:=0.2", "-p", "linger_s:=0.3"])
-        .args(["-p", &format!("line_positions:={frames}"), "-p", &format!("rate_hz:={rate}"), "-p", &format!("scans:={scans}")])
+        .args([
+            "-p",
+            "scale:=0.1",
+            "-p",
+            "supersample:=1",
+            "-p",
+            "start:=trigger",
+            "-p",
+            "start_delay_s:=0.2",
+            "-p",
+            "linger_s:=0.3",
+        ])
+        .args([
+            "-p",
+            &format!("line_positions:={frames}"),
+            "-p",
+            &format!("rate_hz:={rate}"),
+            "-p",
+            &format!("scans:={scans}"),
+        ])
         .env("ROS_DOMAIN_ID", dom.to_string())
         .stderr(Stdio::piped())
         .spawn()
@@ -34,11 +54,21 @@ fn capture(dom: u16, frames: u32, rate: u32, scans: u32) -> Child {
 }
 
 fn request(dom: u16, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_linematch")).arg("request").args(args).args(["--timeout-s", "30"]).env("ROS_DOMAIN_ID", dom.to_string()).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_linematch"))
+        .arg("request")
+        .args(args)
+        .args(["--timeout-s", "30"])
+        .env("ROS_DOMAIN_ID", dom.to_string())
+        .output()
+        .unwrap()
 }
 
 fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
 }
 
 #[test]
@@ -51,9 +81,18 @@ fn goals_run_scans_with_feedback_and_results_and_bad_goals_are_rejected() {
     let out = text(&o);
     assert!(o.status.success(), "{out}");
     assert!(out.contains("accepted: goal"), "{out}");
-    assert!(out.contains("feedback: 40 of 40 frame pairs"), "the last feedback is printed: {out}");
-    assert!(out.lines().filter(|l| l.starts_with("feedback:")).count() >= 2, "{out}");
-    assert!(out.contains("succeeded: scan_id scan_0000 frame_count 40 dropped_frames 0"), "{out}");
+    assert!(
+        out.contains("feedback: 40 of 40 frame pairs"),
+        "the last feedback is printed: {out}"
+    );
+    assert!(
+        out.lines().filter(|l| l.starts_with("feedback:")).count() >= 2,
+        "{out}"
+    );
+    assert!(
+        out.contains("succeeded: scan_id scan_0000 frame_count 40 dropped_frames 0"),
+        "{out}"
+    );
 
     let o = request(dom, &["scan", "--object", "teapot"]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
@@ -63,11 +102,17 @@ fn goals_run_scans_with_feedback_and_results_and_bad_goals_are_rejected() {
     let o = request(dom, &["scan", "--object", "sphere"]);
     let out = text(&o);
     assert!(o.status.success(), "{out}");
-    assert!(out.contains("succeeded: scan_id scan_0001 frame_count 40"), "{out}");
+    assert!(
+        out.contains("succeeded: scan_id scan_0001 frame_count 40"),
+        "{out}"
+    );
 
     let (status, log) = log_of(child);
     assert!(status.success(), "{log}");
-    assert!(log.contains("rejected: unknown object `teapot`"), "the node names why: {log}");
+    assert!(
+        log.contains("rejected: unknown object `teapot`"),
+        "the node names why: {log}"
+    );
     assert!(log.contains("scan 2 done"), "{log}");
 }
 
@@ -77,17 +122,32 @@ fn a_goal_canceled_mid_scan_ends_canceled_and_the_next_goal_scans_in_full() {
     // 60 frame pairs at 20 Hz: 3 s, so the cancel lands mid-scan.
     let child = capture(dom, 60, 20, 1);
     let ctx = Context::with_options(ContextOptions::new().domain_id(dom)).unwrap();
-    let mut node = ctx.new_node(NodeName::new("/test", "scan_client").unwrap(), NodeOptions::new()).unwrap();
-    let rel = QosProfile::publisher_default().reliability_reliable(ros2_client::qos::WhenFull::Wait(Duration::from_millis(100)));
+    let mut node = ctx
+        .new_node(
+            NodeName::new("/test", "scan_client").unwrap(),
+            NodeOptions::new(),
+        )
+        .unwrap();
+    let rel = QosProfile::publisher_default()
+        .reliability_reliable(ros2_client::qos::WhenFull::Wait(Duration::from_millis(100)));
     let qos = ActionClientQosPolicies {
         goal_service: rel.clone(),
         result_service: rel.clone(),
         cancel_service: rel.clone(),
         feedback_subscription: rel.clone(),
-        status_subscription: rel.clone().durability(ros2_client::qos::Durability::TransientLocal),
+        status_subscription: rel
+            .clone()
+            .durability(ros2_client::qos::Durability::TransientLocal),
     };
     let name = Name::new("/scanner/stereo_capture", "scan").unwrap();
-    let client = node.create_action_client::<ScanGoal, ScanResult, ScanFeedback>(ServiceMapping::Enhanced, &name, &Scan::action_type_name(), qos).unwrap();
+    let client = node
+        .create_action_client::<ScanGoal, ScanResult, ScanFeedback>(
+            ServiceMapping::Enhanced,
+            &name,
+            &Scan::action_type_name(),
+            qos,
+        )
+        .unwrap();
     // Discovery (no spinner here: a fixed wait, as in capture_service.rs).
     std::thread::sleep(Duration::from_secs(3));
     let wait = |what: &str, mut f: Box<dyn FnMut() -> bool + '_>| {
@@ -100,38 +160,56 @@ fn a_goal_canceled_mid_scan_ends_canceled_and_the_next_goal_scans_in_full() {
 
     let (rid, gid) = client.send_goal(ScanGoal::default()).unwrap();
     let mut accepted = None;
-    wait("goal response", Box::new(|| {
-        accepted = client.receive_goal_response(rid).unwrap().map(|r| r.accepted);
-        accepted.is_some()
-    }));
+    wait(
+        "goal response",
+        Box::new(|| {
+            accepted = client
+                .receive_goal_response(rid)
+                .unwrap()
+                .map(|r| r.accepted);
+            accepted.is_some()
+        }),
+    );
     assert_eq!(accepted, Some(true));
     let rr = client.request_result(gid).unwrap();
     let mut seen = 0;
-    wait("feedback of 5 frame pairs", Box::new(|| {
-        while let Some(fb) = client.receive_feedback(gid).unwrap() {
-            assert_eq!(fb.frames_expected, 60);
-            seen = seen.max(fb.frames_captured);
-        }
-        seen >= 5
-    }));
+    wait(
+        "feedback of 5 frame pairs",
+        Box::new(|| {
+            while let Some(fb) = client.receive_feedback(gid).unwrap() {
+                assert_eq!(fb.frames_expected, 60);
+                seen = seen.max(fb.frames_captured);
+            }
+            seen >= 5
+        }),
+    );
     let cid = client.cancel_goal(gid).unwrap();
     let mut cancel = None;
-    wait("cancel response", Box::new(|| {
-        cancel = client.receive_cancel_response(cid).unwrap();
-        cancel.is_some()
-    }));
+    wait(
+        "cancel response",
+        Box::new(|| {
+            cancel = client.receive_cancel_response(cid).unwrap();
+            cancel.is_some()
+        }),
+    );
     let cancel = cancel.unwrap();
     assert_eq!(cancel.goals_canceling.len(), 1);
     assert_eq!(cancel.goals_canceling[0].goal_id, gid);
     let mut result = None;
-    wait("result", Box::new(|| {
-        result = client.receive_result(rr).unwrap();
-        result.is_some()
-    }));
+    wait(
+        "result",
+        Box::new(|| {
+            result = client.receive_result(rr).unwrap();
+            result.is_some()
+        }),
+    );
     let (status, result) = result.unwrap();
     assert_eq!(status, GoalStatusEnum::Canceled);
     assert_eq!(result.scan_id, "scan_0000");
-    assert!(result.frame_count >= 5 && result.frame_count < 60, "{result:?}");
+    assert!(
+        result.frame_count >= 5 && result.frame_count < 60,
+        "{result:?}"
+    );
     assert!(result.message.contains("canceled"), "{result:?}");
 
     // The canceled scan does not count: with scans 1 a second goal runs in full
@@ -139,7 +217,10 @@ fn a_goal_canceled_mid_scan_ends_canceled_and_the_next_goal_scans_in_full() {
     let o = request(dom, &["scan"]);
     let out = text(&o);
     assert!(o.status.success(), "{out}");
-    assert!(out.contains("succeeded: scan_id scan_0001 frame_count 60 dropped_frames 0"), "{out}");
+    assert!(
+        out.contains("succeeded: scan_id scan_0001 frame_count 60 dropped_frames 0"),
+        "{out}"
+    );
     let (st, log) = log_of(child);
     assert!(st.success(), "{log}");
     assert!(log.contains("scan_0000 aborted after"), "{log}");
@@ -152,7 +233,11 @@ fn request_capture_starts_a_scan_and_reports_a_refusal() {
     let child = capture(dom, 8, 100, 1);
     let o = request(dom, &["capture"]);
     assert!(o.status.success(), "{}", text(&o));
-    assert!(text(&o).contains("accepted: scan_0000 starts (8 frame pairs)"), "{}", text(&o));
+    assert!(
+        text(&o).contains("accepted: scan_0000 starts (8 frame pairs)"),
+        "{}",
+        text(&o)
+    );
     let (st, log) = log_of(child);
     assert!(st.success(), "{log}");
     // Nothing listens any more: the request says so instead of hanging.
@@ -162,5 +247,9 @@ fn request_capture_starts_a_scan_and_reports_a_refusal() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(1));
-    assert!(text(&o).contains("no /scanner/stereo_capture/capture service found in 2 s"), "{}", text(&o));
+    assert!(
+        text(&o).contains("no /scanner/stereo_capture/capture service found in 2 s"),
+        "{}",
+        text(&o)
+    );
 }

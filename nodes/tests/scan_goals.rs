@@ -19,11 +19,18 @@ fn t(sec: i32) -> RosTime {
 }
 
 fn goal() -> ScanGoal {
-    ScanGoal { object: String::new() }
+    ScanGoal {
+        object: String::new(),
+    }
 }
 
 fn done(id: &str) -> ScanResult {
-    ScanResult { scan_id: id.into(), frame_count: 8, dropped_frames: 0, message: "ok".into() }
+    ScanResult {
+        scan_id: id.into(),
+        frame_count: 8,
+        dropped_frames: 0,
+        message: "ok".into(),
+    }
 }
 
 #[test]
@@ -77,7 +84,10 @@ fn cancel_ends_an_accepted_goal_at_once_and_an_executing_one_after_its_scan_stop
     let a = GoalId::new_random();
     let _ = g.on_goal(a, goal(), t(1), Ok(()));
     assert!(g.on_result_request(1, a).is_none());
-    let (resp, replies) = g.on_cancel(&GoalInfo { goal_id: a, stamp: t(0) });
+    let (resp, replies) = g.on_cancel(&GoalInfo {
+        goal_id: a,
+        stamp: t(0),
+    });
     assert_eq!(resp.return_code, CancelGoalResponseEnum::None);
     assert_eq!(resp.goals_canceling.len(), 1);
     assert_eq!(g.status(a), Some(GoalStatusEnum::Canceled));
@@ -88,21 +98,36 @@ fn cancel_ends_an_accepted_goal_at_once_and_an_executing_one_after_its_scan_stop
     let b = GoalId::new_random();
     let _ = g.on_goal(b, goal(), t(2), Ok(()));
     g.start_next().unwrap();
-    let (resp, replies) = g.on_cancel(&GoalInfo { goal_id: b, stamp: t(0) });
+    let (resp, replies) = g.on_cancel(&GoalInfo {
+        goal_id: b,
+        stamp: t(0),
+    });
     assert_eq!(resp.goals_canceling.len(), 1);
-    assert!(replies.is_empty(), "an executing goal ends when its scan has stopped");
+    assert!(
+        replies.is_empty(),
+        "an executing goal ends when its scan has stopped"
+    );
     assert_eq!(g.status(b), Some(GoalStatusEnum::Canceling));
     assert!(g.cancel_requested());
     assert_eq!(g.executing(), Some(b));
     // The node passes Aborted or Succeeded; a canceling goal ends CANCELED.
     g.finish(b, GoalStatusEnum::Succeeded, done("scan_0001"));
     assert_eq!(g.status(b), Some(GoalStatusEnum::Canceled));
-    assert_eq!(g.on_result_request(3, b).unwrap().1.result.scan_id, "scan_0001");
+    assert_eq!(
+        g.on_result_request(3, b).unwrap().1.result.scan_id,
+        "scan_0001"
+    );
 
     // Canceling a finished goal: GOAL_TERMINATED; an unknown id: UNKNOWN_GOAL.
-    let (resp, _) = g.on_cancel(&GoalInfo { goal_id: b, stamp: t(0) });
+    let (resp, _) = g.on_cancel(&GoalInfo {
+        goal_id: b,
+        stamp: t(0),
+    });
     assert_eq!(resp.return_code, CancelGoalResponseEnum::GoalTerminated);
-    let (resp, _) = g.on_cancel(&GoalInfo { goal_id: GoalId::new_random(), stamp: t(0) });
+    let (resp, _) = g.on_cancel(&GoalInfo {
+        goal_id: GoalId::new_random(),
+        stamp: t(0),
+    });
     assert_eq!(resp.return_code, CancelGoalResponseEnum::UnknownGoal);
 }
 
@@ -114,24 +139,40 @@ fn cancel_by_stamp_and_cancel_all_follow_the_ros2_policy() {
     g.start_next().unwrap();
     let _ = g.on_goal(b, goal(), t(20), Ok(()));
     // Accepted at or before 15 s: only `a`.
-    let (resp, _) = g.on_cancel(&GoalInfo { goal_id: GoalId::ZERO, stamp: t(15) });
+    let (resp, _) = g.on_cancel(&GoalInfo {
+        goal_id: GoalId::ZERO,
+        stamp: t(15),
+    });
     assert_eq!(resp.goals_canceling.len(), 1);
     assert_eq!(g.status(a), Some(GoalStatusEnum::Canceling));
     assert_eq!(g.status(b), Some(GoalStatusEnum::Accepted));
     // Zero id and zero stamp: all.
-    let (resp, _) = g.on_cancel(&GoalInfo { goal_id: GoalId::ZERO, stamp: t(0) });
-    assert_eq!(resp.goals_canceling.len(), 2, "a is still canceling, b is canceled");
+    let (resp, _) = g.on_cancel(&GoalInfo {
+        goal_id: GoalId::ZERO,
+        stamp: t(0),
+    });
+    assert_eq!(
+        resp.goals_canceling.len(),
+        2,
+        "a is still canceling, b is canceled"
+    );
     assert_eq!(g.status(b), Some(GoalStatusEnum::Canceled));
 }
 
 #[test]
 fn finished_goals_beyond_the_limit_are_forgotten_oldest_first() {
     let mut g: ScanGoals<u32> = ScanGoals::default();
-    let ids: Vec<GoalId> = (0..KEEP_FINISHED + 3).map(|_| GoalId::new_random()).collect();
+    let ids: Vec<GoalId> = (0..KEEP_FINISHED + 3)
+        .map(|_| GoalId::new_random())
+        .collect();
     for (k, id) in ids.iter().enumerate() {
         let _ = g.on_goal(*id, goal(), t(k as i32 + 1), Ok(()));
         g.start_next().unwrap();
-        g.finish(*id, GoalStatusEnum::Succeeded, done(&format!("scan_{k:04}")));
+        g.finish(
+            *id,
+            GoalStatusEnum::Succeeded,
+            done(&format!("scan_{k:04}")),
+        );
     }
     assert_eq!(g.status_array().status_list.len(), KEEP_FINISHED);
     assert_eq!(g.status(ids[0]), None);
@@ -144,7 +185,10 @@ fn a_cancel_request_is_read_through_its_serialised_form() {
     // ros2-client's CancelGoalRequest has a private field; build one by
     // deserialising the standard layout and read it back.
     let id = GoalId::new_random();
-    let info = GoalInfo { goal_id: id, stamp: t(42) };
+    let info = GoalInfo {
+        goal_id: id,
+        stamp: t(42),
+    };
     let v = serde_json::json!({ "goal_info": serde_json::to_value(&info).unwrap() });
     let req: ros2_client::action::CancelGoalRequest = serde_json::from_value(v).unwrap();
     let back = cancel_target(&req).unwrap();
@@ -153,7 +197,15 @@ fn a_cancel_request_is_read_through_its_serialised_form() {
 }
 
 fn small(start: &str) -> Capture {
-    Capture::new(CaptureParams { scale: 0.1, line_positions: 6, supersample: 1, start: start.into(), scans: 2, ..CaptureParams::default() }).unwrap()
+    Capture::new(CaptureParams {
+        scale: 0.1,
+        line_positions: 6,
+        supersample: 1,
+        start: start.into(),
+        scans: 2,
+        ..CaptureParams::default()
+    })
+    .unwrap()
 }
 
 #[test]
@@ -164,7 +216,10 @@ fn the_capture_admits_requests_only_in_trigger_mode_and_one_at_a_time() {
     assert!(c.can_request().is_ok());
     assert!(c.check_object("").is_ok());
     assert!(c.check_object("sphere").is_ok());
-    assert!(c.check_object("teapot").unwrap_err().contains("unknown object `teapot`"));
+    assert!(c
+        .check_object("teapot")
+        .unwrap_err()
+        .contains("unknown object `teapot`"));
     c.request_scan();
     assert!(c.can_request().unwrap_err().contains("in progress"));
     c.clear_request();
@@ -185,12 +240,20 @@ fn an_aborted_scan_emits_abort_with_the_frames_sent_and_does_not_count_as_done()
     let out = c.abort(now, "canceled through ~/scan");
     assert_eq!(out.len(), 1);
     assert_eq!(out[0].topic, topics::SCAN_EVENTS);
-    let Msg::ScanEvent(ev) = &out[0].msg else { panic!("not a scan event") };
-    assert_eq!((ev.event, ev.frame_count, ev.line_positions), (ScanEvent::ABORT, 2, 6));
+    let Msg::ScanEvent(ev) = &out[0].msg else {
+        panic!("not a scan event")
+    };
+    assert_eq!(
+        (ev.event, ev.frame_count, ev.line_positions),
+        (ScanEvent::ABORT, 2, 6)
+    );
     assert_eq!(ev.scan_id, "scan_0000");
     assert!(!c.scanning());
     assert_eq!(c.scans_done(), 0);
-    assert!(c.abort(now, "again").is_empty(), "nothing runs: nothing to abort");
+    assert!(
+        c.abort(now, "again").is_empty(),
+        "nothing runs: nothing to abort"
+    );
 }
 
 #[test]

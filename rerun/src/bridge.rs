@@ -5,7 +5,9 @@ use std::path::{Path, PathBuf};
 
 use linematch_nodes::node::{stamp_key, Drops, NodeError, RigSource};
 use msgs::builtin_interfaces::Time;
-use msgs::convert::{image_to_flow, image_to_gray, image_to_rgb, mesh_from_msg, point_cloud_from_msg};
+use msgs::convert::{
+    image_to_flow, image_to_gray, image_to_rgb, mesh_from_msg, point_cloud_from_msg,
+};
 use msgs::linematch_msgs::{FrameInfo, ScanEvent};
 use msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
 use msgs::shape_msgs::Mesh;
@@ -118,7 +120,9 @@ impl RerunBridge {
             done: 0,
         };
         // The rig frame: x towards the right camera, y down, z towards the object.
-        let r = bridge.rec.log_static(paths::WORLD, &rerun::ViewCoordinates::RDF());
+        let r = bridge
+            .rec
+            .log_static(paths::WORLD, &rerun::ViewCoordinates::RDF());
         bridge.check(r)?;
         Ok(bridge)
     }
@@ -152,7 +156,9 @@ impl RerunBridge {
     /// Flushes the recording (blocking, at most 60 s for a viewer that does not
     /// answer; an .rrd file is complete afterwards).
     pub fn flush(&self) -> Result<(), NodeError> {
-        self.rec.flush_with_timeout(std::time::Duration::from_secs(60)).map_err(|e| rerun_err("rerun flush", e))
+        self.rec
+            .flush_with_timeout(std::time::Duration::from_secs(60))
+            .map_err(|e| rerun_err("rerun flush", e))
     }
 
     /// Sets the timelines for the next logs.
@@ -162,7 +168,8 @@ impl RerunBridge {
         if let Some(f) = frame {
             self.rec.set_time_sequence(timelines::FRAME, f);
         }
-        self.rec.set_timestamp_nanos_since_epoch(timelines::ROS_TIME, stamp.to_nanos());
+        self.rec
+            .set_timestamp_nanos_since_epoch(timelines::ROS_TIME, stamp.to_nanos());
     }
 
     /// The scan of a START stamp or scan id, registering an unseen one (START missed).
@@ -183,7 +190,17 @@ impl RerunBridge {
         self.next_index += 1;
         self.scans.insert(
             key,
-            ScanState { index, id: id.to_string(), frames: 0, truth: None, truth_mesh: None, completed_at: None, got_points: false, got_mesh: false, done: false },
+            ScanState {
+                index,
+                id: id.to_string(),
+                frames: 0,
+                truth: None,
+                truth_mesh: None,
+                completed_at: None,
+                got_points: false,
+                got_mesh: false,
+                done: false,
+            },
         );
         if !id.is_empty() {
             self.ids.insert(id.to_string(), key);
@@ -203,7 +220,12 @@ impl RerunBridge {
         if self.scans.contains_key(&k) {
             return k;
         }
-        if let Some(newest) = self.scans.iter().max_by_key(|(_, s)| s.index).map(|(k, _)| *k) {
+        if let Some(newest) = self
+            .scans
+            .iter()
+            .max_by_key(|(_, s)| s.index)
+            .map(|(k, _)| *k)
+        {
             return newest;
         }
         self.register(k, "");
@@ -248,11 +270,20 @@ impl RerunBridge {
             }
         };
         self.rig_logged = true;
-        let cams = [(paths::LEFT_CAMERA, &rig.left), (paths::RIGHT_CAMERA, &rig.right), (paths::PROJECTOR, &rig.projector)];
+        let cams = [
+            (paths::LEFT_CAMERA, &rig.left),
+            (paths::RIGHT_CAMERA, &rig.right),
+            (paths::PROJECTOR, &rig.projector),
+        ];
         for (path, cam) in cams {
             let t = transform_of(&cam.rig_from_camera);
             self.log_static(path, &t);
-            let (fx, fy, cx, cy) = (cam.fx_px as f32, cam.fy_px as f32, cam.cx_px as f32, cam.cy_px as f32);
+            let (fx, fy, cx, cy) = (
+                cam.fx_px as f32,
+                cam.fy_px as f32,
+                cam.cx_px as f32,
+                cam.cy_px as f32,
+            );
             let pinhole = rerun::Pinhole::new([[fx, 0.0, 0.0], [0.0, fy, 0.0], [cx, cy, 1.0]])
                 .with_resolution([cam.width_px as f32, cam.height_px as f32])
                 .with_image_plane_distance(0.1_f32);
@@ -275,7 +306,8 @@ impl RerunBridge {
             ScanEvent::COMPLETE => "COMPLETE",
             ScanEvent::ABORT => "ABORT",
             other => {
-                self.drops.drop(NODE, "malformed scan event", format!("event {other}"));
+                self.drops
+                    .drop(NODE, "malformed scan event", format!("event {other}"));
                 return;
             }
         };
@@ -297,7 +329,11 @@ impl RerunBridge {
             key
         } else {
             let Some(k) = self.ids.get(&ev.scan_id).copied() else {
-                self.drops.drop(NODE, "unknown scan", format!("{label} of scan `{}` without START", ev.scan_id));
+                self.drops.drop(
+                    NODE,
+                    "unknown scan",
+                    format!("{label} of scan `{}` without START", ev.scan_id),
+                );
                 return;
             };
             if let Some(s) = self.scans.get_mut(&k) {
@@ -313,13 +349,31 @@ impl RerunBridge {
             k
         };
         let (index, frames) = self.scan_times(skey);
-        self.set_time(index, Some(if ev.event == ScanEvent::START { 0 } else { frames }), &ev.header.stamp);
-        let mut text = format!("{label} {} ({} of {} line positions)", ev.scan_id, ev.frame_count, ev.line_positions);
+        self.set_time(
+            index,
+            Some(if ev.event == ScanEvent::START {
+                0
+            } else {
+                frames
+            }),
+            &ev.header.stamp,
+        );
+        let mut text = format!(
+            "{label} {} ({} of {} line positions)",
+            ev.scan_id, ev.frame_count, ev.line_positions
+        );
         if !ev.message.is_empty() {
             text += &format!(": {}", ev.message);
         }
-        let level = if ev.event == ScanEvent::ABORT { rerun::TextLogLevel::WARN } else { rerun::TextLogLevel::INFO };
-        self.log(paths::SCAN_EVENTS, &rerun::TextLog::new(text).with_level(level));
+        let level = if ev.event == ScanEvent::ABORT {
+            rerun::TextLogLevel::WARN
+        } else {
+            rerun::TextLogLevel::INFO
+        };
+        self.log(
+            paths::SCAN_EVENTS,
+            &rerun::TextLog::new(text).with_level(level),
+        );
         self.stats.events_logged += 1;
         self.update_done(skey, now_s);
     }
@@ -380,7 +434,10 @@ impl RerunBridge {
         }
         if fi.kind == FrameInfo::LINE {
             self.set_time(index, Some(frame), &fi.header.stamp);
-            self.log(paths::PROJECTOR_COLUMN, &rerun::Scalars::single(fi.projector_column));
+            self.log(
+                paths::PROJECTOR_COLUMN,
+                &rerun::Scalars::single(fi.projector_column),
+            );
         }
         let n = self.params.frame_decimation;
         let logged = n > 0 && fi.kind == FrameInfo::LINE && fi.frame_index.is_multiple_of(n);
@@ -415,7 +472,11 @@ impl RerunBridge {
                 for (side, img) in images {
                     if let Ok(g) = image_to_gray(&img) {
                         let (w, h) = g.dimensions();
-                        let path = if side == 0 { paths::LEFT_IMAGE } else { paths::RIGHT_IMAGE };
+                        let path = if side == 0 {
+                            paths::LEFT_IMAGE
+                        } else {
+                            paths::RIGHT_IMAGE
+                        };
                         self.log(path, &rerun::Image::from_l8(g.into_raw(), [w, h]));
                         self.stats.frames_logged[side] += 1;
                     }
@@ -429,7 +490,11 @@ impl RerunBridge {
         while self.frames.len() > self.params.max_unpaired.max(1) as usize {
             if let Some((_, old)) = self.frames.pop_first() {
                 if old.info.is_none() {
-                    self.drops.drop(NODE, "unpaired image", "a frame image whose frame_info never came");
+                    self.drops.drop(
+                        NODE,
+                        "unpaired image",
+                        "a frame image whose frame_info never came",
+                    );
                 }
             }
         }
@@ -450,7 +515,11 @@ impl RerunBridge {
         let (index, _) = self.scan_times(key);
         self.set_time(index, Some(0), &img.header.stamp);
         let (w, h) = rgb.dimensions();
-        let path = if side == 0 { paths::LEFT_TEXTURE } else { paths::RIGHT_TEXTURE };
+        let path = if side == 0 {
+            paths::LEFT_TEXTURE
+        } else {
+            paths::RIGHT_TEXTURE
+        };
         self.log(path, &rerun::Image::from_rgb24(rgb.into_raw(), [w, h]));
         self.stats.textures_logged += 1;
     }
@@ -465,7 +534,11 @@ impl RerunBridge {
                 return;
             }
         };
-        if !flow.data.iter().any(|f| f[0].is_finite() && f[1].is_finite()) {
+        if !flow
+            .data
+            .iter()
+            .any(|f| f[0].is_finite() && f[1].is_finite())
+        {
             self.drops.drop(NODE, "empty flow", "every pixel is NaN");
             return;
         }
@@ -475,30 +548,69 @@ impl RerunBridge {
         let (w, h) = (flow.width as u32, flow.height as u32);
         let k = kind.name();
         let picture = scan::viz::flow_picture(&flow);
-        self.log(&paths::flow(k, "color"), &rerun::Image::from_rgb24(picture.into_raw(), [w, h]));
+        self.log(
+            &paths::flow(k, "color"),
+            &rerun::Image::from_rgb24(picture.into_raw(), [w, h]),
+        );
         // Magnitude in px; 0 (no data for a depth image) where the flow is invalid.
         let magnitude = f32_bytes(flow.data.iter().map(|f| {
             let m = f[0].hypot(f[1]);
-            if m.is_finite() { m } else { 0.0 }
+            if m.is_finite() {
+                m
+            } else {
+                0.0
+            }
         }));
-        let depth = rerun::DepthImage::from_data_type_and_bytes(magnitude, [w, h], rerun::ChannelDatatype::F32)
-            .with_meter(1.0_f32)
-            .with_colormap(rerun::components::Colormap::Turbo);
+        let depth = rerun::DepthImage::from_data_type_and_bytes(
+            magnitude,
+            [w, h],
+            rerun::ChannelDatatype::F32,
+        )
+        .with_meter(1.0_f32)
+        .with_colormap(rerun::components::Colormap::Turbo);
         self.log(&paths::flow(k, "magnitude"), &depth);
         self.stats.flows_logged[kind as usize] += 1;
-        let truth = self.scans.get(&key).and_then(|s| s.truth.as_ref()).map(|t| (t.width, t.height, scan::viz::epe_per_pixel(&flow, t), scan::metrics::epe(&flow, t)));
+        let truth = self
+            .scans
+            .get(&key)
+            .and_then(|s| s.truth.as_ref())
+            .map(|t| {
+                (
+                    t.width,
+                    t.height,
+                    scan::viz::epe_per_pixel(&flow, t),
+                    scan::metrics::epe(&flow, t),
+                )
+            });
         if let Some((tw, th, per_pixel, stats)) = truth {
             if (tw, th) != (flow.width, flow.height) {
-                self.drops.drop(NODE, "ground truth mismatch", format!("flow {}x{} but ground truth {tw}x{th}", flow.width, flow.height));
+                self.drops.drop(
+                    NODE,
+                    "ground truth mismatch",
+                    format!(
+                        "flow {}x{} but ground truth {tw}x{th}",
+                        flow.width, flow.height
+                    ),
+                );
                 return;
             }
-            let heat = scan::viz::heat_map(flow.width, flow.height, &per_pixel, self.params.epe_max_px);
-            self.log(&paths::flow(k, "epe"), &rerun::Image::from_rgb24(heat.into_raw(), [w, h]));
+            let heat =
+                scan::viz::heat_map(flow.width, flow.height, &per_pixel, self.params.epe_max_px);
+            self.log(
+                &paths::flow(k, "epe"),
+                &rerun::Image::from_rgb24(heat.into_raw(), [w, h]),
+            );
             if let Ok(s) = stats {
                 if s.count > 0 {
-                    self.log(&paths::metric("epe_mean_px", k), &rerun::Scalars::single(s.mean_px));
+                    self.log(
+                        &paths::metric("epe_mean_px", k),
+                        &rerun::Scalars::single(s.mean_px),
+                    );
                 }
-                self.log(&paths::metric("coverage", k), &rerun::Scalars::single(s.coverage));
+                self.log(
+                    &paths::metric("coverage", k),
+                    &rerun::Scalars::single(s.coverage),
+                );
             }
             self.stats.epe_maps_logged[kind as usize] += 1;
         }
@@ -527,7 +639,9 @@ impl RerunBridge {
             }
         }
         let n = positions.len();
-        let points = rerun::Points3D::new(positions).with_colors(colors).with_radii([rerun::Radius::new_ui_points(1.5)]);
+        let points = rerun::Points3D::new(positions)
+            .with_colors(colors)
+            .with_radii([rerun::Radius::new_ui_points(1.5)]);
         self.log(paths::POINTS, &points);
         self.stats.clouds_logged += 1;
         self.stats.last_cloud_points = n;
@@ -536,9 +650,13 @@ impl RerunBridge {
             match load_mesh(&mesh_path, 1.0).and_then(|m| Tracer::new(&m)) {
                 Ok(tracer) => {
                     let (stats, sd) = scan::metrics::surface_distance(&cloud.points_m, &tracer);
-                    let heat = scan::viz::heat_map(cloud.width, cloud.height, &sd, self.params.sd_max_mm);
+                    let heat =
+                        scan::viz::heat_map(cloud.width, cloud.height, &sd, self.params.sd_max_mm);
                     let (w, h) = heat.dimensions();
-                    self.log(paths::POINTS_SD, &rerun::Image::from_rgb24(heat.into_raw(), [w, h]));
+                    self.log(
+                        paths::POINTS_SD,
+                        &rerun::Image::from_rgb24(heat.into_raw(), [w, h]),
+                    );
                     if stats.count > 0 {
                         self.log(paths::SD_MEAN, &rerun::Scalars::single(stats.mean_mm));
                     }
@@ -565,14 +683,21 @@ impl RerunBridge {
         };
         // shape_msgs/Mesh has no header: the mesh belongs to the scan whose points
         // came last (mesh_publisher publishes both together), else the newest scan.
-        let key = match self.last_points_scan.filter(|k| self.scans.get(k).is_some_and(|s| !s.got_mesh)) {
+        let key = match self
+            .last_points_scan
+            .filter(|k| self.scans.get(k).is_some_and(|s| !s.got_mesh))
+        {
             Some(k) => k,
             None => self.product_scan(&Time::from_nanos(i64::MIN)),
         };
         let (index, frames) = self.scan_times(key);
         let stamp = Time::from_nanos(key);
         self.set_time(index, Some(frames), &stamp);
-        let positions: Vec<[f32; 3]> = mesh.vertices_m.iter().map(|v| [v.x as f32, v.y as f32, v.z as f32]).collect();
+        let positions: Vec<[f32; 3]> = mesh
+            .vertices_m
+            .iter()
+            .map(|v| [v.x as f32, v.y as f32, v.z as f32])
+            .collect();
         let normals = vertex_normals(&positions, &mesh.triangles);
         let m = rerun::Mesh3D::new(positions)
             .with_triangle_indices(mesh.triangles.iter().copied())

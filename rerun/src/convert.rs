@@ -15,8 +15,9 @@ pub(crate) fn f32_bytes(values: impl Iterator<Item = f32>) -> Vec<u8> {
 pub(crate) fn transform_of(iso: &nalgebra::Isometry3<f64>) -> rerun::Transform3D {
     let t = iso.translation.vector;
     let q = iso.rotation.quaternion().coords;
-    rerun::Transform3D::from_translation([t.x as f32, t.y as f32, t.z as f32])
-        .with_quaternion(rerun::Quaternion::from_xyzw([q.x as f32, q.y as f32, q.z as f32, q.w as f32]))
+    rerun::Transform3D::from_translation([t.x as f32, t.y as f32, t.z as f32]).with_quaternion(
+        rerun::Quaternion::from_xyzw([q.x as f32, q.y as f32, q.z as f32, q.w as f32]),
+    )
 }
 
 /// Area-weighted vertex normals (zero for vertices of no triangle).
@@ -24,9 +25,15 @@ pub(crate) fn vertex_normals(v: &[[f32; 3]], tris: &[[u32; 3]]) -> Vec<[f32; 3]>
     let mut n = vec![[0.0f32; 3]; v.len()];
     let sub = |a: [f32; 3], b: [f32; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
     for t in tris {
-        let [Some(a), Some(b), Some(c)] = t.map(|i| v.get(i as usize).copied()) else { continue };
+        let [Some(a), Some(b), Some(c)] = t.map(|i| v.get(i as usize).copied()) else {
+            continue;
+        };
         let (e1, e2) = (sub(b, a), sub(c, a));
-        let f = [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]];
+        let f = [
+            e1[1] * e2[2] - e1[2] * e2[1],
+            e1[2] * e2[0] - e1[0] * e2[2],
+            e1[0] * e2[1] - e1[1] * e2[0],
+        ];
         for i in t {
             if let Some(x) = n.get_mut(*i as usize) {
                 for k in 0..3 {
@@ -43,4 +50,3 @@ pub(crate) fn vertex_normals(v: &[[f32; 3]], tris: &[[u32; 3]]) -> Vec<[f32; 3]>
     }
     n
 }
-

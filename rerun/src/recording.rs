@@ -16,24 +16,57 @@ pub(crate) fn rerun_err(what: &str, e: impl std::fmt::Display) -> NodeError {
 /// and textures; the flows and their maps; the time series. (Sent as the default
 /// only, the web viewer kept its own heuristic layout.)
 pub fn default_blueprint() -> rerun::blueprint::Blueprint {
-    use rerun::blueprint::{Blueprint, ContainerLike, Horizontal, Spatial2DView, Spatial3DView, Tabs, TextLogView, TimeSeriesView, Vertical};
-    let image = |name: &str, path: &str| ContainerLike::from(Spatial2DView::new(name).with_origin(path));
+    use rerun::blueprint::{
+        Blueprint, ContainerLike, Horizontal, Spatial2DView, Spatial3DView, Tabs, TextLogView,
+        TimeSeriesView, Vertical,
+    };
+    let image =
+        |name: &str, path: &str| ContainerLike::from(Spatial2DView::new(name).with_origin(path));
     let flows = ["rough", "refined"]
         .iter()
-        .flat_map(|k| [("color", "flow"), ("epe", "EPE"), ("magnitude", "|flow|")].map(|(s, label)| image(&format!("{label} {k}"), &paths::flow(k, s))))
+        .flat_map(|k| {
+            [("color", "flow"), ("epe", "EPE"), ("magnitude", "|flow|")]
+                .map(|(s, label)| image(&format!("{label} {k}"), &paths::flow(k, s)))
+        })
         .chain([image("surface distance", paths::POINTS_SD)]);
-    let view3d = Spatial3DView::new("rig, points, mesh").with_origin("/").with_contents(["+ world/**", &format!("+ {}", paths::POINTS), &format!("+ {}", paths::MESH)]);
+    let view3d = Spatial3DView::new("rig, points, mesh")
+        .with_origin("/")
+        .with_contents([
+            "+ world/**",
+            &format!("+ {}", paths::POINTS),
+            &format!("+ {}", paths::MESH),
+        ]);
     Blueprint::new(Horizontal::new([
-        ContainerLike::from(Vertical::new([view3d.into(), TextLogView::new("scan events").with_origin(paths::SCAN_EVENTS).into()]).with_row_shares([3.0, 1.0])),
+        ContainerLike::from(
+            Vertical::new([
+                view3d.into(),
+                TextLogView::new("scan events")
+                    .with_origin(paths::SCAN_EVENTS)
+                    .into(),
+            ])
+            .with_row_shares([3.0, 1.0]),
+        ),
         ContainerLike::from(Vertical::new([
-            Tabs::new([image("left frame", paths::LEFT_IMAGE), image("right frame", paths::RIGHT_IMAGE)]).into(),
-            Tabs::new([image("left texture", paths::LEFT_TEXTURE), image("right texture", paths::RIGHT_TEXTURE)]).into(),
+            Tabs::new([
+                image("left frame", paths::LEFT_IMAGE),
+                image("right frame", paths::RIGHT_IMAGE),
+            ])
+            .into(),
+            Tabs::new([
+                image("left texture", paths::LEFT_TEXTURE),
+                image("right texture", paths::RIGHT_TEXTURE),
+            ])
+            .into(),
         ])),
         ContainerLike::from(Vertical::new([
             Tabs::new(flows).into(),
             Tabs::new([
-                TimeSeriesView::new("metrics").with_origin("scanner/metrics").into(),
-                TimeSeriesView::new("projector column").with_origin(paths::PROJECTOR_COLUMN).into(),
+                TimeSeriesView::new("metrics")
+                    .with_origin("scanner/metrics")
+                    .into(),
+                TimeSeriesView::new("projector column")
+                    .with_origin(paths::PROJECTOR_COLUMN)
+                    .into(),
             ])
             .into(),
         ])),
@@ -43,7 +76,8 @@ pub fn default_blueprint() -> rerun::blueprint::Blueprint {
 /// Opens the recording the parameters name (`sink`: rrd, connect, spawn), with
 /// [`default_blueprint`] active.
 pub fn open_recording(p: &BridgeParams) -> Result<RecordingStream, NodeError> {
-    let builder = rerun::RecordingStreamBuilder::new("linematch").with_blueprint(default_blueprint());
+    let builder =
+        rerun::RecordingStreamBuilder::new("linematch").with_blueprint(default_blueprint());
     match p.sink.as_str() {
         "rrd" => {
             let path = PathBuf::from(&p.rrd_path);

@@ -90,7 +90,12 @@ fn peers_python() -> Option<PathBuf> {
 fn a_small_scan_is_logged_and_reads_back_in_the_rerun_python_sdk() {
     let dir = tempfile::tempdir().unwrap();
     let rrd = dir.path().join("scan.rrd");
-    let params = BridgeParams { rrd_path: rrd.display().to_string(), frame_decimation: DECIMATION, scans: 1, ..BridgeParams::default() };
+    let params = BridgeParams {
+        rrd_path: rrd.display().to_string(),
+        frame_decimation: DECIMATION,
+        scans: 1,
+        ..BridgeParams::default()
+    };
     let rec = linematch_rerun::open_recording(&params).unwrap();
     let started = std::time::Instant::now();
     let mut cap = Capture::new(CaptureParams {
@@ -126,13 +131,20 @@ fn a_small_scan_is_logged_and_reads_back_in_the_rerun_python_sdk() {
     let st = b.stats.clone();
     let report = chain.nodes.mesh.reports[0].clone();
     let logged = pairs.div_ceil(DECIMATION as usize) as u64;
-    eprintln!("bridge stats: {st:?}; {:.1} s", started.elapsed().as_secs_f64());
+    eprintln!(
+        "bridge stats: {st:?}; {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
     assert_eq!(b.drops.total(), 0, "{:?}", b.drops.counts());
     assert_eq!(st.frames_seen, [pairs as u64; 2]);
     assert_eq!(st.frames_logged, [logged; 2]);
     assert_eq!(st.textures_logged, 2);
     assert_eq!(st.flows_logged, [1, 1]);
-    assert_eq!(st.epe_maps_logged, [1, 1], "ground truth under samples/ was not used");
+    assert_eq!(
+        st.epe_maps_logged,
+        [1, 1],
+        "ground truth under samples/ was not used"
+    );
     assert_eq!(st.clouds_logged, 1);
     assert_eq!(st.last_cloud_points, report.points);
     assert_eq!(st.sd_maps_logged, 1);
@@ -170,18 +182,34 @@ fn a_small_scan_is_logged_and_reads_back_in_the_rerun_python_sdk() {
     let m = expected.as_object_mut().unwrap();
     // The default blueprint (the viewer layout) travels in the file.
     m.insert("_blueprints".into(), json!(1));
-    for cam in [paths::LEFT_CAMERA, paths::RIGHT_CAMERA, paths::PROJECTOR, paths::POINTS, paths::MESH] {
+    for cam in [
+        paths::LEFT_CAMERA,
+        paths::RIGHT_CAMERA,
+        paths::PROJECTOR,
+        paths::POINTS,
+        paths::MESH,
+    ] {
         m.insert(format!("{cam}#transform"), json!({"entity": cam, "component": "Transform3D:translation", "rows": 1, "static": true}));
     }
     for kind in ["rough", "refined"] {
         m.insert(paths::flow(kind, "color"), image(1, &seq));
         m.insert(paths::flow(kind, "epe"), image(1, &seq));
         m.insert(paths::flow(kind, "magnitude"), json!({"component": "DepthImage:buffer", "rows": 1, "width": w, "height": h, "timelines": seq}));
-        m.insert(paths::metric("epe_mean_px", kind), json!({"component": "Scalars:scalars", "rows": 1, "timelines": seq}));
-        m.insert(paths::metric("coverage", kind), json!({"component": "Scalars:scalars", "rows": 1, "timelines": seq}));
+        m.insert(
+            paths::metric("epe_mean_px", kind),
+            json!({"component": "Scalars:scalars", "rows": 1, "timelines": seq}),
+        );
+        m.insert(
+            paths::metric("coverage", kind),
+            json!({"component": "Scalars:scalars", "rows": 1, "timelines": seq}),
+        );
     }
     let expected_path = dir.path().join("expected.json");
-    std::fs::write(&expected_path, serde_json::to_string_pretty(&expected).unwrap()).unwrap();
+    std::fs::write(
+        &expected_path,
+        serde_json::to_string_pretty(&expected).unwrap(),
+    )
+    .unwrap();
 
     // LINEMATCH_RERUN_KEEP=DIR keeps the recording and the expectations (to look at them).
     if let Some(keep) = std::env::var_os("LINEMATCH_RERUN_KEEP") {
@@ -191,14 +219,28 @@ fn a_small_scan_is_logged_and_reads_back_in_the_rerun_python_sdk() {
     }
     let Some(python) = peers_python() else { return };
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/check_rrd.py");
-    let out = std::process::Command::new(&python).arg(&script).arg(&rrd).arg(&expected_path).output().unwrap();
-    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    let out = std::process::Command::new(&python)
+        .arg(&script)
+        .arg(&rrd)
+        .arg(&expected_path)
+        .output()
+        .unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
     eprintln!("{text}");
-    assert!(out.status.success(), "the rerun Python SDK check failed:\n{text}");
+    assert!(
+        out.status.success(),
+        "the rerun Python SDK check failed:\n{text}"
+    );
 }
 
 fn memory_bridge(params: BridgeParams) -> RerunBridge {
-    let rec = rerun::RecordingStreamBuilder::new("linematch_test").buffered().unwrap();
+    let rec = rerun::RecordingStreamBuilder::new("linematch_test")
+        .buffered()
+        .unwrap();
     let mut b = RerunBridge::new(params, rec).unwrap();
     b.drops.quiet = true;
     b
@@ -207,7 +249,10 @@ fn memory_bridge(params: BridgeParams) -> RerunBridge {
 #[test]
 fn malformed_messages_are_dropped_and_counted() {
     let mut b = memory_bridge(BridgeParams::default());
-    let header = msgs::std_msgs::Header { stamp: t(5), frame_id: "scanner_left_optical".into() };
+    let header = msgs::std_msgs::Header {
+        stamp: t(5),
+        frame_id: "scanner_left_optical".into(),
+    };
     let gray = msgs::convert::gray_to_image(image::GrayImage::new(8, 4), header.clone());
     let mut wrong = gray.clone();
     wrong.encoding = "rgb8".into();
@@ -232,25 +277,39 @@ fn malformed_messages_are_dropped_and_counted() {
     b.on_flow(FlowKind::Rough, step);
     let mut inf = nan.clone();
     inf.data[3] = [f32::INFINITY, 0.0];
-    b.on_flow(FlowKind::Rough, msgs::convert::flow_to_image(&inf, header.clone()).unwrap());
+    b.on_flow(
+        FlowKind::Rough,
+        msgs::convert::flow_to_image(&inf, header.clone()).unwrap(),
+    );
     assert_eq!(b.drops.count("malformed flow"), 3);
     assert_eq!(b.stats.flows_logged, [0, 0]);
     // A cloud whose data disagrees with its header, a mesh indexing past its vertices.
-    let cloud = scan::recon::PointCloud { width: 4, height: 2, points_m: vec![[f32::NAN, 0.0, 1.0]; 8] };
+    let cloud = scan::recon::PointCloud {
+        width: 4,
+        height: 2,
+        points_m: vec![[f32::NAN, 0.0, 1.0]; 8],
+    };
     let mut pc = msgs::convert::point_cloud_to_msg(&cloud, None, header.clone()).unwrap();
     b.on_points(pc.clone(), 0.0);
-    assert_eq!(b.stats.clouds_logged, 1, "a cloud of only NaN points is logged empty, not dropped");
+    assert_eq!(
+        b.stats.clouds_logged, 1,
+        "a cloud of only NaN points is logged empty, not dropped"
+    );
     assert_eq!(b.stats.last_cloud_points, 0);
     pc.data.pop();
     b.on_points(pc, 0.0);
     assert_eq!(b.drops.count("malformed cloud"), 1);
     let mesh = msgs::shape_msgs::Mesh {
-        triangles: vec![msgs::shape_msgs::MeshTriangle { vertex_indices: [0, 1, 7] }],
+        triangles: vec![msgs::shape_msgs::MeshTriangle {
+            vertex_indices: [0, 1, 7],
+        }],
         vertices: vec![msgs::geometry_msgs::Point::default(); 3],
     };
     b.on_mesh(mesh, 0.0);
     let mut nan_vertex = msgs::shape_msgs::Mesh {
-        triangles: vec![msgs::shape_msgs::MeshTriangle { vertex_indices: [0, 1, 2] }],
+        triangles: vec![msgs::shape_msgs::MeshTriangle {
+            vertex_indices: [0, 1, 2],
+        }],
         vertices: vec![msgs::geometry_msgs::Point::default(); 3],
     };
     nan_vertex.vertices[1].y = f64::NAN;
@@ -258,12 +317,27 @@ fn malformed_messages_are_dropped_and_counted() {
     assert_eq!(b.drops.count("malformed mesh"), 2);
     assert_eq!(b.stats.meshes_logged, 0);
     // COMPLETE of a scan never started; a START naming a folder without ground truth.
-    let ev = ScanEvent { scan_id: "ghost".into(), event: ScanEvent::COMPLETE, ..ScanEvent::default() };
+    let ev = ScanEvent {
+        scan_id: "ghost".into(),
+        event: ScanEvent::COMPLETE,
+        ..ScanEvent::default()
+    };
     b.on_scan_event(ev, 0.0);
     assert_eq!(b.drops.count("unknown scan"), 1);
-    let start = ScanEvent { header: header.clone(), scan_id: "s".into(), event: ScanEvent::START, message: "/nonexistent".into(), ..ScanEvent::default() };
+    let start = ScanEvent {
+        header: header.clone(),
+        scan_id: "s".into(),
+        event: ScanEvent::START,
+        message: "/nonexistent".into(),
+        ..ScanEvent::default()
+    };
     b.on_scan_event(start, 0.0);
-    let bogus = ScanEvent { header, scan_id: "s".into(), event: 9, ..ScanEvent::default() };
+    let bogus = ScanEvent {
+        header,
+        scan_id: "s".into(),
+        event: 9,
+        ..ScanEvent::default()
+    };
     b.on_scan_event(bogus, 0.0);
     assert_eq!(b.drops.count("malformed scan event"), 1);
     assert_eq!(b.drops.total(), 13, "{:?}", b.drops.counts());
@@ -271,25 +345,52 @@ fn malformed_messages_are_dropped_and_counted() {
 
 #[test]
 fn a_scan_is_done_after_its_products_or_the_timeout() {
-    let mut b = memory_bridge(BridgeParams { scans: 1, complete_timeout_s: 5.0, ..BridgeParams::default() });
-    let header = msgs::std_msgs::Header { stamp: t(5), frame_id: String::new() };
-    let ev = |event| ScanEvent { header: header.clone(), scan_id: "scan_0000".into(), event, frame_count: 3, ..ScanEvent::default() };
+    let mut b = memory_bridge(BridgeParams {
+        scans: 1,
+        complete_timeout_s: 5.0,
+        ..BridgeParams::default()
+    });
+    let header = msgs::std_msgs::Header {
+        stamp: t(5),
+        frame_id: String::new(),
+    };
+    let ev = |event| ScanEvent {
+        header: header.clone(),
+        scan_id: "scan_0000".into(),
+        event,
+        frame_count: 3,
+        ..ScanEvent::default()
+    };
     b.on_scan_event(ev(ScanEvent::START), 0.0);
     b.on_scan_event(ev(ScanEvent::COMPLETE), 1.0);
     b.tick(5.9);
     assert!(!b.finished());
     b.tick(6.0);
-    assert!(b.finished(), "no points or mesh within complete_timeout_s: done anyway");
+    assert!(
+        b.finished(),
+        "no points or mesh within complete_timeout_s: done anyway"
+    );
     assert_eq!(b.scans_done(), 1);
 }
 
 #[test]
 fn frames_are_decimated_by_frame_index_and_wait_for_their_frame_info() {
-    let mut b = memory_bridge(BridgeParams { frame_decimation: 3, ..BridgeParams::default() });
+    let mut b = memory_bridge(BridgeParams {
+        frame_decimation: 3,
+        ..BridgeParams::default()
+    });
     for k in 0..10u32 {
-        let header = msgs::std_msgs::Header { stamp: t(100 + i64::from(k)), frame_id: String::new() };
+        let header = msgs::std_msgs::Header {
+            stamp: t(100 + i64::from(k)),
+            frame_id: String::new(),
+        };
         let img = msgs::convert::gray_to_image(image::GrayImage::new(8, 4), header.clone());
-        let fi = msgs::linematch_msgs::FrameInfo { header, scan_id: "scan_0000".into(), frame_index: k, ..Default::default() };
+        let fi = msgs::linematch_msgs::FrameInfo {
+            header,
+            scan_id: "scan_0000".into(),
+            frame_index: k,
+            ..Default::default()
+        };
         // Half the pairs arrive before their frame_info, half after.
         if k % 2 == 0 {
             b.on_image_raw(0, img.clone());
@@ -305,21 +406,49 @@ fn frames_are_decimated_by_frame_index_and_wait_for_their_frame_info() {
     assert_eq!(b.stats.frames_logged, [4, 4]);
     assert_eq!(b.stats.frames_seen, [10, 10]);
     assert_eq!(b.drops.total(), 0);
-    let mut none = memory_bridge(BridgeParams { frame_decimation: 0, ..BridgeParams::default() });
-    let header = msgs::std_msgs::Header { stamp: t(1), frame_id: String::new() };
-    none.on_frame_info(msgs::linematch_msgs::FrameInfo { header: header.clone(), scan_id: "a".into(), ..Default::default() });
-    none.on_image_raw(0, msgs::convert::gray_to_image(image::GrayImage::new(8, 4), header));
+    let mut none = memory_bridge(BridgeParams {
+        frame_decimation: 0,
+        ..BridgeParams::default()
+    });
+    let header = msgs::std_msgs::Header {
+        stamp: t(1),
+        frame_id: String::new(),
+    };
+    none.on_frame_info(msgs::linematch_msgs::FrameInfo {
+        header: header.clone(),
+        scan_id: "a".into(),
+        ..Default::default()
+    });
+    none.on_image_raw(
+        0,
+        msgs::convert::gray_to_image(image::GrayImage::new(8, 4), header),
+    );
     assert_eq!(none.stats.frames_logged, [0, 0]);
 }
 
 #[test]
 fn parameter_file_is_the_defaults() {
-    let path = format!("{}/../config/params/{}.yaml", env!("CARGO_MANIFEST_DIR"), BridgeParams::NODE);
+    let path = format!(
+        "{}/../config/params/{}.yaml",
+        env!("CARGO_MANIFEST_DIR"),
+        BridgeParams::NODE
+    );
     let file = std::fs::read_to_string(&path).unwrap();
-    assert_eq!(file, params::defaults_yaml::<BridgeParams>().unwrap(), "{path} is stale: regenerate with `rerun_bridge --print-params`");
+    assert_eq!(
+        file,
+        params::defaults_yaml::<BridgeParams>().unwrap(),
+        "{path} is stale: regenerate with `rerun_bridge --print-params`"
+    );
     let loaded: BridgeParams = params::load(BridgeParams::NODE, &[&path], &[]).unwrap();
     assert_eq!(loaded, BridgeParams::default());
-    assert_eq!(BridgeParams::specs().len(), serde_json::to_value(BridgeParams::default()).unwrap().as_object().unwrap().len());
+    assert_eq!(
+        BridgeParams::specs().len(),
+        serde_json::to_value(BridgeParams::default())
+            .unwrap()
+            .as_object()
+            .unwrap()
+            .len()
+    );
     let bad = vec![params::parse_override("sink:=tape").unwrap()];
     assert!(params::load::<BridgeParams>(BridgeParams::NODE, &[&path], &bad).is_err());
 }

@@ -148,7 +148,10 @@ fn wide_line_albedo_edge_spacetime_biased_less_than_paper() {
         // exceed 3 standard errors of that difference (pixels treated as independent,
         // so this is a lower bound on the true uncertainty; it is stated, not tuned).
         let se = sep.hypot(ses);
-        assert!(p - s > 3.0 * se, "spacetime {s} vs paper {p}: difference within 3 standard errors ({se})");
+        assert!(
+            p - s > 3.0 * se,
+            "spacetime {s} vs paper {p}: difference within 3 standard errors ({se})"
+        );
     }
 }
 

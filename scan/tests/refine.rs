@@ -31,7 +31,8 @@ fn read_f32(path: &Path) -> Vec<f32> {
 /// and the two textures (channels × 255, exact for the fixture's 8-bit textures).
 fn fixture_inputs() -> (FlowImage, RgbImage, RgbImage, usize, usize) {
     let info: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(fixture_dir().join("fixture.json")).unwrap()).unwrap();
+        serde_json::from_slice(&std::fs::read(fixture_dir().join("fixture.json")).unwrap())
+            .unwrap();
     let shape: Vec<usize> = info["shape_x"]
         .as_array()
         .unwrap()
@@ -102,13 +103,19 @@ fn sizes_that_are_not_multiples_are_padded_and_cropped() {
     let crop = FlowImage {
         width: cw,
         height: ch,
-        data: (0..cw * ch).map(|k| flow.data[(k / cw) * w + k % cw]).collect(),
+        data: (0..cw * ch)
+            .map(|k| flow.data[(k / cw) * w + k % cw])
+            .collect(),
     };
     let cl = image::imageops::crop_imm(&left, 0, 0, cw as u32, ch as u32).to_image();
     let cr = image::imageops::crop_imm(&right, 0, 0, cw as u32, ch as u32).to_image();
     let out = model.refine(&crop, &cl, &cr).unwrap();
     assert_eq!((out.flow.width, out.flow.height), (cw, ch));
-    assert!(out.unmasked.data.iter().all(|p| p[0].is_finite() && p[1].is_finite()));
+    assert!(out
+        .unmasked
+        .data
+        .iter()
+        .all(|p| p[0].is_finite() && p[1].is_finite()));
 }
 
 #[test]
@@ -134,7 +141,11 @@ fn bad_inputs_are_named_errors() {
     let mut model = RefineModel::load(&fixture_dir().join("tiny.onnx"), 1).unwrap();
     let (flow, left, right, _, _) = fixture_inputs();
     let small = RgbImage::new(10, 10);
-    let e = model.refine(&flow, &small, &right).err().unwrap().to_string();
+    let e = model
+        .refine(&flow, &small, &right)
+        .err()
+        .unwrap()
+        .to_string();
     assert!(e.contains("left texture") && e.contains("disagrees"), "{e}");
     let mut inf = flow.clone();
     inf.data[7] = [f32::INFINITY, 0.0];

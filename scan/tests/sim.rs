@@ -120,7 +120,10 @@ fn albedo_edges_change_the_texture_not_the_geometry() {
 fn default_sweep_covers_the_central_half_of_the_projector() {
     // Paper Table 1: a 1280×720 projector.
     assert_eq!(
-        (Rig::table1().projector.width_px, Rig::table1().projector.height_px),
+        (
+            Rig::table1().projector.width_px,
+            Rig::table1().projector.height_px
+        ),
         (1280, 720)
     );
     // The default sweep (line_positions 0): one position per projector column over
@@ -138,5 +141,9 @@ fn default_sweep_covers_the_central_half_of_the_projector() {
         assert!((pair[1] - pair[0] - 1.0).abs() < 1e-12, "step {pair:?}");
     }
     let mean = s.line_columns.iter().sum::<f64>() / n as f64;
-    assert!((mean - rig.projector.cx_px).abs() < 1e-9, "centre {mean} vs cx {}", rig.projector.cx_px);
+    assert!(
+        (mean - rig.projector.cx_px).abs() < 1e-9,
+        "centre {mean} vs cx {}",
+        rig.projector.cx_px
+    );
 }

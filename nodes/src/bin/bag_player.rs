@@ -23,13 +23,25 @@ fn run() -> Result<(), NodeError> {
         // rate 0: as fast as the subscribers keep up (each message acknowledged
         // by every matched reader before the next).
         let qos = qos_from_desc(&t.qos);
-        pubs.push(if p.rate == 0.0 { publisher_raw_acked(&mut ros, &t.name, &t.type_name, &qos)? } else { publisher_raw(&mut ros, &t.name, &t.type_name, &qos)? });
+        pubs.push(if p.rate == 0.0 {
+            publisher_raw_acked(&mut ros, &t.name, &t.type_name, &qos)?
+        } else {
+            publisher_raw(&mut ros, &t.name, &t.type_name, &qos)?
+        });
     }
-    eprintln!("[{name}] playing {} messages on {} topics from {}", player.len(), pubs.len(), p.bag);
+    eprintln!(
+        "[{name}] playing {} messages on {} topics from {}",
+        player.len(),
+        pubs.len(),
+        p.bag
+    );
     let wait_start = Instant::now();
     // Like stereo_capture: wait on the subscribers of scan_events (every node of the
     // suite subscribes to it), or, for a bag without it, on every topic in all.
-    let events = player.topics().iter().position(|t| t.name.ends_with("/scan_events"));
+    let events = player
+        .topics()
+        .iter()
+        .position(|t| t.name.ends_with("/scan_events"));
     while p.wait_for_subscribers > 0 && !ros.stopping() {
         let n: usize = match events {
             Some(i) => pubs[i].subscriptions(&ros.node),
@@ -39,7 +51,10 @@ fn run() -> Result<(), NodeError> {
             break;
         }
         if wait_start.elapsed().as_secs_f64() > p.wait_timeout_s {
-            eprintln!("[{name}] warning: {n} of {} subscriptions after {} s; playing anyway", p.wait_for_subscribers, p.wait_timeout_s);
+            eprintln!(
+                "[{name}] warning: {n} of {} subscriptions after {} s; playing anyway",
+                p.wait_for_subscribers, p.wait_timeout_s
+            );
             break;
         }
         std::thread::sleep(Duration::from_millis(20));
@@ -49,18 +64,35 @@ fn run() -> Result<(), NodeError> {
     let mut published = 0u64;
     while !ros.stopping() && !player.finished() {
         let now = t0.elapsed().as_secs_f64();
-        let r = player.next(now).map(|(t, data)| (t, pubs[t].publish_raw(data)));
+        let r = player
+            .next(now)
+            .map(|(t, data)| (t, pubs[t].publish_raw(data)));
         match r {
             Some((_, Ok(()))) => published += 1,
             Some((t, Err(e))) => {
                 let topic = player.topics()[t].name.clone();
-                player.drops.drop(&name, "not published", format!("{topic}: {e}"));
+                player
+                    .drops
+                    .drop(&name, "not published", format!("{topic}: {e}"));
             }
-            None => std::thread::sleep(Duration::from_secs_f64(player.wait_s(now).clamp(0.0, 0.005))),
+            None => std::thread::sleep(Duration::from_secs_f64(
+                player.wait_s(now).clamp(0.0, 0.005),
+            )),
         }
-        ros.diagnostics(|| player.drops.status(&name, vec![KeyValue::new("published", published.to_string()), KeyValue::new("bag", p.bag.clone())]));
+        ros.diagnostics(|| {
+            player.drops.status(
+                &name,
+                vec![
+                    KeyValue::new("published", published.to_string()),
+                    KeyValue::new("bag", p.bag.clone()),
+                ],
+            )
+        });
     }
-    eprintln!("[{name}] published {published} messages in {:.2} s", t0.elapsed().as_secs_f64());
+    eprintln!(
+        "[{name}] published {published} messages in {:.2} s",
+        t0.elapsed().as_secs_f64()
+    );
     ros.linger(p.linger_s);
     Ok(())
 }

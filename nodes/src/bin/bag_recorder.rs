@@ -16,7 +16,10 @@ fn now_ns() -> u64 {
 }
 
 fn run() -> Result<(), NodeError> {
-    let Some((args, p)) = parse_args::<RecorderParams>("Bag recorder: the suite's topics (or chosen ones) into an MCAP bag in the rosbag2 profile")? else {
+    let Some((args, p)) = parse_args::<RecorderParams>(
+        "Bag recorder: the suite's topics (or chosen ones) into an MCAP bag in the rosbag2 profile",
+    )?
+    else {
         return Ok(());
     };
     let mut ros = RosNode::new(&args, &p)?;
@@ -24,10 +27,19 @@ fn run() -> Result<(), NodeError> {
     let topics = recorded_topics(&p, |t| ros.resolve(t))?;
     let mut subs = Vec::new();
     for t in &topics {
-        subs.push(subscribe_raw(&mut ros, &t.name, &t.type_name, &qos_from_desc(&t.qos))?);
+        subs.push(subscribe_raw(
+            &mut ros,
+            &t.name,
+            &t.type_name,
+            &qos_from_desc(&t.qos),
+        )?);
     }
     let mut rec = Recorder::new(p.clone(), topics)?;
-    eprintln!("[{name}] recording {} topics to {}", rec.topics().len(), p.output);
+    eprintln!(
+        "[{name}] recording {} topics to {}",
+        rec.topics().len(),
+        p.output
+    );
     let mut bad = 0u64;
     let mut done_at: Option<Instant> = None;
     let mut error = None;
@@ -52,11 +64,23 @@ fn run() -> Result<(), NodeError> {
         }
         let (n, scans) = (rec.messages(), rec.scans_complete());
         ros.diagnostics(|| DiagnosticStatus {
-            level: if bad == 0 { DiagnosticStatus::OK } else { DiagnosticStatus::WARN },
+            level: if bad == 0 {
+                DiagnosticStatus::OK
+            } else {
+                DiagnosticStatus::WARN
+            },
             name: name.clone(),
-            message: if bad == 0 { "recording".into() } else { format!("{bad} samples could not be taken") },
+            message: if bad == 0 {
+                "recording".into()
+            } else {
+                format!("{bad} samples could not be taken")
+            },
             hardware_id: "linematch".into(),
-            values: vec![KeyValue::new("messages", n.to_string()), KeyValue::new("scans complete", scans.to_string()), KeyValue::new("output", p.output.clone())],
+            values: vec![
+                KeyValue::new("messages", n.to_string()),
+                KeyValue::new("scans complete", scans.to_string()),
+                KeyValue::new("output", p.output.clone()),
+            ],
         });
         if !busy {
             std::thread::sleep(Duration::from_millis(2));
@@ -65,7 +89,11 @@ fn run() -> Result<(), NodeError> {
     let n = rec.messages();
     let files = rec.finish()?;
     let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
-    eprintln!("[{name}] wrote {n} messages ({} scans) to {}", rec.scans_complete(), names.join(", "));
+    eprintln!(
+        "[{name}] wrote {n} messages ({} scans) to {}",
+        rec.scans_complete(),
+        names.join(", ")
+    );
     match error {
         Some(e) => Err(e),
         None => Ok(()),

@@ -11,7 +11,10 @@ use linematch_nodes::node::{topics, Msg, NodeError};
 use msgs::diagnostic_msgs::KeyValue;
 
 fn run() -> Result<(), NodeError> {
-    let Some((args, p)) = parse_args::<RefinerParams>("GAN refiner: LineMatchGAN refinement of the rough flow (or a flagged pass-through)")? else {
+    let Some((args, p)) = parse_args::<RefinerParams>(
+        "GAN refiner: LineMatchGAN refinement of the rough flow (or a flagged pass-through)",
+    )?
+    else {
         return Ok(());
     };
     let mut ros = RosNode::new(&args, &p)?;
@@ -38,7 +41,15 @@ fn run() -> Result<(), NodeError> {
             ros.publish(r.on_rough(img))?;
         }
         let (mode, done) = (r.mode(), r.scans_done());
-        ros.diagnostics(|| r.drops.status(&name, vec![KeyValue::new("mode", mode), KeyValue::new("flows published", done.to_string())]));
+        ros.diagnostics(|| {
+            r.drops.status(
+                &name,
+                vec![
+                    KeyValue::new("mode", mode),
+                    KeyValue::new("flows published", done.to_string()),
+                ],
+            )
+        });
         if !busy {
             std::thread::sleep(Duration::from_millis(2));
         }

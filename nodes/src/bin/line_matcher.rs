@@ -19,7 +19,10 @@ enum Input {
 }
 
 fn run() -> Result<(), NodeError> {
-    let Some((args, p)) = parse_args::<MatcherParams>("Line matcher: assembles scans from frame pairs and publishes the rough flow")? else {
+    let Some((args, p)) = parse_args::<MatcherParams>(
+        "Line matcher: assembles scans from frame pairs and publishes the rough flow",
+    )?
+    else {
         return Ok(());
     };
     let mut ros = RosNode::new(&args, &p)?;
@@ -35,7 +38,10 @@ fn run() -> Result<(), NodeError> {
     let left = ros.subscribe(topics::LEFT_IMAGE)?;
     let right = ros.subscribe(topics::RIGHT_IMAGE)?;
     let frame_info = ros.subscribe(topics::FRAME_INFO)?;
-    ros.advertise(topics::FLOW_ROUGH, &linematch_nodes::node::Msg::Image(Default::default()))?;
+    ros.advertise(
+        topics::FLOW_ROUGH,
+        &linematch_nodes::node::Msg::Image(Default::default()),
+    )?;
     let mut bad = 0u64;
     while !ros.stopping() && !m.finished() {
         for (i, s) in infos.iter().enumerate() {
@@ -50,10 +56,26 @@ fn run() -> Result<(), NodeError> {
         // source timestamps): a COMPLETE finds its scan's last frames in, and the
         // next scan's first frames come after its START (continuous scanning).
         let mut round: Vec<(i64, Input)> = Vec::new();
-        round.extend(take_all_stamped(&left, &mut bad).into_iter().map(|(m, t)| (t, Input::Image(0, m))));
-        round.extend(take_all_stamped(&right, &mut bad).into_iter().map(|(m, t)| (t, Input::Image(1, m))));
-        round.extend(take_all_stamped(&frame_info, &mut bad).into_iter().map(|(m, t)| (t, Input::Info(m))));
-        round.extend(take_all_stamped(&events, &mut bad).into_iter().map(|(m, t)| (t, Input::Event(m))));
+        round.extend(
+            take_all_stamped(&left, &mut bad)
+                .into_iter()
+                .map(|(m, t)| (t, Input::Image(0, m))),
+        );
+        round.extend(
+            take_all_stamped(&right, &mut bad)
+                .into_iter()
+                .map(|(m, t)| (t, Input::Image(1, m))),
+        );
+        round.extend(
+            take_all_stamped(&frame_info, &mut bad)
+                .into_iter()
+                .map(|(m, t)| (t, Input::Info(m))),
+        );
+        round.extend(
+            take_all_stamped(&events, &mut bad)
+                .into_iter()
+                .map(|(m, t)| (t, Input::Event(m))),
+        );
         round.sort_by_key(|(t, _)| *t);
         let busy = !round.is_empty();
         let mut outs = Vec::new();
@@ -65,18 +87,30 @@ fn run() -> Result<(), NodeError> {
             });
         }
         outs.extend(m.tick(Time::now()));
-        let flows = outs.iter().filter(|o| o.topic == topics::FLOW_ROUGH).count();
+        let flows = outs
+            .iter()
+            .filter(|o| o.topic == topics::FLOW_ROUGH)
+            .count();
         for r in &m.reports[m.reports.len().saturating_sub(flows)..] {
-            eprintln!("[{name}] scan {}: {} frame pairs, {} lost, {} valid pixels", r.scan_id, r.frames_received, r.frames_lost, r.valid_pixels);
+            eprintln!(
+                "[{name}] scan {}: {} frame pairs, {} lost, {} valid pixels",
+                r.scan_id, r.frames_received, r.frames_lost, r.valid_pixels
+            );
         }
         ros.publish(outs)?;
-        let (scans, lost) = (m.scans_done(), m.reports.iter().map(|r| r.frames_lost).sum::<u32>());
+        let (scans, lost) = (
+            m.scans_done(),
+            m.reports.iter().map(|r| r.frames_lost).sum::<u32>(),
+        );
         ros.diagnostics(|| {
-            m.drops.status(&name, vec![
-                KeyValue::new("scans matched", scans.to_string()),
-                KeyValue::new("frames lost", lost.to_string()),
-                KeyValue::new("undecodable samples", bad.to_string()),
-            ])
+            m.drops.status(
+                &name,
+                vec![
+                    KeyValue::new("scans matched", scans.to_string()),
+                    KeyValue::new("frames lost", lost.to_string()),
+                    KeyValue::new("undecodable samples", bad.to_string()),
+                ],
+            )
         });
         if !busy {
             std::thread::sleep(Duration::from_millis(1));

@@ -11,7 +11,10 @@ use linematch_nodes::node::{topics, Msg, NodeError};
 use msgs::diagnostic_msgs::KeyValue;
 
 fn run() -> Result<(), NodeError> {
-    let Some((args, p)) = parse_args::<MeshParamsNode>("Mesh publisher: triangulates flow into a point cloud, a mesh and an RViz marker")? else {
+    let Some((args, p)) = parse_args::<MeshParamsNode>(
+        "Mesh publisher: triangulates flow into a point cloud, a mesh and an RViz marker",
+    )?
+    else {
         return Ok(());
     };
     let mut ros = RosNode::new(&args, &p)?;
@@ -51,7 +54,12 @@ fn run() -> Result<(), NodeError> {
             ros.publish(m.on_flow(img))?;
         }
         let done = m.scans_done();
-        ros.diagnostics(|| m.drops.status(&name, vec![KeyValue::new("scans published", done.to_string())]));
+        ros.diagnostics(|| {
+            m.drops.status(
+                &name,
+                vec![KeyValue::new("scans published", done.to_string())],
+            )
+        });
         if !busy {
             std::thread::sleep(Duration::from_millis(2));
         }

@@ -16,16 +16,28 @@ use ros2_client::action::GoalStatusEnum;
 use ros2_client::builtin_interfaces::Time as RosTime;
 
 fn run() -> Result<(), NodeError> {
-    let Some((args, p)) = parse_args::<CaptureParams>("Stereo capture: a simulated or recorded line sweep as ROS 2 frame pairs")? else {
+    let Some((args, p)) = parse_args::<CaptureParams>(
+        "Stereo capture: a simulated or recorded line sweep as ROS 2 frame pairs",
+    )?
+    else {
         return Ok(());
     };
     let mut ros = RosNode::new(&args, &p)?;
     let name = ros.name().to_string();
     eprintln!("[{name}] preparing source `{}`…", p.source);
     let mut cap = Capture::new(p.clone())?;
-    eprintln!("[{name}] {} frame pairs per scan at {} Hz", cap.num_frames(), p.rate_hz);
+    eprintln!(
+        "[{name}] {} frame pairs per scan at {} Hz",
+        cap.num_frames(),
+        p.rate_hz
+    );
     // Advertise everything first so discovery matches before the first scan.
-    for t in [topics::LEFT_IMAGE, topics::RIGHT_IMAGE, topics::LEFT_TEXTURE, topics::RIGHT_TEXTURE] {
+    for t in [
+        topics::LEFT_IMAGE,
+        topics::RIGHT_IMAGE,
+        topics::LEFT_TEXTURE,
+        topics::RIGHT_TEXTURE,
+    ] {
         ros.advertise(t, &Msg::Image(Default::default()))?;
     }
     ros.advertise(topics::FRAME_INFO, &Msg::FrameInfo(Default::default()))?;
@@ -46,10 +58,7 @@ fn run() -> Result<(), NodeError> {
                     .iter()
                     .all(|t| p.wait_for_subscribers == 0 || ros.subscription_count(t) > 0)
         };
-        while !ready(&ros)
-            && waited.elapsed().as_secs_f64() < p.wait_timeout_s
-            && !ros.stopping()
-        {
+        while !ready(&ros) && waited.elapsed().as_secs_f64() < p.wait_timeout_s && !ros.stopping() {
             serve(&capture_srv, &mut action, &mut cap, &mut goal_requested);
             std::thread::sleep(Duration::from_millis(20));
         }
@@ -66,12 +75,23 @@ fn run() -> Result<(), NodeError> {
             break;
         }
         // A ~/scan goal owns this scan when one was accepted.
-        let goal = if goal_requested { action.goals.start_next() } else { None };
+        let goal = if goal_requested {
+            action.goals.start_next()
+        } else {
+            None
+        };
         goal_requested = false;
         if let Some((id, g)) = &goal {
             if let Err(e) = cap.set_object(&g.object) {
                 eprintln!("[{name}] ~/scan: goal aborted: {e}");
-                action.finish(*id, GoalStatusEnum::Aborted, ScanResult { message: e.to_string(), ..ScanResult::default() });
+                action.finish(
+                    *id,
+                    GoalStatusEnum::Aborted,
+                    ScanResult {
+                        message: e.to_string(),
+                        ..ScanResult::default()
+                    },
+                );
                 continue;
             }
         }
@@ -114,23 +134,54 @@ fn run() -> Result<(), NodeError> {
             serve(&capture_srv, &mut action, &mut cap, &mut goal_requested);
             if let Some((id, _)) = &goal {
                 if last_feedback.is_none_or(|t| t.elapsed() >= FEEDBACK_PERIOD) || !cap.scanning() {
-                    action.feedback(*id, ScanFeedback { frames_captured: sent, frames_expected: expected });
+                    action.feedback(
+                        *id,
+                        ScanFeedback {
+                            frames_captured: sent,
+                            frames_expected: expected,
+                        },
+                    );
                     last_feedback = Some(Instant::now());
                 }
             }
-            ros.diagnostics(|| drops.status(&name, vec![KeyValue::new("scans done", cap.scans_done().to_string())]));
+            ros.diagnostics(|| {
+                drops.status(
+                    &name,
+                    vec![KeyValue::new("scans done", cap.scans_done().to_string())],
+                )
+            });
         }
         if let Some((id, _)) = goal {
             let message = match stopped {
                 Some(why) => format!("{why} after {sent} of {expected} frame pairs"),
-                None if dropped > 0 => format!("{dropped} of {expected} frame pairs could not be published"),
+                None if dropped > 0 => {
+                    format!("{dropped} of {expected} frame pairs could not be published")
+                }
                 None => format!("{expected} frame pairs published"),
             };
-            let status = if stopped.is_some() { GoalStatusEnum::Aborted } else { GoalStatusEnum::Succeeded };
-            action.finish(id, status, ScanResult { scan_id: scan_id.clone(), frame_count: sent, dropped_frames: dropped, message });
+            let status = if stopped.is_some() {
+                GoalStatusEnum::Aborted
+            } else {
+                GoalStatusEnum::Succeeded
+            };
+            action.finish(
+                id,
+                status,
+                ScanResult {
+                    scan_id: scan_id.clone(),
+                    frame_count: sent,
+                    dropped_frames: dropped,
+                    message,
+                },
+            );
         }
         if stopped.is_none() {
-            eprintln!("[{name}] scan {} done: {} frame pairs in {:.2} s", cap.scans_done(), cap.num_frames(), started.elapsed().as_secs_f64());
+            eprintln!(
+                "[{name}] scan {} done: {} frame pairs in {:.2} s",
+                cap.scans_done(),
+                cap.num_frames(),
+                started.elapsed().as_secs_f64()
+            );
         }
     }
     ros.linger(p.linger_s);
@@ -143,8 +194,15 @@ const FEEDBACK_PERIOD: Duration = Duration::from_millis(50);
 /// Answers pending `~/capture` calls and `~/scan` requests (a scan they start
 /// begins at the next `take_trigger`). `goal_requested`: the requested scan
 /// belongs to a `~/scan` goal.
-fn serve(srv: &CaptureServer, action: &mut ScanActionPort, cap: &mut Capture, goal_requested: &mut bool) {
-    action.poll(RosTime::now(), |g| cap.can_request().and_then(|()| cap.check_object(&g.object)));
+fn serve(
+    srv: &CaptureServer,
+    action: &mut ScanActionPort,
+    cap: &mut Capture,
+    goal_requested: &mut bool,
+) {
+    action.poll(RosTime::now(), |g| {
+        cap.can_request().and_then(|()| cap.check_object(&g.object))
+    });
     if action.goals.pending() && !*goal_requested && !cap.scanning() {
         cap.request_scan();
         *goal_requested = true;

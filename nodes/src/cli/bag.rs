@@ -42,9 +42,14 @@ pub enum BagCommand {
 
 /// Runs node executable `exec` (beside `linematch`) with `param` set to the file.
 pub fn run_node(exec: &str, param: &str, a: NodeRunArgs) -> anyhow::Result<()> {
-    let bin = std::env::current_exe().context("locating the executables")?.with_file_name(exec);
+    let bin = std::env::current_exe()
+        .context("locating the executables")?
+        .with_file_name(exec);
     if !bin.is_file() {
-        bail!("{} not found: build it with `cargo build --release -p linematch-nodes`", bin.display());
+        bail!(
+            "{} not found: build it with `cargo build --release -p linematch-nodes`",
+            bin.display()
+        );
     }
     let mut c = Command::new(&bin);
     if let Some(f) = &a.file {
@@ -53,7 +58,9 @@ pub fn run_node(exec: &str, param: &str, a: NodeRunArgs) -> anyhow::Result<()> {
     c.args(&a.args);
     // SIGINT goes to the whole process group: the node closes its bag; we wait for it.
     ctrlc::set_handler(|| {}).context("signal handler")?;
-    let status = c.status().with_context(|| format!("starting {}", bin.display()))?;
+    let status = c
+        .status()
+        .with_context(|| format!("starting {}", bin.display()))?;
     if !status.success() {
         std::process::exit(status.code().unwrap_or(1));
     }
@@ -71,14 +78,24 @@ pub fn run(cmd: BagCommand) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        BagCommand::Recover { input, output, compression, force } => {
+        BagCommand::Recover {
+            input,
+            output,
+            compression,
+            force,
+        } => {
             let c: bag::Compression = compression.parse()?;
             let r = bag::recover(&input, &output, c, force)?;
             match &r.damage {
                 Some(d) => println!("{}: {d}", input.display()),
                 None => println!("{}: intact", input.display()),
             }
-            println!("wrote {} messages on {} topics to {}", r.messages, r.topics, output.display());
+            println!(
+                "wrote {} messages on {} topics to {}",
+                r.messages,
+                r.topics,
+                output.display()
+            );
             Ok(())
         }
     }

@@ -93,7 +93,11 @@ fn synthetic_refine_input(w: usize, h: usize) -> (FlowImage, image::RgbImage, im
             .collect(),
     };
     let tex = image::RgbImage::from_fn(w as u32, h as u32, |x, y| {
-        image::Rgb([((x * 7) % 251) as u8, ((y * 5) % 241) as u8, (((x + y) * 3) % 239) as u8])
+        image::Rgb([
+            ((x * 7) % 251) as u8,
+            ((y * 5) % 241) as u8,
+            (((x + y) * 3) % 239) as u8,
+        ])
     });
     (flow, tex.clone(), tex)
 }
@@ -112,7 +116,11 @@ fn bench_refine(a: BenchRefineArgs) -> anyhow::Result<()> {
     }
     times.sort_by(f64::total_cmp);
     let (min, med) = (times[0], times[times.len() / 2]);
-    println!("refinement at {w}x{h}, {} threads, model {}", a.threads, a.model.display());
+    println!(
+        "refinement at {w}x{h}, {} threads, model {}",
+        a.threads,
+        a.model.display()
+    );
     println!("  ONNX Runtime via ort (input build + run + blend): min {min:.3} s, median {med:.3} s (target <= 0.5 s)");
     let python = a
         .python
@@ -131,8 +139,18 @@ fn bench_refine(a: BenchRefineArgs) -> anyhow::Result<()> {
                 .current_dir(&training)
                 .env("OMP_WAIT_POLICY", "PASSIVE")
                 .args(["-m", "linematch_train.bench", "--eager-of"])
-                .arg(std::fs::canonicalize(&a.model).with_context(|| a.model.display().to_string())?)
-                .args(["--onnx-size", &format!("{w}x{h}"), "--threads", &a.threads.to_string(), "--runs", &a.runs.to_string()])
+                .arg(
+                    std::fs::canonicalize(&a.model)
+                        .with_context(|| a.model.display().to_string())?,
+                )
+                .args([
+                    "--onnx-size",
+                    &format!("{w}x{h}"),
+                    "--threads",
+                    &a.threads.to_string(),
+                    "--runs",
+                    &a.runs.to_string(),
+                ])
                 .output()
                 .with_context(|| format!("running {}", py.display()))?;
             let text = String::from_utf8_lossy(&out.stdout);

@@ -45,39 +45,60 @@ pub struct BenchProductsArgs {
 }
 
 fn node(ctx: &Context, name: &str) -> anyhow::Result<Node> {
-    ctx.new_node(NodeName::new("/bench", name).map_err(|e| anyhow!("{e:?}"))?, NodeOptions::new()).map_err(|e| anyhow!("{e:?}"))
+    ctx.new_node(
+        NodeName::new("/bench", name).map_err(|e| anyhow!("{e:?}"))?,
+        NodeOptions::new(),
+    )
+    .map_err(|e| anyhow!("{e:?}"))
 }
 
 fn image_topic(n: &mut Node, t: &str) -> anyhow::Result<ros2_client::dds::rustdds::Topic> {
     let name = topic_name(&format!("/bench/{t}"))?;
-    n.create_topic(&name, Image::message_type_name(), &qos_for(t)).map_err(|e| anyhow!("{e:?}"))
+    n.create_topic(&name, Image::message_type_name(), &qos_for(t))
+        .map_err(|e| anyhow!("{e:?}"))
 }
 
 fn image_pub(n: &mut Node, t: &str) -> anyhow::Result<Publisher<Image>> {
     let topic = image_topic(n, t)?;
-    n.create_publisher::<Image>(&topic, None).map_err(|e| anyhow!("{e:?}"))
+    n.create_publisher::<Image>(&topic, None)
+        .map_err(|e| anyhow!("{e:?}"))
 }
 
 fn image_sub(n: &mut Node, t: &str) -> anyhow::Result<Subscription<Image>> {
     let topic = image_topic(n, t)?;
-    n.create_subscription::<Image>(&topic, None).map_err(|e| anyhow!("{e:?}"))
+    n.create_subscription::<Image>(&topic, None)
+        .map_err(|e| anyhow!("{e:?}"))
 }
 
 /// One run: products delivered (delivery seconds each, `None` = never), frames
 /// the middle participant took.
 fn run_once(a: &BenchProductsArgs, fps: f64) -> anyhow::Result<(Vec<Option<f64>>, u64)> {
-    let cam_ctx = Context::with_options(ContextOptions::new().domain_id(a.domain)).map_err(|e| anyhow!("{e:?}"))?;
-    let mid_ctx = Context::with_options(ContextOptions::new().domain_id(a.domain)).map_err(|e| anyhow!("{e:?}"))?;
-    let end_ctx = Context::with_options(ContextOptions::new().domain_id(a.domain)).map_err(|e| anyhow!("{e:?}"))?;
+    let cam_ctx = Context::with_options(ContextOptions::new().domain_id(a.domain))
+        .map_err(|e| anyhow!("{e:?}"))?;
+    let mid_ctx = Context::with_options(ContextOptions::new().domain_id(a.domain))
+        .map_err(|e| anyhow!("{e:?}"))?;
+    let end_ctx = Context::with_options(ContextOptions::new().domain_id(a.domain))
+        .map_err(|e| anyhow!("{e:?}"))?;
     let mut cam = node(&cam_ctx, "camera")?;
     let mut mid = node(&mid_ctx, "matcher")?;
     let mut end = node(&end_ctx, "refiner")?;
-    let frame_pubs = [image_pub(&mut cam, topics::LEFT_IMAGE)?, image_pub(&mut cam, topics::RIGHT_IMAGE)?];
-    let frame_subs = [image_sub(&mut mid, topics::LEFT_IMAGE)?, image_sub(&mut mid, topics::RIGHT_IMAGE)?];
+    let frame_pubs = [
+        image_pub(&mut cam, topics::LEFT_IMAGE)?,
+        image_pub(&mut cam, topics::RIGHT_IMAGE)?,
+    ];
+    let frame_subs = [
+        image_sub(&mut mid, topics::LEFT_IMAGE)?,
+        image_sub(&mut mid, topics::RIGHT_IMAGE)?,
+    ];
     let product_pub = image_pub(&mut mid, topics::FLOW_ROUGH)?;
     let product_sub = image_sub(&mut end, topics::FLOW_ROUGH)?;
     let t0 = Instant::now();
-    while (frame_pubs.iter().any(|p| p.get_subscription_count(&cam) == 0) || product_pub.get_subscription_count(&mid) == 0) && t0.elapsed() < Duration::from_secs(10) {
+    while (frame_pubs
+        .iter()
+        .any(|p| p.get_subscription_count(&cam) == 0)
+        || product_pub.get_subscription_count(&mid) == 0)
+        && t0.elapsed() < Duration::from_secs(10)
+    {
         std::thread::sleep(Duration::from_millis(20));
     }
     let (w, h) = (a.width, a.height);
@@ -95,7 +116,15 @@ fn run_once(a: &BenchProductsArgs, fps: f64) -> anyhow::Result<(Vec<Option<f64>>
             }
             next += period;
             for p in &frame_pubs {
-                let img = Image { header: Header::new(Time::now(), "bench"), height: 1048, width: 1328, encoding: "mono8".into(), is_bigendian: 0, step: 1328, data: vec![0u8; frame] };
+                let img = Image {
+                    header: Header::new(Time::now(), "bench"),
+                    height: 1048,
+                    width: 1328,
+                    encoding: "mono8".into(),
+                    is_bigendian: 0,
+                    step: 1328,
+                    data: vec![0u8; frame],
+                };
                 let _ = p.publish(img);
             }
         }
@@ -115,7 +144,15 @@ fn run_once(a: &BenchProductsArgs, fps: f64) -> anyhow::Result<(Vec<Option<f64>>
             }
             if sent < products && Instant::now() >= next {
                 let data = vec![0u8; (w * h * 8) as usize];
-                let img = Image { header: Header::new(Time::now(), "bench"), height: h, width: w, encoding: "32FC2".into(), is_bigendian: 0, step: w * 8, data };
+                let img = Image {
+                    header: Header::new(Time::now(), "bench"),
+                    height: h,
+                    width: w,
+                    encoding: "32FC2".into(),
+                    is_bigendian: 0,
+                    step: w * 8,
+                    data,
+                };
                 if let Err(e) = product_pub.publish(img) {
                     eprintln!("product publish: {e:?}");
                 }
@@ -129,7 +166,8 @@ fn run_once(a: &BenchProductsArgs, fps: f64) -> anyhow::Result<(Vec<Option<f64>>
     // The end: receives products.
     let mut delivered: Vec<Option<f64>> = vec![None; a.products as usize];
     let mut got = 0;
-    let deadline = Instant::now() + Duration::from_secs_f64(0.5 + a.period_s * f64::from(a.products) + a.wait_s);
+    let deadline = Instant::now()
+        + Duration::from_secs_f64(0.5 + a.period_s * f64::from(a.products) + a.wait_s);
     while got < a.products && Instant::now() < deadline {
         while let Ok(Some((img, _))) = product_sub.take() {
             let secs = (Time::now().to_nanos() - img.header.stamp.to_nanos()) as f64 / 1e9;
@@ -142,7 +180,9 @@ fn run_once(a: &BenchProductsArgs, fps: f64) -> anyhow::Result<(Vec<Option<f64>>
     }
     stop.store(true, Ordering::SeqCst);
     let _ = camera.join();
-    let frames = middle.join().map_err(|_| anyhow!("middle thread panicked"))?;
+    let frames = middle
+        .join()
+        .map_err(|_| anyhow!("middle thread panicked"))?;
     Ok((delivered, frames))
 }
 
@@ -156,7 +196,10 @@ pub fn run(a: BenchProductsArgs) -> anyhow::Result<()> {
     for (label, fps) in [("no frames", 0.0), ("with frames", a.fps)] {
         let (d, frames) = run_once(&a, fps)?;
         let got: Vec<f64> = d.iter().flatten().copied().collect();
-        let each: Vec<String> = d.iter().map(|v| v.map_or("never".to_string(), |s| format!("{s:.2} s"))).collect();
+        let each: Vec<String> = d
+            .iter()
+            .map(|v| v.map_or("never".to_string(), |s| format!("{s:.2} s")))
+            .collect();
         println!(
             "  {label:>12}: {} of {} delivered; delivery time each: {}; frames taken by the sender: {frames}",
             got.len(),

@@ -44,7 +44,14 @@ pub fn run(a: BenchRecordArgs) -> anyhow::Result<()> {
     eprintln!("rendering {} full-size frame pairs of the gnome…", a.frames);
     let rig = Rig::table1();
     let scene = Scene::builtin(BuiltinObject::Gnome, 1);
-    let scan = Scan::render(&rig, &scene, &SimParams { line_positions: a.frames, ..SimParams::default() })?;
+    let scan = Scan::render(
+        &rig,
+        &scene,
+        &SimParams {
+            line_positions: a.frames,
+            ..SimParams::default()
+        },
+    )?;
     let (w, h) = (scan.cameras[0].width as u32, scan.cameras[0].height as u32);
     let mut scratch = [scan.scratch(Side::Left), scan.scratch(Side::Right)];
     let mut pairs = Vec::new();
@@ -74,11 +81,17 @@ pub fn run(a: BenchRecordArgs) -> anyhow::Result<()> {
         Ok(written as f64 / s / frame_bytes)
     };
     let raw_before = raw_write(&pairs[0][0])?;
-    println!("  {:<6} {:>12} {:>12} {:>10} {:>14} {:>12}", "codec", "pairs/s", "frames/s", "MB/s in", "file MB/s", "vs raw disk");
+    println!(
+        "  {:<6} {:>12} {:>12} {:>10} {:>14} {:>12}",
+        "codec", "pairs/s", "frames/s", "MB/s in", "file MB/s", "vs raw disk"
+    );
     for codec in ["none", "lz4", "zstd"] {
         let path = a.dir.join(format!("bench-{codec}.mcap"));
         let _ = std::fs::remove_file(&path);
-        let opts = bag::WriteOptions { compression: codec.parse()?, ..bag::WriteOptions::default() };
+        let opts = bag::WriteOptions {
+            compression: codec.parse()?,
+            ..bag::WriteOptions::default()
+        };
         let mut wtr = bag::BagWriter::create(&path, opts)?;
         let q = bag::QosDesc::reliable(64);
         let tl = wtr.add_topic("/scanner/left/image_raw", Image::TYPE_NAME, &q)?;
@@ -87,9 +100,20 @@ pub fn run(a: BenchRecordArgs) -> anyhow::Result<()> {
         let mut n = 0u64;
         while t0.elapsed().as_secs_f64() < a.seconds {
             let p = &pairs[n as usize % pairs.len()];
-            let stamp = Time { sec: (n / 120) as i32, nanosec: ((n % 120) * 8_333_333) as u32 };
+            let stamp = Time {
+                sec: (n / 120) as i32,
+                nanosec: ((n % 120) * 8_333_333) as u32,
+            };
             for (side, topic, frame) in [("left", tl, &p[0]), ("right", tr, &p[1])] {
-                let img = Image { header: Header::new(stamp, side), height: h, width: w, encoding: "mono8".into(), is_bigendian: 0, step: w, data: frame.clone() };
+                let img = Image {
+                    header: Header::new(stamp, side),
+                    height: h,
+                    width: w,
+                    encoding: "mono8".into(),
+                    is_bigendian: 0,
+                    step: w,
+                    data: frame.clone(),
+                };
                 let cdr = msgs::to_cdr_payload(&img)?;
                 let t = n * 8_333_333;
                 wtr.write(topic, t, t, &cdr)?;
@@ -97,7 +121,10 @@ pub fn run(a: BenchRecordArgs) -> anyhow::Result<()> {
             n += 1;
         }
         wtr.finish()?;
-        let file = std::fs::OpenOptions::new().read(true).write(true).open(&path)?;
+        let file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .open(&path)?;
         fsync(&file)?;
         let s = t0.elapsed().as_secs_f64();
         let size = file.metadata()?.len() as f64;
@@ -110,7 +137,11 @@ pub fn run(a: BenchRecordArgs) -> anyhow::Result<()> {
             pps * 2.0 * frame_bytes / 1e6,
             size / s / 1e6,
             pps * 2.0 / raw_before,
-            if pps >= a.target_fps { format!("meets {} pairs/s", a.target_fps) } else { format!("below {} pairs/s", a.target_fps) }
+            if pps >= a.target_fps {
+                format!("meets {} pairs/s", a.target_fps)
+            } else {
+                format!("below {} pairs/s", a.target_fps)
+            }
         );
     }
     let raw_after = raw_write(&pairs[0][0])?;

@@ -102,10 +102,16 @@ fn slope(y: &[f64]) -> f64 {
     sxy / sxx
 }
 
-fn subscribe<M: RosMessage + serde::de::DeserializeOwned + 'static>(node: &mut ros2_client::Node, t: &str) -> anyhow::Result<Subscription<M>> {
+fn subscribe<M: RosMessage + serde::de::DeserializeOwned + 'static>(
+    node: &mut ros2_client::Node,
+    t: &str,
+) -> anyhow::Result<Subscription<M>> {
     let name = topic_name(&format!("/scanner/{t}"))?;
-    let topic = node.create_topic(&name, M::message_type_name(), &qos_for(t)).map_err(|e| anyhow!("topic {t}: {e:?}"))?;
-    node.create_subscription::<M>(&topic, None).map_err(|e| anyhow!("subscription {t}: {e:?}"))
+    let topic = node
+        .create_topic(&name, M::message_type_name(), &qos_for(t))
+        .map_err(|e| anyhow!("topic {t}: {e:?}"))?;
+    node.create_subscription::<M>(&topic, None)
+        .map_err(|e| anyhow!("subscription {t}: {e:?}"))
 }
 
 fn stats(v: &[f64]) -> String {
@@ -114,7 +120,12 @@ fn stats(v: &[f64]) -> String {
     }
     let mut s = v.to_vec();
     s.sort_by(f64::total_cmp);
-    format!("min {:.3} / median {:.3} / max {:.3}", s[0], s[s.len() / 2], s[s.len() - 1])
+    format!(
+        "min {:.3} / median {:.3} / max {:.3}",
+        s[0],
+        s[s.len() / 2],
+        s[s.len() - 1]
+    )
 }
 
 pub fn run(a: BenchSuiteArgs) -> anyhow::Result<()> {
@@ -122,7 +133,10 @@ pub fn run(a: BenchSuiteArgs) -> anyhow::Result<()> {
         bail!("--scans must be at least 1");
     }
     if !a.launch.is_file() {
-        bail!("launch file {} not found (run from the repository root or pass --launch)", a.launch.display());
+        bail!(
+            "launch file {} not found (run from the repository root or pass --launch)",
+            a.launch.display()
+        );
     }
     let n = a.scans.to_string();
     // Production settings: no ground truth written, publish only (metrics and files
@@ -147,9 +161,13 @@ pub fn run(a: BenchSuiteArgs) -> anyhow::Result<()> {
 
     // The observer: frame_info (small, stamped when the pair is published),
     // scan_events, and the mesh (what a consumer of the suite waits for).
-    let ctx = Context::with_options(ContextOptions::new().domain_id(a.domain)).map_err(|e| anyhow!("DDS context: {e:?}"))?;
+    let ctx = Context::with_options(ContextOptions::new().domain_id(a.domain))
+        .map_err(|e| anyhow!("DDS context: {e:?}"))?;
     let mut node = ctx
-        .new_node(NodeName::new("/bench", "suite_observer").map_err(|e| anyhow!("{e:?}"))?, NodeOptions::new())
+        .new_node(
+            NodeName::new("/bench", "suite_observer").map_err(|e| anyhow!("{e:?}"))?,
+            NodeOptions::new(),
+        )
         .map_err(|e| anyhow!("observer node: {e:?}"))?;
     let frames: Subscription<FrameInfo> = subscribe(&mut node, topics::FRAME_INFO)?;
     let events: Subscription<ScanEvent> = subscribe(&mut node, topics::SCAN_EVENTS)?;
@@ -194,7 +212,11 @@ pub fn run(a: BenchSuiteArgs) -> anyhow::Result<()> {
         while let Ok(Some((ev, _))) = events.take() {
             any = true;
             match ev.event {
-                ScanEvent::START => scans.push(ScanSeen { id: ev.scan_id, expected: ev.line_positions, ..ScanSeen::default() }),
+                ScanEvent::START => scans.push(ScanSeen {
+                    id: ev.scan_id,
+                    expected: ev.line_positions,
+                    ..ScanSeen::default()
+                }),
                 ScanEvent::COMPLETE => {
                     if let Some(i) = scans.iter().position(|s| s.id == ev.scan_id) {
                         scans[i].complete = true;
@@ -222,7 +244,12 @@ pub fn run(a: BenchSuiteArgs) -> anyhow::Result<()> {
             if names.is_empty() {
                 names = pids.lock().map(|v| v.clone()).unwrap_or_default();
             }
-            mem.push(names.iter().map(|(_, pid)| proc_mem_mib(*pid).unwrap_or((f64::NAN, f64::NAN))).collect());
+            mem.push(
+                names
+                    .iter()
+                    .map(|(_, pid)| proc_mem_mib(*pid).unwrap_or((f64::NAN, f64::NAN)))
+                    .collect(),
+            );
         }
         if launcher.is_finished() {
             let t = *finished_at.get_or_insert_with(Instant::now);
@@ -235,21 +262,40 @@ pub fn run(a: BenchSuiteArgs) -> anyhow::Result<()> {
         }
         let idle = last_seen.elapsed().as_secs_f64() > a.idle_timeout_s;
         if (idle || started.elapsed().as_secs_f64() > a.timeout_s) && !stop.load(Ordering::SeqCst) {
-            eprintln!("[bench] {}: stopping the nodes", if idle { "nothing seen for --idle-timeout-s" } else { "--timeout-s reached" });
+            eprintln!(
+                "[bench] {}: stopping the nodes",
+                if idle {
+                    "nothing seen for --idle-timeout-s"
+                } else {
+                    "--timeout-s reached"
+                }
+            );
             stop.store(true, Ordering::SeqCst);
         }
         if !any {
             std::thread::sleep(Duration::from_millis(2));
         }
     }
-    let code = launcher.join().map_err(|_| anyhow!("the launcher thread panicked"))?.context("launch")?;
+    let code = launcher
+        .join()
+        .map_err(|_| anyhow!("the launcher thread panicked"))?
+        .context("launch")?;
 
     let capture_s = |s: &ScanSeen| f64::from(s.expected) / a.rate_hz;
-    println!("  {:>10} {:>8} {:>14} {:>16} {:>17} {:>14}", "scan", "frames", "capture s", "last frame→mesh", "first frame→mesh", "÷ capture");
+    println!(
+        "  {:>10} {:>8} {:>14} {:>16} {:>17} {:>14}",
+        "scan", "frames", "capture s", "last frame→mesh", "first frame→mesh", "÷ capture"
+    );
     let (mut last_lat, mut first_lat) = (Vec::new(), Vec::new());
     for s in &scans {
-        let l = s.mesh_ns.zip(s.last_frame_ns).map(|(m, f)| (m - f) as f64 / 1e9);
-        let f = s.mesh_ns.zip(s.first_frame_ns).map(|(m, f)| (m - f) as f64 / 1e9);
+        let l = s
+            .mesh_ns
+            .zip(s.last_frame_ns)
+            .map(|(m, f)| (m - f) as f64 / 1e9);
+        let f = s
+            .mesh_ns
+            .zip(s.first_frame_ns)
+            .map(|(m, f)| (m - f) as f64 / 1e9);
         let fmt = |v: Option<f64>| v.map_or("no mesh".to_string(), |v| format!("{v:.3} s"));
         println!(
             "  {:>10} {:>8} {:>14.3} {:>16} {:>17} {:>14}",
@@ -263,17 +309,37 @@ pub fn run(a: BenchSuiteArgs) -> anyhow::Result<()> {
         last_lat.extend(l);
         first_lat.extend(f);
     }
-    println!("  last frame published → mesh published : {} s (target <= 1 s)", stats(&last_lat));
-    println!("  first frame published → mesh published: {} s (target <= 6.3 s at 640 positions, 120 Hz)", stats(&first_lat));
-    let lost: u32 = scans.iter().map(|s| s.expected.saturating_sub(s.frames)).sum();
+    println!(
+        "  last frame published → mesh published : {} s (target <= 1 s)",
+        stats(&last_lat)
+    );
+    println!(
+        "  first frame published → mesh published: {} s (target <= 6.3 s at 640 positions, 120 Hz)",
+        stats(&first_lat)
+    );
+    let lost: u32 = scans
+        .iter()
+        .map(|s| s.expected.saturating_sub(s.frames))
+        .sum();
     let total: u32 = scans.iter().map(|s| s.expected).sum();
     println!("  frame_info seen by the observer: {} of {total} ({lost} not seen; the matcher reports its own losses in /diagnostics)", total - lost);
     if !mem.is_empty() {
         println!("  resident memory per node after each scan's mesh (VmRSS, MiB); growth = least-squares slope over the second half of the scans:");
-        println!("  {:>16} {:>10} {:>10} {:>10} {:>10} {:>16} {:>10}", "node", "scan 1", "middle", "last", "peak", "growth MiB/scan", "samples");
+        println!(
+            "  {:>16} {:>10} {:>10} {:>10} {:>10} {:>16} {:>10}",
+            "node", "scan 1", "middle", "last", "peak", "growth MiB/scan", "samples"
+        );
         for (k, (name, _)) in names.iter().enumerate() {
-            let rss: Vec<f64> = mem.iter().map(|m| m[k].0).filter(|v| v.is_finite()).collect();
-            let hwm = mem.iter().map(|m| m[k].1).filter(|v| v.is_finite()).fold(f64::NAN, f64::max);
+            let rss: Vec<f64> = mem
+                .iter()
+                .map(|m| m[k].0)
+                .filter(|v| v.is_finite())
+                .collect();
+            let hwm = mem
+                .iter()
+                .map(|m| m[k].1)
+                .filter(|v| v.is_finite())
+                .fold(f64::NAN, f64::max);
             if rss.is_empty() {
                 println!("  {name:>16} (exited before the first sample)");
                 continue;
@@ -292,7 +358,10 @@ pub fn run(a: BenchSuiteArgs) -> anyhow::Result<()> {
         println!("  VmRSS (MiB) at every tenth of the run:");
         for (k, (name, _)) in names.iter().enumerate() {
             let rss: Vec<f64> = mem.iter().map(|m| m[k].0).collect();
-            let marks: Vec<String> = (1..=10).map(|d| rss[(rss.len() * d / 10).saturating_sub(1)]).map(|v| format!("{v:.1}")).collect();
+            let marks: Vec<String> = (1..=10)
+                .map(|d| rss[(rss.len() * d / 10).saturating_sub(1)])
+                .map(|v| format!("{v:.1}"))
+                .collect();
             println!("  {name:>16} {}", marks.join(" "));
         }
     }
@@ -300,7 +369,11 @@ pub fn run(a: BenchSuiteArgs) -> anyhow::Result<()> {
         bail!("a node failed (launcher exit {code}); see the warnings above");
     }
     if scans.len() < a.scans as usize || scans.iter().any(|s| s.mesh_ns.is_none()) {
-        bail!("{} scans started, {} with a mesh seen: the run is incomplete", scans.len(), scans.iter().filter(|s| s.mesh_ns.is_some()).count());
+        bail!(
+            "{} scans started, {} with a mesh seen: the run is incomplete",
+            scans.len(),
+            scans.iter().filter(|s| s.mesh_ns.is_some()).count()
+        );
     }
     Ok(())
 }

@@ -65,26 +65,64 @@ pub fn run(a: BenchTransportArgs) -> anyhow::Result<()> {
     }
     let memcpy_fps = copies as f64 / t0.elapsed().as_secs_f64();
     println!("transport benchmark: {w}x{h} mono8 ({:.2} MB) stereo frames, RustDDS on loopback, QoS of left/right image_raw (reliable, keep last 64), {:.1} s per rate", frame as f64 / 1e6, a.seconds);
-    println!("  memcpy of a frame, one core: {memcpy_fps:.0} frames/s ({:.1} GB/s)", memcpy_fps * frame as f64 / 1e9);
+    println!(
+        "  memcpy of a frame, one core: {memcpy_fps:.0} frames/s ({:.1} GB/s)",
+        memcpy_fps * frame as f64 / 1e9
+    );
     println!("  {}", linematch_nodes::node::ros::socket_limit_line());
-    println!("  {:>8} {:>8} {:>10} {:>8} {:>10} {:>10} {:>10} {:>10} {:>11}", "pairs/s", "sent", "received", "dropped", "got fps", "lat p50", "lat p95", "lat max", "vs memcpy");
+    println!(
+        "  {:>8} {:>8} {:>10} {:>8} {:>10} {:>10} {:>10} {:>10} {:>11}",
+        "pairs/s",
+        "sent",
+        "received",
+        "dropped",
+        "got fps",
+        "lat p50",
+        "lat p95",
+        "lat max",
+        "vs memcpy"
+    );
     for fps in &a.fps {
-        let ctx_pub = Context::with_options(ContextOptions::new().domain_id(a.domain)).map_err(|e| anyhow!("{e:?}"))?;
-        let ctx_sub = Context::with_options(ContextOptions::new().domain_id(a.domain)).map_err(|e| anyhow!("{e:?}"))?;
-        let mut np = ctx_pub.new_node(NodeName::new("/bench", "pub").map_err(|e| anyhow!("{e:?}"))?, NodeOptions::new()).map_err(|e| anyhow!("{e:?}"))?;
-        let mut ns = ctx_sub.new_node(NodeName::new("/bench", "sub").map_err(|e| anyhow!("{e:?}"))?, NodeOptions::new()).map_err(|e| anyhow!("{e:?}"))?;
+        let ctx_pub = Context::with_options(ContextOptions::new().domain_id(a.domain))
+            .map_err(|e| anyhow!("{e:?}"))?;
+        let ctx_sub = Context::with_options(ContextOptions::new().domain_id(a.domain))
+            .map_err(|e| anyhow!("{e:?}"))?;
+        let mut np = ctx_pub
+            .new_node(
+                NodeName::new("/bench", "pub").map_err(|e| anyhow!("{e:?}"))?,
+                NodeOptions::new(),
+            )
+            .map_err(|e| anyhow!("{e:?}"))?;
+        let mut ns = ctx_sub
+            .new_node(
+                NodeName::new("/bench", "sub").map_err(|e| anyhow!("{e:?}"))?,
+                NodeOptions::new(),
+            )
+            .map_err(|e| anyhow!("{e:?}"))?;
         let mut pubs = Vec::new();
         let mut subs = Vec::new();
         for t in [topics::LEFT_IMAGE, topics::RIGHT_IMAGE] {
             let name = topic_name(&format!("/bench/{t}"))?;
-            let tp = np.create_topic(&name, Image::message_type_name(), &qos_for(t)).map_err(|e| anyhow!("{e:?}"))?;
-            let ts = ns.create_topic(&name, Image::message_type_name(), &qos_for(t)).map_err(|e| anyhow!("{e:?}"))?;
-            pubs.push(np.create_publisher::<Image>(&tp, None).map_err(|e| anyhow!("{e:?}"))?);
-            subs.push(ns.create_subscription::<Image>(&ts, None).map_err(|e| anyhow!("{e:?}"))?);
+            let tp = np
+                .create_topic(&name, Image::message_type_name(), &qos_for(t))
+                .map_err(|e| anyhow!("{e:?}"))?;
+            let ts = ns
+                .create_topic(&name, Image::message_type_name(), &qos_for(t))
+                .map_err(|e| anyhow!("{e:?}"))?;
+            pubs.push(
+                np.create_publisher::<Image>(&tp, None)
+                    .map_err(|e| anyhow!("{e:?}"))?,
+            );
+            subs.push(
+                ns.create_subscription::<Image>(&ts, None)
+                    .map_err(|e| anyhow!("{e:?}"))?,
+            );
         }
         // Discovery.
         let t0 = Instant::now();
-        while pubs.iter().any(|p| p.get_subscription_count(&np) == 0) && t0.elapsed() < Duration::from_secs(10) {
+        while pubs.iter().any(|p| p.get_subscription_count(&np) == 0)
+            && t0.elapsed() < Duration::from_secs(10)
+        {
             std::thread::sleep(Duration::from_millis(20));
         }
         let done = Arc::new(AtomicBool::new(false));
@@ -130,7 +168,15 @@ pub fn run(a: BenchTransportArgs) -> anyhow::Result<()> {
             for (i, p) in pubs.iter().enumerate() {
                 let mut data = vec![0u8; frame];
                 data[(k as usize * 13 + i) % frame] = 255;
-                let img = Image { header: Header::new(stamp, "bench"), height: h, width: w, encoding: "mono8".into(), is_bigendian: 0, step: w, data };
+                let img = Image {
+                    header: Header::new(stamp, "bench"),
+                    height: h,
+                    width: w,
+                    encoding: "mono8".into(),
+                    is_bigendian: 0,
+                    step: w,
+                    data,
+                };
                 if let Err(e) = p.publish(img) {
                     eprintln!("publish: {e:?}");
                 }
@@ -138,7 +184,9 @@ pub fn run(a: BenchTransportArgs) -> anyhow::Result<()> {
         }
         let pub_s = started.elapsed().as_secs_f64();
         done.store(true, Ordering::SeqCst);
-        let (got, mut lat) = reader.join().map_err(|_| anyhow!("reader thread panicked"))?;
+        let (got, mut lat) = reader
+            .join()
+            .map_err(|_| anyhow!("reader thread panicked"))?;
         let sent = 2 * n;
         let received = got[0] + got[1];
         let got_fps = received as f64 / 2.0 / pub_s;

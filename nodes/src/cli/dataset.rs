@@ -97,7 +97,8 @@ pub fn run(cmd: DatasetCommand) -> anyhow::Result<()> {
 }
 
 fn parse_split(s: &str) -> Result<scan::dataset::Split, String> {
-    scan::dataset::Split::from_name(s).ok_or_else(|| format!("unknown split `{s}` (train, val, test)"))
+    scan::dataset::Split::from_name(s)
+        .ok_or_else(|| format!("unknown split `{s}` (train, val, test)"))
 }
 
 fn invalid(what: &str, reason: String) -> anyhow::Error {
@@ -142,11 +143,9 @@ fn scene_of(plan: &SamplePlan) -> anyhow::Result<Scene> {
     };
     let mut scene = match &plan.object {
         SampleObject::Builtin(o) => Scene::builtin(*o, plan.material_seed),
-        SampleObject::Procedural { seed, generator } => Scene::from_mesh(
-            &plan.object.name(),
-            generator.mesh(*seed),
-            material.clone(),
-        ),
+        SampleObject::Procedural { seed, generator } => {
+            Scene::from_mesh(&plan.object.name(), generator.mesh(*seed), material.clone())
+        }
         SampleObject::MeshFile { path, scale } => {
             let mesh = scan::scene::load_mesh(path, *scale)
                 .with_context(|| format!("loading mesh {}", path.display()))?;
@@ -197,7 +196,10 @@ fn generate(a: GenerateArgs) -> anyhow::Result<()> {
     if a.out.exists() && !a.force {
         return Err(invalid(
             "output folder",
-            format!("{} already exists (pass --force to replace it)", a.out.display()),
+            format!(
+                "{} already exists (pass --force to replace it)",
+                a.out.display()
+            ),
         ));
     }
     let partial = PathBuf::from(format!("{}.partial", a.out.display()));

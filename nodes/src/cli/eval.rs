@@ -9,7 +9,7 @@ use anyhow::{bail, Context};
 use clap::Args;
 use scan::dataset::Split;
 use scan::io::{read_flow_exr, read_gray_png, read_rgb_png, write_file_atomic, FlowImage};
-use scan::metrics::{score_methods, surface_distance, FlowScores, MethodFlow, SetEpe};
+use scan::metrics::{score_methods, surface_distance, FlowScores, HoleBin, MethodFlow, SetEpe};
 use scan::recon::triangulate_flow;
 use scan::refine::{PlaneFitParams, RefineModel, Refiner};
 use scan::rig::{load_rig, Rig};
@@ -126,14 +126,21 @@ pub fn read_sample(dir: &Path) -> anyhow::Result<SampleData> {
     };
     let reference = Tracer::new(&load_mesh(&dir.join("mesh.ply"), 1.0)?)?;
     let mut rough = Vec::new();
-    let a_method = meta.rough_flow_method.clone().unwrap_or_else(|| "paper".into());
+    let a_method = meta
+        .rough_flow_method
+        .clone()
+        .unwrap_or_else(|| "paper".into());
     for (method, file) in [
         (a_method.clone(), "A.exr".to_string()),
         ("spacetime".to_string(), "A_spacetime.exr".to_string()),
         ("paper".to_string(), "A_paper.exr".to_string()),
     ] {
         let p = dir.join(&file);
-        if p.is_file() && !rough.iter().any(|(m, _): &(String, FlowImage)| *m == method) {
+        if p.is_file()
+            && !rough
+                .iter()
+                .any(|(m, _): &(String, FlowImage)| *m == method)
+        {
             let f = read_flow_exr(&p)?;
             if (f.width, f.height) != (truth.width, truth.height) {
                 bail!(scan::Error::Image {
@@ -182,9 +189,10 @@ struct Row {
 
 /// Scores all methods on one sample.
 fn score_sample(s: &SampleData, rows: &mut [Row]) -> anyhow::Result<Vec<FlowScores>> {
-    let mut outputs: Vec<(String, FlowImage, Option<FlowImage>)> = Vec::new();
+    // (name, masked, unmasked, the rough flow it refined)
+    let mut outputs: Vec<(String, FlowImage, Option<FlowImage>, Option<&FlowImage>)> = Vec::new();
     for (method, flow) in &s.rough {
-        outputs.push((method.clone(), flow.clone(), None));
+        outputs.push((method.clone(), flow.clone(), None, None));
     }
     for row in rows.iter_mut() {
         for (method, flow) in &s.rough {
@@ -192,20 +200,29 @@ fn score_sample(s: &SampleData, rows: &mut [Row]) -> anyhow::Result<Vec<FlowScor
                 continue;
             }
             let out = row.refiner.apply(flow, &s.left, &s.right)?;
-            outputs.push((format!("{method}+{}", row.label), out.flow, out.unmasked));
+            outputs.push((
+                format!("{method}+{}", row.label),
+                out.flow,
+                out.unmasked,
+                Some(flow),
+            ));
         }
     }
     let methods: Vec<MethodFlow<'_>> = outputs
         .iter()
-        .map(|(m, f, u)| MethodFlow {
+        .map(|(m, f, u, a)| MethodFlow {
             method: m.clone(),
             flow: f,
             unmasked: u.as_ref(),
+            input: *a,
         })
         .collect();
-    Ok(score_methods(&methods, &s.truth, s.edge_band.as_deref(), |f| {
-        sd_of(&s.rig, &s.reference, f)
-    }))
+    Ok(score_methods(
+        &methods,
+        &s.truth,
+        s.edge_band.as_deref(),
+        |f| sd_of(&s.rig, &s.reference, f),
+    ))
 }
 
 /// Mean of the finite values (NaN when there are none).
@@ -229,6 +246,39 @@ fn mean_set(list: &[&FlowScores], f: impl Fn(&FlowScores) -> SetEpe) -> SetEpe {
     }
 }
 
+/// Per bin: the mean over samples of the bin's statistics (counts summed); empty
+/// unless every sample has the bins.
+fn aggregate_hole_bins(list: &[&FlowScores]) -> Vec<HoleBin> {
+    let Some(first) = list.first() else {
+        return Vec::new();
+    };
+    if list
+        .iter()
+        .any(|s| s.epe_all_by_hole_distance.len() != first.epe_all_by_hole_distance.len())
+    {
+        return Vec::new();
+    }
+    (0..first.epe_all_by_hole_distance.len())
+        .map(|k| {
+            let bins: Vec<&HoleBin> = list
+                .iter()
+                .map(|s| &s.epe_all_by_hole_distance[k])
+                .collect();
+            HoleBin {
+                from_px: bins[0].from_px,
+                to_px: bins[0].to_px,
+                share_of_gt: mean(bins.iter().map(|b| b.share_of_gt)),
+                epe: SetEpe {
+                    mean_px: mean(bins.iter().map(|b| b.epe.mean_px)),
+                    median_px: mean(bins.iter().map(|b| b.epe.median_px)),
+                    p95_px: mean(bins.iter().map(|b| b.epe.p95_px)),
+                    count: bins.iter().map(|b| b.epe.count).sum(),
+                },
+            }
+        })
+        .collect()
+}
+
 /// Mean over samples of each sample's statistic (counts summed).
 fn aggregate(method: &str, list: &[&FlowScores]) -> FlowScores {
     FlowScores {
@@ -238,6 +288,7 @@ fn aggregate(method: &str, list: &[&FlowScores]) -> FlowScores {
         coverage_own: mean(list.iter().map(|s| s.coverage_own)),
         epe_all: mean_set(list, |s| s.epe_all),
         coverage_all: mean(list.iter().map(|s| s.coverage_all)),
+        epe_all_by_hole_distance: aggregate_hole_bins(list),
         epe_edge_band_common: mean_set(list, |s| s.epe_edge_band_common),
         epe_off_edge_common: mean_set(list, |s| s.epe_off_edge_common),
         validity_iou: mean(list.iter().map(|s| s.validity_iou)),
@@ -308,6 +359,49 @@ pub fn tables_markdown(rows: &[(String, Vec<FlowScores>)]) -> String {
             );
         }
     }
+    s + &hole_table_markdown(rows)
+}
+
+/// The completion error by distance into the holes of each refiner's input (the
+/// pixel set `all`, binned); empty when no row has a refiner.
+fn hole_table_markdown(rows: &[(String, Vec<FlowScores>)]) -> String {
+    let Some(edges) = rows
+        .iter()
+        .flat_map(|(_, v)| v)
+        .map(|f| &f.epe_all_by_hole_distance)
+        .find(|b| !b.is_empty())
+    else {
+        return String::new();
+    };
+    let label = |b: &HoleBin| match b.to_px {
+        Some(t) if t == b.from_px + 1 => format!("{} px", b.from_px),
+        Some(t) => format!("{}–{} px", b.from_px, t - 1),
+        None => format!("≥ {} px", b.from_px),
+    };
+    let mut s = String::from(
+        "\nCompletion: EPE over `all` (px) by chessboard distance to the nearest pixel valid in the refiner's \
+         rough input (0 px = its support), with each bin's share of the ground-truth pixels.\n\n| object | method |",
+    );
+    for b in edges {
+        s += &format!(" {} |", label(b));
+    }
+    s += &format!("\n|---|---|{}\n", "---|".repeat(edges.len()));
+    for (obj, scores) in rows {
+        for f in scores
+            .iter()
+            .filter(|f| f.epe_all_by_hole_distance.len() == edges.len())
+        {
+            s += &format!("| {obj} | {} |", f.method);
+            for b in &f.epe_all_by_hole_distance {
+                s += &format!(
+                    " {} ({} %) |",
+                    fmt(b.epe.mean_px, 4),
+                    fmt(100.0 * b.share_of_gt, 1)
+                );
+            }
+            s += "\n";
+        }
+    }
     s
 }
 
@@ -356,7 +450,8 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     for rel in &samples {
         let dir = a.dataset.join(rel);
         let s = read_sample(&dir).with_context(|| format!("reading sample {}", dir.display()))?;
-        let scores = score_sample(&s, &mut rows).with_context(|| format!("evaluating {}", dir.display()))?;
+        let scores =
+            score_sample(&s, &mut rows).with_context(|| format!("evaluating {}", dir.display()))?;
         per_object.entry(s.object.clone()).or_default().push(scores);
         pb.inc(1);
     }
@@ -380,7 +475,11 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     // Objects named by the procedural generator are grouped as one row.
     let mut grouped: BTreeMap<String, Vec<&Vec<FlowScores>>> = BTreeMap::new();
     for (obj, lists) in &per_object {
-        let key = if obj.starts_with("procedural-") { "procedural".to_string() } else { obj.clone() };
+        let key = if obj.starts_with("procedural-") {
+            "procedural".to_string()
+        } else {
+            obj.clone()
+        };
         grouped.entry(key).or_default().extend(lists.iter());
     }
     let mut table_rows: Vec<(String, Vec<FlowScores>)> =
@@ -435,7 +534,9 @@ fn tune(a: &EvalArgs, samples: &[String], stem: &Path) -> anyhow::Result<()> {
     }
     let data: Vec<SampleData> = samples
         .iter()
-        .map(|rel| read_sample(&a.dataset.join(rel)).with_context(|| format!("reading sample {rel}")))
+        .map(|rel| {
+            read_sample(&a.dataset.join(rel)).with_context(|| format!("reading sample {rel}"))
+        })
         .collect::<anyhow::Result<_>>()?;
     let pb = progress(grid.len() as u64, "settings");
     let mut results = Vec::new();
@@ -447,7 +548,8 @@ fn tune(a: &EvalArgs, samples: &[String], stem: &Path) -> anyhow::Result<()> {
                 let out = r.apply(rough, &s.left, &s.right)?;
                 // Score on the rough flow's own pixels, so every setting is judged on
                 // the same pixels.
-                let e = scan::metrics::epe_over(&out.flow, &s.truth, |i| rough.data[i][0].is_finite());
+                let e =
+                    scan::metrics::epe_over(&out.flow, &s.truth, |i| rough.data[i][0].is_finite());
                 per_method.entry(m.clone()).or_default().push(e.mean_px);
             }
         }
@@ -468,7 +570,10 @@ fn tune(a: &EvalArgs, samples: &[String], stem: &Path) -> anyhow::Result<()> {
             p.sigma_px,
             p.range_sigma_px,
             p.texture_weight,
-            s.iter().map(|(m, v)| format!("{m} {v:.4}")).collect::<Vec<_>>().join(", ")
+            s.iter()
+                .map(|(m, v)| format!("{m} {v:.4}"))
+                .collect::<Vec<_>>()
+                .join(", ")
         );
     }
     let json = serde_json::json!({

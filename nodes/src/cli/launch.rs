@@ -30,7 +30,11 @@ pub fn run(a: LaunchArgs) -> anyhow::Result<()> {
     let stop = Arc::new(AtomicBool::new(false));
     let s = stop.clone();
     ctrlc::set_handler(move || s.store(true, Ordering::SeqCst))?;
-    let options = linematch_nodes::launch::LaunchOptions { rerun: a.rerun, record: a.record, ..Default::default() };
+    let options = linematch_nodes::launch::LaunchOptions {
+        rerun: a.rerun,
+        record: a.record,
+        ..Default::default()
+    };
     let code = linematch_nodes::launch::run_with(&a.file, &a.param, &options, stop)?;
     if code != 0 {
         std::process::exit(code);

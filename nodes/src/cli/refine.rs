@@ -43,7 +43,11 @@ fn rough_file(sample: &std::path::Path, method: &str) -> PathBuf {
         names.push(sample.join("A.exr"));
     }
     names.push(sample.join("results").join(method).join("A.exr"));
-    names.iter().find(|p| p.is_file()).unwrap_or(&names[0]).clone()
+    names
+        .iter()
+        .find(|p| p.is_file())
+        .unwrap_or(&names[0])
+        .clone()
 }
 
 pub fn run(a: RefineArgs) -> anyhow::Result<()> {
@@ -92,7 +96,13 @@ pub fn run(a: RefineArgs) -> anyhow::Result<()> {
             &reference,
             &MeshParams::default(),
         )?;
-        write_refined_results(out.path(), &refined.flow, &truth, &rec, &[MeshFormat::PlyBinary, MeshFormat::Stl])?;
+        write_refined_results(
+            out.path(),
+            &refined.flow,
+            &truth,
+            &rec,
+            &[MeshFormat::PlyBinary, MeshFormat::Stl],
+        )?;
         println!(
             "{method}-refined: EPE {:.4} px over {} own pixels (coverage {:.1} %), SD {:.4} mm",
             rec.evaluation.epe.mean_px,

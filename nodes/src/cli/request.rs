@@ -62,15 +62,25 @@ impl Caller {
             Some(d) => d,
             None => linematch_nodes::node::ros::domain_id()?,
         };
-        let ctx = Context::with_options(ContextOptions::new().domain_id(domain)).map_err(|e| anyhow::anyhow!("DDS context: {e:?}"))?;
+        let ctx = Context::with_options(ContextOptions::new().domain_id(domain))
+            .map_err(|e| anyhow::anyhow!("DDS context: {e:?}"))?;
         let name = format!("linematch_request_{}", std::process::id());
         let mut node = ctx
-            .new_node(NodeName::new("/", &name).map_err(|e| anyhow::anyhow!("node name: {e:?}"))?, NodeOptions::new())
+            .new_node(
+                NodeName::new("/", &name).map_err(|e| anyhow::anyhow!("node name: {e:?}"))?,
+                NodeOptions::new(),
+            )
             .map_err(|e| anyhow::anyhow!("node: {e:?}"))?;
         // The spinner delivers the match events `wait_for_service` waits on.
-        let spinner = node.spinner().map_err(|e| anyhow::anyhow!("spinner: {e:?}"))?;
+        let spinner = node
+            .spinner()
+            .map_err(|e| anyhow::anyhow!("spinner: {e:?}"))?;
         std::thread::spawn(move || futures::executor::block_on(spinner.spin()));
-        Ok(Caller { _ctx: ctx, node, deadline: Instant::now() + Duration::from_secs_f64(t.timeout_s.max(0.0)) })
+        Ok(Caller {
+            _ctx: ctx,
+            node,
+            deadline: Instant::now() + Duration::from_secs_f64(t.timeout_s.max(0.0)),
+        })
     }
 
     fn late(&self) -> bool {
@@ -79,7 +89,10 @@ impl Caller {
 
     /// Waits until the service has a server matched (request reader and response
     /// writer), at most until the deadline; whether it has.
-    fn wait_for<Q: ros2_client::Message + 'static, P: ros2_client::Message + 'static>(&self, client: &ros2_client::Client<Q, P>) -> bool {
+    fn wait_for<Q: ros2_client::Message + 'static, P: ros2_client::Message + 'static>(
+        &self,
+        client: &ros2_client::Client<Q, P>,
+    ) -> bool {
         let (tx, rx) = futures::channel::oneshot::channel::<()>();
         let left = self.deadline.saturating_duration_since(Instant::now());
         std::thread::spawn(move || {
@@ -87,7 +100,10 @@ impl Caller {
             let _ = tx.send(());
         });
         let wait = Box::pin(client.wait_for_service(&self.node));
-        matches!(futures::executor::block_on(futures::future::select(wait, rx)), futures::future::Either::Left(_))
+        matches!(
+            futures::executor::block_on(futures::future::select(wait, rx)),
+            futures::future::Either::Left(_)
+        )
     }
 }
 
@@ -114,14 +130,25 @@ fn capture(t: &TargetArgs) -> anyhow::Result<()> {
     let name = private_name(&t.node, "capture")?;
     let client = c
         .node
-        .create_client::<TriggerRequest, TriggerResponse>(service_mapping(), &name, &Trigger::service_type_name(), service_qos(), service_qos())
+        .create_client::<TriggerRequest, TriggerResponse>(
+            service_mapping(),
+            &name,
+            &Trigger::service_type_name(),
+            service_qos(),
+            service_qos(),
+        )
         .map_err(|e| anyhow::anyhow!("client {}/capture: {e:?}", t.node))?;
     if !c.wait_for(&client) {
         bail!("no {}/capture service found in {} s (is stereo_capture running on this ROS_DOMAIN_ID?)", t.node, t.timeout_s);
     }
-    let id = client.send_request(TriggerRequest::default()).map_err(|e| anyhow::anyhow!("request not sent: {e:?}"))?;
+    let id = client
+        .send_request(TriggerRequest::default())
+        .map_err(|e| anyhow::anyhow!("request not sent: {e:?}"))?;
     loop {
-        if let Some((rid, r)) = client.receive_response().map_err(|e| anyhow::anyhow!("response unreadable: {e:?}"))? {
+        if let Some((rid, r)) = client
+            .receive_response()
+            .map_err(|e| anyhow::anyhow!("response unreadable: {e:?}"))?
+        {
             if rid == id {
                 if r.success {
                     println!("accepted: {}", r.message);
@@ -151,25 +178,43 @@ fn scan(a: &ScanRequestArgs) -> anyhow::Result<()> {
     };
     let client = c
         .node
-        .create_action_client::<ScanGoal, ScanResult, ScanFeedback>(service_mapping(), &name, &Scan::action_type_name(), qos)
+        .create_action_client::<ScanGoal, ScanResult, ScanFeedback>(
+            service_mapping(),
+            &name,
+            &Scan::action_type_name(),
+            qos,
+        )
         .map_err(|e| anyhow::anyhow!("action client {}/scan: {e:?}", t.node))?;
     // The goal and result services must be matched before the goal goes out.
     if !(c.wait_for(client.goal_client()) && c.wait_for(client.result_client())) {
-        bail!("no {}/scan action found in {} s (is stereo_capture running on this ROS_DOMAIN_ID?)", t.node, t.timeout_s);
+        bail!(
+            "no {}/scan action found in {} s (is stereo_capture running on this ROS_DOMAIN_ID?)",
+            t.node,
+            t.timeout_s
+        );
     }
     // ros2-client offers no wait for the feedback topic's match; discovery of the
     // feedback writer comes with the same participant's other endpoints, so a short
     // pause suffices in practice (feedback is informative; the result is not lost).
     std::thread::sleep(Duration::from_millis(300));
     let (rid, goal_id) = client
-        .send_goal(ScanGoal { object: a.object.clone() })
+        .send_goal(ScanGoal {
+            object: a.object.clone(),
+        })
         .map_err(|e| anyhow::anyhow!("goal not sent: {e:?}"))?;
     let accepted = loop {
-        if let Some(r) = client.receive_goal_response(rid).map_err(|e| anyhow::anyhow!("goal response unreadable: {e:?}"))? {
+        if let Some(r) = client
+            .receive_goal_response(rid)
+            .map_err(|e| anyhow::anyhow!("goal response unreadable: {e:?}"))?
+        {
             break r.accepted;
         }
         if c.late() {
-            bail!("{}/scan did not answer the goal in {} s", t.node, t.timeout_s);
+            bail!(
+                "{}/scan did not answer the goal in {} s",
+                t.node,
+                t.timeout_s
+            );
         }
         std::thread::sleep(POLL);
     };
@@ -177,22 +222,37 @@ fn scan(a: &ScanRequestArgs) -> anyhow::Result<()> {
         bail!("rejected: the capture refused the goal (its log says why: start must be `trigger`, no scan running or pending, scans left, a known object)");
     }
     println!("accepted: goal {goal_id:?}");
-    let rr = client.request_result(goal_id).map_err(|e| anyhow::anyhow!("result request not sent: {e:?}"))?;
+    let rr = client
+        .request_result(goal_id)
+        .map_err(|e| anyhow::anyhow!("result request not sent: {e:?}"))?;
     c.deadline = Instant::now() + Duration::from_secs_f64(a.scan_timeout_s.max(0.0));
     // Feedback printed at most twice a second, and the last one.
     let mut last_print: Option<(Instant, u32)> = None;
     let (status, result) = loop {
-        while let Some(fb) = client.receive_feedback(goal_id).map_err(|e| anyhow::anyhow!("feedback unreadable: {e:?}"))? {
+        while let Some(fb) = client
+            .receive_feedback(goal_id)
+            .map_err(|e| anyhow::anyhow!("feedback unreadable: {e:?}"))?
+        {
             let due = match last_print {
                 None => true,
-                Some((t, n)) => n != fb.frames_captured && (t.elapsed() >= Duration::from_millis(500) || fb.frames_captured == fb.frames_expected),
+                Some((t, n)) => {
+                    n != fb.frames_captured
+                        && (t.elapsed() >= Duration::from_millis(500)
+                            || fb.frames_captured == fb.frames_expected)
+                }
             };
             if due {
-                println!("feedback: {} of {} frame pairs", fb.frames_captured, fb.frames_expected);
+                println!(
+                    "feedback: {} of {} frame pairs",
+                    fb.frames_captured, fb.frames_expected
+                );
                 last_print = Some((Instant::now(), fb.frames_captured));
             }
         }
-        if let Some(r) = client.receive_result(rr).map_err(|e| anyhow::anyhow!("result unreadable: {e:?}"))? {
+        if let Some(r) = client
+            .receive_result(rr)
+            .map_err(|e| anyhow::anyhow!("result unreadable: {e:?}"))?
+        {
             break r;
         }
         if c.late() {
@@ -206,7 +266,10 @@ fn scan(a: &ScanRequestArgs) -> anyhow::Result<()> {
         GoalStatusEnum::Aborted => "aborted",
         _ => "unknown",
     };
-    let line = format!("scan_id {} frame_count {} dropped_frames {}: {}", result.scan_id, result.frame_count, result.dropped_frames, result.message);
+    let line = format!(
+        "scan_id {} frame_count {} dropped_frames {}: {}",
+        result.scan_id, result.frame_count, result.dropped_frames, result.message
+    );
     if status != GoalStatusEnum::Succeeded {
         bail!("goal {word}: {line}");
     }

@@ -82,9 +82,12 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
     )
     .context("matching the frames")?;
     pb.finish_and_clear();
-    let textures = (sim.texture(scan::sim::Side::Left), sim.texture(scan::sim::Side::Right));
-    // Every method's flow, for the pixel-set table: (name, masked, unmasked).
-    let mut flows: Vec<(String, FlowImage, Option<FlowImage>)> = Vec::new();
+    let textures = (
+        sim.texture(scan::sim::Side::Left),
+        sim.texture(scan::sim::Side::Right),
+    );
+    // Every method's flow, for the pixel-set table: (name, masked, unmasked, index of the rough flow refined).
+    let mut flows: Vec<(String, FlowImage, Option<FlowImage>, Option<usize>)> = Vec::new();
     for (i, result) in results.into_iter().enumerate() {
         let method = result.method;
         let rec = reconstruct_and_measure(
@@ -107,8 +110,12 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
             meta.rough_flow_method = Some(method.name().to_string());
         }
         evaluations.push(rec.evaluation);
-        flows.push((method.name().to_string(), result.flow.clone(), None));
-        if let Some(m) = model.as_mut().filter(|m| m.contract().rough_method == method.name()) {
+        let rough_index = flows.len();
+        flows.push((method.name().to_string(), result.flow.clone(), None, None));
+        if let Some(m) = model
+            .as_mut()
+            .filter(|m| m.contract().rough_method == method.name())
+        {
             let started = std::time::Instant::now();
             let refined = m
                 .refine(&result.flow, &textures.0, &textures.1)
@@ -135,7 +142,12 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
                 &a.matching.mesh_formats(),
             )?;
             evaluations.push(rec.evaluation);
-            flows.push((name, refined.flow, Some(refined.unmasked)));
+            flows.push((
+                name,
+                refined.flow,
+                Some(refined.unmasked),
+                Some(rough_index),
+            ));
         }
     }
     write_meta(out.path(), &meta)?;
@@ -144,10 +156,11 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
         .map(|b| b.as_raw().iter().map(|&v| v > 127).collect());
     let method_flows: Vec<scan::metrics::MethodFlow<'_>> = flows
         .iter()
-        .map(|(m, f, u)| scan::metrics::MethodFlow {
+        .map(|(m, f, u, a)| scan::metrics::MethodFlow {
             method: m.clone(),
             flow: f,
             unmasked: u.as_ref(),
+            input: a.map(|k| &flows[k].1),
         })
         .collect();
     let scores = scan::metrics::score_methods(&method_flows, &truth, band.as_deref(), |f| {

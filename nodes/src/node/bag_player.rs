@@ -28,7 +28,17 @@ pub struct PlayerParams {
 
 impl Default for PlayerParams {
     fn default() -> Self {
-        PlayerParams { bag: String::new(), rate: 1.0, topics: String::new(), remap: String::new(), looping: false, wait_for_subscribers: 0, wait_timeout_s: 30.0, start_delay_s: 0.5, linger_s: 1.0 }
+        PlayerParams {
+            bag: String::new(),
+            rate: 1.0,
+            topics: String::new(),
+            remap: String::new(),
+            looping: false,
+            wait_for_subscribers: 0,
+            wait_timeout_s: 30.0,
+            start_delay_s: 0.5,
+            linger_s: 1.0,
+        }
     }
 }
 
@@ -80,20 +90,47 @@ impl Player {
         if params.bag.is_empty() {
             return Err(NodeError::param("bag", "no bag file given"));
         }
-        let bag = bag::Bag::open_nonempty(std::path::Path::new(&params.bag)).map_err(|e| NodeError::param("bag", e.to_string()))?;
+        let bag = bag::Bag::open_nonempty(std::path::Path::new(&params.bag))
+            .map_err(|e| NodeError::param("bag", e.to_string()))?;
         let mut drops = Drops::default();
         if let Some(d) = &bag.damage {
-            eprintln!("[bag_player] warning: {}: {d}; playing the {} readable messages", params.bag, bag.messages.len());
+            eprintln!(
+                "[bag_player] warning: {}: {d}; playing the {} readable messages",
+                params.bag,
+                bag.messages.len()
+            );
         }
-        let filter: Vec<&str> = params.topics.split(',').map(str::trim).filter(|s| !s.is_empty()).collect();
+        let filter: Vec<&str> = params
+            .topics
+            .split(',')
+            .map(str::trim)
+            .filter(|s| !s.is_empty())
+            .collect();
         let mut remap = HashMap::new();
-        for r in params.remap.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-            let (a, b) = r.split_once(":=").ok_or_else(|| NodeError::param("remap", format!("`{r}`: expected FROM:=TO")))?;
+        for r in params
+            .remap
+            .split(',')
+            .map(str::trim)
+            .filter(|s| !s.is_empty())
+        {
+            let (a, b) = r
+                .split_once(":=")
+                .ok_or_else(|| NodeError::param("remap", format!("`{r}`: expected FROM:=TO")))?;
             remap.insert(a.trim().to_string(), b.trim().to_string());
         }
         for f in &filter {
             if bag.topic(f).is_none() {
-                return Err(NodeError::param("topics", format!("the bag has no topic `{f}` (it has: {})", bag.topics.iter().map(|t| t.name.as_str()).collect::<Vec<_>>().join(", "))));
+                return Err(NodeError::param(
+                    "topics",
+                    format!(
+                        "the bag has no topic `{f}` (it has: {})",
+                        bag.topics
+                            .iter()
+                            .map(|t| t.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                ));
             }
         }
         let mut topics = Vec::new();
@@ -105,13 +142,27 @@ impl Player {
                 continue;
             }
             if let Some(u) = &t.unusable {
-                eprintln!("[bag_player] warning: skipping topic {} ({} messages): {u}", t.name, t.count);
+                eprintln!(
+                    "[bag_player] warning: skipping topic {} ({} messages): {u}",
+                    t.name, t.count
+                );
                 map.push(None);
                 continue;
             }
             map.push(Some(topics.len()));
-            let qos = t.qos.first().cloned().unwrap_or_else(|| bag::QosDesc::reliable(64));
-            topics.push(PlayedTopic { name: remap.get(&t.name).cloned().unwrap_or_else(|| t.name.clone()), type_name: t.type_name.clone(), qos });
+            let qos = t
+                .qos
+                .first()
+                .cloned()
+                .unwrap_or_else(|| bag::QosDesc::reliable(64));
+            topics.push(PlayedTopic {
+                name: remap
+                    .get(&t.name)
+                    .cloned()
+                    .unwrap_or_else(|| t.name.clone()),
+                type_name: t.type_name.clone(),
+                qos,
+            });
         }
         let mut order = Vec::new();
         for (i, m) in bag.messages.iter().enumerate() {
@@ -119,7 +170,9 @@ impl Player {
                 Some(_) => order.push(i),
                 None => {
                     let t = &bag.topics[m.topic];
-                    if t.unusable.is_some() && (filter.is_empty() || filter.contains(&t.name.as_str())) {
+                    if t.unusable.is_some()
+                        && (filter.is_empty() || filter.contains(&t.name.as_str()))
+                    {
                         drops.quiet = true;
                         drops.drop("bag_player", "undecodable topic", &t.name);
                         drops.quiet = false;
@@ -128,12 +181,30 @@ impl Player {
             }
         }
         if order.is_empty() {
-            return Err(NodeError::param("bag", format!("{}: no message left to play (topics filtered out or not decodable)", params.bag)));
+            return Err(NodeError::param(
+                "bag",
+                format!(
+                    "{}: no message left to play (topics filtered out or not decodable)",
+                    params.bag
+                ),
+            ));
         }
         let times: Vec<u64> = order.iter().map(|&i| bag.messages[i].log_time_ns).collect();
-        let pace = if params.rate > 0.0 { bag::Pace::Rate(params.rate) } else { bag::Pace::AsFastAsPossible };
+        let pace = if params.rate > 0.0 {
+            bag::Pace::Rate(params.rate)
+        } else {
+            bag::Pace::AsFastAsPossible
+        };
         let schedule = bag::Schedule::new(&times, pace, params.looping);
-        Ok(Player { params, bag, map, topics, order, schedule, drops })
+        Ok(Player {
+            params,
+            bag,
+            map,
+            topics,
+            order,
+            schedule,
+            drops,
+        })
     }
 
     /// The topics played (index = the first value [`Player::next`] returns).

@@ -71,19 +71,31 @@ pub const SUITE_TOPICS: &[(&str, &str)] = &[
     (topics::TF_STATIC, msgs::tf2_msgs::TFMessage::TYPE_NAME),
     (topics::LEFT_INFO, msgs::sensor_msgs::CameraInfo::TYPE_NAME),
     (topics::RIGHT_INFO, msgs::sensor_msgs::CameraInfo::TYPE_NAME),
-    (topics::PROJECTOR_INFO, msgs::sensor_msgs::CameraInfo::TYPE_NAME),
+    (
+        topics::PROJECTOR_INFO,
+        msgs::sensor_msgs::CameraInfo::TYPE_NAME,
+    ),
     (topics::SCAN_EVENTS, ScanEvent::TYPE_NAME),
     (topics::LEFT_TEXTURE, msgs::sensor_msgs::Image::TYPE_NAME),
     (topics::RIGHT_TEXTURE, msgs::sensor_msgs::Image::TYPE_NAME),
     (topics::LEFT_IMAGE, msgs::sensor_msgs::Image::TYPE_NAME),
     (topics::RIGHT_IMAGE, msgs::sensor_msgs::Image::TYPE_NAME),
-    (topics::FRAME_INFO, msgs::linematch_msgs::FrameInfo::TYPE_NAME),
+    (
+        topics::FRAME_INFO,
+        msgs::linematch_msgs::FrameInfo::TYPE_NAME,
+    ),
     (topics::FLOW_ROUGH, msgs::sensor_msgs::Image::TYPE_NAME),
     (topics::FLOW_REFINED, msgs::sensor_msgs::Image::TYPE_NAME),
     (topics::POINTS, msgs::sensor_msgs::PointCloud2::TYPE_NAME),
     (topics::MESH, msgs::shape_msgs::Mesh::TYPE_NAME),
-    (topics::MESH_MARKER, msgs::visualization_msgs::Marker::TYPE_NAME),
-    (topics::DIAGNOSTICS, msgs::diagnostic_msgs::DiagnosticArray::TYPE_NAME),
+    (
+        topics::MESH_MARKER,
+        msgs::visualization_msgs::Marker::TYPE_NAME,
+    ),
+    (
+        topics::DIAGNOSTICS,
+        msgs::diagnostic_msgs::DiagnosticArray::TYPE_NAME,
+    ),
 ];
 
 /// One recorded topic: absolute name, type, the QoS to subscribe and record with.
@@ -96,11 +108,19 @@ pub struct RecordedTopic {
 
 /// The topics `params.topics` names, resolved by `resolve` (the node's namespace
 /// and remappings).
-pub fn recorded_topics(params: &RecorderParams, resolve: impl Fn(&str) -> String) -> Result<Vec<RecordedTopic>, NodeError> {
+pub fn recorded_topics(
+    params: &RecorderParams,
+    resolve: impl Fn(&str) -> String,
+) -> Result<Vec<RecordedTopic>, NodeError> {
     let entries: Vec<String> = if params.topics.trim().is_empty() {
         SUITE_TOPICS.iter().map(|(t, _)| t.to_string()).collect()
     } else {
-        params.topics.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect()
+        params
+            .topics
+            .split(',')
+            .map(|s| s.trim().to_string())
+            .filter(|s| !s.is_empty())
+            .collect()
     };
     let mut out: Vec<RecordedTopic> = Vec::new();
     for e in entries {
@@ -113,16 +133,30 @@ pub fn recorded_topics(params: &RecorderParams, resolve: impl Fn(&str) -> String
         let type_name = match (given_type, suite) {
             (Some(t), _) => t,
             (None, Some((_, t))) => t.to_string(),
-            (None, None) => return Err(NodeError::param("topics", format!("`{name}` is not a topic of the suite: give its type as {name}=pkg/msg/Type"))),
+            (None, None) => {
+                return Err(NodeError::param(
+                    "topics",
+                    format!(
+                    "`{name}` is not a topic of the suite: give its type as {name}=pkg/msg/Type"
+                ),
+                ))
+            }
         };
         if !known_type(&type_name) {
-            return Err(NodeError::param("topics", format!("`{name}`: type `{type_name}` is not among linematch-msgs' types")));
+            return Err(NodeError::param(
+                "topics",
+                format!("`{name}`: type `{type_name}` is not among linematch-msgs' types"),
+            ));
         }
         let qos = suite.map_or_else(|| bag::QosDesc::reliable(64), |(t, _)| qos_desc_for(t));
         if out.iter().any(|t| t.name == full) {
             continue;
         }
-        out.push(RecordedTopic { name: full, type_name, qos });
+        out.push(RecordedTopic {
+            name: full,
+            type_name,
+            qos,
+        });
     }
     Ok(out)
 }
@@ -142,7 +176,10 @@ pub struct Recorder {
 impl Recorder {
     /// Creates the bag and its channels.
     pub fn new(params: RecorderParams, topics: Vec<RecordedTopic>) -> Result<Recorder, NodeError> {
-        let compression: bag::Compression = params.compression.parse().map_err(|e: bag::BagError| NodeError::param("compression", e.to_string()))?;
+        let compression: bag::Compression = params
+            .compression
+            .parse()
+            .map_err(|e: bag::BagError| NodeError::param("compression", e.to_string()))?;
         let opts = bag::WriteOptions {
             compression,
             chunk_size_bytes: (params.chunk_size_kib * 1024.0) as u64,
@@ -153,13 +190,28 @@ impl Recorder {
         if params.output.is_empty() {
             return Err(NodeError::param("output", "no output file"));
         }
-        let mut writer = bag::BagWriter::create(std::path::Path::new(&params.output), opts).map_err(|e| NodeError::param("output", e.to_string()))?;
+        let mut writer = bag::BagWriter::create(std::path::Path::new(&params.output), opts)
+            .map_err(|e| NodeError::param("output", e.to_string()))?;
         let mut ids = Vec::new();
         for t in &topics {
-            ids.push(writer.add_topic(&t.name, &t.type_name, &t.qos).map_err(|e| NodeError::param("topics", e.to_string()))?);
+            ids.push(
+                writer
+                    .add_topic(&t.name, &t.type_name, &t.qos)
+                    .map_err(|e| NodeError::param("topics", e.to_string()))?,
+            );
         }
-        let scan_events = topics.iter().position(|t| t.type_name == ScanEvent::TYPE_NAME && t.name.ends_with(topics::SCAN_EVENTS));
-        Ok(Recorder { params, writer: Some(writer), ids, scan_events, topics, scans_complete: 0, failed: None })
+        let scan_events = topics.iter().position(|t| {
+            t.type_name == ScanEvent::TYPE_NAME && t.name.ends_with(topics::SCAN_EVENTS)
+        });
+        Ok(Recorder {
+            params,
+            writer: Some(writer),
+            ids,
+            scan_events,
+            topics,
+            scans_complete: 0,
+            failed: None,
+        })
     }
 
     /// The recorded topics (index = the `topic` argument of [`Recorder::on_message`]).
@@ -170,7 +222,13 @@ impl Recorder {
     /// Records one message of topic `topic` received at `log_time_ns`, published at
     /// `publish_time_ns`. A write error stops the recording (returned once; the file
     /// keeps what was written before).
-    pub fn on_message(&mut self, topic: usize, cdr: &[u8], log_time_ns: u64, publish_time_ns: u64) -> Result<(), NodeError> {
+    pub fn on_message(
+        &mut self,
+        topic: usize,
+        cdr: &[u8],
+        log_time_ns: u64,
+        publish_time_ns: u64,
+    ) -> Result<(), NodeError> {
         if self.failed.is_some() {
             return Ok(());
         }
@@ -219,7 +277,8 @@ impl Recorder {
                     drop(w);
                     return Ok(files);
                 }
-                w.finish().map_err(|e| NodeError::other("closing the bag", e.to_string()))
+                w.finish()
+                    .map_err(|e| NodeError::other("closing the bag", e.to_string()))
             }
             None => Ok(Vec::new()),
         }

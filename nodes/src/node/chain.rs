@@ -16,7 +16,11 @@ pub struct Chain {
 
 impl Chain {
     pub fn new(matcher: LineMatcher, refiner: GanRefiner, mesh: MeshPublisher) -> Chain {
-        Chain { matcher, refiner, mesh }
+        Chain {
+            matcher,
+            refiner,
+            mesh,
+        }
     }
 
     /// Delivers `outs` (what the capture published) to the nodes that subscribe to

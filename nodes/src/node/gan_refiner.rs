@@ -31,7 +31,14 @@ pub struct RefinerParams {
 
 impl Default for RefinerParams {
     fn default() -> Self {
-        RefinerParams { model: String::new(), threads: 2, complete_holes: false, max_pending: 4, scans: 0, linger_s: 1.0 }
+        RefinerParams {
+            model: String::new(),
+            threads: 2,
+            complete_holes: false,
+            max_pending: 4,
+            scans: 0,
+            linger_s: 1.0,
+        }
     }
 }
 
@@ -73,9 +80,19 @@ impl GanRefiner {
         let refiner = if params.model.is_empty() {
             None
         } else {
-            Some(Refiner::Model(Box::new(RefineModel::load(Path::new(&params.model), params.threads as usize)?)))
+            Some(Refiner::Model(Box::new(RefineModel::load(
+                Path::new(&params.model),
+                params.threads as usize,
+            )?)))
         };
-        Ok(GanRefiner { params, refiner, textures: BTreeMap::new(), flows: BTreeMap::new(), drops: Drops::default(), published: 0 })
+        Ok(GanRefiner {
+            params,
+            refiner,
+            textures: BTreeMap::new(),
+            flows: BTreeMap::new(),
+            drops: Drops::default(),
+            published: 0,
+        })
     }
 
     /// `pass-through` or the refiner kind (`gan`).
@@ -105,9 +122,17 @@ impl GanRefiner {
         };
         let key = stamp_key(&img.header.stamp);
         let mut t = self.textures.remove(&key).unwrap_or_default();
-        if side == 0 { t.left = Some(rgb) } else { t.right = Some(rgb) }
+        if side == 0 {
+            t.left = Some(rgb)
+        } else {
+            t.right = Some(rgb)
+        }
         if bounded_insert(&mut self.textures, key, t, self.params.max_pending as usize) > 0 {
-            self.drops.drop(NODE, "unpaired texture", "textures of a scan whose flow never came");
+            self.drops.drop(
+                NODE,
+                "unpaired texture",
+                "textures of a scan whose flow never came",
+            );
         }
         self.try_refine(key)
     }
@@ -120,7 +145,11 @@ impl GanRefiner {
                 return Vec::new();
             }
         };
-        if !flow.data.iter().any(|f| f[0].is_finite() && f[1].is_finite()) {
+        if !flow
+            .data
+            .iter()
+            .any(|f| f[0].is_finite() && f[1].is_finite())
+        {
             self.drops.drop(NODE, "empty flow", "every pixel is NaN");
             return Vec::new();
         }
@@ -130,20 +159,37 @@ impl GanRefiner {
         }
         let key = stamp_key(&img.header.stamp);
         if bounded_insert(&mut self.flows, key, img, self.params.max_pending as usize) > 0 {
-            self.drops.drop(NODE, "unpaired flow", "a rough flow whose textures never came");
+            self.drops.drop(
+                NODE,
+                "unpaired flow",
+                "a rough flow whose textures never came",
+            );
         }
         self.try_refine(key)
     }
 
     fn try_refine(&mut self, key: i64) -> Vec<Out> {
-        let ready = self.flows.contains_key(&key) && self.textures.get(&key).is_some_and(|t| t.left.is_some() && t.right.is_some());
+        let ready = self.flows.contains_key(&key)
+            && self
+                .textures
+                .get(&key)
+                .is_some_and(|t| t.left.is_some() && t.right.is_some());
         if !ready {
             return Vec::new();
         }
-        let (Some(img), Some(Textures { left: Some(l), right: Some(r) })) = (self.flows.remove(&key), self.textures.remove(&key)) else {
+        let (
+            Some(img),
+            Some(Textures {
+                left: Some(l),
+                right: Some(r),
+            }),
+        ) = (self.flows.remove(&key), self.textures.remove(&key))
+        else {
             return Vec::new();
         };
-        let Some(refiner) = self.refiner.as_mut() else { return Vec::new() };
+        let Some(refiner) = self.refiner.as_mut() else {
+            return Vec::new();
+        };
         let rough = match image_to_flow(&img) {
             Ok(f) => f,
             Err(e) => {
@@ -152,7 +198,17 @@ impl GanRefiner {
             }
         };
         if (l.width() as usize, l.height() as usize) != (rough.width, rough.height) {
-            self.drops.drop(NODE, "size mismatch", format!("texture {}x{} but flow {}x{}", l.width(), l.height(), rough.width, rough.height));
+            self.drops.drop(
+                NODE,
+                "size mismatch",
+                format!(
+                    "texture {}x{} but flow {}x{}",
+                    l.width(),
+                    l.height(),
+                    rough.width,
+                    rough.height
+                ),
+            );
             return Vec::new();
         }
         let started = std::time::Instant::now();
@@ -167,9 +223,19 @@ impl GanRefiner {
             }
             o
         };
-        match refiner.apply(&rough, &l, &r).map(restrict).map_err(|e| e.to_string()).and_then(|o| flow_to_image(&o.flow, img.header.clone()).map_err(|e| e.to_string())) {
+        match refiner
+            .apply(&rough, &l, &r)
+            .map(restrict)
+            .map_err(|e| e.to_string())
+            .and_then(|o| flow_to_image(&o.flow, img.header.clone()).map_err(|e| e.to_string()))
+        {
             Ok(out) => {
-                eprintln!("[{NODE}] refined {}x{} in {:.2} s", rough.width, rough.height, started.elapsed().as_secs_f64());
+                eprintln!(
+                    "[{NODE}] refined {}x{} in {:.2} s",
+                    rough.width,
+                    rough.height,
+                    started.elapsed().as_secs_f64()
+                );
                 self.published += 1;
                 vec![Out::new(topics::FLOW_REFINED, Msg::Image(out))]
             }

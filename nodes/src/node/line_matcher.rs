@@ -116,9 +116,19 @@ const NODE: &str = "line_matcher";
 
 impl LineMatcher {
     pub fn new(params: MatcherParams) -> Result<LineMatcher, NodeError> {
-        let method = Method::from_name(&params.method)
-            .ok_or_else(|| NodeError::param("method", format!("unknown method `{}`", params.method)))?;
-        Ok(LineMatcher { rig: RigSource::new(&params.rig_file)?, params, method, partial: BTreeMap::new(), scan: None, finished_ids: Default::default(), drops: Drops::default(), reports: Vec::new() })
+        let method = Method::from_name(&params.method).ok_or_else(|| {
+            NodeError::param("method", format!("unknown method `{}`", params.method))
+        })?;
+        Ok(LineMatcher {
+            rig: RigSource::new(&params.rig_file)?,
+            params,
+            method,
+            partial: BTreeMap::new(),
+            scan: None,
+            finished_ids: Default::default(),
+            drops: Drops::default(),
+            reports: Vec::new(),
+        })
     }
 
     /// Scans matched so far.
@@ -143,9 +153,17 @@ impl LineMatcher {
         match ev.event {
             ScanEvent::START => {
                 // A scan still waiting for its last frames ends now (they are lost).
-                let mut out = if self.scan.as_ref().is_some_and(|s| s.completing) { self.finish() } else { Vec::new() };
+                let mut out = if self.scan.as_ref().is_some_and(|s| s.completing) {
+                    self.finish()
+                } else {
+                    Vec::new()
+                };
                 if let Some(old) = self.scan.take() {
-                    self.drops.drop(NODE, "scan aborted", format!("{} restarted by {} before COMPLETE", old.id, ev.scan_id));
+                    self.drops.drop(
+                        NODE,
+                        "scan aborted",
+                        format!("{} restarted by {} before COMPLETE", old.id, ev.scan_id),
+                    );
                 }
                 self.start(ev);
                 // Frames that arrived before START (reordered) are used now; held
@@ -159,13 +177,26 @@ impl LineMatcher {
                 let stale: Vec<i64> = self
                     .partial
                     .iter()
-                    .filter(|(_, p)| p.left.is_some() && p.right.is_some() && p.info.as_ref().is_some_and(|i| Some(&i.scan_id) != id.as_ref()))
+                    .filter(|(_, p)| {
+                        p.left.is_some()
+                            && p.right.is_some()
+                            && p.info
+                                .as_ref()
+                                .is_some_and(|i| Some(&i.scan_id) != id.as_ref())
+                    })
                     .map(|(k, _)| *k)
                     .collect();
                 for k in stale {
                     if let Some(Partial { info: Some(i), .. }) = self.partial.remove(&k) {
                         let during = id.as_deref().unwrap_or("none");
-                        self.drops.drop(NODE, "unknown scan id", format!("frame of `{}`, a scan that never started (now: `{during}`)", i.scan_id));
+                        self.drops.drop(
+                            NODE,
+                            "unknown scan id",
+                            format!(
+                                "frame of `{}`, a scan that never started (now: `{during}`)",
+                                i.scan_id
+                            ),
+                        );
                     }
                 }
                 out
@@ -179,7 +210,8 @@ impl LineMatcher {
                 Vec::new()
             }
             other => {
-                self.drops.drop(NODE, "bad scan event", format!("event {other}"));
+                self.drops
+                    .drop(NODE, "bad scan event", format!("event {other}"));
                 Vec::new()
             }
         }
@@ -198,7 +230,8 @@ impl LineMatcher {
         let rig = match self.rig.rig() {
             Ok(r) => r.clone(),
             Err(why) => {
-                self.drops.drop(NODE, "no rig", format!("scan {}: {why}", ev.scan_id));
+                self.drops
+                    .drop(NODE, "no rig", format!("scan {}: {why}", ev.scan_id));
                 return;
             }
         };
@@ -219,12 +252,17 @@ impl LineMatcher {
                     completing_since: None,
                 })
             }
-            Err(e) => self.drops.drop(NODE, "bad scan event", format!("scan {}: {e}", ev.scan_id)),
+            Err(e) => self
+                .drops
+                .drop(NODE, "bad scan event", format!("scan {}: {e}", ev.scan_id)),
         }
     }
 
     fn frame_len(&mut self) -> Option<(u32, u32)> {
-        self.rig.rig().ok().map(|r| (r.left.width_px, r.left.height_px))
+        self.rig
+            .rig()
+            .ok()
+            .map(|r| (r.left.width_px, r.left.height_px))
     }
 
     /// A left (`side` 0) or right (1) frame.
@@ -238,14 +276,26 @@ impl LineMatcher {
         };
         if let Some((w, h)) = self.frame_len() {
             if gray.dimensions() != (w, h) {
-                self.drops.drop(NODE, "wrong image size", format!("{}x{} but the rig's cameras are {w}x{h}", gray.width(), gray.height()));
+                self.drops.drop(
+                    NODE,
+                    "wrong image size",
+                    format!(
+                        "{}x{} but the rig's cameras are {w}x{h}",
+                        gray.width(),
+                        gray.height()
+                    ),
+                );
                 return Vec::new();
             }
         }
         let key = stamp_key(&img.header.stamp);
         let slot = self.partial.entry(key).or_default();
         let data = gray.into_raw();
-        if side == 0 { slot.left = Some(data) } else { slot.right = Some(data) }
+        if side == 0 {
+            slot.left = Some(data)
+        } else {
+            slot.right = Some(data)
+        }
         let out = self.try_pair(key);
         self.evict();
         out
@@ -279,40 +329,78 @@ impl LineMatcher {
         let cap = self.params.max_unpaired as usize;
         while self.partial.len() > cap {
             if let Some((k, _)) = self.partial.pop_first() {
-                self.drops.drop(NODE, "unpaired frame", format!("stamp {k} ns never got its left image, right image and frame_info"));
+                self.drops.drop(
+                    NODE,
+                    "unpaired frame",
+                    format!("stamp {k} ns never got its left image, right image and frame_info"),
+                );
             }
         }
     }
 
     fn try_pair(&mut self, key: i64) -> Vec<Out> {
-        let complete = self.partial.get(&key).is_some_and(|p| p.left.is_some() && p.right.is_some() && p.info.is_some());
+        let complete = self
+            .partial
+            .get(&key)
+            .is_some_and(|p| p.left.is_some() && p.right.is_some() && p.info.is_some());
         if !complete {
             return Vec::new();
         }
-        let Some(Partial { left: Some(l), right: Some(r), info: Some(info) }) = self.partial.remove(&key) else {
+        let Some(Partial {
+            left: Some(l),
+            right: Some(r),
+            info: Some(info),
+        }) = self.partial.remove(&key)
+        else {
             return Vec::new();
         };
         let current = self.scan.as_ref().map(|s| s.id.clone());
         if current.as_deref() != Some(info.scan_id.as_str()) {
             if self.finished_ids.contains(&info.scan_id) {
-                self.drops.drop(NODE, "late frame", format!("frame {} of `{}` after its scan ended", info.frame_index, info.scan_id));
+                self.drops.drop(
+                    NODE,
+                    "late frame",
+                    format!(
+                        "frame {} of `{}` after its scan ended",
+                        info.frame_index, info.scan_id
+                    ),
+                );
             } else if self.partial.len() < self.params.max_unpaired as usize {
                 // A scan not started yet (its START still on the way: the frames and
                 // the events are separate topics): keep the pair for it, bounded.
-                self.partial.insert(key, Partial { left: Some(l), right: Some(r), info: Some(info) });
+                self.partial.insert(
+                    key,
+                    Partial {
+                        left: Some(l),
+                        right: Some(r),
+                        info: Some(info),
+                    },
+                );
             } else {
-                let during = current.map_or("outside any scan".to_string(), |c| format!("during scan `{c}`"));
-                self.drops.drop(NODE, "unknown scan id", format!("frame of `{}` {during}", info.scan_id));
+                let during = current.map_or("outside any scan".to_string(), |c| {
+                    format!("during scan `{c}`")
+                });
+                self.drops.drop(
+                    NODE,
+                    "unknown scan id",
+                    format!("frame of `{}` {during}", info.scan_id),
+                );
             }
             return Vec::new();
         }
-        let Some(scan) = self.scan.as_mut() else { return Vec::new() };
+        let Some(scan) = self.scan.as_mut() else {
+            return Vec::new();
+        };
         if info.kind != FrameInfo::LINE {
             return Vec::new();
         }
         let k = info.frame_index as usize;
         if k >= scan.expected || k < scan.next || scan.pending.contains_key(&k) {
-            self.drops.drop(NODE, "bad frame index", format!("frame {k} of {} (next {})", scan.expected, scan.next));
+            self.drops.drop(
+                NODE,
+                "bad frame index",
+                format!("frame {k} of {} (next {})", scan.expected, scan.next),
+            );
             return Vec::new();
         }
         scan.received += 1;
@@ -338,7 +426,11 @@ impl LineMatcher {
                 }
             }
             _ => {
-                self.drops.drop(NODE, "unknown scan id", format!("COMPLETE of `{}` without its START", ev.scan_id));
+                self.drops.drop(
+                    NODE,
+                    "unknown scan id",
+                    format!("COMPLETE of `{}` without its START", ev.scan_id),
+                );
                 return Vec::new();
             }
         }
@@ -347,14 +439,19 @@ impl LineMatcher {
 
     /// Ends the current scan: missing pairs are lost, the flow is published.
     fn finish(&mut self) -> Vec<Out> {
-        let Some(mut scan) = self.scan.take() else { return Vec::new() };
+        let Some(mut scan) = self.scan.take() else {
+            return Vec::new();
+        };
         self.remember_finished(scan.id.clone());
         if let Err(e) = drain(&mut scan, 0) {
             self.drops.drop(NODE, "matcher error", e);
             return Vec::new();
         }
         if scan.lost > 0 {
-            eprintln!("[{NODE}] scan {}: {} of {} frame pairs lost (replaced by dark frames)", scan.id, scan.lost, scan.expected);
+            eprintln!(
+                "[{NODE}] scan {}: {} of {} frame pairs lost (replaced by dark frames)",
+                scan.id, scan.lost, scan.expected
+            );
         }
         let result = match scan.matcher.finish() {
             Ok(r) => r,
@@ -363,7 +460,12 @@ impl LineMatcher {
                 return Vec::new();
             }
         };
-        let report = ScanReport { scan_id: scan.id.clone(), frames_received: scan.received, frames_lost: scan.lost, valid_pixels: result.valid_count() };
+        let report = ScanReport {
+            scan_id: scan.id.clone(),
+            frames_received: scan.received,
+            frames_lost: scan.lost,
+            valid_pixels: result.valid_count(),
+        };
         self.reports.push(report);
         match flow_to_image(&result.flow, scan.header.clone()) {
             Ok(img) => vec![Out::new(topics::FLOW_ROUGH, Msg::Image(img))],
@@ -397,7 +499,11 @@ fn drain(scan: &mut ScanState, cap: usize) -> scan::Result<()> {
             scan.next += 1;
             continue;
         }
-        let flush = if cap == 0 { scan.next < scan.expected } else { scan.pending.len() > cap };
+        let flush = if cap == 0 {
+            scan.next < scan.expected
+        } else {
+            scan.pending.len() > cap
+        };
         if !flush {
             return Ok(());
         }
@@ -410,4 +516,3 @@ fn drain(scan: &mut ScanState, cap: usize) -> scan::Result<()> {
         scan.next += 1;
     }
 }
-

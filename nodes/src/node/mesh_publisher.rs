@@ -102,7 +102,10 @@ fn parse_formats(s: &str) -> Result<Vec<MeshFormat>, NodeError> {
             "ply-ascii" => Ok(MeshFormat::PlyAscii),
             "stl" => Ok(MeshFormat::Stl),
             "obj" => Ok(MeshFormat::Obj),
-            other => Err(NodeError::param("mesh_formats", format!("unknown format `{other}` (ply, ply-ascii, stl, obj)"))),
+            other => Err(NodeError::param(
+                "mesh_formats",
+                format!("unknown format `{other}` (ply, ply-ascii, stl, obj)"),
+            )),
         })
         .collect()
 }
@@ -122,7 +125,11 @@ impl MeshPublisher {
 
     /// The flow topic this node listens to.
     pub fn input_topic(&self) -> &'static str {
-        if self.params.input == "rough" { topics::FLOW_ROUGH } else { topics::FLOW_REFINED }
+        if self.params.input == "rough" {
+            topics::FLOW_ROUGH
+        } else {
+            topics::FLOW_REFINED
+        }
     }
 
     pub fn scans_done(&self) -> u32 {
@@ -169,25 +176,58 @@ impl MeshPublisher {
 
     fn handle_flow(&mut self, img: Image) -> Result<Vec<Out>, (&'static str, String)> {
         let flow = image_to_flow(&img).map_err(|e| ("malformed flow", e.to_string()))?;
-        if !flow.data.iter().any(|f| f[0].is_finite() && f[1].is_finite()) {
+        if !flow
+            .data
+            .iter()
+            .any(|f| f[0].is_finite() && f[1].is_finite())
+        {
             return Err(("empty flow", "every pixel is NaN".to_string()));
         }
         let key = stamp_key(&img.header.stamp);
         let Some(event) = self.scans.remove(&key) else {
-            return Err(("unknown scan id", format!("flow stamped {key} ns matches no START event")));
+            return Err((
+                "unknown scan id",
+                format!("flow stamped {key} ns matches no START event"),
+            ));
         };
         let rig = self.rig.rig().map_err(|why| ("no rig", why))?.clone();
-        let cloud = triangulate_flow(&rig, &flow, None).map_err(|e| ("size mismatch", e.to_string()))?;
-        let mesh_params = MeshParams { max_edge_factor: self.params.max_edge_factor };
+        let cloud =
+            triangulate_flow(&rig, &flow, None).map_err(|e| ("size mismatch", e.to_string()))?;
+        let mesh_params = MeshParams {
+            max_edge_factor: self.params.max_edge_factor,
+        };
         let mesh = grid_mesh(&cloud, rig.left.fx_px, &mesh_params);
-        let texture = self.textures.remove(&key).filter(|t| (t.width() as usize, t.height() as usize) == (cloud.width, cloud.height));
+        let texture = self
+            .textures
+            .remove(&key)
+            .filter(|t| (t.width() as usize, t.height() as usize) == (cloud.width, cloud.height));
         let header = img.header.clone();
-        let points = point_cloud_to_msg(&cloud, texture.as_ref(), header.clone()).map_err(|e| ("triangulation", e.to_string()))?;
-        let marker = mesh_to_marker(&mesh, header.clone(), "linematch", 0, ColorRGBA { r: 0.8, g: 0.8, b: 0.8, a: 1.0 });
-        let mut report = MeshReport { scan_id: event.scan_id.clone(), points: cloud.valid_count(), triangles: mesh.triangles.len(), evaluation: None, output_dir: None };
+        let points = point_cloud_to_msg(&cloud, texture.as_ref(), header.clone())
+            .map_err(|e| ("triangulation", e.to_string()))?;
+        let marker = mesh_to_marker(
+            &mesh,
+            header.clone(),
+            "linematch",
+            0,
+            ColorRGBA {
+                r: 0.8,
+                g: 0.8,
+                b: 0.8,
+                a: 1.0,
+            },
+        );
+        let mut report = MeshReport {
+            scan_id: event.scan_id.clone(),
+            points: cloud.valid_count(),
+            triangles: mesh.triangles.len(),
+            evaluation: None,
+            output_dir: None,
+        };
         // Ground truth, when the START event names a folder that has it.
         let gt_dir = Path::new(&event.message);
-        let has_gt = !event.message.is_empty() && gt_dir.join("B.exr").is_file() && gt_dir.join("mesh.ply").is_file();
+        let has_gt = !event.message.is_empty()
+            && gt_dir.join("B.exr").is_file()
+            && gt_dir.join("mesh.ply").is_file();
         if has_gt {
             match evaluate(&rig, &flow, gt_dir, &mesh_params) {
                 Ok(e) => report.evaluation = Some(e),
@@ -196,7 +236,8 @@ impl MeshPublisher {
         }
         if !self.params.output_dir.is_empty() {
             let dir = Path::new(&self.params.output_dir).join(&event.scan_id);
-            write_outputs(&dir, &mesh, &report, &self.formats, &self.params.input).map_err(|e| ("write error", e))?;
+            write_outputs(&dir, &mesh, &report, &self.formats, &self.params.input)
+                .map_err(|e| ("write error", e))?;
             report.output_dir = Some(dir);
         }
         match &report.evaluation {
@@ -215,23 +256,40 @@ impl MeshPublisher {
     }
 }
 
-fn evaluate(rig: &scan::rig::Rig, flow: &scan::io::FlowImage, gt: &Path, mp: &MeshParams) -> scan::Result<Evaluation> {
+fn evaluate(
+    rig: &scan::rig::Rig,
+    flow: &scan::io::FlowImage,
+    gt: &Path,
+    mp: &MeshParams,
+) -> scan::Result<Evaluation> {
     let truth = read_flow_exr(&gt.join("B.exr"))?;
     let reference = Tracer::new(&load_mesh(&gt.join("mesh.ply"), 1.0)?)?;
     Ok(reconstruct_and_measure(rig, "nodes", flow, &truth, &reference, mp)?.evaluation)
 }
 
-fn write_outputs(dir: &Path, mesh: &scan::scene::Mesh, r: &MeshReport, formats: &[MeshFormat], input: &str) -> Result<(), String> {
+fn write_outputs(
+    dir: &Path,
+    mesh: &scan::scene::Mesh,
+    r: &MeshReport,
+    formats: &[MeshFormat],
+    input: &str,
+) -> Result<(), String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     write_mesh_formats(dir, mesh, formats).map_err(|e| e.to_string())?;
     let json = serde_json::to_string_pretty(r).map_err(|e| e.to_string())?;
     std::fs::write(dir.join("metrics.json"), json).map_err(|e| e.to_string())?;
-    let mut md = format!("# Scan `{}`\n\nFlow: `flow/{input}`. Points: {}. Triangles: {}.\n\n", r.scan_id, r.points, r.triangles);
+    let mut md = format!(
+        "# Scan `{}`\n\nFlow: `flow/{input}`. Points: {}. Triangles: {}.\n\n",
+        r.scan_id, r.points, r.triangles
+    );
     match &r.evaluation {
         Some(e) => {
             md += "| metric | value |\n|---|---|\n";
             md += &format!("| EPE mean (px) | {:.4} |\n| EPE median (px) | {:.4} |\n| EPE p95 (px) | {:.4} |\n| coverage | {:.1} % |\n", e.epe.mean_px, e.epe.median_px, e.epe.p95_px, 100.0 * e.epe.coverage);
-            md += &format!("| SD mean (mm) | {:.4} |\n| SD rms (mm) | {:.4} |\n| SD p95 (mm) | {:.4} |\n", e.surface.mean_mm, e.surface.rms_mm, e.surface.p95_mm);
+            md += &format!(
+                "| SD mean (mm) | {:.4} |\n| SD rms (mm) | {:.4} |\n| SD p95 (mm) | {:.4} |\n",
+                e.surface.mean_mm, e.surface.rms_mm, e.surface.p95_mm
+            );
         }
         None => md += "No ground truth for this scan: no metrics.\n",
     }

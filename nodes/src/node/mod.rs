@@ -170,7 +170,12 @@ pub fn stamp_key(t: &Time) -> i64 {
 
 /// Inserts into a map bounded to `cap` entries, evicting (and returning) the
 /// oldest keys.
-pub(crate) fn bounded_insert<V>(map: &mut BTreeMap<i64, V>, key: i64, value: V, cap: usize) -> usize {
+pub(crate) fn bounded_insert<V>(
+    map: &mut BTreeMap<i64, V>,
+    key: i64,
+    value: V,
+    cap: usize,
+) -> usize {
     map.insert(key, value);
     let mut evicted = 0;
     while map.len() > cap.max(1) {

@@ -24,9 +24,10 @@ use std::time::Duration;
 
 use ros2_client::parameters::{raw, ParameterValue};
 use ros2_client::rcl_interfaces::{
-    DescribeParametersRequest, DescribeParametersResponse, GetParameterTypesRequest, GetParameterTypesResponse,
-    GetParametersRequest, GetParametersResponse, ListParametersRequest, ListParametersResponse, ListParametersResult,
-    SetParametersAtomicallyResponse, SetParametersRequest, SetParametersResponse,
+    DescribeParametersRequest, DescribeParametersResponse, GetParameterTypesRequest,
+    GetParameterTypesResponse, GetParametersRequest, GetParametersResponse, ListParametersRequest,
+    ListParametersResponse, ListParametersResult, SetParametersAtomicallyResponse,
+    SetParametersRequest, SetParametersResponse,
 };
 use ros2_client::{Name, Node, QosProfile, Server, ServiceTypeName};
 
@@ -63,7 +64,10 @@ fn type_of(v: &ParameterValue) -> u8 {
 impl ParamTable {
     /// The table of `p`'s values, in spec order, then `use_sim_time`.
     pub fn new<P: NodeParams>(p: &P) -> ParamTable {
-        let mut entries: Vec<Entry> = spec_values(p).into_iter().map(|(spec, value)| Entry { spec, value }).collect();
+        let mut entries: Vec<Entry> = spec_values(p)
+            .into_iter()
+            .map(|(spec, value)| Entry { spec, value })
+            .collect();
         entries.push(Entry {
             spec: ParamSpec {
                 name: USE_SIM_TIME,
@@ -94,12 +98,18 @@ impl ParamTable {
                     return depth_ok(n);
                 }
                 req.prefixes.iter().any(|p| {
-                    n == p || n.strip_prefix(p.as_str()).and_then(|r| r.strip_prefix('.')).is_some_and(depth_ok)
+                    n == p
+                        || n.strip_prefix(p.as_str())
+                            .and_then(|r| r.strip_prefix('.'))
+                            .is_some_and(depth_ok)
                 })
             })
             .map(str::to_string)
             .collect();
-        let mut prefixes: Vec<String> = names.iter().filter_map(|n| n.rsplit_once('.').map(|(a, _)| a.to_string())).collect();
+        let mut prefixes: Vec<String> = names
+            .iter()
+            .filter_map(|n| n.rsplit_once('.').map(|(a, _)| a.to_string()))
+            .collect();
         prefixes.sort();
         prefixes.dedup();
         ListParametersResult { names, prefixes }
@@ -107,12 +117,25 @@ impl ParamTable {
 
     /// The values of `names` (NOT_SET for an unknown name, as rclcpp).
     pub fn get(&self, names: &[String]) -> Vec<raw::ParameterValue> {
-        names.iter().map(|n| self.find(n).map_or(ParameterValue::NotSet, |e| e.value.clone()).into()).collect()
+        names
+            .iter()
+            .map(|n| {
+                self.find(n)
+                    .map_or(ParameterValue::NotSet, |e| e.value.clone())
+                    .into()
+            })
+            .collect()
     }
 
     /// The types of `names` (`rcl_interfaces/ParameterType`, 0 for unknown).
     pub fn types(&self, names: &[String]) -> Vec<u8> {
-        names.iter().map(|n| self.find(n).map_or(raw::ParameterType::NOT_SET, |e| type_of(&e.value))).collect()
+        names
+            .iter()
+            .map(|n| {
+                self.find(n)
+                    .map_or(raw::ParameterType::NOT_SET, |e| type_of(&e.value))
+            })
+            .collect()
     }
 
     /// The descriptors of `names`: description with unit, range, read only.
@@ -135,13 +158,22 @@ impl ParamTable {
         };
         let ty = type_of(&e.value);
         let (mut floating_point_range, mut integer_range) = (vec![], vec![]);
-        let mut constraints = vec!["read when the node starts (parameter file or -p NAME:=VALUE)".to_string()];
+        let mut constraints =
+            vec!["read when the node starts (parameter file or -p NAME:=VALUE)".to_string()];
         match e.spec.range {
             Range::Num(lo, hi) if ty == raw::ParameterType::INTEGER => {
                 // rcl: step 0 = any integer in [from, to].
-                integer_range.push(raw::IntegerRange { from_value: lo.ceil() as i64, to_value: hi.floor() as i64, step: 0 });
+                integer_range.push(raw::IntegerRange {
+                    from_value: lo.ceil() as i64,
+                    to_value: hi.floor() as i64,
+                    step: 0,
+                });
             }
-            Range::Num(lo, hi) => floating_point_range.push(raw::FloatingPointRange { from_value: lo, to_value: hi, step: 0.0 }),
+            Range::Num(lo, hi) => floating_point_range.push(raw::FloatingPointRange {
+                from_value: lo,
+                to_value: hi,
+                step: 0.0,
+            }),
             Range::Choice(c) => constraints.push(format!("one of: {}", c.join(", "))),
             Range::Any => {}
         }
@@ -166,9 +198,18 @@ impl ParamTable {
     pub fn set_one(&self, p: &raw::Parameter) -> raw::SetParametersResult {
         let asked = ParameterValue::from(p.value.clone());
         match self.find(&p.name) {
-            None => raw::SetParametersResult { successful: false, reason: format!("`{}` is not a parameter of this node", p.name) },
-            Some(e) if e.value == asked => raw::SetParametersResult { successful: true, reason: String::new() },
-            Some(_) => raw::SetParametersResult { successful: false, reason: read_only_reason(&p.name) },
+            None => raw::SetParametersResult {
+                successful: false,
+                reason: format!("`{}` is not a parameter of this node", p.name),
+            },
+            Some(e) if e.value == asked => raw::SetParametersResult {
+                successful: true,
+                reason: String::new(),
+            },
+            Some(_) => raw::SetParametersResult {
+                successful: false,
+                reason: read_only_reason(&p.name),
+            },
         }
     }
 
@@ -177,7 +218,10 @@ impl ParamTable {
         ps.iter()
             .map(|p| self.set_one(p))
             .find(|r| !r.successful)
-            .unwrap_or(raw::SetParametersResult { successful: true, reason: String::new() })
+            .unwrap_or(raw::SetParametersResult {
+                successful: true,
+                reason: String::new(),
+            })
     }
 }
 
@@ -204,13 +248,26 @@ fn param_service_qos() -> QosProfile {
 impl ParamServices {
     /// Creates the services of the node `fully_qualified` (`/ns/name`) and starts
     /// answering them. `node_stopping` is the node's SIGINT/SIGTERM flag.
-    pub fn start(node: &mut Node, fully_qualified: &str, table: ParamTable, node_stopping: Arc<AtomicBool>) -> Result<ParamServices, NodeError> {
+    pub fn start(
+        node: &mut Node,
+        fully_qualified: &str,
+        table: ParamTable,
+        node_stopping: Arc<AtomicBool>,
+    ) -> Result<ParamServices, NodeError> {
         let qos = param_service_qos();
         macro_rules! server {
             ($base:literal, $ty:literal) => {{
-                let name = Name::new(fully_qualified, $base).map_err(|e| NodeError::other(concat!("service ~/", $base), format!("{e:?}")))?;
-                node.create_server(service_mapping(), &name, &ServiceTypeName::new("rcl_interfaces", $ty), qos.clone(), qos.clone())
-                    .map_err(|e| NodeError::other(concat!("service ~/", $base), format!("{e:?}")))?
+                let name = Name::new(fully_qualified, $base).map_err(|e| {
+                    NodeError::other(concat!("service ~/", $base), format!("{e:?}"))
+                })?;
+                node.create_server(
+                    service_mapping(),
+                    &name,
+                    &ServiceTypeName::new("rcl_interfaces", $ty),
+                    qos.clone(),
+                    qos.clone(),
+                )
+                .map_err(|e| NodeError::other(concat!("service ~/", $base), format!("{e:?}")))?
             }};
         }
         let servers = Servers {
@@ -271,12 +328,37 @@ where
 
 impl Servers {
     fn serve_once(&self, t: &ParamTable, who: &str) -> bool {
-        let mut any = answer(&self.list, who, "list_parameters", |r| ListParametersResponse { result: t.list(&r) });
-        any |= answer(&self.get, who, "get_parameters", |r| GetParametersResponse { values: t.get(&r.names) });
-        any |= answer(&self.types, who, "get_parameter_types", |r| GetParameterTypesResponse { values: t.types(&r.names) });
-        any |= answer(&self.describe, who, "describe_parameters", |r| DescribeParametersResponse { values: t.describe(&r.names) });
-        any |= answer(&self.set, who, "set_parameters", |r| SetParametersResponse { results: r.parameter.iter().map(|p| t.set_one(p)).collect() });
-        any |= answer(&self.set_atomically, who, "set_parameters_atomically", |r| SetParametersAtomicallyResponse { result: t.set_atomically(&r.parameter) });
+        let mut any = answer(&self.list, who, "list_parameters", |r| {
+            ListParametersResponse { result: t.list(&r) }
+        });
+        any |= answer(&self.get, who, "get_parameters", |r| {
+            GetParametersResponse {
+                values: t.get(&r.names),
+            }
+        });
+        any |= answer(&self.types, who, "get_parameter_types", |r| {
+            GetParameterTypesResponse {
+                values: t.types(&r.names),
+            }
+        });
+        any |= answer(&self.describe, who, "describe_parameters", |r| {
+            DescribeParametersResponse {
+                values: t.describe(&r.names),
+            }
+        });
+        any |= answer(&self.set, who, "set_parameters", |r| {
+            SetParametersResponse {
+                results: r.parameter.iter().map(|p| t.set_one(p)).collect(),
+            }
+        });
+        any |= answer(
+            &self.set_atomically,
+            who,
+            "set_parameters_atomically",
+            |r| SetParametersAtomicallyResponse {
+                result: t.set_atomically(&r.parameter),
+            },
+        );
         any
     }
 }
@@ -288,60 +370,125 @@ mod tests {
     use crate::node::line_matcher::MatcherParams;
 
     fn table() -> ParamTable {
-        let p = MatcherParams { max_pending: 20, ..Default::default() };
+        let p = MatcherParams {
+            max_pending: 20,
+            ..Default::default()
+        };
         ParamTable::new(&p)
     }
 
     #[test]
     fn every_spec_is_listed_once_in_spec_order_then_use_sim_time() {
-        let names = table().list(&ListParametersRequest { prefixes: vec![], depth: 0 }).names;
-        let mut want: Vec<String> = MatcherParams::specs().iter().map(|s| s.name.to_string()).collect();
+        let names = table()
+            .list(&ListParametersRequest {
+                prefixes: vec![],
+                depth: 0,
+            })
+            .names;
+        let mut want: Vec<String> = MatcherParams::specs()
+            .iter()
+            .map(|s| s.name.to_string())
+            .collect();
         want.push(USE_SIM_TIME.into());
         assert_eq!(names, want);
-        let one = table().list(&ListParametersRequest { prefixes: vec!["max_pending".into()], depth: 0 }).names;
+        let one = table()
+            .list(&ListParametersRequest {
+                prefixes: vec!["max_pending".into()],
+                depth: 0,
+            })
+            .names;
         assert_eq!(one, ["max_pending"]);
         // A prefix matches whole dot-separated parts only.
-        let none = table().list(&ListParametersRequest { prefixes: vec!["max_pend".into()], depth: 0 }).names;
+        let none = table()
+            .list(&ListParametersRequest {
+                prefixes: vec!["max_pend".into()],
+                depth: 0,
+            })
+            .names;
         assert!(none.is_empty(), "{none:?}");
     }
 
     #[test]
     fn describe_carries_the_spec_description_unit_and_range() {
         let t = table();
-        let spec = MatcherParams::specs().iter().find(|s| s.name == "max_pending").unwrap();
+        let spec = MatcherParams::specs()
+            .iter()
+            .find(|s| s.name == "max_pending")
+            .unwrap();
         let d = &t.describe(&["max_pending".into()])[0];
         assert_eq!(d.r#type, raw::ParameterType::INTEGER);
-        assert!(d.description.starts_with(spec.description), "{}", d.description);
+        assert!(
+            d.description.starts_with(spec.description),
+            "{}",
+            d.description
+        );
         assert!(d.read_only);
-        let Range::Num(lo, hi) = spec.range else { panic!("max_pending has a numeric range") };
+        let Range::Num(lo, hi) = spec.range else {
+            panic!("max_pending has a numeric range")
+        };
         assert_eq!(d.integer_range.len(), 1);
-        assert_eq!((d.integer_range[0].from_value, d.integer_range[0].to_value), (lo.ceil() as i64, hi.floor() as i64));
+        assert_eq!(
+            (d.integer_range[0].from_value, d.integer_range[0].to_value),
+            (lo.ceil() as i64, hi.floor() as i64)
+        );
         assert!(d.floating_point_range.is_empty());
         // A double parameter gets a floating-point range and its unit.
-        let s = MatcherParams::specs().iter().find(|s| s.name == "complete_wait_s").unwrap();
+        let s = MatcherParams::specs()
+            .iter()
+            .find(|s| s.name == "complete_wait_s")
+            .unwrap();
         let d = &t.describe(&["complete_wait_s".into()])[0];
         assert_eq!(d.r#type, raw::ParameterType::DOUBLE);
-        assert!(d.description.ends_with(&format!("[unit: {}]", s.unit)), "{}", d.description);
+        assert!(
+            d.description.ends_with(&format!("[unit: {}]", s.unit)),
+            "{}",
+            d.description
+        );
         assert_eq!(d.floating_point_range.len(), 1);
         // A choice is spelled out in the constraints.
         let d = &t.describe(&["method".into()])[0];
-        assert!(d.additional_constraints.contains("spacetime"), "{}", d.additional_constraints);
+        assert!(
+            d.additional_constraints.contains("spacetime"),
+            "{}",
+            d.additional_constraints
+        );
         // Unknown: NOT_SET.
-        assert_eq!(t.describe(&["nope".into()])[0].r#type, raw::ParameterType::NOT_SET);
+        assert_eq!(
+            t.describe(&["nope".into()])[0].r#type,
+            raw::ParameterType::NOT_SET
+        );
     }
 
     #[test]
     fn a_set_succeeds_only_for_the_current_value_and_atomically_refuses_all() {
         let t = table();
-        let p = |n: &str, v: ParameterValue| raw::Parameter { name: n.into(), value: v.into() };
-        assert!(t.set_one(&p("max_pending", ParameterValue::Integer(20))).successful);
+        let p = |n: &str, v: ParameterValue| raw::Parameter {
+            name: n.into(),
+            value: v.into(),
+        };
+        assert!(
+            t.set_one(&p("max_pending", ParameterValue::Integer(20)))
+                .successful
+        );
         let r = t.set_one(&p("max_pending", ParameterValue::Integer(21)));
-        assert!(!r.successful && r.reason.contains("read when the node starts"), "{r:?}");
+        assert!(
+            !r.successful && r.reason.contains("read when the node starts"),
+            "{r:?}"
+        );
         assert!(!t.set_one(&p("nope", ParameterValue::Integer(1))).successful);
-        let r = t.set_atomically(&[p("max_pending", ParameterValue::Integer(20)), p("max_pending", ParameterValue::Integer(3))]);
+        let r = t.set_atomically(&[
+            p("max_pending", ParameterValue::Integer(20)),
+            p("max_pending", ParameterValue::Integer(3)),
+        ]);
         assert!(!r.successful);
         // Nothing changed.
-        assert_eq!(ParameterValue::from(t.get(&["max_pending".into()])[0].clone()), ParameterValue::Integer(20));
-        assert_eq!(t.types(&["nope".into(), USE_SIM_TIME.into()]), [raw::ParameterType::NOT_SET, raw::ParameterType::BOOL]);
+        assert_eq!(
+            ParameterValue::from(t.get(&["max_pending".into()])[0].clone()),
+            ParameterValue::Integer(20)
+        );
+        assert_eq!(
+            t.types(&["nope".into(), USE_SIM_TIME.into()]),
+            [raw::ParameterType::NOT_SET, raw::ParameterType::BOOL]
+        );
     }
 }

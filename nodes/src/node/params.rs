@@ -87,7 +87,9 @@ pub fn defaults_yaml<P: NodeParams>() -> Result<String, NodeError> {
 /// A Markdown table of the parameters (for `--help` and docs).
 pub fn help_table<P: NodeParams>() -> String {
     let defaults = defaults_object::<P>().unwrap_or_default();
-    let mut s = String::from("| parameter | default | unit | range | description |\n|---|---|---|---|---|\n");
+    let mut s = String::from(
+        "| parameter | default | unit | range | description |\n|---|---|---|---|---|\n",
+    );
     for spec in P::specs() {
         let v = defaults.get(spec.name).cloned().unwrap_or(Value::Null);
         s += &format!(
@@ -106,15 +108,24 @@ pub fn help_table<P: NodeParams>() -> String {
 /// `/**`, then under `node_name` or `/ns/node_name` (later ones win).
 fn file_entries(path: &Path, node_name: &str) -> Result<Map<String, Value>, NodeError> {
     let text = std::fs::read_to_string(path).map_err(|e| {
-        NodeError::param("--params-file", format!("cannot read {}: {e}", path.display()))
+        NodeError::param(
+            "--params-file",
+            format!("cannot read {}: {e}", path.display()),
+        )
     })?;
     let doc: Value = serde_yaml_ng::from_str(&text).map_err(|e| {
-        NodeError::param("--params-file", format!("{}: not YAML: {e}", path.display()))
+        NodeError::param(
+            "--params-file",
+            format!("{}: not YAML: {e}", path.display()),
+        )
     })?;
     let Value::Object(top) = doc else {
         return Err(NodeError::param(
             "--params-file",
-            format!("{}: expected a map `node_name: ros__parameters: ...`", path.display()),
+            format!(
+                "{}: expected a map `node_name: ros__parameters: ...`",
+                path.display()
+            ),
         ));
     };
     let mut out = Map::new();
@@ -145,7 +156,11 @@ pub fn parse_override(s: &str) -> Result<(String, Value), NodeError> {
         .or_else(|| s.split_once('='))
         .ok_or_else(|| NodeError::param(s, "expected NAME:=VALUE"))?;
     // `name:=` (nothing after) is the empty string, not YAML's null.
-    let value: Value = if v.trim().is_empty() { Value::String(String::new()) } else { serde_yaml_ng::from_str(v).unwrap_or_else(|_| Value::String(v.to_string())) };
+    let value: Value = if v.trim().is_empty() {
+        Value::String(String::new())
+    } else {
+        serde_yaml_ng::from_str(v).unwrap_or_else(|_| Value::String(v.to_string()))
+    };
     Ok((k.trim().to_string(), value))
 }
 
@@ -162,7 +177,11 @@ pub fn load<P: NodeParams>(
             let known: Vec<_> = P::specs().iter().map(|s| s.name).collect();
             return Err(NodeError::param(
                 k,
-                format!("unknown parameter of {} (known: {})", P::NODE, known.join(", ")),
+                format!(
+                    "unknown parameter of {} (known: {})",
+                    P::NODE,
+                    known.join(", ")
+                ),
             ));
         };
         // Integers given for float parameters, and numbers for strings, are converted.
@@ -180,7 +199,10 @@ pub fn load<P: NodeParams>(
             Value::Object(_) => "a map",
         };
         if kind(slot) != kind(&v) {
-            return Err(NodeError::param(k, format!("expected {}, got {} (`{v}`)", kind(slot), kind(&v))));
+            return Err(NodeError::param(
+                k,
+                format!("expected {}, got {} (`{v}`)", kind(slot), kind(&v)),
+            ));
         }
         *slot = v;
         Ok(())
@@ -197,7 +219,8 @@ pub fn load<P: NodeParams>(
         let v = obj.get(spec.name).cloned().unwrap_or(Value::Null);
         check_range(spec, &v)?;
     }
-    serde_json::from_value(Value::Object(obj)).map_err(|e| NodeError::param("parameters", e.to_string()))
+    serde_json::from_value(Value::Object(obj))
+        .map_err(|e| NodeError::param("parameters", e.to_string()))
 }
 
 fn check_range(spec: &ParamSpec, v: &Value) -> Result<(), NodeError> {
@@ -205,12 +228,21 @@ fn check_range(spec: &ParamSpec, v: &Value) -> Result<(), NodeError> {
         Range::Any => Ok(()),
         Range::Num(lo, hi) => match v.as_f64() {
             Some(x) if (lo..=hi).contains(&x) => Ok(()),
-            Some(x) => Err(NodeError::param(spec.name, format!("{x} is outside {lo} – {hi} {}", spec.unit))),
-            None => Err(NodeError::param(spec.name, format!("expected a number, got {v}"))),
+            Some(x) => Err(NodeError::param(
+                spec.name,
+                format!("{x} is outside {lo} – {hi} {}", spec.unit),
+            )),
+            None => Err(NodeError::param(
+                spec.name,
+                format!("expected a number, got {v}"),
+            )),
         },
         Range::Choice(c) => match v.as_str() {
             Some(s) if c.contains(&s) => Ok(()),
-            _ => Err(NodeError::param(spec.name, format!("{v} is not one of {}", c.join(", ")))),
+            _ => Err(NodeError::param(
+                spec.name,
+                format!("{v} is not one of {}", c.join(", ")),
+            )),
         },
     }
 }
@@ -228,7 +260,9 @@ pub fn spec_values<P: NodeParams>(p: &P) -> Vec<(ParamSpec, ros2_client::Paramet
             let v = obj.get(s.name)?;
             let pv = match v {
                 Value::Bool(b) => PV::Boolean(*b),
-                Value::Number(n) if n.is_i64() || n.is_u64() => PV::Integer(n.as_i64().unwrap_or(i64::MAX)),
+                Value::Number(n) if n.is_i64() || n.is_u64() => {
+                    PV::Integer(n.as_i64().unwrap_or(i64::MAX))
+                }
                 Value::Number(n) => PV::Double(n.as_f64().unwrap_or(f64::NAN)),
                 Value::String(t) => PV::String(t.clone()),
                 _ => PV::NotSet,

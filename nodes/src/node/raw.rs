@@ -15,7 +15,9 @@ use super::{topics, NodeError};
 /// `offered_qos_profiles` come from.
 pub fn qos_desc_for(topic: &str) -> bag::QosDesc {
     match topic {
-        topics::TF_STATIC | topics::LEFT_INFO | topics::RIGHT_INFO | topics::PROJECTOR_INFO => bag::QosDesc::latched(1),
+        topics::TF_STATIC | topics::LEFT_INFO | topics::RIGHT_INFO | topics::PROJECTOR_INFO => {
+            bag::QosDesc::latched(1)
+        }
         topics::LEFT_IMAGE | topics::RIGHT_IMAGE => bag::QosDesc::reliable(64),
         topics::FRAME_INFO => bag::QosDesc::reliable(256),
         topics::SCAN_EVENTS => bag::QosDesc::reliable(32),
@@ -37,7 +39,9 @@ pub fn qos_from_desc(d: &bag::QosDesc) -> QosProfile {
     });
     q.history(match d.history {
         bag::qos::History::KeepAll => History::KeepAll,
-        _ => History::KeepLast { depth: d.depth.max(1) as usize },
+        _ => History::KeepLast {
+            depth: d.depth.max(1) as usize,
+        },
     })
 }
 
@@ -73,7 +77,8 @@ pub trait RawPublisher {
 
 impl<M: RosMessage + 'static> RawPublisher for Publisher<M> {
     fn publish_raw(&self, cdr: &[u8]) -> Result<(), String> {
-        let m: M = msgs::from_cdr_payload(cdr).map_err(|e| format!("does not decode as {}: {e}", M::TYPE_NAME))?;
+        let m: M = msgs::from_cdr_payload(cdr)
+            .map_err(|e| format!("does not decode as {}: {e}", M::TYPE_NAME))?;
         self.publish(m).map_err(|e| format!("{e:?}"))
     }
     fn subscriptions(&self, node: &ros2_client::Node) -> usize {
@@ -121,18 +126,41 @@ macro_rules! with_type {
 }
 
 fn unknown(type_name: &str) -> NodeError {
-    NodeError::other("message type", format!("`{type_name}` is not among linematch-msgs' types"))
+    NodeError::other(
+        "message type",
+        format!("`{type_name}` is not among linematch-msgs' types"),
+    )
 }
 
-fn make_sub<M: RosMessage + 'static>(ros: &mut RosNode, full: &str, qos: &QosProfile) -> Result<Box<dyn RawSubscription>, NodeError> {
-    let topic = ros.node.create_topic(&topic_name(full)?, M::message_type_name(), qos).map_err(|e| NodeError::other(format!("topic {full}"), format!("{e:?}")))?;
-    let s: Subscription<M> = ros.node.create_subscription(&topic, None).map_err(|e| NodeError::other(format!("subscription {full}"), format!("{e:?}")))?;
+fn make_sub<M: RosMessage + 'static>(
+    ros: &mut RosNode,
+    full: &str,
+    qos: &QosProfile,
+) -> Result<Box<dyn RawSubscription>, NodeError> {
+    let topic = ros
+        .node
+        .create_topic(&topic_name(full)?, M::message_type_name(), qos)
+        .map_err(|e| NodeError::other(format!("topic {full}"), format!("{e:?}")))?;
+    let s: Subscription<M> = ros
+        .node
+        .create_subscription(&topic, None)
+        .map_err(|e| NodeError::other(format!("subscription {full}"), format!("{e:?}")))?;
     Ok(Box::new(s))
 }
 
-fn make_pub<M: RosMessage + 'static>(ros: &mut RosNode, full: &str, qos: &QosProfile) -> Result<Box<dyn RawPublisher>, NodeError> {
-    let topic = ros.node.create_topic(&topic_name(full)?, M::message_type_name(), qos).map_err(|e| NodeError::other(format!("topic {full}"), format!("{e:?}")))?;
-    let p: Publisher<M> = ros.node.create_publisher(&topic, None).map_err(|e| NodeError::other(format!("publisher {full}"), format!("{e:?}")))?;
+fn make_pub<M: RosMessage + 'static>(
+    ros: &mut RosNode,
+    full: &str,
+    qos: &QosProfile,
+) -> Result<Box<dyn RawPublisher>, NodeError> {
+    let topic = ros
+        .node
+        .create_topic(&topic_name(full)?, M::message_type_name(), qos)
+        .map_err(|e| NodeError::other(format!("topic {full}"), format!("{e:?}")))?;
+    let p: Publisher<M> = ros
+        .node
+        .create_publisher(&topic, None)
+        .map_err(|e| NodeError::other(format!("publisher {full}"), format!("{e:?}")))?;
     Ok(Box::new(p))
 }
 
@@ -145,13 +173,33 @@ pub fn known_type(type_name: &str) -> bool {
 }
 
 /// A raw subscription of the absolute topic `full` of type `type_name`.
-pub fn subscribe_raw(ros: &mut RosNode, full: &str, type_name: &str, qos: &QosProfile) -> Result<Box<dyn RawSubscription>, NodeError> {
-    with_type!(type_name, make_sub, (ros, full, qos), Err(unknown(type_name)))
+pub fn subscribe_raw(
+    ros: &mut RosNode,
+    full: &str,
+    type_name: &str,
+    qos: &QosProfile,
+) -> Result<Box<dyn RawSubscription>, NodeError> {
+    with_type!(
+        type_name,
+        make_sub,
+        (ros, full, qos),
+        Err(unknown(type_name))
+    )
 }
 
 /// A raw publisher of the absolute topic `full` of type `type_name`.
-pub fn publisher_raw(ros: &mut RosNode, full: &str, type_name: &str, qos: &QosProfile) -> Result<Box<dyn RawPublisher>, NodeError> {
-    with_type!(type_name, make_pub, (ros, full, qos), Err(unknown(type_name)))
+pub fn publisher_raw(
+    ros: &mut RosNode,
+    full: &str,
+    type_name: &str,
+    qos: &QosProfile,
+) -> Result<Box<dyn RawPublisher>, NodeError> {
+    with_type!(
+        type_name,
+        make_pub,
+        (ros, full, qos),
+        Err(unknown(type_name))
+    )
 }
 
 /// A writer that waits, after each message, until every matched reliable reader
@@ -168,11 +216,15 @@ pub struct AckedPublisher<M: RosMessage> {
 
 impl<M: RosMessage + 'static> RawPublisher for AckedPublisher<M> {
     fn publish_raw(&self, cdr: &[u8]) -> Result<(), String> {
-        let m: M = msgs::from_cdr_payload(cdr).map_err(|e| format!("does not decode as {}: {e}", M::TYPE_NAME))?;
+        let m: M = msgs::from_cdr_payload(cdr)
+            .map_err(|e| format!("does not decode as {}: {e}", M::TYPE_NAME))?;
         self.writer.write(m, None).map_err(|e| format!("{e:?}"))?;
         match self.writer.wait_for_acknowledgments(self.max_wait) {
             Ok(true) => Ok(()),
-            Ok(false) => Err(format!("not acknowledged by every subscriber within {:.1} s", self.max_wait.as_secs_f64())),
+            Ok(false) => Err(format!(
+                "not acknowledged by every subscriber within {:.1} s",
+                self.max_wait.as_secs_f64()
+            )),
             Err(e) => Err(format!("{e:?}")),
         }
     }
@@ -181,19 +233,49 @@ impl<M: RosMessage + 'static> RawPublisher for AckedPublisher<M> {
     }
 }
 
-fn make_acked<M: RosMessage + 'static>(ros: &mut RosNode, full: &str, qos: &QosProfile) -> Result<Box<dyn RawPublisher>, NodeError> {
-    let e = |what: &str, x: &dyn std::fmt::Debug| NodeError::other(format!("{what} {full}"), format!("{x:?}"));
-    let topic = ros.node.create_topic(&topic_name(full)?, M::message_type_name(), qos).map_err(|x| e("topic", &x))?;
+fn make_acked<M: RosMessage + 'static>(
+    ros: &mut RosNode,
+    full: &str,
+    qos: &QosProfile,
+) -> Result<Box<dyn RawPublisher>, NodeError> {
+    let e = |what: &str, x: &dyn std::fmt::Debug| {
+        NodeError::other(format!("{what} {full}"), format!("{x:?}"))
+    };
+    let topic = ros
+        .node
+        .create_topic(&topic_name(full)?, M::message_type_name(), qos)
+        .map_err(|x| e("topic", &x))?;
     let policies: ros2_client::dds::rustdds::QosPolicies = qos.into();
-    let publisher = ros.participant().create_publisher(&policies).map_err(|x| e("DDS publisher", &x))?;
-    let writer = publisher.create_datawriter_no_key_cdr::<M>(&topic, None).map_err(|x| e("DDS writer", &x))?;
-    let counter: Publisher<M> = ros.node.create_publisher(&topic, None).map_err(|x| e("publisher", &x))?;
-    Ok(Box::new(AckedPublisher { writer, counter, max_wait: Duration::from_secs(10) }))
+    let publisher = ros
+        .participant()
+        .create_publisher(&policies)
+        .map_err(|x| e("DDS publisher", &x))?;
+    let writer = publisher
+        .create_datawriter_no_key_cdr::<M>(&topic, None)
+        .map_err(|x| e("DDS writer", &x))?;
+    let counter: Publisher<M> = ros
+        .node
+        .create_publisher(&topic, None)
+        .map_err(|x| e("publisher", &x))?;
+    Ok(Box::new(AckedPublisher {
+        writer,
+        counter,
+        max_wait: Duration::from_secs(10),
+    }))
 }
 
 /// A raw publisher of `full` that waits for every matched reader's acknowledgement
 /// after each message (see [`AckedPublisher`]).
-pub fn publisher_raw_acked(ros: &mut RosNode, full: &str, type_name: &str, qos: &QosProfile) -> Result<Box<dyn RawPublisher>, NodeError> {
-    with_type!(type_name, make_acked, (ros, full, qos), Err(unknown(type_name)))
+pub fn publisher_raw_acked(
+    ros: &mut RosNode,
+    full: &str,
+    type_name: &str,
+    qos: &QosProfile,
+) -> Result<Box<dyn RawPublisher>, NodeError> {
+    with_type!(
+        type_name,
+        make_acked,
+        (ros, full, qos),
+        Err(unknown(type_name))
+    )
 }
-

@@ -13,12 +13,14 @@ use clap::{CommandFactory, FromArgMatches, Parser};
 use msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus};
 use msgs::std_msgs::Header;
 use msgs::RosMessage;
-use ros2_client::{Context, ContextOptions, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, Subscription};
+use ros2_client::{
+    Context, ContextOptions, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, Subscription,
+};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 
-use super::params::{self, NodeParams};
 use super::param_services::{ParamServices, ParamTable};
+use super::params::{self, NodeParams};
 use super::{topics, Msg, NodeError, Out};
 
 /// Command line of every node executable.
@@ -49,15 +51,26 @@ pub struct NodeArgs {
 /// Parses the command line of node `P::NODE`, prints `--print-params`, loads the
 /// parameters. `Ok(None)` when the program should exit 0 (printing done).
 pub fn parse_args<P: NodeParams>(about: &'static str) -> Result<Option<(NodeArgs, P)>, NodeError> {
-    let help = format!("Parameters (set in a --params-file or with -p NAME:=VALUE):\n\n{}", params::help_table::<P>());
-    let cmd = NodeArgs::command().name(P::NODE).about(about).after_help(help);
+    let help = format!(
+        "Parameters (set in a --params-file or with -p NAME:=VALUE):\n\n{}",
+        params::help_table::<P>()
+    );
+    let cmd = NodeArgs::command()
+        .name(P::NODE)
+        .about(about)
+        .after_help(help);
     let matches = cmd.get_matches();
-    let args = NodeArgs::from_arg_matches(&matches).map_err(|e| NodeError::param("arguments", e.to_string()))?;
+    let args = NodeArgs::from_arg_matches(&matches)
+        .map_err(|e| NodeError::param("arguments", e.to_string()))?;
     if args.print_params {
         print!("{}", params::defaults_yaml::<P>()?);
         return Ok(None);
     }
-    let overrides = args.param.iter().map(|s| params::parse_override(s)).collect::<Result<Vec<_>, _>>()?;
+    let overrides = args
+        .param
+        .iter()
+        .map(|s| params::parse_override(s))
+        .collect::<Result<Vec<_>, _>>()?;
     let name = args.name.clone().unwrap_or_else(|| P::NODE.to_string());
     let p = params::load::<P>(&name, &args.params_file, &overrides)?;
     Ok(Some((args, p)))
@@ -79,7 +92,9 @@ pub fn domain_id() -> Result<u16, NodeError> {
             .parse::<u16>()
             .ok()
             .filter(|d| *d <= 232)
-            .ok_or_else(|| NodeError::param("ROS_DOMAIN_ID", format!("`{s}` is not a domain id 0–232"))),
+            .ok_or_else(|| {
+                NodeError::param("ROS_DOMAIN_ID", format!("`{s}` is not a domain id 0–232"))
+            }),
     }
 }
 
@@ -127,25 +142,51 @@ impl RosNode {
     pub fn new<P: NodeParams>(args: &NodeArgs, p: &P) -> Result<RosNode, NodeError> {
         let shutdown = shutdown_flag()?;
         let domain = domain_id()?;
-        let context = Context::with_options(ContextOptions::new().domain_id(domain)).map_err(|e| err("DDS context", e))?;
+        let context = Context::with_options(ContextOptions::new().domain_id(domain))
+            .map_err(|e| err("DDS context", e))?;
         let name = args.name.clone().unwrap_or_else(|| P::NODE.to_string());
         let ns = args.namespace.trim_end_matches('/');
-        let namespace = if ns.is_empty() { "/".to_string() } else if ns.starts_with('/') { ns.to_string() } else { format!("/{ns}") };
+        let namespace = if ns.is_empty() {
+            "/".to_string()
+        } else if ns.starts_with('/') {
+            ns.to_string()
+        } else {
+            format!("/{ns}")
+        };
         // The parameter services are ours (param_services.rs, from `p`'s specs):
         // ros2-client's describe_parameters has no description, unit or range,
         // so its services and its parameter store are not used.
-        let options = NodeOptions::new().enable_rosout(true).start_parameter_services(false);
+        let options = NodeOptions::new()
+            .enable_rosout(true)
+            .start_parameter_services(false);
         let node_name = NodeName::new(&namespace, &name).map_err(|e| err("node name", e))?;
-        let mut node = context.new_node(node_name, options).map_err(|e| err("node", e))?;
+        let mut node = context
+            .new_node(node_name, options)
+            .map_err(|e| err("node", e))?;
         let mut remaps = HashMap::new();
         for r in &args.remap {
-            let (from, to) = r.split_once(":=").ok_or_else(|| NodeError::param("--remap", format!("`{r}`: expected FROM:=TO")))?;
+            let (from, to) = r
+                .split_once(":=")
+                .ok_or_else(|| NodeError::param("--remap", format!("`{r}`: expected FROM:=TO")))?;
             remaps.insert(from.trim().to_string(), to.trim().to_string());
         }
         let fully_qualified = format!("{}/{name}", namespace.trim_end_matches('/'));
-        let param_services = ParamServices::start(&mut node, &fully_qualified, ParamTable::new(p), Arc::clone(&shutdown))?;
-        let diag_topic = Self::topic_in(&mut node, &namespace, &remaps, topics::DIAGNOSTICS, DiagnosticArray::message_type_name())?;
-        let diag = node.create_publisher(&diag_topic, None).map_err(|e| err("publisher /diagnostics", e))?;
+        let param_services = ParamServices::start(
+            &mut node,
+            &fully_qualified,
+            ParamTable::new(p),
+            Arc::clone(&shutdown),
+        )?;
+        let diag_topic = Self::topic_in(
+            &mut node,
+            &namespace,
+            &remaps,
+            topics::DIAGNOSTICS,
+            DiagnosticArray::message_type_name(),
+        )?;
+        let diag = node
+            .create_publisher(&diag_topic, None)
+            .map_err(|e| err("publisher /diagnostics", e))?;
         let spinner = node.spinner().map_err(|e| err("spinner", e))?;
         std::thread::spawn(move || {
             if let Err(e) = futures::executor::block_on(spinner.spin()) {
@@ -156,7 +197,18 @@ impl RosNode {
         if let Some(w) = socket_buffer_warning(rmem_max()) {
             eprintln!("[{name}] warning: {w}");
         }
-        Ok(RosNode { node, _context: context, _param_services: param_services, name, namespace, remaps, pubs: HashMap::new(), diag, last_diag: None, shutdown })
+        Ok(RosNode {
+            node,
+            _context: context,
+            _param_services: param_services,
+            name,
+            namespace,
+            remaps,
+            pubs: HashMap::new(),
+            diag,
+            last_diag: None,
+            shutdown,
+        })
     }
 
     /// The resolved (absolute) name of a topic: remapped, then put in the namespace.
@@ -173,22 +225,42 @@ impl RosNode {
     ) -> Result<ros2_client::dds::rustdds::Topic, NodeError> {
         let full = resolve(namespace, remaps, topic);
         let name = topic_name(&full)?;
-        node.create_topic(&name, type_name, &qos_for(topic)).map_err(|e| err(&format!("topic {full}"), e))
+        node.create_topic(&name, type_name, &qos_for(topic))
+            .map_err(|e| err(&format!("topic {full}"), e))
     }
 
-    fn topic<M: RosMessage>(&mut self, topic: &str) -> Result<ros2_client::dds::rustdds::Topic, NodeError> {
-        Self::topic_in(&mut self.node, &self.namespace, &self.remaps, topic, M::message_type_name())
+    fn topic<M: RosMessage>(
+        &mut self,
+        topic: &str,
+    ) -> Result<ros2_client::dds::rustdds::Topic, NodeError> {
+        Self::topic_in(
+            &mut self.node,
+            &self.namespace,
+            &self.remaps,
+            topic,
+            M::message_type_name(),
+        )
     }
 
-    fn publisher<M: RosMessage + Serialize>(&mut self, topic: &str) -> Result<Publisher<M>, NodeError> {
+    fn publisher<M: RosMessage + Serialize>(
+        &mut self,
+        topic: &str,
+    ) -> Result<Publisher<M>, NodeError> {
         let t = self.topic::<M>(topic)?;
-        self.node.create_publisher(&t, None).map_err(|e| err(&format!("publisher {topic}"), e))
+        self.node
+            .create_publisher(&t, None)
+            .map_err(|e| err(&format!("publisher {topic}"), e))
     }
 
     /// A subscription with the topic's QoS.
-    pub fn subscribe<M: RosMessage + DeserializeOwned + 'static>(&mut self, topic: &str) -> Result<Subscription<M>, NodeError> {
+    pub fn subscribe<M: RosMessage + DeserializeOwned + 'static>(
+        &mut self,
+        topic: &str,
+    ) -> Result<Subscription<M>, NodeError> {
         let t = self.topic::<M>(topic)?;
-        self.node.create_subscription(&t, None).map_err(|e| err(&format!("subscription {topic}"), e))
+        self.node
+            .create_subscription(&t, None)
+            .map_err(|e| err(&format!("subscription {topic}"), e))
     }
 
     /// Creates the publisher of `topic` for messages like `sample` ahead of use
@@ -213,7 +285,9 @@ impl RosNode {
 
     /// Subscriptions matched by the publisher of `topic` (0 if not advertised).
     pub fn subscription_count(&self, topic: &str) -> usize {
-        let Some(p) = self.pubs.get(topic) else { return 0 };
+        let Some(p) = self.pubs.get(topic) else {
+            return 0;
+        };
         let n = &self.node;
         match p {
             AnyPub::Image(p) => p.get_subscription_count(n),
@@ -233,13 +307,21 @@ impl RosNode {
         let mut failed = 0;
         for o in outs {
             self.advertise(o.topic, &o.msg)?;
-            let Some(p) = self.pubs.get(o.topic) else { continue };
+            let Some(p) = self.pubs.get(o.topic) else {
+                continue;
+            };
             let r = match (p, o.msg) {
                 (AnyPub::Image(p), Msg::Image(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
-                (AnyPub::CameraInfo(p), Msg::CameraInfo(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
+                (AnyPub::CameraInfo(p), Msg::CameraInfo(m)) => {
+                    p.publish(m).map_err(|e| format!("{e:?}"))
+                }
                 (AnyPub::Tf(p), Msg::Tf(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
-                (AnyPub::ScanEvent(p), Msg::ScanEvent(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
-                (AnyPub::FrameInfo(p), Msg::FrameInfo(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
+                (AnyPub::ScanEvent(p), Msg::ScanEvent(m)) => {
+                    p.publish(m).map_err(|e| format!("{e:?}"))
+                }
+                (AnyPub::FrameInfo(p), Msg::FrameInfo(m)) => {
+                    p.publish(m).map_err(|e| format!("{e:?}"))
+                }
                 (AnyPub::Cloud(p), Msg::Cloud(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
                 (AnyPub::Mesh(p), Msg::Mesh(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
                 (AnyPub::Marker(p), Msg::Marker(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
@@ -247,7 +329,11 @@ impl RosNode {
             };
             if let Err(e) = r {
                 failed += 1;
-                eprintln!("[{}] warning: publishing on {} failed: {e}", self.name, self.resolve(o.topic));
+                eprintln!(
+                    "[{}] warning: publishing on {} failed: {e}",
+                    self.name,
+                    self.resolve(o.topic)
+                );
             }
         }
         Ok(failed)
@@ -255,13 +341,19 @@ impl RosNode {
 
     /// Publishes `/diagnostics` at most once a second.
     pub fn diagnostics(&mut self, status: impl FnOnce() -> DiagnosticStatus) {
-        if self.last_diag.is_some_and(|t| t.elapsed() < Duration::from_secs(1)) {
+        if self
+            .last_diag
+            .is_some_and(|t| t.elapsed() < Duration::from_secs(1))
+        {
             return;
         }
         self.last_diag = Some(Instant::now());
         let mut s = status();
         s.name = format!("{}/{}", self.namespace.trim_end_matches('/'), s.name);
-        let msg = DiagnosticArray { header: Header::new(msgs::builtin_interfaces::Time::now(), String::new()), status: vec![s] };
+        let msg = DiagnosticArray {
+            header: Header::new(msgs::builtin_interfaces::Time::now(), String::new()),
+            status: vec![s],
+        };
         if let Err(e) = self.diag.publish(msg) {
             eprintln!("[{}] warning: /diagnostics: {e:?}", self.name);
         }
@@ -303,7 +395,13 @@ impl RosNode {
         let name = self.private_name("capture")?;
         let qos = service_qos();
         self.node
-            .create_server::<msgs::std_srvs::TriggerRequest, msgs::std_srvs::TriggerResponse>(service_mapping(), &name, &msgs::std_srvs::Trigger::service_type_name(), qos.clone(), qos)
+            .create_server::<msgs::std_srvs::TriggerRequest, msgs::std_srvs::TriggerResponse>(
+                service_mapping(),
+                &name,
+                &msgs::std_srvs::Trigger::service_type_name(),
+                qos.clone(),
+                qos,
+            )
             .map_err(|e| err("service ~/capture", e))
     }
 
@@ -322,7 +420,12 @@ impl RosNode {
             status_publisher: status,
         };
         self.node
-            .create_action_server(service_mapping(), &name, &msgs::linematch_msgs::Scan::action_type_name(), qos)
+            .create_action_server(
+                service_mapping(),
+                &name,
+                &msgs::linematch_msgs::Scan::action_type_name(),
+                qos,
+            )
             .map_err(|e| err("action ~/scan", e))
     }
 }
@@ -347,7 +450,8 @@ pub fn service_mapping_for(rmw: Option<&str>) -> ros2_client::ServiceMapping {
 /// QoS of the suite's services and the services of its actions (both ends):
 /// reliable, a write waits at most 100 ms for room.
 pub fn service_qos() -> QosProfile {
-    QosProfile::publisher_default().reliability_reliable(ros2_client::qos::WhenFull::Wait(Duration::from_millis(100)))
+    QosProfile::publisher_default()
+        .reliability_reliable(ros2_client::qos::WhenFull::Wait(Duration::from_millis(100)))
 }
 
 /// QoS of the `~/scan` action's topics (server and client): feedback reliable
@@ -367,7 +471,11 @@ pub const DDS_RECEIVE_BUFFER_BYTES: u64 = 8 * 1024 * 1024;
 
 /// The kernel's socket receive limit `net.core.rmem_max`, bytes, if readable.
 pub fn rmem_max() -> Option<u64> {
-    std::fs::read_to_string("/proc/sys/net/core/rmem_max").ok()?.trim().parse().ok()
+    std::fs::read_to_string("/proc/sys/net/core/rmem_max")
+        .ok()?
+        .trim()
+        .parse()
+        .ok()
 }
 
 /// The warning for a kernel receive-buffer limit below what DDS asks for: a
@@ -393,7 +501,8 @@ pub fn socket_limit_line() -> String {
 }
 
 /// The server of `~/capture`.
-pub type CaptureServer = ros2_client::Server<msgs::std_srvs::TriggerRequest, msgs::std_srvs::TriggerResponse>;
+pub type CaptureServer =
+    ros2_client::Server<msgs::std_srvs::TriggerRequest, msgs::std_srvs::TriggerResponse>;
 
 /// The ros2-client name of an absolute topic `/a/b/c` (namespace `/a/b`, base `c`).
 pub fn topic_name(full: &str) -> Result<Name, NodeError> {
@@ -417,17 +526,25 @@ pub fn resolve(namespace: &str, remaps: &HashMap<String, String>, topic: &str) -
 /// Every message waiting on `sub` (at most 256 per call); undecodable samples are
 /// counted in `bad`.
 pub fn take_all<M: 'static + DeserializeOwned>(sub: &Subscription<M>, bad: &mut u64) -> Vec<M> {
-    take_all_stamped(sub, bad).into_iter().map(|(m, _)| m).collect()
+    take_all_stamped(sub, bad)
+        .into_iter()
+        .map(|(m, _)| m)
+        .collect()
 }
 
 /// [`take_all`] with each sample's DDS source timestamp (ns since the epoch; 0
 /// when the writer sent none): samples of several topics from one publisher can
 /// be put back in the order they were written.
-pub fn take_all_stamped<M: 'static + DeserializeOwned>(sub: &Subscription<M>, bad: &mut u64) -> Vec<(M, i64)> {
+pub fn take_all_stamped<M: 'static + DeserializeOwned>(
+    sub: &Subscription<M>,
+    bad: &mut u64,
+) -> Vec<(M, i64)> {
     let mut out = Vec::new();
     for _ in 0..256 {
         match sub.take() {
-            Ok(Some((m, info))) => out.push((m, info.source_timestamp().map_or(0, |t| t.to_nanos()))),
+            Ok(Some((m, info))) => {
+                out.push((m, info.source_timestamp().map_or(0, |t| t.to_nanos())))
+            }
             Ok(None) => break,
             Err(_) => *bad += 1,
         }
@@ -457,9 +574,21 @@ mod tests {
 
     #[test]
     fn rmw_implementation_picks_the_service_mapping() {
-        assert!(matches!(service_mapping_for(None), ServiceMapping::Enhanced));
-        assert!(matches!(service_mapping_for(Some("rmw_fastrtps_cpp")), ServiceMapping::Enhanced));
-        assert!(matches!(service_mapping_for(Some("rmw_cyclonedds_cpp")), ServiceMapping::Cyclone));
-        assert!(matches!(service_mapping_for(Some(" rmw_cyclonedds_cpp\n")), ServiceMapping::Cyclone));
+        assert!(matches!(
+            service_mapping_for(None),
+            ServiceMapping::Enhanced
+        ));
+        assert!(matches!(
+            service_mapping_for(Some("rmw_fastrtps_cpp")),
+            ServiceMapping::Enhanced
+        ));
+        assert!(matches!(
+            service_mapping_for(Some("rmw_cyclonedds_cpp")),
+            ServiceMapping::Cyclone
+        ));
+        assert!(matches!(
+            service_mapping_for(Some(" rmw_cyclonedds_cpp\n")),
+            ServiceMapping::Cyclone
+        ));
     }
 }

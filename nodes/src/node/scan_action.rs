@@ -16,8 +16,8 @@ use std::collections::VecDeque;
 
 use msgs::linematch_msgs::{ScanFeedback, ScanGoal, ScanResult};
 use ros2_client::action::{
-    ActionServer, CancelGoalRequest, CancelGoalResponse, GetResultResponse, GoalId, GoalInfo, GoalStatusEnum,
-    SendGoalResponse,
+    ActionServer, CancelGoalRequest, CancelGoalResponse, GetResultResponse, GoalId, GoalInfo,
+    GoalStatusEnum, SendGoalResponse,
 };
 use ros2_client::action_msgs::{CancelGoalResponseEnum, GoalStatus, GoalStatusArray};
 use ros2_client::builtin_interfaces::Time as RosTime;
@@ -37,7 +37,10 @@ struct Goal {
 }
 
 fn terminal(s: GoalStatusEnum) -> bool {
-    matches!(s, GoalStatusEnum::Succeeded | GoalStatusEnum::Canceled | GoalStatusEnum::Aborted)
+    matches!(
+        s,
+        GoalStatusEnum::Succeeded | GoalStatusEnum::Canceled | GoalStatusEnum::Aborted
+    )
 }
 
 /// A `get_result` reply to send: the request it answers, and the response.
@@ -54,37 +57,68 @@ pub struct ScanGoals<Req> {
 
 impl<Req> Default for ScanGoals<Req> {
     fn default() -> Self {
-        ScanGoals { goals: VecDeque::new(), waiting: Vec::new(), changed: false }
+        ScanGoals {
+            goals: VecDeque::new(),
+            waiting: Vec::new(),
+            changed: false,
+        }
     }
 }
 
 impl<Req> ScanGoals<Req> {
     /// A goal arrives at `now`; `admit` is the capture's decision (`Err` says why
     /// not). Accepted goals wait for [`ScanGoals::start_next`].
-    pub fn on_goal(&mut self, id: GoalId, goal: ScanGoal, now: RosTime, admit: Result<(), String>) -> (SendGoalResponse, Result<(), String>) {
+    pub fn on_goal(
+        &mut self,
+        id: GoalId,
+        goal: ScanGoal,
+        now: RosTime,
+        admit: Result<(), String>,
+    ) -> (SendGoalResponse, Result<(), String>) {
         let admit = if self.goals.iter().any(|g| g.info.goal_id == id) {
             Err("a goal with this id exists".to_string())
         } else {
             admit
         };
         if admit.is_ok() {
-            self.goals.push_back(Goal { info: GoalInfo { goal_id: id, stamp: now }, status: GoalStatusEnum::Accepted, goal, result: None });
+            self.goals.push_back(Goal {
+                info: GoalInfo {
+                    goal_id: id,
+                    stamp: now,
+                },
+                status: GoalStatusEnum::Accepted,
+                goal,
+                result: None,
+            });
             self.changed = true;
             self.trim();
         }
-        (SendGoalResponse { accepted: admit.is_ok(), stamp: now }, admit)
+        (
+            SendGoalResponse {
+                accepted: admit.is_ok(),
+                stamp: now,
+            },
+            admit,
+        )
     }
 
     /// Whether an accepted goal waits for its scan.
     pub fn pending(&self) -> bool {
-        self.goals.iter().any(|g| g.status == GoalStatusEnum::Accepted)
+        self.goals
+            .iter()
+            .any(|g| g.status == GoalStatusEnum::Accepted)
     }
 
     /// The goal whose scan runs (EXECUTING or CANCELING).
     pub fn executing(&self) -> Option<GoalId> {
         self.goals
             .iter()
-            .find(|g| matches!(g.status, GoalStatusEnum::Executing | GoalStatusEnum::Canceling))
+            .find(|g| {
+                matches!(
+                    g.status,
+                    GoalStatusEnum::Executing | GoalStatusEnum::Canceling
+                )
+            })
             .map(|g| g.info.goal_id)
     }
 
@@ -94,7 +128,10 @@ impl<Req> ScanGoals<Req> {
         if self.executing().is_some() {
             return None;
         }
-        let g = self.goals.iter_mut().find(|g| g.status == GoalStatusEnum::Accepted)?;
+        let g = self
+            .goals
+            .iter_mut()
+            .find(|g| g.status == GoalStatusEnum::Accepted)?;
         g.status = GoalStatusEnum::Executing;
         self.changed = true;
         Some((g.info.goal_id, g.goal.clone()))
@@ -102,7 +139,9 @@ impl<Req> ScanGoals<Req> {
 
     /// Whether a cancel request reached the executing goal (its scan must stop).
     pub fn cancel_requested(&self) -> bool {
-        self.goals.iter().any(|g| g.status == GoalStatusEnum::Canceling)
+        self.goals
+            .iter()
+            .any(|g| g.status == GoalStatusEnum::Canceling)
     }
 
     /// A cancel request, with ROS 2's policy: goal id zero and stamp zero cancel
@@ -123,7 +162,10 @@ impl<Req> ScanGoals<Req> {
             match g.status {
                 GoalStatusEnum::Accepted => {
                     g.status = GoalStatusEnum::Canceled;
-                    g.result = Some(ScanResult { message: "canceled before its scan started".into(), ..ScanResult::default() });
+                    g.result = Some(ScanResult {
+                        message: "canceled before its scan started".into(),
+                        ..ScanResult::default()
+                    });
                     ended.push(g.info.goal_id);
                     canceling.push(g.info.clone());
                 }
@@ -149,18 +191,37 @@ impl<Req> ScanGoals<Req> {
         if !canceling.is_empty() {
             self.changed = true;
         }
-        let replies = ended.into_iter().flat_map(|id| self.answer_waiting(id)).collect();
-        (CancelGoalResponse { return_code, goals_canceling: canceling }, replies)
+        let replies = ended
+            .into_iter()
+            .flat_map(|id| self.answer_waiting(id))
+            .collect();
+        (
+            CancelGoalResponse {
+                return_code,
+                goals_canceling: canceling,
+            },
+            replies,
+        )
     }
 
     /// A result request: answered now when the goal has ended or is unknown
     /// (status UNKNOWN, as rclcpp does), else kept until it ends.
     pub fn on_result_request(&mut self, req: Req, id: GoalId) -> Option<ResultReply<Req>> {
         match self.goals.iter().find(|g| g.info.goal_id == id) {
-            None => Some((req, GetResultResponse { status: GoalStatusEnum::Unknown, result: ScanResult::default() })),
-            Some(g) if terminal(g.status) => {
-                Some((req, GetResultResponse { status: g.status, result: g.result.clone().unwrap_or_default() }))
-            }
+            None => Some((
+                req,
+                GetResultResponse {
+                    status: GoalStatusEnum::Unknown,
+                    result: ScanResult::default(),
+                },
+            )),
+            Some(g) if terminal(g.status) => Some((
+                req,
+                GetResultResponse {
+                    status: g.status,
+                    result: g.result.clone().unwrap_or_default(),
+                },
+            )),
             Some(_) => {
                 self.waiting.push((req, id));
                 None
@@ -171,14 +232,23 @@ impl<Req> ScanGoals<Req> {
     /// Ends a goal with `status` (SUCCEEDED, ABORTED; a goal in CANCELING ends
     /// CANCELED whatever is passed) and its result; the result requests waiting
     /// for it are returned.
-    pub fn finish(&mut self, id: GoalId, status: GoalStatusEnum, result: ScanResult) -> Vec<ResultReply<Req>> {
+    pub fn finish(
+        &mut self,
+        id: GoalId,
+        status: GoalStatusEnum,
+        result: ScanResult,
+    ) -> Vec<ResultReply<Req>> {
         let Some(g) = self.goals.iter_mut().find(|g| g.info.goal_id == id) else {
             return Vec::new();
         };
         if terminal(g.status) {
             return Vec::new();
         }
-        g.status = if g.status == GoalStatusEnum::Canceling { GoalStatusEnum::Canceled } else { status };
+        g.status = if g.status == GoalStatusEnum::Canceling {
+            GoalStatusEnum::Canceled
+        } else {
+            status
+        };
         g.result = Some(result);
         self.changed = true;
         let r = self.answer_waiting(id);
@@ -188,13 +258,23 @@ impl<Req> ScanGoals<Req> {
 
     /// Status of a goal, if known.
     pub fn status(&self, id: GoalId) -> Option<GoalStatusEnum> {
-        self.goals.iter().find(|g| g.info.goal_id == id).map(|g| g.status)
+        self.goals
+            .iter()
+            .find(|g| g.info.goal_id == id)
+            .map(|g| g.status)
     }
 
     /// Every known goal's status (the `_action/status` message).
     pub fn status_array(&self) -> GoalStatusArray {
         GoalStatusArray {
-            status_list: self.goals.iter().map(|g| GoalStatus { goal_info: g.info.clone(), status: g.status }).collect(),
+            status_list: self
+                .goals
+                .iter()
+                .map(|g| GoalStatus {
+                    goal_info: g.info.clone(),
+                    status: g.status,
+                })
+                .collect(),
         }
     }
 
@@ -208,9 +288,21 @@ impl<Req> ScanGoals<Req> {
             return Vec::new();
         };
         let (status, result) = (g.status, g.result.clone().unwrap_or_default());
-        let (now, keep): (Vec<_>, Vec<_>) = std::mem::take(&mut self.waiting).into_iter().partition(|(_, gid)| *gid == id);
+        let (now, keep): (Vec<_>, Vec<_>) = std::mem::take(&mut self.waiting)
+            .into_iter()
+            .partition(|(_, gid)| *gid == id);
         self.waiting = keep;
-        now.into_iter().map(|(req, _)| (req, GetResultResponse { status, result: result.clone() })).collect()
+        now.into_iter()
+            .map(|(req, _)| {
+                (
+                    req,
+                    GetResultResponse {
+                        status,
+                        result: result.clone(),
+                    },
+                )
+            })
+            .collect()
     }
 
     /// Forgets the oldest finished goals beyond [`KEEP_FINISHED`].
@@ -251,7 +343,11 @@ pub struct ScanActionPort {
 
 impl ScanActionPort {
     pub fn new(server: ScanServer, node: &str) -> ScanActionPort {
-        ScanActionPort { server, goals: ScanGoals::default(), node: node.to_string() }
+        ScanActionPort {
+            server,
+            goals: ScanGoals::default(),
+            node: node.to_string(),
+        }
     }
 
     fn warn(&self, what: &str, e: impl std::fmt::Debug) {
@@ -270,7 +366,10 @@ impl ScanActionPort {
             let (resp, why) = self.goals.on_goal(req.goal_id, req.goal, now, decision);
             match &why {
                 Ok(()) => eprintln!("[{}] ~/scan: goal {:?} accepted", self.node, req.goal_id),
-                Err(w) => eprintln!("[{}] ~/scan: goal {:?} rejected: {w}", self.node, req.goal_id),
+                Err(w) => eprintln!(
+                    "[{}] ~/scan: goal {:?} rejected: {w}",
+                    self.node, req.goal_id
+                ),
             }
             if let Err(e) = self.server.send_goal_response(rid, resp) {
                 self.warn("goal response not sent", e);
@@ -281,10 +380,20 @@ impl ScanActionPort {
                 Ok(target) => self.goals.on_cancel(&target),
                 Err(e) => {
                     self.warn("cancel request unreadable", e);
-                    (CancelGoalResponse { return_code: CancelGoalResponseEnum::Rejected, goals_canceling: Vec::new() }, Vec::new())
+                    (
+                        CancelGoalResponse {
+                            return_code: CancelGoalResponseEnum::Rejected,
+                            goals_canceling: Vec::new(),
+                        },
+                        Vec::new(),
+                    )
                 }
             };
-            eprintln!("[{}] ~/scan: cancel request: {} goal(s) canceling", self.node, resp.goals_canceling.len());
+            eprintln!(
+                "[{}] ~/scan: cancel request: {} goal(s) canceling",
+                self.node,
+                resp.goals_canceling.len()
+            );
             if let Err(e) = self.server.send_cancel_response(rid, resp) {
                 self.warn("cancel response not sent", e);
             }
@@ -300,7 +409,11 @@ impl ScanActionPort {
 
     /// The requests waiting on one of the action's services, in arrival order;
     /// reading stops at the first unreadable one (warned about).
-    fn waiting<T>(&self, what: &str, mut receive: impl FnMut() -> ros2_client::ReadResult<Option<(RmwRequestId, T)>>) -> Vec<(RmwRequestId, T)> {
+    fn waiting<T>(
+        &self,
+        what: &str,
+        mut receive: impl FnMut() -> ros2_client::ReadResult<Option<(RmwRequestId, T)>>,
+    ) -> Vec<(RmwRequestId, T)> {
         let mut out = Vec::new();
         loop {
             match receive() {

@@ -10,9 +10,11 @@ use std::path::{Path, PathBuf};
 
 use image::{GrayImage, RgbImage};
 use msgs::builtin_interfaces::Time;
-use msgs::convert::{camera_info_from_camera, gray_to_image, image_to_rgb, rgb_to_image, rig_to_tf, RigFrames};
-use msgs::sensor_msgs::Image;
+use msgs::convert::{
+    camera_info_from_camera, gray_to_image, image_to_rgb, rgb_to_image, rig_to_tf, RigFrames,
+};
 use msgs::linematch_msgs::{FrameInfo, ScanEvent};
+use msgs::sensor_msgs::Image;
 use msgs::std_msgs::Header;
 use scan::io::{read_gray_png, read_rgb_png};
 use scan::rig::{load_rig, Rig};
@@ -127,7 +129,8 @@ struct BagScan {
 }
 
 /// Frames of a scan being read from a bag, by stamp: left, right, frame_info.
-type PendingFrames = std::collections::BTreeMap<i64, (Option<Image>, Option<Image>, Option<FrameInfo>)>;
+type PendingFrames =
+    std::collections::BTreeMap<i64, (Option<Image>, Option<Image>, Option<FrameInfo>)>;
 /// A scan being read from a bag: the scan, its textures so far, its frames so far.
 type OpenScan = (BagScan, [Option<Image>; 2], PendingFrames);
 
@@ -135,9 +138,13 @@ type OpenScan = (BagScan, [Option<Image>; 2], PendingFrames);
 /// their names relative to any namespace (`…/left/image_raw`, `/tf_static`, …).
 fn read_bag_scans(path: &Path) -> Result<(Rig, Vec<BagScan>), NodeError> {
     let bad = |r: String| NodeError::param("bag_file", format!("{}: {r}", path.display()));
-    let bag = bag::Bag::open_nonempty(path).map_err(|e| NodeError::param("bag_file", e.to_string()))?;
+    let bag =
+        bag::Bag::open_nonempty(path).map_err(|e| NodeError::param("bag_file", e.to_string()))?;
     if let Some(d) = &bag.damage {
-        eprintln!("[stereo_capture] warning: {}: {d}; using the readable part", path.display());
+        eprintln!(
+            "[stereo_capture] warning: {}: {d}; using the readable part",
+            path.display()
+        );
     }
     let ends = |name: &str, t: &str| name == t || name.ends_with(&format!("/{t}"));
     let mut rig_source = super::RigSource::default();
@@ -147,7 +154,10 @@ fn read_bag_scans(path: &Path) -> Result<(Rig, Vec<BagScan>), NodeError> {
         let (mut s, tex, frames) = o;
         let [Some(tl), Some(tr)] = tex else { return };
         s.textures = [tl, tr];
-        let mut f: Vec<(u32, Image, Image, f64)> = frames.into_values().filter_map(|(l, r, i)| Some((i.as_ref()?.frame_index, l?, r?, i?.projector_column))).collect();
+        let mut f: Vec<(u32, Image, Image, f64)> = frames
+            .into_values()
+            .filter_map(|(l, r, i)| Some((i.as_ref()?.frame_index, l?, r?, i?.projector_column)))
+            .collect();
         f.sort_by_key(|x| x.0);
         s.frames = f.into_iter().map(|(_, l, r, c)| (l, r, c)).collect();
         if !s.frames.is_empty() {
@@ -159,7 +169,14 @@ fn read_bag_scans(path: &Path) -> Result<(Rig, Vec<BagScan>), NodeError> {
         let d = |e: bag::BagError| bad(e.to_string());
         if ends(&name, topics::TF_STATIC) {
             rig_source.on_tf(bag.decode(m).map_err(d)?);
-        } else if let Some(i) = [topics::LEFT_INFO, topics::RIGHT_INFO, topics::PROJECTOR_INFO].iter().position(|t| ends(&name, t)) {
+        } else if let Some(i) = [
+            topics::LEFT_INFO,
+            topics::RIGHT_INFO,
+            topics::PROJECTOR_INFO,
+        ]
+        .iter()
+        .position(|t| ends(&name, t))
+        {
             rig_source.on_camera_info(i, bag.decode(m).map_err(d)?);
         } else if ends(&name, topics::SCAN_EVENTS) {
             let ev: ScanEvent = bag.decode(m).map_err(d)?;
@@ -167,7 +184,11 @@ fn read_bag_scans(path: &Path) -> Result<(Rig, Vec<BagScan>), NodeError> {
                 if let Some(o) = open.take() {
                     close(o, &mut scans);
                 }
-                let s = BagScan { sample_dir: ev.message, textures: Default::default(), frames: Vec::new() };
+                let s = BagScan {
+                    sample_dir: ev.message,
+                    textures: Default::default(),
+                    frames: Vec::new(),
+                };
                 open = Some((s, [None, None], PendingFrames::new()));
             } else if ev.event == ScanEvent::COMPLETE {
                 if let Some(o) = open.take() {
@@ -175,12 +196,21 @@ fn read_bag_scans(path: &Path) -> Result<(Rig, Vec<BagScan>), NodeError> {
                 }
             }
         } else if let Some((_, tex, frames)) = open.as_mut() {
-            if let Some(i) = [topics::LEFT_TEXTURE, topics::RIGHT_TEXTURE].iter().position(|t| ends(&name, t)) {
+            if let Some(i) = [topics::LEFT_TEXTURE, topics::RIGHT_TEXTURE]
+                .iter()
+                .position(|t| ends(&name, t))
+            {
                 tex[i] = Some(bag.decode(m).map_err(d)?);
             } else if ends(&name, topics::LEFT_IMAGE) || ends(&name, topics::RIGHT_IMAGE) {
                 let img: Image = bag.decode(m).map_err(d)?;
-                let e = frames.entry(super::stamp_key(&img.header.stamp)).or_default();
-                if ends(&name, topics::LEFT_IMAGE) { e.0 = Some(img) } else { e.1 = Some(img) }
+                let e = frames
+                    .entry(super::stamp_key(&img.header.stamp))
+                    .or_default();
+                if ends(&name, topics::LEFT_IMAGE) {
+                    e.0 = Some(img)
+                } else {
+                    e.1 = Some(img)
+                }
             } else if ends(&name, topics::FRAME_INFO) {
                 let fi: FrameInfo = bag.decode(m).map_err(d)?;
                 let key = super::stamp_key(&fi.header.stamp);
@@ -189,10 +219,20 @@ fn read_bag_scans(path: &Path) -> Result<(Rig, Vec<BagScan>), NodeError> {
         }
     }
     if let Some(o) = open.take() {
-        eprintln!("[stereo_capture] warning: {}: the last scan has no COMPLETE event; using its frames", path.display());
+        eprintln!(
+            "[stereo_capture] warning: {}: the last scan has no COMPLETE event; using its frames",
+            path.display()
+        );
         close(o, &mut scans);
     }
-    let rig = rig_source.rig().map_err(|e| bad(format!("no rig from the bag's camera_info and /tf_static: {e}")))?.clone();
+    let rig = rig_source
+        .rig()
+        .map_err(|e| {
+            bad(format!(
+                "no rig from the bag's camera_info and /tf_static: {e}"
+            ))
+        })?
+        .clone();
     if scans.is_empty() {
         return Err(bad("the bag holds no complete scan (START, both textures, frame pairs with their frame_info)".into()));
     }
@@ -230,9 +270,20 @@ impl Capture {
                 } else {
                     load_rig(Path::new(&params.rig_file))?
                 };
-                let rig = if params.scale == 1.0 { base } else { base.scaled(params.scale) };
+                let rig = if params.scale == 1.0 {
+                    base
+                } else {
+                    base.scaled(params.scale)
+                };
                 let object = BuiltinObject::from_name(&params.object).ok_or_else(|| {
-                    NodeError::param("object", format!("unknown object `{}` (known: {})", params.object, BuiltinObject::names()))
+                    NodeError::param(
+                        "object",
+                        format!(
+                            "unknown object `{}` (known: {})",
+                            params.object,
+                            BuiltinObject::names()
+                        ),
+                    )
                 })?;
                 let scene = Scene::builtin(object, params.seed);
                 let sim = SimParams {
@@ -244,24 +295,39 @@ impl Capture {
                 let scan = Scan::render(&rig, &scene, &sim)?;
                 let n = scan.cameras[0].width * scan.cameras[0].height;
                 let scratch = Box::new([scan.scratch(Side::Left), scan.scratch(Side::Right)]);
-                Source::Sim { scan: Box::new(scan), scratch, frames: [vec![0; n], vec![0; n]] }
+                Source::Sim {
+                    scan: Box::new(scan),
+                    scratch,
+                    frames: [vec![0; n], vec![0; n]],
+                }
             }
             "dataset" => {
                 let dir = PathBuf::from(&params.dataset_dir);
                 if params.dataset_dir.is_empty() {
-                    return Err(NodeError::param("dataset_dir", "source `dataset` needs a sample folder"));
+                    return Err(NodeError::param(
+                        "dataset_dir",
+                        "source `dataset` needs a sample folder",
+                    ));
                 }
                 let rig = load_rig(&dir.join("rig.yaml"))?;
                 let meta: serde_json::Value = std::fs::read(dir.join("meta.json"))
                     .ok()
                     .and_then(|b| serde_json::from_slice(&b).ok())
                     .unwrap_or_default();
-                let n = match meta.get("line_positions").and_then(serde_json::Value::as_u64) {
+                let n = match meta
+                    .get("line_positions")
+                    .and_then(serde_json::Value::as_u64)
+                {
                     Some(n) => n as usize,
-                    None => (0..).take_while(|k| dir.join(format!("frames/left_{k:04}.png")).is_file()).count(),
+                    None => (0..)
+                        .take_while(|k| dir.join(format!("frames/left_{k:04}.png")).is_file())
+                        .count(),
                 };
                 if n == 0 {
-                    return Err(NodeError::param("dataset_dir", format!("{}: no frames/left_0000.png", dir.display())));
+                    return Err(NodeError::param(
+                        "dataset_dir",
+                        format!("{}: no frames/left_0000.png", dir.display()),
+                    ));
                 }
                 let step = meta
                     .pointer("/params/line_step_proj_px")
@@ -269,18 +335,42 @@ impl Capture {
                     .unwrap_or(1.0);
                 let first = rig.projector.cx_px - (n as f64 - 1.0) / 2.0 * step;
                 let columns = (0..n).map(|k| first + k as f64 * step).collect();
-                Source::Dataset { dir, rig: Box::new(rig), columns }
+                Source::Dataset {
+                    dir,
+                    rig: Box::new(rig),
+                    columns,
+                }
             }
             "bag" => {
                 if params.bag_file.is_empty() {
-                    return Err(NodeError::param("bag_file", "source `bag` needs a bag file"));
+                    return Err(NodeError::param(
+                        "bag_file",
+                        "source `bag` needs a bag file",
+                    ));
                 }
                 let (rig, scans) = read_bag_scans(Path::new(&params.bag_file))?;
-                Source::Bag { rig: Box::new(rig), scans, current: 0 }
+                Source::Bag {
+                    rig: Box::new(rig),
+                    scans,
+                    current: 0,
+                }
             }
-            other => return Err(NodeError::param("source", format!("unknown source `{other}` (sim, dataset, bag)"))),
+            other => {
+                return Err(NodeError::param(
+                    "source",
+                    format!("unknown source `{other}` (sim, dataset, bag)"),
+                ))
+            }
         };
-        Ok(Capture { params, source, frames: RigFrames::default(), scans_started: 0, scans_done: 0, running: None, triggered: false })
+        Ok(Capture {
+            params,
+            source,
+            frames: RigFrames::default(),
+            scans_started: 0,
+            scans_done: 0,
+            running: None,
+            triggered: false,
+        })
     }
 
     /// The rig the frames are taken with.
@@ -340,11 +430,17 @@ impl Capture {
             return Ok(());
         }
         if self.params.source != "sim" {
-            return Err(format!("source `{}` scans what it holds; the goal's object must be empty (got `{object}`)", self.params.source));
+            return Err(format!(
+                "source `{}` scans what it holds; the goal's object must be empty (got `{object}`)",
+                self.params.source
+            ));
         }
-        BuiltinObject::from_name(object)
-            .map(|_| ())
-            .ok_or_else(|| format!("unknown object `{object}` (known: {})", BuiltinObject::names()))
+        BuiltinObject::from_name(object).map(|_| ()).ok_or_else(|| {
+            format!(
+                "unknown object `{object}` (known: {})",
+                BuiltinObject::names()
+            )
+        })
     }
 
     /// Marks a requested scan to start at the next [`Capture::take_trigger`]
@@ -364,7 +460,8 @@ impl Capture {
         if object.is_empty() || object == self.params.object {
             return Ok(());
         }
-        self.check_object(object).map_err(|r| NodeError::param("object", r))?;
+        self.check_object(object)
+            .map_err(|r| NodeError::param("object", r))?;
         let mut p = self.params.clone();
         p.object = object.to_string();
         let fresh = Capture::new(p)?;
@@ -378,10 +475,21 @@ impl Capture {
     /// [`Capture::take_trigger`].
     pub fn on_trigger(&mut self) -> msgs::std_srvs::TriggerResponse {
         if let Err(m) = self.can_request() {
-            return msgs::std_srvs::TriggerResponse { success: false, message: m };
+            return msgs::std_srvs::TriggerResponse {
+                success: false,
+                message: m,
+            };
         }
         self.request_scan();
-        msgs::std_srvs::TriggerResponse { success: true, message: format!("{}{:04} starts ({} frame pairs)", self.params.scan_id_prefix, self.scans_started, self.num_frames()) }
+        msgs::std_srvs::TriggerResponse {
+            success: true,
+            message: format!(
+                "{}{:04} starts ({} frame pairs)",
+                self.params.scan_id_prefix,
+                self.scans_started,
+                self.num_frames()
+            ),
+        }
     }
 
     /// The running scan's id.
@@ -431,9 +539,21 @@ impl Capture {
         let f = &self.frames;
         vec![
             Out::new(topics::TF_STATIC, Msg::Tf(rig_to_tf(rig, f, now))),
-            Out::new(topics::LEFT_INFO, Msg::CameraInfo(camera_info_from_camera(&rig.left, header(now, &f.left)))),
-            Out::new(topics::RIGHT_INFO, Msg::CameraInfo(camera_info_from_camera(&rig.right, header(now, &f.right)))),
-            Out::new(topics::PROJECTOR_INFO, Msg::CameraInfo(camera_info_from_camera(&rig.projector, header(now, &f.projector)))),
+            Out::new(
+                topics::LEFT_INFO,
+                Msg::CameraInfo(camera_info_from_camera(&rig.left, header(now, &f.left))),
+            ),
+            Out::new(
+                topics::RIGHT_INFO,
+                Msg::CameraInfo(camera_info_from_camera(&rig.right, header(now, &f.right))),
+            ),
+            Out::new(
+                topics::PROJECTOR_INFO,
+                Msg::CameraInfo(camera_info_from_camera(
+                    &rig.projector,
+                    header(now, &f.projector),
+                )),
+            ),
         ]
     }
 
@@ -448,14 +568,18 @@ impl Capture {
                     String::new()
                 } else {
                     let d = Path::new(&self.params.output_dir).join(&id);
-                    std::fs::create_dir_all(&d).map_err(|e| NodeError::other(d.display().to_string(), e.to_string()))?;
+                    std::fs::create_dir_all(&d)
+                        .map_err(|e| NodeError::other(d.display().to_string(), e.to_string()))?;
                     scan::dataset::write_sample(&d, scan, None, false, &mut || {})?;
                     d.display().to_string()
                 };
                 ([scan.texture(Side::Left), scan.texture(Side::Right)], dir)
             }
             Source::Dataset { dir, .. } => {
-                let t: [RgbImage; 2] = [read_rgb_png(&dir.join("S_l.png"))?, read_rgb_png(&dir.join("S_r.png"))?];
+                let t: [RgbImage; 2] = [
+                    read_rgb_png(&dir.join("S_l.png"))?,
+                    read_rgb_png(&dir.join("S_r.png"))?,
+                ];
                 (t, dir.display().to_string())
             }
             Source::Bag { scans, current, .. } => {
@@ -477,10 +601,20 @@ impl Capture {
         let [tl, tr] = textures;
         let out = vec![
             Out::new(topics::SCAN_EVENTS, Msg::ScanEvent(event)),
-            Out::new(topics::LEFT_TEXTURE, Msg::Image(rgb_to_image(tl, header(now, &self.frames.left)))),
-            Out::new(topics::RIGHT_TEXTURE, Msg::Image(rgb_to_image(tr, header(now, &self.frames.right)))),
+            Out::new(
+                topics::LEFT_TEXTURE,
+                Msg::Image(rgb_to_image(tl, header(now, &self.frames.left))),
+            ),
+            Out::new(
+                topics::RIGHT_TEXTURE,
+                Msg::Image(rgb_to_image(tr, header(now, &self.frames.right))),
+            ),
         ];
-        self.running = Some(Running { id, next: 0, sample_dir });
+        self.running = Some(Running {
+            id,
+            next: 0,
+            sample_dir,
+        });
         Ok(out)
     }
 
@@ -508,19 +642,33 @@ impl Capture {
         run.next += 1;
         let id = run.id.clone();
         let (left, right, column) = match &mut self.source {
-            Source::Sim { scan, scratch, frames } => {
+            Source::Sim {
+                scan,
+                scratch,
+                frames,
+            } => {
                 scan.frame_pair(k, scratch, frames);
                 let (w, h) = (scan.cameras[0].width as u32, scan.cameras[0].height as u32);
                 let l = GrayImage::from_raw(w, h, frames[0].clone());
                 let r = GrayImage::from_raw(w, h, frames[1].clone());
                 match (l, r) {
-                    (Some(l), Some(r)) => (gray_to_image(l, header(now, &self.frames.left)), gray_to_image(r, header(now, &self.frames.right)), scan.line_columns[k]),
+                    (Some(l), Some(r)) => (
+                        gray_to_image(l, header(now, &self.frames.left)),
+                        gray_to_image(r, header(now, &self.frames.right)),
+                        scan.line_columns[k],
+                    ),
                     _ => return Err(NodeError::other("frame", "size mismatch")),
                 }
             }
             Source::Dataset { dir, columns, .. } => (
-                gray_to_image(read_gray_png(&dir.join(format!("frames/left_{k:04}.png")))?, header(now, &self.frames.left)),
-                gray_to_image(read_gray_png(&dir.join(format!("frames/right_{k:04}.png")))?, header(now, &self.frames.right)),
+                gray_to_image(
+                    read_gray_png(&dir.join(format!("frames/left_{k:04}.png")))?,
+                    header(now, &self.frames.left),
+                ),
+                gray_to_image(
+                    read_gray_png(&dir.join(format!("frames/right_{k:04}.png")))?,
+                    header(now, &self.frames.right),
+                ),
                 columns[k],
             ),
             Source::Bag { scans, current, .. } => {

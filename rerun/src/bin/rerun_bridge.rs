@@ -92,12 +92,22 @@ fn run() -> Result<(), NodeError> {
     }
     let mut b = RerunBridge::new(p.clone(), rec)?;
     let subs = Subs {
-        infos: [ros.subscribe(topics::LEFT_INFO)?, ros.subscribe(topics::RIGHT_INFO)?, ros.subscribe(topics::PROJECTOR_INFO)?],
+        infos: [
+            ros.subscribe(topics::LEFT_INFO)?,
+            ros.subscribe(topics::RIGHT_INFO)?,
+            ros.subscribe(topics::PROJECTOR_INFO)?,
+        ],
         tf: ros.subscribe(topics::TF_STATIC)?,
         events: ros.subscribe(topics::SCAN_EVENTS)?,
         frame_info: ros.subscribe(topics::FRAME_INFO)?,
-        raw: [ros.subscribe(topics::LEFT_IMAGE)?, ros.subscribe(topics::RIGHT_IMAGE)?],
-        textures: [ros.subscribe(topics::LEFT_TEXTURE)?, ros.subscribe(topics::RIGHT_TEXTURE)?],
+        raw: [
+            ros.subscribe(topics::LEFT_IMAGE)?,
+            ros.subscribe(topics::RIGHT_IMAGE)?,
+        ],
+        textures: [
+            ros.subscribe(topics::LEFT_TEXTURE)?,
+            ros.subscribe(topics::RIGHT_TEXTURE)?,
+        ],
         rough: ros.subscribe(topics::FLOW_ROUGH)?,
         refined: ros.subscribe(topics::FLOW_REFINED)?,
         points: ros.subscribe(topics::POINTS)?,
@@ -113,7 +123,10 @@ fn run() -> Result<(), NodeError> {
                 &name,
                 vec![
                     KeyValue::new("scans logged", done.to_string()),
-                    KeyValue::new("frames logged", format!("{} + {}", st.frames_logged[0], st.frames_logged[1])),
+                    KeyValue::new(
+                        "frames logged",
+                        format!("{} + {}", st.frames_logged[0], st.frames_logged[1]),
+                    ),
                     KeyValue::new("undecodable samples", bad.to_string()),
                 ],
             )

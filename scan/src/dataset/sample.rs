@@ -49,9 +49,15 @@ pub enum SampleObject {
     /// A built-in object (its split is fixed by name: [`Split::objects`]).
     Builtin(BuiltinObject),
     /// A shape of a seeded procedural generator (train split only).
-    Procedural { seed: u64, generator: ShapeGenerator },
+    Procedural {
+        seed: u64,
+        generator: ShapeGenerator,
+    },
     /// A user's mesh file (`--mesh-dir`), in metres after `scale`.
-    MeshFile { path: std::path::PathBuf, scale: f64 },
+    MeshFile {
+        path: std::path::PathBuf,
+        scale: f64,
+    },
 }
 
 impl SampleObject {

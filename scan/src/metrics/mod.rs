@@ -2,10 +2,12 @@
 //! ground-truth flow, and surface distance (SD, mm) against the ground-truth mesh.
 
 mod epe;
+mod hole_distance;
 mod sets;
 mod surface;
 
 pub use epe::{epe, EpeStats};
+pub use hole_distance::{chessboard_distance, epe_by_hole_distance, HoleBin, HOLE_BIN_EDGES_PX};
 pub use sets::{epe_over, score_methods, FlowScores, MethodFlow, SetEpe};
 pub use surface::{surface_distance, SurfaceStats};
 

@@ -8,9 +8,11 @@
 //! | `all` | every ground-truth-valid pixel, scored on the method's unmasked output (refiners that predict everywhere: completion); with `coverage_all` |
 //! | SD common / SD own | surface distance (mm) of the triangulated points on `common` / `own` pixels |
 //! | `edge_band_common` / `off_edge_common` | `common` within 0.5 mm of an albedo edge (the simulator's `edge_band.png`) / the rest of `common` |
+//! | `all_by_hole_distance` | `all`, binned by chessboard distance (px) to the nearest pixel valid in the rough flow the refiner took (0 = its support) |
 
 use serde::{Deserialize, Serialize};
 
+use super::hole_distance::{epe_by_hole_distance, HoleBin};
 use crate::io::FlowImage;
 
 /// Mean, median and 95th percentile of the end-point error over one pixel set.
@@ -50,8 +52,12 @@ pub fn epe_over(est: &FlowImage, truth: &FlowImage, in_set: impl Fn(usize) -> bo
         .iter()
         .zip(&truth.data)
         .enumerate()
-        .filter(|(i, (e, t))| in_set(*i) && e[0].is_finite() && e[1].is_finite() && t[0].is_finite())
-        .map(|(_, (e, t))| (f64::from(e[0]) - f64::from(t[0])).hypot(f64::from(e[1]) - f64::from(t[1])))
+        .filter(|(i, (e, t))| {
+            in_set(*i) && e[0].is_finite() && e[1].is_finite() && t[0].is_finite()
+        })
+        .map(|(_, (e, t))| {
+            (f64::from(e[0]) - f64::from(t[0])).hypot(f64::from(e[1]) - f64::from(t[1]))
+        })
         .collect();
     if errs.is_empty() {
         return SetEpe::EMPTY;
@@ -79,6 +85,10 @@ pub struct FlowScores {
     pub epe_all: SetEpe,
     /// Ground-truth pixels with an unmasked value / ground-truth pixels.
     pub coverage_all: f64,
+    /// `all` binned by the distance into the holes of the refiner's input (empty
+    /// for rough methods and when the input is not known).
+    #[serde(default)]
+    pub epe_all_by_hole_distance: Vec<HoleBin>,
     pub epe_edge_band_common: SetEpe,
     pub epe_off_edge_common: SetEpe,
     /// Intersection over union of the method's validity and the ground truth's.
@@ -92,11 +102,13 @@ pub struct FlowScores {
 }
 
 /// One method's output on one sample: the masked flow (NaN = no estimate) and,
-/// for refiners that predict everywhere, the unmasked flow.
+/// for refiners that predict everywhere, the unmasked flow and the rough flow they
+/// took (`input`, for the completion error by hole distance).
 pub struct MethodFlow<'a> {
     pub method: String,
     pub flow: &'a FlowImage,
     pub unmasked: Option<&'a FlowImage>,
+    pub input: Option<&'a FlowImage>,
 }
 
 /// Scores every method on the pixel sets above. `edge_band` is row-major (true =
@@ -134,7 +146,13 @@ pub fn score_methods(
                 width: m.flow.width,
                 height: m.flow.height,
                 data: (0..n)
-                    .map(|i| if common[i] { m.flow.data[i] } else { [f32::NAN; 2] })
+                    .map(|i| {
+                        if common[i] {
+                            m.flow.data[i]
+                        } else {
+                            [f32::NAN; 2]
+                        }
+                    })
                     .collect(),
             };
             let (sd_common_mean_mm, _) = sd(&on_common);
@@ -145,6 +163,10 @@ pub fn score_methods(
                 coverage_own: own_count as f64 / gt_count,
                 epe_all,
                 coverage_all,
+                epe_all_by_hole_distance: match (m.unmasked, m.input) {
+                    (Some(u), Some(a)) => epe_by_hole_distance(u, a, truth),
+                    _ => Vec::new(),
+                },
                 epe_edge_band_common: if edge_band.is_some() {
                     epe_over(m.flow, truth, |i| common[i] && band(i))
                 } else {

@@ -131,7 +131,8 @@ pub fn plane_fit(flow: &FlowImage, texture_grad: Option<&[f32]>, p: &PlaneFitPar
             let (x, y) = ((k % w) as isize, (k / w) as isize);
             // Reference flow for the range weights: the pixel's own, or for a hole
             // the median of its valid neighbours' u (robust to a far surface).
-            let mut nb: Vec<(isize, isize, [f32; 2], f64)> = Vec::with_capacity(((2 * r + 1) * (2 * r + 1)) as usize);
+            let mut nb: Vec<(isize, isize, [f32; 2], f64)> =
+                Vec::with_capacity(((2 * r + 1) * (2 * r + 1)) as usize);
             for dy in -r..=r {
                 let yy = y + dy;
                 if yy < 0 || yy >= h as isize {
@@ -145,7 +146,12 @@ pub fn plane_fit(flow: &FlowImage, texture_grad: Option<&[f32]>, p: &PlaneFitPar
                     let q = yy as usize * w + xx as usize;
                     let f = flow.data[q];
                     if f[0].is_finite() {
-                        nb.push((dx, dy, f, g[(dy + r) as usize] * g[(dx + r) as usize] * tw(q)));
+                        nb.push((
+                            dx,
+                            dy,
+                            f,
+                            g[(dy + r) as usize] * g[(dx + r) as usize] * tw(q),
+                        ));
                     }
                 }
             }
@@ -180,10 +186,7 @@ pub fn plane_fit(flow: &FlowImage, texture_grad: Option<&[f32]>, p: &PlaneFitPar
                 }
             }
             match (solve3(m, bu), solve3(m, bv)) {
-                (Some(cu), Some(cv)) => [
-                    reference[0] + cu[0] as f32,
-                    reference[1] + cv[0] as f32,
-                ],
+                (Some(cu), Some(cv)) => [reference[0] + cu[0] as f32, reference[1] + cv[0] as f32],
                 // Degenerate support (a line of pixels): fall back to the weighted mean.
                 _ if m[0][0] > 0.0 => [
                     reference[0] + (bu[0] / m[0][0]) as f32,
@@ -246,7 +249,10 @@ mod tests {
         f.data[8 * 20 + 10] = [f32::NAN; 2];
         let out = plane_fit(&f, None, &PlaneFitParams::default());
         for k in 0..out.data.len() {
-            assert!((out.data[k][0] - truth.data[k][0]).abs() < 1e-3, "pixel {k}");
+            assert!(
+                (out.data[k][0] - truth.data[k][0]).abs() < 1e-3,
+                "pixel {k}"
+            );
         }
     }
 

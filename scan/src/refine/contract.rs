@@ -49,8 +49,8 @@ pub struct Contract {
 impl Contract {
     /// Parses and checks a contract; the error says which promise is broken.
     pub fn parse(text: &str) -> Result<Contract, String> {
-        let c: Contract =
-            serde_json::from_str(text).map_err(|e| format!("`{CONTRACT_KEY}` is not valid: {e}"))?;
+        let c: Contract = serde_json::from_str(text)
+            .map_err(|e| format!("`{CONTRACT_KEY}` is not valid: {e}"))?;
         if c.contract_version != CONTRACT_VERSION {
             return Err(format!(
                 "contract version {} (this build understands {CONTRACT_VERSION})",

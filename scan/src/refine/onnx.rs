@@ -130,7 +130,11 @@ impl RefineModel {
             .metadata()
             .ok()
             .and_then(|m| m.custom(CONTRACT_KEY))
-            .ok_or_else(|| bad(format!("no `{CONTRACT_KEY}` metadata (not a LineMatch model)")))?;
+            .ok_or_else(|| {
+                bad(format!(
+                    "no `{CONTRACT_KEY}` metadata (not a LineMatch model)"
+                ))
+            })?;
         let contract = Contract::parse(&text).map_err(bad)?;
         let inputs: Vec<&str> = session.inputs().iter().map(|o| o.name()).collect();
         if inputs != [contract.input.as_str()] {
@@ -173,7 +177,12 @@ impl RefineModel {
 
     /// Refines `rough` (NaN = invalid) with the texture pair. Sizes must agree;
     /// infinite flow values are an error.
-    pub fn refine(&mut self, rough: &FlowImage, left: &RgbImage, right: &RgbImage) -> Result<Refined> {
+    pub fn refine(
+        &mut self,
+        rough: &FlowImage,
+        left: &RgbImage,
+        right: &RgbImage,
+    ) -> Result<Refined> {
         let (w, h) = (rough.width, rough.height);
         for (img, name) in [(left, "left texture"), (right, "right texture")] {
             if (img.width() as usize, img.height() as usize) != (w, h) {
@@ -288,9 +297,13 @@ impl RefineModel {
         let fail = |e: String| Error::Runtime {
             reason: format!("running the model: {e}"),
         };
-        let tensor = Tensor::from_array(([1usize, 9, ph, pw], x)).map_err(|e| fail(e.to_string()))?;
+        let tensor =
+            Tensor::from_array(([1usize, 9, ph, pw], x)).map_err(|e| fail(e.to_string()))?;
         let input_name = self.contract.input.clone();
-        let (flow_name, logit_name) = (self.contract.outputs[0].clone(), self.contract.outputs[1].clone());
+        let (flow_name, logit_name) = (
+            self.contract.outputs[0].clone(),
+            self.contract.outputs[1].clone(),
+        );
         let path = self.path.clone();
         let outputs = self
             .session

@@ -37,7 +37,12 @@ impl Refiner {
     }
 
     /// Refines `rough` with the texture pair.
-    pub fn apply(&mut self, rough: &FlowImage, left: &RgbImage, right: &RgbImage) -> Result<RefinerOutput> {
+    pub fn apply(
+        &mut self,
+        rough: &FlowImage,
+        left: &RgbImage,
+        right: &RgbImage,
+    ) -> Result<RefinerOutput> {
         Ok(match self {
             Refiner::NormalizedConvolution { sigma_px } => RefinerOutput {
                 flow: normalized_convolution(rough, *sigma_px),

@@ -64,7 +64,12 @@ pub fn procedural_shape(seed: u64) -> Mesh {
         let bumps: Vec<(f64, f64, f64, f64)> = (0..3)
             .map(|b| {
                 let q = |k: u64| g(20 + 4 * b + k);
-                (q(0) * 0.004, 2.0 + (q(1) * 5.0).floor(), 1.0 + (q(2) * 4.0).floor(), q(3) * PHASE_RANGE)
+                (
+                    q(0) * 0.004,
+                    2.0 + (q(1) * 5.0).floor(),
+                    1.0 + (q(2) * 4.0).floor(),
+                    q(3) * PHASE_RANGE,
+                )
             })
             .collect();
         let bump = |s: f64, t: f64| -> f64 {
@@ -82,12 +87,20 @@ pub fn procedural_shape(seed: u64) -> Mesh {
             Mesh::grid(N_S, N_T, |s, t| {
                 let (u, v) = (s * std::f64::consts::TAU, t * std::f64::consts::TAU);
                 let r = tube + 0.5 * bump(s, t).abs();
-                Point3::new((rr + r * v.cos()) * u.cos(), (rr + r * v.cos()) * u.sin(), r * v.sin())
+                Point3::new(
+                    (rr + r * v.cos()) * u.cos(),
+                    (rr + r * v.cos()) * u.sin(),
+                    r * v.sin(),
+                )
             })
         } else {
             // Superquadric: boxy (steps, creases) for small exponents, round or
             // pinched otherwise; semi-axes 25–90 mm (the first part is the largest).
-            let size = if p == 0 { 0.06 + g(9) * 0.03 } else { 0.025 + g(9) * 0.04 };
+            let size = if p == 0 {
+                0.06 + g(9) * 0.03
+            } else {
+                0.025 + g(9) * 0.04
+            };
             let axes = Vector3::new(size, size * (0.6 + 0.6 * g(10)), size * (0.6 + 0.6 * g(11)));
             let (e1, e2) = if kind < 0.5 {
                 (0.15 + 0.2 * g(12), 0.15 + 0.2 * g(13)) // boxy: steps and edges
@@ -117,7 +130,11 @@ pub fn procedural_shape(seed: u64) -> Mesh {
     if let Some((lo, hi)) = mesh.bounds() {
         let ext = (hi - lo).amax();
         let c = nalgebra::center(&lo, &hi).coords;
-        let k = if ext > MAX_EXTENT_M { MAX_EXTENT_M / ext } else { 1.0 };
+        let k = if ext > MAX_EXTENT_M {
+            MAX_EXTENT_M / ext
+        } else {
+            1.0
+        };
         for v in &mut mesh.vertices_m {
             *v = Point3::from((v.coords - c) * k);
         }

@@ -37,7 +37,9 @@ pub fn albedo_edge_band(scan: &Scan, radius_m: f64) -> Result<Vec<bool>> {
         .flat_map_iter(|j| {
             let (tracer, object_from_rig) = (&tracer, &object_from_rig);
             (0..w).map(move |i| {
-                let (o, d) = rig.left.ray_rig(nalgebra::Point2::new(i as f64, j as f64))?;
+                let (o, d) = rig
+                    .left
+                    .ray_rig(nalgebra::Point2::new(i as f64, j as f64))?;
                 let hit = tracer.cast(&o, &d, 100.0)?;
                 let p_obj = object_from_rig.transform_point(&hit.point);
                 let uv = uvs.map(|uv| barycentric_uv(verts, tris, uv, hit.triangle, &p_obj));
