@@ -502,7 +502,10 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
             "own": "valid in the ground truth and in this method's masked flow",
             "all": "every ground-truth-valid pixel, scored on the unmasked output (refiners only)",
             "edge_band_common": "common pixels within 0.5 mm of an albedo edge",
-            "off_edge_common": "common pixels not in the edge band"
+            "off_edge_common": "common pixels not in the edge band",
+            "all_by_hole_distance": "all, binned by chessboard distance (px) to the nearest pixel valid in the \
+                                     refiner's rough input (from_px inclusive, to_px exclusive, null = unbounded; \
+                                     0 = its support); share_of_gt = the bin's ground-truth pixels / all of them"
         },
         "rows": table_rows.iter().map(|(o, e)| serde_json::json!({"object": o, "methods": e})).collect::<Vec<_>>(),
         "seconds": started.elapsed().as_secs_f64(),
