@@ -5,7 +5,7 @@ gan_refiner:
     model: ""
     # ONNX Runtime intra-op threads, 0 = its default [unit: 1; range: 0 – 256]
     threads: 2
-    # publish the model's completion of pixels the rough flow lacks (off: refined flow only where the rough flow is valid; the shipped model's error over all pixels is 4.5-6x its error where the rough flow is valid at the training scale and ~50x at full size, models/README.md) [unit: bool; range: any]
+    # publish the model's completion of pixels the rough flow lacks (off: refined flow only where the rough flow is valid; the shipped model's error over all pixels is 4.5-6x its error where the rough flow is valid at the training scale and 11-17x at full size (n = 20), models/README.md) [unit: bool; range: any]
     complete_holes: false
     # scans (flows or texture pairs) held while waiting for their partner [unit: 1; range: 1 – 1000]
     max_pending: 4

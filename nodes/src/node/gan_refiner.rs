@@ -48,7 +48,7 @@ impl NodeParams for RefinerParams {
         const S: &[ParamSpec] = &[
             ParamSpec { name: "model", description: "LineMatchGAN ONNX model (e.g. models/linematchgan.onnx); empty = pass-through (rough flow republished unchanged, flagged in /diagnostics)", unit: "path", range: Range::Any },
             ParamSpec { name: "threads", description: "ONNX Runtime intra-op threads, 0 = its default", unit: "1", range: Range::Num(0.0, 256.0) },
-            ParamSpec { name: "complete_holes", description: "publish the model's completion of pixels the rough flow lacks (off: refined flow only where the rough flow is valid; the shipped model's error over all pixels is 4.5-6x its error where the rough flow is valid at the training scale and ~50x at full size, models/README.md)", unit: "bool", range: Range::Any },
+            ParamSpec { name: "complete_holes", description: "publish the model's completion of pixels the rough flow lacks (off: refined flow only where the rough flow is valid; the shipped model's error over all pixels is 4.5-6x its error where the rough flow is valid at the training scale and 11-17x at full size (n = 20), models/README.md)", unit: "bool", range: Range::Any },
             ParamSpec { name: "max_pending", description: "scans (flows or texture pairs) held while waiting for their partner", unit: "1", range: Range::Num(1.0, 1000.0) },
             ParamSpec { name: "scans", description: "flows to publish before exiting, 0 = run until stopped", unit: "1", range: Range::Num(0.0, 1e9) },
             ParamSpec { name: "linger_s", description: "time to keep running after the last scan so reliable messages are delivered", unit: "s", range: Range::Num(0.0, 3600.0) },
