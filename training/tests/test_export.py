@@ -75,3 +75,20 @@ def test_paper_preset_exports(tmp_path):
     assert c["preset"] == "paper" and c["size_multiple"] == 128 and CONTRACT_KEYS <= set(c)
     r = E.parity(G, out, 128, 256, threads=1)
     assert r["flow_max_abs_diff_px"] <= 1e-4 and r["valid_logit_max_abs_diff"] <= 1e-4
+
+
+def test_threshold_sweep_is_monotone(tiny_dataset, tiny_run):
+    from linematch_train.data import FlowDataset
+    from linematch_train.threshold import main, sweep
+
+    ds = FlowDataset(tiny_dataset, "val", rough="spacetime")
+    r = sweep(tiny_run / "best.pt", ds, [-1e9, 0.0, 1.0, 1e9])
+    # A higher threshold marks a subset of the pixels valid: coverage and false
+    # positives can only fall; the extremes are "everything" and "nothing".
+    cov = [x["coverage"] for x in r]
+    fp = [x["false_positive"] for x in r]
+    assert all(a >= b for a, b in zip(cov, cov[1:])) and all(a >= b for a, b in zip(fp, fp[1:]))
+    assert cov[0] == 1.0 and cov[-1] == 0.0 and fp[-1] == 0.0 and r[-1]["iou"] == 0.0
+    assert all(0.0 <= x["iou"] <= 1.0 for x in r)
+    assert main(["--dataset", str(tiny_dataset), "--ckpt", str(tiny_run / "best.pt"), "--thresholds", "0,x"]) == 2
+    assert main(["--dataset", str(tiny_dataset), "--ckpt", str(tiny_run / "none.pt")]) == 2
