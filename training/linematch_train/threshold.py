@@ -18,15 +18,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from . import model as M
 from .data import DatasetError, FlowDataset
 from .export import load_generator
 from .model import pad_to_multiple
 
 
 def sweep(ckpt: Path, ds: FlowDataset, thresholds: list[float], limit: int = 0) -> list[dict]:
-    G, ck = load_generator(ckpt)
-    k = M.ModelConfig.from_dict(ck["model_config"]).size_multiple
+    G, _ = load_generator(ckpt)
     inter = np.zeros(len(thresholds))
     union = np.zeros(len(thresholds))
     fp = np.zeros(len(thresholds))
@@ -34,9 +32,9 @@ def sweep(ckpt: Path, ds: FlowDataset, thresholds: list[float], limit: int = 0) 
     n = len(ds) if limit <= 0 else min(limit, len(ds))
     for i in range(n):
         s = ds[i]
-        h, w = s.shape
+        xp, (h, w) = pad_to_multiple(torch.from_numpy(s.x())[None], G.cfg.size_multiple)
         with torch.no_grad():
-            _, logit = G(pad_to_multiple(torch.from_numpy(s.x())[None], k)[0])
+            _, logit = G(xp)
         lg = logit[0, 0, :h, :w].numpy()
         gt = s.b_valid
         gt_n += int(gt.sum())

@@ -280,6 +280,10 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     ckpt_path, best_path, log_path = out / "ckpt.pt", out / "best.pt", out / "log.jsonl"
 
+    if args.resume and args.init:
+        print("error: --resume and --init exclude each other (resume continues a run, init starts one)",
+              file=sys.stderr)
+        return 2
     ckpt = None
     if args.resume:
         if not ckpt_path.is_file():
@@ -287,10 +291,6 @@ def main(argv=None) -> int:
             return 2
         ckpt = torch.load(ckpt_path, map_location="cpu", weights_only=False)
 
-    if args.resume and args.init:
-        print("error: --resume and --init exclude each other (resume continues a run, init starts one)",
-              file=sys.stderr)
-        return 2
     if args.add_train_share is not None and not (args.add_train and 0.0 <= args.add_train_share <= 1.0):
         print("error: --add-train-share needs --add-train and a value in [0, 1]", file=sys.stderr)
         return 2
