@@ -713,7 +713,7 @@ fn capture_called_from_cyclone(
             "-p",
             &format!("rate_hz:={rate_hz}"),
         ])
-        .args(["-p", "start_delay_s:=0.2", "-p", "linger_s:=0.5"])
+        .args(["-p", "start_delay_s:=0.2", "-p", "linger_s:=2"])
         .env("ROS_DOMAIN_ID", domain.to_string())
         .env("RMW_IMPLEMENTATION", "rmw_cyclonedds_cpp")
         .stderr(Stdio::piped())
@@ -813,5 +813,42 @@ fn scan_action_on_rmw_cyclonedds_runs_a_goal_with_feedback_and_result() {
     assert!(
         status.is_some_and(|s| s.success()),
         "the capture did not finish its one scan: {status:?}\n{log}"
+    );
+}
+
+/// What broke: the capture lingered after its last scan without serving, so a
+/// client that asked for a goal's result after the goal had ended (a slow or
+/// reconnecting `ros2 action` client) got no reply. Now the linger serves: the
+/// result of the ended goal is answered at once.
+#[test]
+fn regression_a_result_asked_for_after_the_goal_ended_is_answered_while_lingering() {
+    let Some(python) = interop_python() else {
+        return;
+    };
+    let _serial = serial();
+    // A domain of its own (the other tests here use 10–109 and 230–232).
+    let domain = 110 + std::process::id() % 10;
+    // 8 pairs at 40 Hz: a 0.2 s scan; the result is asked for 1 s after the
+    // acceptance, inside the capture's 2 s linger.
+    let (r, status, log) = capture_called_from_cyclone(
+        &python,
+        domain,
+        8,
+        40,
+        &[
+            "action",
+            "--action",
+            "/scanner/stereo_capture/scan",
+            "--result-delay-s",
+            "1.0",
+        ],
+    );
+    assert_eq!(r["accepted"], true, "{r}");
+    assert_eq!(r["status"].as_i64(), Some(4), "{r}");
+    assert_eq!(r["frame_count"].as_u64(), Some(8), "{r}");
+    assert!(log.contains("scan 1 done: 8 frame pairs"), "{log}");
+    assert!(
+        status.is_some_and(|s| s.success()),
+        "the capture did not finish: {status:?}\n{log}"
     );
 }

@@ -239,12 +239,15 @@ class Caller:
         self.reader = DataReader(dp, Topic(dp, f"rr{service}Reply", resp_type), qos=QOS)
         self.service = service
 
+    def matched(self) -> bool:
+        """Both ends matched: the request can reach the server and its reply us."""
+        return bool(self.writer.get_matched_subscriptions() and self.reader.get_matched_publications())
+
     def call(self, request, deadline: float):
         request.guid = random.getrandbits(63)
         request.seq = 1
         while time.monotonic() < deadline:
-            # Both ends matched: the request can reach the server and its reply us.
-            if self.writer.get_matched_subscriptions() and self.reader.get_matched_publications():
+            if self.matched():
                 self.writer.write(request)
                 resend = time.monotonic() + 1.0
                 while time.monotonic() < min(resend, deadline):
@@ -293,18 +296,24 @@ def action(dp, args, deadline: float) -> dict:
     """One goal of the Scan action: send it, count its feedback, get its result."""
     base = args.action
     feedback = DataReader(dp, Topic(dp, f"rt{base}/_action/feedback", ScanFeedbackMessage), qos=QOS)
-    while not feedback.get_matched_publications():
+    sent = Caller(dp, f"{base}/_action/send_goal", ScanSendGoalRequest, ScanSendGoalResponse)
+    res = Caller(dp, f"{base}/_action/get_result", ScanGetResultRequest, ScanGetResultResponse)
+    # As rclcpp's wait_for_action_server: every entity of the action matched before
+    # the goal goes out. A get_result service discovered only after the goal was
+    # accepted can miss a short goal's server (regression: under CI load discovery
+    # took longer than the 1 s scan plus the capture's linger, "get_result: no reply").
+    while not (feedback.get_matched_publications() and sent.matched() and res.matched()):
         if time.monotonic() > deadline:
-            raise TimeoutError(f"{base}/_action/feedback: no publisher")
+            raise TimeoutError(f"{base}: the action server's feedback, send_goal and get_result did not all match")
         time.sleep(0.05)
     goal_id = UUID(uuid=[random.getrandbits(8) for _ in range(16)])
-    sent = Caller(dp, f"{base}/_action/send_goal", ScanSendGoalRequest, ScanSendGoalResponse)
     r = sent.call(ScanSendGoalRequest(goal_id=goal_id, goal=ScanGoal(object=args.object)), deadline)
     out = {"accepted": r.accepted, "feedback": []}
     if not r.accepted:
         return out
-    # The result service answers once the goal has ended (ROS 2 semantics).
-    res = Caller(dp, f"{base}/_action/get_result", ScanGetResultRequest, ScanGetResultResponse)
+    # The result service answers once the goal has ended (ROS 2 semantics), or at
+    # once for a goal that has ended (--result-delay-s asks only then).
+    time.sleep(args.result_delay_s)
     g = res.call(ScanGetResultRequest(goal_id=goal_id), deadline)
     for f in valid(feedback.take(N=1000)):
         if list(f.goal_id.uuid) == list(goal_id.uuid):
@@ -327,6 +336,8 @@ def main() -> int:
     a = sub.add_parser("action", help="send one goal of linematch_msgs/action/Scan and wait for its result")
     a.add_argument("--action", required=True, help="fully qualified action name, e.g. /scanner/stereo_capture/scan")
     a.add_argument("--object", default="", help="the goal's object (empty = the configured one)")
+    a.add_argument("--result-delay-s", type=float, default=0.0,
+                   help="wait this long after the goal is accepted before asking for its result")
     args = ap.parse_args()
     dp = DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID", "0") or 0))
     deadline = time.monotonic() + args.timeout

@@ -184,7 +184,15 @@ fn run() -> Result<(), NodeError> {
             );
         }
     }
-    ros.linger(p.linger_s);
+    // Linger serving: a client that asks for a finished goal's result (or calls
+    // ~/capture, refused: all scans done) during the linger gets its answer
+    // (regression: the result request of a short goal, sent while the node
+    // lingered without serving, got no reply).
+    let end = Instant::now() + Duration::from_secs_f64(p.linger_s.max(0.0));
+    while Instant::now() < end && !ros.stopping() {
+        serve(&capture_srv, &mut action, &mut cap, &mut goal_requested);
+        std::thread::sleep(Duration::from_millis(10));
+    }
     Ok(())
 }
 
