@@ -92,6 +92,38 @@ fn ort_matches_pytorch_on_the_fixture() {
 }
 
 #[test]
+fn the_validity_threshold_moves_the_mask_and_nothing_else() {
+    let mut model = RefineModel::load(&fixture_dir().join("tiny.onnx"), 1).unwrap();
+    assert_eq!(model.valid_threshold_logit(), 0.0);
+    let (flow, left, right, _, _) = fixture_inputs();
+    let at_zero = model.refine(&flow, &left, &right).unwrap();
+    // The median logit as threshold: it splits the fixture's pixels, so a mask
+    // that ignored the threshold would differ from `logit > t` at some pixel.
+    let mut sorted = at_zero.valid_logit.clone();
+    sorted.sort_by(f32::total_cmp);
+    let t = sorted[sorted.len() / 2].clamp(-20.0, 20.0);
+    let between = at_zero
+        .valid_logit
+        .iter()
+        .filter(|&&l| (l > 0.0) != (l > t))
+        .count();
+    assert!(between > 0, "threshold {t} moves no pixel of the fixture");
+    model.set_valid_threshold_logit(t).unwrap();
+    let at_t = model.refine(&flow, &left, &right).unwrap();
+    for k in 0..at_t.valid_logit.len() {
+        assert_eq!(at_t.flow.data[k][0].is_finite(), at_t.valid_logit[k] > t, "pixel {k}");
+        // The model's outputs do not depend on the threshold.
+        assert_eq!(at_t.valid_logit[k], at_zero.valid_logit[k]);
+        assert_eq!(at_t.unmasked.data[k], at_zero.unmasked.data[k]);
+    }
+    for bad in [f32::NAN, f32::INFINITY, 20.5, -21.0] {
+        let e = model.set_valid_threshold_logit(bad).err().unwrap().to_string();
+        assert!(e.contains("validity threshold"), "{e}");
+        assert_eq!(model.valid_threshold_logit(), t, "a refused threshold changed it");
+    }
+}
+
+#[test]
 fn sizes_that_are_not_multiples_are_padded_and_cropped() {
     // Crop the fixture to 45×37 (not multiples of 16): the output has the input's
     // size, and away from the crop border (beyond the U-Net's reach, so only far

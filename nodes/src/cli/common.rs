@@ -205,6 +205,11 @@ pub struct RefineOptions {
     /// ONNX Runtime intra-op threads, 0 = its default (all cores).
     #[arg(long, default_value_t = 2, value_name = "N")]
     pub threads: usize,
+    /// Validity threshold, logit: a refined pixel is valid where the model's
+    /// validity logit exceeds it (0 = probability 0.5, the training's boundary;
+    /// higher = fewer spurious pixels, lower coverage; within ±20).
+    #[arg(long, default_value_t = 0.0, value_name = "LOGIT", allow_negative_numbers = true)]
+    pub valid_threshold: f32,
 }
 
 impl RefineOptions {
@@ -212,7 +217,11 @@ impl RefineOptions {
     pub fn load(&self) -> anyhow::Result<Option<scan::refine::RefineModel>> {
         match &self.refine {
             None => Ok(None),
-            Some(p) => Ok(Some(scan::refine::RefineModel::load(p, self.threads)?)),
+            Some(p) => {
+                let mut m = scan::refine::RefineModel::load(p, self.threads)?;
+                m.set_valid_threshold_logit(self.valid_threshold)?;
+                Ok(Some(m))
+            }
         }
     }
 }

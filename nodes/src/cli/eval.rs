@@ -44,6 +44,11 @@ pub struct EvalArgs {
     /// ONNX Runtime threads (0 = its default).
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
+    /// Validity threshold, logit: a refined pixel of every --refine model is valid where the model's
+    /// validity logit exceeds it (0 = probability 0.5, the training's boundary;
+    /// higher = fewer spurious pixels, lower coverage; within ±20).
+    #[arg(long, default_value_t = 0.0, value_name = "LOGIT", allow_negative_numbers = true)]
+    pub valid_threshold: f32,
     /// Evaluate at most this many samples of the split (0 = all).
     #[arg(long, default_value_t = 0)]
     pub limit: usize,
@@ -237,7 +242,8 @@ fn mean(v: impl Iterator<Item = f64>) -> f64 {
     }
 }
 
-fn mean_set(list: &[&FlowScores], f: impl Fn(&FlowScores) -> SetEpe) -> SetEpe {
+/// The mean over `list` of each statistic of the set `f` picks (counts summed).
+fn mean_set<T>(list: &[&T], f: impl Fn(&T) -> SetEpe) -> SetEpe {
     SetEpe {
         mean_px: mean(list.iter().map(|s| f(s).mean_px)),
         median_px: mean(list.iter().map(|s| f(s).median_px)),
@@ -268,12 +274,7 @@ fn aggregate_hole_bins(list: &[&FlowScores]) -> Vec<HoleBin> {
                 from_px: bins[0].from_px,
                 to_px: bins[0].to_px,
                 share_of_gt: mean(bins.iter().map(|b| b.share_of_gt)),
-                epe: SetEpe {
-                    mean_px: mean(bins.iter().map(|b| b.epe.mean_px)),
-                    median_px: mean(bins.iter().map(|b| b.epe.median_px)),
-                    p95_px: mean(bins.iter().map(|b| b.epe.p95_px)),
-                    count: bins.iter().map(|b| b.epe.count).sum(),
-                },
+                epe: mean_set(&bins, |b| b.epe),
             }
         })
         .collect()
@@ -432,7 +433,8 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         });
     }
     for path in &a.refine {
-        let model = RefineModel::load(path, a.threads)?;
+        let mut model = RefineModel::load(path, a.threads)?;
+        model.set_valid_threshold_logit(a.valid_threshold)?;
         let label = path
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())

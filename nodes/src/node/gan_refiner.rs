@@ -24,6 +24,7 @@ pub struct RefinerParams {
     pub model: String,
     pub threads: u32,
     pub complete_holes: bool,
+    pub valid_threshold_logit: f64,
     pub max_pending: u32,
     pub scans: u32,
     pub linger_s: f64,
@@ -35,6 +36,7 @@ impl Default for RefinerParams {
             model: String::new(),
             threads: 2,
             complete_holes: false,
+            valid_threshold_logit: 0.0,
             max_pending: 4,
             scans: 0,
             linger_s: 1.0,
@@ -49,6 +51,7 @@ impl NodeParams for RefinerParams {
             ParamSpec { name: "model", description: "LineMatchGAN ONNX model (e.g. models/linematchgan.onnx); empty = pass-through (rough flow republished unchanged, flagged in /diagnostics)", unit: "path", range: Range::Any },
             ParamSpec { name: "threads", description: "ONNX Runtime intra-op threads, 0 = its default", unit: "1", range: Range::Num(0.0, 256.0) },
             ParamSpec { name: "complete_holes", description: "publish the model's completion of pixels the rough flow lacks (off: refined flow only where the rough flow is valid; the shipped model's error over all pixels is 4.5-6x its error where the rough flow is valid at the training scale and 11-17x at full size (n = 20), models/README.md)", unit: "bool", range: Range::Any },
+            ParamSpec { name: "valid_threshold_logit", description: "a refined pixel is valid where the model's validity logit exceeds this (0 = probability 0.5, the training's boundary; higher = fewer spurious points, lower coverage; the trade-off on the validation split is in models/README.md)", unit: "logit", range: Range::Num(-20.0, 20.0) },
             ParamSpec { name: "max_pending", description: "scans (flows or texture pairs) held while waiting for their partner", unit: "1", range: Range::Num(1.0, 1000.0) },
             ParamSpec { name: "scans", description: "flows to publish before exiting, 0 = run until stopped", unit: "1", range: Range::Num(0.0, 1e9) },
             ParamSpec { name: "linger_s", description: "time to keep running after the last scan so reliable messages are delivered", unit: "s", range: Range::Num(0.0, 3600.0) },
@@ -80,10 +83,9 @@ impl GanRefiner {
         let refiner = if params.model.is_empty() {
             None
         } else {
-            Some(Refiner::Model(Box::new(RefineModel::load(
-                Path::new(&params.model),
-                params.threads as usize,
-            )?)))
+            let mut m = RefineModel::load(Path::new(&params.model), params.threads as usize)?;
+            m.set_valid_threshold_logit(params.valid_threshold_logit as f32)?;
+            Some(Refiner::Model(Box::new(m)))
         };
         Ok(GanRefiner {
             params,

@@ -15,5 +15,5 @@ pub mod refiner;
 
 pub use classical::{normalized_convolution, plane_fit, texture_gradient, PlaneFitParams};
 pub use contract::{Contract, CHANNELS, CONTRACT_KEY, CONTRACT_VERSION};
-pub use onnx::{runtime_library_path, RefineModel, Refined};
+pub use onnx::{runtime_library_path, RefineModel, Refined, MAX_VALID_THRESHOLD_LOGIT};
 pub use refiner::{Refiner, RefinerOutput};

@@ -79,7 +79,8 @@ pub struct Refined {
     pub flow: FlowImage,
     /// The model's output at every pixel, before the validity mask (completion).
     pub unmasked: FlowImage,
-    /// The model's validity logit (valid where > 0), row-major.
+    /// The model's validity logit, row-major (valid where it exceeds the
+    /// model's [`RefineModel::valid_threshold_logit`], 0 by default).
     pub valid_logit: Vec<f32>,
 }
 
@@ -90,7 +91,13 @@ pub struct RefineModel {
     path: PathBuf,
     /// Largest tile side, px, before the image is processed in overlapping tiles.
     max_tile_px: usize,
+    /// A pixel is valid where its validity logit exceeds this.
+    valid_threshold_logit: f32,
 }
+
+/// Largest validity threshold magnitude accepted, logit: ±20 is a probability
+/// within 2e-9 of 0 or 1, beyond which a float32 sigmoid saturates.
+pub const MAX_VALID_THRESHOLD_LOGIT: f32 = 20.0;
 
 /// Overlap of neighbouring tiles, px (blended linearly across it).
 const TILE_OVERLAP_PX: usize = 32;
@@ -156,6 +163,7 @@ impl RefineModel {
             contract,
             path: path.to_path_buf(),
             max_tile_px: 2048,
+            valid_threshold_logit: 0.0,
         })
     }
 
@@ -173,6 +181,35 @@ impl RefineModel {
     /// overlapping tiles, which bounds memory.
     pub fn set_max_tile_px(&mut self, px: usize) {
         self.max_tile_px = px.max(128);
+    }
+
+    /// The validity threshold: a pixel is valid where the model's logit exceeds
+    /// it. 0 (the default) is the training's decision boundary (probability 0.5);
+    /// higher trades coverage for fewer spurious pixels (models/README.md, "validity
+    /// threshold").
+    pub fn valid_threshold_logit(&self) -> f32 {
+        self.valid_threshold_logit
+    }
+
+    /// Sets the validity threshold (logit, finite, within ±[`MAX_VALID_THRESHOLD_LOGIT`]).
+    ///
+    /// ```no_run
+    /// # fn main() -> scan::Result<()> {
+    /// let mut m = scan::refine::RefineModel::load("models/linematchgan.onnx".as_ref(), 2)?;
+    /// assert!(m.set_valid_threshold_logit(f32::NAN).is_err());
+    /// m.set_valid_threshold_logit(2.0)?;
+    /// assert_eq!(m.valid_threshold_logit(), 2.0);
+    /// # Ok(()) }
+    /// ```
+    pub fn set_valid_threshold_logit(&mut self, logit: f32) -> Result<()> {
+        if !(logit.is_finite() && logit.abs() <= MAX_VALID_THRESHOLD_LOGIT) {
+            return Err(Error::invalid(
+                "validity threshold",
+                format!("{logit} logit: expected a finite value within ±{MAX_VALID_THRESHOLD_LOGIT}"),
+            ));
+        }
+        self.valid_threshold_logit = logit;
+        Ok(())
     }
 
     /// Refines `rough` (NaN = invalid) with the texture pair. Sizes must agree;
@@ -247,7 +284,7 @@ impl RefineModel {
             let wq = acc_w[q].max(1e-12);
             acc_logit[q] /= wq;
             unmasked.data[q] = [acc_flow[q][0] / wq, acc_flow[q][1] / wq];
-            if acc_logit[q] > 0.0 {
+            if acc_logit[q] > self.valid_threshold_logit {
                 out.data[q] = unmasked.data[q];
             }
         }
