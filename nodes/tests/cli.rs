@@ -344,15 +344,20 @@ fn regression_refine_reads_the_rough_flow_of_a_scan_folder() {
     // spacetime rough flow (training/README.md), a spacetime model small enough for a test.
     let model =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/ablations/lm-st-base-f1.onnx");
-    let o = linematch(&[
-        "refine",
-        "--sample",
-        out.to_str().unwrap(),
-        "--model",
-        model.to_str().unwrap(),
-        "--threads",
-        "1",
-    ]);
+    let refine = |extra: &[&str]| {
+        let mut args = vec![
+            "refine",
+            "--sample",
+            out.to_str().unwrap(),
+            "--model",
+            model.to_str().unwrap(),
+            "--threads",
+            "1",
+        ];
+        args.extend_from_slice(extra);
+        linematch(&args)
+    };
+    let o = refine(&[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let m: serde_json::Value = serde_json::from_slice(
         &std::fs::read(out.join("results/spacetime-refined/metrics.json")).unwrap(),
@@ -368,19 +373,7 @@ fn regression_refine_reads_the_rough_flow_of_a_scan_folder() {
     // with exit 2, naming it, and nothing is written.
     let strict = t.path().join("strict");
     let refine_at = |threshold: &str, dir: &Path| {
-        linematch(&[
-            "refine",
-            "--sample",
-            out.to_str().unwrap(),
-            "--model",
-            model.to_str().unwrap(),
-            "--threads",
-            "1",
-            "--valid-threshold",
-            threshold,
-            "--out",
-            dir.to_str().unwrap(),
-        ])
+        refine(&["--valid-threshold", threshold, "--out", dir.to_str().unwrap()])
     };
     let o = refine_at("3", &strict);
     assert!(o.status.success(), "{}", stderr(&o));
