@@ -16,15 +16,14 @@ ORT_DYLIB_PATH="$(ls "$venv"/lib/python3*/site-packages/onnxruntime/capi/libonnx
 export ORT_DYLIB_PATH
 cargo build --release --locked -p linematch-nodes -p linematch-rerun
 rm -rf out/demo
-# 20 fps, not the cameras' 120: on a 2-core machine the capture, the matcher,
+# 10 fps, not the cameras' 120: on a 2-core machine the capture, the matcher,
 # the recorder, the rerun bridge and DDS share the cores. Measured here (README
 # "Known limits"): at 120 fps without recorder and bridge 397 of 640 pairs were
-# lost; at 30 fps with them 0, 53 and 33 of 640 in three runs, and the recorder and
-# the bridge missed the 9-27 MB points/mesh/marker messages; at 20 fps 0 lost and
-# every message recorded. With the kernel's socket receive limit below the 8 MiB
-# DDS asks for, full-size products can stall (docs/nodes.md, kernel buffers): one
-# demo run at 4 MiB lost 26 of 640 pairs and the bridge missed the mesh; at 8 MiB
-# 640 of 640 and every message delivered. The nodes warn; this says it once.
+# lost; at 20 fps with both, on a fresh machine, most pairs were lost (with only one
+# of them 640 of 640); at 10 fps with both 640 of 640 and every message recorded,
+# at 4 MiB and at 8 MiB. With the kernel's socket receive limit below the 8 MiB
+# DDS asks for, full-size products can stall (docs/nodes.md, kernel buffers).
+# The nodes warn; this says it once.
 rmem="$(cat /proc/sys/net/core/rmem_max 2>/dev/null || echo 0)"
 if [ "$rmem" -lt 8388608 ]; then
   echo "note: net.core.rmem_max is $rmem; for full-size scans set it to at least 8388608:" \
@@ -32,7 +31,7 @@ if [ "$rmem" -lt 8388608 ]; then
 fi
 ./target/release/linematch launch config/launch/demo.yaml \
   -p line_matcher.method:=spacetime -p gan_refiner.model:=models/linematchgan.onnx \
-  -p stereo_capture.rate_hz:=20 --record --rerun "$@"
+  -p stereo_capture.rate_hz:=10 --record --rerun "$@"
 ./target/release/linematch scan --object gnome --out out/demo/compare --force --refine models/linematchgan.onnx
 echo "through the nodes: out/demo/scan_0000/{mesh.ply,mesh.stl,report.md,metrics.json}"
 echo "comparison of all methods: out/demo/compare/report.md"

@@ -3,7 +3,8 @@
 For each checkpoint and threshold: validity IoU, false positives (pixels marked valid
 outside the ground truth) and coverage (ground-truth pixels marked valid), both per
 ground-truth pixel, pooled over the pixels of the first N samples of a split. The
-contract's threshold is 0 (`valid_threshold_logit`); this shows what another would give.
+contract's threshold is 0 (`valid_threshold_logit`); this shows what another would give
+(the Rust pipeline sets it with `--valid-threshold` / `gan_refiner.valid_threshold_logit`).
 
     python -m linematch_train.threshold --dataset /data/zf60 --split val \\
         --ckpt ../models/checkpoints/lm-st-l1-f1.ckpt.pt --thresholds 0,1,2
