@@ -369,23 +369,36 @@ fn regression_refine_reads_the_rough_flow_of_a_scan_folder() {
     // means are not compared). Had refine read no or another flow, it would fail or miss.
     assert!(refined > 0.0 && refined < 0.1, "refined EPE {refined} px");
     assert!(m["epe"]["count"].as_u64().unwrap() > 1000, "{m}"); // a 266x210 px scan of a sphere
+
     // --valid-threshold: a higher one keeps fewer pixels; a non-finite one is refused
     // with exit 2, naming it, and nothing is written.
     let strict = t.path().join("strict");
     let refine_at = |threshold: &str, dir: &Path| {
-        refine(&["--valid-threshold", threshold, "--out", dir.to_str().unwrap()])
+        refine(&[
+            "--valid-threshold",
+            threshold,
+            "--out",
+            dir.to_str().unwrap(),
+        ])
     };
     let o = refine_at("3", &strict);
     assert!(o.status.success(), "{}", stderr(&o));
     let ms: serde_json::Value =
         serde_json::from_slice(&std::fs::read(strict.join("metrics.json")).unwrap()).unwrap();
-    let (n0, n3) = (m["epe"]["count"].as_u64().unwrap(), ms["epe"]["count"].as_u64().unwrap());
+    let (n0, n3) = (
+        m["epe"]["count"].as_u64().unwrap(),
+        ms["epe"]["count"].as_u64().unwrap(),
+    );
     assert!(n3 < n0, "threshold 3 kept {n3} pixels, threshold 0 {n0}");
     let refused = t.path().join("refused");
     let o = refine_at("nan", &refused);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("validity threshold"), "{}", stderr(&o));
-    assert!(!refused.exists(), "a refused threshold wrote {}", refused.display());
+    assert!(
+        !refused.exists(),
+        "a refused threshold wrote {}",
+        refused.display()
+    );
 }
 
 #[test]

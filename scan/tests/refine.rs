@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 
 use image::RgbImage;
 use scan::io::FlowImage;
-use scan::refine::{plane_fit, PlaneFitParams, RefineModel};
+use scan::refine::{plane_fit, PlaneFitParams, RefineModel, MAX_VALID_THRESHOLD_LOGIT};
 
 fn fixture_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/refine")
@@ -101,7 +101,7 @@ fn the_validity_threshold_moves_the_mask_and_nothing_else() {
     // that ignored the threshold would differ from `logit > t` at some pixel.
     let mut sorted = at_zero.valid_logit.clone();
     sorted.sort_by(f32::total_cmp);
-    let t = sorted[sorted.len() / 2].clamp(-20.0, 20.0);
+    let t = sorted[sorted.len() / 2].clamp(-MAX_VALID_THRESHOLD_LOGIT, MAX_VALID_THRESHOLD_LOGIT);
     let between = at_zero
         .valid_logit
         .iter()
@@ -111,15 +111,27 @@ fn the_validity_threshold_moves_the_mask_and_nothing_else() {
     model.set_valid_threshold_logit(t).unwrap();
     let at_t = model.refine(&flow, &left, &right).unwrap();
     for k in 0..at_t.valid_logit.len() {
-        assert_eq!(at_t.flow.data[k][0].is_finite(), at_t.valid_logit[k] > t, "pixel {k}");
+        assert_eq!(
+            at_t.flow.data[k][0].is_finite(),
+            at_t.valid_logit[k] > t,
+            "pixel {k}"
+        );
         // The model's outputs do not depend on the threshold.
         assert_eq!(at_t.valid_logit[k], at_zero.valid_logit[k]);
         assert_eq!(at_t.unmasked.data[k], at_zero.unmasked.data[k]);
     }
     for bad in [f32::NAN, f32::INFINITY, 20.5, -21.0] {
-        let e = model.set_valid_threshold_logit(bad).err().unwrap().to_string();
+        let e = model
+            .set_valid_threshold_logit(bad)
+            .err()
+            .unwrap()
+            .to_string();
         assert!(e.contains("validity threshold"), "{e}");
-        assert_eq!(model.valid_threshold_logit(), t, "a refused threshold changed it");
+        assert_eq!(
+            model.valid_threshold_logit(),
+            t,
+            "a refused threshold changed it"
+        );
     }
 }
 

@@ -188,11 +188,9 @@ fn run() -> Result<(), NodeError> {
     // ~/capture, refused: all scans done) during the linger gets its answer
     // (regression: the result request of a short goal, sent while the node
     // lingered without serving, got no reply).
-    let end = Instant::now() + Duration::from_secs_f64(p.linger_s.max(0.0));
-    while Instant::now() < end && !ros.stopping() {
-        serve(&capture_srv, &mut action, &mut cap, &mut goal_requested);
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    ros.linger_serving(p.linger_s, || {
+        serve(&capture_srv, &mut action, &mut cap, &mut goal_requested)
+    });
     Ok(())
 }
 

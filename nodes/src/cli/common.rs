@@ -195,6 +195,28 @@ pub fn read_json<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> anyh
 /// The shipped model, relative to the repository root.
 pub const SHIPPED_MODEL: &str = "models/linematchgan.onnx";
 
+/// `--valid-threshold` of `scan`, `refine` and `eval`.
+#[derive(Args, Debug, Clone)]
+pub struct ValidThreshold {
+    /// Validity threshold, logit: a refined pixel is valid where the model's
+    /// validity logit exceeds it (0 = probability 0.5, the training's boundary;
+    /// higher = fewer spurious pixels, lower coverage; within ±20).
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        value_name = "LOGIT",
+        allow_negative_numbers = true
+    )]
+    pub valid_threshold: f32,
+}
+
+impl ValidThreshold {
+    /// Sets it on `model` (a value out of range is the library's named error).
+    pub fn apply(&self, model: &mut scan::refine::RefineModel) -> scan::Result<()> {
+        model.set_valid_threshold_logit(self.valid_threshold)
+    }
+}
+
 /// LineMatchGAN refinement options of `scan` (and `refine`).
 #[derive(Args, Debug, Clone)]
 pub struct RefineOptions {
@@ -205,11 +227,8 @@ pub struct RefineOptions {
     /// ONNX Runtime intra-op threads, 0 = its default (all cores).
     #[arg(long, default_value_t = 2, value_name = "N")]
     pub threads: usize,
-    /// Validity threshold, logit: a refined pixel is valid where the model's
-    /// validity logit exceeds it (0 = probability 0.5, the training's boundary;
-    /// higher = fewer spurious pixels, lower coverage; within ±20).
-    #[arg(long, default_value_t = 0.0, value_name = "LOGIT", allow_negative_numbers = true)]
-    pub valid_threshold: f32,
+    #[command(flatten)]
+    pub valid_threshold: ValidThreshold,
 }
 
 impl RefineOptions {
@@ -219,7 +238,7 @@ impl RefineOptions {
             None => Ok(None),
             Some(p) => {
                 let mut m = scan::refine::RefineModel::load(p, self.threads)?;
-                m.set_valid_threshold_logit(self.valid_threshold)?;
+                self.valid_threshold.apply(&mut m)?;
                 Ok(Some(m))
             }
         }

@@ -15,7 +15,7 @@ use scan::refine::{PlaneFitParams, RefineModel, Refiner};
 use scan::rig::{load_rig, Rig};
 use scan::scene::{load_mesh, Tracer};
 
-use super::common::{progress, read_json};
+use super::common::{progress, read_json, ValidThreshold};
 
 #[derive(Args, Debug)]
 pub struct EvalArgs {
@@ -44,11 +44,8 @@ pub struct EvalArgs {
     /// ONNX Runtime threads (0 = its default).
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
-    /// Validity threshold, logit: a refined pixel of every --refine model is valid where the model's
-    /// validity logit exceeds it (0 = probability 0.5, the training's boundary;
-    /// higher = fewer spurious pixels, lower coverage; within ±20).
-    #[arg(long, default_value_t = 0.0, value_name = "LOGIT", allow_negative_numbers = true)]
-    pub valid_threshold: f32,
+    #[command(flatten)]
+    pub valid_threshold: ValidThreshold,
     /// Evaluate at most this many samples of the split (0 = all).
     #[arg(long, default_value_t = 0)]
     pub limit: usize,
@@ -434,7 +431,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     }
     for path in &a.refine {
         let mut model = RefineModel::load(path, a.threads)?;
-        model.set_valid_threshold_logit(a.valid_threshold)?;
+        a.valid_threshold.apply(&mut model)?;
         let label = path
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())

@@ -11,7 +11,7 @@ use scan::refine::RefineModel;
 use scan::rig::load_rig;
 use scan::scene::{load_mesh, Tracer};
 
-use super::common::SHIPPED_MODEL;
+use super::common::{ValidThreshold, SHIPPED_MODEL};
 
 #[derive(Args, Debug)]
 pub struct RefineArgs {
@@ -26,11 +26,8 @@ pub struct RefineArgs {
     /// ONNX Runtime intra-op threads, 0 = its default.
     #[arg(long, default_value_t = 2, value_name = "N")]
     pub threads: usize,
-    /// Validity threshold, logit: a refined pixel is valid where the model's
-    /// validity logit exceeds it (0 = probability 0.5, the training's boundary;
-    /// higher = fewer spurious pixels, lower coverage; within ±20).
-    #[arg(long, default_value_t = 0.0, value_name = "LOGIT", allow_negative_numbers = true)]
-    pub valid_threshold: f32,
+    #[command(flatten)]
+    pub valid_threshold: ValidThreshold,
     /// Output folder (default: SAMPLE/results/<method>-refined), written atomically.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -57,7 +54,7 @@ fn rough_file(sample: &std::path::Path, method: &str) -> PathBuf {
 
 pub fn run(a: RefineArgs) -> anyhow::Result<()> {
     let mut model = RefineModel::load(&a.model, a.threads)?;
-    model.set_valid_threshold_logit(a.valid_threshold)?;
+    a.valid_threshold.apply(&mut model)?;
     let method = model.contract().rough_method.clone();
     let a_file = rough_file(&a.sample, &method);
     let rough = read_flow_exr(&a_file)?;

@@ -11,7 +11,7 @@ use std::path::Path;
 use image::RgbImage;
 use msgs::convert::{flow_to_image, image_to_flow, image_to_rgb};
 use msgs::sensor_msgs::Image;
-use scan::refine::{RefineModel, Refiner};
+use scan::refine::{RefineModel, Refiner, MAX_VALID_THRESHOLD_LOGIT};
 use serde::{Deserialize, Serialize};
 
 use super::params::{NodeParams, ParamSpec, Range};
@@ -51,7 +51,7 @@ impl NodeParams for RefinerParams {
             ParamSpec { name: "model", description: "LineMatchGAN ONNX model (e.g. models/linematchgan.onnx); empty = pass-through (rough flow republished unchanged, flagged in /diagnostics)", unit: "path", range: Range::Any },
             ParamSpec { name: "threads", description: "ONNX Runtime intra-op threads, 0 = its default", unit: "1", range: Range::Num(0.0, 256.0) },
             ParamSpec { name: "complete_holes", description: "publish the model's completion of pixels the rough flow lacks (off: refined flow only where the rough flow is valid; the shipped model's error over all pixels is 4.5-6x its error where the rough flow is valid at the training scale and 11-17x at full size (n = 20), models/README.md)", unit: "bool", range: Range::Any },
-            ParamSpec { name: "valid_threshold_logit", description: "a refined pixel is valid where the model's validity logit exceeds this (0 = probability 0.5, the training's boundary; higher = fewer spurious points, lower coverage; the trade-off on the validation split is in models/README.md)", unit: "logit", range: Range::Num(-20.0, 20.0) },
+            ParamSpec { name: "valid_threshold_logit", description: "a refined pixel is valid where the model's validity logit exceeds this (0 = probability 0.5, the training's boundary; higher = fewer spurious points, lower coverage; the trade-off on the validation split is in models/README.md)", unit: "logit", range: Range::Num(-(MAX_VALID_THRESHOLD_LOGIT as f64), MAX_VALID_THRESHOLD_LOGIT as f64) },
             ParamSpec { name: "max_pending", description: "scans (flows or texture pairs) held while waiting for their partner", unit: "1", range: Range::Num(1.0, 1000.0) },
             ParamSpec { name: "scans", description: "flows to publish before exiting, 0 = run until stopped", unit: "1", range: Range::Num(0.0, 1e9) },
             ParamSpec { name: "linger_s", description: "time to keep running after the last scan so reliable messages are delivered", unit: "s", range: Range::Num(0.0, 3600.0) },

@@ -366,8 +366,15 @@ impl RosNode {
 
     /// Sleeps `secs` (to let reliable messages be delivered), waking on a signal.
     pub fn linger(&self, secs: f64) {
+        self.linger_serving(secs, || {});
+    }
+
+    /// As [`RosNode::linger`], calling `serve` every 10 ms meanwhile (a node with
+    /// services keeps answering them while it lingers).
+    pub fn linger_serving(&self, secs: f64, mut serve: impl FnMut()) {
         let end = Instant::now() + Duration::from_secs_f64(secs.max(0.0));
         while Instant::now() < end && !self.stopping() {
+            serve();
             std::thread::sleep(Duration::from_millis(10));
         }
     }

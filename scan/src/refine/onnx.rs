@@ -205,7 +205,9 @@ impl RefineModel {
         if !(logit.is_finite() && logit.abs() <= MAX_VALID_THRESHOLD_LOGIT) {
             return Err(Error::invalid(
                 "validity threshold",
-                format!("{logit} logit: expected a finite value within ±{MAX_VALID_THRESHOLD_LOGIT}"),
+                format!(
+                    "{logit} logit: expected a finite value within ±{MAX_VALID_THRESHOLD_LOGIT}"
+                ),
             ));
         }
         self.valid_threshold_logit = logit;
