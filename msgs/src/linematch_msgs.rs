@@ -2,9 +2,14 @@
 //! scan bookkeeping (`ScanEvent`, `FrameInfo`), the inspection verdict
 //! (`InspectionVerdict`, `Metric`) and the `Scan` action.
 //!
-//! The `.msg` / `.action` texts below are the package's definitions; a ROS 2
-//! workspace that wants to echo these topics builds a `linematch_msgs` package from
-//! them (file names `msg/ScanEvent.msg`, …, `action/Scan.action`).
+//! The definitions are the files of the ROS 2 interface package that `msgs/` also
+//! is (`package.xml`, `CMakeLists.txt`, `msg/*.msg`, `action/Scan.action`; README,
+//! "Using it from a ROS 2 system"): the texts below are those files, read with
+//! `include_str!`, so what a colcon workspace builds and what this crate serialises
+//! against and writes into bag schemas cannot drift. The action's three parts are
+//! spelt out again (a `const` split of the file needs Rust 1.87, the crate's MSRV
+//! is 1.85); `tests/schema.rs` checks that they join to the file, and
+//! `tests/interface_package.rs` that rosidl's split of the file gives them.
 
 use serde::{Deserialize, Serialize};
 
@@ -113,15 +118,7 @@ impl RosAction for Scan {
     const PACKAGE: &'static str = "linematch_msgs";
     const NAME: &'static str = "Scan";
     const TYPE_NAME: &'static str = "linematch_msgs/action/Scan";
-    const ACTION_TEXT: &'static str = "string object\n\
-         ---\n\
-         string scan_id\n\
-         uint32 frame_count\n\
-         uint32 dropped_frames\n\
-         string message\n\
-         ---\n\
-         uint32 frames_captured\n\
-         uint32 frames_expected\n";
+    const ACTION_TEXT: &'static str = include_str!("../action/Scan.action");
 }
 
 ros_message!(
@@ -129,16 +126,7 @@ ros_message!(
     "linematch_msgs",
     "msg",
     "ScanEvent",
-    "uint8 START=0\n\
-     uint8 COMPLETE=1\n\
-     uint8 ABORT=2\n\
-     \n\
-     std_msgs/Header header\n\
-     string scan_id\n\
-     uint8 event\n\
-     uint32 frame_count\n\
-     uint32 line_positions\n\
-     string message\n",
+    include_str!("../msg/ScanEvent.msg"),
     [Header]
 );
 ros_message!(
@@ -146,16 +134,7 @@ ros_message!(
     "linematch_msgs",
     "msg",
     "FrameInfo",
-    "uint8 LINE=0\n\
-     uint8 BLACK=1\n\
-     uint8 WHITE=2\n\
-     uint8 TEXTURE=3\n\
-     \n\
-     std_msgs/Header header\n\
-     string scan_id\n\
-     uint8 kind\n\
-     uint32 frame_index\n\
-     float64 projector_column\n",
+    include_str!("../msg/FrameInfo.msg"),
     [Header]
 );
 ros_message!(
@@ -163,7 +142,7 @@ ros_message!(
     "linematch_msgs",
     "msg",
     "Metric",
-    "string name\nfloat64 value\nstring unit\n",
+    include_str!("../msg/Metric.msg"),
     []
 );
 ros_message!(
@@ -171,11 +150,7 @@ ros_message!(
     "linematch_msgs",
     "msg",
     "InspectionVerdict",
-    "std_msgs/Header header\n\
-     string scan_id\n\
-     bool pass\n\
-     Metric[] metrics\n\
-     string summary\n",
+    include_str!("../msg/InspectionVerdict.msg"),
     [Header, Metric]
 );
 ros_message!(

@@ -1,0 +1,5 @@
+std_msgs/Header header
+string scan_id
+bool pass
+Metric[] metrics
+string summary
