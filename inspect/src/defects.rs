@@ -1,0 +1,258 @@
+//! Defects: connected regions of the scan mesh whose points are out of
+//! tolerance on the same side, above a minimum area.
+
+use nalgebra::{Point3, Vector3};
+use scan::scene::Mesh;
+use serde::Serialize;
+
+use crate::spec::{Band, DecisionRule};
+
+/// How one point's deviation compares with its band.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PointClass {
+    /// No deviation (not finite, beyond the search limit, or excluded).
+    Unmeasured,
+    /// Within the band (guard-banded: within the band shrunk by U).
+    Conforming,
+    /// Guard-banded only: beyond the shrunk band but not beyond the grown one;
+    /// `sign` says on which side.
+    Uncertain { sign: i8 },
+    /// Beyond the band (guard-banded: beyond the band grown by U).
+    Nonconforming { sign: i8 },
+}
+
+impl PointClass {
+    fn sign(self) -> i8 {
+        match self {
+            PointClass::Uncertain { sign } | PointClass::Nonconforming { sign } => sign,
+            _ => 0,
+        }
+    }
+}
+
+/// Classifies a deviation (ISO 14253-1 zones for the guard-banded rule).
+///
+/// ```
+/// use inspect::defects::{classify, PointClass};
+/// use inspect::spec::{Band, DecisionRule};
+/// let b = Band::symmetric(0.1);
+/// assert_eq!(classify(0.09, b, DecisionRule::Simple, 0.02), PointClass::Conforming);
+/// assert_eq!(classify(0.09, b, DecisionRule::GuardBanded, 0.02), PointClass::Uncertain { sign: 1 });
+/// assert_eq!(classify(-0.13, b, DecisionRule::GuardBanded, 0.02), PointClass::Nonconforming { sign: -1 });
+/// assert_eq!(classify(f64::NAN, b, DecisionRule::Simple, 0.0), PointClass::Unmeasured);
+/// ```
+pub fn classify(dev_mm: f64, band: Band, rule: DecisionRule, u_mm: f64) -> PointClass {
+    if !dev_mm.is_finite() {
+        return PointClass::Unmeasured;
+    }
+    let sign = if dev_mm > band.upper_mm { 1 } else { -1 };
+    let u = match rule {
+        DecisionRule::Simple => 0.0,
+        DecisionRule::GuardBanded => u_mm,
+    };
+    if dev_mm >= band.lower_mm + u && dev_mm <= band.upper_mm - u {
+        PointClass::Conforming
+    } else if dev_mm < band.lower_mm - u || dev_mm > band.upper_mm + u {
+        PointClass::Nonconforming { sign }
+    } else {
+        PointClass::Uncertain {
+            sign: if dev_mm > 0.5 * (band.lower_mm + band.upper_mm) {
+                1
+            } else {
+                -1
+            },
+        }
+    }
+}
+
+/// Whether a defect is proven or only possible.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DefectDecision {
+    /// Its non-conforming part alone exceeds the minimum area.
+    Fail,
+    /// It exceeds the minimum area only with points in the uncertainty zone.
+    Uncertain,
+}
+
+/// A connected out-of-tolerance region.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Defect {
+    /// Area-weighted centre of its points, reference frame, metres.
+    pub centre_reference_m: [f64; 3],
+    /// Deviation of largest magnitude, mm (signed).
+    pub peak_mm: f64,
+    pub area_mm2: f64,
+    /// +1: material outside the nominal surface (bump); -1: inside (dent).
+    pub sign: i8,
+    pub points: usize,
+    pub decision: DefectDecision,
+    /// The region of its peak point, if any.
+    pub region: Option<String>,
+}
+
+/// Area of each vertex: a third of its triangles' areas, mm².
+pub fn vertex_areas_mm2(mesh: &Mesh) -> Vec<f64> {
+    let mut a = vec![0.0; mesh.vertices_m.len()];
+    for t in &mesh.triangles {
+        let [p, q, r] = t.map(|i| mesh.vertices_m[i as usize]);
+        let w = (q - p).cross(&(r - p)).norm() * 0.5e6 / 3.0;
+        for &i in t {
+            a[i as usize] += w;
+        }
+    }
+    a
+}
+
+/// Vertices on the mesh's boundary (edges used by one triangle) and `rings`
+/// rings of neighbours inwards: at silhouettes and holes the scanner's points
+/// are least reliable.
+pub fn boundary_band(mesh: &Mesh, rings: usize) -> Vec<bool> {
+    let n = mesh.vertices_m.len();
+    let mut edges: std::collections::HashMap<(u32, u32), u32> = Default::default();
+    for t in &mesh.triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            *edges.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+        }
+    }
+    let mut band = vec![false; n];
+    for (&(a, b), &c) in &edges {
+        if c == 1 {
+            band[a as usize] = true;
+            band[b as usize] = true;
+        }
+    }
+    for _ in 0..rings {
+        let prev = band.clone();
+        for &(a, b) in edges.keys() {
+            if prev[a as usize] || prev[b as usize] {
+                band[a as usize] = true;
+                band[b as usize] = true;
+            }
+        }
+    }
+    band
+}
+
+fn find(parent: &mut [u32], mut i: u32) -> u32 {
+    while parent[i as usize] != i {
+        parent[i as usize] = parent[parent[i as usize] as usize];
+        i = parent[i as usize];
+    }
+    i
+}
+
+/// Connected regions of non-conforming or uncertain points of the same sign
+/// (connected along the mesh's edges) whose area reaches `min_area_mm2`,
+/// largest first. `points_reference_m` are the mesh's vertices in the
+/// reference frame; `region_of[i]` names point i's region.
+pub fn find_defects(
+    mesh: &Mesh,
+    points_reference_m: &[Point3<f64>],
+    dev_mm: &[f64],
+    class: &[PointClass],
+    region_of: &[Option<String>],
+    min_area_mm2: f64,
+) -> Vec<Defect> {
+    let n = mesh.vertices_m.len();
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    for t in &mesh.triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            let s = class[a as usize].sign();
+            if s != 0 && s == class[b as usize].sign() {
+                let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+                if ra != rb {
+                    parent[ra as usize] = rb;
+                }
+            }
+        }
+    }
+    let area = vertex_areas_mm2(mesh);
+    // Per root: total area, non-conforming area, weighted centre, peak index, count.
+    let mut acc: std::collections::HashMap<u32, (f64, f64, Vector3<f64>, usize, usize)> =
+        Default::default();
+    for i in 0..n {
+        if class[i].sign() == 0 {
+            continue;
+        }
+        let r = find(&mut parent, i as u32);
+        let e = acc.entry(r).or_insert((0.0, 0.0, Vector3::zeros(), i, 0));
+        e.0 += area[i];
+        if matches!(class[i], PointClass::Nonconforming { .. }) {
+            e.1 += area[i];
+        }
+        e.2 += points_reference_m[i].coords * area[i];
+        if dev_mm[i].abs() > dev_mm[e.3].abs() {
+            e.3 = i;
+        }
+        e.4 += 1;
+    }
+    let mut out: Vec<Defect> = acc
+        .into_values()
+        .filter(|a| a.0 >= min_area_mm2 && a.0 > 0.0)
+        .map(|(total, nonconf, c, peak, count)| Defect {
+            centre_reference_m: (c / total).into(),
+            peak_mm: dev_mm[peak],
+            area_mm2: total,
+            sign: class[peak].sign(),
+            points: count,
+            decision: if nonconf >= min_area_mm2 {
+                DefectDecision::Fail
+            } else {
+                DefectDecision::Uncertain
+            },
+            region: region_of[peak].clone(),
+        })
+        .collect();
+    out.sort_by(|a, b| b.area_mm2.total_cmp(&a.area_mm2));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+
+    /// A 1 mm grid on z = 0, 41 × 41 points; deviation -0.5 mm within 5 mm (+ rounding) of
+    /// (10, 20) mm, +0.3 mm at one isolated point.
+    #[test]
+    fn a_disc_out_of_tolerance_is_one_defect_of_known_area_and_centre() {
+        let m = Mesh::grid(40, 40, |s, t| Point3::new(s * 0.04, t * 0.04, 0.0));
+        let dev: Vec<f64> = m
+            .vertices_m
+            .iter()
+            .map(|p| {
+                if ((p.x - 0.01).powi(2) + (p.y - 0.02).powi(2)).sqrt() <= 0.005_000_1 {
+                    -0.5
+                } else if (p - Point3::new(0.03, 0.03, 0.0)).norm() < 1e-9 {
+                    0.3
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let b = Band::symmetric(0.1);
+        let class: Vec<_> = dev
+            .iter()
+            .map(|&d| classify(d, b, DecisionRule::Simple, 0.0))
+            .collect();
+        let regions = vec![None; dev.len()];
+        let d = find_defects(&m, &m.vertices_m, &dev, &class, &regions, 4.0);
+        assert_eq!(d.len(), 1, "{d:?}");
+        let d = &d[0];
+        assert_eq!(
+            (d.sign, d.peak_mm, d.decision),
+            (-1, -0.5, DefectDecision::Fail)
+        );
+        // 81 lattice points within 5 mm, 1 mm² each (interior vertices).
+        assert_eq!(d.points, 81);
+        assert!((d.area_mm2 - 81.0).abs() < 1e-9, "{}", d.area_mm2);
+        assert!((d.centre_reference_m[0] - 0.01).abs() < 1e-9);
+        assert!((d.centre_reference_m[1] - 0.02).abs() < 1e-9);
+        // The isolated point (1 mm²) is below the minimum area.
+        let band = boundary_band(&m, 1);
+        assert!(band[0] && band[42] && !band[2 * 41 + 2]);
+    }
+}

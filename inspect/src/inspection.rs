@@ -1,0 +1,267 @@
+//! One inspection, end to end: align, deviate, classify, find defects,
+//! measure coverage, decide. The result serialises as `inspection.json`.
+
+use nalgebra::{Isometry3, Point3};
+use scan::scene::Mesh;
+use serde::Serialize;
+
+use crate::align::{align, AlignParams, Alignment};
+use crate::coverage::{covered_share, surface_samples, PointGrid};
+use crate::defects::{boundary_band, classify, find_defects, Defect, PointClass};
+use crate::deviation::{signed_deviations_mm, stats, DeviationStats};
+use crate::reference::Reference;
+use crate::spec::{Band, DecisionRule, Spec};
+use crate::verdict::{decide, Decision, RegionCoverage};
+use crate::{Error, Result};
+
+/// Inspection settings beyond the spec.
+#[derive(Clone, Debug)]
+pub struct InspectOptions {
+    pub align: AlignParams,
+    /// Where the scan sits relative to the reference, if known (the fixture).
+    pub reference_from_scan_guess: Option<Isometry3<f64>>,
+    /// Rings of scan vertices at mesh boundaries (silhouettes, holes) left out
+    /// of defect detection (they still count in the statistics).
+    pub boundary_rings: usize,
+    /// Below this overlap after alignment the scan is refused as not of this
+    /// reference (or not near the pose guess).
+    pub min_overlap: f64,
+}
+
+impl Default for InspectOptions {
+    fn default() -> Self {
+        InspectOptions {
+            align: AlignParams::default(),
+            reference_from_scan_guess: None,
+            boundary_rings: 2,
+            min_overlap: 0.5,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct CoverageReport {
+    /// Covered share of the whole reference surface (one view sees part of it).
+    pub reference_share: f64,
+    /// A reference point is covered with a scan point this near, mm.
+    pub radius_mm: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct RegionReport {
+    pub name: String,
+    pub critical: bool,
+    pub band: Band,
+    pub coverage: Option<f64>,
+    pub min_coverage: Option<f64>,
+    pub points: usize,
+    pub in_tolerance_share: Option<f64>,
+    pub max_abs_mm: Option<f64>,
+}
+
+/// The result, as `inspection.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Inspection {
+    pub verdict: Decision,
+    pub reason: String,
+    pub alignment: Alignment,
+    pub deviation: DeviationStats,
+    pub coverage: CoverageReport,
+    pub defects: Vec<Defect>,
+    pub regions: Vec<RegionReport>,
+    pub spec: Spec,
+    pub scan_points: usize,
+    pub warnings: Vec<String>,
+}
+
+/// Per-point results kept beside the report (for the coloured PLY).
+#[derive(Clone, Debug)]
+pub struct PointResults {
+    /// Scan vertices in the reference frame, metres.
+    pub points_reference_m: Vec<Point3<f64>>,
+    /// Signed deviation, mm (NaN: not measured).
+    pub deviation_mm: Vec<f64>,
+}
+
+fn median_edge_m(mesh: &Mesh) -> f64 {
+    let mut e: Vec<f64> = mesh
+        .triangles
+        .iter()
+        .take(200_000)
+        .map(|t| (mesh.vertices_m[t[0] as usize] - mesh.vertices_m[t[1] as usize]).norm())
+        .filter(|d| d.is_finite() && *d > 0.0)
+        .collect();
+    if e.is_empty() {
+        return 0.0;
+    }
+    let k = e.len() / 2;
+    *e.select_nth_unstable_by(k, f64::total_cmp).1
+}
+
+/// Checks that the scan and the reference have comparable sizes: a reference
+/// read in the wrong unit is 1000× (or 25.4×) off.
+fn check_sizes(scan: &[Point3<f64>], reference: &Reference) -> Result<()> {
+    let first = scan[0];
+    let (lo, hi) = scan
+        .iter()
+        .fold((first, first), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
+    let scan_diag = (hi - lo).norm();
+    let ratio = reference.diagonal_m() / scan_diag.max(f64::MIN_POSITIVE);
+    if !(1.0 / 3.0..=10.0).contains(&ratio) {
+        return Err(Error::Reference {
+            path: reference.path.clone(),
+            reason: format!(
+                "it is {:.1} mm across but the scan is {:.1} mm across ({ratio:.3}×): a reference in the wrong \
+                 unit? (--reference-scale is metres per file unit, 0.001 for millimetres)",
+                reference.diagonal_m() * 1e3,
+                scan_diag * 1e3
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// Inspects `scan` (a mesh in the scan frame, metres; NaN vertices allowed)
+/// against `reference` under `spec`.
+pub fn inspect(
+    scan: &Mesh,
+    reference: &Reference,
+    spec: &Spec,
+    opt: &InspectOptions,
+) -> Result<(Inspection, PointResults)> {
+    let finite: Vec<Point3<f64>> = scan
+        .vertices_m
+        .iter()
+        .filter(|p| p.coords.iter().all(|c| c.is_finite()))
+        .copied()
+        .collect();
+    if finite.len() < 6 {
+        return Err(Error::BadScan(format!(
+            "{} of its {} points are finite; nothing to inspect",
+            finite.len(),
+            scan.vertices_m.len()
+        )));
+    }
+    check_sizes(&finite, reference)?;
+    let alignment = align(
+        reference,
+        &finite,
+        opt.reference_from_scan_guess,
+        &opt.align,
+    )?;
+    if alignment.overlap < opt.min_overlap {
+        return Err(Error::Alignment(format!(
+            "only {:.1} % of the scan's points lie within {:.1} mm of the reference after alignment \
+             (at least {:.0} % needed): the scan does not overlap this reference (wrong part, or a pose guess far off)",
+            100.0 * alignment.overlap,
+            opt.align.overlap_distance_m * 1e3,
+            100.0 * opt.min_overlap
+        )));
+    }
+    let iso = alignment.reference_from_scan;
+    let points: Vec<Point3<f64>> = scan
+        .vertices_m
+        .iter()
+        .map(|p| iso.transform_point(p))
+        .collect();
+    let dev = signed_deviations_mm(reference, &scan.vertices_m, &iso);
+    let (bands, region_idx): (Vec<Band>, Vec<Option<usize>>) =
+        points.iter().map(|p| spec.band_at(p)).unzip();
+    let in_band: Vec<bool> = dev
+        .iter()
+        .zip(&bands)
+        .map(|(d, b)| b.contains(*d))
+        .collect();
+    let deviation = stats(&dev, &in_band);
+    let edge = boundary_band(scan, opt.boundary_rings);
+    let class: Vec<PointClass> = (0..dev.len())
+        .map(|i| {
+            if edge[i] {
+                PointClass::Unmeasured
+            } else {
+                classify(dev[i], bands[i], spec.rule, spec.uncertainty_mm)
+            }
+        })
+        .collect();
+    let region_of: Vec<Option<String>> = region_idx
+        .iter()
+        .map(|r| r.map(|i| spec.regions[i].name.clone()))
+        .collect();
+    let defects = find_defects(
+        scan,
+        &points,
+        &dev,
+        &class,
+        &region_of,
+        spec.min_defect_area_mm2,
+    );
+    let radius_mm = spec
+        .coverage_radius_mm
+        .unwrap_or_else(|| (2e3 * median_edge_m(scan)).max(0.2));
+    let measured: Vec<Point3<f64>> = points
+        .iter()
+        .zip(&dev)
+        .filter(|(_, d)| d.is_finite())
+        .map(|(p, _)| *p)
+        .collect();
+    let grid = PointGrid::new(measured, radius_mm * 1e-3);
+    let samples = surface_samples(&reference.mesh, radius_mm * 0.5e-3);
+    let coverage = CoverageReport {
+        reference_share: covered_share(&samples, &grid, |_| true).unwrap_or(0.0),
+        radius_mm,
+    };
+    let mut regions = Vec::new();
+    let mut region_cov = Vec::new();
+    for (k, r) in spec.regions.iter().enumerate() {
+        let mine: Vec<usize> = (0..dev.len())
+            .filter(|&i| region_idx[i] == Some(k) && dev[i].is_finite())
+            .collect();
+        let cov = covered_share(&samples, &grid, |p| r.contains(p));
+        regions.push(RegionReport {
+            name: r.name.clone(),
+            critical: r.critical,
+            band: r.band,
+            coverage: cov,
+            min_coverage: r.min_coverage,
+            points: mine.len(),
+            in_tolerance_share: (!mine.is_empty())
+                .then(|| mine.iter().filter(|&&i| in_band[i]).count() as f64 / mine.len() as f64),
+            max_abs_mm: mine.iter().map(|&i| dev[i].abs()).reduce(f64::max),
+        });
+        region_cov.push(RegionCoverage {
+            name: r.name.clone(),
+            critical: r.critical,
+            coverage: cov,
+            min_coverage: r.min_coverage,
+        });
+    }
+    let verdict = decide(spec, &defects, &region_cov);
+    let mut warnings: Vec<String> = reference.warning().into_iter().collect();
+    if !alignment.converged {
+        warnings.push(format!(
+            "ICP did not converge in {} iterations (rms {:.4} mm)",
+            alignment.iterations, alignment.rms_mm
+        ));
+    }
+    if spec.rule == DecisionRule::Simple && spec.uncertainty_mm > 0.0 {
+        warnings.push("uncertainty given but decision_rule is simple: it is not used".into());
+    }
+    Ok((
+        Inspection {
+            verdict: verdict.decision,
+            reason: verdict.reason,
+            alignment,
+            deviation,
+            coverage,
+            defects,
+            regions,
+            spec: spec.clone(),
+            scan_points: finite.len(),
+            warnings,
+        },
+        PointResults {
+            points_reference_m: points,
+            deviation_mm: dev,
+        },
+    ))
+}

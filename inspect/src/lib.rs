@@ -1,0 +1,31 @@
+//! LineMatch inspection against CAD, without DDS.
+//!
+//! | module | role |
+//! |---|---|
+//! | [`reference`] | load the CAD (STL/PLY/OBJ), unit given or detected; signed closest points (parry BVH) |
+//! | [`align`] | coarse starts (pose guess or many rotations), point-to-plane ICP, Tukey kernel, trimming |
+//! | [`deviation`] | signed deviation of every scan point, statistics |
+//! | [`spec`] | the tolerance spec (YAML): bands, regions, critical coverage, decision rule |
+//! | [`defects`] | connected out-of-tolerance regions on the scan mesh |
+//! | [`coverage`] | share of the reference surface measured |
+//! | [`verdict`] | pass / fail / uncertain (ISO 14253-1 guard bands) |
+//! | [`inspection`] | all of the above in order: [`inspection::inspect`] |
+//! | [`output`] | `inspection.json`, `deviation.ply`, `report.md` |
+//! | [`defect`] | simulated dents and bumps for tests |
+//! | [`synthetic`] | parts and scans with answers known by construction |
+
+pub mod align;
+pub mod coverage;
+pub mod defect;
+pub mod defects;
+pub mod deviation;
+mod error;
+pub mod inspection;
+pub mod output;
+pub mod reference;
+pub mod spec;
+pub mod synthetic;
+pub mod verdict;
+
+pub use error::{Error, Result};
+pub use inspection::{inspect, InspectOptions, Inspection};

@@ -1,0 +1,247 @@
+//! The reference (CAD) surface: loading STL/PLY/OBJ in a given or detected unit,
+//! and signed closest-point queries through parry's BVH.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Point3, Vector3};
+use parry3d_f64::math::Vector as PVec;
+use parry3d_f64::query::PointQueryWithLocation;
+use parry3d_f64::shape::{TriMesh, TriMeshFlags};
+use scan::scene::{load_mesh, Mesh};
+
+use crate::{Error, Result};
+
+/// Bounding-box diagonals (metres) a part in the cell can have: from a 2 mm clip
+/// to a 1 m panel (the working volume is ~0.3 m). Unit detection picks the unit
+/// that puts the file's diagonal in this range.
+pub const PLAUSIBLE_DIAGONAL_M: (f64, f64) = (0.002, 1.0);
+
+/// How the reference's unit was chosen.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Unit {
+    /// Metres per file unit (0.001 for millimetres).
+    pub m_per_unit: f64,
+    /// True when detected from the bounding box rather than given.
+    pub detected: bool,
+}
+
+/// The closest point of the reference surface to a query point.
+#[derive(Clone, Copy, Debug)]
+pub struct Closest {
+    /// Closest surface point, reference frame, metres.
+    pub point_m: Point3<f64>,
+    /// Signed distance, metres: positive outside the part (material added),
+    /// negative inside (material missing); sign from the angle-weighted
+    /// pseudo-normal of the closest face, edge or vertex.
+    pub signed_m: f64,
+    /// Index of the closest triangle.
+    pub triangle: u32,
+}
+
+/// A reference surface prepared for queries.
+pub struct Reference {
+    /// Where it came from (for messages).
+    pub path: PathBuf,
+    /// The mesh in metres, reference frame.
+    pub mesh: Mesh,
+    pub unit: Unit,
+    /// Unit outward normal of each triangle.
+    pub normals: Vec<Vector3<f64>>,
+    shape: TriMesh,
+}
+
+fn pv(p: &Point3<f64>) -> PVec {
+    PVec::new(p.x, p.y, p.z)
+}
+
+/// The unit that puts a bounding-box diagonal of `diag` file units within
+/// [`PLAUSIBLE_DIAGONAL_M`]: metres first, then millimetres.
+///
+/// ```
+/// assert_eq!(inspect::reference::detect_unit(60.0), Some(0.001)); // a 60 mm part in mm
+/// assert_eq!(inspect::reference::detect_unit(0.06), Some(1.0)); // the same part in metres
+/// assert_eq!(inspect::reference::detect_unit(5000.0), None); // neither
+/// ```
+pub fn detect_unit(diag: f64) -> Option<f64> {
+    let (lo, hi) = PLAUSIBLE_DIAGONAL_M;
+    [1.0, 0.001]
+        .into_iter()
+        .find(|s| (lo..=hi).contains(&(diag * s)))
+}
+
+impl Reference {
+    /// Loads a reference mesh. `m_per_unit` converts file units to metres; `None`
+    /// detects metres or millimetres from the bounding box and says so in
+    /// [`Reference::warning`].
+    pub fn load(path: &Path, m_per_unit: Option<f64>) -> Result<Reference> {
+        let bad = |reason: String| Error::Reference {
+            path: path.to_path_buf(),
+            reason,
+        };
+        let raw = load_mesh(path, 1.0)?;
+        let diag = diagonal(&raw);
+        let unit = match m_per_unit {
+            Some(s) => {
+                if !(s.is_finite() && s > 0.0) {
+                    return Err(Error::invalid(
+                        "--reference-scale",
+                        format!("must be a positive number of metres per unit, got {s}"),
+                    ));
+                }
+                Unit {
+                    m_per_unit: s,
+                    detected: false,
+                }
+            }
+            None => Unit {
+                m_per_unit: detect_unit(diag).ok_or_else(|| {
+                    bad(format!(
+                        "its bounding box diagonal is {diag:.4} file units, which is a plausible part \
+                         ({}-{} m) neither in metres nor in millimetres; give its unit with --reference-scale",
+                        PLAUSIBLE_DIAGONAL_M.0, PLAUSIBLE_DIAGONAL_M.1
+                    ))
+                })?,
+                detected: true,
+            },
+        };
+        let mut mesh = raw;
+        for v in &mut mesh.vertices_m {
+            *v = Point3::from(v.coords * unit.m_per_unit);
+        }
+        let mut r = Reference::from_mesh(mesh).map_err(|e| bad(e.to_string()))?;
+        r.path = path.to_path_buf();
+        r.unit = unit;
+        Ok(r)
+    }
+
+    /// A reference from a mesh already in metres (unit 1, not detected).
+    pub fn from_mesh(mesh: Mesh) -> Result<Reference> {
+        mesh.validate("reference mesh")?;
+        let normals: Vec<Vector3<f64>> = mesh
+            .triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| mesh.vertices_m[i as usize]);
+                (b - a)
+                    .cross(&(c - a))
+                    .try_normalize(0.0)
+                    .unwrap_or_default()
+            })
+            .collect();
+        let shape = TriMesh::with_flags(
+            mesh.vertices_m.iter().map(pv).collect(),
+            mesh.triangles.clone(),
+            TriMeshFlags::ORIENTED | TriMeshFlags::MERGE_DUPLICATE_VERTICES,
+        )
+        .map_err(|e| Error::invalid("reference mesh", format!("{e:?}")))?;
+        Ok(Reference {
+            path: PathBuf::new(),
+            mesh,
+            unit: Unit {
+                m_per_unit: 1.0,
+                detected: false,
+            },
+            normals,
+            shape,
+        })
+    }
+
+    /// A warning to show when the unit was detected rather than given.
+    pub fn warning(&self) -> Option<String> {
+        self.unit.detected.then(|| {
+            format!(
+                "{}: no --reference-scale given; its size ({:.1} mm diagonal) says the file is in {}",
+                self.path.display(),
+                self.diagonal_m() * 1e3,
+                if self.unit.m_per_unit == 1.0 {
+                    "metres"
+                } else {
+                    "millimetres"
+                }
+            )
+        })
+    }
+
+    /// Bounding-box diagonal, metres.
+    pub fn diagonal_m(&self) -> f64 {
+        diagonal(&self.mesh)
+    }
+
+    /// Area-weighted centroid of the surface, metres.
+    pub fn centroid_m(&self) -> Point3<f64> {
+        let (mut sum, mut area) = (Vector3::zeros(), 0.0);
+        for t in &self.mesh.triangles {
+            let [a, b, c] = t.map(|i| self.mesh.vertices_m[i as usize]);
+            let w = (b - a).cross(&(c - a)).norm() * 0.5;
+            sum += w * (a.coords + b.coords + c.coords) / 3.0;
+            area += w;
+        }
+        Point3::from(sum / area.max(f64::MIN_POSITIVE))
+    }
+
+    /// The closest surface point to `p` (reference frame, metres) within
+    /// `max_dist_m`; `None` beyond it or for a non-finite `p`.
+    pub fn closest(&self, p: &Point3<f64>, max_dist_m: f64) -> Option<Closest> {
+        let (proj, (tri, _)) = self
+            .shape
+            .project_local_point_and_get_location_with_max_dist(pv(p), false, max_dist_m)?;
+        let q = Point3::new(proj.point.x, proj.point.y, proj.point.z);
+        let d = (p - q).norm();
+        Some(Closest {
+            point_m: q,
+            signed_m: if proj.is_inside { -d } else { d },
+            triangle: tri,
+        })
+    }
+}
+
+fn diagonal(m: &Mesh) -> f64 {
+    m.bounds().map(|(lo, hi)| (hi - lo).norm()).unwrap_or(0.0)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+    use crate::synthetic::box_mesh;
+
+    #[test]
+    fn signed_distance_of_a_box_is_known() {
+        let r = Reference::from_mesh(box_mesh([0.06, 0.04, 0.02])).unwrap();
+        // 1 mm above the top face (z = 0.02), and 1 mm below it inside.
+        let up = r.closest(&Point3::new(0.03, 0.02, 0.021), 1.0).unwrap();
+        assert!((up.signed_m - 0.001).abs() < 1e-12, "{}", up.signed_m);
+        let down = r.closest(&Point3::new(0.03, 0.02, 0.019), 1.0).unwrap();
+        assert!((down.signed_m + 0.001).abs() < 1e-12, "{}", down.signed_m);
+        // Outside a corner: distance to the corner, positive.
+        let c = r
+            .closest(&Point3::new(-0.001, -0.001, -0.001), 1.0)
+            .unwrap();
+        assert!((c.signed_m - 0.001 * 3f64.sqrt()).abs() < 1e-12);
+        assert!(r.closest(&Point3::new(1.0, 1.0, 1.0), 0.01).is_none());
+        assert!((r.centroid_m() - Point3::new(0.03, 0.02, 0.01)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn unit_is_detected_from_size_and_wrong_sizes_are_refused() {
+        let t = tempfile::tempdir().unwrap();
+        let mut mm = box_mesh([60.0, 40.0, 20.0]);
+        let p = t.path().join("part.stl");
+        scan::io::write_mesh(&p, &mm, scan::io::MeshFormat::Stl).unwrap();
+        let r = Reference::load(&p, None).unwrap();
+        assert_eq!(r.unit.m_per_unit, 0.001);
+        assert!(r.warning().unwrap().contains("millimetres"));
+        assert!(
+            (r.diagonal_m() - (0.06f64.powi(2) + 0.04f64.powi(2) + 0.02f64.powi(2)).sqrt()).abs()
+                < 1e-6
+        );
+        // 5 km of "millimetres or metres" is no part.
+        for v in &mut mm.vertices_m {
+            *v = Point3::from(v.coords * 100.0);
+        }
+        scan::io::write_mesh(&p, &mm, scan::io::MeshFormat::Stl).unwrap();
+        let e = Reference::load(&p, None).err().unwrap().to_string();
+        assert!(e.contains("--reference-scale"), "{e}");
+        assert!(Reference::load(&p, Some(-1.0)).is_err());
+    }
+}

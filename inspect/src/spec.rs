@@ -1,0 +1,364 @@
+//! The tolerance spec (YAML): units, a global band, per-region bands as boxes
+//! in reference coordinates, critical regions with a minimum coverage, and the
+//! decision rule. Parsed strictly (unknown fields are errors) and validated
+//! with errors that name the field.
+//!
+//! ```yaml
+//! units: mm                   # mm | m: every length below (areas in units²)
+//! tolerance: {minus: 0.1, plus: 0.1}   # deviation must lie in [-minus, +plus]
+//! decision_rule: guard_banded # simple (default) | guard_banded
+//! uncertainty: 0.02           # expanded measurement uncertainty U (k = 2)
+//! min_defect_area: 4          # out-of-tolerance regions smaller than this are ignored
+//! coverage_radius: 2          # a reference point is covered with a scan point this near
+//! regions:                    # first listed region containing a point sets its band
+//!   - name: step
+//!     box: {min: [25, -1, 10], max: [35, 41, 31]}
+//!     tolerance: {minus: 0.05, plus: 0.05}   # optional, default the global band
+//!     critical: true          # needs min_coverage
+//!     min_coverage: 0.8       # share of the region's reference area
+//! ```
+
+use std::path::Path;
+
+use nalgebra::Point3;
+use serde::{Deserialize, Serialize};
+
+use crate::{Error, Result};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Units {
+    Mm,
+    M,
+}
+
+impl Units {
+    fn mm(self) -> f64 {
+        match self {
+            Units::Mm => 1.0,
+            Units::M => 1000.0,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DecisionRule {
+    /// Accept within the band, reject beyond it (uncertainty ignored).
+    #[default]
+    Simple,
+    /// ISO 14253-1: conformance proven within the band shrunk by U,
+    /// non-conformance beyond the band grown by U, uncertain between.
+    GuardBanded,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct BandFile {
+    pub minus: f64,
+    pub plus: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxFile {
+    pub min: [f64; 3],
+    pub max: [f64; 3],
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegionFile {
+    pub name: String,
+    #[serde(rename = "box")]
+    pub bounds: BoxFile,
+    #[serde(default)]
+    pub tolerance: Option<BandFile>,
+    #[serde(default)]
+    pub critical: bool,
+    #[serde(default)]
+    pub min_coverage: Option<f64>,
+}
+
+/// The file as written.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpecFile {
+    pub units: Units,
+    pub tolerance: BandFile,
+    #[serde(default)]
+    pub decision_rule: DecisionRule,
+    #[serde(default)]
+    pub uncertainty: Option<f64>,
+    #[serde(default)]
+    pub min_defect_area: Option<f64>,
+    #[serde(default)]
+    pub coverage_radius: Option<f64>,
+    #[serde(default)]
+    pub regions: Vec<RegionFile>,
+}
+
+/// A tolerance band in millimetres: deviation ∈ [lower_mm, upper_mm].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Band {
+    pub lower_mm: f64,
+    pub upper_mm: f64,
+}
+
+impl Band {
+    /// ±`mm`.
+    pub fn symmetric(mm: f64) -> Band {
+        Band {
+            lower_mm: -mm,
+            upper_mm: mm,
+        }
+    }
+    pub fn contains(&self, d: f64) -> bool {
+        d >= self.lower_mm && d <= self.upper_mm
+    }
+    /// Half the band's width.
+    pub fn half_width_mm(&self) -> f64 {
+        0.5 * (self.upper_mm - self.lower_mm)
+    }
+}
+
+/// A region: a box in reference coordinates (metres).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Region {
+    pub name: String,
+    pub min_m: [f64; 3],
+    pub max_m: [f64; 3],
+    pub band: Band,
+    pub critical: bool,
+    pub min_coverage: Option<f64>,
+}
+
+impl Region {
+    pub fn contains(&self, p: &Point3<f64>) -> bool {
+        (0..3).all(|k| p[k] >= self.min_m[k] && p[k] <= self.max_m[k])
+    }
+}
+
+/// A validated spec, lengths in millimetres, boxes in metres.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Spec {
+    pub band: Band,
+    pub rule: DecisionRule,
+    /// Expanded uncertainty U, mm (0 with the simple rule when not given).
+    pub uncertainty_mm: f64,
+    pub min_defect_area_mm2: f64,
+    /// `None`: derived from the scan's point spacing.
+    pub coverage_radius_mm: Option<f64>,
+    pub regions: Vec<Region>,
+}
+
+/// Default minimum defect area, mm².
+pub const DEFAULT_MIN_DEFECT_AREA_MM2: f64 = 4.0;
+
+impl Spec {
+    /// A global ±`tolerance_mm` band, simple rule, defaults elsewhere.
+    pub fn symmetric(tolerance_mm: f64) -> Result<Spec> {
+        if !(tolerance_mm.is_finite() && tolerance_mm > 0.0) {
+            return Err(Error::invalid(
+                "--tolerance",
+                format!("must be a positive number of millimetres, got {tolerance_mm}"),
+            ));
+        }
+        Ok(Spec {
+            band: Band::symmetric(tolerance_mm),
+            rule: DecisionRule::Simple,
+            uncertainty_mm: 0.0,
+            min_defect_area_mm2: DEFAULT_MIN_DEFECT_AREA_MM2,
+            coverage_radius_mm: None,
+            regions: Vec::new(),
+        })
+    }
+
+    /// The band of a point at `p` (reference frame): the first region's that
+    /// contains it, else the global one; with the region's index.
+    pub fn band_at(&self, p: &Point3<f64>) -> (Band, Option<usize>) {
+        match self.regions.iter().position(|r| r.contains(p)) {
+            Some(i) => (self.regions[i].band, Some(i)),
+            None => (self.band, None),
+        }
+    }
+
+    /// Loads and validates a spec file.
+    pub fn load(path: &Path) -> Result<Spec> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::Spec {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+        Spec::parse(&text).map_err(|reason| Error::Spec {
+            path: path.to_path_buf(),
+            reason,
+        })
+    }
+
+    /// Parses and validates spec YAML; the error names the field.
+    ///
+    /// ```
+    /// let s = inspect::spec::Spec::parse("units: m\ntolerance: {minus: 0.0002, plus: 0.0001}\n").unwrap();
+    /// assert_eq!((s.band.lower_mm, s.band.upper_mm), (-0.2, 0.1));
+    /// let e = inspect::spec::Spec::parse("units: mm\ntolerance: {minus: 0.1, plus: 0.1}\ncolour: red\n").unwrap_err();
+    /// assert!(e.contains("colour"), "{e}");
+    /// ```
+    pub fn parse(text: &str) -> std::result::Result<Spec, String> {
+        let f: SpecFile = serde_yaml_ng::from_str(text).map_err(|e| e.to_string())?;
+        let u = f.units.mm();
+        let band = |b: &BandFile, field: &str| -> std::result::Result<Band, String> {
+            for (name, v) in [("minus", b.minus), ("plus", b.plus)] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(format!(
+                        "field `{field}.{name}`: must be a finite number ≥ 0 (the band is [-minus, +plus]), got {v}"
+                    ));
+                }
+            }
+            if b.minus + b.plus <= 0.0 {
+                return Err(format!("field `{field}`: the band has zero width"));
+            }
+            Ok(Band {
+                lower_mm: -b.minus * u,
+                upper_mm: b.plus * u,
+            })
+        };
+        let positive = |v: Option<f64>, field: &str| -> std::result::Result<Option<f64>, String> {
+            match v {
+                Some(x) if !(x.is_finite() && x > 0.0) => Err(format!(
+                    "field `{field}`: must be a positive number, got {x}"
+                )),
+                _ => Ok(v),
+            }
+        };
+        let global = band(&f.tolerance, "tolerance")?;
+        let uncertainty = positive(f.uncertainty, "uncertainty")?;
+        if f.decision_rule == DecisionRule::GuardBanded && uncertainty.is_none() {
+            return Err(
+                "field `uncertainty`: decision_rule guard_banded needs the expanded uncertainty U"
+                    .into(),
+            );
+        }
+        let mut regions = Vec::new();
+        for (i, r) in f.regions.iter().enumerate() {
+            let at = format!("regions[{i}]");
+            if r.name.trim().is_empty() {
+                return Err(format!("field `{at}.name`: empty"));
+            }
+            if f.regions[..i].iter().any(|o| o.name == r.name) {
+                return Err(format!("field `{at}.name`: `{}` is used twice", r.name));
+            }
+            let b = &r.bounds;
+            if (0..3)
+                .any(|k| !(b.min[k].is_finite() && b.max[k].is_finite() && b.min[k] < b.max[k]))
+            {
+                return Err(format!(
+                    "field `{at}.box`: needs finite min < max on every axis, got min {:?} max {:?}",
+                    b.min, b.max
+                ));
+            }
+            let min_coverage = match r.min_coverage {
+                Some(c) if !(0.0..=1.0).contains(&c) => {
+                    return Err(format!("field `{at}.min_coverage`: must be in 0–1, got {c}"))
+                }
+                Some(c) => Some(c),
+                None if r.critical => {
+                    return Err(format!(
+                        "field `{at}.min_coverage`: region `{}` is critical and needs a minimum coverage (0–1)",
+                        r.name
+                    ))
+                }
+                None => None,
+            };
+            regions.push(Region {
+                name: r.name.clone(),
+                min_m: b.min.map(|v| v * u * 1e-3),
+                max_m: b.max.map(|v| v * u * 1e-3),
+                band: match &r.tolerance {
+                    Some(t) => band(t, &format!("{at}.tolerance"))?,
+                    None => global,
+                },
+                critical: r.critical,
+                min_coverage,
+            });
+        }
+        Ok(Spec {
+            band: global,
+            rule: f.decision_rule,
+            uncertainty_mm: uncertainty.unwrap_or(0.0) * u,
+            min_defect_area_mm2: positive(f.min_defect_area, "min_defect_area")?
+                .map_or(DEFAULT_MIN_DEFECT_AREA_MM2, |a| a * u * u),
+            coverage_radius_mm: positive(f.coverage_radius, "coverage_radius")?.map(|r| r * u),
+            regions,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+
+    const FULL: &str = "units: mm\ntolerance: {minus: 0.1, plus: 0.2}\ndecision_rule: guard_banded\n\
+        uncertainty: 0.02\nmin_defect_area: 6\nregions:\n  - name: step\n    box: {min: [25, -1, 10], max: [35, 41, 31]}\n\
+        \x20   tolerance: {minus: 0.05, plus: 0.05}\n    critical: true\n    min_coverage: 0.8\n";
+
+    #[test]
+    fn a_full_spec_parses_into_millimetres_and_metres() {
+        let s = Spec::parse(FULL).unwrap();
+        assert_eq!(
+            s.band,
+            Band {
+                lower_mm: -0.1,
+                upper_mm: 0.2
+            }
+        );
+        assert_eq!(s.rule, DecisionRule::GuardBanded);
+        assert_eq!(s.uncertainty_mm, 0.02);
+        assert_eq!(s.min_defect_area_mm2, 6.0);
+        let r = &s.regions[0];
+        assert_eq!(r.min_m, [0.025, -0.001, 0.01]);
+        assert_eq!(r.band, Band::symmetric(0.05));
+        assert!(r.contains(&Point3::new(0.03, 0.02, 0.02)));
+        assert_eq!(s.band_at(&Point3::new(0.03, 0.02, 0.02)).1, Some(0));
+        assert_eq!(s.band_at(&Point3::new(0.0, 0.0, 0.0)).1, None);
+    }
+
+    #[test]
+    fn broken_specs_name_their_field() {
+        let cases = [
+            ("units: inch\ntolerance: {minus: 0.1, plus: 0.1}\n", "units"),
+            ("units: mm\n", "tolerance"),
+            (
+                "units: mm\ntolerance: {minus: -0.1, plus: 0.1}\n",
+                "tolerance.minus",
+            ),
+            (
+                "units: mm\ntolerance: {minus: 0.1, plus: 0.1, extra: 1}\n",
+                "extra",
+            ),
+            (
+                "units: mm\ntolerance: {minus: 0.1, plus: 0.1}\ndecision_rule: guard_banded\n",
+                "uncertainty",
+            ),
+            (
+                "units: mm\ntolerance: {minus: 0.1, plus: 0.1}\ndecision_rule: maybe\n",
+                "decision_rule",
+            ),
+            (
+                &FULL.replace("min_coverage: 0.8", "min_coverage: 1.5"),
+                "regions[0].min_coverage",
+            ),
+            (
+                &FULL.replace("    min_coverage: 0.8\n", ""),
+                "regions[0].min_coverage",
+            ),
+            (&FULL.replace("max: [35", "max: [20"), "regions[0].box"),
+            ("units: mm\ntolerance: [0.1]\n", "tolerance"),
+            ("units: mm\ntolerance: {minus: 0.1, plus: 0.1\n", "line"),
+        ];
+        for (yaml, field) in cases {
+            let e = Spec::parse(yaml).unwrap_err();
+            assert!(e.contains(field), "`{field}` not in: {e}");
+        }
+    }
+}

@@ -1,0 +1,201 @@
+//! Synthetic parts and scans with answers known by construction, for tests,
+//! examples and benchmarks: a box, a stepped block (CAD-like, coarse
+//! triangles), and an orthographic "scan" of a mesh by ray casting a grid.
+
+use nalgebra::{Point3, Vector3};
+use scan::scene::{Mesh, Tracer};
+
+/// An axis-aligned box from the origin to `size_m`, 12 triangles, outward normals.
+///
+/// ```
+/// let m = inspect::synthetic::box_mesh([0.06, 0.04, 0.02]);
+/// assert_eq!(m.triangles.len(), 12);
+/// assert!((m.area_m2() - 2.0 * (0.06 * 0.04 + 0.06 * 0.02 + 0.04 * 0.02)).abs() < 1e-12);
+/// ```
+pub fn box_mesh(size_m: [f64; 3]) -> Mesh {
+    let [x, y, z] = size_m;
+    let v = [
+        [0.0, 0.0, 0.0],
+        [x, 0.0, 0.0],
+        [x, y, 0.0],
+        [0.0, y, 0.0],
+        [0.0, 0.0, z],
+        [x, 0.0, z],
+        [x, y, z],
+        [0.0, y, z],
+    ];
+    let quads = [
+        [0, 3, 2, 1], // bottom, -z
+        [4, 5, 6, 7], // top, +z
+        [0, 1, 5, 4], // -y
+        [2, 3, 7, 6], // +y
+        [1, 2, 6, 5], // +x
+        [3, 0, 4, 7], // -x
+    ];
+    let mut m = Mesh {
+        vertices_m: v.iter().map(|p| Point3::new(p[0], p[1], p[2])).collect(),
+        ..Default::default()
+    };
+    for q in quads {
+        m.triangles.push([q[0], q[1], q[2]]);
+        m.triangles.push([q[0], q[2], q[3]]);
+    }
+    m
+}
+
+/// A stepped block (an L profile in x-z extruded along y): `length × width`,
+/// `height` for x < length/2 and `step_height` beyond. Closed, outward normals,
+/// no T-junctions; 20 triangles. The CAD-like part of the tests.
+///
+/// ```
+/// let m = inspect::synthetic::stepped_block(0.06, 0.04, 0.03, 0.015);
+/// let (lo, hi) = m.bounds().unwrap();
+/// assert_eq!((hi - lo).z, 0.03);
+/// // Area: two L caps, bottom, top, step riser, step top, two ends, two sides.
+/// let cap = 0.03 * 0.03 + 0.03 * 0.015;
+/// let want = 2.0 * cap + 0.04 * (0.06 + 0.03 + 0.015 + 0.03 + 0.03 + 0.015);
+/// assert!((m.area_m2() - want).abs() < 1e-12);
+/// ```
+pub fn stepped_block(length: f64, width: f64, height: f64, step_height: f64) -> Mesh {
+    let h = length / 2.0;
+    // Profile in (x, z), counter-clockwise seen from -y.
+    let prof = [
+        (0.0, 0.0),
+        (length, 0.0),
+        (length, step_height),
+        (h, step_height),
+        (h, height),
+        (0.0, height),
+    ];
+    let mut m = Mesh::default();
+    for y in [0.0, width] {
+        for (x, z) in prof {
+            m.vertices_m.push(Point3::new(x, y, z));
+        }
+    }
+    let n = prof.len() as u32;
+    // Sides: profile edge k → k+1 at y=0 and y=width.
+    for k in 0..n {
+        let (a, b) = (k, (k + 1) % n);
+        m.triangles.push([a, a + n, b + n]);
+        m.triangles.push([a, b + n, b]);
+    }
+    // Caps: the L triangulated without T-junctions (indices into prof).
+    let cap = [[5, 0, 1], [5, 1, 3], [1, 2, 3], [5, 3, 4]];
+    for t in cap {
+        m.triangles.push([t[0], t[1], t[2]]); // y = 0, normal -y
+        m.triangles.push([t[0] + n, t[2] + n, t[1] + n]); // y = width, normal +y
+    }
+    m
+}
+
+/// An orthographic scan of `mesh` seen along `dir` (towards the part): a grid
+/// of rays `spacing_m` apart over the part's silhouette; hits become vertices,
+/// grid cells whose three corners hit within `3 × spacing_m` in depth become
+/// triangles (as the scanner's organised mesh). Vertices in the mesh's frame.
+pub fn ortho_scan(mesh: &Mesh, dir: Vector3<f64>, spacing_m: f64) -> Mesh {
+    let Ok(tracer) = Tracer::new(mesh) else {
+        return Mesh::default();
+    };
+    let Some(d) = dir.try_normalize(0.0) else {
+        return Mesh::default();
+    };
+    let helper = if d.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let u = d.cross(&helper).normalize();
+    let v = d.cross(&u);
+    let Some((lo, hi)) = mesh.bounds() else {
+        return Mesh::default();
+    };
+    let c = nalgebra::center(&lo, &hi);
+    let r = (hi - lo).norm() * 0.5 + spacing_m;
+    let n = (2.0 * r / spacing_m).ceil() as usize + 1;
+    let origin = c - d * (4.0 * r);
+    let mut index = vec![u32::MAX; n * n];
+    let mut depth = vec![f64::NAN; n * n];
+    let mut out = Mesh::default();
+    let ray = nalgebra::Unit::new_unchecked(d);
+    for j in 0..n {
+        for i in 0..n {
+            let o = origin + u * (-r + i as f64 * spacing_m) + v * (-r + j as f64 * spacing_m);
+            if let Some(hit) = tracer.cast(&o, &ray, 10.0 * r) {
+                index[j * n + i] = out.vertices_m.len() as u32;
+                depth[j * n + i] = hit.t_m;
+                out.vertices_m.push(hit.point);
+            }
+        }
+    }
+    let near = |a: usize, b: usize| (depth[a] - depth[b]).abs() <= 3.0 * spacing_m;
+    for j in 0..n - 1 {
+        for i in 0..n - 1 {
+            let (a, b, cc, dd) = (
+                j * n + i,
+                j * n + i + 1,
+                (j + 1) * n + i + 1,
+                (j + 1) * n + i,
+            );
+            for t in [[a, b, cc], [a, cc, dd]] {
+                if t.iter().all(|&k| index[k] != u32::MAX)
+                    && near(t[0], t[1])
+                    && near(t[1], t[2])
+                    && near(t[0], t[2])
+                {
+                    // Facing against `dir` (towards the viewer): u × v = -d.
+                    out.triangles.push([index[t[0]], index[t[2]], index[t[1]]]);
+                }
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+
+    #[test]
+    fn stepped_block_is_closed_and_outward() {
+        let m = stepped_block(0.06, 0.04, 0.03, 0.015);
+        // Divergence theorem: sum of (centroid · n) area / 3 = volume.
+        let vol: f64 = m
+            .triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| m.vertices_m[i as usize].coords);
+                a.dot(&b.cross(&c)) / 6.0
+            })
+            .sum();
+        let want = 0.03 * 0.04 * 0.03 + 0.03 * 0.04 * 0.015;
+        assert!((vol - want).abs() < 1e-12, "{vol} vs {want}");
+        // Every edge is shared by exactly two triangles, in opposite directions.
+        let mut edges = std::collections::HashMap::new();
+        for t in &m.triangles {
+            for k in 0..3 {
+                *edges.entry((t[k], t[(k + 1) % 3])).or_insert(0) += 1;
+            }
+        }
+        for (&(a, b), &c) in &edges {
+            assert_eq!(c, 1);
+            assert_eq!(edges.get(&(b, a)), Some(&1), "edge {a}-{b} unmatched");
+        }
+    }
+
+    #[test]
+    fn ortho_scan_of_a_box_top_lies_on_it() {
+        let m = box_mesh([0.06, 0.04, 0.02]);
+        let s = ortho_scan(&m, -Vector3::z(), 0.001);
+        // 61 × 41 grid points on the top face (edges included, within float luck).
+        assert!(s.vertices_m.len() >= 59 * 39, "{}", s.vertices_m.len());
+        assert!(s.vertices_m.iter().all(|p| (p.z - 0.02).abs() < 1e-9));
+        assert!(!s.triangles.is_empty());
+        let n = {
+            let [a, b, c] = s.triangles[0].map(|i| s.vertices_m[i as usize]);
+            (b - a).cross(&(c - a))
+        };
+        assert!(n.z > 0.0, "scan triangles face the viewer");
+    }
+}

@@ -1,0 +1,203 @@
+//! The verdict: pass, fail or uncertain, with a one-line reason, after
+//! ISO 14253-1's decision rules (conformance proven only within the
+//! specification zone shrunk by the expanded uncertainty U).
+
+use serde::Serialize;
+
+use crate::defects::{Defect, DefectDecision};
+use crate::spec::{DecisionRule, Spec};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Decision {
+    Pass,
+    Fail,
+    Uncertain,
+}
+
+impl std::fmt::Display for Decision {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Decision::Pass => "PASS",
+            Decision::Fail => "FAIL",
+            Decision::Uncertain => "UNCERTAIN",
+        })
+    }
+}
+
+/// Coverage of one region, as the verdict needs it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RegionCoverage {
+    pub name: String,
+    pub critical: bool,
+    /// Covered share of the region's reference area (`None`: no reference
+    /// surface inside the box).
+    pub coverage: Option<f64>,
+    pub min_coverage: Option<f64>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Verdict {
+    pub decision: Decision,
+    pub reason: String,
+}
+
+fn where_(d: &Defect) -> String {
+    let c = d.centre_reference_m.map(|v| v * 1e3);
+    format!(
+        "peak {:+.3} mm over {:.1} mm² at ({:.1}, {:.1}, {:.1}) mm{}",
+        d.peak_mm,
+        d.area_mm2,
+        c[0],
+        c[1],
+        c[2],
+        d.region
+            .as_ref()
+            .map(|r| format!(" in region `{r}`"))
+            .unwrap_or_default()
+    )
+}
+
+/// Decides. Order: a proven defect fails the part; then an uncertainty the
+/// band cannot accommodate (U ≥ half the band: the conformance zone is empty),
+/// short coverage of a critical region, or a defect only in the uncertainty
+/// zone make it uncertain; otherwise it passes.
+///
+/// ```
+/// use inspect::{spec::Spec, verdict::{decide, Decision}};
+/// let s = Spec::parse("units: mm\ntolerance: {minus: 0.02, plus: 0.02}\ndecision_rule: guard_banded\nuncertainty: 0.03\n").unwrap();
+/// let v = decide(&s, &[], &[]);
+/// assert_eq!(v.decision, Decision::Uncertain);
+/// assert!(v.reason.contains("cannot resolve"), "{}", v.reason);
+/// let v = decide(&Spec::symmetric(0.1).unwrap(), &[], &[]);
+/// assert_eq!(v.decision, Decision::Pass);
+/// ```
+pub fn decide(spec: &Spec, defects: &[Defect], regions: &[RegionCoverage]) -> Verdict {
+    let fails: Vec<&Defect> = defects
+        .iter()
+        .filter(|d| d.decision == DefectDecision::Fail)
+        .collect();
+    if let Some(worst) = fails
+        .iter()
+        .max_by(|a, b| a.peak_mm.abs().total_cmp(&b.peak_mm.abs()))
+    {
+        return Verdict {
+            decision: Decision::Fail,
+            reason: format!(
+                "{} defect{} out of tolerance; worst: {}",
+                fails.len(),
+                if fails.len() == 1 { "" } else { "s" },
+                where_(worst)
+            ),
+        };
+    }
+    if spec.rule == DecisionRule::GuardBanded {
+        let u = spec.uncertainty_mm;
+        let bands = std::iter::once(("global".to_string(), spec.band)).chain(
+            spec.regions
+                .iter()
+                .map(|r| (format!("region `{}`", r.name), r.band)),
+        );
+        for (name, b) in bands {
+            if u >= b.half_width_mm() {
+                return Verdict {
+                    decision: Decision::Uncertain,
+                    reason: format!(
+                        "the measurement uncertainty U = {u:.3} mm cannot resolve the {name} band \
+                         [{:+.3}, {:+.3}] mm: the conformance zone shrunk by U is empty",
+                        b.lower_mm, b.upper_mm
+                    ),
+                };
+            }
+        }
+    }
+    for r in regions.iter().filter(|r| r.critical) {
+        let need = r.min_coverage.unwrap_or(0.0);
+        let got = r.coverage.unwrap_or(0.0);
+        if got < need {
+            return Verdict {
+                decision: Decision::Uncertain,
+                reason: format!(
+                    "critical region `{}` is {:.1} % covered, below its minimum {:.1} %",
+                    r.name,
+                    100.0 * got,
+                    100.0 * need
+                ),
+            };
+        }
+    }
+    if let Some(d) = defects.first() {
+        return Verdict {
+            decision: Decision::Uncertain,
+            reason: format!(
+                "{} region{} within the uncertainty U = {:.3} mm of the limits; largest: {}",
+                defects.len(),
+                if defects.len() == 1 { "" } else { "s" },
+                spec.uncertainty_mm,
+                where_(d)
+            ),
+        };
+    }
+    Verdict {
+        decision: Decision::Pass,
+        reason: format!(
+            "no region of {:.1} mm² or more beyond the band [{:+.3}, {:+.3}] mm{}",
+            spec.min_defect_area_mm2,
+            spec.band.lower_mm,
+            spec.band.upper_mm,
+            if spec.rule == DecisionRule::GuardBanded {
+                format!(" shrunk by U = {:.3} mm", spec.uncertainty_mm)
+            } else {
+                String::new()
+            }
+        ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+
+    fn defect(decision: DefectDecision, peak: f64) -> Defect {
+        Defect {
+            centre_reference_m: [0.01, 0.02, 0.03],
+            peak_mm: peak,
+            area_mm2: 10.0,
+            sign: -1,
+            points: 10,
+            decision,
+            region: None,
+        }
+    }
+
+    #[test]
+    fn fail_beats_uncertain_and_coverage_gates_pass() {
+        let s = Spec::symmetric(0.1).unwrap();
+        let v = decide(&s, &[defect(DefectDecision::Fail, -0.5)], &[]);
+        assert_eq!(v.decision, Decision::Fail);
+        assert!(
+            v.reason.contains("-0.500 mm") && v.reason.contains("(10.0, 20.0, 30.0) mm"),
+            "{}",
+            v.reason
+        );
+        let short = RegionCoverage {
+            name: "boss".into(),
+            critical: true,
+            coverage: Some(0.4),
+            min_coverage: Some(0.9),
+        };
+        let v = decide(&s, &[], std::slice::from_ref(&short));
+        assert_eq!(v.decision, Decision::Uncertain);
+        assert!(
+            v.reason.contains("`boss` is 40.0 % covered"),
+            "{}",
+            v.reason
+        );
+        // A proven defect still fails a part with short coverage.
+        let v = decide(&s, &[defect(DefectDecision::Fail, 0.3)], &[short]);
+        assert_eq!(v.decision, Decision::Fail);
+        let v = decide(&s, &[defect(DefectDecision::Uncertain, 0.11)], &[]);
+        assert_eq!(v.decision, Decision::Uncertain);
+    }
+}

@@ -1,0 +1,124 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+//! End to end on synthetic scans whose answers are known by construction: an
+//! orthographic grid scan (0.5 mm spacing) of a stepped block, moved by a known
+//! rigid transform, with and without a dent of known centre and depth.
+
+use inspect::defect::SimDefect;
+use inspect::reference::Reference;
+use inspect::spec::Spec;
+use inspect::synthetic::{ortho_scan, stepped_block};
+use inspect::verdict::Decision;
+use inspect::{inspect, InspectOptions};
+use nalgebra::{Isometry3, Point3, Vector3};
+use scan::scene::Mesh;
+
+const SPACING_M: f64 = 0.0005;
+
+fn cad() -> Mesh {
+    stepped_block(0.06, 0.04, 0.03, 0.015)
+}
+
+/// The part seen along (0.3, 0.4, -1), placed 0.7 m ahead and turned.
+fn scan_of(part: &Mesh) -> (Mesh, Isometry3<f64>) {
+    let s = ortho_scan(part, Vector3::new(0.3, 0.4, -1.0), SPACING_M);
+    let scan_from_reference =
+        Isometry3::new(Vector3::new(0.02, -0.01, 0.7), Vector3::new(0.2, 2.5, -0.4));
+    (
+        s.transformed(&scan_from_reference),
+        scan_from_reference.inverse(),
+    )
+}
+
+#[test]
+fn nominal_passes_and_dent_fails_at_the_right_place() {
+    let reference = Reference::from_mesh(cad()).unwrap();
+    let spec = Spec::symmetric(0.1).unwrap();
+    let (nominal, truth) = scan_of(&cad());
+    let (r, pts) = inspect(&nominal, &reference, &spec, &InspectOptions::default()).unwrap();
+    assert_eq!(r.verdict, Decision::Pass, "{}", r.reason);
+    assert!(r.alignment.rms_mm < 1e-3, "{:?}", r.alignment);
+    assert!(r.deviation.p95_abs_mm < 1e-3);
+    assert_eq!(r.deviation.in_tolerance_share, 1.0);
+    // Every scan point lands within 1 µm of where the true transform puts it.
+    let worst = nominal
+        .vertices_m
+        .iter()
+        .zip(&pts.points_reference_m)
+        .map(|(s, p)| (truth.transform_point(s) - p).norm())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-6, "{worst}");
+
+    // A 0.5 mm dent of radius 8 mm on the upper top face (z = 30 mm).
+    let centre = Point3::new(0.012, 0.022, 0.03);
+    let dent = SimDefect::parse("dent:centre=0.012,0.022,0.03,radius_mm=8,depth_mm=0.5").unwrap();
+    let (dented, _) = scan_of(&dent.apply(&cad()));
+    let (r, _) = inspect(&dented, &reference, &spec, &InspectOptions::default()).unwrap();
+    assert_eq!(r.verdict, Decision::Fail, "{}", r.reason);
+    assert_eq!(r.defects.len(), 1, "{:?}", r.defects);
+    let d = &r.defects[0];
+    assert_eq!(d.sign, -1);
+    // Peak: the dent's depth, less the profile's drop within half a grid
+    // spacing of the centre (D · (1 − (1 − (s/2R)²)²) ≈ 1 µm).
+    assert!((d.peak_mm + 0.5).abs() < 0.01, "{}", d.peak_mm);
+    // Out of ±0.1 mm where D (1 − (r/R)²)² > 0.1: r < R √(1 − √0.2) = 5.94 mm,
+    // a disc of 111 mm² (projected; the slope adds < 1 %), ± a grid ring.
+    let r_out: f64 = 8.0 * (1.0 - 0.2f64.sqrt()).sqrt();
+    let want = std::f64::consts::PI * r_out * r_out;
+    assert!(
+        (d.area_mm2 - want).abs() < 0.1 * want,
+        "{} vs {want}",
+        d.area_mm2
+    );
+    // Centre: the disc's centroid, 0.5 mm × (mean profile) below the face.
+    let c = Point3::from(d.centre_reference_m);
+    assert!((c.xy() - centre.xy()).norm() < 3.0 * SPACING_M, "{c}");
+    assert!((c.z - centre.z).abs() < 0.0005, "{c}");
+}
+
+#[test]
+fn a_scan_of_another_part_does_not_pass() {
+    // The same block with its step 3 mm higher, inspected against the nominal CAD.
+    let other = stepped_block(0.06, 0.04, 0.03, 0.018);
+    let (scan, _) = scan_of(&other);
+    let reference = Reference::from_mesh(cad()).unwrap();
+    let spec = Spec::symmetric(0.1).unwrap();
+    match inspect(&scan, &reference, &spec, &InspectOptions::default()) {
+        Ok((r, _)) => assert_eq!(r.verdict, Decision::Fail, "{}", r.reason),
+        Err(e) => assert!(e.to_string().contains("overlap"), "{e}"),
+    }
+}
+
+#[test]
+fn bad_scans_are_refused_with_their_cause() {
+    let reference = Reference::from_mesh(cad()).unwrap();
+    let spec = Spec::symmetric(0.1).unwrap();
+    let nan = Mesh {
+        vertices_m: vec![Point3::new(f64::NAN, 0.0, 0.0); 10],
+        triangles: vec![[0, 1, 2]],
+        uvs: None,
+    };
+    let e = inspect(&nan, &reference, &spec, &InspectOptions::default()).unwrap_err();
+    assert!(
+        e.is_bad_input() && e.to_string().contains("0 of its 10 points are finite"),
+        "{e}"
+    );
+    // The nominal scan in millimetres (a reference 1000× too small for it).
+    let (nominal, _) = scan_of(&cad());
+    let mm = Mesh {
+        vertices_m: nominal
+            .vertices_m
+            .iter()
+            .map(|p| Point3::from(p.coords * 1e3))
+            .collect(),
+        ..nominal.clone()
+    };
+    let e = inspect(&mm, &reference, &spec, &InspectOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("wrong unit"), "{e}");
+    // A scan 0.5 m away from a pose guess of identity: no overlap.
+    let opt = InspectOptions {
+        reference_from_scan_guess: Some(Isometry3::identity()),
+        ..Default::default()
+    };
+    let e = inspect(&nominal, &reference, &spec, &opt).unwrap_err();
+    assert!(e.to_string().contains("does not overlap"), "{e}");
+}
