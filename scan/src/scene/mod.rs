@@ -1,5 +1,6 @@
 //! Scenes: an object (mesh + material) placed with a pose in the working volume.
 
+pub mod artefacts;
 mod import;
 mod mesh;
 mod objects;
