@@ -334,6 +334,31 @@ impl BagWriter {
         &self.files
     }
 
+    /// Writes an MCAP Metadata record (`name`, string pairs) into the current file,
+    /// e.g. the recorder's per-scan account of what it received.
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        values: BTreeMap<String, String>,
+    ) -> Result<(), BagError> {
+        if self.failed.is_some() {
+            return Ok(());
+        }
+        let Some(f) = self.file.as_mut() else {
+            return Ok(());
+        };
+        let record = mcap::records::Metadata {
+            name: name.to_string(),
+            metadata: values,
+        };
+        f.writer
+            .write_metadata(&record)
+            .map_err(|e| BagError::Write {
+                path: f.path.clone(),
+                reason: e.to_string(),
+            })
+    }
+
     /// Writes the summary and closes the (last) file; returns every file.
     pub fn finish(mut self) -> Result<Vec<PathBuf>, BagError> {
         if let Some(reason) = self.failed.take() {

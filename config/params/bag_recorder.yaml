@@ -15,7 +15,9 @@ bag_recorder:
     split_duration_s: 0.0
     # replace an existing output file [unit: bool; range: any]
     overwrite: false
-    # stop after this many scans' COMPLETE events on scan_events, 0 = record until SIGINT [unit: 1; range: 0 – 1000000000]
+    # stop after this many scans have ended on scan_events (COMPLETE, or line_matcher's ABORT) and their products are recorded, 0 = record until SIGINT [unit: 1; range: 0 – 1000000000]
     scans: 0
     # keep recording this long after the last scan (late messages such as the mesh) [unit: s; range: 0 – 3600]
     linger_s: 0.5
+    # after a scan ends (and when asked to stop), longest wait for its products (flows, cloud, mesh, marker) among the recorded topics; what has not come by then is reported missing in the bag's metadata, on stderr and /diagnostics [unit: s; range: 0 – 3600]
+    product_wait_s: 30.0

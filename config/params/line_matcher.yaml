@@ -11,6 +11,10 @@ line_matcher:
     max_unpaired: 64
     # after a scan's COMPLETE, longest wait for its frame pairs still on the way (frames and events are separate topics) before the missing ones are declared lost; 0 = none [unit: s; range: 0 – 60]
     complete_wait_s: 0.5
+    # a scan with no new frame pair for this long ends with the missing pairs lost (a lost COMPLETE, a capture killed mid-scan); a few frame periods plus the capture's pauses [unit: s; range: 0.05 – 3600]
+    idle_timeout_s: 3.0
+    # share of a scan's announced frame pairs below which a scan that ended early is ABORTed (no flow) instead of published with its loss [unit: 1; range: 0 – 1]
+    min_coverage: 0.5
     # scans to match before exiting, 0 = run until stopped [unit: 1; range: 0 – 1000000000]
     scans: 0
     # time to keep running after the last scan so reliable messages are delivered [unit: s; range: 0 – 3600]

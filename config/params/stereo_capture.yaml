@@ -27,7 +27,7 @@ stereo_capture:
     start: "auto"
     # folder where each simulated scan's ground truth (sample layout) is written and announced in ScanEvent.message; empty = none [unit: path; range: any]
     output_dir: ""
-    # scan ids are this prefix plus a 4-digit counter [unit: -; range: any]
+    # scan ids are this prefix plus a 4-digit counter, which continues after the highest id already in output_dir (a restarted capture never reuses an id there) [unit: -; range: any]
     scan_id_prefix: "scan_"
     # before each scan, wait until scan_events has this many subscribers [unit: 1; range: 0 – 1000]
     wait_for_subscribers: 0
@@ -37,3 +37,7 @@ stereo_capture:
     start_delay_s: 0.5
     # time to keep running after the last scan so reliable messages are delivered [unit: s; range: 0 – 3600]
     linger_s: 1.0
+    # source sim: synthesise the whole sweep into memory once (2 x width x height bytes per line position: 1.78 GB at full size, 640 positions) so the frames go out at the camera rate even when synthesis alone is slower than that [unit: bool; range: any]
+    prerender: false
+    # every Nth frame pair (frame index divisible by N) also goes out on left/image_preview and right/image_preview, best effort, for viewers (the rerun bridge); 0 = no preview [unit: 1; range: 0 – 100000]
+    preview_decimation: 8

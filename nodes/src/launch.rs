@@ -166,6 +166,11 @@ pub fn command_for(
         if let Some((node, rest)) = o.split_once('.') {
             if node == name {
                 c.arg("-p").arg(rest);
+            } else if n.exec == "scanner_container"
+                && crate::node::container::HOSTED.contains(&node)
+            {
+                // A container takes its hosted nodes' overrides as they are.
+                c.arg("-p").arg(o);
             }
         }
     }
@@ -191,6 +196,11 @@ fn forward(
 }
 
 fn terminate(children: &mut [(String, Child, Option<i32>)]) {
+    terminate_within(children, Duration::from_secs(5));
+}
+
+/// SIGTERM to every running child, then SIGKILL to those still running after `grace`.
+fn terminate_within(children: &mut [(String, Child, Option<i32>)], grace: Duration) {
     for (_, c, status) in children.iter_mut() {
         if status.is_none() {
             if let Ok(pid) = i32::try_from(c.id()) {
@@ -202,7 +212,7 @@ fn terminate(children: &mut [(String, Child, Option<i32>)]) {
             }
         }
     }
-    let deadline = Instant::now() + Duration::from_secs(5);
+    let deadline = Instant::now() + grace;
     for (name, c, status) in children.iter_mut() {
         if status.is_some() {
             continue;
@@ -217,7 +227,10 @@ fn terminate(children: &mut [(String, Child, Option<i32>)]) {
                     std::thread::sleep(Duration::from_millis(20))
                 }
                 _ => {
-                    eprintln!("[launch] {name} did not stop within 5 s: killing it");
+                    eprintln!(
+                        "[launch] {name} did not stop within {} s: killing it",
+                        grace.as_secs_f64()
+                    );
                     let _ = c.kill();
                     let _ = c.wait();
                     *status = Some(-9);
@@ -257,8 +270,19 @@ fn node_params<P: crate::node::params::NodeParams>(
     exec: &str,
 ) -> Option<P> {
     use crate::node::params::{load, parse_override};
-    let n = &f.launch.iter().find(|e| e.node.exec == exec)?.node;
-    let name = n.display_name();
+    // A node hosted by a `scanner_container` entry: its section of the
+    // container's files, the container's `exec.NAME` values and the overrides.
+    let (n, name, prefix) = match f.launch.iter().find(|e| e.node.exec == exec) {
+        Some(e) => (&e.node, e.node.display_name(), None),
+        None if crate::node::container::HOSTED.contains(&exec) => {
+            let e = f
+                .launch
+                .iter()
+                .find(|e| e.node.exec == "scanner_container")?;
+            (&e.node, exec.to_string(), Some(format!("{exec}.")))
+        }
+        None => return None,
+    };
     let mut files = Vec::new();
     let mut values = Vec::new();
     for p in &n.param {
@@ -268,9 +292,14 @@ fn node_params<P: crate::node::params::NodeParams>(
             } else {
                 base.join(f)
             }),
-            (None, Some(k), Some(v)) => {
-                values.push(parse_override(&format!("{k}:={}", scalar(v))).ok()?)
-            }
+            (None, Some(k), Some(v)) => match &prefix {
+                None => values.push(parse_override(&format!("{k}:={}", scalar(v))).ok()?),
+                Some(pre) => {
+                    if let Some(k) = k.strip_prefix(pre.as_str()) {
+                        values.push(parse_override(&format!("{k}:={}", scalar(v))).ok()?)
+                    }
+                }
+            },
             _ => return None,
         }
     }
@@ -348,8 +377,7 @@ fn added_node(
                 .launch
                 .iter()
                 .find(|e| e.node.exec == "stereo_capture")
-                .map(|e| e.node.display_name())
-                .unwrap_or_default();
+                .map_or_else(|| "stereo_capture".to_string(), |e| e.node.display_name());
             extra.push(format!(
                 "{name}.wait_for_subscribers:={}",
                 c.wait_for_subscribers + 1
@@ -449,6 +477,16 @@ pub fn run_with(
     // The recorder runs until the nodes it records have finished (then SIGTERM
     // closes its bag); see the loop below.
     let recorder = options.record.as_ref().map(|_| "bag_recorder".to_string());
+    let recorder_wait_s = node_params::<crate::node::bag_recorder::RecorderParams>(
+        &f,
+        &base,
+        &overrides,
+        "bag_recorder",
+    )
+    .map_or(
+        crate::node::bag_recorder::RecorderParams::default().product_wait_s,
+        |p| p.product_wait_s,
+    );
     let overrides = overrides.as_slice();
     let mut cmds = Vec::new();
     for e in &f.launch {
@@ -531,7 +569,12 @@ pub fn run_with(
                 std::thread::sleep(Duration::from_millis(500));
                 eprintln!("[launch] every recorded node finished: stopping {r}");
                 let i = children.iter().position(|c| &c.0 == r).unwrap_or(0);
-                terminate(&mut children[i..=i]);
+                // The recorder waits up to its product_wait_s for products of
+                // ended scans still on the wire, then closes the bag.
+                terminate_within(
+                    &mut children[i..=i],
+                    Duration::from_secs_f64(recorder_wait_s + 5.0),
+                );
                 let code = children[i].2.unwrap_or(-1);
                 if code != 0 && children.iter().all(|c| c.2.is_some()) {
                     eprintln!("[launch] {r} exited with status {code}");

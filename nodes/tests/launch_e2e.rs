@@ -49,7 +49,18 @@ fn demo_profile_runs_one_scan_through_four_processes() {
     let tris = m["triangles"].as_u64().unwrap();
     assert!(epe > 0.0 && epe < 0.2, "EPE {epe}");
     assert!(tris > 1000, "{tris} triangles");
-    assert!(log.contains("0 lost"), "frames were lost over DDS");
+    // The matcher's line "scan ID: N frame pairs, L lost, …": parse L (a
+    // `contains("0 lost")` also matched "10 lost").
+    let lost: Vec<u64> = log
+        .lines()
+        .filter_map(|l| l.split(" frame pairs, ").nth(1))
+        .filter_map(|rest| rest.split(" lost").next()?.trim().parse().ok())
+        .collect();
+    assert_eq!(
+        lost,
+        vec![0],
+        "frame pairs lost over DDS (per scan): {lost:?}"
+    );
     for n in [
         "stereo_capture",
         "line_matcher",

@@ -103,6 +103,12 @@ fn tx_bytes(ns: &str, dev: &str) -> u64 {
 fn the_suite_runs_across_two_network_namespaces() {
     let tag = std::process::id() % 1000;
     let Some(net) = make_net(tag) else {
+        // CI runs as root with iproute2 (.ci/run installs it): there a skip would
+        // hide a failure, so it is one.
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "cannot create network namespaces under CI (needs root and iproute2)"
+        );
         eprintln!("SKIPPED: cannot create network namespaces here (needs root and iproute2)");
         return;
     };

@@ -175,7 +175,8 @@ fn lost_frames_are_tolerated_and_reported() {
     assert_eq!(r.frames_lost, 2);
     assert_eq!(r.frames_received, 78);
     assert!(r.valid_pixels > 1000);
-    assert_eq!(held.len(), 3);
+    // Its left and right images, their camera_info and the frame_info.
+    assert_eq!(held.len(), 5);
 }
 
 #[test]
@@ -227,7 +228,9 @@ fn malformed_messages_are_dropped_and_counted() {
     assert!(chain.matcher.on_scan_event(ev).is_empty());
     let nan = scan::io::FlowImage::new_invalid(8, 4);
     let img = msgs::convert::flow_to_image(&nan, Default::default()).unwrap();
-    assert!(chain.refiner.on_rough(img.clone()).is_empty());
+    // An empty flow is passed on unrefined (so the scan ends downstream too).
+    let passed = chain.refiner.on_rough(img.clone());
+    assert!(matches!(&passed[..], [o] if o.topic == topics::FLOW_REFINED));
     assert!(chain.mesh.on_flow(img.clone()).is_empty());
     let mut bad = img;
     bad.step += 1;
@@ -447,6 +450,7 @@ fn parameter_files_are_the_defaults() {
     check_params_file::<MeshParamsNode>();
     check_params_file::<linematch_nodes::node::bag_recorder::RecorderParams>();
     check_params_file::<linematch_nodes::node::bag_player::PlayerParams>();
+    check_params_file::<linematch_nodes::node::container::ContainerParams>();
 }
 
 #[test]
@@ -533,4 +537,44 @@ fn refiner_publishes_refined_flow_only_where_the_rough_flow_is_valid_unless_comp
         in_hole_completing > 0,
         "the fixture model completes nothing: the test would not see the parameter"
     );
+}
+
+/// Issue: camera_info was published once, latched, so image_transport's
+/// CameraSubscriber (an exact-time pairing of each image with the camera_info
+/// of the same stamp), image_proc and RViz's Camera display paired no frame.
+/// Paired here as CameraSubscriber does: by topic pair and exact stamp.
+#[test]
+fn regression_every_frame_has_a_camera_info_of_its_stamp() {
+    let mut cap = small_capture("");
+    cap.start_scan(t(1_000)).unwrap();
+    let mut frames = 0;
+    let mut k = 0;
+    while cap.scanning() {
+        let out = cap.step(t(1_000_000 + k * 8_333_333)).unwrap();
+        k += 1;
+        for (img_topic, info_topic) in [
+            (topics::LEFT_IMAGE, topics::LEFT_INFO),
+            (topics::RIGHT_IMAGE, topics::RIGHT_INFO),
+        ] {
+            let Some(Msg::Image(img)) = out.iter().find(|o| o.topic == img_topic).map(|o| &o.msg)
+            else {
+                continue;
+            };
+            let infos: Vec<_> = out
+                .iter()
+                .filter_map(|o| match &o.msg {
+                    Msg::CameraInfo(ci) if o.topic == info_topic => Some(ci),
+                    _ => None,
+                })
+                .collect();
+            assert_eq!(infos.len(), 1, "frame {k}: {info_topic}");
+            assert_eq!(
+                infos[0].header, img.header,
+                "frame {k}: stamp or frame_id differ"
+            );
+            assert_eq!((infos[0].width, infos[0].height), (img.width, img.height));
+            frames += 1;
+        }
+    }
+    assert_eq!(frames, 2 * 80);
 }

@@ -16,14 +16,36 @@ fn bin(n: &str) -> PathBuf {
     Path::new(env!("CARGO_BIN_EXE_linematch")).with_file_name(n)
 }
 
-fn start(n: &str, dom: &str, args: &[String]) -> Child {
+/// Starts a node whose stderr goes to `logs/NAME.log` (appended: a restarted
+/// node's log follows the killed one's), shown when the test fails.
+fn start(n: &str, dom: &str, args: &[String], logs: &Path) -> Child {
+    let log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(logs.join(format!("{n}.log")))
+        .unwrap();
     Command::new(bin(n))
         .args(args)
         .env("ROS_DOMAIN_ID", dom)
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(log)
         .spawn()
         .unwrap()
+}
+
+/// Every node's log, for a failure message.
+fn logs_of(logs: &Path) -> String {
+    let mut out = String::new();
+    for n in [
+        "stereo_capture",
+        "line_matcher",
+        "gan_refiner",
+        "mesh_publisher",
+    ] {
+        let text = std::fs::read_to_string(logs.join(format!("{n}.log"))).unwrap_or_default();
+        out.push_str(&format!("--- {n} ---\n{text}\n"));
+    }
+    out
 }
 
 fn stop(mut c: Child) {
@@ -45,6 +67,7 @@ fn run(victim: &str, dom: &str) {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("out");
     let samples = tmp.path().join("samples");
+    let logs = tmp.path().to_path_buf();
     let p = |s: String| ["-p".to_string(), s];
     let args = |n: &str| -> Vec<String> {
         match n {
@@ -56,7 +79,7 @@ fn run(victim: &str, dom: &str) {
     };
     let mut nodes: Vec<(String, Child)> = ["line_matcher", "gan_refiner", "mesh_publisher"]
         .iter()
-        .map(|n| (n.to_string(), start(n, dom, &args(n))))
+        .map(|n| (n.to_string(), start(n, dom, &args(n), &logs)))
         .collect();
     // 3 scans of 60 pairs at 40 Hz: 1.5 s each; a 1 s pause between them comes from
     // waiting for the two scan_events subscribers (matcher and mesh publisher).
@@ -73,7 +96,7 @@ fn run(victim: &str, dom: &str) {
         cap_args.extend(p(s.to_string()));
     }
     cap_args.extend(p(format!("output_dir:={}", samples.display())));
-    let mut cap = start("stereo_capture", dom, &cap_args);
+    let mut cap = start("stereo_capture", dom, &cap_args, &logs);
     // Kill the victim once scan 0 runs (its ground truth folder appears at START).
     let t0 = Instant::now();
     while !samples.join("scan_0000").is_dir() {
@@ -85,25 +108,27 @@ fn run(victim: &str, dom: &str) {
     }
     std::thread::sleep(Duration::from_millis(500));
     let expect = if victim == "stereo_capture" {
-        // The capture itself: a new one (1 scan) starts over at scan_0000; the
-        // matcher and the mesh publisher drop the scan that never completed.
+        // The capture itself: a new one (1 scan) goes on after the ids in its
+        // output folder (scan_0000 is there), so its scan is scan_0001 and
+        // nothing is overwritten; the matcher ends the killed scan_0000 when the
+        // new START comes (or after its idle timeout).
         cap.kill().unwrap();
         cap.wait().unwrap();
         std::thread::sleep(Duration::from_millis(300));
         let mut again = cap_args.clone();
         again.extend(p("scans:=1".to_string()));
-        cap = start("stereo_capture", dom, &again);
-        "scan_0000"
+        cap = start("stereo_capture", dom, &again, &logs);
+        "scan_0001"
     } else {
         let i = nodes.iter().position(|n| n.0 == victim).unwrap();
         nodes[i].1.kill().unwrap(); // SIGKILL
         nodes[i].1.wait().unwrap();
         std::thread::sleep(Duration::from_millis(300));
-        nodes[i].1 = start(victim, dom, &args(victim));
+        nodes[i].1 = start(victim, dom, &args(victim), &logs);
         "scan_0002"
     };
     let status = cap.wait().unwrap();
-    assert!(status.success());
+    assert!(status.success(), "{}", logs_of(&logs));
     let metrics = out.join(expect).join("metrics.json");
     let t0 = Instant::now();
     while !metrics.is_file() && t0.elapsed() < Duration::from_secs(30) {
@@ -114,7 +139,8 @@ fn run(victim: &str, dom: &str) {
     }
     assert!(
         metrics.is_file(),
-        "{victim} restarted: {expect} produced no metrics"
+        "{victim} restarted: {expect} produced no metrics\n{}",
+        logs_of(&logs)
     );
     let m: serde_json::Value = serde_json::from_slice(&std::fs::read(&metrics).unwrap()).unwrap();
     let epe = m
@@ -151,4 +177,67 @@ fn a_killed_and_restarted_capture_scans_again_through_the_running_nodes() {
         "stereo_capture",
         &(100 + std::process::id() % 20).to_string(),
     );
+}
+
+/// A capture killed mid-scan (SIGKILL: no COMPLETE, no ABORT) never leaves the
+/// matcher waiting: with `scans: 1` it ends the scan `idle_timeout_s` after the
+/// last pair and exits 0. The bound is the issue's: within idle_timeout_s + 1 s
+/// of the kill (the kill comes after the last pair, so this is a loose bound on
+/// the node; no speed is asserted).
+#[test]
+fn a_capture_killed_mid_scan_ends_the_matchers_scan_within_idle_timeout() {
+    let dom = (120 + std::process::id() % 20).to_string();
+    let tmp = tempfile::tempdir().unwrap();
+    let logs = tmp.path().to_path_buf();
+    let idle_s = 2.0;
+    let p = |s: &str| ["-p".to_string(), s.to_string()];
+    let m_args: Vec<String> = [
+        p("scans:=1"),
+        p(&format!("idle_timeout_s:={idle_s}")),
+        p("linger_s:=0"),
+    ]
+    .concat();
+    let mut matcher = start("line_matcher", &dom, &m_args, &logs);
+    let cap_args: Vec<String> = [
+        p("scale:=0.2"),
+        p("line_positions:=400"),
+        p("rate_hz:=40"),
+        p("scans:=1"),
+        p("wait_for_subscribers:=1"),
+        p("start_delay_s:=0.5"),
+    ]
+    .concat();
+    let mut cap = start("stereo_capture", &dom, &cap_args, &logs);
+    // Kill it once frames flow (the matcher logs nothing before a scan's end, so
+    // wait a fixed 4 s: start-up, discovery, the 0.5 s delay, then frames; the
+    // 400-pair sweep at 40 Hz lasts 10 s).
+    std::thread::sleep(Duration::from_secs(4));
+    assert!(
+        cap.try_wait().unwrap().is_none(),
+        "capture ended early\n{}",
+        logs_of(&logs)
+    );
+    cap.kill().unwrap();
+    cap.wait().unwrap();
+    let killed = Instant::now();
+    let status = loop {
+        if let Some(s) = matcher.try_wait().unwrap() {
+            break Some(s);
+        }
+        if killed.elapsed() > Duration::from_secs_f64(idle_s + 1.0) {
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let waited = killed.elapsed().as_secs_f64();
+    if status.is_none() {
+        stop(matcher);
+    }
+    let log = logs_of(&logs);
+    let status = status.unwrap_or_else(|| {
+        panic!("line_matcher still waiting {waited:.1} s after the capture was killed\n{log}")
+    });
+    assert!(status.success(), "{log}");
+    assert!(log.contains("ended: idle timeout"), "{log}");
+    eprintln!("line_matcher ended the killed capture's scan {waited:.2} s after the kill");
 }

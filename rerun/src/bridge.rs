@@ -243,9 +243,12 @@ impl RerunBridge {
         if which > 2 {
             return;
         }
-        self.rig.on_camera_info(which, info);
-        self.rig_logged = false;
-        self.try_log_rig();
+        // camera_info comes with every frame: the rig is logged again only when
+        // the calibration changes.
+        if self.rig.on_camera_info(which, info) {
+            self.rig_logged = false;
+            self.try_log_rig();
+        }
     }
 
     pub fn on_tf(&mut self, tf: TFMessage) {

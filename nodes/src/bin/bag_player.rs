@@ -59,7 +59,7 @@ fn run() -> Result<(), NodeError> {
         }
         std::thread::sleep(Duration::from_millis(20));
     }
-    ros.linger(p.start_delay_s);
+    ros.pause_serving(p.start_delay_s, || {});
     let t0 = Instant::now();
     let mut published = 0u64;
     while !ros.stopping() && !player.finished() {

@@ -43,7 +43,16 @@ fn run() -> Result<(), NodeError> {
     let mut bad = 0u64;
     let mut done_at: Option<Instant> = None;
     let mut error = None;
-    'outer: while !ros.stopping() {
+    let mut stopping_since: Option<Instant> = None;
+    'outer: loop {
+        if ros.stopping() {
+            // Asked to stop: the products of ended scans still on the way are
+            // waited for (at most product_wait_s after the scan ended).
+            let since = *stopping_since.get_or_insert_with(Instant::now);
+            if rec.products_settled(now_ns()) || since.elapsed().as_secs_f64() >= p.product_wait_s {
+                break;
+            }
+        }
         let mut busy = false;
         for (i, s) in subs.iter().enumerate() {
             for (cdr, source_ns) in s.take_raw(&mut bad) {
@@ -56,21 +65,31 @@ fn run() -> Result<(), NodeError> {
                 }
             }
         }
-        if rec.done() && done_at.is_none() {
+        if rec.done(now_ns()) && done_at.is_none() {
             done_at = Some(Instant::now());
         }
         if done_at.is_some_and(|t| t.elapsed().as_secs_f64() >= p.linger_s) {
             break;
         }
-        let (n, scans) = (rec.messages(), rec.scans_complete());
+        let (n, scans, short) = (
+            rec.messages(),
+            rec.scans_complete(),
+            if rec.products_settled(now_ns()) {
+                rec.missing().len()
+            } else {
+                0
+            },
+        );
         ros.diagnostics(|| DiagnosticStatus {
-            level: if bad == 0 {
+            level: if bad == 0 && short == 0 {
                 DiagnosticStatus::OK
             } else {
                 DiagnosticStatus::WARN
             },
             name: name.clone(),
-            message: if bad == 0 {
+            message: if short > 0 {
+                format!("{short} scan(s) recorded without all their products")
+            } else if bad == 0 {
                 "recording".into()
             } else {
                 format!("{bad} samples could not be taken")
@@ -79,6 +98,7 @@ fn run() -> Result<(), NodeError> {
             values: vec![
                 KeyValue::new("messages", n.to_string()),
                 KeyValue::new("scans complete", scans.to_string()),
+                KeyValue::new("scans missing products", short.to_string()),
                 KeyValue::new("output", p.output.clone()),
             ],
         });
@@ -87,6 +107,17 @@ fn run() -> Result<(), NodeError> {
         }
     }
     let n = rec.messages();
+    match rec.write_account() {
+        Ok(missing) => {
+            for m in &missing {
+                eprintln!(
+                    "[{name}] warning: the bag misses products of {m} (waited {} s; product_wait_s)",
+                    p.product_wait_s
+                );
+            }
+        }
+        Err(e) => eprintln!("[{name}] warning: the per-scan account was not written: {e}"),
+    }
     let files = rec.finish()?;
     let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
     eprintln!(

@@ -42,7 +42,13 @@ fn run() -> Result<(), NodeError> {
         topics::FLOW_ROUGH,
         &linematch_nodes::node::Msg::Image(Default::default()),
     )?;
+    // A scan the matcher ends without the capture's COMPLETE is announced here.
+    ros.advertise(
+        topics::SCAN_EVENTS,
+        &linematch_nodes::node::Msg::ScanEvent(Default::default()),
+    )?;
     let mut bad = 0u64;
+    let mut reported = 0usize;
     while !ros.stopping() && !m.finished() {
         for (i, s) in infos.iter().enumerate() {
             for info in take_all(s, &mut bad) {
@@ -87,20 +93,19 @@ fn run() -> Result<(), NodeError> {
             });
         }
         outs.extend(m.tick(Time::now()));
-        let flows = outs
-            .iter()
-            .filter(|o| o.topic == topics::FLOW_ROUGH)
-            .count();
-        for r in &m.reports[m.reports.len().saturating_sub(flows)..] {
-            eprintln!(
-                "[{name}] scan {}: {} frame pairs, {} lost, {} valid pixels",
-                r.scan_id, r.frames_received, r.frames_lost, r.valid_pixels
-            );
+        for r in &m.reports[reported..] {
+            eprintln!("[{name}] {r}");
         }
+        reported = m.reports.len();
         ros.publish(outs)?;
-        let (scans, lost) = (
+        let (scans, lost, aborted, early) = (
             m.scans_done(),
             m.reports.iter().map(|r| r.frames_lost).sum::<u32>(),
+            m.reports.iter().filter(|r| r.aborted).count(),
+            m.reports
+                .iter()
+                .filter(|r| !r.aborted && r.frames_lost > 0)
+                .count(),
         );
         ros.diagnostics(|| {
             m.drops.status(
@@ -108,6 +113,8 @@ fn run() -> Result<(), NodeError> {
                 vec![
                     KeyValue::new("scans matched", scans.to_string()),
                     KeyValue::new("frames lost", lost.to_string()),
+                    KeyValue::new("scans aborted", aborted.to_string()),
+                    KeyValue::new("scans published incomplete", early.to_string()),
                     KeyValue::new("undecodable samples", bad.to_string()),
                 ],
             )

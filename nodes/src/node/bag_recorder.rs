@@ -5,6 +5,13 @@
 //! The bag's chunk in progress is finished at every scan's COMPLETE event, so a
 //! recorder killed after a scan has that whole scan on disk; SIGINT/SIGTERM close
 //! the file properly.
+//!
+//! A recording says what it missed ([`super::scan_ledger`]): for each scan that
+//! ended, the recorder waits up to `product_wait_s` for that scan's products among
+//! the recorded topics (rough and refined flow, cloud, mesh, marker), also when
+//! asked to stop, and then writes an MCAP Metadata record `linematch_scans` (per
+//! scan: `ok`, or the products it never received) and says the same on stderr
+//! and `/diagnostics`. It never stops silently short.
 
 use std::path::PathBuf;
 
@@ -14,6 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use super::params::{NodeParams, ParamSpec, Range};
 use super::raw::{known_type, qos_desc_for};
+use super::scan_ledger::{header_stamp_ns, Missing, Product, ScanLedger};
 use super::{topics, NodeError};
 
 /// Parameters of `bag_recorder`.
@@ -29,6 +37,7 @@ pub struct RecorderParams {
     pub overwrite: bool,
     pub scans: u32,
     pub linger_s: f64,
+    pub product_wait_s: f64,
 }
 
 impl Default for RecorderParams {
@@ -43,6 +52,7 @@ impl Default for RecorderParams {
             overwrite: false,
             scans: 0,
             linger_s: 0.5,
+            product_wait_s: 30.0,
         }
     }
 }
@@ -58,8 +68,9 @@ impl NodeParams for RecorderParams {
             ParamSpec { name: "split_size_mib", description: "start a new file after this much message data, 0 = never", unit: "MiB", range: Range::Num(0.0, 1e7) },
             ParamSpec { name: "split_duration_s", description: "start a new file after this much log time, 0 = never", unit: "s", range: Range::Num(0.0, 1e7) },
             ParamSpec { name: "overwrite", description: "replace an existing output file", unit: "bool", range: Range::Any },
-            ParamSpec { name: "scans", description: "stop after this many scans' COMPLETE events on scan_events, 0 = record until SIGINT", unit: "1", range: Range::Num(0.0, 1e9) },
+            ParamSpec { name: "scans", description: "stop after this many scans have ended on scan_events (COMPLETE, or line_matcher's ABORT) and their products are recorded, 0 = record until SIGINT", unit: "1", range: Range::Num(0.0, 1e9) },
             ParamSpec { name: "linger_s", description: "keep recording this long after the last scan (late messages such as the mesh)", unit: "s", range: Range::Num(0.0, 3600.0) },
+            ParamSpec { name: "product_wait_s", description: "after a scan ends (and when asked to stop), longest wait for its products (flows, cloud, mesh, marker) among the recorded topics; what has not come by then is reported missing in the bag's metadata, on stderr and /diagnostics", unit: "s", range: Range::Num(0.0, 3600.0) },
         ];
         S
     }
@@ -167,8 +178,10 @@ pub struct Recorder {
     writer: Option<bag::BagWriter>,
     ids: Vec<bag::TopicId>,
     scan_events: Option<usize>,
+    /// The product each recorded topic carries, if any.
+    products: Vec<Option<Product>>,
     topics: Vec<RecordedTopic>,
-    scans_complete: u32,
+    ledger: ScanLedger,
     /// Recording stopped by a write error (the file keeps every finished chunk).
     pub failed: Option<String>,
 }
@@ -203,13 +216,19 @@ impl Recorder {
         let scan_events = topics.iter().position(|t| {
             t.type_name == ScanEvent::TYPE_NAME && t.name.ends_with(topics::SCAN_EVENTS)
         });
+        let products: Vec<Option<Product>> =
+            topics.iter().map(|t| Product::of_topic(&t.name)).collect();
+        let mut expected: Vec<Product> = products.iter().flatten().copied().collect();
+        expected.sort();
+        expected.dedup();
         Ok(Recorder {
             params,
             writer: Some(writer),
             ids,
             scan_events,
+            products,
             topics,
-            scans_complete: 0,
+            ledger: ScanLedger::new(expected),
             failed: None,
         })
     }
@@ -239,28 +258,79 @@ impl Recorder {
             self.failed = Some(e.to_string());
             return Err(NodeError::other("recording", e.to_string()));
         }
+        if let Some(p) = self.products.get(topic).copied().flatten() {
+            self.ledger.on_product(p, header_stamp_ns(cdr));
+        }
         if Some(topic) == self.scan_events {
             if let Ok(ev) = msgs::from_cdr_payload::<ScanEvent>(cdr) {
-                if ev.event == ScanEvent::COMPLETE {
-                    self.scans_complete += 1;
-                    if let Err(e) = w.flush() {
-                        self.failed = Some(e.to_string());
-                        return Err(NodeError::other("recording", e.to_string()));
+                let stamp = ev.header.stamp.to_nanos();
+                match ev.event {
+                    ScanEvent::START => self.ledger.on_start(&ev.scan_id, stamp),
+                    ScanEvent::COMPLETE => {
+                        self.ledger.on_complete(&ev.scan_id, log_time_ns);
+                        if let Err(e) = w.flush() {
+                            self.failed = Some(e.to_string());
+                            return Err(NodeError::other("recording", e.to_string()));
+                        }
                     }
+                    ScanEvent::ABORT => self.ledger.on_abort(&ev.scan_id, stamp, log_time_ns),
+                    _ => {}
                 }
             }
         }
         Ok(())
     }
 
-    /// Scans whose COMPLETE was recorded.
+    /// Scans ended on `scan_events` (COMPLETE, or line_matcher's ABORT), each once.
     pub fn scans_complete(&self) -> u32 {
-        self.scans_complete
+        self.ledger.scans_ended()
     }
 
-    /// Whether `scans` scans are recorded (never with `scans` 0).
-    pub fn done(&self) -> bool {
-        self.params.scans > 0 && self.scans_complete >= self.params.scans
+    /// The ended scans whose products have not all been recorded yet.
+    pub fn missing(&self) -> Vec<Missing> {
+        self.ledger.missing()
+    }
+
+    /// Whether the wait for the ended scans' products is over at `now_ns` (the
+    /// clock of `log_time_ns`): every product is in, or `product_wait_s` has passed
+    /// since the last scan ended.
+    pub fn products_settled(&self, now_ns: u64) -> bool {
+        let waited = self
+            .ledger
+            .last_end_ns()
+            .is_none_or(|t| now_ns.saturating_sub(t) as f64 >= self.params.product_wait_s * 1e9);
+        waited || self.ledger.missing().is_empty()
+    }
+
+    /// Whether `scans` scans are recorded (never with `scans` 0): ended, and
+    /// their products in or waited for.
+    pub fn done(&self, now_ns: u64) -> bool {
+        self.params.scans > 0
+            && self.ledger.scans_ended() >= self.params.scans
+            && self.products_settled(now_ns)
+    }
+
+    /// Writes the per-scan account (`linematch_scans` metadata: scan id → `ok` or
+    /// the missing products) into the bag; returns the missing ones.
+    pub fn write_account(&mut self) -> Result<Vec<Missing>, NodeError> {
+        let missing = self.ledger.missing();
+        let mut values = std::collections::BTreeMap::new();
+        for id in self.ledger.ended_ids() {
+            let v = missing
+                .iter()
+                .find(|m| m.scan_id == id)
+                .map_or_else(|| "ok".to_string(), |m| m.to_string());
+            values.insert(id, v);
+        }
+        values.insert(
+            "scans_aborted".into(),
+            self.ledger.scans_aborted().to_string(),
+        );
+        if let Some(w) = self.writer.as_mut() {
+            w.write_metadata("linematch_scans", values)
+                .map_err(|e| NodeError::other("recording", e.to_string()))?;
+        }
+        Ok(missing)
     }
 
     /// Messages recorded.

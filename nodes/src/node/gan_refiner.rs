@@ -102,6 +102,7 @@ impl GanRefiner {
         self.refiner.as_ref().map_or("pass-through", Refiner::kind)
     }
 
+    /// Flows published (refined, or passed on empty).
     pub fn scans_done(&self) -> u32 {
         self.published
     }
@@ -152,8 +153,16 @@ impl GanRefiner {
             .iter()
             .any(|f| f[0].is_finite() && f[1].is_finite())
         {
-            self.drops.drop(NODE, "empty flow", "every pixel is NaN");
-            return Vec::new();
+            // Nothing to refine (a scan `line_matcher` aborted, or one that saw
+            // nothing): passed on as it is, so the scan ends downstream too.
+            self.drops.drop(
+                NODE,
+                "empty flow",
+                "every pixel is NaN: passed on unrefined",
+            );
+            self.textures.remove(&stamp_key(&img.header.stamp));
+            self.published += 1;
+            return vec![Out::new(topics::FLOW_REFINED, Msg::Image(img))];
         }
         if self.refiner.is_none() {
             self.published += 1;

@@ -34,6 +34,8 @@ pub struct MatcherParams {
     pub max_pending: u32,
     pub max_unpaired: u32,
     pub complete_wait_s: f64,
+    pub idle_timeout_s: f64,
+    pub min_coverage: f64,
     pub scans: u32,
     pub linger_s: f64,
 }
@@ -46,6 +48,8 @@ impl Default for MatcherParams {
             max_pending: 16,
             max_unpaired: 64,
             complete_wait_s: 0.5,
+            idle_timeout_s: 3.0,
+            min_coverage: 0.5,
             scans: 0,
             linger_s: 1.0,
         }
@@ -61,6 +65,8 @@ impl NodeParams for MatcherParams {
             ParamSpec { name: "max_pending", description: "frame pairs held to reorder before a missing one is declared lost", unit: "1", range: Range::Num(1.0, 4096.0) },
             ParamSpec { name: "max_unpaired", description: "images / frame infos held while waiting for the rest of their pair", unit: "1", range: Range::Num(3.0, 65536.0) },
             ParamSpec { name: "complete_wait_s", description: "after a scan's COMPLETE, longest wait for its frame pairs still on the way (frames and events are separate topics) before the missing ones are declared lost; 0 = none", unit: "s", range: Range::Num(0.0, 60.0) },
+            ParamSpec { name: "idle_timeout_s", description: "a scan with no new frame pair for this long ends with the missing pairs lost (a lost COMPLETE, a capture killed mid-scan); a few frame periods plus the capture's pauses", unit: "s", range: Range::Num(0.05, 3600.0) },
+            ParamSpec { name: "min_coverage", description: "share of a scan's announced frame pairs below which a scan that ended early is ABORTed (no flow) instead of published with its loss", unit: "1", range: Range::Num(0.0, 1.0) },
             ParamSpec { name: "scans", description: "scans to match before exiting, 0 = run until stopped", unit: "1", range: Range::Num(0.0, 1e9) },
             ParamSpec { name: "linger_s", description: "time to keep running after the last scan so reliable messages are delivered", unit: "s", range: Range::Num(0.0, 3600.0) },
         ];
@@ -78,10 +84,14 @@ struct ScanState {
     lost: u32,
     received: u32,
     frame_len: usize,
+    /// Width and height of the cameras (px).
+    matcher_size: (usize, usize),
     /// COMPLETE came while frame pairs were missing: waiting for them.
     completing: bool,
     /// The first [`LineMatcher::tick`] after COMPLETE.
     completing_since: Option<i64>,
+    /// The first [`LineMatcher::tick`] after the last pair (or START).
+    idle_since: Option<i64>,
 }
 
 #[derive(Default)]
@@ -91,13 +101,56 @@ struct Partial {
     info: Option<FrameInfo>,
 }
 
-/// What the last completed scan gave.
+/// How a scan ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ScanEnd {
+    /// The capture's COMPLETE (after any wait for late pairs).
+    Complete,
+    /// Every pair START announced was in before COMPLETE came.
+    AllPairs,
+    /// No pair for `idle_timeout_s`: the missing pairs are lost.
+    IdleTimeout,
+    /// The next scan's START came first.
+    Restarted,
+}
+
+impl ScanEnd {
+    pub fn name(self) -> &'static str {
+        match self {
+            ScanEnd::Complete => "complete",
+            ScanEnd::AllPairs => "all pairs in",
+            ScanEnd::IdleTimeout => "idle timeout",
+            ScanEnd::Restarted => "restarted",
+        }
+    }
+}
+
+/// What an ended scan gave.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ScanReport {
     pub scan_id: String,
     pub frames_received: u32,
     pub frames_lost: u32,
     pub valid_pixels: usize,
+    pub ended: ScanEnd,
+    /// Ended early with fewer than `min_coverage` of its pairs: no flow published.
+    pub aborted: bool,
+}
+
+/// The matcher's log line of an ended scan (tests parse "N frame pairs, L lost").
+impl std::fmt::Display for ScanReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "scan {}: {} frame pairs, {} lost, {} valid pixels, ended: {}{}",
+            self.scan_id,
+            self.frames_received,
+            self.frames_lost,
+            self.valid_pixels,
+            self.ended.name(),
+            if self.aborted { " (aborted)" } else { "" }
+        )
+    }
 }
 
 /// The matcher node's logic.
@@ -108,6 +161,8 @@ pub struct LineMatcher {
     partial: BTreeMap<i64, Partial>,
     scan: Option<ScanState>,
     finished_ids: std::collections::VecDeque<String>,
+    /// START stamps (ns) of the last scans this matcher ended.
+    ended_starts: std::collections::VecDeque<i64>,
     pub drops: Drops,
     pub reports: Vec<ScanReport>,
 }
@@ -126,9 +181,15 @@ impl LineMatcher {
             partial: BTreeMap::new(),
             scan: None,
             finished_ids: Default::default(),
+            ended_starts: Default::default(),
             drops: Drops::default(),
             reports: Vec::new(),
         })
+    }
+
+    /// Whether a scan is open (started, not ended yet).
+    pub fn in_scan(&self) -> bool {
+        self.scan.is_some()
     }
 
     /// Scans matched so far.
@@ -154,16 +215,20 @@ impl LineMatcher {
             ScanEvent::START => {
                 // A scan still waiting for its last frames ends now (they are lost).
                 let mut out = if self.scan.as_ref().is_some_and(|s| s.completing) {
-                    self.finish()
+                    self.finish(ScanEnd::Complete)
                 } else {
                     Vec::new()
                 };
-                if let Some(old) = self.scan.take() {
-                    self.drops.drop(
-                        NODE,
-                        "scan aborted",
-                        format!("{} restarted by {} before COMPLETE", old.id, ev.scan_id),
+                // A capture restarted after a scan ended early starts again with an
+                // id it used before: its START is authoritative.
+                self.finished_ids.retain(|i| *i != ev.scan_id);
+                // A scan that never completed ends now, early, with what it has.
+                if let Some(old) = self.scan.as_ref() {
+                    eprintln!(
+                        "[{NODE}] scan {}: START of {} before its COMPLETE",
+                        old.id, ev.scan_id
                     );
+                    out.extend(self.finish(ScanEnd::Restarted));
                 }
                 self.start(ev);
                 // Frames that arrived before START (reordered) are used now; held
@@ -203,6 +268,20 @@ impl LineMatcher {
             }
             ScanEvent::COMPLETE => self.complete(&ev),
             ScanEvent::ABORT => {
+                // An ABORT stamped with a START stamp is a per-scan product: the
+                // end that a matcher (this one, heard back) announced for a scan
+                // it already ended. Only the capture's own ABORT (stamped when it
+                // stopped) discards the open scan; a capture restarted with the
+                // same ids must not lose its new scan to the old one's ABORT.
+                let stamp = stamp_key(&ev.header.stamp);
+                if self.ended_starts.contains(&stamp)
+                    || self
+                        .scan
+                        .as_ref()
+                        .is_some_and(|s| stamp_key(&s.header.stamp) == stamp)
+                {
+                    return Vec::new();
+                }
                 if self.scan.as_ref().is_some_and(|s| s.id == ev.scan_id) {
                     self.scan = None;
                 }
@@ -248,8 +327,10 @@ impl LineMatcher {
                     lost: 0,
                     received: 0,
                     frame_len: (rig.left.width_px * rig.left.height_px) as usize,
+                    matcher_size: (rig.left.width_px as usize, rig.left.height_px as usize),
                     completing: false,
                     completing_since: None,
+                    idle_since: None,
                 })
             }
             Err(e) => self
@@ -311,18 +392,27 @@ impl LineMatcher {
 
     /// Called every loop round with the current time: a scan whose COMPLETE came
     /// while frame pairs were missing ends `complete_wait_s` after the first tick
-    /// that saw it waiting (the missing pairs are lost).
+    /// that saw it waiting (the missing pairs are lost); any scan ends
+    /// `idle_timeout_s` after the first tick that followed its last pair (or its
+    /// START), announced on `scan_events` (see the module doc).
     pub fn tick(&mut self, now: Time) -> Vec<Out> {
+        let now_ns = now.to_nanos();
         let wait_ns = (self.params.complete_wait_s * 1e9) as i64;
-        let Some(scan) = self.scan.as_mut().filter(|s| s.completing) else {
+        let idle_ns = (self.params.idle_timeout_s * 1e9) as i64;
+        let Some(scan) = self.scan.as_mut() else {
             return Vec::new();
         };
-        let since = *scan.completing_since.get_or_insert(now.to_nanos());
-        if now.to_nanos() - since >= wait_ns {
-            self.finish()
-        } else {
-            Vec::new()
+        if scan.completing {
+            let since = *scan.completing_since.get_or_insert(now_ns);
+            if now_ns - since >= wait_ns {
+                return self.finish(ScanEnd::Complete);
+            }
         }
+        let idle = *scan.idle_since.get_or_insert(now_ns);
+        if now_ns - idle >= idle_ns {
+            return self.finish(ScanEnd::IdleTimeout);
+        }
+        Vec::new()
     }
 
     fn evict(&mut self) {
@@ -404,13 +494,19 @@ impl LineMatcher {
             return Vec::new();
         }
         scan.received += 1;
+        scan.idle_since = None;
         scan.pending.insert(k, (l, r));
         let cap = self.params.max_pending as usize;
         if let Err(e) = drain(scan, cap) {
             self.drops.drop(NODE, "matcher error", e);
         }
-        if scan.completing && all_in(scan) {
-            return self.finish();
+        if all_in(scan) {
+            let how = if scan.completing {
+                ScanEnd::Complete
+            } else {
+                ScanEnd::AllPairs
+            };
+            return self.finish(how);
         }
         Vec::new()
     }
@@ -425,6 +521,8 @@ impl LineMatcher {
                     return Vec::new();
                 }
             }
+            // Ended already (every pair was in, or it timed out): nothing to do.
+            _ if self.finished_ids.contains(&ev.scan_id) => return Vec::new(),
             _ => {
                 self.drops.drop(
                     NODE,
@@ -434,18 +532,85 @@ impl LineMatcher {
                 return Vec::new();
             }
         }
-        self.finish()
+        self.finish(ScanEnd::Complete)
     }
 
-    /// Ends the current scan: missing pairs are lost, the flow is published.
-    fn finish(&mut self) -> Vec<Out> {
+    /// Ends the current scan: missing pairs are lost, the flow is published
+    /// (or, for a scan that ended early below `min_coverage`, an ABORT).
+    fn finish(&mut self, ended: ScanEnd) -> Vec<Out> {
         let Some(mut scan) = self.scan.take() else {
             return Vec::new();
         };
         self.remember_finished(scan.id.clone());
+        if self.ended_starts.len() >= 16 {
+            self.ended_starts.pop_front();
+        }
+        self.ended_starts.push_back(stamp_key(&scan.header.stamp));
+        let early = matches!(ended, ScanEnd::IdleTimeout | ScanEnd::Restarted);
+        let coverage = if scan.expected == 0 {
+            1.0
+        } else {
+            f64::from(scan.received) / scan.expected as f64
+        };
+        let mut out = Vec::new();
+        if early {
+            let abort = coverage < self.params.min_coverage;
+            let missing = scan.expected.saturating_sub(scan.received as usize);
+            let why = match ended {
+                ScanEnd::Restarted => "the next scan started before its COMPLETE".to_string(),
+                _ => format!("no frame pair for {} s", self.params.idle_timeout_s),
+            };
+            let message = format!(
+                "line_matcher: {why}, {missing} of {} pairs lost{}",
+                scan.expected,
+                if abort {
+                    format!(
+                        "; below min_coverage {} ({:.1} % in): aborted",
+                        self.params.min_coverage,
+                        100.0 * coverage
+                    )
+                } else {
+                    String::new()
+                }
+            );
+            eprintln!("[{NODE}] scan {}: {message}", scan.id);
+            out.push(Out::new(
+                topics::SCAN_EVENTS,
+                Msg::ScanEvent(ScanEvent {
+                    header: scan.header.clone(),
+                    scan_id: scan.id.clone(),
+                    event: if abort {
+                        ScanEvent::ABORT
+                    } else {
+                        ScanEvent::COMPLETE
+                    },
+                    frame_count: scan.received,
+                    line_positions: scan.expected as u32,
+                    message,
+                }),
+            ));
+            if abort {
+                // An empty flow under the scan's stamp ends the scan in the
+                // refiner and the mesh publisher too (it counts toward `scans`).
+                let (w, h) = (scan.matcher_size.0, scan.matcher_size.1);
+                match flow_to_image(&FlowImage::new_invalid(w, h), scan.header.clone()) {
+                    Ok(img) => out.insert(0, Out::new(topics::FLOW_ROUGH, Msg::Image(img))),
+                    Err(e) => self.drops.drop(NODE, "matcher error", e),
+                }
+                self.reports.push(ScanReport {
+                    scan_id: scan.id.clone(),
+                    frames_received: scan.received,
+                    frames_lost: missing as u32,
+                    valid_pixels: 0,
+                    ended,
+                    aborted: true,
+                });
+                return out;
+            }
+        }
         if let Err(e) = drain(&mut scan, 0) {
             self.drops.drop(NODE, "matcher error", e);
-            return Vec::new();
+            return out;
         }
         if scan.lost > 0 {
             eprintln!(
@@ -457,7 +622,7 @@ impl LineMatcher {
             Ok(r) => r,
             Err(e) => {
                 self.drops.drop(NODE, "matcher error", e);
-                return Vec::new();
+                return out;
             }
         };
         let report = ScanReport {
@@ -465,15 +630,16 @@ impl LineMatcher {
             frames_received: scan.received,
             frames_lost: scan.lost,
             valid_pixels: result.valid_count(),
+            ended,
+            aborted: false,
         };
         self.reports.push(report);
         match flow_to_image(&result.flow, scan.header.clone()) {
-            Ok(img) => vec![Out::new(topics::FLOW_ROUGH, Msg::Image(img))],
-            Err(e) => {
-                self.drops.drop(NODE, "matcher error", e);
-                Vec::new()
-            }
+            // The flow first: a node that ends its scan on the event finds it in.
+            Ok(img) => out.insert(0, Out::new(topics::FLOW_ROUGH, Msg::Image(img))),
+            Err(e) => self.drops.drop(NODE, "matcher error", e),
         }
+        out
     }
 
     /// The flow of a finished scan, for tests: the last `flow/rough` as core type.

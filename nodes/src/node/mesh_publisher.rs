@@ -89,6 +89,8 @@ pub struct MeshPublisher {
     textures: BTreeMap<i64, RgbImage>,
     pub drops: Drops,
     pub reports: Vec<MeshReport>,
+    /// Scans that ended here without a mesh: aborted upstream, or an empty flow.
+    pub aborted: u32,
 }
 
 const NODE: &str = "mesh_publisher";
@@ -120,6 +122,7 @@ impl MeshPublisher {
             textures: BTreeMap::new(),
             drops: Drops::default(),
             reports: Vec::new(),
+            aborted: 0,
         })
     }
 
@@ -132,8 +135,9 @@ impl MeshPublisher {
         }
     }
 
+    /// Scans ended: meshes published, and scans that ended without one.
     pub fn scans_done(&self) -> u32 {
-        self.reports.len() as u32
+        self.reports.len() as u32 + self.aborted
     }
 
     pub fn finished(&self) -> bool {
@@ -148,9 +152,27 @@ impl MeshPublisher {
         self.rig.on_tf(tf);
     }
 
+    /// A `scan_events` message: START is kept for the scan's flow; an ABORT
+    /// stamped with a pending scan's START stamp (a per-scan product, as
+    /// `line_matcher` sends for a scan it ended below its coverage) ends that
+    /// scan here, counted toward `scans` without a mesh.
     pub fn on_scan_event(&mut self, ev: ScanEvent) {
-        if ev.event == ScanEvent::START {
-            bounded_insert(&mut self.scans, stamp_key(&ev.header.stamp), ev, 16);
+        let key = stamp_key(&ev.header.stamp);
+        match ev.event {
+            ScanEvent::START => {
+                bounded_insert(&mut self.scans, key, ev, 16);
+            }
+            ScanEvent::ABORT => {
+                if let Some(start) = self.scans.remove(&key) {
+                    eprintln!(
+                        "[{NODE}] scan {}: aborted upstream ({}), no mesh",
+                        start.scan_id, ev.message
+                    );
+                    self.textures.remove(&key);
+                    self.aborted += 1;
+                }
+            }
+            _ => {}
         }
     }
 
@@ -181,6 +203,12 @@ impl MeshPublisher {
             .iter()
             .any(|f| f[0].is_finite() && f[1].is_finite())
         {
+            // The scan has ended all the same: no mesh to make.
+            let key = stamp_key(&img.header.stamp);
+            if self.scans.remove(&key).is_some() {
+                self.textures.remove(&key);
+                self.aborted += 1;
+            }
             return Err(("empty flow", "every pixel is NaN".to_string()));
         }
         let key = stamp_key(&img.header.stamp);
@@ -235,7 +263,7 @@ impl MeshPublisher {
             }
         }
         if !self.params.output_dir.is_empty() {
-            let dir = Path::new(&self.params.output_dir).join(&event.scan_id);
+            let dir = free_dir(&Path::new(&self.params.output_dir).join(&event.scan_id));
             write_outputs(&dir, &mesh, &report, &self.formats, &self.params.input)
                 .map_err(|e| ("write error", e))?;
             report.output_dir = Some(dir);
@@ -294,4 +322,30 @@ fn write_outputs(
         None => md += "No ground truth for this scan: no metrics.\n",
     }
     std::fs::write(dir.join("report.md"), md).map_err(|e| e.to_string())
+}
+
+/// `dir`, or when it exists already (a capture restarted without an output
+/// folder reuses its ids) the first free `dir_2`, `dir_3`, …: an output is never
+/// overwritten.
+fn free_dir(dir: &Path) -> PathBuf {
+    if !dir.exists() {
+        return dir.to_path_buf();
+    }
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut k = 2u32;
+    loop {
+        let d = dir.with_file_name(format!("{name}_{k}"));
+        if !d.exists() {
+            eprintln!(
+                "[{NODE}] {} exists: writing {} (nothing is overwritten)",
+                dir.display(),
+                d.display()
+            );
+            return d;
+        }
+        k += 1;
+    }
 }

@@ -8,7 +8,9 @@
 
 pub mod bag_player;
 pub mod bag_recorder;
+pub mod capture_loop;
 pub mod chain;
+pub mod container;
 pub mod gan_refiner;
 pub mod line_matcher;
 pub mod mesh_publisher;
@@ -17,6 +19,7 @@ pub mod params;
 pub mod raw;
 pub mod ros;
 pub mod scan_action;
+pub mod scan_ledger;
 pub mod stereo_capture;
 
 use std::collections::BTreeMap;
@@ -33,6 +36,9 @@ use msgs::visualization_msgs::Marker;
 pub mod topics {
     pub const LEFT_IMAGE: &str = "left/image_raw";
     pub const RIGHT_IMAGE: &str = "right/image_raw";
+    /// Every `preview_decimation`th frame pair again, best effort, for viewers.
+    pub const LEFT_PREVIEW: &str = "left/image_preview";
+    pub const RIGHT_PREVIEW: &str = "right/image_preview";
     pub const LEFT_TEXTURE: &str = "left/texture";
     pub const RIGHT_TEXTURE: &str = "right/texture";
     pub const LEFT_INFO: &str = "left/camera_info";
@@ -89,6 +95,23 @@ pub enum Msg {
     Cloud(PointCloud2),
     Mesh(Mesh),
     Marker(Marker),
+}
+
+impl Msg {
+    /// The message as a CDR payload (encapsulation header + little-endian CDR),
+    /// as DDS and the bags carry it.
+    pub fn to_cdr(&self) -> Result<Vec<u8>, msgs::CdrError> {
+        match self {
+            Msg::Image(m) => msgs::to_cdr_payload(m),
+            Msg::CameraInfo(m) => msgs::to_cdr_payload(m),
+            Msg::Tf(m) => msgs::to_cdr_payload(m),
+            Msg::ScanEvent(m) => msgs::to_cdr_payload(m),
+            Msg::FrameInfo(m) => msgs::to_cdr_payload(m),
+            Msg::Cloud(m) => msgs::to_cdr_payload(m),
+            Msg::Mesh(m) => msgs::to_cdr_payload(m),
+            Msg::Marker(m) => msgs::to_cdr_payload(m),
+        }
+    }
 }
 
 /// A message and the topic (see [`topics`]) it goes to.
@@ -210,11 +233,23 @@ impl RigSource {
     }
 
     /// Index 0 left, 1 right, 2 projector.
-    pub fn on_camera_info(&mut self, which: usize, info: CameraInfo) {
-        if let Some(slot) = self.infos.get_mut(which) {
-            *slot = Some(info);
+    /// A camera_info that differs from the last one only in its header (it comes
+    /// with every frame) keeps the rig built from it. Returns whether the
+    /// calibration changed.
+    pub fn on_camera_info(&mut self, which: usize, info: CameraInfo) -> bool {
+        let Some(slot) = self.infos.get_mut(which) else {
+            return false;
+        };
+        let same = slot.as_ref().is_some_and(|old| {
+            let mut a = old.clone();
+            a.header = info.header.clone();
+            a == info
+        });
+        *slot = Some(info);
+        if !same {
             self.built = None;
         }
+        !same
     }
 
     /// Transforms are merged (several `/tf_static` publishers each send theirs).

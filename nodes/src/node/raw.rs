@@ -19,6 +19,11 @@ pub fn qos_desc_for(topic: &str) -> bag::QosDesc {
             bag::QosDesc::latched(1)
         }
         topics::LEFT_IMAGE | topics::RIGHT_IMAGE => bag::QosDesc::reliable(64),
+        // Viewers' stream: a late or slow viewer loses frames, never the pipeline.
+        topics::LEFT_PREVIEW | topics::RIGHT_PREVIEW => bag::QosDesc {
+            reliability: bag::qos::Reliability::BestEffort,
+            ..bag::QosDesc::reliable(4)
+        },
         topics::FRAME_INFO => bag::QosDesc::reliable(256),
         topics::SCAN_EVENTS => bag::QosDesc::reliable(32),
         _ => bag::QosDesc::reliable(4),

@@ -82,6 +82,11 @@ pub fn qos_for(topic: &str) -> QosProfile {
     super::raw::qos_from_desc(&super::raw::qos_desc_for(topic))
 }
 
+/// The longest a node waits, before it exits, for its reliable samples to be
+/// acknowledged by every matched subscription (RustDDS repairs a large sample's
+/// lost fragments only while its writer lives).
+pub const EXIT_ACK_WAIT: Duration = Duration::from_secs(10);
+
 /// `ROS_DOMAIN_ID` (0 when unset); a value that is not 0–232 is an error.
 pub fn domain_id() -> Result<u16, NodeError> {
     match std::env::var("ROS_DOMAIN_ID") {
@@ -98,13 +103,19 @@ pub fn domain_id() -> Result<u16, NodeError> {
     }
 }
 
-/// Set by SIGINT / SIGTERM.
+/// Set by SIGINT / SIGTERM; one flag per process (every node of a container
+/// shares it: the handler can be installed only once).
 pub fn shutdown_flag() -> Result<Arc<AtomicBool>, NodeError> {
-    let flag = Arc::new(AtomicBool::new(false));
-    let f = flag.clone();
-    ctrlc::set_handler(move || f.store(true, Ordering::SeqCst))
-        .map_err(|e| NodeError::other("signal handler", e.to_string()))?;
-    Ok(flag)
+    static FLAG: std::sync::OnceLock<Result<Arc<AtomicBool>, String>> = std::sync::OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicBool::new(false));
+        let f = flag.clone();
+        ctrlc::set_handler(move || f.store(true, Ordering::SeqCst))
+            .map(|()| flag)
+            .map_err(|e| e.to_string())
+    })
+    .clone()
+    .map_err(|e| NodeError::other("signal handler", e))
 }
 
 enum AnyPub {
@@ -364,14 +375,56 @@ impl RosNode {
         self.shutdown.load(Ordering::SeqCst)
     }
 
-    /// Sleeps `secs` (to let reliable messages be delivered), waking on a signal.
+    /// Waits until every matched reliable subscription of every publisher of this
+    /// node has acknowledged everything published, at most `max_wait` in all;
+    /// returns the topics still unacknowledged (each warned about). A reader that
+    /// was killed stays matched until its lease runs out, hence the bound.
+    pub fn wait_acknowledged(&self, max_wait: Duration) -> Vec<String> {
+        let end = Instant::now() + max_wait;
+        let mut late = Vec::new();
+        for (topic, p) in &self.pubs {
+            let left = end.saturating_duration_since(Instant::now());
+            let acked = match p {
+                AnyPub::Image(p) => p.wait_for_acknowledgments(left),
+                AnyPub::CameraInfo(p) => p.wait_for_acknowledgments(left),
+                AnyPub::Tf(p) => p.wait_for_acknowledgments(left),
+                AnyPub::ScanEvent(p) => p.wait_for_acknowledgments(left),
+                AnyPub::FrameInfo(p) => p.wait_for_acknowledgments(left),
+                AnyPub::Cloud(p) => p.wait_for_acknowledgments(left),
+                AnyPub::Mesh(p) => p.wait_for_acknowledgments(left),
+                AnyPub::Marker(p) => p.wait_for_acknowledgments(left),
+            };
+            if !matches!(acked, Ok(true)) {
+                let name = self.resolve(topic);
+                eprintln!(
+                    "[{}] warning: {name}: not acknowledged by every subscriber within {:.0} s of exiting ({acked:?})",
+                    self.name,
+                    max_wait.as_secs_f64()
+                );
+                late.push(name);
+            }
+        }
+        late
+    }
+
+    /// Before exiting: waits for every publisher's samples to be acknowledged (at
+    /// most [`EXIT_ACK_WAIT`]), then sleeps `secs` (for best-effort readers and
+    /// late joiners), waking on a signal.
     pub fn linger(&self, secs: f64) {
         self.linger_serving(secs, || {});
     }
 
     /// As [`RosNode::linger`], calling `serve` every 10 ms meanwhile (a node with
     /// services keeps answering them while it lingers).
-    pub fn linger_serving(&self, secs: f64, mut serve: impl FnMut()) {
+    pub fn linger_serving(&self, secs: f64, serve: impl FnMut()) {
+        if !self.stopping() {
+            self.wait_acknowledged(EXIT_ACK_WAIT);
+        }
+        self.pause_serving(secs, serve);
+    }
+
+    /// Sleeps `secs`, calling `serve` every 10 ms, waking on a signal.
+    pub fn pause_serving(&self, secs: f64, mut serve: impl FnMut()) {
         let end = Instant::now() + Duration::from_secs_f64(secs.max(0.0));
         while Instant::now() < end && !self.stopping() {
             serve();

@@ -1,6 +1,7 @@
 //! `stereo_capture`: renders (source `sim`) or reads (source `dataset`, or `bag`: the
 //! scans an MCAP bag holds, replayed with new stamps) a scan and
-//! emits it as messages: `/tf_static` and the three `camera_info` once; per scan
+//! emits it as messages: `/tf_static` and the three `camera_info` once (left and
+//! right again with every frame, under its stamp); per scan
 //! a `ScanEvent` START (its `message` is the folder holding the scan's ground
 //! truth, when one is written), the two textures (rgb8, stamped with the scan's
 //! stamp), one frame pair per step (mono8, identical stamps, plus a `FrameInfo`
@@ -47,6 +48,8 @@ pub struct CaptureParams {
     pub wait_timeout_s: f64,
     pub start_delay_s: f64,
     pub linger_s: f64,
+    pub prerender: bool,
+    pub preview_decimation: u32,
 }
 
 impl Default for CaptureParams {
@@ -70,6 +73,8 @@ impl Default for CaptureParams {
             wait_timeout_s: 30.0,
             start_delay_s: 0.5,
             linger_s: 1.0,
+            prerender: false,
+            preview_decimation: 8,
         }
     }
 }
@@ -91,11 +96,13 @@ impl NodeParams for CaptureParams {
             ParamSpec { name: "scans", description: "scans to capture before exiting, 0 = continuous", unit: "1", range: Range::Num(0.0, 1e9) },
             ParamSpec { name: "start", description: "auto: each scan starts on its own (after wait_for_subscribers); trigger: each scan starts on a call of the std_srvs/Trigger service ~/capture or a goal of the linematch_msgs/action/Scan action ~/scan", unit: "-", range: Range::Choice(&["auto", "trigger"]) },
             ParamSpec { name: "output_dir", description: "folder where each simulated scan's ground truth (sample layout) is written and announced in ScanEvent.message; empty = none", unit: "path", range: Range::Any },
-            ParamSpec { name: "scan_id_prefix", description: "scan ids are this prefix plus a 4-digit counter", unit: "-", range: Range::Any },
+            ParamSpec { name: "scan_id_prefix", description: "scan ids are this prefix plus a 4-digit counter, which continues after the highest id already in output_dir (a restarted capture never reuses an id there)", unit: "-", range: Range::Any },
             ParamSpec { name: "wait_for_subscribers", description: "before each scan, wait until scan_events has this many subscribers", unit: "1", range: Range::Num(0.0, 1000.0) },
             ParamSpec { name: "wait_timeout_s", description: "longest wait for subscribers before scanning anyway", unit: "s", range: Range::Num(0.0, 3600.0) },
             ParamSpec { name: "start_delay_s", description: "pause after the static messages and before the first scan", unit: "s", range: Range::Num(0.0, 3600.0) },
             ParamSpec { name: "linger_s", description: "time to keep running after the last scan so reliable messages are delivered", unit: "s", range: Range::Num(0.0, 3600.0) },
+            ParamSpec { name: "prerender", description: "source sim: synthesise the whole sweep into memory once (2 x width x height bytes per line position: 1.78 GB at full size, 640 positions) so the frames go out at the camera rate even when synthesis alone is slower than that", unit: "bool", range: Range::Any },
+            ParamSpec { name: "preview_decimation", description: "every Nth frame pair (frame index divisible by N) also goes out on left/image_preview and right/image_preview, best effort, for viewers (the rerun bridge); 0 = no preview", unit: "1", range: Range::Num(0.0, 100000.0) },
         ];
         S
     }
@@ -106,6 +113,8 @@ enum Source {
         scan: Box<Scan>,
         scratch: Box<[FrameScratch; 2]>,
         frames: [Vec<u8>; 2],
+        /// The whole sweep, synthesised once (`prerender`).
+        sweep: Option<Vec<[Vec<u8>; 2]>>,
     },
     Dataset {
         dir: PathBuf,
@@ -250,6 +259,9 @@ pub struct Capture {
     pub params: CaptureParams,
     source: Source,
     frames: RigFrames,
+    /// The counter of the first scan of this process (past the ids already in
+    /// `output_dir`, so a restarted capture's ids are new and nothing is overwritten).
+    first_id: u32,
     scans_started: u32,
     scans_done: u32,
     running: Option<Running>,
@@ -294,11 +306,29 @@ impl Capture {
                 };
                 let scan = Scan::render(&rig, &scene, &sim)?;
                 let n = scan.cameras[0].width * scan.cameras[0].height;
-                let scratch = Box::new([scan.scratch(Side::Left), scan.scratch(Side::Right)]);
+                let mut scratch = Box::new([scan.scratch(Side::Left), scan.scratch(Side::Right)]);
+                let sweep = params.prerender.then(|| {
+                    let started = std::time::Instant::now();
+                    let sweep: Vec<[Vec<u8>; 2]> = (0..scan.num_frames())
+                        .map(|k| {
+                            let mut f = [vec![0; n], vec![0; n]];
+                            scan.frame_pair(k, &mut scratch, &mut f);
+                            f
+                        })
+                        .collect();
+                    eprintln!(
+                        "[stereo_capture] prerender: {} frame pairs synthesised in {:.2} s ({:.0} MiB)",
+                        sweep.len(),
+                        started.elapsed().as_secs_f64(),
+                        (2 * n * sweep.len()) as f64 / (1024.0 * 1024.0)
+                    );
+                    sweep
+                });
                 Source::Sim {
                     scan: Box::new(scan),
                     scratch,
                     frames: [vec![0; n], vec![0; n]],
+                    sweep,
                 }
             }
             "dataset" => {
@@ -362,11 +392,13 @@ impl Capture {
                 ))
             }
         };
+        let first_id = next_free_id(&params.output_dir, &params.scan_id_prefix);
         Ok(Capture {
             params,
             source,
             frames: RigFrames::default(),
-            scans_started: 0,
+            first_id,
+            scans_started: first_id,
             scans_done: 0,
             running: None,
             triggered: false,
@@ -533,7 +565,9 @@ impl Capture {
         self.running.is_some()
     }
 
-    /// `/tf_static` and the three `camera_info` (transient local: published once).
+    /// `/tf_static` and the three `camera_info` (transient local, for late
+    /// joiners; [`Capture::step`] sends the left and right ones again with each
+    /// frame under its stamp).
     pub fn static_messages(&self, now: Time) -> Vec<Out> {
         let rig = self.rig();
         let f = &self.frames;
@@ -583,7 +617,7 @@ impl Capture {
                 (t, dir.display().to_string())
             }
             Source::Bag { scans, current, .. } => {
-                *current = (self.scans_started as usize - 1) % scans.len().max(1);
+                *current = (self.scans_started - self.first_id - 1) as usize % scans.len().max(1);
                 let s = &scans[*current];
                 let t = [image_to_rgb(&s.textures[0])?, image_to_rgb(&s.textures[1])?];
                 (t, s.sample_dir.clone())
@@ -646,8 +680,15 @@ impl Capture {
                 scan,
                 scratch,
                 frames,
+                sweep,
             } => {
-                scan.frame_pair(k, scratch, frames);
+                match sweep.as_ref().and_then(|s| s.get(k)) {
+                    Some([l, r]) => {
+                        frames[0].copy_from_slice(l);
+                        frames[1].copy_from_slice(r);
+                    }
+                    None => scan.frame_pair(k, scratch, frames),
+                }
                 let (w, h) = (scan.cameras[0].width as u32, scan.cameras[0].height as u32);
                 let l = GrayImage::from_raw(w, h, frames[0].clone());
                 let r = GrayImage::from_raw(w, h, frames[1].clone());
@@ -686,10 +727,49 @@ impl Capture {
             frame_index: k as u32,
             projector_column: column,
         };
-        Ok(vec![
+        // camera_info with every frame under the frame's stamp, as image_transport's
+        // CameraSubscriber, image_proc and RViz's Camera display pair them.
+        let rig = self.rig();
+        let infos = [
+            camera_info_from_camera(&rig.left, left.header.clone()),
+            camera_info_from_camera(&rig.right, right.header.clone()),
+        ];
+        let [info_l, info_r] = infos;
+        let d = self.params.preview_decimation as usize;
+        let preview = (d > 0 && k % d == 0).then(|| {
+            [
+                Out::new(topics::LEFT_PREVIEW, Msg::Image(left.clone())),
+                Out::new(topics::RIGHT_PREVIEW, Msg::Image(right.clone())),
+            ]
+        });
+        let mut out = vec![
             Out::new(topics::LEFT_IMAGE, Msg::Image(left)),
+            Out::new(topics::LEFT_INFO, Msg::CameraInfo(info_l)),
             Out::new(topics::RIGHT_IMAGE, Msg::Image(right)),
+            Out::new(topics::RIGHT_INFO, Msg::CameraInfo(info_r)),
             Out::new(topics::FRAME_INFO, Msg::FrameInfo(info)),
-        ])
+        ];
+        out.extend(preview.into_iter().flatten());
+        Ok(out)
     }
+}
+
+/// The counter after the highest `PREFIXNNNN` entry of `output_dir` (0 when it is
+/// empty, absent or unset): scan ids persist across restarts through the folders
+/// the capture writes.
+fn next_free_id(output_dir: &str, prefix: &str) -> u32 {
+    if output_dir.is_empty() {
+        return 0;
+    }
+    let Ok(entries) = std::fs::read_dir(output_dir) else {
+        return 0;
+    };
+    entries
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().into_string().ok()?;
+            name.strip_prefix(prefix)?.parse::<u32>().ok()
+        })
+        .max()
+        .map_or(0, |n| n.saturating_add(1))
 }

@@ -100,10 +100,17 @@ fn run() -> Result<(), NodeError> {
         tf: ros.subscribe(topics::TF_STATIC)?,
         events: ros.subscribe(topics::SCAN_EVENTS)?,
         frame_info: ros.subscribe(topics::FRAME_INFO)?,
-        raw: [
-            ros.subscribe(topics::LEFT_IMAGE)?,
-            ros.subscribe(topics::RIGHT_IMAGE)?,
-        ],
+        raw: if p.frames == "raw" {
+            [
+                ros.subscribe(topics::LEFT_IMAGE)?,
+                ros.subscribe(topics::RIGHT_IMAGE)?,
+            ]
+        } else {
+            [
+                ros.subscribe(topics::LEFT_PREVIEW)?,
+                ros.subscribe(topics::RIGHT_PREVIEW)?,
+            ]
+        },
         textures: [
             ros.subscribe(topics::LEFT_TEXTURE)?,
             ros.subscribe(topics::RIGHT_TEXTURE)?,

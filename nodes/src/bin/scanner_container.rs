@@ -1,0 +1,76 @@
+//! `scanner_container`: stereo_capture, line_matcher, gan_refiner and
+//! mesh_publisher (and optionally the bag recorder) in one process, handing
+//! messages over in memory (see `linematch_nodes::node::container`).
+
+use std::process::ExitCode;
+
+use clap::{CommandFactory, FromArgMatches};
+use linematch_nodes::node::capture_loop::run_capture;
+use linematch_nodes::node::container::{self, ContainerParams};
+use linematch_nodes::node::params::{self, NodeParams};
+use linematch_nodes::node::ros::{exit_code, NodeArgs, RosNode};
+use linematch_nodes::node::stereo_capture::{Capture, CaptureParams};
+use linematch_nodes::node::NodeError;
+
+fn run() -> Result<(), NodeError> {
+    let help = format!(
+        "Hosted nodes take their parameters from their own sections of the parameter files \
+         (stereo_capture:, line_matcher:, gan_refiner:, mesh_publisher:, bag_recorder:) and from \
+         -p NODE.NAME:=VALUE; the container's own (-p NAME:=VALUE):\n\n{}",
+        params::help_table::<ContainerParams>()
+    );
+    let cmd = NodeArgs::command()
+        .name(ContainerParams::NODE)
+        .about("The scanner's nodes composed in one process, with in-memory hand-off")
+        .after_help(help);
+    let args = NodeArgs::from_arg_matches(&cmd.get_matches())
+        .map_err(|e| NodeError::param("arguments", e.to_string()))?;
+    if args.print_params {
+        print!("{}", params::defaults_yaml::<ContainerParams>()?);
+        return Ok(());
+    }
+    let own = container::own_args(&args)?;
+    let overrides = own
+        .param
+        .iter()
+        .map(|s| params::parse_override(s))
+        .collect::<Result<Vec<_>, _>>()?;
+    let cp = params::load::<ContainerParams>(ContainerParams::NODE, &own.params_file, &overrides)?;
+    let (ac, pc) = container::load_hosted::<CaptureParams>(&args)?;
+    let mut ros = RosNode::new(&ac, &pc)?;
+    eprintln!("[stereo_capture] preparing source `{}`…", pc.source);
+    let mut cap = Capture::new(pc.clone())?;
+    eprintln!(
+        "[stereo_capture] {} frame pairs per scan at {} Hz (in scanner_container)",
+        cap.num_frames(),
+        pc.rate_hz
+    );
+    let (mut sink, rx) = container::channel(cp.channel_depth);
+    let chain_args = args.clone();
+    let record = cp.record.clone();
+    let chain = std::thread::spawn(move || container::run_chain(&chain_args, rx, &record));
+    let captured = run_capture(&mut ros, &mut cap, &pc, &mut sink);
+    // The chain ends once the capture's channel is closed and no scan is open.
+    drop(sink);
+    let summary = chain
+        .join()
+        .map_err(|_| NodeError::other("scanner_container", "the chain thread panicked"))??;
+    captured?;
+    eprintln!(
+        "[scanner_container] done: {} scans through the mesh publisher, {} frame pairs lost{}",
+        summary.scans,
+        summary.frames_lost,
+        summary
+            .recorded
+            .map(|(n, missing)| format!(
+                ", {n} messages recorded, {} scans short of a product",
+                missing.len()
+            ))
+            .unwrap_or_default()
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    exit_code(run(), ContainerParams::NODE)
+}

@@ -1,0 +1,256 @@
+//! The `stereo_capture` runtime loop over DDS (scans paced at `rate_hz`, the
+//! `~/capture` service and `~/scan` action, waiting for subscribers, linger),
+//! shared by the `stereo_capture` executable and `scanner_container`, which hands
+//! the same messages to in-process nodes through a [`CaptureSink`].
+
+use std::time::{Duration, Instant};
+
+use msgs::builtin_interfaces::Time;
+use msgs::diagnostic_msgs::KeyValue;
+use msgs::linematch_msgs::{ScanFeedback, ScanResult};
+use ros2_client::action::GoalStatusEnum;
+use ros2_client::builtin_interfaces::Time as RosTime;
+
+use super::ros::{CaptureServer, RosNode};
+use super::scan_action::ScanActionPort;
+use super::stereo_capture::{Capture, CaptureParams};
+use super::{topics, Drops, Msg, NodeError, Out};
+
+/// Where the capture's messages go.
+pub trait CaptureSink {
+    /// Publishes one batch (a step's messages); returns how many failed.
+    fn publish(&mut self, ros: &mut RosNode, outs: Vec<Out>) -> Result<usize, NodeError>;
+    /// Subscribers of `topic` in this process (not counted by DDS).
+    fn local_subscribers(&self, _topic: &str) -> usize {
+        0
+    }
+}
+
+/// Everything over DDS (the `stereo_capture` executable).
+pub struct DdsSink;
+
+impl CaptureSink for DdsSink {
+    fn publish(&mut self, ros: &mut RosNode, outs: Vec<Out>) -> Result<usize, NodeError> {
+        ros.publish(outs)
+    }
+}
+
+/// Runs the capture until its scans are done or a signal comes.
+pub fn run_capture(
+    ros: &mut RosNode,
+    cap: &mut Capture,
+    p: &CaptureParams,
+    sink: &mut dyn CaptureSink,
+) -> Result<(), NodeError> {
+    let name = ros.name().to_string();
+    // Advertise everything first so discovery matches before the first scan.
+    for t in [
+        topics::LEFT_IMAGE,
+        topics::RIGHT_IMAGE,
+        topics::LEFT_TEXTURE,
+        topics::RIGHT_TEXTURE,
+        topics::LEFT_PREVIEW,
+        topics::RIGHT_PREVIEW,
+    ] {
+        ros.advertise(t, &Msg::Image(Default::default()))?;
+    }
+    ros.advertise(topics::FRAME_INFO, &Msg::FrameInfo(Default::default()))?;
+    ros.advertise(topics::SCAN_EVENTS, &Msg::ScanEvent(Default::default()))?;
+    sink.publish(ros, cap.static_messages(Time::now()))?;
+    let capture_srv = ros.capture_service()?;
+    let mut action = ScanActionPort::new(ros.scan_action_server()?, &name);
+    let mut goal_requested = false;
+    let drops = Drops::default();
+    let period = Duration::from_secs_f64(1.0 / p.rate_hz);
+    ros.pause_serving(p.start_delay_s, || {});
+    while !ros.stopping() && !cap.finished() {
+        // Wait for the subscribers of the scan's bookkeeping.
+        let waited = Instant::now();
+        let ready = |ros: &RosNode, sink: &dyn CaptureSink| {
+            let count = |t: &str| ros.subscription_count(t) + sink.local_subscribers(t);
+            (count(topics::SCAN_EVENTS) as u32) >= p.wait_for_subscribers
+                && [topics::LEFT_IMAGE, topics::RIGHT_IMAGE, topics::FRAME_INFO]
+                    .iter()
+                    .all(|t| p.wait_for_subscribers == 0 || count(t) > 0)
+        };
+        while !ready(ros, &*sink)
+            && waited.elapsed().as_secs_f64() < p.wait_timeout_s
+            && !ros.stopping()
+        {
+            serve(&capture_srv, &mut action, cap, &mut goal_requested);
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        // With start: trigger, wait for a ~/capture call or a ~/scan goal; both are
+        // answered at every step (during a scan: busy).
+        loop {
+            serve(&capture_srv, &mut action, cap, &mut goal_requested);
+            if ros.stopping() || cap.take_trigger() {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        if ros.stopping() {
+            break;
+        }
+        // A ~/scan goal owns this scan when one was accepted.
+        let goal = if goal_requested {
+            action.goals.start_next()
+        } else {
+            None
+        };
+        goal_requested = false;
+        if let Some((id, g)) = &goal {
+            if let Err(e) = cap.set_object(&g.object) {
+                eprintln!("[{name}] ~/scan: goal aborted: {e}");
+                action.finish(
+                    *id,
+                    GoalStatusEnum::Aborted,
+                    ScanResult {
+                        message: e.to_string(),
+                        ..ScanResult::default()
+                    },
+                );
+                continue;
+            }
+        }
+        let n = ros.subscription_count(topics::SCAN_EVENTS)
+            + sink.local_subscribers(topics::SCAN_EVENTS);
+        eprintln!("[{name}] scan starts ({n} subscriber(s) of scan_events)");
+        let started = Instant::now();
+        let out = cap.start_scan(Time::now())?;
+        sink.publish(ros, out)?;
+        let scan_id = cap.scan_id().unwrap_or_default().to_string();
+        let expected = cap.num_frames() as u32;
+        let (mut sent, mut dropped) = (0u32, 0u32);
+        let mut last_feedback: Option<Instant> = None;
+        let mut stopped = None;
+        let mut next = Instant::now();
+        while cap.scanning() {
+            if ros.stopping() {
+                stopped = Some("the capture node is shutting down");
+            } else if goal.is_some() && action.goals.cancel_requested() {
+                stopped = Some("canceled through ~/scan");
+            }
+            if let Some(why) = stopped {
+                let out = cap.abort(Time::now(), why);
+                sink.publish(ros, out)?;
+                eprintln!("[{name}] scan {scan_id} aborted after {sent} frame pairs: {why}");
+                break;
+            }
+            let now = Instant::now();
+            if now < next {
+                std::thread::sleep(next - now);
+            }
+            next += period;
+            let out = cap.step(Time::now())?;
+            let frames = out.iter().any(|o| o.topic == topics::LEFT_IMAGE);
+            let failed = sink.publish(ros, out)?;
+            if frames {
+                sent += 1;
+                if failed > 0 {
+                    dropped += 1;
+                }
+            }
+            serve(&capture_srv, &mut action, cap, &mut goal_requested);
+            if let Some((id, _)) = &goal {
+                if last_feedback.is_none_or(|t| t.elapsed() >= FEEDBACK_PERIOD) || !cap.scanning() {
+                    action.feedback(
+                        *id,
+                        ScanFeedback {
+                            frames_captured: sent,
+                            frames_expected: expected,
+                        },
+                    );
+                    last_feedback = Some(Instant::now());
+                }
+            }
+            ros.diagnostics(|| {
+                drops.status(
+                    &name,
+                    vec![KeyValue::new("scans done", cap.scans_done().to_string())],
+                )
+            });
+        }
+        if let Some((id, _)) = goal {
+            let message = match stopped {
+                Some(why) => format!("{why} after {sent} of {expected} frame pairs"),
+                None if dropped > 0 => {
+                    format!("{dropped} of {expected} frame pairs could not be published")
+                }
+                None => format!("{expected} frame pairs published"),
+            };
+            let status = if stopped.is_some() {
+                GoalStatusEnum::Aborted
+            } else {
+                GoalStatusEnum::Succeeded
+            };
+            action.finish(
+                id,
+                status,
+                ScanResult {
+                    scan_id: scan_id.clone(),
+                    frame_count: sent,
+                    dropped_frames: dropped,
+                    message,
+                },
+            );
+        }
+        if stopped.is_none() {
+            eprintln!(
+                "[{name}] scan {} done: {} frame pairs in {:.2} s",
+                cap.scans_done(),
+                cap.num_frames(),
+                started.elapsed().as_secs_f64()
+            );
+        }
+    }
+    // Linger serving: a client that asks for a finished goal's result (or calls
+    // ~/capture, refused: all scans done) during the linger gets its answer
+    // (regression: the result request of a short goal, sent while the node
+    // lingered without serving, got no reply).
+    ros.linger_serving(p.linger_s, || {
+        serve(&capture_srv, &mut action, cap, &mut goal_requested)
+    });
+    Ok(())
+}
+
+/// Feedback of a `~/scan` goal at most this often (and after its last frame).
+const FEEDBACK_PERIOD: Duration = Duration::from_millis(50);
+
+/// Answers pending `~/capture` calls and `~/scan` requests (a scan they start
+/// begins at the next `take_trigger`). `goal_requested`: the requested scan
+/// belongs to a `~/scan` goal.
+fn serve(
+    srv: &CaptureServer,
+    action: &mut ScanActionPort,
+    cap: &mut Capture,
+    goal_requested: &mut bool,
+) {
+    action.poll(RosTime::now(), |g| {
+        cap.can_request().and_then(|()| cap.check_object(&g.object))
+    });
+    if action.goals.pending() && !*goal_requested && !cap.scanning() {
+        cap.request_scan();
+        *goal_requested = true;
+    } else if *goal_requested && !action.goals.pending() {
+        // Its goal was canceled before the scan started.
+        cap.clear_request();
+        *goal_requested = false;
+    }
+    loop {
+        match srv.receive_request() {
+            Ok(Some((id, _req))) => {
+                let r = cap.on_trigger();
+                eprintln!("[stereo_capture] ~/capture: {}", r.message);
+                if let Err(e) = srv.send_response(id, r) {
+                    eprintln!("[stereo_capture] warning: ~/capture response not sent: {e:?}");
+                }
+            }
+            Ok(None) => break,
+            Err(e) => {
+                eprintln!("[stereo_capture] warning: ~/capture request unreadable: {e:?}");
+                break;
+            }
+        }
+    }
+}

@@ -1,0 +1,426 @@
+//! `scanner_container`: the four nodes of the suite (and, optionally, the bag
+//! recorder) composed in one process, as ROS 2's component container and
+//! image_pipeline / Isaac ROS compose image nodes.
+//!
+//! - The capture runs its usual loop ([`super::capture_loop::run_capture`]) on
+//!   the main thread; its messages are **moved** to the chain thread through a
+//!   bounded channel: no serialisation, no copy.
+//! - The chain thread runs `line_matcher`, `gan_refiner` and `mesh_publisher`
+//!   ([`super::chain::Chain`], the same step functions as the separate
+//!   executables) and, when `record` names a file, hands every message to the
+//!   recorder thread, which writes the bag in-process.
+//! - Every topic is still published over DDS with its QoS and bytes whenever an
+//!   outside reader is matched (a viewer, `ros2 topic echo`, an outside
+//!   recorder), as rclcpp's intra-process plus inter-process delivery does: the
+//!   small bookkeeping topics (`scan_events`, `frame_info`, `camera_info`,
+//!   `/tf_static`) always, the large ones (frames, flows, cloud, mesh) only while
+//!   a reader is matched, then with one copy. Each hosted node has its own ROS
+//!   node (name, parameter services, `/diagnostics`).
+//! - A hosted node subscribes to nothing over DDS: the container hosts every
+//!   producer of what its nodes consume.
+
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender};
+use std::time::Duration;
+
+use msgs::builtin_interfaces::Time;
+use msgs::diagnostic_msgs::KeyValue;
+use serde::{Deserialize, Serialize};
+
+use super::bag_recorder::{recorded_topics, Recorder, RecorderParams};
+use super::capture_loop::CaptureSink;
+use super::chain::Chain;
+use super::gan_refiner::{GanRefiner, RefinerParams};
+use super::line_matcher::{LineMatcher, MatcherParams};
+use super::mesh_publisher::{MeshParamsNode, MeshPublisher};
+use super::params::{NodeParams, ParamSpec, Range};
+use super::ros::{NodeArgs, RosNode};
+use super::{topics, Msg, NodeError, Out};
+
+/// Parameters of `scanner_container` itself (the hosted nodes' own come from
+/// their sections of the same parameter files and `-p NODE.NAME:=VALUE`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ContainerParams {
+    pub record: String,
+    pub channel_depth: u32,
+}
+
+impl Default for ContainerParams {
+    fn default() -> Self {
+        ContainerParams {
+            record: String::new(),
+            channel_depth: 256,
+        }
+    }
+}
+
+impl NodeParams for ContainerParams {
+    const NODE: &'static str = "scanner_container";
+    fn specs() -> &'static [ParamSpec] {
+        const S: &[ParamSpec] = &[
+            ParamSpec { name: "record", description: "MCAP file the in-process bag_recorder writes every message of the hosted nodes to (its other parameters from its bag_recorder section); empty = no recording", unit: "path", range: Range::Any },
+            ParamSpec { name: "channel_depth", description: "capture steps held between the capture and the in-process nodes before the capture waits for them", unit: "1", range: Range::Num(1.0, 100000.0) },
+        ];
+        S
+    }
+}
+
+/// The nodes a container hosts (and the recorder), by their parameter-section names.
+pub const HOSTED: &[&str] = &[
+    "stereo_capture",
+    "line_matcher",
+    "gan_refiner",
+    "mesh_publisher",
+    "bag_recorder",
+];
+
+/// Small topics published over DDS whether or not a reader is matched (late
+/// joiners and tools: transient local or bookkeeping).
+fn always_published(topic: &str) -> bool {
+    matches!(
+        topic,
+        topics::SCAN_EVENTS
+            | topics::FRAME_INFO
+            | topics::LEFT_INFO
+            | topics::RIGHT_INFO
+            | topics::PROJECTOR_INFO
+            | topics::TF_STATIC
+    )
+}
+
+/// Publishes over DDS what an outside reader wants (see the module doc); returns
+/// how many failed.
+fn publish_external(ros: &mut RosNode, outs: &[Out]) -> Result<usize, NodeError> {
+    let wanted: Vec<Out> = outs
+        .iter()
+        .filter(|o| always_published(o.topic) || ros.subscription_count(o.topic) > 0)
+        .cloned()
+        .collect();
+    if wanted.is_empty() {
+        return Ok(0);
+    }
+    ros.publish(wanted)
+}
+
+/// The capture's side: messages to the chain thread, and to DDS readers.
+pub struct ContainerSink {
+    tx: SyncSender<Vec<Out>>,
+}
+
+impl CaptureSink for ContainerSink {
+    fn publish(&mut self, ros: &mut RosNode, outs: Vec<Out>) -> Result<usize, NodeError> {
+        let failed = publish_external(ros, &outs)?;
+        self.tx
+            .send(outs)
+            .map_err(|_| NodeError::other("scanner_container", "the in-process nodes stopped"))?;
+        Ok(failed)
+    }
+    fn local_subscribers(&self, topic: &str) -> usize {
+        match topic {
+            // line_matcher and mesh_publisher.
+            topics::SCAN_EVENTS => 2,
+            topics::LEFT_IMAGE | topics::RIGHT_IMAGE | topics::FRAME_INFO => 1,
+            _ => 0,
+        }
+    }
+}
+
+/// The command line of hosted node `node`: the same files, namespace and
+/// remaps, the overrides `node.NAME:=VALUE` as `NAME:=VALUE`.
+pub fn hosted_args(args: &NodeArgs, node: &str) -> NodeArgs {
+    let prefix = format!("{node}.");
+    NodeArgs {
+        params_file: args.params_file.clone(),
+        param: args
+            .param
+            .iter()
+            .filter_map(|o| o.strip_prefix(&prefix).map(str::to_string))
+            .collect(),
+        namespace: args.namespace.clone(),
+        name: Some(node.to_string()),
+        remap: args.remap.clone(),
+        print_params: false,
+    }
+}
+
+/// The container's own overrides: those without a hosted node's prefix.
+pub fn own_args(args: &NodeArgs) -> Result<NodeArgs, NodeError> {
+    let mut own = hosted_args(args, ContainerParams::NODE);
+    for o in &args.param {
+        let node = o.split_once(":=").map_or(o.as_str(), |(k, _)| k);
+        match node.split_once('.') {
+            Some((n, _)) if HOSTED.contains(&n) || n == ContainerParams::NODE => {}
+            Some((n, _)) => {
+                return Err(NodeError::param(
+                    o.clone(),
+                    format!(
+                        "`{n}` is not a node of the container ({})",
+                        HOSTED.join(", ")
+                    ),
+                ))
+            }
+            None => own.param.push(o.clone()),
+        }
+    }
+    Ok(own)
+}
+
+/// Loads hosted node `P`'s parameters from `args`.
+pub fn load_hosted<P: NodeParams>(args: &NodeArgs) -> Result<(NodeArgs, P), NodeError> {
+    let a = hosted_args(args, P::NODE);
+    let overrides = a
+        .param
+        .iter()
+        .map(|s| super::params::parse_override(s))
+        .collect::<Result<Vec<_>, _>>()?;
+    let p = super::params::load::<P>(P::NODE, &a.params_file, &overrides)?;
+    Ok((a, p))
+}
+
+/// A channel from the capture to the chain, and the capture's sink of it.
+pub fn channel(depth: u32) -> (ContainerSink, Receiver<Vec<Out>>) {
+    let (tx, rx) = mpsc::sync_channel(depth.max(1) as usize);
+    (ContainerSink { tx }, rx)
+}
+
+/// What the chain thread did.
+#[derive(Debug, Default)]
+pub struct ChainSummary {
+    pub scans: u32,
+    pub frames_lost: u32,
+    pub recorded: Option<(u64, Vec<String>)>,
+}
+
+/// The chain thread: matcher, refiner, mesh publisher (and the recorder) until
+/// each has done its `scans`, or the capture has ended and no scan is open, or a
+/// signal comes.
+pub fn run_chain(
+    args: &NodeArgs,
+    rx: Receiver<Vec<Out>>,
+    record: &str,
+) -> Result<ChainSummary, NodeError> {
+    let (am, pm) = load_hosted::<MatcherParams>(args)?;
+    let (ar, pr) = load_hosted::<RefinerParams>(args)?;
+    let (amesh, pmesh) = load_hosted::<MeshParamsNode>(args)?;
+    let mut ros_m = RosNode::new(&am, &pm)?;
+    let mut ros_r = RosNode::new(&ar, &pr)?;
+    let mut ros_mesh = RosNode::new(&amesh, &pmesh)?;
+    ros_m.advertise(topics::FLOW_ROUGH, &Msg::Image(Default::default()))?;
+    ros_m.advertise(topics::SCAN_EVENTS, &Msg::ScanEvent(Default::default()))?;
+    ros_r.advertise(topics::FLOW_REFINED, &Msg::Image(Default::default()))?;
+    ros_mesh.advertise(topics::POINTS, &Msg::Cloud(Default::default()))?;
+    ros_mesh.advertise(topics::MESH, &Msg::Mesh(Default::default()))?;
+    ros_mesh.advertise(topics::MESH_MARKER, &Msg::Marker(Default::default()))?;
+    let mut matcher = LineMatcher::new(pm.clone())?;
+    matcher.drops.quiet = false;
+    let mut chain = Chain::new(
+        matcher,
+        GanRefiner::new(pr.clone())?,
+        MeshPublisher::new(pmesh.clone())?,
+    );
+    eprintln!("[gan_refiner] mode: {}", chain.refiner.mode());
+    // The recorder, on its own thread: it serialises and writes what it is handed.
+    let recorder = if record.is_empty() {
+        None
+    } else {
+        let (_, mut pb) = load_hosted::<RecorderParams>(args)?;
+        pb.output = record.to_string();
+        let list = recorded_topics(&pb, |t| ros_m.resolve(t))?;
+        let index: Vec<(&'static str, usize)> = ALL_TOPICS
+            .iter()
+            .filter_map(|t| {
+                let full = ros_m.resolve(t);
+                list.iter().position(|r| r.name == full).map(|i| (*t, i))
+            })
+            .collect();
+        let rec = Recorder::new(pb, list)?;
+        let (tx, rx) = mpsc::channel::<Vec<Out>>();
+        let handle = std::thread::spawn(move || record_thread(rec, rx, index));
+        eprintln!("[bag_recorder] recording in-process to {record}");
+        Some((tx, handle))
+    };
+    let record_outs = |outs: &[Out]| {
+        if let Some((tx, _)) = &recorder {
+            let _ = tx.send(outs.to_vec());
+        }
+    };
+    let mut capture_done = false;
+    let mut reported = 0usize;
+    loop {
+        if ros_m.stopping() {
+            break;
+        }
+        let mut produced = Vec::new();
+        match rx.recv_timeout(Duration::from_millis(5)) {
+            Ok(batch) => {
+                record_outs(&batch);
+                produced.extend(chain.feed(batch));
+                // Whatever else is already waiting, without blocking.
+                while let Ok(batch) = rx.try_recv() {
+                    record_outs(&batch);
+                    produced.extend(chain.feed(batch));
+                }
+            }
+            Err(RecvTimeoutError::Timeout) => {}
+            Err(RecvTimeoutError::Disconnected) => capture_done = true,
+        }
+        let ticked = chain.matcher.tick(Time::now());
+        if !ticked.is_empty() {
+            produced.extend(ticked.iter().cloned());
+            produced.extend(chain.feed(ticked));
+        }
+        if !produced.is_empty() {
+            record_outs(&produced);
+            let (m, r, mesh) = split3(produced);
+            publish_external(&mut ros_m, &m)?;
+            publish_external(&mut ros_r, &r)?;
+            publish_external(&mut ros_mesh, &mesh)?;
+        }
+        for r in &chain.matcher.reports[reported..] {
+            eprintln!("[line_matcher] {r}");
+        }
+        reported = chain.matcher.reports.len();
+        diagnostics(&mut ros_m, &mut ros_r, &mut ros_mesh, &chain);
+        let all_done =
+            chain.matcher.finished() && chain.refiner.finished() && chain.mesh.finished();
+        if all_done || (capture_done && !chain.matcher.in_scan()) {
+            break;
+        }
+    }
+    let summary_scans = chain.mesh.scans_done();
+    let lost = chain.matcher.reports.iter().map(|r| r.frames_lost).sum();
+    let recorded = match recorder {
+        None => None,
+        Some((tx, handle)) => {
+            drop(tx);
+            match handle.join() {
+                Ok(r) => Some(r?),
+                Err(_) => {
+                    return Err(NodeError::other(
+                        "bag_recorder",
+                        "the recorder thread panicked",
+                    ))
+                }
+            }
+        }
+    };
+    for ros in [&ros_m, &ros_r, &ros_mesh] {
+        ros.wait_acknowledged(super::ros::EXIT_ACK_WAIT);
+    }
+    let linger = pm.linger_s.max(pr.linger_s).max(pmesh.linger_s);
+    ros_mesh.pause_serving(linger, || {});
+    Ok(ChainSummary {
+        scans: summary_scans,
+        frames_lost: lost,
+        recorded,
+    })
+}
+
+/// Every topic a hosted node publishes (for the recorder's index).
+const ALL_TOPICS: &[&str] = &[
+    topics::LEFT_IMAGE,
+    topics::RIGHT_IMAGE,
+    topics::LEFT_PREVIEW,
+    topics::RIGHT_PREVIEW,
+    topics::LEFT_TEXTURE,
+    topics::RIGHT_TEXTURE,
+    topics::LEFT_INFO,
+    topics::RIGHT_INFO,
+    topics::PROJECTOR_INFO,
+    topics::FRAME_INFO,
+    topics::SCAN_EVENTS,
+    topics::FLOW_ROUGH,
+    topics::FLOW_REFINED,
+    topics::POINTS,
+    topics::MESH,
+    topics::MESH_MARKER,
+    topics::TF_STATIC,
+];
+
+/// The chain's output by the node that published it.
+fn split3(outs: Vec<Out>) -> (Vec<Out>, Vec<Out>, Vec<Out>) {
+    let (mut m, mut r, mut mesh) = (Vec::new(), Vec::new(), Vec::new());
+    for o in outs {
+        match o.topic {
+            topics::FLOW_ROUGH | topics::SCAN_EVENTS => m.push(o),
+            topics::FLOW_REFINED => r.push(o),
+            _ => mesh.push(o),
+        }
+    }
+    (m, r, mesh)
+}
+
+fn diagnostics(ros_m: &mut RosNode, ros_r: &mut RosNode, ros_mesh: &mut RosNode, chain: &Chain) {
+    let lost: u32 = chain.matcher.reports.iter().map(|r| r.frames_lost).sum();
+    let scans = chain.matcher.scans_done();
+    let name_m = ros_m.name().to_string();
+    ros_m.diagnostics(|| {
+        chain.matcher.drops.status(
+            &name_m,
+            vec![
+                KeyValue::new("scans matched", scans.to_string()),
+                KeyValue::new("frames lost", lost.to_string()),
+                KeyValue::new("container", "scanner_container"),
+            ],
+        )
+    });
+    let name_r = ros_r.name().to_string();
+    let (mode, done) = (chain.refiner.mode(), chain.refiner.scans_done());
+    ros_r.diagnostics(|| {
+        chain.refiner.drops.status(
+            &name_r,
+            vec![
+                KeyValue::new("mode", mode),
+                KeyValue::new("flows published", done.to_string()),
+            ],
+        )
+    });
+    let name_mesh = ros_mesh.name().to_string();
+    let done = chain.mesh.scans_done();
+    ros_mesh.diagnostics(|| {
+        chain.mesh.drops.status(
+            &name_mesh,
+            vec![KeyValue::new("scans published", done.to_string())],
+        )
+    });
+}
+
+/// The in-process recorder: every message it is handed, in order, into the bag;
+/// returns (messages, scans short of a product).
+fn record_thread(
+    mut rec: Recorder,
+    rx: Receiver<Vec<Out>>,
+    index: Vec<(&'static str, usize)>,
+) -> Result<(u64, Vec<String>), NodeError> {
+    let now_ns = || u64::try_from(Time::now().to_nanos()).unwrap_or(0);
+    for batch in rx {
+        for o in batch {
+            let Some(&(_, i)) = index.iter().find(|(t, _)| *t == o.topic) else {
+                continue;
+            };
+            let cdr = o
+                .msg
+                .to_cdr()
+                .map_err(|e| NodeError::other("bag_recorder", format!("{}: {e}", o.topic)))?;
+            let t = now_ns();
+            rec.on_message(i, &cdr, t, t)?;
+        }
+    }
+    let n = rec.messages();
+    let missing: Vec<String> = rec
+        .write_account()?
+        .iter()
+        .map(ToString::to_string)
+        .collect();
+    for m in &missing {
+        eprintln!("[bag_recorder] warning: the bag misses products of {m}");
+    }
+    let files = rec.finish()?;
+    let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+    eprintln!(
+        "[bag_recorder] wrote {n} messages ({} scans) to {}",
+        rec.scans_complete(),
+        names.join(", ")
+    );
+    Ok((n, missing))
+}

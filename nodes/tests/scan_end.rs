@@ -1,0 +1,365 @@
+//! A scan always ends (issue: "a lost COMPLETE leaves the matcher waiting
+//! forever"): the step functions of capture → matcher → refiner → mesh publisher
+//! without DDS, with a test hook that drops a named message (the COMPLETE, the
+//! last pairs, everything after some pair as a killed capture would), and the
+//! recorder's account of what it received.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use linematch_nodes::node::bag_recorder::{recorded_topics, Recorder, RecorderParams};
+use linematch_nodes::node::chain::Chain;
+use linematch_nodes::node::gan_refiner::{GanRefiner, RefinerParams};
+use linematch_nodes::node::line_matcher::{LineMatcher, MatcherParams, ScanEnd};
+use linematch_nodes::node::mesh_publisher::{MeshParamsNode, MeshPublisher};
+use linematch_nodes::node::scan_ledger::Product;
+use linematch_nodes::node::stereo_capture::{Capture, CaptureParams};
+use linematch_nodes::node::{topics, Msg, Out};
+use msgs::builtin_interfaces::Time;
+use msgs::linematch_msgs::ScanEvent;
+
+const PAIRS: u32 = 40;
+
+fn capture(scans: u32) -> Capture {
+    Capture::new(CaptureParams {
+        scale: 0.2,
+        line_positions: PAIRS,
+        scans,
+        ..CaptureParams::default()
+    })
+    .unwrap()
+}
+
+fn chain(scans: u32) -> Chain {
+    let mut matcher = LineMatcher::new(MatcherParams {
+        scans,
+        ..MatcherParams::default()
+    })
+    .unwrap();
+    matcher.drops.quiet = true;
+    Chain::new(
+        matcher,
+        GanRefiner::new(RefinerParams {
+            scans,
+            ..RefinerParams::default()
+        })
+        .unwrap(),
+        MeshPublisher::new(MeshParamsNode {
+            scans,
+            ..MeshParamsNode::default()
+        })
+        .unwrap(),
+    )
+}
+
+fn sec(s: f64) -> Time {
+    Time::from_nanos(1_700_000_000_000_000_000 + (s * 1e9) as i64)
+}
+
+/// What a test drops of a scan's messages.
+#[derive(Clone, Copy)]
+enum Drop {
+    Nothing,
+    /// The capture's COMPLETE.
+    Complete,
+    /// Every message from frame pair `k` on, COMPLETE included (a capture killed
+    /// mid-scan).
+    From(u32),
+}
+
+/// Runs one scan from `t0_s` at 100 pairs/s through the chain, with `drop`.
+/// Returns everything the chain published.
+fn scan(cap: &mut Capture, chain: &mut Chain, t0_s: f64, drop: Drop) -> Vec<Out> {
+    let mut published = chain.feed(cap.static_messages(sec(t0_s)));
+    published.extend(chain.feed(cap.start_scan(sec(t0_s)).unwrap()));
+    let mut k = 0u32;
+    while cap.scanning() {
+        let now = sec(t0_s + 0.01 * f64::from(k + 1));
+        let outs = cap.step(now).unwrap();
+        let is_complete = outs.iter().any(|o| o.topic == topics::SCAN_EVENTS);
+        let keep = match drop {
+            Drop::Nothing => true,
+            Drop::Complete => !is_complete,
+            Drop::From(n) => k < n,
+        };
+        if keep {
+            published.extend(chain.feed(outs));
+        }
+        let ticked = chain_tick(chain, now);
+        published.extend(chain.feed(ticked));
+        k += 1;
+    }
+    published
+}
+
+fn chain_tick(chain: &mut Chain, now: Time) -> Vec<Out> {
+    chain.matcher.tick(now)
+}
+
+fn events(out: &[Out]) -> Vec<ScanEvent> {
+    out.iter()
+        .filter_map(|o| match &o.msg {
+            Msg::ScanEvent(e) if o.topic == topics::SCAN_EVENTS => Some(e.clone()),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn regression_a_lost_complete_still_ends_the_scan_from_the_announced_count() {
+    let mut cap = capture(1);
+    let mut ch = chain(1);
+    let out = scan(&mut cap, &mut ch, 1.0, Drop::Complete);
+    // The last announced pair ended the scan: no COMPLETE needed, no wait.
+    let r = &ch.matcher.reports[0];
+    assert_eq!(r.ended, ScanEnd::AllPairs);
+    assert_eq!((r.frames_received, r.frames_lost), (PAIRS, 0));
+    assert!(LineMatcher::flow_of(&out).is_some());
+    assert_eq!(ch.mesh.reports.len(), 1, "the mesh came out");
+    for (node, done) in [
+        ("line_matcher", ch.matcher.finished()),
+        ("gan_refiner", ch.refiner.finished()),
+        ("mesh_publisher", ch.mesh.finished()),
+    ] {
+        assert!(done, "{node} with scans: 1 has not finished");
+    }
+    // A COMPLETE that comes late for a scan that ended is not an error.
+    let late = ScanEvent {
+        scan_id: r.scan_id.clone(),
+        event: ScanEvent::COMPLETE,
+        ..ScanEvent::default()
+    };
+    assert!(ch.matcher.on_scan_event(late).is_empty());
+    assert_eq!(ch.matcher.drops.total(), 0);
+}
+
+#[test]
+fn a_capture_killed_mid_scan_ends_the_scan_after_idle_timeout_with_its_loss() {
+    let mut cap = capture(1);
+    let mut ch = chain(1);
+    let idle = ch.matcher.params.idle_timeout_s;
+    // 30 of 40 pairs, then nothing (75 % >= min_coverage 50 %): published incomplete.
+    let out = scan(&mut cap, &mut ch, 1.0, Drop::From(30));
+    assert!(ch.matcher.reports.is_empty(), "ended before the timeout");
+    assert!(LineMatcher::flow_of(&out).is_none());
+    // The first tick after the last pair (pair 29, ticked at t0 + 0.30 s) starts
+    // the idle clock (time is passed in).
+    let t_idle = 1.0 + 0.01 * 30.0;
+    assert!(ch.matcher.tick(sec(t_idle + idle - 0.05)).is_empty());
+    let ended = ch.matcher.tick(sec(t_idle + idle + 0.01));
+    let evs = events(&ended);
+    assert_eq!(evs.len(), 1, "the matcher announces the end it decided");
+    assert_eq!(evs[0].event, ScanEvent::COMPLETE);
+    assert_eq!(evs[0].frame_count, 30);
+    assert!(
+        evs[0].message.contains("10 of 40 pairs lost"),
+        "{}",
+        evs[0].message
+    );
+    let r = ch.matcher.reports[0].clone();
+    assert_eq!(r.ended, ScanEnd::IdleTimeout);
+    assert!(!r.aborted);
+    assert_eq!((r.frames_received, r.frames_lost), (30, 10));
+    // The flow goes on through the chain: a mesh, and every node's scan count.
+    let downstream = ch.feed(ended);
+    assert!(downstream.iter().any(|o| o.topic == topics::POINTS));
+    assert!(ch.matcher.finished() && ch.refiner.finished() && ch.mesh.finished());
+}
+
+#[test]
+fn a_scan_below_min_coverage_is_aborted_and_still_ends_downstream() {
+    let mut cap = capture(1);
+    let mut ch = chain(1);
+    let idle = ch.matcher.params.idle_timeout_s;
+    // 8 of 40 pairs (20 % < 50 %).
+    scan(&mut cap, &mut ch, 1.0, Drop::From(8));
+    let t_last = 1.0 + 0.01 * f64::from(PAIRS + 1);
+    assert!(ch.matcher.tick(sec(t_last)).is_empty());
+    let ended = ch.matcher.tick(sec(t_last + idle));
+    let evs = events(&ended);
+    assert_eq!(evs.len(), 1);
+    assert_eq!(evs[0].event, ScanEvent::ABORT);
+    assert!(
+        evs[0].message.contains("below min_coverage"),
+        "{}",
+        evs[0].message
+    );
+    // Stamped with the scan's START stamp, as every per-scan product.
+    let flow = LineMatcher::flow_of(&ended).expect("an empty flow under the scan's stamp");
+    assert!(flow.data.iter().all(|f| f[0].is_nan() && f[1].is_nan()));
+    let r = &ch.matcher.reports[0];
+    assert!(r.aborted && r.ended == ScanEnd::IdleTimeout);
+    let downstream = ch.feed(ended);
+    assert!(
+        !downstream.iter().any(|o| o.topic == topics::POINTS),
+        "no mesh from an aborted scan"
+    );
+    assert_eq!(ch.mesh.aborted, 1);
+    assert!(ch.matcher.finished() && ch.refiner.finished() && ch.mesh.finished());
+}
+
+#[test]
+fn a_restarted_capture_reusing_a_scan_id_gets_its_scan_matched() {
+    // The killed capture's scan_0000 (8 of 40 pairs) is aborted by the idle
+    // timeout; a new capture process starts again at scan_0000. Its frames are not
+    // dropped as late, and the matcher's own ABORT of the old scan_0000, heard
+    // back over DDS after the new START, does not discard the new scan.
+    let mut ch = chain(2);
+    let mut first = capture(1);
+    scan(&mut first, &mut ch, 1.0, Drop::From(8));
+    ch.matcher.tick(sec(2.0));
+    let ended = ch.matcher.tick(sec(10.0));
+    assert_eq!(events(&ended)[0].event, ScanEvent::ABORT);
+    let mut second = capture(1);
+    let mut late_end = Some(ended);
+    ch.feed(second.static_messages(sec(20.0)));
+    ch.feed(second.start_scan(sec(20.0)).unwrap());
+    let mut k = 0;
+    while second.scanning() {
+        let outs = second.step(sec(20.0 + 0.01 * f64::from(k + 1))).unwrap();
+        ch.feed(outs);
+        if k == 5 {
+            ch.feed(late_end.take().unwrap());
+        }
+        k += 1;
+    }
+    assert_eq!(ch.matcher.reports.len(), 2);
+    let r = &ch.matcher.reports[1];
+    assert_eq!(r.scan_id, "scan_0000");
+    assert_eq!((r.frames_received, r.frames_lost), (PAIRS, 0));
+    assert_eq!(ch.matcher.drops.count("late frame"), 0);
+    assert_eq!((ch.mesh.reports.len(), ch.mesh.aborted), (1, 1));
+    assert!(ch.matcher.finished() && ch.refiner.finished() && ch.mesh.finished());
+}
+
+#[test]
+fn a_start_before_complete_ends_the_open_scan_instead_of_discarding_it() {
+    let mut cap = capture(2);
+    let mut ch = chain(2);
+    scan(&mut cap, &mut ch, 1.0, Drop::From(35));
+    // The next scan starts before the idle timeout: the open one ends now, with
+    // its 5 missing pairs lost, and counts.
+    scan(&mut cap, &mut ch, 1.5, Drop::Nothing);
+    let ends: Vec<ScanEnd> = ch.matcher.reports.iter().map(|r| r.ended).collect();
+    assert_eq!(ends, vec![ScanEnd::Restarted, ScanEnd::AllPairs]);
+    assert_eq!(ch.matcher.reports[0].frames_lost, 5);
+    assert!(ch.matcher.finished() && ch.mesh.finished());
+}
+
+/// The recorder's account: a scan whose cloud never came is reported missing
+/// after `product_wait_s`, and not before; the bag says so in its metadata.
+#[test]
+fn the_recorder_says_which_products_of_a_scan_it_missed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let bag = tmp.path().join("s.mcap");
+    let p = RecorderParams {
+        output: bag.display().to_string(),
+        scans: 1,
+        product_wait_s: 2.0,
+        ..RecorderParams::default()
+    };
+    let resolve = |t: &str| {
+        if t.starts_with('/') {
+            t.to_string()
+        } else {
+            format!("/scanner/{t}")
+        }
+    };
+    let topics = recorded_topics(&p, resolve).unwrap();
+    let mut rec = Recorder::new(p, topics.clone()).unwrap();
+    let idx = |suffix: &str| {
+        topics
+            .iter()
+            .position(|t| t.name == format!("/scanner/{suffix}"))
+            .unwrap()
+    };
+    let mut cap = capture(1);
+    let mut ch = chain(1);
+    let out = scan(&mut cap, &mut ch, 1.0, Drop::Nothing);
+    let capture_events: Vec<Out> = {
+        let mut c2 = capture(1);
+        let mut v = c2.start_scan(sec(1.0)).unwrap();
+        while c2.scanning() {
+            v.extend(c2.step(sec(2.0)).unwrap());
+        }
+        v
+    };
+    let t0 = 10_000_000_000u64;
+    for o in capture_events
+        .iter()
+        .filter(|o| o.topic == topics::SCAN_EVENTS)
+    {
+        if let Msg::ScanEvent(e) = &o.msg {
+            rec.on_message(
+                idx(topics::SCAN_EVENTS),
+                &msgs::to_cdr_payload(e).unwrap(),
+                t0,
+                t0,
+            )
+            .unwrap();
+        }
+    }
+    assert_eq!(rec.scans_complete(), 1);
+    // Every product but the cloud.
+    for o in &out {
+        let cdr = match &o.msg {
+            Msg::Image(i) => msgs::to_cdr_payload(i).unwrap(),
+            Msg::Mesh(m) => msgs::to_cdr_payload(m).unwrap(),
+            Msg::Marker(m) => msgs::to_cdr_payload(m).unwrap(),
+            _ => continue,
+        };
+        if [
+            topics::FLOW_ROUGH,
+            topics::FLOW_REFINED,
+            topics::MESH,
+            topics::MESH_MARKER,
+        ]
+        .contains(&o.topic)
+        {
+            rec.on_message(idx(o.topic), &cdr, t0, t0).unwrap();
+        }
+    }
+    assert!(!rec.done(t0 + 1_000_000_000), "still waiting for the cloud");
+    assert!(rec.done(t0 + 2_000_000_000), "the wait is bounded");
+    let missing = rec.write_account().unwrap();
+    assert_eq!(missing.len(), 1);
+    assert_eq!(missing[0].products, vec![Product::Points]);
+    assert!(missing[0].to_string().contains("points"));
+    rec.finish().unwrap();
+    // The account is in the bag (an MCAP Metadata record) for anyone to read.
+    let bytes = std::fs::read(&bag).unwrap();
+    let needle = b"linematch_scans";
+    assert!(
+        bytes.windows(needle.len()).any(|w| w == needle),
+        "no linematch_scans metadata in the bag"
+    );
+}
+
+/// The recorder's ledger counts a scan once however many ends it hears (the
+/// capture's COMPLETE after the matcher's own), a reused id after a capture
+/// restart as a new scan, and a capture's own ABORT (not stamped with the
+/// scan's START stamp) not at all.
+#[test]
+fn the_ledger_counts_each_scan_once_and_a_reused_id_again() {
+    use linematch_nodes::node::scan_ledger::ScanLedger;
+    let mut l = ScanLedger::new(vec![Product::FlowRough]);
+    l.on_start("scan_0000", 100);
+    l.on_complete("scan_0000", 1);
+    l.on_complete("scan_0000", 2);
+    assert_eq!(l.scans_ended(), 1);
+    // A canceled goal: the capture's ABORT, stamped when it stopped.
+    l.on_start("scan_0001", 200);
+    l.on_abort("scan_0001", 250, 3);
+    assert_eq!(l.scans_ended(), 1);
+    // The matcher's ABORT, under the START stamp: ended, no products expected.
+    l.on_abort("scan_0001", 200, 4);
+    assert_eq!((l.scans_ended(), l.scans_aborted()), (2, 1));
+    // A restarted capture uses scan_0000 again: a new START stamp, a new scan.
+    l.on_start("scan_0000", 300);
+    l.on_complete("scan_0000", 5);
+    assert_eq!(l.scans_ended(), 3);
+    l.on_product(Product::FlowRough, Some(100));
+    let missing: Vec<String> = l.missing().iter().map(ToString::to_string).collect();
+    assert_eq!(missing, vec!["scan_0000: no flow/rough".to_string()]);
+    l.on_product(Product::FlowRough, Some(300));
+    assert!(l.missing().is_empty());
+}
