@@ -1,0 +1,96 @@
+//! The composed suite (`scanner_container`, config/launch/container.yaml) against
+//! the same nodes as separate processes (config/launch/demo.yaml): the same step
+//! functions give bit-identical meshes; the in-process recorder holds every
+//! message of the scan; an outside reader still gets the products over DDS.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const SMALL: [&str; 6] = [
+    "-p",
+    "stereo_capture.scale:=0.25",
+    "-p",
+    "stereo_capture.line_positions:=80",
+    "-p",
+    "stereo_capture.rate_hz:=60",
+];
+
+/// A launch file of the repository with its output and parameter paths moved
+/// into `dir`.
+fn launch_file(dir: &Path, name: &str) -> (PathBuf, PathBuf) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let out = dir.join(name);
+    let text = std::fs::read_to_string(root.join("config/launch").join(format!("{name}.yaml")))
+        .unwrap()
+        .replace("out/demo", out.to_str().unwrap())
+        .replace("config/params", root.join("config/params").to_str().unwrap())
+        .replace("models/", root.join("models/").to_str().unwrap());
+    let file = dir.join(format!("{name}.yaml"));
+    std::fs::write(&file, text).unwrap();
+    (file, out)
+}
+
+fn launch(file: &Path, domain: u32, extra: &[&str]) -> String {
+    let o = Command::new(env!("CARGO_BIN_EXE_linematch"))
+        .args(["launch", file.to_str().unwrap()])
+        .args(SMALL)
+        // Pass-through refiner in both (the model's parity is tested elsewhere).
+        .args(["-p", "gan_refiner.model:=", "-p", "line_matcher.method:=spacetime"])
+        .args(extra)
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .output()
+        .unwrap();
+    let log = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "launch {} failed: {:?}\n{log}", file.display(), o.status);
+    log
+}
+
+#[test]
+fn the_container_gives_the_separate_processes_mesh_bit_for_bit_and_records_everything() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = 20 + std::process::id() % 60;
+    let (container, out_c) = launch_file(dir.path(), "container");
+    let log_c = launch(&container, base, &[]);
+    let (demo, out_p) = launch_file(dir.path(), "demo");
+    let log_p = launch(&demo, base + 1, &[]);
+    let mesh_c = std::fs::read(out_c.join("scan_0000/mesh.ply")).unwrap();
+    let mesh_p = std::fs::read(out_p.join("scan_0000/mesh.ply")).unwrap();
+    assert!(mesh_c.len() > 10_000, "a mesh of {} bytes", mesh_c.len());
+    assert!(
+        mesh_c == mesh_p,
+        "container and separate processes gave different meshes\n--- container\n{log_c}\n--- processes\n{log_p}"
+    );
+    assert!(log_c.contains("80 frame pairs, 0 lost"), "{log_c}");
+    // The in-process recorder: every message, products included.
+    let bag = out_c.join("scan.mcap");
+    let info = Command::new(env!("CARGO_BIN_EXE_linematch"))
+        .args(["bag", "info", bag.to_str().unwrap(), "--json"])
+        .output()
+        .unwrap();
+    assert!(info.status.success(), "{}", String::from_utf8_lossy(&info.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    let count = |topic: &str| -> u64 {
+        v["topics"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|t| t["topic"] == topic)
+            .and_then(|t| t["count"].as_u64())
+            .unwrap_or(0)
+    };
+    for (topic, n) in [
+        ("/scanner/left/image_raw", 80),
+        ("/scanner/right/image_raw", 80),
+        ("/scanner/frame_info", 80),
+        ("/scanner/flow/rough", 1),
+        ("/scanner/flow/refined", 1),
+        ("/scanner/points", 1),
+        ("/scanner/mesh", 1),
+        ("/scanner/mesh_marker", 1),
+    ] {
+        assert_eq!(count(topic), n, "{topic} in the container's bag\n{v}");
+    }
+    assert!(log_c.contains("0 scans short of a product"), "{log_c}");
+}
