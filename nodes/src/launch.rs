@@ -435,6 +435,30 @@ pub fn record_node(
     added_node(f, base, overrides, "bag_recorder", param)
 }
 
+/// Every `NODE.NAME:=VALUE` override must name a node of the file (or one its
+/// `scanner_container` hosts): one that names none was silently ignored.
+fn check_overrides(f: &LaunchFile, path: &Path, overrides: &[String]) -> Result<(), LaunchError> {
+    let has_container = f.launch.iter().any(|e| e.node.exec == "scanner_container");
+    for o in overrides {
+        let node = o.split_once('.').map(|(n, _)| n);
+        let known = node.is_some_and(|n| {
+            f.launch.iter().any(|e| e.node.display_name() == n)
+                || (has_container && crate::node::container::HOSTED.contains(&n))
+        });
+        if !known {
+            let names: Vec<String> = f.launch.iter().map(|e| e.node.display_name()).collect();
+            return Err(LaunchError::File {
+                path: path.into(),
+                reason: format!(
+                    "-p {o}: names no node of the file (NODE.NAME:=VALUE; its nodes: {})",
+                    names.join(", ")
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Runs a launch file; returns the exit code (0 all nodes exited 0, 1 a node
 /// failed, 130 interrupted).
 pub fn run(path: &Path, overrides: &[String], stop: Arc<AtomicBool>) -> Result<i32, LaunchError> {
@@ -488,6 +512,7 @@ pub fn run_with(
         |p| p.product_wait_s,
     );
     let overrides = overrides.as_slice();
+    check_overrides(&f, path, overrides)?;
     let mut cmds = Vec::new();
     for e in &f.launch {
         cmds.push((
@@ -502,6 +527,16 @@ pub fn run_with(
             .stderr(Stdio::piped())
             .stdin(Stdio::null());
         cmd.envs(options.env.iter().map(|(k, v)| (k.as_str(), v.as_str())));
+        // A launcher killed (even with SIGKILL) takes its nodes with it: each child
+        // gets SIGTERM when the launcher dies (Linux parent-death signal).
+        // SAFETY: prctl(2) between fork and exec touches no memory of the parent.
+        unsafe {
+            use std::os::unix::process::CommandExt;
+            cmd.pre_exec(|| {
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                Ok(())
+            });
+        }
         match cmd.spawn() {
             Ok(mut child) => {
                 if !options.quiet {

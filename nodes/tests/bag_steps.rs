@@ -132,8 +132,9 @@ fn a_recorded_scan_reads_back_and_replays_in_order_with_its_timing() {
     let b = bag::Bag::open(&path).unwrap();
     assert!(b.damage.is_none());
     assert_eq!(b.messages.len(), n);
-    // 4 static + START + 2 textures + 12 × 3 + COMPLETE.
-    assert_eq!(n, 4 + 1 + 2 + 36 + 1);
+    // 4 static + START + 2 textures + 12 × (2 images, their 2 camera_info,
+    // frame_info) + COMPLETE (the preview topics are not recorded by default).
+    assert_eq!(n, 4 + 1 + 2 + 12 * 5 + 1);
     assert_eq!(b.topic("/scanner/left/image_raw").unwrap().count, 12);
     let ev: ScanEvent = b
         .decode(

@@ -300,7 +300,15 @@ fn cyclonedds_receives_the_demo_scan() {
         ),
     ] {
         let ci = &t[topic];
-        assert_eq!(ci["count"].as_u64(), Some(1), "{topic}: {ci}");
+        // The projector's once; left and right also with every frame (issue 16:
+        // camera_info under each frame's stamp), on a keep-last-1 writer: at
+        // least the latched one, at most that and one per frame pair.
+        let n = ci["count"].as_u64().unwrap_or(0);
+        if topic.contains("projector") {
+            assert_eq!(n, 1, "{topic}: {ci}");
+        } else {
+            assert!((1..=LINE_POSITIONS + 1).contains(&n), "{topic}: {ci}");
+        }
         let l = &ci["last"];
         assert_eq!(l["frame_id"], frame);
         assert_eq!(l["distortion_model"], "plumb_bob");

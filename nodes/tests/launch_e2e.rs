@@ -99,3 +99,67 @@ fn a_failing_node_stops_the_launch_and_is_named() {
         "{log}"
     );
 }
+
+/// Issue 16: killing the launcher left its nodes running. Each node now gets
+/// SIGTERM when the launcher dies, even by SIGKILL (parent-death signal).
+#[test]
+fn regression_a_killed_launcher_takes_its_nodes_with_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("one.yaml");
+    // A mesh publisher with scans: 0 runs until it is stopped.
+    std::fs::write(
+        &file,
+        "launch:\n  - node: {pkg: linematch, exec: mesh_publisher, name: mesh_publisher, param: [{name: linger_s, value: 0}]}\n",
+    )
+    .unwrap();
+    let mut launcher = Command::new(env!("CARGO_BIN_EXE_linematch"))
+        .args(["launch", file.to_str().unwrap()])
+        .env("ROS_DOMAIN_ID", (230 + std::process::id() % 2).to_string())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let parent = launcher.id();
+    // The launcher's child, from /proc (field 4 of /proc/PID/stat is the parent).
+    let child_of = |ppid: u32| -> Option<u32> {
+        std::fs::read_dir("/proc").ok()?.flatten().find_map(|e| {
+            let pid: u32 = e.file_name().to_str()?.parse().ok()?;
+            let stat = std::fs::read_to_string(e.path().join("stat")).ok()?;
+            let after = stat.rsplit_once(')')?.1;
+            let ppid_of: u32 = after.split_whitespace().nth(1)?.parse().ok()?;
+            (ppid_of == ppid).then_some(pid)
+        })
+    };
+    let t0 = Instant::now();
+    let child = loop {
+        if let Some(c) = child_of(parent) {
+            break c;
+        }
+        assert!(t0.elapsed().as_secs() < 20, "the launcher started no node");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    // Let the node come up (its signal handler installed), then kill the launcher.
+    std::thread::sleep(std::time::Duration::from_secs(2));
+    launcher.kill().unwrap();
+    launcher.wait().unwrap();
+    let gone = |pid: u32| match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Err(_) => true,
+        // A zombie (state Z) has exited, waiting for a reaper.
+        Ok(stat) => stat
+            .rsplit_once(')')
+            .is_some_and(|(_, s)| s.trim_start().starts_with('Z')),
+    };
+    let t1 = Instant::now();
+    while !gone(child) && t1.elapsed().as_secs() < 10 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let still = !gone(child);
+    if still {
+        unsafe {
+            libc::kill(child as i32, libc::SIGKILL);
+        }
+    }
+    assert!(
+        !still,
+        "node {child} still running 10 s after its launcher was killed"
+    );
+}

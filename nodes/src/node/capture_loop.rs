@@ -87,6 +87,16 @@ pub fn run_capture(
             if ros.stopping() || cap.take_trigger() {
                 break;
             }
+            // /diagnostics between scans too, not only while scanning.
+            ros.diagnostics(|| {
+                drops.status(
+                    &name,
+                    vec![
+                        KeyValue::new("scans done", cap.scans_done().to_string()),
+                        KeyValue::new("state", "waiting for a trigger"),
+                    ],
+                )
+            });
             std::thread::sleep(Duration::from_millis(10));
         }
         if ros.stopping() {
