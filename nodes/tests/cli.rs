@@ -755,3 +755,80 @@ fn eval_bins_a_refiners_completion_error_by_hole_distance() {
         assert_eq!(edges, [0, 1, 2, 4, 8, 16]);
     }
 }
+
+/// The pixels of a mask PNG written by the CLI (255 = valid).
+fn mask(path: &Path) -> Vec<bool> {
+    scan::io::read_gray_png(path)
+        .unwrap()
+        .as_raw()
+        .iter()
+        .map(|&v| v > 127)
+        .collect()
+}
+
+/// What broke: `linematch scan --refine` published the model's completion (pixels
+/// the rough flow lacks), whose points are far worse than the rough ones: PF and F of
+/// VDI/VDE 2634-2 were 5-10x the rough scan's (issue 17). By default the refined flow
+/// is now kept only where the rough flow is valid; `--complete-holes` opts in.
+#[test]
+fn regression_scan_refine_publishes_no_completed_points_by_default() {
+    if std::env::var_os("ORT_DYLIB_PATH").is_none_or(|p| p.is_empty()) {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "ORT_DYLIB_PATH is not set under CI (scripts/test.sh sets it)"
+        );
+        eprintln!("SKIPPED: ORT_DYLIB_PATH is not set; scripts/test.sh sets it");
+        return;
+    }
+    let t = tempfile::tempdir().unwrap();
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/linematchgan.onnx");
+    let scan = |name: &str, extra: &[&str]| {
+        let out = t.path().join(name);
+        let mut args = vec![
+            "scan",
+            "--object",
+            "sphere",
+            "--scale",
+            "0.25",
+            "--method",
+            "spacetime",
+            "--threads",
+            "1",
+            "--refine",
+            model.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let o = linematch(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let rough = mask(&out.join("results/spacetime/A_valid.png"));
+        let refined = mask(&out.join("results/spacetime-refined/B_hat_valid.png"));
+        assert_eq!(rough.len(), refined.len());
+        let outside = rough
+            .iter()
+            .zip(&refined)
+            .filter(|(r, f)| **f && !**r)
+            .count();
+        let inside = rough
+            .iter()
+            .zip(&refined)
+            .filter(|(r, f)| **f && **r)
+            .count();
+        (outside, inside)
+    };
+    let (outside, inside) = scan("default", &[]);
+    assert_eq!(
+        outside, 0,
+        "the default published {outside} completed pixels"
+    );
+    assert!(inside > 1000, "only {inside} refined pixels"); // a 332x262 px sphere scan
+                                                            // The model does complete the sphere's silhouette and holes when asked to, so the
+                                                            // zero above is the restriction's doing, not a model that never completes.
+    let (outside, inside_complete) = scan("complete", &["--complete-holes"]);
+    assert!(outside > 0, "--complete-holes published no completed pixel");
+    assert_eq!(
+        inside_complete, inside,
+        "the restriction changed pixels the rough flow has"
+    );
+}

@@ -217,11 +217,41 @@ impl ValidThreshold {
     }
 }
 
-/// LineMatchGAN refinement options of `scan` (and `refine`).
+/// `--complete-holes` of `scan`, `refine` and `eval`.
+#[derive(Args, Debug, Clone, Copy)]
+pub struct CompleteHoles {
+    /// Also publish the refiner's completion: pixels the rough flow lacks (holes,
+    /// silhouettes, grazing surfaces). Off by default: the refined flow is kept only
+    /// where the rough flow is valid, because the completed points are far less
+    /// accurate (the shipped model's error over all pixels is 11-17x its error there
+    /// at full size) and make the worst VDI/VDE 2634-2 figures 7-9x the rough scan's
+    /// (`linematch metrology`, full size).
+    #[arg(long)]
+    pub complete_holes: bool,
+}
+
+impl CompleteHoles {
+    /// The flow to publish: `refined` as it is with `--complete-holes`, else
+    /// restricted to `rough`'s valid pixels.
+    pub fn apply(
+        self,
+        refined: scan::refine::RefinerOutput,
+        rough: &scan::io::FlowImage,
+    ) -> scan::Result<scan::refine::RefinerOutput> {
+        if self.complete_holes {
+            Ok(refined)
+        } else {
+            refined.restricted_to(rough)
+        }
+    }
+}
+
+/// LineMatchGAN refinement options of `scan`.
 #[derive(Args, Debug, Clone)]
 pub struct RefineOptions {
     /// Refine the rough flow with a LineMatchGAN ONNX model (without a value: the
-    /// shipped models/linematchgan.onnx). Writes results/<method>-refined/.
+    /// shipped models/linematchgan.onnx). Writes results/<method>-refined/, on the
+    /// rough flow's pixels only unless --complete-holes.
     #[arg(long, value_name = "MODEL", num_args = 0..=1, default_missing_value = SHIPPED_MODEL)]
     pub refine: Option<PathBuf>,
     /// ONNX Runtime intra-op threads, 0 = its default (all cores).
@@ -229,6 +259,8 @@ pub struct RefineOptions {
     pub threads: usize,
     #[command(flatten)]
     pub valid_threshold: ValidThreshold,
+    #[command(flatten)]
+    pub complete_holes: CompleteHoles,
 }
 
 impl RefineOptions {

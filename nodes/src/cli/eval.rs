@@ -15,7 +15,7 @@ use scan::refine::{PlaneFitParams, RefineModel, Refiner};
 use scan::rig::{load_rig, Rig};
 use scan::scene::{load_mesh, Tracer};
 
-use super::common::{progress, read_json, ValidThreshold};
+use super::common::{progress, read_json, CompleteHoles, ValidThreshold};
 
 #[derive(Args, Debug)]
 pub struct EvalArgs {
@@ -46,6 +46,10 @@ pub struct EvalArgs {
     pub threads: usize,
     #[command(flatten)]
     pub valid_threshold: ValidThreshold,
+    // Every refiner row (the plane fit's completion too); `all` is scored on the
+    // unmasked output either way.
+    #[command(flatten)]
+    pub complete_holes: CompleteHoles,
     /// Evaluate at most this many samples of the split (0 = all).
     #[arg(long, default_value_t = 0)]
     pub limit: usize,
@@ -190,7 +194,11 @@ struct Row {
 }
 
 /// Scores all methods on one sample.
-fn score_sample(s: &SampleData, rows: &mut [Row]) -> anyhow::Result<Vec<FlowScores>> {
+fn score_sample(
+    s: &SampleData,
+    rows: &mut [Row],
+    complete_holes: CompleteHoles,
+) -> anyhow::Result<Vec<FlowScores>> {
     // (name, masked, unmasked, the rough flow it refined)
     let mut outputs: Vec<(String, FlowImage, Option<FlowImage>, Option<&FlowImage>)> = Vec::new();
     for (method, flow) in &s.rough {
@@ -201,7 +209,8 @@ fn score_sample(s: &SampleData, rows: &mut [Row]) -> anyhow::Result<Vec<FlowScor
             if row.rough.as_ref().is_some_and(|r| r != method) {
                 continue;
             }
-            let out = row.refiner.apply(flow, &s.left, &s.right)?;
+            // Scored as published: on the rough flow's pixels unless --complete-holes.
+            let out = complete_holes.apply(row.refiner.apply(flow, &s.left, &s.right)?, flow)?;
             outputs.push((
                 format!("{method}+{}", row.label),
                 out.flow,
@@ -449,8 +458,8 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     for rel in &samples {
         let dir = a.dataset.join(rel);
         let s = read_sample(&dir).with_context(|| format!("reading sample {}", dir.display()))?;
-        let scores =
-            score_sample(&s, &mut rows).with_context(|| format!("evaluating {}", dir.display()))?;
+        let scores = score_sample(&s, &mut rows, a.complete_holes)
+            .with_context(|| format!("evaluating {}", dir.display()))?;
         per_object.entry(s.object.clone()).or_default().push(scores);
         pb.inc(1);
     }
@@ -490,12 +499,18 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         "# Evaluation: split `{}` of {}\n\nMean over samples of each sample's mean. Pixel sets: `common` = valid in the \
          ground truth and in every method of this table; `own` = valid in the ground truth and in this method; `all` = \
          every ground-truth pixel, from a refiner's unmasked output; edge band = `common` within 0.5 mm of an albedo \
-         edge (edge_band.png), off edge = the rest of `common`. SD common / own: triangulated points on common / own pixels to the ground-truth mesh (mm).\n\n{table}",
+         edge (edge_band.png), off edge = the rest of `common`. SD common / own: triangulated points on common / own pixels to the ground-truth mesh (mm). {}\n\n{table}",
         split.name(),
-        a.dataset.display()
+        a.dataset.display(),
+        if a.complete_holes.complete_holes {
+            "Refiners' completion included (`--complete-holes`): `own` and coverage count the pixels the rough input lacks."
+        } else {
+            "Refiners scored as published by default: on their rough input's pixels (no completion; `--complete-holes` includes it)."
+        }
     );
     let json = serde_json::json!({
         "split": split.name(), "dataset": a.dataset, "samples": samples.len(),
+        "complete_holes": a.complete_holes.complete_holes,
         "pixel_sets": {
             "common": "valid in the ground truth and in every method of the table",
             "own": "valid in the ground truth and in this method's masked flow",

@@ -11,7 +11,7 @@ use scan::refine::RefineModel;
 use scan::rig::load_rig;
 use scan::scene::{load_mesh, Tracer};
 
-use super::common::{ValidThreshold, SHIPPED_MODEL};
+use super::common::{CompleteHoles, ValidThreshold, SHIPPED_MODEL};
 
 #[derive(Args, Debug)]
 pub struct RefineArgs {
@@ -28,6 +28,8 @@ pub struct RefineArgs {
     pub threads: usize,
     #[command(flatten)]
     pub valid_threshold: ValidThreshold,
+    #[command(flatten)]
+    pub complete_holes: CompleteHoles,
     /// Output folder (default: SAMPLE/results/<method>-refined), written atomically.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -75,6 +77,14 @@ pub fn run(a: RefineArgs) -> anyhow::Result<()> {
     let refined = model
         .refine(&rough, &left, &right)
         .with_context(|| format!("refining {}", a_file.display()))?;
+    // Written on the rough flow's pixels unless --complete-holes.
+    let refined = a.complete_holes.apply(
+        scan::refine::RefinerOutput {
+            flow: refined.flow,
+            unmasked: Some(refined.unmasked),
+        },
+        &rough,
+    )?;
     let secs = started.elapsed().as_secs_f64();
     let out_path = a
         .out

@@ -120,6 +120,14 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
             let refined = m
                 .refine(&result.flow, &textures.0, &textures.1)
                 .with_context(|| format!("refining with {}", m.path().display()))?;
+            // Published on the rough flow's pixels unless --complete-holes.
+            let refined = a.refine.complete_holes.apply(
+                scan::refine::RefinerOutput {
+                    flow: refined.flow,
+                    unmasked: Some(refined.unmasked),
+                },
+                &result.flow,
+            )?;
             eprintln!(
                 "refined {} flow in {:.2} s",
                 method.name(),
@@ -142,12 +150,7 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
                 &a.matching.mesh_formats(),
             )?;
             evaluations.push(rec.evaluation);
-            flows.push((
-                name,
-                refined.flow,
-                Some(refined.unmasked),
-                Some(rough_index),
-            ));
+            flows.push((name, refined.flow, refined.unmasked, Some(rough_index)));
         }
     }
     write_meta(out.path(), &meta)?;
