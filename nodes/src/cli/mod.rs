@@ -11,6 +11,8 @@ mod dataset;
 mod eval;
 mod launch;
 mod matchcmd;
+mod metrology;
+mod metrology_dir;
 mod refine;
 mod request;
 mod scan;
@@ -38,6 +40,8 @@ pub enum Command {
     Refine(refine::RefineArgs),
     /// Evaluate rough, classically filtered and refined flow of a dataset split (the paper's Table 2).
     Eval(eval::EvalArgs),
+    /// VDI/VDE 2634-2 on virtual artefacts (sphere PF/PS, ball bar SD, plane F), rough and refined; or --scan-dir.
+    Metrology(metrology::MetrologyArgs),
     /// Start the ROS 2 nodes of a launch file (config/launch/demo.yaml) as processes.
     Launch(launch::LaunchArgs),
     /// Record the suite's topics into an MCAP bag (runs the bag_recorder node; FILE = its output).
@@ -73,6 +77,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Sim(a) => sim::run(a),
         Command::Scan(a) => scan::run(a),
         Command::Eval(a) => eval::run(a),
+        Command::Metrology(a) => metrology::run(a),
         Command::Match(a) => matchcmd::run(a),
         Command::Refine(a) => refine::run(a),
         Command::Launch(a) => launch::run(a),

@@ -55,7 +55,7 @@ pub fn fit_plane(points: &[Point3<f64>]) -> Result<PlaneFit> {
     order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
     // Collinear points: two eigenvalues (near) zero, no unique normal.
     let scale = eig.eigenvalues[order[2]];
-    if !(scale > 0.0) || eig.eigenvalues[order[1]] <= scale * 1e-18 {
+    if !(scale.is_finite() && scale > 0.0) || eig.eigenvalues[order[1]] <= scale * 1e-18 {
         return Err(Error::invalid(
             "plane fit",
             "the points do not determine a plane (collinear or repeated)",
