@@ -78,9 +78,12 @@ pub enum DefectDecision {
 /// A connected out-of-tolerance region.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Defect {
-    /// Area-weighted centre of its points, reference frame, metres.
+    /// Centre of its deviation volume (points weighted by area × |deviation|,
+    /// over the region and [`CENTRE_RINGS`] rings of same-sign neighbours),
+    /// reference frame, metres.
     pub centre_reference_m: [f64; 3],
-    /// Deviation of largest magnitude, mm (signed).
+    /// Deviation of largest magnitude, mm (signed; of the filtered deviations
+    /// the defects are found on).
     pub peak_mm: f64,
     pub area_mm2: f64,
     /// +1: material outside the nominal surface (bump); -1: inside (dent).
@@ -104,9 +107,14 @@ pub fn vertex_areas_mm2(mesh: &Mesh) -> Vec<f64> {
     a
 }
 
+/// Boundary pieces (connected boundary edges) with fewer vertices than this
+/// are pinholes of a few missing pixels, not silhouettes or occlusion edges.
+pub const PINHOLE_VERTICES: usize = 24;
+
 /// Vertices on the mesh's boundary (edges used by one triangle) and `rings`
-/// rings of neighbours inwards: at silhouettes and holes the scanner's points
-/// are least reliable.
+/// rings of neighbours inwards: at silhouettes and occlusion edges the
+/// scanner's points are least reliable. Pinholes (boundary pieces of fewer than
+/// [`PINHOLE_VERTICES`] vertices) get one ring less.
 pub fn boundary_band(mesh: &Mesh, rings: usize) -> Vec<bool> {
     let n = mesh.vertices_m.len();
     let mut edges: std::collections::HashMap<(u32, u32), u32> = Default::default();
@@ -116,14 +124,33 @@ pub fn boundary_band(mesh: &Mesh, rings: usize) -> Vec<bool> {
             *edges.entry((a.min(b), a.max(b))).or_insert(0) += 1;
         }
     }
-    let mut band = vec![false; n];
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    let mut on = vec![false; n];
     for (&(a, b), &c) in &edges {
         if c == 1 {
-            band[a as usize] = true;
-            band[b as usize] = true;
+            on[a as usize] = true;
+            on[b as usize] = true;
+            let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+            if ra != rb {
+                parent[ra as usize] = rb;
+            }
         }
     }
-    for _ in 0..rings {
+    let mut size: std::collections::HashMap<u32, usize> = Default::default();
+    for (i, _) in on.iter().enumerate().filter(|(_, &b)| b) {
+        *size.entry(find(&mut parent, i as u32)).or_insert(0) += 1;
+    }
+    let mut band: Vec<bool> = (0..n)
+        .map(|i| on[i] && size[&find(&mut parent, i as u32)] >= PINHOLE_VERTICES)
+        .collect();
+    for ring in 0..rings {
+        if ring + 1 == rings {
+            // Pinholes join for the last ring: the pixels next to a failed one
+            // are often wrong too, but not as far in as at a silhouette.
+            for i in 0..n {
+                band[i] |= on[i];
+            }
+        }
         let prev = band.clone();
         for &(a, b) in edges.keys() {
             if prev[a as usize] || prev[b as usize] {
@@ -135,6 +162,9 @@ pub fn boundary_band(mesh: &Mesh, rings: usize) -> Vec<bool> {
     band
 }
 
+/// Rings of same-sign neighbours around a region that its centre is taken over.
+pub const CENTRE_RINGS: usize = 3;
+
 fn find(parent: &mut [u32], mut i: u32) -> u32 {
     while parent[i as usize] != i {
         parent[i as usize] = parent[parent[i as usize] as usize];
@@ -144,9 +174,10 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
 }
 
 /// Connected regions of non-conforming or uncertain points of the same sign
-/// (connected along the mesh's edges) whose area reaches `min_area_mm2`,
-/// largest first. `points_reference_m` are the mesh's vertices in the
-/// reference frame; `region_of[i]` names point i's region.
+/// whose area reaches `min_area_mm2`, largest first. Points connect along the
+/// mesh's edges and, across pinholes and left-out points, when within
+/// `link_radius_m` of each other. `points_reference_m` are the mesh's vertices
+/// in the reference frame; `region_of[i]` names point i's region.
 pub fn find_defects(
     mesh: &Mesh,
     points_reference_m: &[Point3<f64>],
@@ -154,9 +185,50 @@ pub fn find_defects(
     class: &[PointClass],
     region_of: &[Option<String>],
     min_area_mm2: f64,
+    link_radius_m: f64,
 ) -> Vec<Defect> {
     let n = mesh.vertices_m.len();
     let mut parent: Vec<u32> = (0..n as u32).collect();
+    if link_radius_m > 0.0 {
+        let key = |p: &Point3<f64>| [p.x, p.y, p.z].map(|c| (c / link_radius_m).floor() as i64);
+        let mut cells: std::collections::HashMap<[i64; 3], Vec<u32>> = Default::default();
+        for i in 0..n {
+            if class[i].sign() != 0 {
+                cells
+                    .entry(key(&points_reference_m[i]))
+                    .or_default()
+                    .push(i as u32);
+            }
+        }
+        let r2 = link_radius_m * link_radius_m;
+        for i in 0..n {
+            let s = class[i].sign();
+            if s == 0 {
+                continue;
+            }
+            let p = points_reference_m[i];
+            let k = key(&p);
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        let Some(v) = cells.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) else {
+                            continue;
+                        };
+                        for &j in v {
+                            if class[j as usize].sign() == s
+                                && (points_reference_m[j as usize] - p).norm_squared() <= r2
+                            {
+                                let (ra, rb) = (find(&mut parent, i as u32), find(&mut parent, j));
+                                if ra != rb {
+                                    parent[ra as usize] = rb;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
     for t in &mesh.triangles {
         for k in 0..3 {
             let (a, b) = (t[k], t[(k + 1) % 3]);
@@ -170,42 +242,77 @@ pub fn find_defects(
         }
     }
     let area = vertex_areas_mm2(mesh);
-    // Per root: total area, non-conforming area, weighted centre, peak index, count.
-    let mut acc: std::collections::HashMap<u32, (f64, f64, Vector3<f64>, usize, usize)> =
-        Default::default();
-    for i in 0..n {
-        if class[i].sign() == 0 {
+    let mut members: std::collections::HashMap<u32, Vec<usize>> = Default::default();
+    for (i, c) in class.iter().enumerate().take(n) {
+        if c.sign() != 0 {
+            members
+                .entry(find(&mut parent, i as u32))
+                .or_default()
+                .push(i);
+        }
+    }
+    let mut neighbours: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for t in &mesh.triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            neighbours[a as usize].push(b);
+            neighbours[b as usize].push(a);
+        }
+    }
+    let mut out: Vec<Defect> = Vec::new();
+    for pts in members.into_values() {
+        let total: f64 = pts.iter().map(|&i| area[i]).sum();
+        if !(total >= min_area_mm2 && total > 0.0) {
             continue;
         }
-        let r = find(&mut parent, i as u32);
-        let e = acc.entry(r).or_insert((0.0, 0.0, Vector3::zeros(), i, 0));
-        e.0 += area[i];
-        if matches!(class[i], PointClass::Nonconforming { .. }) {
-            e.1 += area[i];
+        let nonconf: f64 = pts
+            .iter()
+            .filter(|&&i| matches!(class[i], PointClass::Nonconforming { .. }))
+            .map(|&i| area[i])
+            .sum();
+        let peak = pts
+            .iter()
+            .copied()
+            .max_by(|&a, &b| dev_mm[a].abs().total_cmp(&dev_mm[b].abs()))
+            .unwrap_or(pts[0]);
+        let sign = class[peak].sign();
+        // Centre: the deviation volume of the region and its shoulders
+        // (CENTRE_RINGS rings of same-sign neighbours): thresholding alone
+        // cuts the region's edge where noise happens to dip, biasing it.
+        let mut set: std::collections::HashSet<usize> = pts.iter().copied().collect();
+        let mut front = pts.clone();
+        for _ in 0..CENTRE_RINGS {
+            let mut next = Vec::new();
+            for &i in &front {
+                for &j in &neighbours[i] {
+                    let j = j as usize;
+                    if dev_mm[j].is_finite() && dev_mm[j] * f64::from(sign) > 0.0 && set.insert(j) {
+                        next.push(j);
+                    }
+                }
+            }
+            front = next;
         }
-        e.2 += points_reference_m[i].coords * area[i];
-        if dev_mm[i].abs() > dev_mm[e.3].abs() {
-            e.3 = i;
+        let (mut c, mut volume) = (Vector3::zeros(), 0.0);
+        for &i in &set {
+            let w = area[i] * dev_mm[i].abs();
+            c += points_reference_m[i].coords * w;
+            volume += w;
         }
-        e.4 += 1;
-    }
-    let mut out: Vec<Defect> = acc
-        .into_values()
-        .filter(|a| a.0 >= min_area_mm2 && a.0 > 0.0)
-        .map(|(total, nonconf, c, peak, count)| Defect {
-            centre_reference_m: (c / total).into(),
+        out.push(Defect {
+            centre_reference_m: (c / volume.max(f64::MIN_POSITIVE)).into(),
             peak_mm: dev_mm[peak],
             area_mm2: total,
-            sign: class[peak].sign(),
-            points: count,
+            sign,
+            points: pts.len(),
             decision: if nonconf >= min_area_mm2 {
                 DefectDecision::Fail
             } else {
                 DefectDecision::Uncertain
             },
             region: region_of[peak].clone(),
-        })
-        .collect();
+        });
+    }
     out.sort_by(|a, b| b.area_mm2.total_cmp(&a.area_mm2));
     out
 }
@@ -239,7 +346,7 @@ mod tests {
             .map(|&d| classify(d, b, DecisionRule::Simple, 0.0))
             .collect();
         let regions = vec![None; dev.len()];
-        let d = find_defects(&m, &m.vertices_m, &dev, &class, &regions, 4.0);
+        let d = find_defects(&m, &m.vertices_m, &dev, &class, &regions, 4.0, 0.0);
         assert_eq!(d.len(), 1, "{d:?}");
         let d = &d[0];
         assert_eq!(

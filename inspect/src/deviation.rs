@@ -51,6 +51,9 @@ pub struct DeviationStats {
     pub p95_abs_mm: f64,
     /// Share of measured points within their tolerance band.
     pub in_tolerance_share: f64,
+    /// Robust standard deviation: 1.4826 × the median absolute deviation from
+    /// the median (the noise, unmoved by a few defects).
+    pub robust_sigma_mm: f64,
     /// Points with a deviation (finite, within the search limit).
     pub measured_points: usize,
 }
@@ -63,6 +66,8 @@ pub struct DeviationStats {
 /// assert_eq!((s.min_mm, s.max_mm, s.measured_points), (-0.2, 0.1, 3));
 /// assert!((s.mean_mm + 0.1 / 3.0).abs() < 1e-12);
 /// assert!((s.in_tolerance_share - 2.0 / 3.0).abs() < 1e-12);
+/// // Median 0; absolute deviations 0, 0.1, 0.2: MAD 0.1.
+/// assert!((s.robust_sigma_mm - 0.14826).abs() < 1e-12);
 /// ```
 pub fn stats(dev_mm: &[f64], in_band: &[bool]) -> DeviationStats {
     let finite: Vec<(f64, bool)> = dev_mm
@@ -78,12 +83,18 @@ pub fn stats(dev_mm: &[f64], in_band: &[bool]) -> DeviationStats {
     let mut abs: Vec<f64> = finite.iter().map(|x| x.0.abs()).collect();
     abs.sort_by(f64::total_cmp);
     let k = ((0.95 * n).ceil() as usize).clamp(1, abs.len()) - 1;
+    let mut sorted: Vec<f64> = finite.iter().map(|x| x.0).collect();
+    sorted.sort_by(f64::total_cmp);
+    let med = sorted[sorted.len() / 2];
+    let mut mad: Vec<f64> = sorted.iter().map(|d| (d - med).abs()).collect();
+    mad.sort_by(f64::total_cmp);
     DeviationStats {
         mean_mm: finite.iter().map(|x| x.0).sum::<f64>() / n,
         min_mm: finite.iter().map(|x| x.0).fold(f64::INFINITY, f64::min),
         max_mm: finite.iter().map(|x| x.0).fold(f64::NEG_INFINITY, f64::max),
         p95_abs_mm: abs[k],
         in_tolerance_share: finite.iter().filter(|x| x.1).count() as f64 / n,
+        robust_sigma_mm: 1.4826 * mad[mad.len() / 2],
         measured_points: finite.len(),
     }
 }

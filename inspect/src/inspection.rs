@@ -9,10 +9,15 @@ use crate::align::{align, AlignParams, Alignment};
 use crate::coverage::{covered_share, surface_samples, PointGrid};
 use crate::defects::{boundary_band, classify, find_defects, Defect, PointClass};
 use crate::deviation::{signed_deviations_mm, stats, DeviationStats};
+use crate::filter::smooth_deviations;
 use crate::reference::Reference;
 use crate::spec::{Band, DecisionRule, Spec};
 use crate::verdict::{decide, Decision, RegionCoverage};
 use crate::{Error, Result};
+
+/// Out-of-tolerance points this many filter radii apart belong to one defect
+/// (bridging pinholes and the points left out around them).
+pub const LINK_FILTER_RADII: f64 = 2.0;
 
 /// Inspection settings beyond the spec.
 #[derive(Clone, Debug)]
@@ -67,6 +72,14 @@ pub struct Inspection {
     pub alignment: Alignment,
     pub deviation: DeviationStats,
     pub coverage: CoverageReport,
+    /// Radius of the deviation filter defects were found on, mm (0: raw).
+    pub filter_radius_mm: f64,
+    /// Statistics of the filtered deviations defects were found on (points
+    /// off the scan's boundary band): the noise floor of defect detection.
+    pub filtered_deviation: DeviationStats,
+    /// The minimum defect area applied, mm²: the spec's, or half the filter's
+    /// disc (π r² / 2) when that is larger.
+    pub min_defect_area_mm2: f64,
     pub defects: Vec<Defect>,
     pub regions: Vec<RegionReport>,
     pub spec: Spec,
@@ -174,12 +187,29 @@ pub fn inspect(
         .collect();
     let deviation = stats(&dev, &in_band);
     let edge = boundary_band(scan, opt.boundary_rings);
+    let spacing_mm = 1e3 * median_edge_m(scan);
+    let filter_radius_mm = spec.filter_radius_mm.unwrap_or(1.5 * spacing_mm);
+    let filtered = smooth_deviations(&points, &dev, filter_radius_mm * 1e-3);
+    // A region smaller than half the filter's disc is below what the filtered
+    // deviations resolve: one noisy point spreads over the whole disc.
+    let min_defect_area_mm2 = spec
+        .min_defect_area_mm2
+        .max(0.5 * std::f64::consts::PI * filter_radius_mm.powi(2));
+    let interior: Vec<f64> = (0..dev.len())
+        .map(|i| if edge[i] { f64::NAN } else { filtered[i] })
+        .collect();
+    let filtered_in_band: Vec<bool> = interior
+        .iter()
+        .zip(&bands)
+        .map(|(d, b)| b.contains(*d))
+        .collect();
+    let filtered_deviation = stats(&interior, &filtered_in_band);
     let class: Vec<PointClass> = (0..dev.len())
         .map(|i| {
             if edge[i] {
                 PointClass::Unmeasured
             } else {
-                classify(dev[i], bands[i], spec.rule, spec.uncertainty_mm)
+                classify(filtered[i], bands[i], spec.rule, spec.uncertainty_mm)
             }
         })
         .collect();
@@ -190,14 +220,15 @@ pub fn inspect(
     let defects = find_defects(
         scan,
         &points,
-        &dev,
+        &filtered,
         &class,
         &region_of,
-        spec.min_defect_area_mm2,
+        min_defect_area_mm2,
+        LINK_FILTER_RADII * filter_radius_mm * 1e-3,
     );
     let radius_mm = spec
         .coverage_radius_mm
-        .unwrap_or_else(|| (2e3 * median_edge_m(scan)).max(0.2));
+        .unwrap_or((2.0 * spacing_mm).max(0.2));
     let measured: Vec<Point3<f64>> = points
         .iter()
         .zip(&dev)
@@ -235,7 +266,7 @@ pub fn inspect(
             min_coverage: r.min_coverage,
         });
     }
-    let verdict = decide(spec, &defects, &region_cov);
+    let verdict = decide(spec, &defects, &region_cov, min_defect_area_mm2);
     let mut warnings: Vec<String> = reference.warning().into_iter().collect();
     if !alignment.converged {
         warnings.push(format!(
@@ -253,6 +284,9 @@ pub fn inspect(
             alignment,
             deviation,
             coverage,
+            filter_radius_mm,
+            filtered_deviation,
+            min_defect_area_mm2,
             defects,
             regions,
             spec: spec.clone(),

@@ -6,6 +6,7 @@
 //! | [`align`] | coarse starts (pose guess or many rotations), point-to-plane ICP, Tukey kernel, trimming |
 //! | [`deviation`] | signed deviation of every scan point, statistics |
 //! | [`spec`] | the tolerance spec (YAML): bands, regions, critical coverage, decision rule |
+//! | [`filter`] | moving-average filter of the deviations before defect detection |
 //! | [`defects`] | connected out-of-tolerance regions on the scan mesh |
 //! | [`coverage`] | share of the reference surface measured |
 //! | [`verdict`] | pass / fail / uncertain (ISO 14253-1 guard bands) |
@@ -20,6 +21,7 @@ pub mod defect;
 pub mod defects;
 pub mod deviation;
 mod error;
+pub mod filter;
 pub mod inspection;
 pub mod output;
 pub mod reference;

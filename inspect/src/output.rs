@@ -81,7 +81,8 @@ pub fn report_markdown(r: &Inspection, scan_name: &str, reference_name: &str) ->
          rule {:?}{}.\n\n| quantity | value |\n|---|---|\n\
          | alignment rms | {:.4} mm |\n| overlap | {:.1} % |\n| converged | {} ({} iterations, {} starts) |\n\
          | deviation mean / min / max | {:+.4} / {:+.4} / {:+.4} mm |\n| p95 of abs deviation | {:.4} mm |\n\
-         | in tolerance | {:.2} % of {} points |\n| reference covered | {:.1} % (radius {:.2} mm) |\n",
+         | in tolerance | {:.2} % of {} points |\n| reference covered | {:.1} % (radius {:.2} mm) |\n\
+         | defects found on | deviations averaged over {:.2} mm, regions ≥ {:.1} mm² |\n",
         r.verdict,
         r.reason,
         r.spec.band.lower_mm,
@@ -105,6 +106,8 @@ pub fn report_markdown(r: &Inspection, scan_name: &str, reference_name: &str) ->
         d.measured_points,
         100.0 * r.coverage.reference_share,
         r.coverage.radius_mm,
+        r.filter_radius_mm,
+        r.min_defect_area_mm2,
     );
     if !r.defects.is_empty() {
         md += "\n## Defects\n\n| # | decision | centre (mm, reference) | peak (mm) | area (mm²) | region |\n|---|---|---|---|---|---|\n";

@@ -10,6 +10,7 @@
 //! uncertainty: 0.02           # expanded measurement uncertainty U (k = 2)
 //! min_defect_area: 4          # out-of-tolerance regions smaller than this are ignored
 //! coverage_radius: 2          # a reference point is covered with a scan point this near
+//! filter_radius: 3            # defects are found on deviations averaged over this radius (0 = raw)
 //! regions:                    # first listed region containing a point sets its band
 //!   - name: step
 //!     box: {min: [25, -1, 10], max: [35, 41, 31]}
@@ -95,6 +96,8 @@ pub struct SpecFile {
     #[serde(default)]
     pub coverage_radius: Option<f64>,
     #[serde(default)]
+    pub filter_radius: Option<f64>,
+    #[serde(default)]
     pub regions: Vec<RegionFile>,
 }
 
@@ -149,6 +152,9 @@ pub struct Spec {
     pub min_defect_area_mm2: f64,
     /// `None`: derived from the scan's point spacing.
     pub coverage_radius_mm: Option<f64>,
+    /// Radius of the deviation filter before defect detection, mm (0: none;
+    /// `None`: derived from the scan's point spacing).
+    pub filter_radius_mm: Option<f64>,
     pub regions: Vec<Region>,
 }
 
@@ -170,6 +176,7 @@ impl Spec {
             uncertainty_mm: 0.0,
             min_defect_area_mm2: DEFAULT_MIN_DEFECT_AREA_MM2,
             coverage_radius_mm: None,
+            filter_radius_mm: None,
             regions: Vec::new(),
         })
     }
@@ -288,6 +295,14 @@ impl Spec {
             min_defect_area_mm2: positive(f.min_defect_area, "min_defect_area")?
                 .map_or(DEFAULT_MIN_DEFECT_AREA_MM2, |a| a * u * u),
             coverage_radius_mm: positive(f.coverage_radius, "coverage_radius")?.map(|r| r * u),
+            filter_radius_mm: match f.filter_radius {
+                Some(r) if !(r.is_finite() && r >= 0.0) => {
+                    return Err(format!(
+                        "field `filter_radius`: must be a number ≥ 0, got {r}"
+                    ))
+                }
+                r => r.map(|r| r * u),
+            },
             regions,
         })
     }
@@ -354,6 +369,10 @@ mod tests {
             ),
             (&FULL.replace("max: [35", "max: [20"), "regions[0].box"),
             ("units: mm\ntolerance: [0.1]\n", "tolerance"),
+            (
+                "units: mm\ntolerance: {minus: 0.1, plus: 0.1}\nfilter_radius: -1\n",
+                "filter_radius",
+            ),
             ("units: mm\ntolerance: {minus: 0.1, plus: 0.1\n", "line"),
         ];
         for (yaml, field) in cases {

@@ -66,13 +66,19 @@ fn where_(d: &Defect) -> String {
 /// ```
 /// use inspect::{spec::Spec, verdict::{decide, Decision}};
 /// let s = Spec::parse("units: mm\ntolerance: {minus: 0.02, plus: 0.02}\ndecision_rule: guard_banded\nuncertainty: 0.03\n").unwrap();
-/// let v = decide(&s, &[], &[]);
+/// let v = decide(&s, &[], &[], 4.0);
 /// assert_eq!(v.decision, Decision::Uncertain);
 /// assert!(v.reason.contains("cannot resolve"), "{}", v.reason);
-/// let v = decide(&Spec::symmetric(0.1).unwrap(), &[], &[]);
+/// let v = decide(&Spec::symmetric(0.1).unwrap(), &[], &[], 4.0);
 /// assert_eq!(v.decision, Decision::Pass);
 /// ```
-pub fn decide(spec: &Spec, defects: &[Defect], regions: &[RegionCoverage]) -> Verdict {
+/// `min_area_mm2` is the minimum defect area the defects were found with.
+pub fn decide(
+    spec: &Spec,
+    defects: &[Defect],
+    regions: &[RegionCoverage],
+    min_area_mm2: f64,
+) -> Verdict {
     let fails: Vec<&Defect> = defects
         .iter()
         .filter(|d| d.decision == DefectDecision::Fail)
@@ -142,7 +148,7 @@ pub fn decide(spec: &Spec, defects: &[Defect], regions: &[RegionCoverage]) -> Ve
         decision: Decision::Pass,
         reason: format!(
             "no region of {:.1} mm² or more beyond the band [{:+.3}, {:+.3}] mm{}",
-            spec.min_defect_area_mm2,
+            min_area_mm2,
             spec.band.lower_mm,
             spec.band.upper_mm,
             if spec.rule == DecisionRule::GuardBanded {
@@ -174,7 +180,7 @@ mod tests {
     #[test]
     fn fail_beats_uncertain_and_coverage_gates_pass() {
         let s = Spec::symmetric(0.1).unwrap();
-        let v = decide(&s, &[defect(DefectDecision::Fail, -0.5)], &[]);
+        let v = decide(&s, &[defect(DefectDecision::Fail, -0.5)], &[], 4.0);
         assert_eq!(v.decision, Decision::Fail);
         assert!(
             v.reason.contains("-0.500 mm") && v.reason.contains("(10.0, 20.0, 30.0) mm"),
@@ -187,7 +193,7 @@ mod tests {
             coverage: Some(0.4),
             min_coverage: Some(0.9),
         };
-        let v = decide(&s, &[], std::slice::from_ref(&short));
+        let v = decide(&s, &[], std::slice::from_ref(&short), 4.0);
         assert_eq!(v.decision, Decision::Uncertain);
         assert!(
             v.reason.contains("`boss` is 40.0 % covered"),
@@ -195,9 +201,9 @@ mod tests {
             v.reason
         );
         // A proven defect still fails a part with short coverage.
-        let v = decide(&s, &[defect(DefectDecision::Fail, 0.3)], &[short]);
+        let v = decide(&s, &[defect(DefectDecision::Fail, 0.3)], &[short], 4.0);
         assert_eq!(v.decision, Decision::Fail);
-        let v = decide(&s, &[defect(DefectDecision::Uncertain, 0.11)], &[]);
+        let v = decide(&s, &[defect(DefectDecision::Uncertain, 0.11)], &[], 4.0);
         assert_eq!(v.decision, Decision::Uncertain);
     }
 }

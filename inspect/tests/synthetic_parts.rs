@@ -57,9 +57,16 @@ fn nominal_passes_and_dent_fails_at_the_right_place() {
     assert_eq!(r.defects.len(), 1, "{:?}", r.defects);
     let d = &r.defects[0];
     assert_eq!(d.sign, -1);
-    // Peak: the dent's depth, less the profile's drop within half a grid
-    // spacing of the centre (D · (1 − (1 − (s/2R)²)²) ≈ 1 µm).
-    assert!((d.peak_mm + 0.5).abs() < 0.01, "{}", d.peak_mm);
+    // Peak: defects are found on deviations averaged over a disc of radius
+    // r_f; at the centre the profile D (1 − u²)², u = r/R, averages to
+    // D (1 − (1 − a²)³) / (3 a²), a = r_f / R (the disc's sampling adds ±0.01 mm).
+    let a = r.filter_radius_mm / 8.0;
+    let want_peak = -0.5 * (1.0 - (1.0 - a * a).powi(3)) / (3.0 * a * a);
+    assert!(
+        (d.peak_mm - want_peak).abs() < 0.01,
+        "{} vs {want_peak}",
+        d.peak_mm
+    );
     // Out of ±0.1 mm where D (1 − (r/R)²)² > 0.1: r < R √(1 − √0.2) = 5.94 mm,
     // a disc of 111 mm² (projected; the slope adds < 1 %), ± a grid ring.
     let r_out: f64 = 8.0 * (1.0 - 0.2f64.sqrt()).sqrt();
