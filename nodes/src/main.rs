@@ -17,6 +17,8 @@ fn main() -> ExitCode {
             let bad_input = e.chain().any(|c| {
                 c.downcast_ref::<scan::Error>()
                     .is_some_and(scan::Error::is_bad_input)
+                    || c.downcast_ref::<inspect::Error>()
+                        .is_some_and(inspect::Error::is_bad_input)
             });
             ExitCode::from(if bad_input { 2 } else { 1 })
         }

@@ -9,6 +9,7 @@ mod bench_transport;
 mod common;
 mod dataset;
 mod eval;
+mod inspect;
 mod launch;
 mod matchcmd;
 mod metrology;
@@ -42,6 +43,8 @@ pub enum Command {
     Eval(eval::EvalArgs),
     /// VDI/VDE 2634-2 on virtual artefacts (sphere PF/PS, ball bar SD, plane F), rough and refined; or --scan-dir.
     Metrology(metrology::MetrologyArgs),
+    /// Inspect a scan against the part's CAD: align, deviations, defects, coverage, verdict (pass/fail/uncertain).
+    Inspect(inspect::InspectArgs),
     /// Start the ROS 2 nodes of a launch file (config/launch/demo.yaml) as processes.
     Launch(launch::LaunchArgs),
     /// Record the suite's topics into an MCAP bag (runs the bag_recorder node; FILE = its output).
@@ -77,6 +80,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Sim(a) => sim::run(a),
         Command::Scan(a) => scan::run(a),
         Command::Eval(a) => eval::run(a),
+        Command::Inspect(a) => inspect::run(a),
         Command::Metrology(a) => metrology::run(a),
         Command::Match(a) => matchcmd::run(a),
         Command::Refine(a) => refine::run(a),

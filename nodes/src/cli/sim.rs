@@ -22,6 +22,11 @@ pub struct SimArgs {
     /// Mesh file units in metres per unit (0.001 for a mesh in millimetres).
     #[arg(long, default_value_t = 1.0, value_name = "M_PER_UNIT")]
     pub mesh_scale: f64,
+    /// Simulated defect pressed into --mesh before scanning:
+    /// "dent|bump:centre=x,y,z,radius_mm=R,depth_mm=D" (centre in metres in the mesh's
+    /// frame after --mesh-scale, or centre_mm=…); the reference to inspect against stays nominal.
+    #[arg(long, value_name = "SPEC", requires = "mesh")]
+    pub defect: Option<String>,
     /// Albedo pattern: uniform, strokes, checkers, patches, noise, targets, edge, mixed
     /// (default: the object's own).
     #[arg(long, value_name = "PATTERN")]
@@ -67,7 +72,10 @@ pub fn scene_from_args(a: &SimArgs) -> anyhow::Result<(Scene, Option<Split>)> {
             (Scene::builtin(obj, a.seed), Some(Split::of(obj)))
         }
         (None, Some(path)) => {
-            let mesh = load_mesh(path, a.mesh_scale).context("loading --mesh")?;
+            let mut mesh = load_mesh(path, a.mesh_scale).context("loading --mesh")?;
+            if let Some(d) = &a.defect {
+                mesh = inspect::defect::SimDefect::parse(d)?.apply(&mesh);
+            }
             let name = path
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
