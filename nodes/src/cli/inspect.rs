@@ -26,7 +26,8 @@ pub struct InspectArgs {
         long,
         value_name = "MM",
         required_unless_present = "spec",
-        conflicts_with = "spec"
+        conflicts_with = "spec",
+        allow_negative_numbers = true
     )]
     pub tolerance: Option<f64>,
     /// Tolerance spec YAML (units, bands, regions, critical coverage, decision rule).
