@@ -144,9 +144,9 @@ pub fn boundary_band(mesh: &Mesh, rings: usize) -> Vec<bool> {
         .map(|i| on[i] && size[&find(&mut parent, i as u32)] >= PINHOLE_VERTICES)
         .collect();
     for ring in 0..rings {
-        if ring + 1 == rings {
-            // Pinholes join for the last ring: the pixels next to a failed one
-            // are often wrong too, but not as far in as at a silhouette.
+        if rings >= 2 && ring + 1 == rings {
+            // Pinholes join before the last ring: the pixels next to a failed
+            // one are often wrong too, but not as far in as at a silhouette.
             for i in 0..n {
                 band[i] |= on[i];
             }
@@ -158,6 +158,9 @@ pub fn boundary_band(mesh: &Mesh, rings: usize) -> Vec<bool> {
                 band[b as usize] = true;
             }
         }
+    }
+    for i in 0..n {
+        band[i] |= on[i];
     }
     band
 }
@@ -361,5 +364,20 @@ mod tests {
         // The isolated point (1 mm²) is below the minimum area.
         let band = boundary_band(&m, 1);
         assert!(band[0] && band[42] && !band[2 * 41 + 2]);
+    }
+
+    #[test]
+    fn pinholes_get_one_ring_less_than_the_outer_boundary() {
+        let mut m = Mesh::grid(40, 40, |s, t| Point3::new(s * 0.04, t * 0.04, 0.0));
+        // Remove the two triangles of the quad at (20, 20): a 4-vertex pinhole.
+        let q = 2 * (20 * 40 + 20);
+        m.triangles.drain(q..q + 2);
+        let v = |i: usize, j: usize| j * 41 + i;
+        let band = boundary_band(&m, 2);
+        // The outer boundary is banded 2 rings deep, the pinhole 1.
+        assert!(band[v(2, 20)] && !band[v(3, 20)]);
+        assert!(band[v(20, 20)] && band[v(19, 20)] && !band[v(18, 20)]);
+        let band = boundary_band(&m, 1);
+        assert!(band[v(20, 20)] && !band[v(19, 20)]);
     }
 }

@@ -116,7 +116,9 @@ fn nominal_part_passes_dented_part_fails_at_the_dent_other_part_does_not_pass() 
     // The band must leave the dent well out: filtered, its depth is ≥ 0.45 mm.
     assert!(tol > 0.05 && tol < 0.3, "tolerance {tol}");
     assert!(
-        stderr(&o).contains("results/spacetime/mesh.ply (no refined result)"),
+        stderr(&o).contains(
+            "results/spacetime/mesh.ply (the spacetime result; no refined result in results/)"
+        ),
         "{}",
         stderr(&o)
     );
@@ -339,4 +341,51 @@ fn bad_input_exits_2_naming_the_cause_and_writes_nothing() {
     ]);
     assert!(r.status.success(), "{}", stderr(&r));
     assert!(String::from_utf8_lossy(&r.stdout).starts_with("PASS"));
+}
+
+#[test]
+fn scan_folders_resolve_to_the_refined_mesh_or_the_folders_mesh() {
+    let t = tempfile::tempdir().unwrap();
+    let cad = t.path().join("part.stl");
+    write_mm(&cad, &stepped_block(0.06, 0.04, 0.03, 0.015));
+    let mut part = stepped_block(0.06, 0.04, 0.03, 0.015);
+    part.vertices_m.iter_mut().for_each(|p| p.z += 0.7);
+    // A `linematch scan` folder: its top-level mesh.ply is the ground truth
+    // (here unreadable, to prove it is not used).
+    let s = t.path().join("scan");
+    for m in ["paper", "paper-refined", "spacetime"] {
+        std::fs::create_dir_all(s.join("results").join(m)).unwrap();
+        write_mesh(
+            &s.join("results").join(m).join("mesh.ply"),
+            &part,
+            MeshFormat::PlyBinary,
+        )
+        .unwrap();
+    }
+    std::fs::write(s.join("mesh.ply"), b"not a mesh").unwrap();
+    std::fs::write(s.join("meta.json"), br#"{"rough_flow_method": "paper"}"#).unwrap();
+    // A mesh_publisher scan_NNNN/ folder.
+    let p = t.path().join("scan_0001");
+    std::fs::create_dir_all(&p).unwrap();
+    write_mesh(&p.join("mesh.ply"), &part, MeshFormat::PlyBinary).unwrap();
+    for (dir, says) in [
+        (&s, "paper-refined/mesh.ply (the refined result)"),
+        (&p, "scan_0001/mesh.ply (the scan folder's mesh)"),
+    ] {
+        let out = t.path().join("out");
+        let r = linematch(&[
+            "inspect",
+            "--scan",
+            dir.to_str().unwrap(),
+            "--reference",
+            cad.to_str().unwrap(),
+            "--tolerance",
+            "0.01",
+            "--out",
+            out.to_str().unwrap(),
+            "--force",
+        ]);
+        assert!(r.status.success(), "{}", stderr(&r));
+        assert!(stderr(&r).contains(says), "`{says}` not in {}", stderr(&r));
+    }
 }

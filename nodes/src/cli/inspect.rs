@@ -93,9 +93,9 @@ fn resolve_scan(path: &Path) -> anyhow::Result<(PathBuf, String)> {
             Some(d) => {
                 let n = name(d);
                 let why = if n.ends_with("-refined") {
-                    format!("the refined scan results/{n}/mesh.ply")
+                    "the refined result".to_string()
                 } else {
-                    format!("results/{n}/mesh.ply (no refined result)")
+                    format!("the {n} result; no refined result in results/")
                 };
                 Ok((d.join("mesh.ply"), why))
             }
@@ -107,7 +107,7 @@ fn resolve_scan(path: &Path) -> anyhow::Result<(PathBuf, String)> {
     }
     let m = path.join("mesh.ply");
     if m.is_file() {
-        return Ok((m, "the scan folder's mesh.ply".into()));
+        return Ok((m, "the scan folder's mesh".into()));
     }
     Err(bad(
         "--scan",
