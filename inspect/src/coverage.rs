@@ -56,8 +56,8 @@ pub fn surface_samples(mesh: &Mesh, spacing_m: f64) -> Vec<(Point3<f64>, f64)> {
         if area <= 0.0 {
             continue;
         }
-        let longest = (b - a).norm().max((c - b).norm()).max((a - c).norm());
-        let n = ((longest / spacing_m).ceil() as usize).clamp(1, 1024);
+        // n² samples of area A: one per spacing² of area.
+        let n = ((area.sqrt() / spacing_m).ceil() as usize).clamp(1, 1024);
         // Centres of the n² sub-triangles of a regular split.
         let mut pts = Vec::with_capacity(n * n);
         for i in 0..n {

@@ -19,6 +19,9 @@ use crate::{Error, Result};
 /// (bridging pinholes and the points left out around them).
 pub const LINK_FILTER_RADII: f64 = 2.0;
 
+/// About this many reference samples measure coverage at most.
+pub const COVERAGE_SAMPLES: f64 = 200_000.0;
+
 /// Inspection settings beyond the spec.
 #[derive(Clone, Debug)]
 pub struct InspectOptions {
@@ -236,7 +239,10 @@ pub fn inspect(
         .map(|(p, _)| *p)
         .collect();
     let grid = PointGrid::new(measured, radius_mm * 1e-3);
-    let samples = surface_samples(&reference.mesh, radius_mm * 0.5e-3);
+    // Samples half a radius apart, but at most ~COVERAGE_SAMPLES of them: the
+    // share is then known to a fraction of a percent.
+    let spacing_m = (radius_mm * 0.5e-3).max((reference.mesh.area_m2() / COVERAGE_SAMPLES).sqrt());
+    let samples = surface_samples(&reference.mesh, spacing_m);
     let coverage = CoverageReport {
         reference_share: covered_share(&samples, &grid, |_| true).unwrap_or(0.0),
         radius_mm,

@@ -195,6 +195,26 @@ impl Reference {
     }
 }
 
+/// Unsigned distance from `p` to `mesh` by testing every triangle: the
+/// reference (oracle and benchmark peer) for the BVH queries.
+///
+/// ```
+/// let m = inspect::synthetic::box_mesh([1.0, 1.0, 1.0]);
+/// let d = inspect::reference::brute_force_distance_m(&m, &nalgebra::Point3::new(0.5, 0.5, 1.25));
+/// assert!((d - 0.25).abs() < 1e-12);
+/// ```
+pub fn brute_force_distance_m(mesh: &Mesh, p: &Point3<f64>) -> f64 {
+    use parry3d_f64::query::PointQuery;
+    let q = pv(p);
+    mesh.triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| pv(&mesh.vertices_m[i as usize]));
+            parry3d_f64::shape::Triangle::new(a, b, c).distance_to_local_point(q, true)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
 fn diagonal(m: &Mesh) -> f64 {
     m.bounds().map(|(lo, hi)| (hi - lo).norm()).unwrap_or(0.0)
 }

@@ -152,6 +152,42 @@ pub fn ortho_scan(mesh: &Mesh, dir: Vector3<f64>, spacing_m: f64) -> Mesh {
     out
 }
 
+/// Each triangle split regularly into `n²` (corner positions by barycentric
+/// formula; vertices on shared edges are not merged). For benchmarks: a
+/// 20-triangle block with `n = 71` has 100 820 triangles.
+///
+/// ```
+/// let m = inspect::synthetic::subdivide(&inspect::synthetic::box_mesh([1.0, 1.0, 1.0]), 3);
+/// assert_eq!(m.triangles.len(), 12 * 9);
+/// assert!((m.area_m2() - 6.0).abs() < 1e-12);
+/// ```
+pub fn subdivide(mesh: &Mesh, n: usize) -> Mesh {
+    let n = n.max(1);
+    let mut out = Mesh::default();
+    for t in &mesh.triangles {
+        let [a, b, c] = t.map(|i| mesh.vertices_m[i as usize]);
+        let base = out.vertices_m.len() as u32;
+        let idx = |i: usize, j: usize| base + (i * (2 * n + 3 - i) / 2 + j) as u32;
+        for i in 0..=n {
+            for j in 0..=n - i {
+                let (u, v) = (i as f64 / n as f64, j as f64 / n as f64);
+                out.vertices_m.push(a + (b - a) * u + (c - a) * v);
+            }
+        }
+        for i in 0..n {
+            for j in 0..n - i {
+                out.triangles
+                    .push([idx(i, j), idx(i + 1, j), idx(i, j + 1)]);
+                if i + j + 1 < n {
+                    out.triangles
+                        .push([idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1)]);
+                }
+            }
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used)]

@@ -34,6 +34,9 @@ pub enum BenchCommand {
     /// Large scan products (a full-size flow, 11 MB) between two participants while
     /// frames stream into the sender, beside the same with no frames (same run).
     Products(super::bench_products::BenchProductsArgs),
+    /// Alignment and signed deviation of a ≈ 250 k-point scan against a ≈ 100 k-triangle CAD,
+    /// beside brute-force closest points (same run).
+    Inspect(super::bench_inspect::BenchInspectArgs),
 }
 
 #[derive(Args, Debug)]
@@ -73,6 +76,7 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Transport(a) => super::bench_transport::run(a),
         BenchCommand::Suite(a) => super::bench_suite::run(a),
         BenchCommand::Products(a) => super::bench_products::run(a),
+        BenchCommand::Inspect(a) => super::bench_inspect::run(a),
     }
 }
 
