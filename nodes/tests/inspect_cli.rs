@@ -389,3 +389,50 @@ fn scan_folders_resolve_to_the_refined_mesh_or_the_folders_mesh() {
         assert!(stderr(&r).contains(says), "`{says}` not in {}", stderr(&r));
     }
 }
+
+#[test]
+fn spec_rules_critical_coverage_and_guard_bands_decide_uncertain_or_pass() {
+    let t = tempfile::tempdir().unwrap();
+    let cad = t.path().join("part.stl");
+    write_mm(&cad, &stepped_block(0.06, 0.04, 0.03, 0.015));
+    scan(&cad, &t.path().join("nominal"), "1", None);
+    let head = "units: mm\ntolerance: {minus: 0.25, plus: 0.25}\n";
+    let cases = [
+        // The bottom face (z = 0) faces away from the rig: never covered (the
+        // box also takes the sides' lowest 0.5 mm, a few % of its area).
+        (
+            format!("{head}regions:\n  - name: bottom\n    box: {{min: [-1, -1, -1], max: [61, 41, 0.5]}}\n    critical: true\n    min_coverage: 0.5\n"),
+            "uncertain",
+            "below its minimum 50.0 %",
+        ),
+        // U = 0.3 mm ≥ half the band: the conformance zone is empty.
+        (format!("{head}decision_rule: guard_banded\nuncertainty: 0.3\n"), "uncertain", "cannot resolve"),
+        // U = 0.02 mm: the band shrunk to ±0.23 mm still holds the filtered noise.
+        (format!("{head}decision_rule: guard_banded\nuncertainty: 0.02\n"), "pass", "shrunk by U = 0.020 mm"),
+    ];
+    for (i, (yaml, verdict, reason)) in cases.iter().enumerate() {
+        let spec = t.path().join(format!("spec{i}.yaml"));
+        std::fs::write(&spec, yaml).unwrap();
+        let out = t.path().join(format!("out{i}"));
+        let o = linematch(&[
+            "inspect",
+            "--scan",
+            t.path().join("nominal").to_str().unwrap(),
+            "--reference",
+            cad.to_str().unwrap(),
+            "--spec",
+            spec.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let j: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("inspection.json")).unwrap()).unwrap();
+        assert_eq!(j["verdict"], *verdict, "{yaml}: {}", j["reason"]);
+        assert!(
+            j["reason"].as_str().unwrap().contains(reason),
+            "{yaml}: {}",
+            j["reason"]
+        );
+    }
+}
