@@ -177,7 +177,9 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
 }
 
 /// Connected regions of non-conforming or uncertain points of the same sign
-/// whose area reaches `min_area_mm2`, largest first. Points connect along the
+/// whose area of reliable points (`unreliable[i]` false) reaches `min_area_mm2`,
+/// largest first: unreliable points (near the scan's boundaries) connect and
+/// count in the area, but cannot make a defect alone. Points connect along the
 /// mesh's edges and, across pinholes and left-out points, when within
 /// `link_radius_m` of each other. `points_reference_m` are the mesh's vertices
 /// in the reference frame; `region_of[i]` names point i's region.
@@ -189,6 +191,7 @@ pub fn find_defects(
     region_of: &[Option<String>],
     min_area_mm2: f64,
     link_radius_m: f64,
+    unreliable: &[bool],
 ) -> Vec<Defect> {
     let n = mesh.vertices_m.len();
     let mut parent: Vec<u32> = (0..n as u32).collect();
@@ -265,12 +268,17 @@ pub fn find_defects(
     let mut out: Vec<Defect> = Vec::new();
     for pts in members.into_values() {
         let total: f64 = pts.iter().map(|&i| area[i]).sum();
-        if !(total >= min_area_mm2 && total > 0.0) {
+        let reliable: f64 = pts
+            .iter()
+            .filter(|&&i| !unreliable[i])
+            .map(|&i| area[i])
+            .sum();
+        if !(reliable >= min_area_mm2 && reliable > 0.0) {
             continue;
         }
         let nonconf: f64 = pts
             .iter()
-            .filter(|&&i| matches!(class[i], PointClass::Nonconforming { .. }))
+            .filter(|&&i| !unreliable[i] && matches!(class[i], PointClass::Nonconforming { .. }))
             .map(|&i| area[i])
             .sum();
         let peak = pts
@@ -349,7 +357,16 @@ mod tests {
             .map(|&d| classify(d, b, DecisionRule::Simple, 0.0))
             .collect();
         let regions = vec![None; dev.len()];
-        let d = find_defects(&m, &m.vertices_m, &dev, &class, &regions, 4.0, 0.0);
+        let d = find_defects(
+            &m,
+            &m.vertices_m,
+            &dev,
+            &class,
+            &regions,
+            4.0,
+            0.0,
+            &vec![false; dev.len()],
+        );
         assert_eq!(d.len(), 1, "{d:?}");
         let d = &d[0];
         assert_eq!(

@@ -28,8 +28,8 @@ pub struct InspectOptions {
     pub align: AlignParams,
     /// Where the scan sits relative to the reference, if known (the fixture).
     pub reference_from_scan_guess: Option<Isometry3<f64>>,
-    /// Rings of scan vertices at mesh boundaries (silhouettes, holes) left out
-    /// of defect detection (they still count in the statistics).
+    /// Rings of scan vertices at mesh boundaries (silhouettes, holes; pinholes
+    /// one ring less) that join defects but cannot make one alone.
     pub boundary_rings: usize,
     /// Below this overlap after alignment the scan is refused as not of this
     /// reference (or not near the pose guess).
@@ -208,13 +208,7 @@ pub fn inspect(
         .collect();
     let filtered_deviation = stats(&interior, &filtered_in_band);
     let class: Vec<PointClass> = (0..dev.len())
-        .map(|i| {
-            if edge[i] {
-                PointClass::Unmeasured
-            } else {
-                classify(filtered[i], bands[i], spec.rule, spec.uncertainty_mm)
-            }
-        })
+        .map(|i| classify(filtered[i], bands[i], spec.rule, spec.uncertainty_mm))
         .collect();
     let region_of: Vec<Option<String>> = region_idx
         .iter()
@@ -228,6 +222,7 @@ pub fn inspect(
         &region_of,
         min_defect_area_mm2,
         LINK_FILTER_RADII * filter_radius_mm * 1e-3,
+        &edge,
     );
     let radius_mm = spec
         .coverage_radius_mm
