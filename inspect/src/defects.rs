@@ -176,6 +176,15 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
     i
 }
 
+/// Sizes of defect detection.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DefectParams {
+    /// Regions with less reliable area are ignored, mm².
+    pub min_area_mm2: f64,
+    /// Out-of-band points this near each other connect (0: mesh edges only), metres.
+    pub link_radius_m: f64,
+}
+
 /// Connected regions of non-conforming or uncertain points of the same sign
 /// whose area of reliable points (`unreliable[i]` false) reaches `min_area_mm2`,
 /// largest first: unreliable points (near the scan's boundaries) connect and
@@ -189,10 +198,13 @@ pub fn find_defects(
     dev_mm: &[f64],
     class: &[PointClass],
     region_of: &[Option<String>],
-    min_area_mm2: f64,
-    link_radius_m: f64,
     unreliable: &[bool],
+    p: DefectParams,
 ) -> Vec<Defect> {
+    let DefectParams {
+        min_area_mm2,
+        link_radius_m,
+    } = p;
     let n = mesh.vertices_m.len();
     let mut parent: Vec<u32> = (0..n as u32).collect();
     if link_radius_m > 0.0 {
@@ -363,9 +375,11 @@ mod tests {
             &dev,
             &class,
             &regions,
-            4.0,
-            0.0,
             &vec![false; dev.len()],
+            DefectParams {
+                min_area_mm2: 4.0,
+                link_radius_m: 0.0,
+            },
         );
         assert_eq!(d.len(), 1, "{d:?}");
         let d = &d[0];

@@ -7,7 +7,7 @@ use serde::Serialize;
 
 use crate::align::{align, AlignParams, Alignment};
 use crate::coverage::{covered_share, surface_samples, PointGrid};
-use crate::defects::{boundary_band, classify, find_defects, Defect, PointClass};
+use crate::defects::{boundary_band, classify, find_defects, Defect, DefectParams, PointClass};
 use crate::deviation::{signed_deviations_mm, stats, DeviationStats};
 use crate::filter::smooth_deviations;
 use crate::reference::Reference;
@@ -220,9 +220,11 @@ pub fn inspect(
         &filtered,
         &class,
         &region_of,
-        min_defect_area_mm2,
-        LINK_FILTER_RADII * filter_radius_mm * 1e-3,
         &edge,
+        DefectParams {
+            min_area_mm2: min_defect_area_mm2,
+            link_radius_m: LINK_FILTER_RADII * filter_radius_mm * 1e-3,
+        },
     );
     let radius_mm = spec
         .coverage_radius_mm
