@@ -189,10 +189,17 @@ pub fn inspect(
         .map(|(d, b)| b.contains(*d))
         .collect();
     let deviation = stats(&dev, &in_band);
-    let edge = boundary_band(scan, opt.boundary_rings);
+    let mut edge = boundary_band(scan, opt.boundary_rings);
     let spacing_mm = 1e3 * median_edge_m(scan);
     let filter_radius_mm = spec.filter_radius_mm.unwrap_or(1.5 * spacing_mm);
     let filtered = smooth_deviations(&points, &dev, filter_radius_mm * 1e-3);
+    // Points within a filter radius of the part's sharp edges are unreliable
+    // too: mixed pixels and occlusion there, smeared over the filter's disc.
+    for (i, p) in points.iter().enumerate() {
+        if !edge[i] && dev[i].is_finite() {
+            edge[i] = reference.distance_to_sharp_edge_m(p) < filter_radius_mm * 1e-3;
+        }
+    }
     // A region smaller than half the filter's disc is below what the filtered
     // deviations resolve: one noisy point spreads over the whole disc.
     let min_defect_area_mm2 = spec

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Point3, Vector3};
 use parry3d_f64::math::Vector as PVec;
 use parry3d_f64::query::PointQueryWithLocation;
-use parry3d_f64::shape::{TriMesh, TriMeshFlags};
+use parry3d_f64::shape::{Polyline, TriMesh, TriMeshFlags};
 use scan::scene::{load_mesh, Mesh};
 
 use crate::{Error, Result};
@@ -48,6 +48,63 @@ pub struct Reference {
     /// Unit outward normal of each triangle.
     pub normals: Vec<Vector3<f64>>,
     shape: TriMesh,
+    /// The sharp edges (dihedral angle above [`SHARP_EDGE_DEG`], or open).
+    edges: Option<Polyline>,
+}
+
+/// Edges whose faces' normals differ by more than this are the part's sharp
+/// edges (where structured light is least reliable).
+pub const SHARP_EDGE_DEG: f64 = 30.0;
+
+/// The sharp edges of a mesh as segments (vertices welded by exact position).
+///
+/// ```
+/// let e = inspect::reference::sharp_edges(&inspect::synthetic::box_mesh([1.0, 1.0, 1.0]));
+/// assert_eq!(e.len(), 12); // the face diagonals are flat
+/// ```
+pub fn sharp_edges(mesh: &Mesh) -> Vec<(Point3<f64>, Point3<f64>)> {
+    use std::collections::HashMap;
+    let mut weld: HashMap<[u64; 3], u32> = HashMap::new();
+    let id: Vec<u32> = mesh
+        .vertices_m
+        .iter()
+        .map(|v| {
+            let n = weld.len() as u32;
+            *weld.entry([v.x, v.y, v.z].map(f64::to_bits)).or_insert(n)
+        })
+        .collect();
+    let mut faces: HashMap<(u32, u32), Vec<usize>> = HashMap::new();
+    for (f, t) in mesh.triangles.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (id[t[k] as usize], id[t[(k + 1) % 3] as usize]);
+            if a != b {
+                faces.entry((a.min(b), a.max(b))).or_default().push(f);
+            }
+        }
+    }
+    let normal = |f: usize| {
+        let [a, b, c] = mesh.triangles[f].map(|i| mesh.vertices_m[i as usize]);
+        (b - a)
+            .cross(&(c - a))
+            .try_normalize(0.0)
+            .unwrap_or_default()
+    };
+    let cos_max = SHARP_EDGE_DEG.to_radians().cos();
+    let mut pos = vec![Point3::origin(); weld.len()];
+    for (v, &i) in mesh.vertices_m.iter().zip(&id) {
+        pos[i as usize] = *v;
+    }
+    let mut out: Vec<_> = faces
+        .iter()
+        .filter(|(_, fs)| fs.len() != 2 || normal(fs[0]).dot(&normal(fs[1])) < cos_max)
+        .map(|(&(a, b), _)| (pos[a as usize], pos[b as usize]))
+        .collect();
+    out.sort_by(|x, y| {
+        (x.0.x, x.0.y, x.0.z)
+            .partial_cmp(&(y.0.x, y.0.y, y.0.z))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    out
 }
 
 fn pv(p: &Point3<f64>) -> PVec {
@@ -134,6 +191,12 @@ impl Reference {
             TriMeshFlags::ORIENTED | TriMeshFlags::MERGE_DUPLICATE_VERTICES,
         )
         .map_err(|e| Error::invalid("reference mesh", format!("{e:?}")))?;
+        let segs = sharp_edges(&mesh);
+        let edges = (!segs.is_empty()).then(|| {
+            let v = segs.iter().flat_map(|(a, b)| [pv(a), pv(b)]).collect();
+            let idx = (0..segs.len() as u32).map(|k| [2 * k, 2 * k + 1]).collect();
+            Polyline::new(v, Some(idx))
+        });
         Ok(Reference {
             path: PathBuf::new(),
             mesh,
@@ -143,6 +206,7 @@ impl Reference {
             },
             normals,
             shape,
+            edges,
         })
     }
 
@@ -177,6 +241,18 @@ impl Reference {
             area += w;
         }
         Point3::from(sum / area.max(f64::MIN_POSITIVE))
+    }
+
+    /// Distance from `p` to the nearest sharp edge, metres (infinite without any).
+    pub fn distance_to_sharp_edge_m(&self, p: &Point3<f64>) -> f64 {
+        use parry3d_f64::query::PointQuery;
+        match &self.edges {
+            Some(e) => {
+                let q = e.project_local_point(pv(p), false).point;
+                (Point3::new(q.x, q.y, q.z) - p).norm()
+            }
+            None => f64::INFINITY,
+        }
     }
 
     /// The closest surface point to `p` (reference frame, metres) within
@@ -240,6 +316,11 @@ mod tests {
         assert!((c.signed_m - 0.001 * 3f64.sqrt()).abs() < 1e-12);
         assert!(r.closest(&Point3::new(1.0, 1.0, 1.0), 0.01).is_none());
         assert!((r.centroid_m() - Point3::new(0.03, 0.02, 0.01)).norm() < 1e-12);
+        // The top's centre is 20 mm from the long edges, 5 mm above the face 15 mm.
+        let e = r.distance_to_sharp_edge_m(&Point3::new(0.03, 0.02, 0.02));
+        assert!((e - 0.02).abs() < 1e-12, "{e}");
+        let e = r.distance_to_sharp_edge_m(&Point3::new(0.03, 0.005, 0.02));
+        assert!((e - 0.005).abs() < 1e-12, "{e}");
     }
 
     #[test]
