@@ -195,10 +195,13 @@ pub fn inspect(
     let filtered = smooth_deviations(&points, &dev, filter_radius_mm * 1e-3);
     // Points within a filter radius of the part's sharp edges are unreliable
     // too: mixed pixels and occlusion there, smeared over the filter's disc.
-    for (i, p) in points.iter().enumerate() {
-        if !edge[i] && dev[i].is_finite() {
-            edge[i] = reference.distance_to_sharp_edge_m(p) < filter_radius_mm * 1e-3;
-        }
+    {
+        use rayon::prelude::*;
+        edge.par_iter_mut().enumerate().for_each(|(i, e)| {
+            if !*e && dev[i].is_finite() {
+                *e = reference.distance_to_sharp_edge_m(&points[i]) < filter_radius_mm * 1e-3;
+            }
+        });
     }
     // A region smaller than half the filter's disc is below what the filtered
     // deviations resolve: one noisy point spreads over the whole disc.

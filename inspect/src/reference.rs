@@ -56,21 +56,27 @@ pub struct Reference {
 /// edges (where structured light is least reliable).
 pub const SHARP_EDGE_DEG: f64 = 30.0;
 
-/// The sharp edges of a mesh as segments (vertices welded by exact position).
+/// The sharp edges of a mesh as segments (vertices welded on a 1 nm grid, so
+/// that split triangles' rounding does not open their shared edges).
 ///
 /// ```
 /// let e = inspect::reference::sharp_edges(&inspect::synthetic::box_mesh([1.0, 1.0, 1.0]));
 /// assert_eq!(e.len(), 12); // the face diagonals are flat
+/// // Split 7 × 7 per triangle (rounding on shared edges): 7 segments per edge.
+/// let fine = inspect::synthetic::subdivide(&inspect::synthetic::box_mesh([0.06, 0.04, 0.03]), 7);
+/// assert_eq!(inspect::reference::sharp_edges(&fine).len(), 12 * 7);
 /// ```
 pub fn sharp_edges(mesh: &Mesh) -> Vec<(Point3<f64>, Point3<f64>)> {
     use std::collections::HashMap;
-    let mut weld: HashMap<[u64; 3], u32> = HashMap::new();
+    let mut weld: HashMap<[i64; 3], u32> = HashMap::new();
     let id: Vec<u32> = mesh
         .vertices_m
         .iter()
         .map(|v| {
             let n = weld.len() as u32;
-            *weld.entry([v.x, v.y, v.z].map(f64::to_bits)).or_insert(n)
+            *weld
+                .entry([v.x, v.y, v.z].map(|c| (c * 1e9).round() as i64))
+                .or_insert(n)
         })
         .collect();
     let mut faces: HashMap<(u32, u32), Vec<usize>> = HashMap::new();
