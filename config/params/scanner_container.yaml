@@ -4,4 +4,4 @@ scanner_container:
     # MCAP file the in-process bag_recorder writes every message of the hosted nodes to (its other parameters from its bag_recorder section); empty = no recording [unit: path; range: any]
     record: ""
     # capture steps held between the capture and the in-process nodes before the capture waits for them [unit: 1; range: 1 – 100000]
-    channel_depth: 256
+    channel_depth: 1024

@@ -25,7 +25,10 @@ fn launch_file(dir: &Path, name: &str) -> (PathBuf, PathBuf) {
     let text = std::fs::read_to_string(root.join("config/launch").join(format!("{name}.yaml")))
         .unwrap()
         .replace("out/demo", out.to_str().unwrap())
-        .replace("config/params", root.join("config/params").to_str().unwrap())
+        .replace(
+            "config/params",
+            root.join("config/params").to_str().unwrap(),
+        )
         .replace("models/", root.join("models/").to_str().unwrap());
     let file = dir.join(format!("{name}.yaml"));
     std::fs::write(&file, text).unwrap();
@@ -37,13 +40,23 @@ fn launch(file: &Path, domain: u32, extra: &[&str]) -> String {
         .args(["launch", file.to_str().unwrap()])
         .args(SMALL)
         // Pass-through refiner in both (the model's parity is tested elsewhere).
-        .args(["-p", "gan_refiner.model:=", "-p", "line_matcher.method:=spacetime"])
+        .args([
+            "-p",
+            "gan_refiner.model:=",
+            "-p",
+            "line_matcher.method:=spacetime",
+        ])
         .args(extra)
         .env("ROS_DOMAIN_ID", domain.to_string())
         .output()
         .unwrap();
     let log = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert!(o.status.success(), "launch {} failed: {:?}\n{log}", file.display(), o.status);
+    assert!(
+        o.status.success(),
+        "launch {} failed: {:?}\n{log}",
+        file.display(),
+        o.status
+    );
     log
 }
 
@@ -69,7 +82,11 @@ fn the_container_gives_the_separate_processes_mesh_bit_for_bit_and_records_every
         .args(["bag", "info", bag.to_str().unwrap(), "--json"])
         .output()
         .unwrap();
-    assert!(info.status.success(), "{}", String::from_utf8_lossy(&info.stderr));
+    assert!(
+        info.status.success(),
+        "{}",
+        String::from_utf8_lossy(&info.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
     let count = |topic: &str| -> u64 {
         v["topics"]

@@ -49,7 +49,7 @@ impl Default for ContainerParams {
     fn default() -> Self {
         ContainerParams {
             record: String::new(),
-            channel_depth: 256,
+            channel_depth: 1024,
         }
     }
 }
