@@ -10,7 +10,7 @@ use linematch_nodes::node::bag_recorder::{
 };
 use linematch_nodes::node::ros::resolve;
 use linematch_nodes::node::stereo_capture::{Capture, CaptureParams};
-use linematch_nodes::node::{Msg, Out};
+use linematch_nodes::node::Out;
 use msgs::builtin_interfaces::Time;
 use msgs::linematch_msgs::ScanEvent;
 
@@ -19,17 +19,7 @@ fn resolver(t: &str) -> String {
 }
 
 fn payload(o: &Out) -> Vec<u8> {
-    match &o.msg {
-        Msg::Image(m) => msgs::to_cdr_payload(m),
-        Msg::CameraInfo(m) => msgs::to_cdr_payload(m),
-        Msg::Tf(m) => msgs::to_cdr_payload(m),
-        Msg::ScanEvent(m) => msgs::to_cdr_payload(m),
-        Msg::FrameInfo(m) => msgs::to_cdr_payload(m),
-        Msg::Cloud(m) => msgs::to_cdr_payload(m),
-        Msg::Mesh(m) => msgs::to_cdr_payload(m),
-        Msg::Marker(m) => msgs::to_cdr_payload(m),
-    }
-    .unwrap()
+    o.msg.to_cdr().unwrap()
 }
 
 /// Records one small simulated scan as the recorder node would (the capture
@@ -64,10 +54,11 @@ fn record_scan(dir: &std::path::Path, params: RecorderParams) -> (std::path::Pat
         );
     }
     let mut n = 0;
-    for (i, o) in outs.iter().enumerate() {
+    // Recorded messages 10 ms apart (the preview topics, not recorded, take no slot).
+    for o in &outs {
         let full = resolver(o.topic);
         if let Some(t) = rec.topics().iter().position(|t| t.name == full) {
-            rec.on_message(t, &payload(o), 1_000_000_000 + i as u64 * 10_000_000, 7)
+            rec.on_message(t, &payload(o), 1_000_000_000 + n as u64 * 10_000_000, 7)
                 .unwrap();
             n += 1;
         }
