@@ -224,19 +224,17 @@ impl GanRefiner {
         }
         let started = std::time::Instant::now();
         let complete = self.params.complete_holes;
-        let restrict = |mut o: scan::refine::RefinerOutput| {
-            if !complete {
-                for (f, r) in o.flow.data.iter_mut().zip(&rough.data) {
-                    if !r[0].is_finite() {
-                        *f = [f32::NAN; 2];
-                    }
-                }
+        // Off: refined flow only where the rough flow is valid (scan::refine::restrict).
+        let restrict = |o: scan::refine::RefinerOutput| {
+            if complete {
+                Ok(o)
+            } else {
+                o.restricted_to(&rough)
             }
-            o
         };
         match refiner
             .apply(&rough, &l, &r)
-            .map(restrict)
+            .and_then(restrict)
             .map_err(|e| e.to_string())
             .and_then(|o| flow_to_image(&o.flow, img.header.clone()).map_err(|e| e.to_string()))
         {
