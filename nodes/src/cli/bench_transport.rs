@@ -3,7 +3,9 @@
 //! `right/image_raw`) from a publisher to a subscriber in two DDS participants on
 //! loopback, paced at each given rate: pairs delivered, drops, latency (receive
 //! time − header stamp) and throughput, beside memcpy of the same frames in the
-//! same run (the ceiling for anything that touches every frame once).
+//! same run (the ceiling for anything that touches every frame once), and beside
+//! the in-process hand-off of `scanner_container` (frames moved through its
+//! bounded channel to another thread) at the same rates.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -203,5 +205,70 @@ pub fn run(a: BenchTransportArgs) -> anyhow::Result<()> {
         drop(ns);
     }
     println!("('vs memcpy' = frames/s delivered over frames/s memcpy copies; latency = receive time − header stamp, same clock)");
+    println!("  in-process hand-off (scanner_container: frames moved through a bounded channel to another thread, no serialisation, no copy):");
+    for fps in &a.fps {
+        let (sent, received, mut lat) = in_process(*fps, a.seconds, w, h);
+        println!(
+            "  {fps:8.1} {sent:8} {received:10} {:8} {:>10} {:9.3}ms {:9.3}ms {:9.3}ms",
+            sent.saturating_sub(received),
+            "",
+            percentile(&mut lat, 0.5),
+            percentile(&mut lat, 0.95),
+            percentile(&mut lat, 1.0),
+        );
+    }
     Ok(())
+}
+
+/// The same paced stereo frames through `scanner_container`'s channel
+/// (`std::sync::mpsc::sync_channel`, its default depth) to a reader thread:
+/// (sent, received, latencies in ms).
+fn in_process(fps: f64, seconds: f64, w: u32, h: u32) -> (u64, u64, Vec<f64>) {
+    let frame = (w * h) as usize;
+    let depth = linematch_nodes::node::container::ContainerParams::default().channel_depth;
+    let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<Image>>(depth as usize);
+    let reader = std::thread::spawn(move || {
+        let mut lat_ms = Vec::new();
+        let mut got = 0u64;
+        for pair in rx {
+            for img in pair {
+                lat_ms.push((now_ns() - img.header.stamp.to_nanos()) as f64 / 1e6);
+                std::hint::black_box(&img.data);
+                got += 1;
+            }
+        }
+        (got, lat_ms)
+    });
+    let n = (fps * seconds).round() as u64;
+    let period = Duration::from_secs_f64(1.0 / fps);
+    let mut next = Instant::now();
+    for k in 0..n {
+        let now = Instant::now();
+        if now < next {
+            std::thread::sleep(next - now);
+        }
+        next += period;
+        let stamp = Time::now();
+        let pair: Vec<Image> = (0..2)
+            .map(|i| {
+                let mut data = vec![0u8; frame];
+                data[(k as usize * 13 + i) % frame] = 255;
+                Image {
+                    header: Header::new(stamp, "bench"),
+                    height: h,
+                    width: w,
+                    encoding: "mono8".into(),
+                    is_bigendian: 0,
+                    step: w,
+                    data,
+                }
+            })
+            .collect();
+        if tx.send(pair).is_err() {
+            break;
+        }
+    }
+    drop(tx);
+    let (got, lat) = reader.join().unwrap_or_default();
+    (2 * n, got, lat)
 }
