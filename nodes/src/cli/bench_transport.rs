@@ -168,18 +168,7 @@ pub fn run(a: BenchTransportArgs) -> anyhow::Result<()> {
             next += period;
             let stamp = Time::now();
             for (i, p) in pubs.iter().enumerate() {
-                let mut data = vec![0u8; frame];
-                data[(k as usize * 13 + i) % frame] = 255;
-                let img = Image {
-                    header: Header::new(stamp, "bench"),
-                    height: h,
-                    width: w,
-                    encoding: "mono8".into(),
-                    is_bigendian: 0,
-                    step: w,
-                    data,
-                };
-                if let Err(e) = p.publish(img) {
+                if let Err(e) = p.publish(test_frame(k, i, w, h, stamp)) {
                     eprintln!("publish: {e:?}");
                 }
             }
@@ -224,7 +213,6 @@ pub fn run(a: BenchTransportArgs) -> anyhow::Result<()> {
 /// (`std::sync::mpsc::sync_channel`, its default depth) to a reader thread:
 /// (sent, received, latencies in ms).
 fn in_process(fps: f64, seconds: f64, w: u32, h: u32) -> (u64, u64, Vec<f64>) {
-    let frame = (w * h) as usize;
     let depth = linematch_nodes::node::container::ContainerParams::default().channel_depth;
     let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<Image>>(depth as usize);
     let reader = std::thread::spawn(move || {
@@ -249,21 +237,7 @@ fn in_process(fps: f64, seconds: f64, w: u32, h: u32) -> (u64, u64, Vec<f64>) {
         }
         next += period;
         let stamp = Time::now();
-        let pair: Vec<Image> = (0..2)
-            .map(|i| {
-                let mut data = vec![0u8; frame];
-                data[(k as usize * 13 + i) % frame] = 255;
-                Image {
-                    header: Header::new(stamp, "bench"),
-                    height: h,
-                    width: w,
-                    encoding: "mono8".into(),
-                    is_bigendian: 0,
-                    step: w,
-                    data,
-                }
-            })
-            .collect();
+        let pair: Vec<Image> = (0..2).map(|i| test_frame(k, i, w, h, stamp)).collect();
         if tx.send(pair).is_err() {
             break;
         }
@@ -271,4 +245,20 @@ fn in_process(fps: f64, seconds: f64, w: u32, h: u32) -> (u64, u64, Vec<f64>) {
     drop(tx);
     let (got, lat) = reader.join().unwrap_or_default();
     (2 * n, got, lat)
+}
+
+/// Frame `k` of camera `i`: black with one bright pixel (so no two are equal).
+fn test_frame(k: u64, i: usize, w: u32, h: u32, stamp: Time) -> Image {
+    let frame = (w * h) as usize;
+    let mut data = vec![0u8; frame];
+    data[(k as usize * 13 + i) % frame] = 255;
+    Image {
+        header: Header::new(stamp, "bench"),
+        height: h,
+        width: w,
+        encoding: "mono8".into(),
+        is_bigendian: 0,
+        step: w,
+        data,
+    }
 }
