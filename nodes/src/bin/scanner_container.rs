@@ -23,7 +23,8 @@ fn run() -> Result<(), NodeError> {
         .name(ContainerParams::NODE)
         .about("The scanner's nodes composed in one process, with in-memory hand-off")
         .after_help(help);
-    let args = NodeArgs::from_arg_matches(&cmd.get_matches())
+    let argv = linematch_nodes::node::ros::ros_args_to_ours(std::env::args().collect())?;
+    let args = NodeArgs::from_arg_matches(&cmd.get_matches_from(argv))
         .map_err(|e| NodeError::param("arguments", e.to_string()))?;
     if args.print_params {
         print!("{}", params::defaults_yaml::<ContainerParams>()?);

@@ -48,6 +48,74 @@ pub struct NodeArgs {
     pub print_params: bool,
 }
 
+/// The ROS 2 command line (`--ros-args … [--]`, as launch_ros and every ROS 2 tool
+/// pass it) in our terms: `-r __ns:=NS` → `--namespace NS`, `-r __node:=NAME`
+/// (or `__name`) → `--name NAME`, `-r FROM:=TO` / `--remap` → `--remap FROM:=TO`,
+/// `-p NAME:=VALUE` / `--param` and `--params-file FILE` as they are;
+/// `--log-level`, `--enable-rosout-logs`, `--disable-stdout-logs` and the like are
+/// accepted and ignored (said on stderr); anything else inside `--ros-args` is an
+/// error naming it. Arguments outside `--ros-args` pass unchanged.
+///
+/// ```
+/// use linematch_nodes::node::ros::ros_args_to_ours;
+/// let a = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+/// let out = ros_args_to_ours(a(&["n", "--ros-args", "-r", "__ns:=/cell", "-r", "__node:=m2",
+///     "-r", "flow/rough:=/x", "-p", "scans:=1", "--params-file", "p.yaml", "--"])).unwrap();
+/// assert_eq!(out, a(&["n", "--namespace", "/cell", "--name", "m2", "--remap", "flow/rough:=/x",
+///     "-p", "scans:=1", "--params-file", "p.yaml"]));
+/// assert!(ros_args_to_ours(a(&["n", "--ros-args", "--enclave", "/e"])).is_err());
+/// ```
+pub fn ros_args_to_ours(args: Vec<String>) -> Result<Vec<String>, NodeError> {
+    let mut out = Vec::new();
+    let mut it = args.into_iter();
+    let mut inside = false;
+    let bad = |what: &str| NodeError::param("--ros-args", what.to_string());
+    while let Some(a) = it.next() {
+        if !inside {
+            if a == "--ros-args" {
+                inside = true;
+            } else {
+                out.push(a);
+            }
+            continue;
+        }
+        match a.as_str() {
+            "--" => inside = false,
+            "--ros-args" => {}
+            "-r" | "--remap" => {
+                let v = it.next().ok_or_else(|| bad("-r needs FROM:=TO"))?;
+                match v.split_once(":=") {
+                    Some(("__ns", ns)) => out.extend(["--namespace".into(), ns.to_string()]),
+                    Some(("__node" | "__name", n)) => out.extend(["--name".into(), n.to_string()]),
+                    Some(_) => out.extend(["--remap".into(), v]),
+                    None => return Err(bad(&format!("-r {v}: expected FROM:=TO"))),
+                }
+            }
+            "-p" | "--param" | "--params-file" => {
+                let v = it
+                    .next()
+                    .ok_or_else(|| bad(&format!("{a} needs a value")))?;
+                out.extend([a, v]);
+            }
+            "--log-level" | "--log-config-file" | "--log-file-name" => {
+                let v = it.next().unwrap_or_default();
+                eprintln!("note: {a} {v} is accepted and ignored (logs go to stderr)");
+            }
+            "--enable-rosout-logs" | "--disable-rosout-logs" | "--enable-stdout-logs"
+            | "--disable-stdout-logs" | "--enable-external-lib-logs"
+            | "--disable-external-lib-logs" => {
+                eprintln!("note: {a} is accepted and ignored (logs go to stderr)");
+            }
+            other => {
+                return Err(bad(&format!(
+                    "`{other}` is not supported here (supported: -r __ns:=, -r __node:=, -r FROM:=TO, -p NAME:=VALUE, --params-file FILE, --log-level)"
+                )))
+            }
+        }
+    }
+    Ok(out)
+}
+
 /// Parses the command line of node `P::NODE`, prints `--print-params`, loads the
 /// parameters. `Ok(None)` when the program should exit 0 (printing done).
 pub fn parse_args<P: NodeParams>(about: &'static str) -> Result<Option<(NodeArgs, P)>, NodeError> {
@@ -59,7 +127,7 @@ pub fn parse_args<P: NodeParams>(about: &'static str) -> Result<Option<(NodeArgs
         .name(P::NODE)
         .about(about)
         .after_help(help);
-    let matches = cmd.get_matches();
+    let matches = cmd.get_matches_from(ros_args_to_ours(std::env::args().collect())?);
     let args = NodeArgs::from_arg_matches(&matches)
         .map_err(|e| NodeError::param("arguments", e.to_string()))?;
     if args.print_params {
