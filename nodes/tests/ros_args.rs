@@ -33,7 +33,16 @@ fn a_node_started_with_ros_args_takes_its_name_namespace_and_parameters() {
     assert!(err.contains("--enclave"), "{err}");
     // __ns and __node: the node comes up as /cell/m2 (its first log line says so).
     let mut child = Command::new(bin("line_matcher"))
-        .args(["--ros-args", "-r", "__ns:=/cell", "-r", "__node:=m2", "-p", "scans:=0", "--"])
+        .args([
+            "--ros-args",
+            "-r",
+            "__ns:=/cell",
+            "-r",
+            "__node:=m2",
+            "-p",
+            "scans:=0",
+            "--",
+        ])
         .env("ROS_DOMAIN_ID", (150 + std::process::id() % 20).to_string())
         .stderr(Stdio::piped())
         .spawn()

@@ -106,25 +106,7 @@ fn run() -> Result<(), NodeError> {
             std::thread::sleep(Duration::from_millis(2));
         }
     }
-    let n = rec.messages();
-    match rec.write_account() {
-        Ok(missing) => {
-            for m in &missing {
-                eprintln!(
-                    "[{name}] warning: the bag misses products of {m} (waited {} s; product_wait_s)",
-                    p.product_wait_s
-                );
-            }
-        }
-        Err(e) => eprintln!("[{name}] warning: the per-scan account was not written: {e}"),
-    }
-    let files = rec.finish()?;
-    let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
-    eprintln!(
-        "[{name}] wrote {n} messages ({} scans) to {}",
-        rec.scans_complete(),
-        names.join(", ")
-    );
+    rec.close(&name)?;
     match error {
         Some(e) => Err(e),
         None => Ok(()),

@@ -98,25 +98,10 @@ fn run() -> Result<(), NodeError> {
         }
         reported = m.reports.len();
         ros.publish(outs)?;
-        let (scans, lost, aborted, early) = (
-            m.scans_done(),
-            m.reports.iter().map(|r| r.frames_lost).sum::<u32>(),
-            m.reports.iter().filter(|r| r.aborted).count(),
-            m.reports
-                .iter()
-                .filter(|r| !r.aborted && r.frames_lost > 0)
-                .count(),
-        );
         ros.diagnostics(|| {
-            m.drops.status(
+            m.status(
                 &name,
-                vec![
-                    KeyValue::new("scans matched", scans.to_string()),
-                    KeyValue::new("frames lost", lost.to_string()),
-                    KeyValue::new("scans aborted", aborted.to_string()),
-                    KeyValue::new("scans published incomplete", early.to_string()),
-                    KeyValue::new("undecodable samples", bad.to_string()),
-                ],
+                vec![KeyValue::new("undecodable samples", bad.to_string())],
             )
         });
         if !busy {

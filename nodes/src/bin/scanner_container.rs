@@ -8,7 +8,7 @@ use clap::{CommandFactory, FromArgMatches};
 use linematch_nodes::node::capture_loop::run_capture;
 use linematch_nodes::node::container::{self, ContainerParams};
 use linematch_nodes::node::params::{self, NodeParams};
-use linematch_nodes::node::ros::{exit_code, NodeArgs, RosNode};
+use linematch_nodes::node::ros::{exit_code, load_params, NodeArgs, RosNode};
 use linematch_nodes::node::stereo_capture::{Capture, CaptureParams};
 use linematch_nodes::node::NodeError;
 
@@ -30,13 +30,7 @@ fn run() -> Result<(), NodeError> {
         print!("{}", params::defaults_yaml::<ContainerParams>()?);
         return Ok(());
     }
-    let own = container::own_args(&args)?;
-    let overrides = own
-        .param
-        .iter()
-        .map(|s| params::parse_override(s))
-        .collect::<Result<Vec<_>, _>>()?;
-    let cp = params::load::<ContainerParams>(ContainerParams::NODE, &own.params_file, &overrides)?;
+    let cp = load_params::<ContainerParams>(&container::own_args(&args)?)?;
     let (ac, pc) = container::load_hosted::<CaptureParams>(&args)?;
     let mut ros = RosNode::new(&ac, &pc)?;
     eprintln!("[stereo_capture] preparing source `{}`…", pc.source);

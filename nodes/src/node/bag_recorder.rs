@@ -338,6 +338,35 @@ impl Recorder {
         self.writer.as_ref().map_or(0, |w| w.messages())
     }
 
+    /// Ends the recording as a node does: the per-scan account into the bag (a
+    /// failure to write it is warned about and the bag still closed), a warning
+    /// per scan short of a product, the bag closed, one summary line; `name` is
+    /// the node's, for the log. Returns the messages written and what is missing.
+    pub fn close(&mut self, name: &str) -> Result<(u64, Vec<Missing>), NodeError> {
+        let n = self.messages();
+        let missing = match self.write_account() {
+            Ok(missing) => missing,
+            Err(e) => {
+                eprintln!("[{name}] warning: the per-scan account was not written: {e}");
+                self.missing()
+            }
+        };
+        for m in &missing {
+            eprintln!(
+                "[{name}] warning: the bag misses products of {m} (waited {} s; product_wait_s)",
+                self.params.product_wait_s
+            );
+        }
+        let files = self.finish()?;
+        let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+        eprintln!(
+            "[{name}] wrote {n} messages ({} scans) to {}",
+            self.scans_complete(),
+            names.join(", ")
+        );
+        Ok((n, missing))
+    }
+
     /// Closes the bag (summary, footer); returns its files.
     pub fn finish(&mut self) -> Result<Vec<PathBuf>, NodeError> {
         match self.writer.take() {

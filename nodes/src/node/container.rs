@@ -168,12 +168,7 @@ pub fn own_args(args: &NodeArgs) -> Result<NodeArgs, NodeError> {
 /// Loads hosted node `P`'s parameters from `args`.
 pub fn load_hosted<P: NodeParams>(args: &NodeArgs) -> Result<(NodeArgs, P), NodeError> {
     let a = hosted_args(args, P::NODE);
-    let overrides = a
-        .param
-        .iter()
-        .map(|s| super::params::parse_override(s))
-        .collect::<Result<Vec<_>, _>>()?;
-    let p = super::params::load::<P>(P::NODE, &a.params_file, &overrides)?;
+    let p = super::ros::load_params::<P>(&a)?;
     Ok((a, p))
 }
 
@@ -351,17 +346,11 @@ fn split3(outs: Vec<Out>) -> (Vec<Out>, Vec<Out>, Vec<Out>) {
 }
 
 fn diagnostics(ros_m: &mut RosNode, ros_r: &mut RosNode, ros_mesh: &mut RosNode, chain: &Chain) {
-    let lost: u32 = chain.matcher.reports.iter().map(|r| r.frames_lost).sum();
-    let scans = chain.matcher.scans_done();
     let name_m = ros_m.name().to_string();
     ros_m.diagnostics(|| {
-        chain.matcher.drops.status(
+        chain.matcher.status(
             &name_m,
-            vec![
-                KeyValue::new("scans matched", scans.to_string()),
-                KeyValue::new("frames lost", lost.to_string()),
-                KeyValue::new("container", "scanner_container"),
-            ],
+            vec![KeyValue::new("container", "scanner_container")],
         )
     });
     let name_r = ros_r.name().to_string();
@@ -406,21 +395,6 @@ fn record_thread(
             rec.on_message(i, &cdr, t, t)?;
         }
     }
-    let n = rec.messages();
-    let missing: Vec<String> = rec
-        .write_account()?
-        .iter()
-        .map(ToString::to_string)
-        .collect();
-    for m in &missing {
-        eprintln!("[bag_recorder] warning: the bag misses products of {m}");
-    }
-    let files = rec.finish()?;
-    let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
-    eprintln!(
-        "[bag_recorder] wrote {n} messages ({} scans) to {}",
-        rec.scans_complete(),
-        names.join(", ")
-    );
-    Ok((n, missing))
+    let (n, missing) = rec.close("bag_recorder")?;
+    Ok((n, missing.iter().map(ToString::to_string).collect()))
 }

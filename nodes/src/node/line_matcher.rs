@@ -14,6 +14,7 @@ use std::collections::BTreeMap;
 
 use msgs::builtin_interfaces::Time;
 use msgs::convert::{flow_to_image, image_to_gray};
+use msgs::diagnostic_msgs::{DiagnosticStatus, KeyValue};
 use msgs::linematch_msgs::{FrameInfo, ScanEvent};
 use msgs::sensor_msgs::{CameraInfo, Image};
 use msgs::std_msgs::Header;
@@ -185,6 +186,26 @@ impl LineMatcher {
             drops: Drops::default(),
             reports: Vec::new(),
         })
+    }
+
+    /// The matcher's `/diagnostics` values (the executable and the container
+    /// publish the same), with its drop counts.
+    pub fn status(&self, name: &str, extra: Vec<KeyValue>) -> DiagnosticStatus {
+        let lost: u32 = self.reports.iter().map(|r| r.frames_lost).sum();
+        let aborted = self.reports.iter().filter(|r| r.aborted).count();
+        let early = self
+            .reports
+            .iter()
+            .filter(|r| !r.aborted && r.frames_lost > 0)
+            .count();
+        let mut values = vec![
+            KeyValue::new("scans matched", self.scans_done().to_string()),
+            KeyValue::new("frames lost", lost.to_string()),
+            KeyValue::new("scans aborted", aborted.to_string()),
+            KeyValue::new("scans published incomplete", early.to_string()),
+        ];
+        values.extend(extra);
+        self.drops.status(name, values)
     }
 
     /// Whether a scan is open (started, not ended yet).

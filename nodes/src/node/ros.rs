@@ -134,14 +134,20 @@ pub fn parse_args<P: NodeParams>(about: &'static str) -> Result<Option<(NodeArgs
         print!("{}", params::defaults_yaml::<P>()?);
         return Ok(None);
     }
+    let p = load_params::<P>(&args)?;
+    Ok(Some((args, p)))
+}
+
+/// Node `P`'s parameters from a command line: its parameter files, then its
+/// `-p NAME:=VALUE` overrides, under its `--name` (default `P::NODE`).
+pub fn load_params<P: NodeParams>(args: &NodeArgs) -> Result<P, NodeError> {
     let overrides = args
         .param
         .iter()
         .map(|s| params::parse_override(s))
         .collect::<Result<Vec<_>, _>>()?;
     let name = args.name.clone().unwrap_or_else(|| P::NODE.to_string());
-    let p = params::load::<P>(&name, &args.params_file, &overrides)?;
-    Ok(Some((args, p)))
+    params::load::<P>(&name, &args.params_file, &overrides)
 }
 
 /// The QoS of each topic (see docs/nodes.md for the reasons; the table is
@@ -195,6 +201,22 @@ enum AnyPub {
     Cloud(Publisher<msgs::sensor_msgs::PointCloud2>),
     Mesh(Publisher<msgs::shape_msgs::Mesh>),
     Marker(Publisher<msgs::visualization_msgs::Marker>),
+}
+
+/// `$e` with `$p` bound to the typed publisher, whatever its message type.
+macro_rules! on_pub {
+    ($any:expr, $p:ident => $e:expr) => {
+        match $any {
+            AnyPub::Image($p) => $e,
+            AnyPub::CameraInfo($p) => $e,
+            AnyPub::Tf($p) => $e,
+            AnyPub::ScanEvent($p) => $e,
+            AnyPub::FrameInfo($p) => $e,
+            AnyPub::Cloud($p) => $e,
+            AnyPub::Mesh($p) => $e,
+            AnyPub::Marker($p) => $e,
+        }
+    };
 }
 
 /// A running ros2-client node.
@@ -368,16 +390,7 @@ impl RosNode {
             return 0;
         };
         let n = &self.node;
-        match p {
-            AnyPub::Image(p) => p.get_subscription_count(n),
-            AnyPub::CameraInfo(p) => p.get_subscription_count(n),
-            AnyPub::Tf(p) => p.get_subscription_count(n),
-            AnyPub::ScanEvent(p) => p.get_subscription_count(n),
-            AnyPub::FrameInfo(p) => p.get_subscription_count(n),
-            AnyPub::Cloud(p) => p.get_subscription_count(n),
-            AnyPub::Mesh(p) => p.get_subscription_count(n),
-            AnyPub::Marker(p) => p.get_subscription_count(n),
-        }
+        on_pub!(p, p => p.get_subscription_count(n))
     }
 
     /// Publishes each message on its topic (creating publishers on first use);
@@ -452,16 +465,7 @@ impl RosNode {
         let mut late = Vec::new();
         for (topic, p) in &self.pubs {
             let left = end.saturating_duration_since(Instant::now());
-            let acked = match p {
-                AnyPub::Image(p) => p.wait_for_acknowledgments(left),
-                AnyPub::CameraInfo(p) => p.wait_for_acknowledgments(left),
-                AnyPub::Tf(p) => p.wait_for_acknowledgments(left),
-                AnyPub::ScanEvent(p) => p.wait_for_acknowledgments(left),
-                AnyPub::FrameInfo(p) => p.wait_for_acknowledgments(left),
-                AnyPub::Cloud(p) => p.wait_for_acknowledgments(left),
-                AnyPub::Mesh(p) => p.wait_for_acknowledgments(left),
-                AnyPub::Marker(p) => p.wait_for_acknowledgments(left),
-            };
+            let acked = on_pub!(p, p => p.wait_for_acknowledgments(left));
             if !matches!(acked, Ok(true)) {
                 let name = self.resolve(topic);
                 eprintln!(

@@ -682,16 +682,17 @@ impl Capture {
                 frames,
                 sweep,
             } => {
-                match sweep.as_ref().and_then(|s| s.get(k)) {
-                    Some([l, r]) => {
-                        frames[0].copy_from_slice(l);
-                        frames[1].copy_from_slice(r);
+                // The prerendered pair, or one synthesised now into the scratch frames.
+                let [fl, fr] = match sweep.as_ref().and_then(|s| s.get(k)) {
+                    Some(pair) => pair,
+                    None => {
+                        scan.frame_pair(k, scratch, frames);
+                        &*frames
                     }
-                    None => scan.frame_pair(k, scratch, frames),
-                }
+                };
                 let (w, h) = (scan.cameras[0].width as u32, scan.cameras[0].height as u32);
-                let l = GrayImage::from_raw(w, h, frames[0].clone());
-                let r = GrayImage::from_raw(w, h, frames[1].clone());
+                let l = GrayImage::from_raw(w, h, fl.clone());
+                let r = GrayImage::from_raw(w, h, fr.clone());
                 match (l, r) {
                     (Some(l), Some(r)) => (
                         gray_to_image(l, header(now, &self.frames.left)),
