@@ -23,6 +23,10 @@
 //! [`RosService`], [`RosAction`] give the `MessageTypeName`, `ServiceTypeName`,
 //! `ActionTypeName` to pass to ros2-client 0.12.
 //!
+//! [`type_description`] builds the REP 2011 type description of each type from
+//! those texts and [`type_hash`] its RIHS01 hash, the one Jazzy's RMWs advertise
+//! and rosbag2 records per topic ([`RosMessage::type_hash`]).
+//!
 //! [`cdr`] encodes and decodes the payloads ros2-client (RustDDS) puts on the
 //! wire: the encapsulation header `00 01 00 00` and little-endian CDR.
 //!
@@ -40,10 +44,13 @@ pub mod shape_msgs;
 pub mod std_msgs;
 pub mod std_srvs;
 pub mod tf2_msgs;
+pub mod type_description;
+pub mod type_hash;
 pub mod visualization_msgs;
 
 pub use cdr::{from_cdr_payload, to_cdr_payload, CdrError};
 pub use convert::ConvertError;
+pub use type_hash::TypeHash;
 
 use std::fmt::Debug;
 
@@ -149,6 +156,12 @@ pub trait RosMessage: Serialize + DeserializeOwned + Clone + Debug + PartialEq +
     /// The rosbag2 / MCAP `ros2msg` schema text (see [`ros2msg_schema`]).
     fn schema_text() -> String {
         ros2msg_schema(Self::DEFINITION)
+    }
+
+    /// The RIHS01 type hash (REP 2011) of this type, as ROS 2 Jazzy computes it
+    /// (see [`type_hash`]).
+    fn type_hash() -> Result<TypeHash, type_description::DescriptionError> {
+        type_hash::type_hash(Self::DEFINITION)
     }
 
     /// `(package, type)` as ros2-client's `MessageTypeName::new` takes them,

@@ -1,0 +1,331 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+//! RIHS01 type hashes (REP 2011) of every type of the crate, against two
+//! independent sources:
+//!
+//! - rosbags (`Typestore.hash_rihs01`, its own implementation of the algorithm,
+//!   run here through `tests/peers/type_hashes.py`): once on our schemas (every
+//!   type, `linematch_msgs` and the action parts included, plus a synthetic type
+//!   with the field kinds our types lack), once on rosbags' bundled ROS 2 Jazzy
+//!   store for the standard types (its own copies of their definitions);
+//! - the hashes rosidl itself generated for the standard types a published
+//!   package uses ([`PUBLISHED`]).
+//!
+//! The rosbags part needs the Python of the peers venv in `LINEMATCH_PEERS_PYTHON`
+//! (scripts/test.sh sets it); without it that test prints a SKIPPED line and
+//! passes, except under CI (`CI` set), where that is a failure.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+
+use msgs::builtin_interfaces::Time;
+use msgs::type_description::{describe, field_type};
+use msgs::type_hash::{hash_description, type_hash};
+use msgs::{all_definitions, ros2msg_schema, MessageDefinition, RosMessage};
+
+/// A type with the field kinds none of the crate's types has: bounded strings,
+/// arrays and bounded sequences of them, arrays and sequences of nested types,
+/// `wstring`-free (rosbags does not support it), default values and a comment.
+static KINDS: MessageDefinition = MessageDefinition {
+    package: "linematch_test",
+    interface: "msg",
+    name: "Kinds",
+    type_name: "linematch_test/msg/Kinds",
+    schema_name: "linematch_test/Kinds",
+    text: "int8 SMALL=-3\n\
+           string NAME=\"x\"\n\
+           int8 a\n\
+           int16 b 7\n\
+           uint16 c\n\
+           int64 d\n\
+           uint64 e\n\
+           byte f\n\
+           string<=12 g\n\
+           string<=5[3] h\n\
+           string<=5[<=4] i\n\
+           float32[<=8] j   # a comment\n\
+           uint8[16] k\n\
+           builtin_interfaces/Time[2] l\n\
+           builtin_interfaces/Time[<=3] m\n\
+           bool[] n\n",
+    dependencies: &[Time::DEFINITION],
+};
+
+/// Our definitions with the synthetic one.
+fn definitions() -> Vec<&'static MessageDefinition> {
+    let mut all = all_definitions();
+    all.push(&KINDS);
+    all
+}
+
+fn peers_python() -> Option<String> {
+    const VAR: &str = "LINEMATCH_PEERS_PYTHON";
+    match std::env::var(VAR) {
+        Ok(v) if !v.is_empty() => Some(v),
+        _ => {
+            assert!(
+                std::env::var_os("CI").is_none(),
+                "{VAR} is not set under CI (scripts/test.sh sets it)"
+            );
+            eprintln!(
+                "SKIPPED: {VAR} is not set, so the type hashes are not compared with rosbags; scripts/test.sh sets it"
+            );
+            None
+        }
+    }
+}
+
+fn script() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../tests/peers/type_hashes.py")
+}
+
+/// `type name -> (rosbags on our schema, rosbags' Jazzy store or "-")`.
+fn rosbags_hashes(py: &str, defs: &[&MessageDefinition]) -> BTreeMap<String, (String, String)> {
+    let mut input = String::new();
+    for d in defs {
+        input.push_str(&format!("%%%% {}\n", d.type_name));
+        input.push_str(&ros2msg_schema(d));
+    }
+    let mut child = Command::new(py)
+        .arg(script())
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{py}: {e}"));
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert!(
+        o.status.success(),
+        "tests/peers/type_hashes.py: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let mut out = BTreeMap::new();
+    for line in String::from_utf8(o.stdout).unwrap().lines() {
+        let cols: Vec<&str> = line.split('\t').collect();
+        assert_eq!(cols.len(), 3, "line `{line}`");
+        out.insert(
+            cols[0].to_string(),
+            (cols[1].to_string(), cols[2].to_string()),
+        );
+    }
+    out
+}
+
+#[test]
+fn every_type_hashes_as_rosbags_computes_it() {
+    let Some(py) = peers_python() else {
+        return;
+    };
+    let defs = definitions();
+    let theirs = rosbags_hashes(&py, &defs);
+    assert_eq!(theirs.len(), defs.len(), "one line per type: {theirs:?}");
+    let mut standard = 0;
+    for d in &defs {
+        let ours = type_hash(d).unwrap().to_string();
+        let (from_schema, from_jazzy) = &theirs[d.type_name];
+        assert_eq!(&ours, from_schema, "{}: rosbags on our schema", d.type_name);
+        // rosbags' Jazzy store has every standard package of ours but std_srvs.
+        let standard_type = !matches!(d.package, "linematch_msgs" | "linematch_test" | "std_srvs");
+        if standard_type {
+            assert_eq!(&ours, from_jazzy, "{}: rosbags' Jazzy store", d.type_name);
+            standard += 1;
+        } else {
+            assert_eq!(from_jazzy, "-", "{} is not a Jazzy type", d.type_name);
+        }
+        eprintln!("{} {ours}", d.type_name);
+    }
+    assert_eq!(standard, 25, "standard types compared with the Jazzy store");
+}
+
+/// RIHS01 hashes that rosidl (`rosidl_generator_c`, `idl__description.c.em`)
+/// wrote as the `…__EXPECTED_HASH` of the installed ROS 2 packages a message of
+/// rtabmap_msgs uses: github.com/Zuhaib-Saadat/fyp-ros2 at 813e48065e5c, file
+/// `build/rtabmap_msgs/rosidl_generator_c/rtabmap_msgs/msg/detail/node__description.c`
+/// (the 32 bytes of each `{1, {0x.., …}}` written as hex).
+const PUBLISHED: &[(&str, &str)] = &[
+    (
+        "builtin_interfaces/msg/Time",
+        "b106235e25a4c5ed35098aa0a61a3ee9c9b18d197f398b0e4206cea9acf9c197",
+    ),
+    (
+        "geometry_msgs/msg/Point",
+        "6963084842a9b04494d6b2941d11444708d892da2f4b09843b9c43f42a7f6881",
+    ),
+    (
+        "geometry_msgs/msg/Pose",
+        "d501954e9476cea2996984e812054b68026ae0bfae789d9a10b23daf35cc90fa",
+    ),
+    (
+        "geometry_msgs/msg/Quaternion",
+        "8a765f66778c8ff7c8ab94afcc590a2ed5325a1d9a076ffff38fbce36f458684",
+    ),
+    (
+        "geometry_msgs/msg/Transform",
+        "beb83fbe698636351461f6f35d1abb20010c43d55374d81bd041f1ba2581fddc",
+    ),
+    (
+        "geometry_msgs/msg/Vector3",
+        "cc12fe83e4c02719f1ce8070bfd14aecd40f75a96696a67a2a1f37f7dbb0765d",
+    ),
+    (
+        "sensor_msgs/msg/CameraInfo",
+        "b3dfd68ff46c9d56c80fd3bd4ed22c7a4ddce8c8348f2f59c299e73118e7e275",
+    ),
+    (
+        "sensor_msgs/msg/Image",
+        "d31d41a9a4c4bc8eae9be757b0beed306564f7526c88ea6a4588fb9582527d47",
+    ),
+    (
+        "sensor_msgs/msg/PointCloud2",
+        "9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5",
+    ),
+    (
+        "sensor_msgs/msg/PointField",
+        "5c6a4750728c2bcfbbf7037225b20b02d4429634732146b742dee1726637ef01",
+    ),
+    (
+        "sensor_msgs/msg/RegionOfInterest",
+        "ad16bcba5f9131dcdba6fbded19f726f5440e3c513b4fb586dd3027eeed8abb1",
+    ),
+    (
+        "std_msgs/msg/Header",
+        "f49fb3ae2cf070f793645ff749683ac6b06203e41c891e17701b1cb597ce6a01",
+    ),
+];
+
+#[test]
+fn standard_types_hash_as_rosidl_generated_them() {
+    let defs = all_definitions();
+    for (name, hex) in PUBLISHED {
+        let d = defs
+            .iter()
+            .find(|d| d.type_name == *name)
+            .unwrap_or_else(|| panic!("{name} is not a type of the crate"));
+        assert_eq!(
+            type_hash(d).unwrap().to_string(),
+            format!("RIHS01_{hex}"),
+            "{name}"
+        );
+    }
+}
+
+#[test]
+fn field_kinds_get_the_type_ids_of_field_type_msg() {
+    let d = describe(&KINDS).unwrap();
+    let got: Vec<(&str, u8, u64, u64, &str)> = d
+        .type_description
+        .fields
+        .iter()
+        .map(|f| {
+            let t = &f.field_type;
+            (
+                f.name.as_str(),
+                t.type_id,
+                t.capacity,
+                t.string_capacity,
+                t.nested_type_name.as_str(),
+            )
+        })
+        .collect();
+    // Ids as named in type_description_interfaces/msg/FieldType.msg, e.g.
+    // FIELD_TYPE_BOUNDED_STRING_ARRAY = 69, FIELD_TYPE_NESTED_TYPE_BOUNDED_SEQUENCE = 97.
+    let time = "builtin_interfaces/msg/Time";
+    assert_eq!(
+        got,
+        vec![
+            ("a", 2, 0, 0, ""),
+            ("b", 4, 0, 0, ""),
+            ("c", 5, 0, 0, ""),
+            ("d", 8, 0, 0, ""),
+            ("e", 9, 0, 0, ""),
+            ("f", 16, 0, 0, ""),
+            ("g", 21, 0, 12, ""),
+            ("h", 69, 3, 5, ""),
+            ("i", 117, 4, 5, ""),
+            ("j", 106, 8, 0, ""),
+            ("k", 51, 16, 0, ""),
+            ("l", 49, 2, 0, time),
+            ("m", 97, 3, 0, time),
+            ("n", 159, 0, 0, ""),
+        ]
+    );
+    assert_eq!(field_type::BOUNDED_STRING + field_type::ARRAY_OFFSET, 69);
+    assert_eq!(d.referenced_type_descriptions.len(), 1);
+    assert_eq!(d.referenced_type_descriptions[0].type_name, time);
+}
+
+/// A definition of `text` with Time as its one dependency.
+fn adhoc(text: &'static str) -> &'static MessageDefinition {
+    Box::leak(Box::new(MessageDefinition {
+        package: "linematch_test",
+        interface: "msg",
+        name: "Adhoc",
+        type_name: "linematch_test/msg/Adhoc",
+        schema_name: "linematch_test/Adhoc",
+        text,
+        dependencies: &[Time::DEFINITION],
+    }))
+}
+
+#[test]
+fn constants_defaults_and_comments_do_not_change_the_hash_fields_do() {
+    let h = |t: &'static str| type_hash(adhoc(t)).unwrap();
+    let plain = h("int32 a\nbuiltin_interfaces/Time t\n");
+    assert_eq!(
+        plain,
+        h("# c\nint32 A=1\nint32 B = 2\nint32 a 5  # x\n\nbuiltin_interfaces/Time t\n")
+    );
+    assert_ne!(plain, h("int64 a\nbuiltin_interfaces/Time t\n"));
+    assert_ne!(plain, h("int32 b\nbuiltin_interfaces/Time t\n"));
+    assert_ne!(plain, h("builtin_interfaces/Time t\nint32 a\n"));
+    assert_ne!(plain, h("int32 a\nbuiltin_interfaces/Time[] t\n"));
+    // A hash of the description equals the hash of the definition.
+    assert_eq!(
+        plain,
+        hash_description(&describe(adhoc("int32 a\nbuiltin_interfaces/Time t\n")).unwrap())
+    );
+}
+
+#[test]
+fn an_empty_structure_is_described_with_its_placeholder_field() {
+    let d = describe(msgs::std_srvs::TriggerRequest::DEFINITION).unwrap();
+    let f = &d.type_description.fields;
+    assert_eq!(f.len(), 1);
+    assert_eq!(f[0].name, "structure_needs_at_least_one_member");
+    assert_eq!(f[0].field_type.type_id, field_type::UINT8);
+}
+
+#[test]
+fn an_unknown_nested_type_is_an_error_naming_it() {
+    let e = describe(adhoc("geometry_msgs/Point p\n")).unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        msg.contains("linematch_test/msg/Adhoc") && msg.contains("geometry_msgs/Point"),
+        "{msg}"
+    );
+    assert!(describe(adhoc("int32[x] a\n")).is_err());
+    assert!(describe(adhoc("int32\n")).is_err());
+}
+
+#[test]
+fn every_type_of_the_crate_has_a_distinct_hash() {
+    let mut seen = BTreeMap::new();
+    for d in all_definitions() {
+        let h = type_hash(d).unwrap();
+        if let Some(other) = seen.insert(h, d.type_name) {
+            panic!("{} and {other} share {h}", d.type_name);
+        }
+    }
+    // Through the trait as well.
+    assert_eq!(
+        Time::type_hash().unwrap(),
+        type_hash(Time::DEFINITION).unwrap()
+    );
+}
