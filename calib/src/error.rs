@@ -1,0 +1,50 @@
+//! Errors of the calibration crate; each names its cause (file, field, view).
+
+use std::path::PathBuf;
+
+/// Result with the calibration [`Error`].
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// What can go wrong while capturing or solving a calibration.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// A file was read but its content is invalid.
+    #[error("{path}: {reason}")]
+    Parse { path: PathBuf, reason: String },
+    /// A value is out of its valid range.
+    #[error("invalid {what}: {reason}")]
+    Invalid { what: String, reason: String },
+    /// The solve could not proceed (too few usable views, a degenerate view set, …).
+    #[error("calibration failed: {0}")]
+    Solve(String),
+    /// An error of the scan library (rig files, simulator parameters).
+    #[error(transparent)]
+    Scan(#[from] scan::Error),
+    /// An image could not be encoded or decoded.
+    #[error("{path}: {reason}")]
+    Image { path: PathBuf, reason: String },
+}
+
+impl Error {
+    /// An [`Error::Invalid`] naming the value and why it is wrong.
+    pub fn invalid(what: impl Into<String>, reason: impl Into<String>) -> Error {
+        Error::Invalid {
+            what: what.into(),
+            reason: reason.into(),
+        }
+    }
+
+    /// An [`Error::Io`] for `path`.
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Error {
+        Error::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}

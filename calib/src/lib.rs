@@ -1,0 +1,35 @@
+//! Stereo rig calibration from images of a chessboard.
+//!
+//! | module | role |
+//! |---|---|
+//! | [`board`] | board geometry (YAML), corner numbering, printed reflectance |
+//! | [`poses`] | board poses in the working volume |
+//! | [`render`] | the board as a camera sees it, with the scan renderer's physics |
+//! | [`capture`] | render many views, write a calibration directory |
+//! | [`detect`] | chessboard corners to sub-pixel accuracy, rejections with reasons |
+//! | [`zhang`] | homographies, Zhang's intrinsics, initial poses |
+//! | [`bundle`] | the bundle adjustment over both cameras and its covariance |
+//! | [`solve`] | directory → calibrated rig file, report, detected corners |
+
+pub mod board;
+pub mod bundle;
+pub mod capture;
+pub mod detect;
+mod error;
+mod fimage;
+mod grid;
+pub mod model;
+pub mod poses;
+mod rays;
+pub mod render;
+pub mod report;
+pub mod solve;
+mod subpix;
+pub mod zhang;
+
+pub use board::{load_board, parse_board, Board};
+pub use capture::{capture, load_manifest, Manifest};
+pub use error::{Error, Result};
+pub use poses::{working_volume_poses, PoseRanges};
+pub use rays::RayTable;
+pub use solve::{solve, Calibration};
