@@ -41,6 +41,17 @@ fn default_margin_mm() -> f64 {
 }
 
 impl Board {
+    /// The default board: 9×6 squares of 20 mm, 10 mm margin
+    /// (`calib/boards/chessboard_9x6_20mm.yaml`).
+    pub fn standard() -> Board {
+        Board {
+            squares_x: 9,
+            squares_y: 6,
+            square_size_mm: 20.0,
+            margin_mm: 10.0,
+        }
+    }
+
     /// Checks the geometry; the error names the field and the reason.
     pub fn validate(&self) -> Result<()> {
         for (field, n) in [("squares_x", self.squares_x), ("squares_y", self.squares_y)] {
@@ -203,5 +214,11 @@ mod tests {
         assert!(e.to_string().contains("margin_mm"), "{e}");
         let e = parse("squares_x: 9\nsquares_y: 6\nsquare: 20\n").unwrap_err();
         assert!(e.to_string().contains("b.yaml"), "{e}");
+    }
+
+    #[test]
+    fn the_shipped_board_file_is_the_standard_board() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("boards/chessboard_9x6_20mm.yaml");
+        assert_eq!(load_board(&path).unwrap(), Board::standard());
     }
 }

@@ -1,0 +1,146 @@
+//! OpenCV as an independent peer: `cv2.calibrateCameraExtended` and
+//! `cv2.stereoCalibrate` (tests/peers/calib_opencv.py) on the corners our solver
+//! detected and used.
+//!
+//! Needs the Python of the peers venv in `LINEMATCH_PEERS_PYTHON` (set by
+//! scripts/test.sh; by hand: `export LINEMATCH_PEERS_PYTHON="$(bash
+//! scripts/python-env.sh tests/peers/requirements.txt)/bin/python"`). Under CI
+//! (env `CI`) a missing peer fails the test; elsewhere it is skipped with a note.
+//!
+//! Tolerances.
+//! - Stereo: with `--stereo-only` our bundle adjustment and `stereoCalibrate`
+//!   (intrinsics guessed from the mono runs, nothing fixed) minimise the same sum
+//!   of squared reprojection errors of the same corners under the same model
+//!   (pinhole without skew, plumb_bob k1 k2 p1 p2 k3), so they must reach the
+//!   same minimum: every parameter within one of our standard deviations
+//!   (the issue's criterion; convergence differences are orders smaller), and the
+//!   RMS equal to 0.1 % (the cost at one minimum; the solvers' stopping
+//!   tolerances move it by far less).
+//! - Mono: `calibrateCamera` solves each camera alone, without the stereo
+//!   constraint, so its estimate differs from our joint one by an error of
+//!   variance σ_mono² − σ_joint² ≤ σ_mono²: within 4 σ_mono. σ_mono is OpenCV's
+//!   own standard deviation, or our joint one where that is larger: OpenCV 4.13
+//!   reported k3 ± 0.019 for the left camera where our joint solve (more
+//!   constrained than any mono one) gives ± 67 — k2 and k3 are nearly collinear
+//!   on a 8 mm lens's field — so OpenCV's k3 σ cannot be right. Its RMS cannot
+//!   exceed ours (the unconstrained minimum
+//!   of the same residuals is at most the constrained one).
+
+use std::process::Command;
+
+use calib::solve::SolveOptions;
+use calib::{capture, solve, working_volume_poses, Board, PoseRanges};
+use scan::rig::Rig;
+use scan::sim::SimParams;
+use serde_json::Value;
+
+fn peers_python() -> Option<String> {
+    const VAR: &str = "LINEMATCH_PEERS_PYTHON";
+    match std::env::var(VAR) {
+        Ok(v) if !v.is_empty() => Some(v),
+        _ => {
+            assert!(
+                std::env::var_os("CI").is_none(),
+                "{VAR} is not set under CI (scripts/test.sh sets it)"
+            );
+            eprintln!("SKIPPED: {VAR} is not set, so OpenCV does not check the calibration; scripts/test.sh sets it");
+            None
+        }
+    }
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64()
+        .unwrap_or_else(|| panic!("OpenCV output: not a number: {v}"))
+}
+
+/// `[fx fy cx cy k1 k2 p1 p2 k3]` from an OpenCV K (3×3 nested) and distortion.
+fn camera_params(k: &Value, d: &Value) -> Vec<f64> {
+    let mut v = vec![f(&k[0][0]), f(&k[1][1]), f(&k[0][2]), f(&k[1][2])];
+    v.extend((0..5).map(|i| f(&d[i])));
+    v
+}
+
+#[test]
+fn opencv_agrees_with_our_calibration() {
+    let Some(py) = peers_python() else {
+        return;
+    };
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let rig = Rig::table1().scaled(0.5);
+    let board = Board::standard();
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("capture");
+    let poses = working_volume_poses(&board, 10, 5, &PoseRanges::default());
+    let params = SimParams {
+        supersample: 4,
+        ..SimParams::default()
+    };
+    capture(&rig, &board, &poses, 5, &params, &dir, &mut |_, _| {}).unwrap();
+    let opts = SolveOptions {
+        stereo_views_only: true,
+        ..SolveOptions::default()
+    };
+    let cal = solve(&dir, &opts, &|s| eprintln!("{s}")).unwrap();
+    let (_, corners) = cal.write(&tmp.path().join("est.yaml")).unwrap();
+    let o = Command::new(&py)
+        .arg(root.join("tests/peers/calib_opencv.py"))
+        .arg(&corners)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "calib_opencv.py: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let cv: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let r = &cal.report;
+    let ours: Vec<f64> = r.parameters.iter().map(|p| p.value).collect();
+    let std: Vec<f64> = r.parameters.iter().map(|p| p.std).collect();
+    // Stereo.
+    let s = &cv["stereo"];
+    assert_eq!(s["views"].as_u64().unwrap() as usize, r.stereo_views_used);
+    let mut theirs = camera_params(&s["K1"], &s["D1"]);
+    theirs.extend(camera_params(&s["K2"], &s["D2"]));
+    theirs.extend((0..3).map(|i| f(&s["rvec"][i])));
+    theirs.extend((0..3).map(|i| f(&s["T"][i])));
+    for k in 0..ours.len() {
+        let z = (ours[k] - theirs[k]) / std[k];
+        eprintln!(
+            "{:28} ours {:14.7} opencv {:14.7} σ {:10.7} z {z:+.3}",
+            r.parameters[k].name, ours[k], theirs[k], std[k]
+        );
+        assert!(z.abs() < 1.0, "{}: {z:.2} σ apart", r.parameters[k].name);
+    }
+    let rms_cv = f(&s["rms_px"]);
+    eprintln!("stereo RMS ours {} opencv {rms_cv}", r.rms.stereo_px);
+    assert!(
+        (rms_cv - r.rms.stereo_px).abs() < 1e-3 * rms_cv,
+        "stereo RMS ours {} opencv {rms_cv}",
+        r.rms.stereo_px
+    );
+    // Mono.
+    for (c, side, rms_ours) in [
+        (0usize, "left", r.rms.left_px),
+        (1, "right", r.rms.right_px),
+    ] {
+        let m = &cv["mono"][side];
+        let theirs = camera_params(&m["K"], &m["dist"]);
+        for i in 0..9 {
+            let sd = f(&m["std"][i]).max(std[9 * c + i]);
+            let z = (ours[9 * c + i] - theirs[i]) / sd;
+            eprintln!(
+                "mono {:24} ours {:14.7} opencv {:14.7} σ {sd:10.7} z {z:+.3}",
+                r.parameters[9 * c + i].name,
+                ours[9 * c + i],
+                theirs[i]
+            );
+            assert!(z.abs() < 4.0, "{side} {i}: {z:.2} σ apart");
+        }
+        let rms_mono = f(&m["rms_px"]);
+        assert!(
+            rms_mono <= rms_ours * (1.0 + 1e-6),
+            "{side}: mono RMS {rms_mono} above our joint {rms_ours}"
+        );
+    }
+}
