@@ -13,6 +13,9 @@ pub struct TopicInfo {
     pub type_name: String,
     pub count: u64,
     pub serialization_format: String,
+    /// The channel's `topic_type_hash` (RIHS01, REP 2011), when the bag has one
+    /// (ours always; rosbag2 since Jazzy).
+    pub type_hash: Option<String>,
     /// Why its messages cannot be decoded with linematch-msgs, if so.
     pub unusable: Option<String>,
 }
@@ -83,6 +86,11 @@ impl BagInfo {
                     type_name: t.type_name.clone(),
                     count: t.count,
                     serialization_format: t.message_encoding.clone(),
+                    type_hash: t
+                        .metadata
+                        .get(crate::TYPE_HASH_KEY)
+                        .filter(|h| !h.is_empty())
+                        .cloned(),
                     unusable: t.unusable.clone(),
                 })
                 .collect(),
@@ -163,6 +171,9 @@ impl fmt::Display for BagInfo {
                 "{head}Topic: {} | Type: {} | Count: {} | Serialization Format: {}",
                 t.topic, t.type_name, t.count, t.serialization_format
             )?;
+            if let Some(h) = &t.type_hash {
+                write!(f, " | Type hash: {h}")?;
+            }
             if let Some(u) = &t.unusable {
                 write!(f, " | not decodable: {u}")?;
             }

@@ -3,7 +3,7 @@
 //!
 //! | module | concept |
 //! |---|---|
-//! | [`write`] | [`BagWriter`]: `ros2` profile, `ros2msg` schemas with dependencies, `cdr` messages, `offered_qos_profiles`; compression, chunk size, split by size or duration |
+//! | [`write`] | [`BagWriter`]: `ros2` profile, `ros2msg` schemas with dependencies, `cdr` messages, `offered_qos_profiles`, `topic_type_hash`; compression, chunk size, split by size or duration |
 //! | [`read`] | [`Bag`]: one linear pass over a file, complete or truncated, to messages with their topic, type, schema and QoS |
 //! | [`info`] | [`BagInfo`]: topics, types, counts, duration, size (`linematch bag info`) |
 //! | [`recover`] | [`recover()`]: rewrite what a truncated or damaged file holds into a valid bag |
@@ -52,6 +52,11 @@ pub const SCHEMA_ENCODING: &str = "ros2msg";
 pub const MESSAGE_ENCODING: &str = "cdr";
 /// The channel metadata key of the publishers' QoS.
 pub const QOS_KEY: &str = "offered_qos_profiles";
+/// The channel metadata key of the type's RIHS01 hash (REP 2011), as rosbag2's
+/// MCAP storage plugin writes it since Jazzy (`rosbag2_storage_mcap`,
+/// `MCAPStorage::create_topic`: `channel.metadata.emplace("topic_type_hash",
+/// topic.type_description_hash)`).
+pub const TYPE_HASH_KEY: &str = "topic_type_hash";
 
 /// The definition of a message type by its full name (`sensor_msgs/msg/Image`), among
 /// the types [`msgs`] knows.

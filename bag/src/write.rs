@@ -11,7 +11,10 @@ use std::fs::{File, OpenOptions};
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
-use crate::{definition, BagError, QosDesc, MESSAGE_ENCODING, PROFILE, QOS_KEY, SCHEMA_ENCODING};
+use crate::{
+    definition, BagError, QosDesc, MESSAGE_ENCODING, PROFILE, QOS_KEY, SCHEMA_ENCODING,
+    TYPE_HASH_KEY,
+};
 
 /// Chunk compression.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -187,6 +190,9 @@ impl BagWriter {
     }
 
     /// Adds a topic of a type [`msgs`] knows, with the QoS its publisher offers.
+    /// Its channel's metadata holds `offered_qos_profiles` and, as rosbag2 (Jazzy
+    /// and later) writes it, `topic_type_hash`: the type's RIHS01 hash
+    /// ([`msgs::type_hash`]).
     pub fn add_topic(
         &mut self,
         topic: &str,
@@ -207,11 +213,16 @@ impl BagWriter {
             };
         }
         let def = definition(type_name).ok_or_else(|| BagError::UnknownType(type_name.into()))?;
+        let hash = msgs::type_hash::type_hash(def).map_err(|e| BagError::Topic {
+            topic: topic.into(),
+            reason: e.to_string(),
+        })?;
         let mut metadata = BTreeMap::new();
         metadata.insert(
             QOS_KEY.to_string(),
             QosDesc::to_yaml(std::slice::from_ref(qos))?,
         );
+        metadata.insert(TYPE_HASH_KEY.to_string(), hash.to_string());
         let spec = TopicSpec {
             topic: topic.into(),
             type_name: type_name.into(),
