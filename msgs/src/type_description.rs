@@ -18,6 +18,12 @@
 //! - a nested type `pkg/Name` (or `Name`, from the same package) is the full name
 //!   `pkg/msg/Name` of one of the definition's dependencies.
 //!
+//! Checked against rosidl's `jazzy` branch: `rosidl_adapter/msg/__init__.py`
+//! (`MSG_TYPE_TO_IDL`), `rosidl_generator_type_description/__init__.py`
+//! (`FIELD_VALUE_TYPE_NAMES`, `field_type_capacity`: an array's size or a bounded
+//! sequence's maximum size), `rosidl_adapter/resource/struct.idl.em` (the
+//! placeholder member).
+//!
 //! The field type ids are those of `type_description_interfaces/msg/FieldType.msg`
 //! ([`field_type`]): a base id, plus 48 for an array, 96 for a bounded and 144 for
 //! an unbounded sequence.
@@ -278,25 +284,19 @@ fn parse_type(
 }
 
 /// The dependency of `def` a nested type token names: `pkg/Name`, `pkg/msg/Name`,
-/// or `Name` (of the same package first, else the one dependency of that name).
+/// or `Name`, a message of the same package (as rosidl_adapter reads it: no
+/// special case for a bare `Header`).
 fn resolve(token: &str, def: &MessageDefinition) -> Option<&'static MessageDefinition> {
-    let deps = def.dependencies.iter().copied();
+    let mut deps = def.dependencies.iter().copied();
     let parts: Vec<&str> = token.split('/').collect();
     match parts.as_slice() {
-        [name] => deps
-            .clone()
-            .find(|d| d.package == def.package && d.name == *name)
-            .or_else(|| {
-                let mut same = deps.filter(|d| d.name == *name);
-                match (same.next(), same.next()) {
-                    (Some(d), None) => Some(d),
-                    _ => None,
-                }
-            }),
-        [pkg, name] => deps.clone().find(|d| d.package == *pkg && d.name == *name),
-        [pkg, iface, name] => deps
-            .clone()
-            .find(|d| d.package == *pkg && d.interface == *iface && d.name == *name),
+        [name] => {
+            deps.find(|d| d.package == def.package && d.interface == "msg" && d.name == *name)
+        }
+        [pkg, name] => deps.find(|d| d.package == *pkg && d.interface == "msg" && d.name == *name),
+        [pkg, iface, name] => {
+            deps.find(|d| d.package == *pkg && d.interface == *iface && d.name == *name)
+        }
         _ => None,
     }
 }

@@ -310,6 +310,9 @@ fn an_unknown_nested_type_is_an_error_naming_it() {
         msg.contains("linematch_test/msg/Adhoc") && msg.contains("geometry_msgs/Point"),
         "{msg}"
     );
+    // A bare name is a type of the same package (rosidl: no special case), so
+    // `Time` here is linematch_test/msg/Time, not a dependency.
+    assert!(describe(adhoc("Time t\n")).is_err());
     assert!(describe(adhoc("int32[x] a\n")).is_err());
     assert!(describe(adhoc("int32\n")).is_err());
 }
