@@ -64,6 +64,8 @@ pub enum Rejection {
     RefinementFailed { corner: usize },
     /// Edges are blurred beyond the limit.
     TooBlurred { edge_sigma_px: f64, limit_px: f64 },
+    /// Found by this camera only, and the solve uses views both cameras found.
+    OtherCameraMissed,
     /// The board is seen too obliquely (decided after the initial poses).
     TooOblique { angle_deg: f64, limit_deg: f64 },
 }
@@ -88,6 +90,9 @@ impl std::fmt::Display for Rejection {
                 f,
                 "too blurred: edge sigma {edge_sigma_px:.2} px > {limit_px:.2} px"
             ),
+            Rejection::OtherCameraMissed => {
+                write!(f, "the other camera missed the board (stereo views only)")
+            }
             Rejection::TooOblique {
                 angle_deg,
                 limit_deg,

@@ -191,10 +191,7 @@ pub fn solve(
         for d in det.iter_mut() {
             if d[0].is_ok() != d[1].is_ok() {
                 for side in d.iter_mut().filter(|s| s.is_ok()) {
-                    *side = Err(Rejection::Partial {
-                        found: 0,
-                        expected: board.num_corners(),
-                    });
+                    *side = Err(Rejection::OtherCameraMissed);
                 }
             }
         }
@@ -264,6 +261,18 @@ pub fn solve(
             }
             for p in camera_from_board.iter_mut() {
                 p[c] = None;
+            }
+        }
+    }
+    if opts.stereo_views_only {
+        // A view one camera dropped as oblique goes from the other one too.
+        for (p, d) in camera_from_board.iter_mut().zip(det.iter_mut()) {
+            if p[0].is_some() != p[1].is_some() {
+                for c in 0..2 {
+                    if p[c].take().is_some() {
+                        d[c] = Err(Rejection::OtherCameraMissed);
+                    }
+                }
             }
         }
     }

@@ -7,6 +7,7 @@ mod bench_products;
 mod bench_record;
 mod bench_suite;
 mod bench_transport;
+mod calibrate;
 mod common;
 mod dataset;
 mod eval;
@@ -69,6 +70,11 @@ pub enum Command {
     },
     /// Print the default rig calibration (the paper's Table 1) as YAML.
     Rig(common::RigArgs),
+    /// Rig calibration from board images: capture (render views), solve (detect, bundle-adjust).
+    Calibrate {
+        #[command(subcommand)]
+        command: calibrate::CalibrateCommand,
+    },
     /// Benchmarks that print figures (never timed assertions).
     Bench {
         #[command(subcommand)]
@@ -92,6 +98,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bag { command } => bag::run(command),
         Command::Dataset { command } => dataset::run(command),
         Command::Rig(a) => common::print_rig(a),
+        Command::Calibrate { command } => calibrate::run(command),
         Command::Bench { command } => bench::run(command),
     }
 }

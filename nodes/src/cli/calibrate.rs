@@ -1,0 +1,162 @@
+//! `linematch calibrate`: render board views with a (true) rig and solve a rig
+//! calibration from the images (the calib crate).
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::{Args, Subcommand};
+use scan::sim::SimParams;
+
+use super::common::RigArgs;
+
+#[derive(Subcommand, Debug)]
+pub enum CalibrateCommand {
+    /// Render a chessboard at N poses in the working volume (0.6–0.8 m) into left/right PNGs,
+    /// with the rig kept apart under DIR/truth/ for checking only.
+    Capture(CaptureArgs),
+    /// Detect the board in DIR's images and solve both cameras and the stereo extrinsics;
+    /// writes the rig YAML, EST.report.json and EST.corners.json.
+    Solve(SolveArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct CaptureArgs {
+    #[command(flatten)]
+    pub rig: RigArgs,
+    /// Board YAML (squares_x, squares_y, square_size_mm, margin_mm); default: 9×6 squares of 20 mm
+    /// (calib/boards/chessboard_9x6_20mm.yaml).
+    #[arg(long, value_name = "FILE")]
+    pub board: Option<PathBuf>,
+    /// Number of board poses (image pairs).
+    #[arg(long, default_value_t = 20, value_name = "N")]
+    pub poses: usize,
+    /// Seed of the poses and the sensor noise.
+    #[arg(long, default_value_t = 0, value_name = "S")]
+    pub seed: u64,
+    /// Camera supersampling per pixel axis, 1–4.
+    #[arg(long, default_value_t = 4, value_name = "S")]
+    pub supersample: u32,
+    /// Extra Gaussian blur beyond the optics' (diffraction + defocus), camera pixels.
+    #[arg(long, default_value_t = 0.0, value_name = "PX")]
+    pub extra_blur: f64,
+    /// Output directory.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct SolveArgs {
+    /// A directory written by `calibrate capture` (or laid out the same way).
+    pub dir: PathBuf,
+    /// The calibrated rig YAML to write (the report and corners go beside it).
+    #[arg(long, value_name = "EST.yaml")]
+    pub out: PathBuf,
+    /// Reject views whose median edge spread (Gaussian sigma) exceeds this, pixels.
+    #[arg(long, default_value_t = calib::detect::DetectOptions::default().max_edge_sigma_px, value_name = "PX")]
+    pub max_blur: f64,
+    /// Reject views whose board normal is further than this from the line of sight, degrees.
+    #[arg(long, default_value_t = calib::solve::SolveOptions::default().max_obliquity_deg, value_name = "DEG")]
+    pub max_obliquity: f64,
+    /// Use only views both cameras detected (the problem OpenCV's stereoCalibrate solves).
+    #[arg(long)]
+    pub stereo_only: bool,
+}
+
+pub fn run(command: CalibrateCommand) -> anyhow::Result<()> {
+    match command {
+        CalibrateCommand::Capture(a) => capture(a),
+        CalibrateCommand::Solve(a) => solve(a),
+    }
+}
+
+fn capture(a: CaptureArgs) -> anyhow::Result<()> {
+    let rig = a.rig.load()?;
+    let board = match &a.board {
+        Some(p) => calib::load_board(p).with_context(|| "loading the board")?,
+        None => calib::Board::standard(),
+    };
+    if a.poses == 0 {
+        anyhow::bail!("--poses must be at least 1");
+    }
+    let params = SimParams {
+        supersample: a.supersample,
+        extra_blur_px: a.extra_blur,
+        ..SimParams::default()
+    };
+    let poses = calib::working_volume_poses(&board, a.poses, a.seed, &calib::PoseRanges::default());
+    eprintln!(
+        "calibrate capture: {} poses of a {}×{} board ({} mm squares), {}×{} px, into {}",
+        a.poses,
+        board.squares_x,
+        board.squares_y,
+        board.square_size_mm,
+        rig.left.width_px,
+        rig.left.height_px,
+        a.out.display()
+    );
+    let t0 = std::time::Instant::now();
+    calib::capture(
+        &rig,
+        &board,
+        &poses,
+        a.seed,
+        &params,
+        &a.out,
+        &mut |done, total| {
+            eprintln!("  rendered view {done}/{total}");
+        },
+    )
+    .with_context(|| format!("capturing into {}", a.out.display()))?;
+    eprintln!(
+        "wrote {} image pairs, capture.yaml, board.yaml and truth/ in {:.1} s",
+        a.poses,
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+fn solve(a: SolveArgs) -> anyhow::Result<()> {
+    let opts = calib::solve::SolveOptions {
+        detect: calib::detect::DetectOptions {
+            max_edge_sigma_px: a.max_blur,
+        },
+        max_obliquity_deg: a.max_obliquity,
+        stereo_views_only: a.stereo_only,
+    };
+    let t0 = std::time::Instant::now();
+    let cal = calib::solve(&a.dir, &opts, &|line| eprintln!("  {line}"))
+        .with_context(|| format!("solving the calibration of {}", a.dir.display()))?;
+    let (report, corners) = cal
+        .write(&a.out)
+        .with_context(|| format!("writing {}", a.out.display()))?;
+    for im in cal.report.per_image.iter().filter(|i| !i.used) {
+        eprintln!(
+            "  view {} {}: not used: {}",
+            im.view,
+            im.camera,
+            im.rejected.as_deref().unwrap_or("no pose")
+        );
+    }
+    let r = &cal.report;
+    eprintln!(
+        "{} of {} views used ({} by both cameras); RMS left {:.4} px, right {:.4} px, stereo {:.4} px; \
+         baseline {:.3} ± {:.3} mm; epipolar RMS {:.4} px; {:.1} s",
+        r.views_used,
+        r.views,
+        r.stereo_views_used,
+        r.rms.left_px,
+        r.rms.right_px,
+        r.rms.stereo_px,
+        r.baseline_mm.value,
+        r.baseline_mm.std,
+        r.epipolar.rms_px,
+        t0.elapsed().as_secs_f64()
+    );
+    eprintln!(
+        "wrote {}, {} and {}",
+        a.out.display(),
+        report.display(),
+        corners.display()
+    );
+    Ok(())
+}
