@@ -24,10 +24,33 @@ pub struct ScanArgs {
     pub matching: MatchOptions,
     #[command(flatten)]
     pub refine: RefineOptions,
+    /// Match, triangulate and measure with this rig (e.g. from `linematch calibrate solve`)
+    /// while the scene is rendered with --rig, the true one: the figures then include
+    /// calibration error. Its image size must be the rendered one (calibrate at the same --scale).
+    #[arg(long, value_name = "EST.yaml")]
+    pub calibrated_rig: Option<std::path::PathBuf>,
 }
 
 pub fn run(a: ScanArgs) -> anyhow::Result<()> {
     let rig = a.sim.rig.load()?;
+    let calibrated = match &a.calibrated_rig {
+        Some(p) => {
+            let est = scan::rig::load_rig(p)
+                .with_context(|| format!("loading the calibrated rig {}", p.display()))?;
+            if (est.left.width_px, est.left.height_px) != (rig.left.width_px, rig.left.height_px) {
+                anyhow::bail!(
+                    "--calibrated-rig {} is for {}x{} px images, the scan renders {}x{} px: calibrate at the same --scale",
+                    p.display(),
+                    est.left.width_px,
+                    est.left.height_px,
+                    rig.left.width_px,
+                    rig.left.height_px
+                );
+            }
+            Some(est)
+        }
+        None => None,
+    };
     // Load the model first: a bad model fails before minutes of rendering.
     let mut model = a.refine.load()?;
     let (scene, split) = scene_from_args(&a.sim)?;
@@ -37,7 +60,7 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
         "rendering {} at {}x{} px…",
         scene.name, rig.left.width_px, rig.left.height_px
     );
-    let sim = Scan::render(&rig, &scene, &params).context("rendering the scan")?;
+    let mut sim = Scan::render(&rig, &scene, &params).context("rendering the scan")?;
     if sim.ground_truth.valid_count() == 0 {
         return Err(scan::Error::Invalid {
             what: "scene".into(),
@@ -50,6 +73,13 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
         .into());
     }
     let mut meta = write_sample(out.path(), &sim, split, a.sim.frames, &mut || {})?;
+    // From here on (matching, triangulation, surface distance) the rig is the calibrated
+    // one; the frames, textures and ground truth were made with the true rig above.
+    if let Some(est) = calibrated {
+        eprintln!("matching and triangulating with the calibrated rig");
+        sim.rig = est;
+    }
+    let rig = sim.rig.clone();
     let truth = FlowImage {
         width: sim.ground_truth.width,
         height: sim.ground_truth.height,
@@ -171,8 +201,15 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
     });
     let sets = super::eval::tables_markdown(&[(scene.name.clone(), scores.clone())]);
     let table = table2_markdown(&[(scene.name.clone(), evaluations.clone())]);
+    let rig_note = match &a.calibrated_rig {
+        Some(p) => format!(
+            " Rendered with the true rig, matched and triangulated with the calibrated rig `{}`.",
+            p.display()
+        ),
+        None => String::new(),
+    };
     let report = format!(
-        "# Scan report: {}\n\n{}x{} px, {} line positions, seed {}.\n\n## Pixel sets\n\n`common` = valid in the \
+        "# Scan report: {}\n\n{}x{} px, {} line positions, seed {}.{rig_note}\n\n## Pixel sets\n\n`common` = valid in the \
          ground truth and in every method below; `own` = valid in the ground truth and in this method (coverage = own \
          / ground-truth pixels); `all` = every ground-truth pixel from a refiner's unmasked output; edge band = \
          `common` within 0.5 mm of an albedo edge. SD common / own: triangulated points on common / own pixels to the ground-truth mesh (mm).\n\n{sets}\n\
@@ -183,6 +220,7 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
     let metrics = serde_json::json!({
         "object": scene.name, "split": split, "methods": evaluations, "pixel_sets": scores,
         "model": model.as_ref().map(|m| m.path().display().to_string()),
+        "calibrated_rig": a.calibrated_rig.as_ref().map(|p| p.display().to_string()),
     });
     std::fs::write(
         out.path().join("metrics.json"),
