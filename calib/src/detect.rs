@@ -76,9 +76,11 @@ impl std::fmt::Display for Rejection {
             Rejection::NotFound { candidates } => {
                 write!(f, "no board found ({candidates} X-junctions)")
             }
-            Rejection::Partial { found, expected } => {
-                write!(f, "partly detected: {found} of {expected} corners")
-            }
+            Rejection::Partial { found, expected } => write!(
+                f,
+                "partly detected: the largest lattice found has {found} corners, not the \
+                 board's full rectangle of {expected}"
+            ),
             Rejection::Ambiguous => write!(f, "orientation ambiguous (square 0,0 unclear)"),
             Rejection::RefinementFailed { corner } => {
                 write!(f, "sub-pixel refinement failed at corner {corner}")

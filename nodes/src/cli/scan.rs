@@ -29,6 +29,39 @@ pub struct ScanArgs {
     /// calibration error. Its image size must be the rendered one (calibrate at the same --scale).
     #[arg(long, value_name = "EST.yaml")]
     pub calibrated_rig: Option<std::path::PathBuf>,
+    /// Calibrate first: render N views of the standard board with --rig (seed --seed),
+    /// solve, and match and triangulate with that rig (OUT/calibration/: images, est.yaml,
+    /// est.report.json).
+    #[arg(long, value_name = "N", conflicts_with = "calibrated_rig")]
+    pub calibrate_first: Option<usize>,
+}
+
+/// `--calibrate-first`: capture and solve a calibration with the true rig.
+fn calibrate_first(
+    rig: &scan::rig::Rig,
+    views: usize,
+    seed: u64,
+    dir: &std::path::Path,
+) -> anyhow::Result<scan::rig::Rig> {
+    if views < 3 {
+        anyhow::bail!("--calibrate-first needs at least 3 views (Zhang's method), got {views}");
+    }
+    let board = calib::Board::standard();
+    let poses = calib::working_volume_poses(&board, views, seed, &calib::PoseRanges::default());
+    let params = scan::sim::SimParams {
+        supersample: 4,
+        ..scan::sim::SimParams::default()
+    };
+    eprintln!("calibrating first: {views} board views…");
+    calib::capture(rig, &board, &poses, seed, &params, dir, &mut |_, _| {})
+        .context("rendering the calibration views")?;
+    let cal = calib::solve(dir, &calib::solve::SolveOptions::default(), &|l| {
+        eprintln!("  {l}")
+    })
+    .context("solving the calibration")?;
+    cal.write(&dir.join("est.yaml"))
+        .context("writing the calibration")?;
+    Ok(cal.rig)
 }
 
 pub fn run(a: ScanArgs) -> anyhow::Result<()> {
@@ -56,6 +89,15 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
     let (scene, split) = scene_from_args(&a.sim)?;
     let params = a.sim.render.params(a.sim.seed);
     let out = AtomicDir::new(&a.sim.out, a.sim.force)?;
+    let calibrated = match (calibrated, a.calibrate_first) {
+        (None, Some(n)) => Some(calibrate_first(
+            &rig,
+            n,
+            a.sim.seed,
+            &out.path().join("calibration"),
+        )?),
+        (c, _) => c,
+    };
     eprintln!(
         "rendering {} at {}x{} px…",
         scene.name, rig.left.width_px, rig.left.height_px
@@ -201,12 +243,16 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
     });
     let sets = super::eval::tables_markdown(&[(scene.name.clone(), scores.clone())]);
     let table = table2_markdown(&[(scene.name.clone(), evaluations.clone())]);
-    let rig_note = match &a.calibrated_rig {
-        Some(p) => format!(
+    let rig_note = match (&a.calibrated_rig, a.calibrate_first) {
+        (Some(p), _) => format!(
             " Rendered with the true rig, matched and triangulated with the calibrated rig `{}`.",
             p.display()
         ),
-        None => String::new(),
+        (None, Some(n)) => format!(
+            " Rendered with the true rig, matched and triangulated with a rig calibrated from {n} \
+             simulated board views (`calibration/est.yaml`)."
+        ),
+        (None, None) => String::new(),
     };
     let report = format!(
         "# Scan report: {}\n\n{}x{} px, {} line positions, seed {}.{rig_note}\n\n## Pixel sets\n\n`common` = valid in the \
@@ -221,6 +267,7 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
         "object": scene.name, "split": split, "methods": evaluations, "pixel_sets": scores,
         "model": model.as_ref().map(|m| m.path().display().to_string()),
         "calibrated_rig": a.calibrated_rig.as_ref().map(|p| p.display().to_string()),
+        "calibrate_first_views": a.calibrate_first,
     });
     std::fs::write(
         out.path().join("metrics.json"),
