@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::board::Board;
 use crate::fimage::FImage;
-use crate::grid::{board_order, grow, orient};
+use crate::grid::{board_order, grow_candidates, orient};
 use crate::subpix::{refine_corner, GRADIENT_SIGMA_PX};
 
 /// Smoothing before the saddle response, pixels (finds X-junctions of squares from
@@ -241,16 +241,17 @@ pub fn detect(
     });
     let mut best = (0usize, board.num_corners());
     let mut ordered = None;
-    for &seed in seeds.iter().take(6) {
-        let lattice = grow(&kept, seed);
-        match board_order(&kept, &lattice, nx, ny) {
-            Ok(c) => {
-                ordered = Some(c);
-                break;
-            }
-            Err((found, expected)) => {
-                if found > best.0 {
-                    best = (found, expected);
+    'seeds: for &seed in seeds.iter().take(6) {
+        for lattice in grow_candidates(&kept, seed) {
+            match board_order(&kept, &lattice, nx, ny) {
+                Ok(c) => {
+                    ordered = Some(c);
+                    break 'seeds;
+                }
+                Err((found, expected)) => {
+                    if found > best.0 {
+                        best = (found, expected);
+                    }
                 }
             }
         }

@@ -27,11 +27,12 @@ fn nearest(points: &[Point2<f64>], taken: &[bool], target: Point2<f64>, tol: f64
     best.map(|(k, _)| k)
 }
 
-/// Grows a lattice from `seed`.
-pub fn grow(points: &[Point2<f64>], seed: usize) -> Lattice {
-    let mut lattice = Lattice::new();
+/// Lattices grown from `seed` with each plausible pair of first steps: the seed's
+/// nearest neighbours taken two at a time, when not nearly parallel. Under strong
+/// perspective the nearest point across the first axis can be a diagonal one; the
+/// wrong pairs grow sheared lattices that [`board_order`] refuses.
+pub fn grow_candidates(points: &[Point2<f64>], seed: usize) -> Vec<Lattice> {
     let p0 = points[seed];
-    // Nearest neighbour gives the first axis; the nearest one roughly across it the second.
     let mut by_dist: Vec<(usize, f64)> = points
         .iter()
         .enumerate()
@@ -39,17 +40,22 @@ pub fn grow(points: &[Point2<f64>], seed: usize) -> Lattice {
         .map(|(k, p)| (k, (p - p0).norm()))
         .collect();
     by_dist.sort_by(|a, b| a.1.total_cmp(&b.1));
-    let Some(&(n1, d1)) = by_dist.first() else {
-        return lattice;
-    };
-    let a = points[n1] - p0;
-    let Some(&(n2, _)) = by_dist.iter().find(|(k, d)| {
-        let v = points[*k] - p0;
-        (v.dot(&a) / (v.norm() * d1)).abs() < 0.6 && *d < 2.0 * d1
-    }) else {
-        return lattice;
-    };
-    let b = points[n2] - p0;
+    by_dist.truncate(6);
+    let mut out = Vec::new();
+    for (x, &(n1, d1)) in by_dist.iter().enumerate().take(3) {
+        for &(n2, d2) in by_dist.iter().skip(x + 1) {
+            let (a, b) = (points[n1] - p0, points[n2] - p0);
+            if (a.dot(&b) / (d1 * d2)).abs() < 0.8 && d2 < 3.0 * d1 {
+                out.push(grow(points, seed, a, b));
+            }
+        }
+    }
+    out
+}
+
+/// Grows a lattice from `seed` with first steps `a` (along i) and `b` (along j).
+pub fn grow(points: &[Point2<f64>], seed: usize, a: Vector2<f64>, b: Vector2<f64>) -> Lattice {
+    let mut lattice = Lattice::new();
     let mut taken = vec![false; points.len()];
     let mut steps: HashMap<(i32, i32), (Vector2<f64>, Vector2<f64>)> = HashMap::new();
     lattice.insert((0, 0), seed);
@@ -167,10 +173,14 @@ mod tests {
             .collect();
         pts.push(Point2::new(10.0, 10.0));
         pts.push(Point2::new(400.0, 30.0));
-        let lat = grow(&pts, 7);
+        let lats = grow_candidates(&pts, 7);
+        let lat = lats
+            .iter()
+            .find(|l| board_order(&pts, l, 5, 4).is_ok())
+            .unwrap();
         assert_eq!(lat.len(), 20);
-        let ordered = board_order(&pts, &lat, 5, 4).unwrap();
+        let ordered = board_order(&pts, lat, 5, 4).unwrap();
         assert_eq!(ordered.len(), 20);
-        assert_eq!(board_order(&pts, &lat, 6, 4).unwrap_err(), (20, 24));
+        assert_eq!(board_order(&pts, lat, 6, 4).unwrap_err(), (20, 24));
     }
 }
