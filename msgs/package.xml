@@ -20,6 +20,7 @@
        builtin_interfaces/Time. -->
   <depend>std_msgs</depend>
   <depend>builtin_interfaces</depend>
+  <depend>geometry_msgs</depend>
   <!-- The Scan action; Jazzy's rosidl adds it by itself, Humble's tutorial lists it. -->
   <depend>action_msgs</depend>
 

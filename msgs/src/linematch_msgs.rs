@@ -69,16 +69,42 @@ pub struct Metric {
     pub unit: String,
 }
 
-/// `linematch_msgs/msg/InspectionVerdict`: pass/fail of one scan with the metrics
-/// it was judged on.
+/// `linematch_msgs/msg/InspectionVerdict`: the verdict on one inspected part
+/// (scan) against its CAD, with the figures it was judged on (as the
+/// `inspection.json` of `linematch inspect`). `header.stamp` is the scan's
+/// START stamp (as its points').
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct InspectionVerdict {
     pub header: Header,
     pub scan_id: String,
+    /// `verdict == PASS`.
     pub pass: bool,
+    /// e.g. `alignment_rms` (mm), `overlap` (1), `deviation_p95_abs` (mm),
+    /// `in_tolerance_share` (1), `coverage` (1), `defects` (1).
     pub metrics: Vec<Metric>,
-    /// One line for an operator, e.g. which threshold failed.
+    /// One line for an operator: the reason for the verdict.
     pub summary: String,
+    /// `InspectionVerdict::PASS`, `FAIL` or `UNCERTAIN` (the measurement cannot
+    /// decide, or the scan could not be inspected: `summary` says which).
+    pub verdict: u8,
+    /// Centres of the out-of-tolerance regions, reference (CAD) frame, metres.
+    pub defect_centres: Vec<crate::geometry_msgs::Point>,
+    /// Their signed peak deviations, mm (negative: a dent).
+    pub defect_peaks_mm: Vec<f64>,
+    /// Their areas, mm².
+    pub defect_areas_mm2: Vec<f64>,
+    /// The alignment, reference from scan (scan = the points' frame), 4×4 row
+    /// by row; empty when the scan could not be aligned.
+    pub reference_from_scan: Vec<f64>,
+    /// Folder of the per-part report (inspection.json, deviation.ply,
+    /// report.md); empty when none was written.
+    pub report_path: String,
+}
+
+impl InspectionVerdict {
+    pub const PASS: u8 = 0;
+    pub const FAIL: u8 = 1;
+    pub const UNCERTAIN: u8 = 2;
 }
 
 /// Goal of the `Scan` action (`linematch_msgs/action/Scan_Goal`).
@@ -151,7 +177,7 @@ ros_message!(
     "msg",
     "InspectionVerdict",
     include_str!("../msg/InspectionVerdict.msg"),
-    [Header, Metric]
+    [Header, Metric, crate::geometry_msgs::Point]
 );
 ros_message!(
     ScanGoal,

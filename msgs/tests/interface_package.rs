@@ -26,7 +26,7 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use msgs::linematch_msgs::{FrameInfo, Scan, ScanEvent};
+use msgs::linematch_msgs::{FrameInfo, InspectionVerdict, Scan, ScanEvent};
 use msgs::{all_definitions, ros2msg_schema, MessageDefinition, RosAction, RosMessage};
 use serde::de::value::Error;
 use serde::ser::{self, Impossible, Serialize};
@@ -960,6 +960,12 @@ fn expected_consts(type_name: &str) -> Vec<(String, String, String)> {
             c("BLACK", FrameInfo::BLACK),
             c("WHITE", FrameInfo::WHITE),
             c("TEXTURE", FrameInfo::TEXTURE),
+        ]
+    } else if type_name == InspectionVerdict::TYPE_NAME {
+        vec![
+            c("PASS", InspectionVerdict::PASS),
+            c("FAIL", InspectionVerdict::FAIL),
+            c("UNCERTAIN", InspectionVerdict::UNCERTAIN),
         ]
     } else {
         Vec::new()

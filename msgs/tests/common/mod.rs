@@ -277,6 +277,18 @@ pub fn inspection_verdict() -> InspectionVerdict {
             },
         ],
         summary: "within tolerance".into(),
+        verdict: InspectionVerdict::PASS,
+        defect_centres: vec![msgs::geometry_msgs::Point {
+            x: 0.01,
+            y: -0.02,
+            z: 0.03,
+        }],
+        defect_peaks_mm: vec![-0.47],
+        defect_areas_mm2: vec![102.0],
+        reference_from_scan: vec![
+            1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0,
+        ],
+        report_path: "out/scan-0042/inspection".into(),
     }
 }
 pub fn scan_goal() -> ScanGoal {
