@@ -16,6 +16,8 @@ use rerun::RecordingStream;
 use scan::io::{read_flow_exr, FlowImage};
 use scan::scene::{load_mesh, Tracer};
 
+mod inspection;
+
 use crate::convert::{colour_at, f32_bytes, transform_of, vertex_normals};
 use crate::recording::rerun_err;
 use crate::{paths, timelines, BridgeParams, NODE};
@@ -58,6 +60,9 @@ pub struct BridgeStats {
     /// Times the rig (three pinholes and transforms) was logged.
     pub rigs_logged: u64,
     pub events_logged: u64,
+    /// Deviation clouds and verdicts of the inspector logged.
+    pub deviations_logged: u64,
+    pub verdicts_logged: u64,
 }
 
 /// One scan as the bridge knows it.
@@ -296,6 +301,7 @@ impl RerunBridge {
         let left = transform_of(&rig.left.rig_from_camera);
         self.log_static(paths::POINTS, &left);
         self.log_static(paths::MESH, &left);
+        self.log_static(paths::DEVIATION, &left);
         self.stats.rigs_logged += 1;
     }
 

@@ -13,11 +13,13 @@
 
 mod bridge;
 mod convert;
+mod from_bag;
 mod params;
 pub mod paths;
 mod recording;
 pub mod timelines;
 
 pub use bridge::{BridgeStats, FlowKind, RerunBridge};
+pub use from_bag::{log_bag, BagLogged};
 pub use params::{BridgeParams, NODE};
 pub use recording::{default_blueprint, open_recording};

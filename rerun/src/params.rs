@@ -22,6 +22,7 @@ pub struct BridgeParams {
     pub complete_timeout_s: f64,
     pub scans: u32,
     pub linger_s: f64,
+    pub bag: String,
 }
 
 impl Default for BridgeParams {
@@ -39,6 +40,7 @@ impl Default for BridgeParams {
             complete_timeout_s: 120.0,
             scans: 0,
             linger_s: 1.0,
+            bag: String::new(),
         }
     }
 }
@@ -58,6 +60,7 @@ impl NodeParams for BridgeParams {
             ParamSpec { name: "max_unpaired", description: "frame images held while waiting for their frame_info", unit: "1", range: Range::Num(3.0, 65536.0) },
             ParamSpec { name: "complete_timeout_s", description: "after a scan's COMPLETE, how long to wait for its points and mesh before counting it done without them", unit: "s", range: Range::Num(0.0, 86400.0) },
             ParamSpec { name: "scans", description: "scans to log before exiting (done = COMPLETE, then points and mesh or the timeout), 0 = run until stopped", unit: "1", range: Range::Num(0.0, 1e9) },
+            ParamSpec { name: "bag", description: "an MCAP bag of the scanner's topics to log instead of subscribing (offline, no DDS: the bag's messages in file order, its log time as the clock); empty = subscribe live", unit: "path", range: Range::Any },
             ParamSpec { name: "linger_s", description: "time to keep logging after the last scan before the recording is flushed and closed", unit: "s", range: Range::Num(0.0, 3600.0) },
         ];
         S

@@ -14,6 +14,8 @@ pub const POINTS: &str = "scanner/points";
 pub const POINTS_SD: &str = "scanner/points/sd";
 pub const MESH: &str = "scanner/mesh";
 pub const SD_MEAN: &str = "scanner/metrics/sd_mean_mm";
+pub const DEVIATION: &str = "scanner/inspection/deviation";
+pub const VERDICT: &str = "scanner/inspection/verdict";
 /// `scanner/flow/<rough|refined>/<suffix>`.
 pub fn flow(kind: &str, suffix: &str) -> String {
     format!("scanner/flow/{kind}/{suffix}")

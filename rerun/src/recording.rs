@@ -35,6 +35,7 @@ pub fn default_blueprint() -> rerun::blueprint::Blueprint {
             "+ world/**",
             &format!("+ {}", paths::POINTS),
             &format!("+ {}", paths::MESH),
+            &format!("+ {}", paths::DEVIATION),
         ]);
     Blueprint::new(Horizontal::new([
         ContainerLike::from(
@@ -42,6 +43,9 @@ pub fn default_blueprint() -> rerun::blueprint::Blueprint {
                 view3d.into(),
                 TextLogView::new("scan events")
                     .with_origin(paths::SCAN_EVENTS)
+                    .into(),
+                TextLogView::new("verdict")
+                    .with_origin(paths::VERDICT)
                     .into(),
             ])
             .with_row_shares([3.0, 1.0]),

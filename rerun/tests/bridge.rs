@@ -12,6 +12,9 @@
 
 use std::path::{Path, PathBuf};
 
+use linematch_nodes::node::bag_recorder::{
+    recorded_topics, RecordedTopic, Recorder, RecorderParams,
+};
 use linematch_nodes::node::gan_refiner::{GanRefiner, RefinerParams};
 use linematch_nodes::node::line_matcher::{LineMatcher, MatcherParams};
 use linematch_nodes::node::mesh_publisher::{MeshParamsNode, MeshPublisher};
@@ -35,6 +38,8 @@ struct Chain {
     nodes: linematch_nodes::node::chain::Chain,
     bridge: RerunBridge,
     now_s: f64,
+    /// Every message also into a bag, as the in-process recorder writes it.
+    bag: Option<(Recorder, Vec<RecordedTopic>)>,
 }
 
 impl Chain {
@@ -60,12 +65,30 @@ impl Chain {
         }
     }
 
+    fn record(&mut self, o: &Out) {
+        let Some((rec, list)) = &mut self.bag else {
+            return;
+        };
+        let name = format!("/scanner/{}", o.topic.trim_start_matches('/'));
+        let name = if o.topic.starts_with('/') {
+            o.topic.to_string()
+        } else {
+            name
+        };
+        if let Some(i) = list.iter().position(|t| t.name == name) {
+            let ns = 1_700_000_000_000_000_000 + (self.now_s * 1e9) as u64;
+            rec.on_message(i, &o.msg.to_cdr().unwrap(), ns, ns).unwrap();
+        }
+    }
+
     /// The bridge sees every message, in the order a subscriber to every topic would.
     fn feed(&mut self, outs: Vec<Out>) {
         for o in &outs {
+            self.record(o);
             self.route_to_bridge(o);
         }
         for o in &self.nodes.feed(outs) {
+            self.record(o);
             self.route_to_bridge(o);
         }
     }
@@ -115,6 +138,7 @@ fn a_small_scan_is_logged_and_reads_back_in_the_rerun_python_sdk() {
         ),
         bridge: RerunBridge::new(params, rec).unwrap(),
         now_s: 0.0,
+        bag: Some(recorder(&dir.path().join("scan.mcap"))),
     };
     chain.feed(cap.static_messages(t(0)));
     chain.feed(cap.start_scan(t(1_000)).unwrap());
@@ -155,6 +179,30 @@ fn a_small_scan_is_logged_and_reads_back_in_the_rerun_python_sdk() {
     assert_eq!(b.scans_done(), 1);
     assert!(b.finished());
     b.flush().unwrap();
+
+    // The same scan from its bag (rerun_bridge -p bag:=FILE): the same logging.
+    let (mut rec, _) = chain.bag.take().unwrap();
+    let (recorded, missing) = rec.close("test").unwrap();
+    assert!(missing.is_empty(), "{missing:?}");
+    let bag = bag::Bag::open(&dir.path().join("scan.mcap")).unwrap();
+    assert_eq!(bag.messages.len() as u64, recorded);
+    // The recording has no preview stream (as the container's in-process
+    // recorder's): the bridge falls back to the raw frames, decimated alike.
+    assert!(bag
+        .topic("/scanner/left/image_preview")
+        .is_none_or(|t| t.count == 0));
+    let mut from_bag = memory_bridge(BridgeParams {
+        frames: "preview".into(),
+        ..chain.bridge.params.clone()
+    });
+    let bag_logged = linematch_rerun::log_bag(&bag, &mut from_bag, |_, _| {}).unwrap();
+    assert_eq!(bag_logged.undecodable, 0);
+    assert_eq!(from_bag.drops.total(), 0, "{:?}", from_bag.drops.counts());
+    assert_eq!(
+        from_bag.stats, st,
+        "the bag's logging differs from the live bridge's"
+    );
+    assert_eq!(from_bag.scans_done(), 1);
     drop(chain);
     assert!(std::fs::metadata(&rrd).unwrap().len() > 10_000);
 
@@ -188,6 +236,7 @@ fn a_small_scan_is_logged_and_reads_back_in_the_rerun_python_sdk() {
         paths::PROJECTOR,
         paths::POINTS,
         paths::MESH,
+        paths::DEVIATION,
     ] {
         m.insert(format!("{cam}#transform"), json!({"entity": cam, "component": "Transform3D:translation", "rows": 1, "static": true}));
     }
@@ -235,6 +284,22 @@ fn a_small_scan_is_logged_and_reads_back_in_the_rerun_python_sdk() {
         out.status.success(),
         "the rerun Python SDK check failed:\n{text}"
     );
+}
+
+fn recorder(path: &Path) -> (Recorder, Vec<RecordedTopic>) {
+    let params = RecorderParams {
+        output: path.display().to_string(),
+        ..RecorderParams::default()
+    };
+    let list = recorded_topics(&params, |t| {
+        if t.starts_with('/') {
+            t.to_string()
+        } else {
+            format!("/scanner/{t}")
+        }
+    })
+    .unwrap();
+    (Recorder::new(params, list.clone()).unwrap(), list)
 }
 
 fn memory_bridge(params: BridgeParams) -> RerunBridge {

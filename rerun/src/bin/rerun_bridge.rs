@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use linematch_nodes::node::params::NodeParams;
 use linematch_nodes::node::ros::{exit_code, parse_args, take_all, RosNode};
 use linematch_nodes::node::{topics, NodeError};
-use linematch_rerun::{open_recording, BridgeParams, FlowKind, RerunBridge};
+use linematch_rerun::{log_bag, open_recording, BridgeParams, FlowKind, RerunBridge, NODE};
 use msgs::diagnostic_msgs::KeyValue;
 use msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
 use ros2_client::Subscription;
@@ -23,6 +23,8 @@ struct Subs {
     refined: Subscription<Image>,
     points: Subscription<PointCloud2>,
     mesh: Subscription<msgs::shape_msgs::Mesh>,
+    deviation: Subscription<PointCloud2>,
+    verdict: Subscription<msgs::linematch_msgs::InspectionVerdict>,
 }
 
 /// Takes every waiting message into the bridge; whether there was any.
@@ -74,6 +76,14 @@ fn poll(s: &Subs, b: &mut RerunBridge, start: Instant, bad: &mut u64) -> bool {
         busy = true;
         b.on_mesh(m, now());
     }
+    for pc in take_all(&s.deviation, bad) {
+        busy = true;
+        b.on_deviation(pc);
+    }
+    for v in take_all(&s.verdict, bad) {
+        busy = true;
+        b.on_verdict(v);
+    }
     b.tick(now());
     busy
 }
@@ -82,6 +92,9 @@ fn run() -> Result<(), NodeError> {
     let Some((args, p)) = parse_args::<BridgeParams>("rerun bridge: logs frames, textures, flows, points, mesh and the rig to a rerun recording (.rrd file or viewer)")? else {
         return Ok(());
     };
+    if !p.bag.is_empty() {
+        return from_bag(p);
+    }
     let mut ros = RosNode::new(&args, &p)?;
     let name = ros.name().to_string();
     let rec = open_recording(&p)?;
@@ -119,6 +132,8 @@ fn run() -> Result<(), NodeError> {
         refined: ros.subscribe(topics::FLOW_REFINED)?,
         points: ros.subscribe(topics::POINTS)?,
         mesh: ros.subscribe(topics::MESH)?,
+        deviation: ros.subscribe(topics::DEVIATION)?,
+        verdict: ros.subscribe(topics::VERDICT)?,
     };
     let start = Instant::now();
     let mut bad = 0u64;
@@ -150,6 +165,41 @@ fn run() -> Result<(), NodeError> {
         }
     }
     b.flush()?;
+    report(&name, &b);
+    Ok(())
+}
+
+/// The bridge over a recorded bag (`-p bag:=FILE`): no DDS.
+fn from_bag(p: BridgeParams) -> Result<(), NodeError> {
+    let name = NODE;
+    let path = std::path::PathBuf::from(&p.bag);
+    eprintln!("[{name}] reading {}…", path.display());
+    let bag = bag::Bag::open_nonempty(&path)
+        .map_err(|e| NodeError::other(name, format!("{}: {e}", path.display())))?;
+    if let Some(why) = &bag.damage {
+        eprintln!(
+            "[{name}] warning: {}: {why}; logging what was read",
+            path.display()
+        );
+    }
+    let rec = open_recording(&p)?;
+    if p.sink == "rrd" {
+        eprintln!("[{name}] recording to {}", p.rrd_path);
+    }
+    let mut b = RerunBridge::new(p, rec)?;
+    let logged = log_bag(&bag, &mut b, |done, total| {
+        eprintln!("[{name}] {done}/{total} messages");
+    })?;
+    b.flush()?;
+    eprintln!(
+        "[{name}] from the bag: {} messages logged, {} of topics not logged, {} undecodable",
+        logged.logged, logged.skipped, logged.undecodable
+    );
+    report(name, &b);
+    Ok(())
+}
+
+fn report(name: &str, b: &RerunBridge) {
     let st = &b.stats;
     eprintln!(
         "[{name}] done: {} scan(s); frames {} + {}, textures {}, flows {} + {}, clouds {}, meshes {}; {} message(s) dropped",
@@ -163,7 +213,6 @@ fn run() -> Result<(), NodeError> {
         st.meshes_logged,
         b.drops.total()
     );
-    Ok(())
 }
 
 fn main() -> ExitCode {
