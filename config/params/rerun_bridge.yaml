@@ -23,5 +23,7 @@ rerun_bridge:
     complete_timeout_s: 120.0
     # scans to log before exiting (done = COMPLETE, then points and mesh or the timeout), 0 = run until stopped [unit: 1; range: 0 – 1000000000]
     scans: 0
+    # an MCAP bag of the scanner's topics to log instead of subscribing (offline, no DDS: the bag's messages in file order, its log time as the clock); empty = subscribe live [unit: path; range: any]
+    bag: ""
     # time to keep logging after the last scan before the recording is flushed and closed [unit: s; range: 0 – 3600]
     linger_s: 1.0

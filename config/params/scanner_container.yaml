@@ -3,5 +3,7 @@ scanner_container:
   ros__parameters:
     # MCAP file the in-process bag_recorder writes every message of the hosted nodes to (its other parameters from its bag_recorder section); empty = no recording [unit: path; range: any]
     record: ""
+    # also host the inspector (its parameters from its inspector section; `reference` required): every scan's points against the part's CAD, a verdict on inspection/verdict [unit: bool; range: any]
+    inspect: false
     # capture steps held between the capture and the in-process nodes before the capture waits for them [unit: 1; range: 1 – 100000]
     channel_depth: 1024

@@ -5,6 +5,14 @@ stereo_capture:
     source: "sim"
     # simulated object (source sim): test-field, gnome, bust, relief, vase, blob, plane, sphere, box [unit: -; range: any]
     object: "gnome"
+    # a part's mesh file (.stl, .ply, .obj) to simulate instead of `object`, e.g. its CAD; source sim [unit: path; range: any]
+    mesh: ""
+    # metres per unit of the mesh file (0.001 for millimetres) [unit: m; range: 0.000000001 – 1000000000]
+    mesh_scale: 1.0
+    # simulated defect pressed into `mesh` before rendering, "dent|bump:centre=x,y,z|centre_mm=x,y,z,radius_mm=R,depth_mm=D" (the mesh's frame after mesh_scale; the reference to inspect against stays nominal); empty = none [unit: -; range: any]
+    defect: ""
+    # object pose "x,y,z,yaw,pitch,roll" in the rig frame (metres, degrees; linematch sim --pose); empty = the object's own, 0.7 m ahead [unit: -; range: any]
+    pose: ""
     # image scale of cameras and projector (1 = 1328x1048 px); source sim [unit: 1; range: 0.05 – 2]
     scale: 1.0
     # line positions (frame pairs) per scan, 0 = half the projector width; source sim [unit: 1; range: 0 – 4096]

@@ -117,9 +117,11 @@ fn rosbags_and_mcap_ros2_decode_every_message_of_every_bag() {
         let r = &report[b.display().to_string()];
         for reader in ["rosbags", "mcap_ros2"] {
             for t in &ours.topics {
+                // A channel without messages (a topic of the suite nothing
+                // published, e.g. the inspector's) is absent from the readers' counts.
                 assert_eq!(
-                    r[reader][&t.name].as_u64(),
-                    Some(t.count),
+                    r[reader][&t.name].as_u64().unwrap_or(0),
+                    t.count,
                     "{}: {reader} read a different number of {} messages",
                     b.display(),
                     t.name

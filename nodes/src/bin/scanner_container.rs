@@ -15,7 +15,7 @@ use linematch_nodes::node::NodeError;
 fn run() -> Result<(), NodeError> {
     let help = format!(
         "Hosted nodes take their parameters from their own sections of the parameter files \
-         (stereo_capture:, line_matcher:, gan_refiner:, mesh_publisher:, bag_recorder:) and from \
+         (stereo_capture:, line_matcher:, gan_refiner:, mesh_publisher:, inspector:, bag_recorder:) and from \
          -p NODE.NAME:=VALUE; the container's own (-p NAME:=VALUE):\n\n{}",
         params::help_table::<ContainerParams>()
     );
@@ -42,8 +42,8 @@ fn run() -> Result<(), NodeError> {
     );
     let (mut sink, rx) = container::channel(cp.channel_depth);
     let chain_args = args.clone();
-    let record = cp.record.clone();
-    let chain = std::thread::spawn(move || container::run_chain(&chain_args, rx, &record));
+    let chain_params = cp.clone();
+    let chain = std::thread::spawn(move || container::run_chain(&chain_args, rx, &chain_params));
     let captured = run_capture(&mut ros, &mut cap, &pc, &mut sink);
     // The chain ends once the capture's channel is closed and no scan is open.
     drop(sink);

@@ -98,6 +98,11 @@ pub const SUITE_TOPICS: &[(&str, &str)] = &[
     (topics::FLOW_ROUGH, msgs::sensor_msgs::Image::TYPE_NAME),
     (topics::FLOW_REFINED, msgs::sensor_msgs::Image::TYPE_NAME),
     (topics::POINTS, msgs::sensor_msgs::PointCloud2::TYPE_NAME),
+    (
+        topics::VERDICT,
+        msgs::linematch_msgs::InspectionVerdict::TYPE_NAME,
+    ),
+    (topics::DEVIATION, msgs::sensor_msgs::PointCloud2::TYPE_NAME),
     (topics::MESH, msgs::shape_msgs::Mesh::TYPE_NAME),
     (
         topics::MESH_MARKER,

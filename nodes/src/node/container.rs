@@ -30,6 +30,7 @@ use super::bag_recorder::{recorded_topics, Recorder, RecorderParams};
 use super::capture_loop::CaptureSink;
 use super::chain::Chain;
 use super::gan_refiner::{GanRefiner, RefinerParams};
+use super::inspector::{Inspector, InspectorParams};
 use super::line_matcher::{LineMatcher, MatcherParams};
 use super::mesh_publisher::{MeshParamsNode, MeshPublisher};
 use super::params::{NodeParams, ParamSpec, Range};
@@ -43,6 +44,7 @@ use super::{topics, Msg, NodeError, Out};
 pub struct ContainerParams {
     pub record: String,
     pub channel_depth: u32,
+    pub inspect: bool,
 }
 
 impl Default for ContainerParams {
@@ -50,6 +52,7 @@ impl Default for ContainerParams {
         ContainerParams {
             record: String::new(),
             channel_depth: 1024,
+            inspect: false,
         }
     }
 }
@@ -59,6 +62,7 @@ impl NodeParams for ContainerParams {
     fn specs() -> &'static [ParamSpec] {
         const S: &[ParamSpec] = &[
             ParamSpec { name: "record", description: "MCAP file the in-process bag_recorder writes every message of the hosted nodes to (its other parameters from its bag_recorder section); empty = no recording", unit: "path", range: Range::Any },
+            ParamSpec { name: "inspect", description: "also host the inspector (its parameters from its inspector section; `reference` required): every scan's points against the part's CAD, a verdict on inspection/verdict", unit: "bool", range: Range::Any },
             ParamSpec { name: "channel_depth", description: "capture steps held between the capture and the in-process nodes before the capture waits for them", unit: "1", range: Range::Num(1.0, 100000.0) },
         ];
         S
@@ -71,11 +75,13 @@ pub const HOSTED: &[&str] = &[
     "line_matcher",
     "gan_refiner",
     "mesh_publisher",
+    "inspector",
     "bag_recorder",
 ];
 
 /// Small topics published over DDS whether or not a reader is matched (late
-/// joiners and tools: transient local or bookkeeping).
+/// joiners and tools: transient local or bookkeeping; the verdict a cell
+/// controller waits for).
 fn always_published(topic: &str) -> bool {
     matches!(
         topic,
@@ -85,6 +91,7 @@ fn always_published(topic: &str) -> bool {
             | topics::RIGHT_INFO
             | topics::PROJECTOR_INFO
             | topics::TF_STATIC
+            | topics::VERDICT
     )
 }
 
@@ -192,8 +199,9 @@ pub struct ChainSummary {
 pub fn run_chain(
     args: &NodeArgs,
     rx: Receiver<Vec<Out>>,
-    record: &str,
+    cp: &ContainerParams,
 ) -> Result<ChainSummary, NodeError> {
+    let record = cp.record.as_str();
     let (am, pm) = load_hosted::<MatcherParams>(args)?;
     let (ar, pr) = load_hosted::<RefinerParams>(args)?;
     let (amesh, pmesh) = load_hosted::<MeshParamsNode>(args)?;
@@ -214,6 +222,17 @@ pub fn run_chain(
         MeshPublisher::new(pmesh.clone())?,
     );
     eprintln!("[gan_refiner] mode: {}", chain.refiner.mode());
+    // The inspector (when hosted): fed what the capture and the chain publish.
+    let mut inspector = if cp.inspect {
+        let (ai, pi) = load_hosted::<InspectorParams>(args)?;
+        let mut ros_i = RosNode::new(&ai, &pi)?;
+        ros_i.advertise(topics::VERDICT, &Msg::Verdict(Default::default()))?;
+        ros_i.advertise(topics::DEVIATION, &Msg::Cloud(Default::default()))?;
+        eprintln!("[inspector] loading the reference {}…", pi.reference);
+        Some((Inspector::new(pi)?, ros_i))
+    } else {
+        None
+    };
     // The recorder, on its own thread: it serialises and writes what it is handed.
     let recorder = if record.is_empty() {
         None
@@ -249,10 +268,16 @@ pub fn run_chain(
         match rx.recv_timeout(Duration::from_millis(5)) {
             Ok(batch) => {
                 record_outs(&batch);
+                if let Some((insp, _)) = &mut inspector {
+                    produced.extend(insp.feed(&batch));
+                }
                 produced.extend(chain.feed(batch));
                 // Whatever else is already waiting, without blocking.
                 while let Ok(batch) = rx.try_recv() {
                     record_outs(&batch);
+                    if let Some((insp, _)) = &mut inspector {
+                        produced.extend(insp.feed(&batch));
+                    }
                     produced.extend(chain.feed(batch));
                 }
             }
@@ -264,9 +289,16 @@ pub fn run_chain(
             produced.extend(ticked.iter().cloned());
             produced.extend(chain.feed(ticked));
         }
+        if let Some((insp, _)) = &mut inspector {
+            let verdicts = insp.feed(&produced);
+            produced.extend(verdicts);
+        }
         if !produced.is_empty() {
             record_outs(&produced);
-            let (m, r, mesh) = split3(produced);
+            let (m, r, mesh, verdicts) = split4(produced);
+            if let Some((_, ros_i)) = &mut inspector {
+                publish_external(ros_i, &verdicts)?;
+            }
             publish_external(&mut ros_m, &m)?;
             publish_external(&mut ros_r, &r)?;
             publish_external(&mut ros_mesh, &mesh)?;
@@ -276,8 +308,15 @@ pub fn run_chain(
         }
         reported = chain.matcher.reports.len();
         diagnostics(&mut ros_m, &mut ros_r, &mut ros_mesh, &chain);
-        let all_done =
-            chain.matcher.finished() && chain.refiner.finished() && chain.mesh.finished();
+        if let Some((insp, ros_i)) = &mut inspector {
+            let name = ros_i.name().to_string();
+            ros_i.diagnostics(|| insp.status(&name));
+        }
+        let inspected = inspector.as_ref().is_none_or(|(i, _)| i.finished());
+        let all_done = chain.matcher.finished()
+            && chain.refiner.finished()
+            && chain.mesh.finished()
+            && inspected;
         if all_done || (capture_done && !chain.matcher.in_scan()) {
             break;
         }
@@ -301,6 +340,9 @@ pub fn run_chain(
     };
     for ros in [&ros_m, &ros_r, &ros_mesh] {
         ros.wait_acknowledged(super::ros::EXIT_ACK_WAIT);
+    }
+    if let Some((_, ros_i)) = &inspector {
+        ros_i.wait_acknowledged(super::ros::EXIT_ACK_WAIT);
     }
     let linger = pm.linger_s.max(pr.linger_s).max(pmesh.linger_s);
     ros_mesh.pause_serving(linger, || {});
@@ -329,20 +371,24 @@ const ALL_TOPICS: &[&str] = &[
     topics::POINTS,
     topics::MESH,
     topics::MESH_MARKER,
+    topics::VERDICT,
+    topics::DEVIATION,
     topics::TF_STATIC,
 ];
 
-/// The chain's output by the node that published it.
-fn split3(outs: Vec<Out>) -> (Vec<Out>, Vec<Out>, Vec<Out>) {
-    let (mut m, mut r, mut mesh) = (Vec::new(), Vec::new(), Vec::new());
+/// The chain's output by the node that published it (matcher, refiner, mesh
+/// publisher, inspector).
+fn split4(outs: Vec<Out>) -> (Vec<Out>, Vec<Out>, Vec<Out>, Vec<Out>) {
+    let (mut m, mut r, mut mesh, mut insp) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for o in outs {
         match o.topic {
             topics::FLOW_ROUGH | topics::SCAN_EVENTS => m.push(o),
             topics::FLOW_REFINED => r.push(o),
+            topics::VERDICT | topics::DEVIATION => insp.push(o),
             _ => mesh.push(o),
         }
     }
-    (m, r, mesh)
+    (m, r, mesh, insp)
 }
 
 fn diagnostics(ros_m: &mut RosNode, ros_r: &mut RosNode, ros_mesh: &mut RosNode, chain: &Chain) {

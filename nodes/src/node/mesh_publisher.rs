@@ -23,7 +23,7 @@ use scan::scene::{load_mesh, Tracer};
 use serde::{Deserialize, Serialize};
 
 use super::params::{NodeParams, ParamSpec, Range};
-use super::{bounded_insert, stamp_key, topics, Drops, Msg, NodeError, Out, RigSource};
+use super::{bounded_insert, free_dir, stamp_key, topics, Drops, Msg, NodeError, Out, RigSource};
 
 /// Parameters of `mesh_publisher`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -263,7 +263,10 @@ impl MeshPublisher {
             }
         }
         if !self.params.output_dir.is_empty() {
-            let dir = free_dir(&Path::new(&self.params.output_dir).join(&event.scan_id));
+            let dir = free_dir(
+                &Path::new(&self.params.output_dir).join(&event.scan_id),
+                NODE,
+            );
             write_outputs(&dir, &mesh, &report, &self.formats, &self.params.input)
                 .map_err(|e| ("write error", e))?;
             report.output_dir = Some(dir);
@@ -322,30 +325,4 @@ fn write_outputs(
         None => md += "No ground truth for this scan: no metrics.\n",
     }
     std::fs::write(dir.join("report.md"), md).map_err(|e| e.to_string())
-}
-
-/// `dir`, or when it exists already (a capture restarted without an output
-/// folder reuses its ids) the first free `dir_2`, `dir_3`, …: an output is never
-/// overwritten.
-fn free_dir(dir: &Path) -> PathBuf {
-    if !dir.exists() {
-        return dir.to_path_buf();
-    }
-    let name = dir
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let mut k = 2u32;
-    loop {
-        let d = dir.with_file_name(format!("{name}_{k}"));
-        if !d.exists() {
-            eprintln!(
-                "[{NODE}] {} exists: writing {} (nothing is overwritten)",
-                dir.display(),
-                d.display()
-            );
-            return d;
-        }
-        k += 1;
-    }
 }

@@ -12,6 +12,7 @@ pub mod capture_loop;
 pub mod chain;
 pub mod container;
 pub mod gan_refiner;
+pub mod inspector;
 pub mod line_matcher;
 pub mod mesh_publisher;
 pub mod param_services;
@@ -20,13 +21,14 @@ pub mod raw;
 pub mod ros;
 pub mod scan_action;
 pub mod scan_ledger;
+pub mod sim_scene;
 pub mod stereo_capture;
 
 use std::collections::BTreeMap;
 
 use msgs::builtin_interfaces::Time;
 use msgs::diagnostic_msgs::{DiagnosticStatus, KeyValue};
-use msgs::linematch_msgs::{FrameInfo, ScanEvent};
+use msgs::linematch_msgs::{FrameInfo, InspectionVerdict, ScanEvent};
 use msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
 use msgs::shape_msgs::Mesh;
 use msgs::tf2_msgs::TFMessage;
@@ -51,6 +53,8 @@ pub mod topics {
     pub const POINTS: &str = "points";
     pub const MESH: &str = "mesh";
     pub const MESH_MARKER: &str = "mesh_marker";
+    pub const VERDICT: &str = "inspection/verdict";
+    pub const DEVIATION: &str = "inspection/deviation";
     pub const TF_STATIC: &str = "/tf_static";
     pub const DIAGNOSTICS: &str = "/diagnostics";
 }
@@ -95,6 +99,7 @@ pub enum Msg {
     Cloud(PointCloud2),
     Mesh(Mesh),
     Marker(Marker),
+    Verdict(InspectionVerdict),
 }
 
 impl Msg {
@@ -110,6 +115,7 @@ impl Msg {
             Msg::Cloud(m) => msgs::to_cdr_payload(m),
             Msg::Mesh(m) => msgs::to_cdr_payload(m),
             Msg::Marker(m) => msgs::to_cdr_payload(m),
+            Msg::Verdict(m) => msgs::to_cdr_payload(m),
         }
     }
 }
@@ -288,5 +294,31 @@ impl RigSource {
             self.built = Some(rig);
         }
         self.built.as_ref().ok_or_else(|| "no rig".to_string())
+    }
+}
+
+/// `dir`, or when it exists already (a capture restarted without an output
+/// folder reuses its ids) the first free `dir_2`, `dir_3`, …: an output is never
+/// overwritten.
+pub fn free_dir(dir: &std::path::Path, node: &str) -> std::path::PathBuf {
+    if !dir.exists() {
+        return dir.to_path_buf();
+    }
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut k = 2u32;
+    loop {
+        let d = dir.with_file_name(format!("{name}_{k}"));
+        if !d.exists() {
+            eprintln!(
+                "[{node}] {} exists: writing {} (nothing is overwritten)",
+                dir.display(),
+                d.display()
+            );
+            return d;
+        }
+        k += 1;
     }
 }

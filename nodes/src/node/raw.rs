@@ -25,7 +25,7 @@ pub fn qos_desc_for(topic: &str) -> bag::QosDesc {
             ..bag::QosDesc::reliable(4)
         },
         topics::FRAME_INFO => bag::QosDesc::reliable(256),
-        topics::SCAN_EVENTS => bag::QosDesc::reliable(32),
+        topics::SCAN_EVENTS | topics::VERDICT => bag::QosDesc::reliable(32),
         _ => bag::QosDesc::reliable(4),
     }
 }

@@ -201,6 +201,7 @@ enum AnyPub {
     Cloud(Publisher<msgs::sensor_msgs::PointCloud2>),
     Mesh(Publisher<msgs::shape_msgs::Mesh>),
     Marker(Publisher<msgs::visualization_msgs::Marker>),
+    Verdict(Publisher<msgs::linematch_msgs::InspectionVerdict>),
 }
 
 /// `$e` with `$p` bound to the typed publisher, whatever its message type.
@@ -215,6 +216,7 @@ macro_rules! on_pub {
             AnyPub::Cloud($p) => $e,
             AnyPub::Mesh($p) => $e,
             AnyPub::Marker($p) => $e,
+            AnyPub::Verdict($p) => $e,
         }
     };
 }
@@ -379,6 +381,7 @@ impl RosNode {
             Msg::Cloud(_) => AnyPub::Cloud(self.publisher(topic)?),
             Msg::Mesh(_) => AnyPub::Mesh(self.publisher(topic)?),
             Msg::Marker(_) => AnyPub::Marker(self.publisher(topic)?),
+            Msg::Verdict(_) => AnyPub::Verdict(self.publisher(topic)?),
         };
         self.pubs.insert(topic, p);
         Ok(())
@@ -417,6 +420,7 @@ impl RosNode {
                 (AnyPub::Cloud(p), Msg::Cloud(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
                 (AnyPub::Mesh(p), Msg::Mesh(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
                 (AnyPub::Marker(p), Msg::Marker(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
+                (AnyPub::Verdict(p), Msg::Verdict(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
                 _ => Err(format!("message type does not match the topic {}", o.topic)),
             };
             if let Err(e) = r {

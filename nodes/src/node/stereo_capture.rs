@@ -19,7 +19,7 @@ use msgs::sensor_msgs::Image;
 use msgs::std_msgs::Header;
 use scan::io::{read_gray_png, read_rgb_png};
 use scan::rig::{load_rig, Rig};
-use scan::scene::{BuiltinObject, Scene};
+use scan::scene::BuiltinObject;
 use scan::sim::{FrameScratch, Scan, Side, SimParams};
 use serde::{Deserialize, Serialize};
 
@@ -32,6 +32,10 @@ use super::{topics, Msg, NodeError, Out};
 pub struct CaptureParams {
     pub source: String,
     pub object: String,
+    pub mesh: String,
+    pub mesh_scale: f64,
+    pub defect: String,
+    pub pose: String,
     pub scale: f64,
     pub line_positions: u32,
     pub supersample: u32,
@@ -57,6 +61,10 @@ impl Default for CaptureParams {
         CaptureParams {
             source: "sim".into(),
             object: "gnome".into(),
+            mesh: String::new(),
+            mesh_scale: 1.0,
+            defect: String::new(),
+            pose: String::new(),
             scale: 1.0,
             line_positions: 0,
             supersample: 2,
@@ -85,6 +93,10 @@ impl NodeParams for CaptureParams {
         const S: &[ParamSpec] = &[
             ParamSpec { name: "source", description: "where frames come from: the built-in simulator, a sample folder with frames/, or the scans recorded in an MCAP bag", unit: "-", range: Range::Choice(&["sim", "dataset", "bag"]) },
             ParamSpec { name: "object", description: "simulated object (source sim): test-field, gnome, bust, relief, vase, blob, plane, sphere, box", unit: "-", range: Range::Any },
+            ParamSpec { name: "mesh", description: "a part's mesh file (.stl, .ply, .obj) to simulate instead of `object`, e.g. its CAD; source sim", unit: "path", range: Range::Any },
+            ParamSpec { name: "mesh_scale", description: "metres per unit of the mesh file (0.001 for millimetres)", unit: "m", range: Range::Num(1e-9, 1e9) },
+            ParamSpec { name: "defect", description: "simulated defect pressed into `mesh` before rendering, \"dent|bump:centre=x,y,z|centre_mm=x,y,z,radius_mm=R,depth_mm=D\" (the mesh's frame after mesh_scale; the reference to inspect against stays nominal); empty = none", unit: "-", range: Range::Any },
+            ParamSpec { name: "pose", description: "object pose \"x,y,z,yaw,pitch,roll\" in the rig frame (metres, degrees; linematch sim --pose); empty = the object's own, 0.7 m ahead", unit: "-", range: Range::Any },
             ParamSpec { name: "scale", description: "image scale of cameras and projector (1 = 1328x1048 px); source sim", unit: "1", range: Range::Num(0.05, 2.0) },
             ParamSpec { name: "line_positions", description: "line positions (frame pairs) per scan, 0 = half the projector width; source sim", unit: "1", range: Range::Num(0.0, 4096.0) },
             ParamSpec { name: "supersample", description: "camera supersampling per pixel axis; source sim", unit: "1", range: Range::Num(1.0, 4.0) },
@@ -287,17 +299,7 @@ impl Capture {
                 } else {
                     base.scaled(params.scale)
                 };
-                let object = BuiltinObject::from_name(&params.object).ok_or_else(|| {
-                    NodeError::param(
-                        "object",
-                        format!(
-                            "unknown object `{}` (known: {})",
-                            params.object,
-                            BuiltinObject::names()
-                        ),
-                    )
-                })?;
-                let scene = Scene::builtin(object, params.seed);
+                let scene = super::sim_scene::sim_scene(&params)?;
                 let sim = SimParams {
                     supersample: params.supersample,
                     line_positions: params.line_positions,
@@ -489,13 +491,17 @@ impl Capture {
     /// Switches the simulated object (source `sim`), rendering its scan; nothing
     /// for an empty name or the current object.
     pub fn set_object(&mut self, object: &str) -> Result<(), NodeError> {
-        if object.is_empty() || object == self.params.object {
+        if object.is_empty() || object == self.params.object && self.params.mesh.is_empty() {
             return Ok(());
         }
         self.check_object(object)
             .map_err(|r| NodeError::param("object", r))?;
         let mut p = self.params.clone();
         p.object = object.to_string();
+        // A goal's built-in object replaces a configured part mesh (and its defect, pose).
+        p.mesh.clear();
+        p.defect.clear();
+        p.pose.clear();
         let fresh = Capture::new(p)?;
         self.params = fresh.params;
         self.source = fresh.source;

@@ -1,0 +1,474 @@
+//! `inspector`: the verdict a QC cell exists for. Each scan's organised
+//! `points` (PointCloud2, stamped with the scan's START stamp) are meshed as
+//! `mesh_publisher` meshes them, aligned to the part's CAD and judged against
+//! the tolerance spec by the `inspect` crate (as `linematch inspect` does).
+//! Publishes `inspection/verdict` (linematch_msgs/InspectionVerdict: PASS,
+//! FAIL or UNCERTAIN with the reason, the figures, the defects) and
+//! `inspection/deviation` (the cloud coloured by signed deviation: blue below,
+//! green nominal, red above, saturating at twice the band; grey not measured),
+//! and with `output_dir` writes the per-part report
+//! `<output_dir>/<scan_id>/` (inspection.json, deviation.ply, report.md).
+//!
+//! A scan that cannot be inspected (aborted upstream, no rig, a cloud that
+//! does not align to the CAD) gets an UNCERTAIN verdict saying why: never a
+//! silent gap, never a pass.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use image::RgbImage;
+use inspect::reference::Reference;
+use inspect::spec::Spec;
+use inspect::verdict::Decision;
+use inspect::InspectOptions;
+use msgs::convert::{point_cloud_from_msg, point_cloud_to_msg};
+use msgs::geometry_msgs::Point;
+use msgs::linematch_msgs::{InspectionVerdict, Metric, ScanEvent};
+use msgs::sensor_msgs::{CameraInfo, PointCloud2};
+use msgs::std_msgs::Header;
+use msgs::tf2_msgs::TFMessage;
+use scan::io::AtomicDir;
+use scan::recon::{grid_mesh, MeshParams};
+use scan::scene::Pose;
+use serde::{Deserialize, Serialize};
+
+use super::params::{NodeParams, ParamSpec, Range};
+use super::{bounded_insert, free_dir, stamp_key, topics, Drops, Msg, NodeError, Out, RigSource};
+
+const NODE: &str = "inspector";
+
+/// Parameters of `inspector`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct InspectorParams {
+    pub reference: String,
+    pub reference_scale: f64,
+    pub tolerance_mm: f64,
+    pub spec: String,
+    pub pose_guess: String,
+    pub max_edge_factor: f64,
+    pub rig_file: String,
+    pub output_dir: String,
+    pub scans: u32,
+    pub linger_s: f64,
+}
+
+impl Default for InspectorParams {
+    fn default() -> Self {
+        InspectorParams {
+            reference: String::new(),
+            reference_scale: 0.0,
+            tolerance_mm: 0.1,
+            spec: String::new(),
+            pose_guess: String::new(),
+            max_edge_factor: 8.0,
+            rig_file: String::new(),
+            output_dir: String::new(),
+            scans: 0,
+            linger_s: 1.0,
+        }
+    }
+}
+
+impl NodeParams for InspectorParams {
+    const NODE: &'static str = NODE;
+    fn specs() -> &'static [ParamSpec] {
+        const S: &[ParamSpec] = &[
+            ParamSpec { name: "reference", description: "the part's CAD mesh (.stl, .ply, .obj) every scan is inspected against (required)", unit: "path", range: Range::Any },
+            ParamSpec { name: "reference_scale", description: "metres per unit of the reference file (0.001 for millimetres); 0 = detected from its size, with a warning", unit: "m", range: Range::Num(0.0, 1e9) },
+            ParamSpec { name: "tolerance_mm", description: "global tolerance ±MM (simple decision rule) when `spec` is empty", unit: "mm", range: Range::Num(1e-6, 1000.0) },
+            ParamSpec { name: "spec", description: "tolerance spec YAML (units, bands, regions, critical coverage, decision rule; docs/inspect.md); empty = ±tolerance_mm everywhere", unit: "path", range: Range::Any },
+            ParamSpec { name: "pose_guess", description: "where the reference's origin sits in the points' frame, \"x,y,z,yaw,pitch,roll\" (metres, degrees; linematch inspect --pose-guess); empty = a global search", unit: "-", range: Range::Any },
+            ParamSpec { name: "max_edge_factor", description: "meshing of the cloud before inspection: longest triangle edge as a multiple of the pixel footprint z/f (as mesh_publisher's)", unit: "1", range: Range::Num(1.0, 100.0) },
+            ParamSpec { name: "rig_file", description: "rig calibration YAML; empty = from the camera_info topics and /tf_static", unit: "path", range: Range::Any },
+            ParamSpec { name: "output_dir", description: "folder for the per-part reports <output_dir>/<scan_id>/ (inspection.json, deviation.ply, report.md; never overwritten); empty = publish only", unit: "path", range: Range::Any },
+            ParamSpec { name: "scans", description: "verdicts to publish before exiting, 0 = run until stopped", unit: "1", range: Range::Num(0.0, 1e9) },
+            ParamSpec { name: "linger_s", description: "time to keep running after the last verdict so reliable messages are delivered", unit: "s", range: Range::Num(0.0, 3600.0) },
+        ];
+        S
+    }
+}
+
+/// One verdict given.
+#[derive(Clone, Debug, Serialize)]
+pub struct VerdictReport {
+    pub scan_id: String,
+    pub decision: Decision,
+    pub reason: String,
+    pub defects: usize,
+    /// Where the report went.
+    pub output_dir: Option<PathBuf>,
+    /// Alignment, deviations and verdict, seconds.
+    pub seconds: f64,
+}
+
+/// The inspector's logic.
+pub struct Inspector {
+    pub params: InspectorParams,
+    reference: Reference,
+    spec: Spec,
+    options: InspectOptions,
+    pub rig: RigSource,
+    /// START stamp → scan id.
+    scans: BTreeMap<i64, String>,
+    pub drops: Drops,
+    pub reports: Vec<VerdictReport>,
+}
+
+fn decision_code(d: Decision) -> u8 {
+    match d {
+        Decision::Pass => InspectionVerdict::PASS,
+        Decision::Fail => InspectionVerdict::FAIL,
+        Decision::Uncertain => InspectionVerdict::UNCERTAIN,
+    }
+}
+
+fn metric(name: &str, value: f64, unit: &str) -> Metric {
+    Metric {
+        name: name.into(),
+        value,
+        unit: unit.into(),
+    }
+}
+
+impl Inspector {
+    /// Loads the reference and the spec: a missing, unreadable or wrong-unit
+    /// reference and a broken spec are errors naming the cause.
+    pub fn new(params: InspectorParams) -> Result<Inspector, NodeError> {
+        if params.reference.is_empty() {
+            return Err(NodeError::param(
+                "reference",
+                "required: the part's CAD mesh (.stl, .ply, .obj) to inspect against",
+            ));
+        }
+        let scale = (params.reference_scale > 0.0).then_some(params.reference_scale);
+        let reference = Reference::load(Path::new(&params.reference), scale)
+            .map_err(|e| NodeError::param("reference", e.to_string()))?;
+        if let Some(w) = reference.warning() {
+            eprintln!("[{NODE}] warning: {w}");
+        }
+        let spec = if params.spec.is_empty() {
+            Spec::symmetric(params.tolerance_mm)
+        } else {
+            Spec::load(Path::new(&params.spec))
+        }
+        .map_err(|e| NodeError::param("spec", e.to_string()))?;
+        let guess = if params.pose_guess.is_empty() {
+            None
+        } else {
+            let pose = Pose::parse(&params.pose_guess).ok_or_else(|| {
+                NodeError::param(
+                    "pose_guess",
+                    format!(
+                        "expected 6 numbers x,y,z,yaw,pitch,roll, got `{}`",
+                        params.pose_guess
+                    ),
+                )
+            })?;
+            Some(pose.rig_from_object().inverse())
+        };
+        Ok(Inspector {
+            rig: RigSource::new(&params.rig_file)?,
+            options: InspectOptions {
+                reference_from_scan_guess: guess,
+                ..InspectOptions::default()
+            },
+            params,
+            reference,
+            spec,
+            scans: BTreeMap::new(),
+            drops: Drops::default(),
+            reports: Vec::new(),
+        })
+    }
+
+    pub fn scans_done(&self) -> u32 {
+        self.reports.len() as u32
+    }
+
+    pub fn finished(&self) -> bool {
+        self.params.scans > 0 && self.scans_done() >= self.params.scans
+    }
+
+    pub fn on_camera_info(&mut self, which: usize, info: CameraInfo) {
+        self.rig.on_camera_info(which, info);
+    }
+
+    pub fn on_tf(&mut self, tf: TFMessage) {
+        self.rig.on_tf(tf);
+    }
+
+    /// START names the scan whose points come under its stamp; an ABORT of a
+    /// pending scan (line_matcher ended it below its coverage) gets an
+    /// UNCERTAIN verdict: the part was not measured.
+    pub fn on_scan_event(&mut self, ev: ScanEvent) -> Vec<Out> {
+        let key = stamp_key(&ev.header.stamp);
+        match ev.event {
+            ScanEvent::START => {
+                bounded_insert(&mut self.scans, key, ev.scan_id, 16);
+                Vec::new()
+            }
+            ScanEvent::ABORT => match self.scans.remove(&key) {
+                Some(id) => self.uncertain(
+                    ev.header,
+                    id,
+                    format!(
+                        "not inspected: the scan was aborted upstream ({})",
+                        ev.message
+                    ),
+                ),
+                None => Vec::new(),
+            },
+            _ => Vec::new(),
+        }
+    }
+
+    /// The verdict on a scan that could not be inspected.
+    fn uncertain(&mut self, header: Header, scan_id: String, reason: String) -> Vec<Out> {
+        eprintln!("[{NODE}] scan {scan_id}: UNCERTAIN: {reason}");
+        self.reports.push(VerdictReport {
+            scan_id: scan_id.clone(),
+            decision: Decision::Uncertain,
+            reason: reason.clone(),
+            defects: 0,
+            output_dir: None,
+            seconds: 0.0,
+        });
+        vec![Out::new(
+            topics::VERDICT,
+            Msg::Verdict(InspectionVerdict {
+                header,
+                scan_id,
+                pass: false,
+                verdict: InspectionVerdict::UNCERTAIN,
+                summary: reason,
+                ..InspectionVerdict::default()
+            }),
+        )]
+    }
+
+    /// A scan's points: mesh, inspect, publish the verdict and the deviation
+    /// cloud, write the report.
+    pub fn on_points(&mut self, msg: PointCloud2) -> Vec<Out> {
+        let key = stamp_key(&msg.header.stamp);
+        let header = msg.header.clone();
+        let scan_id = match self.scans.remove(&key) {
+            Some(id) => id,
+            None => {
+                self.drops.drop(
+                    NODE,
+                    "unknown scan id",
+                    format!("points stamped {key} ns match no START event; inspected under `unknown_{key}`"),
+                );
+                format!("unknown_{key}")
+            }
+        };
+        let (cloud, _) = match point_cloud_from_msg(&msg) {
+            Ok(c) => c,
+            Err(e) => {
+                return self.uncertain(
+                    header,
+                    scan_id,
+                    format!("not inspected: malformed points: {e}"),
+                )
+            }
+        };
+        let focal_px = match self.rig.rig() {
+            Ok(rig) => rig.left.fx_px,
+            Err(why) => {
+                return self.uncertain(header, scan_id, format!("not inspected: no rig ({why})"))
+            }
+        };
+        let mesh = grid_mesh(
+            &cloud,
+            focal_px,
+            &MeshParams {
+                max_edge_factor: self.params.max_edge_factor,
+            },
+        );
+        let started = std::time::Instant::now();
+        let (r, per_point) =
+            match inspect::inspect(&mesh, &self.reference, &self.spec, &self.options) {
+                Ok(x) => x,
+                Err(e) => return self.uncertain(header, scan_id, format!("not inspected: {e}")),
+            };
+        let seconds = started.elapsed().as_secs_f64();
+        let output_dir = if self.params.output_dir.is_empty() {
+            None
+        } else {
+            let dir = free_dir(&Path::new(&self.params.output_dir).join(&scan_id), NODE);
+            match write_report(
+                &dir,
+                &r,
+                &mesh,
+                &per_point,
+                &scan_id,
+                &self.params.reference,
+            ) {
+                Ok(d) => Some(d),
+                Err(e) => {
+                    // The verdict still goes out; the failure is said once.
+                    eprintln!("[{NODE}] scan {scan_id}: warning: the report was not written: {e}");
+                    None
+                }
+            }
+        };
+        eprintln!(
+            "[{NODE}] scan {scan_id}: {}: {} (alignment rms {:.4} mm, overlap {:.1} %, {} defect(s), {:.2} s){}",
+            r.verdict,
+            r.reason,
+            r.alignment.rms_mm,
+            100.0 * r.alignment.overlap,
+            r.defects.len(),
+            seconds,
+            output_dir
+                .as_ref()
+                .map(|d| format!("; report {}", d.join("report.md").display()))
+                .unwrap_or_default()
+        );
+        // Deviation colours on the organised grid (vertex k = the k-th finite pixel).
+        let half = self.spec.band.half_width_mm();
+        let mut colours = RgbImage::new(cloud.width as u32, cloud.height as u32);
+        let mut k = 0usize;
+        for (i, p) in cloud.points_m.iter().enumerate() {
+            let finite = p.iter().all(|c| c.is_finite());
+            let c = if finite {
+                let d = per_point.deviation_mm.get(k).copied().unwrap_or(f64::NAN);
+                k += 1;
+                inspect::output::deviation_colour(d, half)
+            } else {
+                [128, 128, 128]
+            };
+            let (x, y) = ((i % cloud.width) as u32, (i / cloud.width) as u32);
+            colours.put_pixel(x, y, image::Rgb(c));
+        }
+        let mut outs = vec![Out::new(
+            topics::VERDICT,
+            Msg::Verdict(verdict_msg(
+                header.clone(),
+                &scan_id,
+                &r,
+                output_dir.as_deref(),
+            )),
+        )];
+        match point_cloud_to_msg(&cloud, Some(&colours), header) {
+            Ok(dev) => outs.push(Out::new(topics::DEVIATION, Msg::Cloud(dev))),
+            Err(e) => self.drops.drop(NODE, "deviation cloud", e),
+        }
+        self.reports.push(VerdictReport {
+            scan_id,
+            decision: r.verdict,
+            reason: r.reason.clone(),
+            defects: r.defects.len(),
+            output_dir,
+            seconds,
+        });
+        outs
+    }
+}
+
+fn write_report(
+    dir: &Path,
+    r: &inspect::inspection::Inspection,
+    mesh: &scan::scene::Mesh,
+    per_point: &inspect::inspection::PointResults,
+    scan_id: &str,
+    reference: &str,
+) -> Result<PathBuf, String> {
+    let out = AtomicDir::new(dir, false).map_err(|e| e.to_string())?;
+    inspect::output::write_outputs(out.path(), r, mesh, per_point, scan_id, reference)
+        .map_err(|e| e.to_string())?;
+    out.commit().map_err(|e| e.to_string())
+}
+
+/// The verdict message of an inspection.
+pub fn verdict_msg(
+    header: Header,
+    scan_id: &str,
+    r: &inspect::inspection::Inspection,
+    report_dir: Option<&Path>,
+) -> InspectionVerdict {
+    let d = &r.deviation;
+    InspectionVerdict {
+        header,
+        scan_id: scan_id.to_string(),
+        pass: r.verdict == Decision::Pass,
+        verdict: decision_code(r.verdict),
+        summary: r.reason.clone(),
+        metrics: vec![
+            metric("alignment_rms", r.alignment.rms_mm, "mm"),
+            metric("overlap", r.alignment.overlap, "1"),
+            metric("deviation_mean", d.mean_mm, "mm"),
+            metric("deviation_min", d.min_mm, "mm"),
+            metric("deviation_max", d.max_mm, "mm"),
+            metric("deviation_p95_abs", d.p95_abs_mm, "mm"),
+            metric("in_tolerance_share", d.in_tolerance_share, "1"),
+            metric("coverage", r.coverage.reference_share, "1"),
+            metric("defects", r.defects.len() as f64, "1"),
+        ],
+        defect_centres: r
+            .defects
+            .iter()
+            .map(|x| Point {
+                x: x.centre_reference_m[0],
+                y: x.centre_reference_m[1],
+                z: x.centre_reference_m[2],
+            })
+            .collect(),
+        defect_peaks_mm: r.defects.iter().map(|x| x.peak_mm).collect(),
+        defect_areas_mm2: r.defects.iter().map(|x| x.area_mm2).collect(),
+        reference_from_scan: inspect::align::matrix_rows(&r.alignment.reference_from_scan)
+            .iter()
+            .flatten()
+            .copied()
+            .collect(),
+        report_path: report_dir
+            .map(|p| p.display().to_string())
+            .unwrap_or_default(),
+    }
+}
+
+impl Inspector {
+    /// Routes messages as a subscriber to camera_info, /tf_static,
+    /// scan_events and points would get them (in-process hand-off in
+    /// `scanner_container`); returns what the inspector published.
+    pub fn feed(&mut self, outs: &[Out]) -> Vec<Out> {
+        let mut produced = Vec::new();
+        for o in outs {
+            match (o.topic, &o.msg) {
+                (topics::LEFT_INFO, Msg::CameraInfo(ci)) => self.on_camera_info(0, ci.clone()),
+                (topics::RIGHT_INFO, Msg::CameraInfo(ci)) => self.on_camera_info(1, ci.clone()),
+                (topics::PROJECTOR_INFO, Msg::CameraInfo(ci)) => self.on_camera_info(2, ci.clone()),
+                (topics::TF_STATIC, Msg::Tf(tf)) => self.on_tf(tf.clone()),
+                (topics::SCAN_EVENTS, Msg::ScanEvent(ev)) => {
+                    produced.extend(self.on_scan_event(ev.clone()))
+                }
+                (topics::POINTS, Msg::Cloud(pc)) => produced.extend(self.on_points(pc.clone())),
+                _ => {}
+            }
+        }
+        produced
+    }
+}
+
+impl Inspector {
+    /// The `/diagnostics` status: verdicts given by decision, the last one.
+    pub fn status(&self, name: &str) -> msgs::diagnostic_msgs::DiagnosticStatus {
+        use msgs::diagnostic_msgs::KeyValue;
+        let count = |d: Decision| self.reports.iter().filter(|r| r.decision == d).count();
+        let mut values = vec![
+            KeyValue::new("verdicts", self.reports.len().to_string()),
+            KeyValue::new("pass", count(Decision::Pass).to_string()),
+            KeyValue::new("fail", count(Decision::Fail).to_string()),
+            KeyValue::new("uncertain", count(Decision::Uncertain).to_string()),
+            KeyValue::new("reference", self.params.reference.clone()),
+        ];
+        if let Some(last) = self.reports.last() {
+            values.push(KeyValue::new(
+                "last",
+                format!("{}: {}: {}", last.scan_id, last.decision, last.reason),
+            ));
+        }
+        self.drops.status(name, values)
+    }
+}
