@@ -129,8 +129,8 @@ fn rosbags_and_mcap_ros2_decode_every_message_of_every_bag() {
             }
             assert_eq!(
                 r[reader].as_object().unwrap().len(),
-                ours.topics.len(),
-                "{}: {reader}",
+                ours.topics.iter().filter(|t| t.count > 0).count(),
+                "{}: {reader}: topics with messages",
                 b.display()
             );
         }
