@@ -110,7 +110,7 @@ pub fn log_bag(
             );
         }
     }
-    if !roles.iter().any(|r| *r == Some(Role::Event)) {
+    if !roles.contains(&Some(Role::Event)) {
         return Err(NodeError::other(
             NODE,
             format!(
