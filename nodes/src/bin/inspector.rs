@@ -46,7 +46,7 @@ fn run() -> Result<(), NodeError> {
         }
         for pc in take_all(&points, &mut bad) {
             busy = true;
-            ros.publish(insp.on_points(pc))?;
+            ros.publish(insp.on_points(&pc))?;
         }
         ros.diagnostics(|| insp.status(&name));
         if !busy {

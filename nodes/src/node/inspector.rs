@@ -249,7 +249,7 @@ impl Inspector {
 
     /// A scan's points: mesh, inspect, publish the verdict and the deviation
     /// cloud, write the report.
-    pub fn on_points(&mut self, msg: PointCloud2) -> Vec<Out> {
+    pub fn on_points(&mut self, msg: &PointCloud2) -> Vec<Out> {
         let key = stamp_key(&msg.header.stamp);
         let header = msg.header.clone();
         let scan_id = match self.scans.remove(&key) {
@@ -263,7 +263,7 @@ impl Inspector {
                 format!("unknown_{key}")
             }
         };
-        let (cloud, _) = match point_cloud_from_msg(&msg) {
+        let (cloud, _) = match point_cloud_from_msg(msg) {
             Ok(c) => c,
             Err(e) => {
                 return self.uncertain(
@@ -443,7 +443,7 @@ impl Inspector {
                 (topics::SCAN_EVENTS, Msg::ScanEvent(ev)) => {
                     produced.extend(self.on_scan_event(ev.clone()))
                 }
-                (topics::POINTS, Msg::Cloud(pc)) => produced.extend(self.on_points(pc.clone())),
+                (topics::POINTS, Msg::Cloud(pc)) => produced.extend(self.on_points(pc)),
                 _ => {}
             }
         }
