@@ -12,6 +12,7 @@
 //! | [`tf2_msgs`] | `tf2_msgs` | `TFMessage` |
 //! | [`visualization_msgs`] | `visualization_msgs` | `Marker`, `UVCoordinate`, `MeshFile` |
 //! | [`diagnostic_msgs`] | `diagnostic_msgs` | `DiagnosticArray`, `DiagnosticStatus`, `KeyValue` |
+//! | [`rosgraph_msgs`] | `rosgraph_msgs` | `Clock` |
 //! | [`std_srvs`] | `std_srvs` | `Trigger` (`TriggerRequest`, `TriggerResponse`) |
 //! | [`linematch_msgs`] | `linematch_msgs` | `ScanEvent`, `FrameInfo`, `InspectionVerdict`, `Metric`, action `Scan` |
 //!
@@ -39,6 +40,7 @@ pub mod convert;
 pub mod diagnostic_msgs;
 pub mod geometry_msgs;
 pub mod linematch_msgs;
+pub mod rosgraph_msgs;
 pub mod sensor_msgs;
 pub mod shape_msgs;
 pub mod std_msgs;
@@ -269,6 +271,7 @@ pub fn all_definitions() -> Vec<&'static MessageDefinition> {
         diagnostic_msgs::KeyValue::DEFINITION,
         diagnostic_msgs::DiagnosticStatus::DEFINITION,
         diagnostic_msgs::DiagnosticArray::DEFINITION,
+        rosgraph_msgs::Clock::DEFINITION,
         std_srvs::TriggerRequest::DEFINITION,
         std_srvs::TriggerResponse::DEFINITION,
         linematch_msgs::ScanEvent::DEFINITION,

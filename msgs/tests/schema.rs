@@ -218,7 +218,7 @@ fn every_type_is_listed_once() {
     names.sort_unstable();
     names.dedup();
     assert_eq!(names.len(), defs.len());
-    assert_eq!(names.len(), 34);
+    assert_eq!(names.len(), 35);
 }
 
 #[test]

@@ -141,7 +141,10 @@ fn every_type_hashes_as_rosbags_computes_it() {
         }
         eprintln!("{} {ours}", d.type_name);
     }
-    assert_eq!(standard, 25, "standard types compared with the Jazzy store");
+    // 25 before rosgraph_msgs/msg/Clock (/clock of bag_player, issue 16) came.
+    assert_eq!(standard, 26, "standard types compared with the Jazzy store");
+    let clock = "rosgraph_msgs/msg/Clock";
+    assert_ne!(theirs[clock].1, "-", "{clock} is in rosbags' Jazzy store");
 }
 
 /// RIHS01 hashes that rosidl (`rosidl_generator_c`, `idl__description.c.em`)

@@ -228,6 +228,9 @@ pub fn diagnostic_array() -> DiagnosticArray {
         status: vec![diagnostic_status(), DiagnosticStatus::default()],
     }
 }
+pub fn clock() -> msgs::rosgraph_msgs::Clock {
+    msgs::rosgraph_msgs::Clock { clock: time() }
+}
 pub fn trigger_request() -> TriggerRequest {
     TriggerRequest::default()
 }
@@ -341,6 +344,7 @@ macro_rules! for_each_sample {
         $f($($arg,)* c::key_value());
         $f($($arg,)* c::diagnostic_status());
         $f($($arg,)* c::diagnostic_array());
+        $f($($arg,)* c::clock());
         $f($($arg,)* c::trigger_request());
         $f($($arg,)* c::trigger_response());
         $f($($arg,)* c::scan_event());
