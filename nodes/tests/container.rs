@@ -111,3 +111,54 @@ fn the_container_gives_the_separate_processes_mesh_bit_for_bit_and_records_every
     }
     assert!(log_c.contains("0 scans short of a product"), "{log_c}");
 }
+
+/// Regression: with a slow camera the chain (matcher, refiner, mesh publisher)
+/// had finished its scan before the capture's COMPLETE, one frame period after
+/// the last pair, was even sent: the chain thread ended, the COMPLETE never
+/// reached the in-process recorder, and the capture's hand-off of it failed
+/// ("the in-process nodes stopped").
+#[test]
+fn a_complete_sent_after_the_chain_finished_is_still_recorded() {
+    let dir = tempfile::tempdir().unwrap();
+    let domain = 80 + std::process::id() % 20;
+    let (container, out_c) = launch_file(dir.path(), "container");
+    // 2 Hz: the COMPLETE follows the last of 6 pairs by 0.5 s, longer than a
+    // quarter-size pass-through refinement and mesh take (tens of ms).
+    let log = launch(
+        &container,
+        domain,
+        &[
+            "-p",
+            "stereo_capture.line_positions:=6",
+            "-p",
+            "stereo_capture.rate_hz:=2",
+        ],
+    );
+    let info = Command::new(env!("CARGO_BIN_EXE_linematch"))
+        .args([
+            "bag",
+            "info",
+            out_c.join("scan.mcap").to_str().unwrap(),
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        info.status.success(),
+        "{}",
+        String::from_utf8_lossy(&info.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    let events = v["topics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["topic"] == "/scanner/scan_events")
+        .and_then(|t| t["count"].as_u64())
+        .unwrap_or(0);
+    // The capture's START and COMPLETE (the matcher announces only early ends).
+    assert_eq!(events, 2, "scan events in the bag\n{v}\n{log}");
+    assert!(log.contains("0 scans short of a product"), "{log}");
+    // The recorder counts a scan at its COMPLETE.
+    assert!(log.contains("(1 scans)"), "{log}");
+}

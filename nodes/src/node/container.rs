@@ -20,10 +20,11 @@
 //!   producer of what its nodes consume.
 
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use msgs::builtin_interfaces::Time;
 use msgs::diagnostic_msgs::KeyValue;
+use msgs::linematch_msgs::ScanEvent;
 use serde::{Deserialize, Serialize};
 
 use super::bag_recorder::{recorded_topics, Recorder, RecorderParams};
@@ -259,6 +260,7 @@ pub fn run_chain(
         }
     };
     let mut capture_done = false;
+    let mut capture_scan = CaptureScan::default();
     let mut reported = 0usize;
     loop {
         if ros_m.stopping() {
@@ -267,6 +269,7 @@ pub fn run_chain(
         let mut produced = Vec::new();
         match rx.recv_timeout(Duration::from_millis(5)) {
             Ok(batch) => {
+                capture_scan.see(&batch);
                 record_outs(&batch);
                 if let Some((insp, _)) = &mut inspector {
                     produced.extend(insp.feed(&batch));
@@ -274,6 +277,7 @@ pub fn run_chain(
                 produced.extend(chain.feed(batch));
                 // Whatever else is already waiting, without blocking.
                 while let Ok(batch) = rx.try_recv() {
+                    capture_scan.see(&batch);
                     record_outs(&batch);
                     if let Some((insp, _)) = &mut inspector {
                         produced.extend(insp.feed(&batch));
@@ -321,6 +325,31 @@ pub fn run_chain(
             break;
         }
     }
+    // The chain's nodes may be done before the capture has ended its scan (its
+    // COMPLETE follows the last pair by a frame period): the recording gets the
+    // capture's messages up to that end.
+    if !ros_m.stopping() && !capture_done && capture_scan.open.is_some() {
+        let deadline = Instant::now() + CAPTURE_END_WAIT;
+        while capture_scan.open.is_some() && !ros_m.stopping() {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match rx.recv_timeout(left.min(Duration::from_millis(50))) {
+                Ok(batch) => {
+                    capture_scan.see(&batch);
+                    record_outs(&batch);
+                }
+                Err(RecvTimeoutError::Disconnected) => break,
+                Err(RecvTimeoutError::Timeout) if left.is_zero() => {
+                    eprintln!(
+                        "[scanner_container] gave up after {} s waiting for the capture to end scan {}: the recording lacks its COMPLETE",
+                        CAPTURE_END_WAIT.as_secs(),
+                        capture_scan.open.as_deref().unwrap_or("?")
+                    );
+                    break;
+                }
+                Err(RecvTimeoutError::Timeout) => {}
+            }
+        }
+    }
     let summary_scans = chain.mesh.scans_done();
     let lost = chain.matcher.reports.iter().map(|r| r.frames_lost).sum();
     let recorded = match recorder {
@@ -351,6 +380,31 @@ pub fn run_chain(
         frames_lost: lost,
         recorded,
     })
+}
+
+/// The longest the chain waits, once its nodes are done, for the capture to end
+/// its scan: one frame period at the slowest `rate_hz` allowed (0.1 Hz), plus 2 s.
+const CAPTURE_END_WAIT: Duration = Duration::from_secs(12);
+
+/// The capture's scan as its messages show it: the id of a scan started
+/// (START) and not yet ended (COMPLETE or ABORT).
+#[derive(Debug, Default)]
+struct CaptureScan {
+    open: Option<String>,
+}
+
+impl CaptureScan {
+    fn see(&mut self, batch: &[Out]) {
+        for o in batch {
+            if let (topics::SCAN_EVENTS, Msg::ScanEvent(ev)) = (o.topic, &o.msg) {
+                match ev.event {
+                    ScanEvent::START => self.open = Some(ev.scan_id.clone()),
+                    ScanEvent::COMPLETE | ScanEvent::ABORT => self.open = None,
+                    _ => {}
+                }
+            }
+        }
+    }
 }
 
 /// Every topic a hosted node publishes (for the recorder's index).
