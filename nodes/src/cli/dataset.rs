@@ -14,6 +14,7 @@ use scan::rig::rig_to_yaml;
 use scan::scene::Scene;
 use scan::sim::Scan;
 
+use super::calibrated_rig::CalibratedRigArgs;
 use super::common::{progress, RenderArgs, RigArgs};
 
 #[derive(Subcommand, Debug)]
@@ -69,6 +70,10 @@ pub struct GenerateArgs {
     pub mesh_scale: f64,
     #[command(flatten)]
     pub rig: RigArgs,
+    /// A rig other than --rig to match with; each sample's rig.yaml is then the
+    /// calibrated rig (what a cell knows) and true_rig.yaml the one it was rendered with.
+    #[command(flatten)]
+    pub calibration: CalibratedRigArgs,
     #[command(flatten)]
     pub render: RenderArgs,
     /// Generate only the samples of this split (train, val or test) of the plan,
@@ -168,6 +173,7 @@ fn generate(a: GenerateArgs) -> anyhow::Result<()> {
         ));
     }
     let rig = a.rig.load()?;
+    let given = a.calibration.load_given(&rig)?;
     let meshes = match &a.mesh_dir {
         Some(d) => mesh_files(d, a.mesh_scale)?,
         None => Vec::new(),
@@ -192,6 +198,8 @@ fn generate(a: GenerateArgs) -> anyhow::Result<()> {
         "meshes": options.meshes.iter().map(|(p, s)| format!("{}@{s}", p.display())).collect::<Vec<_>>(),
         "rig": rig_to_yaml(&rig), "render": a.render.params(0), "frames": a.frames,
         "only_split": a.only_split.map(|s| s.name()),
+        "calibrated_rig": given.as_ref().map(rig_to_yaml),
+        "calibrate_first": a.calibration.calibrate_first,
     });
     if a.out.exists() && !a.force {
         return Err(invalid(
@@ -240,6 +248,16 @@ fn generate(a: GenerateArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&partial).map_err(|e| scan::Error::io(&partial, e))?;
     std::fs::write(&plan_file, serde_json::to_string_pretty(&fingerprint)?)
         .map_err(|e| scan::Error::io(&plan_file, e))?;
+    // The rig that matches: given, or calibrated now (once: a resumed run reuses it).
+    let est = match (given, a.calibration.calibrate_first) {
+        (None, Some(_)) if partial.join("calibration/est.yaml").is_file() => Some(
+            scan::rig::load_rig(&partial.join("calibration/est.yaml"))
+                .context("loading the calibration of the run being resumed")?,
+        ),
+        (given, _) => a
+            .calibration
+            .resolve(given, &rig, a.seed, &partial.join("calibration"))?,
+    };
     let plans: Vec<SamplePlan> = plan_samples(a.samples, a.seed, &options)
         .into_iter()
         .filter(|p| a.only_split.is_none_or(|s| p.split == s))
@@ -253,7 +271,7 @@ fn generate(a: GenerateArgs) -> anyhow::Result<()> {
         let dir = partial.join(&rel);
         let meta_path = dir.join("meta.json");
         if !(dir.is_dir() && meta_path.is_file()) {
-            render_sample(&rig, &a, plan, &partial, &dir)?;
+            render_sample(&rig, est.as_ref(), &a, plan, &partial, &dir)?;
             generated += 1;
         }
         let meta: scan::dataset::SampleMeta = serde_json::from_str(
@@ -268,7 +286,15 @@ fn generate(a: GenerateArgs) -> anyhow::Result<()> {
         pb.inc(1);
     }
     pb.finish_and_clear();
-    std::fs::write(partial.join("rig.yaml"), rig_to_yaml(&rig)).context("writing rig.yaml")?;
+    std::fs::write(
+        partial.join("rig.yaml"),
+        rig_to_yaml(est.as_ref().unwrap_or(&rig)),
+    )
+    .context("writing rig.yaml")?;
+    if est.is_some() {
+        std::fs::write(partial.join("true_rig.yaml"), rig_to_yaml(&rig))
+            .context("writing true_rig.yaml")?;
+    }
     let splits: serde_json::Map<String, serde_json::Value> = scan::dataset::Split::ALL
         .iter()
         .map(|s| {
@@ -286,6 +312,7 @@ fn generate(a: GenerateArgs) -> anyhow::Result<()> {
         "procedural_fraction": a.procedural_fraction,
         "mesh_dir": a.mesh_dir,
         "width": rig.left.width_px, "height": rig.left.height_px,
+        "rig": a.calibration.note(),
     });
     std::fs::write(
         partial.join("dataset.json"),
@@ -309,6 +336,7 @@ fn generate(a: GenerateArgs) -> anyhow::Result<()> {
 /// `dir` when complete, so an interrupted run never leaves a half sample.
 fn render_sample(
     rig: &scan::rig::Rig,
+    est: Option<&scan::rig::Rig>,
     a: &GenerateArgs,
     plan: &SamplePlan,
     partial: &Path,
@@ -319,7 +347,7 @@ fn render_sample(
     if let Some(p) = &plan.physics {
         p.apply(&mut params);
     }
-    let scan = Scan::render(rig, &scene, &params)
+    let mut scan = Scan::render(rig, &scene, &params)
         .with_context(|| format!("rendering sample {}", plan.index))?;
     let parent = dir.parent().unwrap_or(partial);
     let tmp = parent.join(format!(".{:06}.tmp", plan.index));
@@ -328,6 +356,15 @@ fn render_sample(
     }
     std::fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
     let mut meta = write_sample(&tmp, &scan, Some(plan.split), a.frames, &mut || {})?;
+    // Calibrated: the frames and ground truth are the true rig's (above); matching,
+    // and the rig.yaml that evaluation triangulates with, are the calibrated one's.
+    if let Some(est) = est {
+        std::fs::rename(tmp.join("rig.yaml"), tmp.join("true_rig.yaml"))
+            .map_err(|e| scan::Error::io(tmp.join("true_rig.yaml"), e))?;
+        std::fs::write(tmp.join("rig.yaml"), rig_to_yaml(est))
+            .map_err(|e| scan::Error::io(tmp.join("rig.yaml"), e))?;
+        scan.rig = est.clone();
+    }
     // Rough flow: A.exr from the paper's method (the network's input), and the
     // spacetime matcher's beside it for comparison.
     let results = match_scan_methods(

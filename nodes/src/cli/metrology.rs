@@ -21,6 +21,7 @@ use scan::scene::artefacts::{
 };
 use scan::sim::{Scan, Side};
 
+use super::calibrated_rig::CalibratedRigArgs;
 use super::common::{RenderArgs, RigArgs, ValidThreshold, SHIPPED_MODEL};
 use super::metrology_dir;
 
@@ -56,6 +57,8 @@ pub struct MetrologyArgs {
     pub artefacts: Vec<ArtefactArg>,
     #[command(flatten)]
     pub rig: RigArgs,
+    #[command(flatten)]
+    pub calibration: CalibratedRigArgs,
     #[command(flatten)]
     pub render: RenderArgs,
     /// Seed of the sensor noise (scan k uses seed + k).
@@ -155,12 +158,19 @@ fn valid_count(flow: &FlowImage) -> usize {
 
 pub fn run(a: MetrologyArgs) -> anyhow::Result<()> {
     if let Some(dir) = &a.scan_dir {
+        if a.calibration.is_calibrated() {
+            return Err(bad(
+                "--scan-dir",
+                "a mesh made elsewhere is measured as it is: --calibrated-rig and --calibrate-first apply to simulated scans".into(),
+            ));
+        }
         return metrology_dir::run(dir, &a);
     }
     let Some(out_path) = a.out.clone() else {
         return Err(bad("--out", "give --out DIR (or --scan-dir DIR)".into()));
     };
     let rig = a.rig.load()?;
+    let given = a.calibration.load_given(&rig)?;
     let mut model = if a.no_refine {
         None
     } else {
@@ -201,6 +211,12 @@ pub fn run(a: MetrologyArgs) -> anyhow::Result<()> {
         .collect();
     let out = AtomicDir::new(&out_path, a.force)?;
     let started = std::time::Instant::now();
+    // Rendering uses `rig`, the true one; matching, triangulation and the points'
+    // frame use `est` (the true rig without a calibration).
+    let est = a
+        .calibration
+        .resolve(given, &rig, a.seed, &out.path().join("calibration"))?
+        .unwrap_or_else(|| rig.clone());
     let mut scans: Vec<ScanResult> = Vec::new();
     for (k, (art, position, pose)) in plan.iter().enumerate() {
         let t0 = std::time::Instant::now();
@@ -214,8 +230,9 @@ pub fn run(a: MetrologyArgs) -> anyhow::Result<()> {
             rig.left.height_px
         );
         let scene = art.scene(*pose, seed);
-        let sim = Scan::render(&rig, &scene, &a.render.params(seed))
+        let mut sim = Scan::render(&rig, &scene, &a.render.params(seed))
             .with_context(|| format!("rendering {label}"))?;
+        sim.rig = est.clone();
         let rough = match_scan(&sim, method, &MatchParams::default(), false, &mut || {})
             .with_context(|| format!("matching {label}"))?
             .flow;
@@ -227,10 +244,11 @@ pub fn run(a: MetrologyArgs) -> anyhow::Result<()> {
             flows.push(restrict_to_rough(&refined.flow, &rough)?);
             flows.push(refined.flow);
         }
-        // The true geometry in the left-camera frame, the points' frame.
+        // The true geometry in the left-camera frame as the rig that triangulates
+        // knows it, the points' frame (segmentation only: the figures are fits).
         let truth = art
             .truth()
-            .transformed(&(rig.left_from_rig() * pose.rig_from_object()));
+            .transformed(&(est.left_from_rig() * pose.rig_from_object()));
         let dir = out.path().join("scans").join(&label);
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         let mut results = Vec::new();
@@ -241,7 +259,7 @@ pub fn run(a: MetrologyArgs) -> anyhow::Result<()> {
                 flow.height,
                 |i| flow.data[i][0].is_finite() && flow.data[i][1].is_finite(),
             )?;
-            let points = finite_points(flow, &rig)?;
+            let points = finite_points(flow, &est)?;
             let measurement = measure_artefact(&truth, &points, SEGMENT_BAND_M)
                 .with_context(|| format!("measuring {label}, {name}"))?;
             let figures: Vec<String> = measurement
@@ -278,7 +296,10 @@ pub fn run(a: MetrologyArgs) -> anyhow::Result<()> {
         .collect();
     let md = table_markdown(&worst, &variants, &positions, &a, &rig);
     let json = serde_json::json!({
-        "guideline": "VDI/VDE 2634 Part 2 on virtual artefacts (perfect rig, simulator ground truth)",
+        "guideline": "VDI/VDE 2634 Part 2 on virtual artefacts (simulator ground truth)",
+        "rig": a.calibration.note(),
+        "calibrated_rig": a.calibration.calibrated_rig.as_ref().map(|p| p.display().to_string()),
+        "calibrate_first_views": a.calibration.calibrate_first,
         "image_px": [rig.left.width_px, rig.left.height_px],
         "scale": a.rig.scale,
         "sim_params": a.render.params(a.seed),
@@ -364,13 +385,14 @@ fn table_markdown(
 ) -> String {
     let mut s = format!(
         "# VDI/VDE 2634-2 on virtual artefacts\n\n{}x{} px (scale {}), default physics unless options changed it, \
-         perfect rig (no calibration error), seed {}. Worst case over positions (mm; PS and SD signed: the largest \
+         seed {}. {} Worst case over positions (mm; PS and SD signed: the largest \
          magnitude). Least-squares fits after rejecting up to 0.3 % of the points; each sphere's and the plane's \
          points segmented within {} mm of the true surface.\n\n| figure (mm) |",
         rig.left.width_px,
         rig.left.height_px,
         a.rig.scale,
         a.seed,
+        a.calibration.note(),
         SEGMENT_BAND_M * 1e3
     );
     for v in variants {

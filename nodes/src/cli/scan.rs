@@ -13,6 +13,7 @@ use scan::recon::MeshParams;
 use scan::scene::Tracer;
 use scan::sim::Scan;
 
+use super::calibrated_rig::CalibratedRigArgs;
 use super::common::{progress, MatchOptions, RefineOptions};
 use super::sim::{scene_from_args, SimArgs};
 
@@ -24,80 +25,24 @@ pub struct ScanArgs {
     pub matching: MatchOptions,
     #[command(flatten)]
     pub refine: RefineOptions,
-    /// Match, triangulate and measure with this rig (e.g. from `linematch calibrate solve`)
-    /// while the scene is rendered with --rig, the true one: the figures then include
-    /// calibration error. Its image size must be the rendered one (calibrate at the same --scale).
-    #[arg(long, value_name = "EST.yaml")]
-    pub calibrated_rig: Option<std::path::PathBuf>,
-    /// Calibrate first: render N views of the standard board with --rig (seed --seed),
-    /// solve, and match and triangulate with that rig (OUT/calibration/: images, est.yaml,
-    /// est.report.json).
-    #[arg(long, value_name = "N", conflicts_with = "calibrated_rig")]
-    pub calibrate_first: Option<usize>,
-}
-
-/// `--calibrate-first`: capture and solve a calibration with the true rig.
-fn calibrate_first(
-    rig: &scan::rig::Rig,
-    views: usize,
-    seed: u64,
-    dir: &std::path::Path,
-) -> anyhow::Result<scan::rig::Rig> {
-    if views < 3 {
-        anyhow::bail!("--calibrate-first needs at least 3 views (Zhang's method), got {views}");
-    }
-    let board = calib::Board::standard();
-    let poses = calib::working_volume_poses(&board, views, seed, &calib::PoseRanges::default());
-    let params = scan::sim::SimParams {
-        supersample: 4,
-        ..scan::sim::SimParams::default()
-    };
-    eprintln!("calibrating first: {views} board views…");
-    calib::capture(rig, &board, &poses, seed, &params, dir, &mut |_, _| {})
-        .context("rendering the calibration views")?;
-    let cal = calib::solve(dir, &calib::solve::SolveOptions::default(), &|l| {
-        eprintln!("  {l}")
-    })
-    .context("solving the calibration")?;
-    cal.write(&dir.join("est.yaml"))
-        .context("writing the calibration")?;
-    Ok(cal.rig)
+    #[command(flatten)]
+    pub calibration: CalibratedRigArgs,
 }
 
 pub fn run(a: ScanArgs) -> anyhow::Result<()> {
     let rig = a.sim.rig.load()?;
-    let calibrated = match &a.calibrated_rig {
-        Some(p) => {
-            let est = scan::rig::load_rig(p)
-                .with_context(|| format!("loading the calibrated rig {}", p.display()))?;
-            if (est.left.width_px, est.left.height_px) != (rig.left.width_px, rig.left.height_px) {
-                anyhow::bail!(
-                    "--calibrated-rig {} is for {}x{} px images, the scan renders {}x{} px: calibrate at the same --scale",
-                    p.display(),
-                    est.left.width_px,
-                    est.left.height_px,
-                    rig.left.width_px,
-                    rig.left.height_px
-                );
-            }
-            Some(est)
-        }
-        None => None,
-    };
+    let calibrated = a.calibration.load_given(&rig)?;
     // Load the model first: a bad model fails before minutes of rendering.
     let mut model = a.refine.load()?;
     let (scene, split) = scene_from_args(&a.sim)?;
     let params = a.sim.render.params(a.sim.seed);
     let out = AtomicDir::new(&a.sim.out, a.sim.force)?;
-    let calibrated = match (calibrated, a.calibrate_first) {
-        (None, Some(n)) => Some(calibrate_first(
-            &rig,
-            n,
-            a.sim.seed,
-            &out.path().join("calibration"),
-        )?),
-        (c, _) => c,
-    };
+    let calibrated = a.calibration.resolve(
+        calibrated,
+        &rig,
+        a.sim.seed,
+        &out.path().join("calibration"),
+    )?;
     eprintln!(
         "rendering {} at {}x{} px…",
         scene.name, rig.left.width_px, rig.left.height_px
@@ -243,16 +188,10 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
     });
     let sets = super::eval::tables_markdown(&[(scene.name.clone(), scores.clone())]);
     let table = table2_markdown(&[(scene.name.clone(), evaluations.clone())]);
-    let rig_note = match (&a.calibrated_rig, a.calibrate_first) {
-        (Some(p), _) => format!(
-            " Rendered with the true rig, matched and triangulated with the calibrated rig `{}`.",
-            p.display()
-        ),
-        (None, Some(n)) => format!(
-            " Rendered with the true rig, matched and triangulated with a rig calibrated from {n} \
-             simulated board views (`calibration/est.yaml`)."
-        ),
-        (None, None) => String::new(),
+    let rig_note = if a.calibration.is_calibrated() {
+        format!(" {}", a.calibration.note())
+    } else {
+        String::new()
     };
     let report = format!(
         "# Scan report: {}\n\n{}x{} px, {} line positions, seed {}.{rig_note}\n\n## Pixel sets\n\n`common` = valid in the \
@@ -266,8 +205,8 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
     let metrics = serde_json::json!({
         "object": scene.name, "split": split, "methods": evaluations, "pixel_sets": scores,
         "model": model.as_ref().map(|m| m.path().display().to_string()),
-        "calibrated_rig": a.calibrated_rig.as_ref().map(|p| p.display().to_string()),
-        "calibrate_first_views": a.calibrate_first,
+        "calibrated_rig": a.calibration.calibrated_rig.as_ref().map(|p| p.display().to_string()),
+        "calibrate_first_views": a.calibration.calibrate_first,
     });
     std::fs::write(
         out.path().join("metrics.json"),

@@ -1,0 +1,116 @@
+//! `--calibrated-rig EST.yaml` / `--calibrate-first N`, shared by `scan`,
+//! `metrology` and `dataset generate`: render with the true rig (`--rig`), then
+//! match and triangulate with a calibrated one, so every figure includes
+//! calibration error as a real cell's would.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use clap::Args;
+use scan::rig::Rig;
+
+#[derive(Args, Debug, Clone, Default)]
+pub struct CalibratedRigArgs {
+    /// Match, triangulate and measure with this rig (e.g. from `linematch calibrate solve`)
+    /// while the scene is rendered with --rig, the true one: the figures then include
+    /// calibration error. Its image size must be the rendered one (calibrate at the same --scale).
+    #[arg(long, value_name = "EST.yaml")]
+    pub calibrated_rig: Option<PathBuf>,
+    /// Calibrate first: render N views of the standard board with --rig (seed --seed),
+    /// solve, and match and triangulate with that rig (OUT/calibration/: images, est.yaml,
+    /// est.report.json).
+    #[arg(long, value_name = "N", conflicts_with = "calibrated_rig")]
+    pub calibrate_first: Option<usize>,
+}
+
+impl CalibratedRigArgs {
+    /// Whether matching and triangulation use a rig other than the true one.
+    pub fn is_calibrated(&self) -> bool {
+        self.calibrated_rig.is_some() || self.calibrate_first.is_some()
+    }
+
+    /// `--calibrated-rig`, loaded and checked against the true rig's image size
+    /// (before any rendering, so bad input fails at once); `None` without it.
+    pub fn load_given(&self, truth: &Rig) -> anyhow::Result<Option<Rig>> {
+        let Some(p) = &self.calibrated_rig else {
+            return Ok(None);
+        };
+        let est = scan::rig::load_rig(p)
+            .with_context(|| format!("loading the calibrated rig {}", p.display()))?;
+        let size = |c: &scan::rig::Camera| (c.width_px, c.height_px);
+        if size(&est.left) != size(&truth.left) || size(&est.right) != size(&truth.right) {
+            return Err(scan::Error::Invalid {
+                what: "--calibrated-rig".into(),
+                reason: format!(
+                    "{} is for {}x{} px images, the scan renders {}x{} px: calibrate at the same --scale",
+                    p.display(),
+                    est.left.width_px,
+                    est.left.height_px,
+                    truth.left.width_px,
+                    truth.left.height_px
+                ),
+            }
+            .into());
+        }
+        Ok(Some(est))
+    }
+
+    /// The rig to match and triangulate with: `given` (from [`Self::load_given`]),
+    /// or one calibrated now from `--calibrate-first` views rendered with `truth`
+    /// into `dir` (images, est.yaml, est.report.json), or `None` (the true rig).
+    pub fn resolve(
+        &self,
+        given: Option<Rig>,
+        truth: &Rig,
+        seed: u64,
+        dir: &Path,
+    ) -> anyhow::Result<Option<Rig>> {
+        match (given, self.calibrate_first) {
+            (Some(est), _) => Ok(Some(est)),
+            (None, Some(n)) => calibrate_first(truth, n, seed, dir).map(Some),
+            (None, None) => Ok(None),
+        }
+    }
+
+    /// One sentence for reports: which rig matched and triangulated.
+    pub fn note(&self) -> String {
+        match (&self.calibrated_rig, self.calibrate_first) {
+            (Some(p), _) => format!(
+                "Rendered with the true rig, matched and triangulated with the calibrated rig `{}`.",
+                p.display()
+            ),
+            (None, Some(n)) => format!(
+                "Rendered with the true rig, matched and triangulated with a rig calibrated from {n} \
+                 simulated board views (`calibration/est.yaml`)."
+            ),
+            (None, None) => "Perfect rig: rendered, matched and triangulated with the same rig.".into(),
+        }
+    }
+}
+
+/// `--calibrate-first`: capture and solve a calibration with the true rig.
+fn calibrate_first(rig: &Rig, views: usize, seed: u64, dir: &Path) -> anyhow::Result<Rig> {
+    if views < 3 {
+        return Err(scan::Error::Invalid {
+            what: "--calibrate-first".into(),
+            reason: format!("needs at least 3 views (Zhang's method), got {views}"),
+        }
+        .into());
+    }
+    let board = calib::Board::standard();
+    let poses = calib::working_volume_poses(&board, views, seed, &calib::PoseRanges::default());
+    let params = scan::sim::SimParams {
+        supersample: 4,
+        ..scan::sim::SimParams::default()
+    };
+    eprintln!("calibrating first: {views} board views…");
+    calib::capture(rig, &board, &poses, seed, &params, dir, &mut |_, _| {})
+        .context("rendering the calibration views")?;
+    let cal = calib::solve(dir, &calib::solve::SolveOptions::default(), &|l| {
+        eprintln!("  {l}")
+    })
+    .context("solving the calibration")?;
+    cal.write(&dir.join("est.yaml"))
+        .context("writing the calibration")?;
+    Ok(cal.rig)
+}
