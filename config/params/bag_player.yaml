@@ -19,3 +19,5 @@ bag_player:
     start_delay_s: 0.5
     # time to keep running after the last message so reliable messages are delivered [unit: s; range: 0 – 3600]
     linger_s: 1.0
+    # publish the bag's time on /clock (rosgraph_msgs/Clock) at this rate and immediately before each message, as `ros2 bag play --clock 40 --clock-topics-all`, for nodes with use_sim_time:=true; 0 = no /clock (rosbag2's default); 40 = `--clock` without a value [unit: Hz; range: 0 – 10000]
+    clock_hz: 0.0

@@ -304,3 +304,75 @@ fn capture_from_a_bag_replays_the_recorded_scan() {
     }
     assert!(from_bag.finished());
 }
+
+/// The player's clock (what bag_player publishes on /clock with `clock_hz`):
+/// the bag's time, advanced at the rate between messages, never ahead of the
+/// next message, the bag's end at the end, the last message's time at rate 0,
+/// back to the start when looping.
+#[test]
+fn the_player_clock_runs_on_the_bags_recorded_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let (path, n) = record_scan(dir.path(), RecorderParams::default());
+    let b = bag::Bag::open(&path).unwrap();
+    let log: Vec<u64> = b.messages.iter().map(|m| m.log_time_ns).collect();
+    let mut p = Player::new(PlayerParams {
+        bag: path.display().to_string(),
+        rate: 2.0,
+        ..PlayerParams::default()
+    })
+    .unwrap();
+    // Before the first message: the bag's start, whatever the wall time.
+    assert_eq!(p.clock_ns(0.0), log[0]);
+    assert_eq!(p.clock_ns(1e6), log[0]);
+    let (_, t0, _) = p.next_stamped(100.0).unwrap();
+    assert_eq!(t0, log[0]);
+    assert_eq!(p.clock_ns(100.0), log[0]);
+    // The recorded messages are 10 ms apart (record_scan); 2.5 ms of wall time at
+    // rate 2 is 5 ms of bag time, and the clock stops at the next message's time.
+    assert!(log[1] - log[0] >= 5_000_000, "{} ns apart", log[1] - log[0]);
+    let mid = p.clock_ns(100.0025);
+    assert!(
+        mid.abs_diff(log[0] + 5_000_000) <= 1_000,
+        "{mid} vs {}",
+        log[0] + 5_000_000
+    );
+    assert_eq!(p.clock_ns(200.0), log[1], "never ahead of the next message");
+    // The whole replay on a 1 ms fake clock: each message's own time comes with
+    // it, and the clock never goes back.
+    let mut now = 100.0;
+    let mut last_clock = p.clock_ns(now);
+    let mut k = 1;
+    while !p.finished() {
+        if let Some((_, t, _)) = p.next_stamped(now) {
+            assert_eq!(t, log[k], "message {k}");
+            k += 1;
+        } else {
+            now += 0.001;
+        }
+        let c = p.clock_ns(now);
+        assert!(c >= last_clock, "the clock went back: {last_clock} -> {c}");
+        last_clock = c;
+    }
+    assert_eq!(k, n);
+    assert_eq!(p.clock_ns(now + 60.0), *log.iter().max().unwrap());
+
+    // Rate 0 (as fast as possible): the last message's time.
+    let mut fast = Player::new(PlayerParams {
+        bag: path.display().to_string(),
+        rate: 0.0,
+        looping: true,
+        ..PlayerParams::default()
+    })
+    .unwrap();
+    for (i, want) in log.iter().enumerate().take(3) {
+        fast.next_stamped(0.0).unwrap();
+        assert_eq!(fast.clock_ns(5.0), *want, "message {i}");
+    }
+    // Looping: after the last message the clock starts over at the bag's start.
+    for _ in 3..n {
+        fast.next_stamped(0.0).unwrap();
+    }
+    assert_eq!(fast.clock_ns(0.0), log[n - 1]);
+    fast.next_stamped(0.0).unwrap();
+    assert_eq!(fast.clock_ns(0.0), log[0]);
+}

@@ -470,6 +470,31 @@ fn parameters_merge_and_are_checked() {
     assert!(params::load::<MatcherParams>("line_matcher", &[&f], &choice).is_err());
 }
 
+/// Issue 16: `use_sim_time` was an unknown parameter. Every node takes it from
+/// `-p`, a file's `/**` or node entry (in load order), and its own struct
+/// neither needs nor rejects it; a value that is not a boolean is an error.
+#[test]
+fn use_sim_time_is_every_nodes_parameter_from_files_and_overrides() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("p.yaml");
+    std::fs::write(&f, "/**:\n  ros__parameters:\n    use_sim_time: true\nline_matcher:\n  ros__parameters:\n    use_sim_time: false\n").unwrap();
+    let none: Vec<(String, serde_json::Value)> = vec![];
+    assert!(!params::use_sim_time("stereo_capture", &[] as &[&std::path::Path], &none).unwrap());
+    assert!(params::use_sim_time("stereo_capture", &[&f], &none).unwrap());
+    // The node's own entry comes after `/**`.
+    assert!(!params::use_sim_time("line_matcher", &[&f], &none).unwrap());
+    let on = vec![params::parse_override("use_sim_time:=true").unwrap()];
+    assert!(params::use_sim_time("line_matcher", &[&f], &on).unwrap());
+    let p: CaptureParams = params::load("stereo_capture", &[&f], &on).unwrap();
+    assert_eq!(p.scans, CaptureParams::default().scans);
+    let bad = vec![params::parse_override("use_sim_time:=sometimes").unwrap()];
+    let e = params::use_sim_time("stereo_capture", &[&f], &bad).unwrap_err();
+    assert!(
+        e.to_string().contains("use_sim_time") && e.to_string().contains("sometimes"),
+        "{e}"
+    );
+}
+
 #[test]
 fn refiner_publishes_refined_flow_only_where_the_rough_flow_is_valid_unless_completing() {
     // The fixture model of scan/tests (a tiny seeded LineMatchGAN, 64×48 px).

@@ -8,8 +8,38 @@ use linematch_nodes::node::bag_player::{Player, PlayerParams};
 use linematch_nodes::node::params::NodeParams;
 use linematch_nodes::node::raw::{publisher_raw, publisher_raw_acked, qos_from_desc};
 use linematch_nodes::node::ros::{exit_code, parse_args, RosNode};
-use linematch_nodes::node::NodeError;
+use linematch_nodes::node::{topics, NodeError};
+use msgs::builtin_interfaces::Time;
 use msgs::diagnostic_msgs::KeyValue;
+use msgs::rosgraph_msgs::Clock;
+
+/// `/clock` at `clock_hz` (when on): the publisher and when it is next due.
+struct ClockOut {
+    publisher: ros2_client::Publisher<Clock>,
+    period: Duration,
+    next: Instant,
+}
+
+impl ClockOut {
+    fn send(&self, ns: u64, name: &str) {
+        let clock = Time::from_nanos(i64::try_from(ns).unwrap_or(i64::MAX));
+        if let Err(e) = self.publisher.publish(Clock { clock }) {
+            eprintln!("[{name}] warning: /clock: {e:?}");
+        }
+    }
+
+    /// Publishes the time when the period has come round.
+    fn tick(&mut self, ns: u64, name: &str) {
+        let now = Instant::now();
+        if now >= self.next {
+            self.send(ns, name);
+            self.next += self.period;
+            if self.next < now {
+                self.next = now + self.period;
+            }
+        }
+    }
+}
 
 fn run() -> Result<(), NodeError> {
     let Some((args, p)) = parse_args::<PlayerParams>("Bag player: publishes an MCAP bag's messages with their recorded timing, a rate factor or as fast as possible")? else {
@@ -29,6 +59,16 @@ fn run() -> Result<(), NodeError> {
             publisher_raw(&mut ros, &t.name, &t.type_name, &qos)?
         });
     }
+    // As `ros2 bag play --clock HZ --clock-topics-all` (rclcpp::ClockQoS).
+    let mut clock = if p.clock_hz > 0.0 {
+        Some(ClockOut {
+            publisher: ros.publisher::<Clock>(topics::CLOCK)?,
+            period: Duration::from_secs_f64(1.0 / p.clock_hz),
+            next: Instant::now(),
+        })
+    } else {
+        None
+    };
     eprintln!(
         "[{name}] playing {} messages on {} topics from {}",
         player.len(),
@@ -57,16 +97,28 @@ fn run() -> Result<(), NodeError> {
             );
             break;
         }
+        if let Some(c) = &mut clock {
+            c.tick(player.clock_ns(0.0), &name);
+        }
         std::thread::sleep(Duration::from_millis(20));
     }
-    ros.pause_serving(p.start_delay_s, || {});
+    // Before the first message /clock holds the bag's start (rosbag2's paused clock).
+    ros.pause_serving(p.start_delay_s, || {
+        if let Some(c) = &mut clock {
+            c.tick(player.clock_ns(0.0), &name);
+        }
+    });
     let t0 = Instant::now();
     let mut published = 0u64;
     while !ros.stopping() && !player.finished() {
         let now = t0.elapsed().as_secs_f64();
-        let r = player
-            .next(now)
-            .map(|(t, data)| (t, pubs[t].publish_raw(data)));
+        let r = player.next_stamped(now).map(|(t, log_ns, data)| {
+            // The bag's time immediately before each message (--clock-topics-all).
+            if let Some(c) = &clock {
+                c.send(log_ns, &name);
+            }
+            (t, pubs[t].publish_raw(data))
+        });
         match r {
             Some((_, Ok(()))) => published += 1,
             Some((t, Err(e))) => {
@@ -78,6 +130,9 @@ fn run() -> Result<(), NodeError> {
             None => std::thread::sleep(Duration::from_secs_f64(
                 player.wait_s(now).clamp(0.0, 0.005),
             )),
+        }
+        if let Some(c) = &mut clock {
+            c.tick(player.clock_ns(t0.elapsed().as_secs_f64()), &name);
         }
         ros.diagnostics(|| {
             player.drops.status(
@@ -93,7 +148,13 @@ fn run() -> Result<(), NodeError> {
         "[{name}] published {published} messages in {:.2} s",
         t0.elapsed().as_secs_f64()
     );
-    ros.linger(p.linger_s);
+    // The clock stays at the bag's end while the player lingers.
+    let end = player.clock_ns(t0.elapsed().as_secs_f64());
+    ros.linger_serving(p.linger_s, || {
+        if let Some(c) = &mut clock {
+            c.tick(end, &name);
+        }
+    });
     Ok(())
 }
 

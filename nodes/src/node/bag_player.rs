@@ -24,6 +24,7 @@ pub struct PlayerParams {
     pub wait_timeout_s: f64,
     pub start_delay_s: f64,
     pub linger_s: f64,
+    pub clock_hz: f64,
 }
 
 impl Default for PlayerParams {
@@ -38,6 +39,7 @@ impl Default for PlayerParams {
             wait_timeout_s: 30.0,
             start_delay_s: 0.5,
             linger_s: 1.0,
+            clock_hz: 0.0,
         }
     }
 }
@@ -55,6 +57,7 @@ impl NodeParams for PlayerParams {
             ParamSpec { name: "wait_timeout_s", description: "longest wait for subscribers before playing anyway", unit: "s", range: Range::Num(0.0, 3600.0) },
             ParamSpec { name: "start_delay_s", description: "pause after creating the publishers (discovery) and before the first message", unit: "s", range: Range::Num(0.0, 3600.0) },
             ParamSpec { name: "linger_s", description: "time to keep running after the last message so reliable messages are delivered", unit: "s", range: Range::Num(0.0, 3600.0) },
+            ParamSpec { name: "clock_hz", description: "publish the bag's time on /clock (rosgraph_msgs/Clock) at this rate and immediately before each message, as `ros2 bag play --clock 40 --clock-topics-all`, for nodes with use_sim_time:=true; 0 = no /clock (rosbag2's default); 40 = `--clock` without a value", unit: "Hz", range: Range::Num(0.0, 10000.0) },
         ];
         S
     }
@@ -78,7 +81,20 @@ pub struct Player {
     topics: Vec<PlayedTopic>,
     order: Vec<usize>,
     schedule: bag::Schedule,
+    /// The playback clock ([`Player::clock_ns`]).
+    clock: PlayClock,
     pub drops: Drops,
+}
+
+/// Where the replay is in the bag's time: the last message handed out (its log
+/// time, when, and the log time of the one after it).
+#[derive(Clone, Copy, Debug, Default)]
+struct PlayClock {
+    last: Option<(u64, f64)>,
+    next_ns: Option<u64>,
+    /// The first played message's log time, and the latest.
+    first_ns: u64,
+    end_ns: u64,
 }
 
 impl Player {
@@ -203,6 +219,11 @@ impl Player {
             topics,
             order,
             schedule,
+            clock: PlayClock {
+                first_ns: times.first().copied().unwrap_or(0),
+                end_ns: times.iter().copied().max().unwrap_or(0),
+                ..PlayClock::default()
+            },
             drops,
         })
     }
@@ -220,10 +241,52 @@ impl Player {
     /// The next message due at `now_s` (seconds on a monotonic clock): its played
     /// topic's index and its CDR payload.
     pub fn next(&mut self, now_s: f64) -> Option<(usize, &[u8])> {
+        self.next_stamped(now_s).map(|(t, _, d)| (t, d))
+    }
+
+    /// [`Player::next`] with the message's log time (ns, the bag's time).
+    pub fn next_stamped(&mut self, now_s: f64) -> Option<(usize, u64, &[u8])> {
         let k = self.schedule.next_due(now_s)?;
+        let log = |i: usize| self.bag.messages[self.order[i]].log_time_ns;
+        let this_ns = log(k);
+        let after = if k + 1 < self.order.len() {
+            Some(log(k + 1))
+        } else if self.params.looping {
+            Some(log(0))
+        } else {
+            None
+        };
+        self.clock.last = Some((this_ns, now_s));
+        self.clock.next_ns = after;
         let m = &self.bag.messages[self.order[k]];
         let t = self.map[m.topic]?;
-        Some((t, &m.data))
+        Some((t, this_ns, &m.data))
+    }
+
+    /// The bag's time at `now_s` (ns since the epoch, as the bag recorded it),
+    /// what `/clock` carries, as rosbag2's player clock runs: the first
+    /// message's time until it is played; then the last played message's time
+    /// advanced by the wall time since, times the rate, but never past the next
+    /// message's time (the clock does not run ahead of a late message) nor past
+    /// the bag's end; with rate 0 (as fast as possible) the last played
+    /// message's time. A loop starts the clock over at the bag's start.
+    pub fn clock_ns(&self, now_s: f64) -> u64 {
+        let Some((last_ns, at_s)) = self.clock.last else {
+            return self.clock.first_ns;
+        };
+        if self.params.rate <= 0.0 {
+            return last_ns;
+        }
+        let end = self.clock.end_ns;
+        // The next message comes later in the bag (a looped bag's first does not).
+        let cap = self
+            .clock
+            .next_ns
+            .filter(|n| *n >= last_ns)
+            .unwrap_or(end)
+            .min(end);
+        let ahead_ns = ((now_s - at_s).max(0.0) * self.params.rate * 1e9) as u64;
+        last_ns.saturating_add(ahead_ns).min(cap.max(last_ns))
     }
 
     /// Seconds until the next message is due.

@@ -5,7 +5,6 @@
 
 use std::time::{Duration, Instant};
 
-use msgs::builtin_interfaces::Time;
 use msgs::diagnostic_msgs::KeyValue;
 use msgs::linematch_msgs::{ScanFeedback, ScanResult};
 use ros2_client::action::GoalStatusEnum;
@@ -56,7 +55,7 @@ pub fn run_capture(
     }
     ros.advertise(topics::FRAME_INFO, &Msg::FrameInfo(Default::default()))?;
     ros.advertise(topics::SCAN_EVENTS, &Msg::ScanEvent(Default::default()))?;
-    sink.publish(ros, cap.static_messages(Time::now()))?;
+    sink.publish(ros, cap.static_messages(ros.now()))?;
     let capture_srv = ros.capture_service()?;
     let mut action = ScanActionPort::new(ros.scan_action_server()?, &name);
     let mut goal_requested = false;
@@ -77,13 +76,13 @@ pub fn run_capture(
             && waited.elapsed().as_secs_f64() < p.wait_timeout_s
             && !ros.stopping()
         {
-            serve(&capture_srv, &mut action, cap, &mut goal_requested);
+            serve(ros, &capture_srv, &mut action, cap, &mut goal_requested);
             std::thread::sleep(Duration::from_millis(20));
         }
         // With start: trigger, wait for a ~/capture call or a ~/scan goal; both are
         // answered at every step (during a scan: busy).
         loop {
-            serve(&capture_srv, &mut action, cap, &mut goal_requested);
+            serve(ros, &capture_srv, &mut action, cap, &mut goal_requested);
             if ros.stopping() || cap.take_trigger() {
                 break;
             }
@@ -127,7 +126,7 @@ pub fn run_capture(
             + sink.local_subscribers(topics::SCAN_EVENTS);
         eprintln!("[{name}] scan starts ({n} subscriber(s) of scan_events)");
         let started = Instant::now();
-        let out = cap.start_scan(Time::now())?;
+        let out = cap.start_scan(ros.now())?;
         sink.publish(ros, out)?;
         let scan_id = cap.scan_id().unwrap_or_default().to_string();
         let expected = cap.num_frames() as u32;
@@ -142,7 +141,7 @@ pub fn run_capture(
                 stopped = Some("canceled through ~/scan");
             }
             if let Some(why) = stopped {
-                let out = cap.abort(Time::now(), why);
+                let out = cap.abort(ros.now(), why);
                 sink.publish(ros, out)?;
                 eprintln!("[{name}] scan {scan_id} aborted after {sent} frame pairs: {why}");
                 break;
@@ -152,7 +151,7 @@ pub fn run_capture(
                 std::thread::sleep(next - now);
             }
             next += period;
-            let out = cap.step(Time::now())?;
+            let out = cap.step(ros.now())?;
             let frames = out.iter().any(|o| o.topic == topics::LEFT_IMAGE);
             let failed = sink.publish(ros, out)?;
             if frames {
@@ -161,7 +160,7 @@ pub fn run_capture(
                     dropped += 1;
                 }
             }
-            serve(&capture_srv, &mut action, cap, &mut goal_requested);
+            serve(ros, &capture_srv, &mut action, cap, &mut goal_requested);
             if let Some((id, _)) = &goal {
                 if last_feedback.is_none_or(|t| t.elapsed() >= FEEDBACK_PERIOD) || !cap.scanning() {
                     action.feedback(
@@ -219,7 +218,7 @@ pub fn run_capture(
     // (regression: the result request of a short goal, sent while the node
     // lingered without serving, got no reply).
     ros.linger_serving(p.linger_s, || {
-        serve(&capture_srv, &mut action, cap, &mut goal_requested)
+        serve(ros, &capture_srv, &mut action, cap, &mut goal_requested)
     });
     Ok(())
 }
@@ -231,12 +230,13 @@ const FEEDBACK_PERIOD: Duration = Duration::from_millis(50);
 /// begins at the next `take_trigger`). `goal_requested`: the requested scan
 /// belongs to a `~/scan` goal.
 fn serve(
+    ros: &RosNode,
     srv: &CaptureServer,
     action: &mut ScanActionPort,
     cap: &mut Capture,
     goal_requested: &mut bool,
 ) {
-    action.poll(RosTime::now(), |g| {
+    action.poll(RosTime::from(ros.now()), |g| {
         cap.can_request().and_then(|()| cap.check_object(&g.object))
     });
     if action.goals.pending() && !*goal_requested && !cap.scanning() {

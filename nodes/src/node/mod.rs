@@ -10,7 +10,9 @@ pub mod bag_player;
 pub mod bag_recorder;
 pub mod capture_loop;
 pub mod chain;
+pub mod clock;
 pub mod container;
+pub mod diagnostics;
 pub mod gan_refiner;
 pub mod inspector;
 pub mod line_matcher;
@@ -57,6 +59,8 @@ pub mod topics {
     pub const DEVIATION: &str = "inspection/deviation";
     pub const TF_STATIC: &str = "/tf_static";
     pub const DIAGNOSTICS: &str = "/diagnostics";
+    /// The ROS time source (rosgraph_msgs/Clock) of nodes with `use_sim_time`.
+    pub const CLOCK: &str = "/clock";
 }
 
 /// Errors of node construction and parameters (messages that cannot be used are

@@ -35,9 +35,9 @@ use super::params::{spec_values, NodeParams, ParamSpec, Range};
 use super::ros::service_mapping;
 use super::NodeError;
 
-/// `use_sim_time`, which every rclcpp node has: listed so tools find it, fixed
-/// at false (the nodes stamp with the system clock).
-pub const USE_SIM_TIME: &str = "use_sim_time";
+/// `use_sim_time`, which every rclcpp node has (see [`super::clock`]): listed
+/// with the value the node started with; read only (the clock is chosen at start).
+pub use super::clock::USE_SIM_TIME;
 
 /// One parameter: its spec and the value the node runs with.
 #[derive(Clone, Debug)]
@@ -63,7 +63,7 @@ fn type_of(v: &ParameterValue) -> u8 {
 
 impl ParamTable {
     /// The table of `p`'s values, in spec order, then `use_sim_time`.
-    pub fn new<P: NodeParams>(p: &P) -> ParamTable {
+    pub fn new<P: NodeParams>(p: &P, use_sim_time: bool) -> ParamTable {
         let mut entries: Vec<Entry> = spec_values(p)
             .into_iter()
             .map(|(spec, value)| Entry { spec, value })
@@ -71,11 +71,11 @@ impl ParamTable {
         entries.push(Entry {
             spec: ParamSpec {
                 name: USE_SIM_TIME,
-                description: "take ROS time from /clock; fixed at false (the nodes stamp with the system clock)",
+                description: "stamp with the ROS time of /clock (rosgraph_msgs/Clock) instead of the system clock",
                 unit: "1",
                 range: Range::Any,
             },
-            value: ParameterValue::Boolean(false),
+            value: ParameterValue::Boolean(use_sim_time),
         });
         ParamTable { entries }
     }
@@ -374,7 +374,7 @@ mod tests {
             max_pending: 20,
             ..Default::default()
         };
-        ParamTable::new(&p)
+        ParamTable::new(&p, false)
     }
 
     #[test]

@@ -11,6 +11,7 @@ use std::path::Path;
 use serde::{de::DeserializeOwned, Serialize};
 use serde_json::{Map, Value};
 
+use super::clock::USE_SIM_TIME;
 use super::NodeError;
 
 /// Allowed values of a parameter.
@@ -207,13 +208,18 @@ pub fn load<P: NodeParams>(
         *slot = v;
         Ok(())
     };
+    // `use_sim_time` belongs to every node, not to its struct ([`use_sim_time`]).
     for f in files {
         for (k, v) in file_entries(f.as_ref(), node_name)? {
-            set(&k, v)?;
+            if k != USE_SIM_TIME {
+                set(&k, v)?;
+            }
         }
     }
     for (k, v) in overrides {
-        set(k, v.clone())?;
+        if k != USE_SIM_TIME {
+            set(k, v.clone())?;
+        }
     }
     for spec in P::specs() {
         let v = obj.get(spec.name).cloned().unwrap_or(Value::Null);
@@ -221,6 +227,33 @@ pub fn load<P: NodeParams>(
     }
     serde_json::from_value(Value::Object(obj))
         .map_err(|e| NodeError::param("parameters", e.to_string()))
+}
+
+/// `use_sim_time` of `node_name` (false unless set), from the same sources and
+/// in the same order as [`load`]: each parameter file's `/**` and node entries,
+/// then the overrides. A value that is not a boolean is an error naming it.
+pub fn use_sim_time(
+    node_name: &str,
+    files: &[impl AsRef<Path>],
+    overrides: &[(String, Value)],
+) -> Result<bool, NodeError> {
+    let mut v = Value::Bool(false);
+    for f in files {
+        if let Some(x) = file_entries(f.as_ref(), node_name)?.remove(USE_SIM_TIME) {
+            v = x;
+        }
+    }
+    for (k, x) in overrides {
+        if k == USE_SIM_TIME {
+            v = x.clone();
+        }
+    }
+    v.as_bool().ok_or_else(|| {
+        NodeError::param(
+            USE_SIM_TIME,
+            format!("expected a boolean (true / false), got `{v}`"),
+        )
+    })
 }
 
 fn check_range(spec: &ParamSpec, v: &Value) -> Result<(), NodeError> {

@@ -26,6 +26,12 @@ pub fn qos_desc_for(topic: &str) -> bag::QosDesc {
         },
         topics::FRAME_INFO => bag::QosDesc::reliable(256),
         topics::SCAN_EVENTS | topics::VERDICT => bag::QosDesc::reliable(32),
+        // rclcpp::ClockQoS (what rclcpp's TimeSource reads and rosbag2's player
+        // writes /clock with): best effort, keep last 1.
+        topics::CLOCK => bag::QosDesc {
+            reliability: bag::qos::Reliability::BestEffort,
+            ..bag::QosDesc::reliable(1)
+        },
         _ => bag::QosDesc::reliable(4),
     }
 }

@@ -11,7 +11,6 @@ use std::time::{Duration, Instant};
 
 use clap::{CommandFactory, FromArgMatches, Parser};
 use msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus};
-use msgs::std_msgs::Header;
 use msgs::RosMessage;
 use ros2_client::{
     Context, ContextOptions, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, Subscription,
@@ -19,6 +18,8 @@ use ros2_client::{
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 
+use super::clock::{ClockReader, NodeClock};
+use super::diagnostics::Diagnostics;
 use super::param_services::{ParamServices, ParamTable};
 use super::params::{self, NodeParams};
 use super::{topics, Msg, NodeError, Out};
@@ -147,7 +148,24 @@ pub fn load_params<P: NodeParams>(args: &NodeArgs) -> Result<P, NodeError> {
         .map(|s| params::parse_override(s))
         .collect::<Result<Vec<_>, _>>()?;
     let name = args.name.clone().unwrap_or_else(|| P::NODE.to_string());
+    // Checked here too, so that a bad value fails at start like any parameter.
+    params::use_sim_time(&name, &args.params_file, &overrides)?;
     params::load::<P>(&name, &args.params_file, &overrides)
+}
+
+/// `use_sim_time` of a command line (`-p use_sim_time:=true`, or a parameter
+/// file's `/**` or node entry); false unless set.
+pub fn use_sim_time_of(args: &NodeArgs, default_name: &str) -> Result<bool, NodeError> {
+    let overrides = args
+        .param
+        .iter()
+        .map(|s| params::parse_override(s))
+        .collect::<Result<Vec<_>, _>>()?;
+    let name = args
+        .name
+        .clone()
+        .unwrap_or_else(|| default_name.to_string());
+    params::use_sim_time(&name, &args.params_file, &overrides)
 }
 
 /// The QoS of each topic (see docs/nodes.md for the reasons; the table is
@@ -226,12 +244,13 @@ pub struct RosNode {
     pub node: Node,
     _context: Context,
     _param_services: ParamServices,
+    _clock_reader: Option<ClockReader>,
+    clock: NodeClock,
     name: String,
     namespace: String,
     remaps: HashMap<String, String>,
     pubs: HashMap<&'static str, AnyPub>,
-    diag: Publisher<DiagnosticArray>,
-    last_diag: Option<Instant>,
+    diag: Diagnostics,
     pub shutdown: Arc<AtomicBool>,
 }
 
@@ -274,12 +293,34 @@ impl RosNode {
             remaps.insert(from.trim().to_string(), to.trim().to_string());
         }
         let fully_qualified = format!("{}/{name}", namespace.trim_end_matches('/'));
+        let sim_time = use_sim_time_of(args, P::NODE)?;
+        let clock = NodeClock::new(sim_time);
         let param_services = ParamServices::start(
             &mut node,
             &fully_qualified,
-            ParamTable::new(p),
+            ParamTable::new(p, sim_time),
             Arc::clone(&shutdown),
         )?;
+        let clock_reader = if sim_time {
+            let t = Self::topic_in(
+                &mut node,
+                &namespace,
+                &remaps,
+                topics::CLOCK,
+                msgs::rosgraph_msgs::Clock::message_type_name(),
+            )?;
+            let sub = node
+                .create_subscription(&t, None)
+                .map_err(|e| err("subscription /clock", e))?;
+            Some(ClockReader::start(
+                sub,
+                clock.clone(),
+                &name,
+                Arc::clone(&shutdown),
+            )?)
+        } else {
+            None
+        };
         let diag_topic = Self::topic_in(
             &mut node,
             &namespace,
@@ -287,16 +328,26 @@ impl RosNode {
             topics::DIAGNOSTICS,
             DiagnosticArray::message_type_name(),
         )?;
-        let diag = node
+        let diag_pub = node
             .create_publisher(&diag_topic, None)
             .map_err(|e| err("publisher /diagnostics", e))?;
+        let diag = Diagnostics::start(
+            diag_pub,
+            &name,
+            &fully_qualified,
+            clock.clone(),
+            Arc::clone(&shutdown),
+        )?;
         let spinner = node.spinner().map_err(|e| err("spinner", e))?;
         std::thread::spawn(move || {
             if let Err(e) = futures::executor::block_on(spinner.spin()) {
                 eprintln!("spinner stopped: {e:?}");
             }
         });
-        eprintln!("[{name}] up: node {namespace}/{name}, ROS_DOMAIN_ID {domain}");
+        eprintln!(
+            "[{name}] up: node {namespace}/{name}, ROS_DOMAIN_ID {domain}, clock {}",
+            clock.describe()
+        );
         if let Some(w) = socket_buffer_warning(rmem_max()) {
             eprintln!("[{name}] warning: {w}");
         }
@@ -304,12 +355,13 @@ impl RosNode {
             node,
             _context: context,
             _param_services: param_services,
+            _clock_reader: clock_reader,
+            clock,
             name,
             namespace,
             remaps,
             pubs: HashMap::new(),
             diag,
-            last_diag: None,
             shutdown,
         })
     }
@@ -345,7 +397,9 @@ impl RosNode {
         )
     }
 
-    fn publisher<M: RosMessage + Serialize>(
+    /// A typed publisher of `topic` with the topic's QoS (for types [`Msg`] does
+    /// not carry, such as the player's `/clock`).
+    pub fn publisher<M: RosMessage + Serialize>(
         &mut self,
         topic: &str,
     ) -> Result<Publisher<M>, NodeError> {
@@ -435,24 +489,21 @@ impl RosNode {
         Ok(failed)
     }
 
-    /// Publishes `/diagnostics` at most once a second.
+    /// The node's current `/diagnostics` status (built at most once a second;
+    /// a thread publishes the latest at 1 Hz all the while the node runs, see
+    /// [`super::diagnostics`]).
     pub fn diagnostics(&mut self, status: impl FnOnce() -> DiagnosticStatus) {
-        if self
-            .last_diag
-            .is_some_and(|t| t.elapsed() < Duration::from_secs(1))
-        {
-            return;
-        }
-        self.last_diag = Some(Instant::now());
-        let mut s = status();
-        s.name = format!("{}/{}", self.namespace.trim_end_matches('/'), s.name);
-        let msg = DiagnosticArray {
-            header: Header::new(msgs::builtin_interfaces::Time::now(), String::new()),
-            status: vec![s],
-        };
-        if let Err(e) = self.diag.publish(msg) {
-            eprintln!("[{}] warning: /diagnostics: {e:?}", self.name);
-        }
+        self.diag.update(status);
+    }
+
+    /// The node's clock: the system clock, or `/clock` with `use_sim_time`.
+    pub fn clock(&self) -> &NodeClock {
+        &self.clock
+    }
+
+    /// The time to stamp what the node originates with ([`NodeClock::now`]).
+    pub fn now(&self) -> msgs::builtin_interfaces::Time {
+        self.clock.now()
     }
 
     /// Whether SIGINT / SIGTERM arrived.
