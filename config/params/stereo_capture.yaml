@@ -23,6 +23,8 @@ stereo_capture:
     seed: 1
     # rig calibration YAML (empty = the built-in Table 1 rig, scaled); source sim [unit: path; range: any]
     rig_file: ""
+    # rig calibration the cameras announce (camera_info, /tf_static), e.g. `linematch calibrate solve`'s est.yaml, while the simulator renders with rig_file, the true rig: the nodes downstream then match and triangulate with calibration error, as a real cell does; for the rendered image size (calibrate at the same scale); empty = rig_file; source sim [unit: path; range: any]
+    calibration_file: ""
     # sample folder with S_l.png, S_r.png, rig.yaml, frames/left_NNNN.png …; source dataset [unit: path; range: any]
     dataset_dir: ""
     # MCAP bag recorded from the suite (bag_recorder): its camera_info, /tf_static, textures, frames and scan events; scans repeat in turn; source bag [unit: path; range: any]

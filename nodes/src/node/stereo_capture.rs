@@ -41,6 +41,7 @@ pub struct CaptureParams {
     pub supersample: u32,
     pub seed: u64,
     pub rig_file: String,
+    pub calibration_file: String,
     pub dataset_dir: String,
     pub bag_file: String,
     pub rate_hz: f64,
@@ -70,6 +71,7 @@ impl Default for CaptureParams {
             supersample: 2,
             seed: 1,
             rig_file: String::new(),
+            calibration_file: String::new(),
             dataset_dir: String::new(),
             bag_file: String::new(),
             rate_hz: 120.0,
@@ -102,6 +104,7 @@ impl NodeParams for CaptureParams {
             ParamSpec { name: "supersample", description: "camera supersampling per pixel axis; source sim", unit: "1", range: Range::Num(1.0, 4.0) },
             ParamSpec { name: "seed", description: "sensor noise and texture seed; source sim", unit: "1", range: Range::Num(0.0, 1e15) },
             ParamSpec { name: "rig_file", description: "rig calibration YAML (empty = the built-in Table 1 rig, scaled); source sim", unit: "path", range: Range::Any },
+            ParamSpec { name: "calibration_file", description: "rig calibration the cameras announce (camera_info, /tf_static), e.g. `linematch calibrate solve`'s est.yaml, while the simulator renders with rig_file, the true rig: the nodes downstream then match and triangulate with calibration error, as a real cell does; for the rendered image size (calibrate at the same scale); empty = rig_file; source sim", unit: "path", range: Range::Any },
             ParamSpec { name: "dataset_dir", description: "sample folder with S_l.png, S_r.png, rig.yaml, frames/left_NNNN.png …; source dataset", unit: "path", range: Range::Any },
             ParamSpec { name: "bag_file", description: "MCAP bag recorded from the suite (bag_recorder): its camera_info, /tf_static, textures, frames and scan events; scans repeat in turn; source bag", unit: "path", range: Range::Any },
             ParamSpec { name: "rate_hz", description: "camera frame rate the frame pairs are paced at", unit: "Hz", range: Range::Num(0.1, 10000.0) },
@@ -278,6 +281,9 @@ pub struct Capture {
     scans_done: u32,
     running: Option<Running>,
     triggered: bool,
+    /// `calibration_file`'s rig: what the cameras announce instead of the
+    /// rendering rig (source sim).
+    announced: Option<Box<Rig>>,
 }
 
 fn header(stamp: Time, frame: &str) -> Header {
@@ -394,6 +400,31 @@ impl Capture {
                 ))
             }
         };
+        let announced = match (params.calibration_file.as_str(), &source) {
+            ("", _) => None,
+            (file, Source::Sim { scan, .. }) => {
+                let est = load_rig(Path::new(file))?;
+                let size = |c: &scan::rig::Camera| (c.width_px, c.height_px);
+                let truth = &scan.rig;
+                if size(&est.left) != size(&truth.left) || size(&est.right) != size(&truth.right) {
+                    return Err(NodeError::param(
+                        "calibration_file",
+                        format!(
+                            "{file} is for {}x{} px images, the simulator renders {}x{} px: calibrate at the same scale",
+                            est.left.width_px, est.left.height_px, truth.left.width_px, truth.left.height_px
+                        ),
+                    ));
+                }
+                Some(Box::new(est))
+            }
+            (_, _) => return Err(NodeError::param(
+                "calibration_file",
+                format!(
+                    "applies to source sim; source {} announces the rig its frames were taken with",
+                    params.source
+                ),
+            )),
+        };
         let first_id = next_free_id(&params.output_dir, &params.scan_id_prefix);
         Ok(Capture {
             params,
@@ -404,11 +435,17 @@ impl Capture {
             scans_done: 0,
             running: None,
             triggered: false,
+            announced,
         })
     }
 
-    /// The rig the frames are taken with.
+    /// The rig the cameras announce on camera_info and /tf_static: the
+    /// calibration (`calibration_file`) where one is given, else the rig the
+    /// frames are taken with.
     pub fn rig(&self) -> &Rig {
+        if let Some(r) = &self.announced {
+            return r;
+        }
         match &self.source {
             Source::Sim { scan, .. } => &scan.rig,
             Source::Dataset { rig, .. } | Source::Bag { rig, .. } => rig,
