@@ -15,7 +15,7 @@ inspector:
     max_edge_factor: 8.0
     # rig calibration YAML; empty = from the camera_info topics and /tf_static [unit: path; range: any]
     rig_file: ""
-    # folder for the per-part reports <output_dir>/<scan_id>/ (inspection.json, deviation.ply, report.md; never overwritten); empty = publish only [unit: path; range: any]
+    # folder for the per-part reports <output_dir>/<scan_id>/ (inspection.json, deviation.ply, report.md, report.html, deviation_map.png, histogram.svg; never overwritten); empty = publish only [unit: path; range: any]
     output_dir: ""
     # verdicts to publish before exiting, 0 = run until stopped [unit: 1; range: 0 – 1000000000]
     scans: 0

@@ -11,7 +11,10 @@
 //! | [`coverage`] | share of the reference surface measured |
 //! | [`verdict`] | pass / fail / uncertain (ISO 14253-1 guard bands) |
 //! | [`inspection`] | all of the above in order: [`inspection::inspect`] |
-//! | [`output`] | `inspection.json`, `deviation.ply`, `report.md` |
+//! | [`output`] | `inspection.json`, `deviation.ply`, `report.md`, `report.html` |
+//! | [`histogram`] | the deviation histogram (SVG, tolerance band marked) |
+//! | [`render`] | the deviation map picture (orthographic, z-buffered PNG) |
+//! | [`report_html`] | the supervisor's self-contained HTML page |
 //! | [`defect`] | simulated dents and bumps for tests |
 //! | [`synthetic`] | parts and scans with answers known by construction |
 
@@ -22,9 +25,12 @@ pub mod defects;
 pub mod deviation;
 mod error;
 pub mod filter;
+pub mod histogram;
 pub mod inspection;
 pub mod output;
 pub mod reference;
+pub mod render;
+pub mod report_html;
 pub mod spec;
 pub mod synthetic;
 pub mod verdict;

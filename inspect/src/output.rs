@@ -1,13 +1,18 @@
 //! Output files of an inspection: `inspection.json`, the deviation-coloured
-//! scan (`deviation.ply`, binary, vertex colours, reference frame) and a short
-//! `report.md`.
+//! scan (`deviation.ply`, binary, vertex colours, reference frame), a short
+//! `report.md`, and the supervisor's page `report.html` with its pictures
+//! (`deviation_map.png`, `histogram.svg`; embedded in the page too).
 
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
+use nalgebra::Vector3;
 use scan::scene::Mesh;
 
+use crate::histogram::{self, Histogram};
 use crate::inspection::{Inspection, PointResults};
+use crate::render;
+use crate::report_html::{report_html, HtmlInputs};
 use crate::{Error, Result};
 
 /// Colour of a deviation: green at 0, blue below, red above, saturating at
@@ -149,25 +154,80 @@ pub fn report_markdown(r: &Inspection, scan_name: &str, reference_name: &str) ->
     md
 }
 
-/// Writes `inspection.json`, `deviation.ply` and `report.md` into `dir`.
+/// The files [`write_outputs`] writes into its folder.
+pub const OUTPUT_FILES: [&str; 6] = [
+    "inspection.json",
+    "deviation.ply",
+    "report.md",
+    "report.html",
+    "deviation_map.png",
+    "histogram.svg",
+];
+
+fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
+    std::fs::write(path, bytes).map_err(|e| Error::io(path, e))
+}
+
+/// Writes `inspection.json`, `deviation.ply`, `report.md`, `report.html`,
+/// `deviation_map.png` and `histogram.svg` into `dir`. `reference` is the
+/// reference mesh in its frame, metres (the grey of the deviation map).
 pub fn write_outputs(
     dir: &Path,
     r: &Inspection,
     scan: &Mesh,
     points: &PointResults,
+    reference: &Mesh,
     scan_name: &str,
     reference_name: &str,
 ) -> Result<()> {
     let json = serde_json::to_string_pretty(r)
         .map_err(|e| Error::invalid("inspection result", e.to_string()))?;
-    let p = dir.join("inspection.json");
-    std::fs::write(&p, json).map_err(|e| Error::io(&p, e))?;
-    write_deviation_ply(
-        &dir.join("deviation.ply"),
-        scan,
-        points,
-        r.spec.band.half_width_mm(),
+    write_file(&dir.join("inspection.json"), json.as_bytes())?;
+    let half = r.spec.band.half_width_mm();
+    write_deviation_ply(&dir.join("deviation.ply"), scan, points, half)?;
+    write_file(
+        &dir.join("report.md"),
+        report_markdown(r, scan_name, reference_name).as_bytes(),
     )?;
-    let p = dir.join("report.md");
-    std::fs::write(&p, report_markdown(r, scan_name, reference_name)).map_err(|e| Error::io(&p, e))
+    // The scanner looks along its +z (image down = +y), mapped into the reference frame.
+    let rot = r.alignment.reference_from_scan.rotation;
+    let map = render::render(
+        reference,
+        scan,
+        &points.points_reference_m,
+        &points.deviation_mm,
+        half,
+        &r.defects,
+        rot * Vector3::z(),
+        rot * Vector3::y(),
+    );
+    let png = match &map {
+        Some(m) => {
+            let mut buf = std::io::Cursor::new(Vec::new());
+            m.image
+                .write_to(&mut buf, image::ImageFormat::Png)
+                .map_err(|e| Error::invalid("deviation map", e.to_string()))?;
+            let bytes = buf.into_inner();
+            write_file(&dir.join("deviation_map.png"), &bytes)?;
+            Some((bytes, m.image.dimensions(), &m.rings_px))
+        }
+        None => None,
+    };
+    let hist_svg = Histogram::new(&points.deviation_mm, r.spec.band)
+        .map(|h| histogram::svg(&h, r.spec.band, half));
+    if let Some(svg) = &hist_svg {
+        write_file(&dir.join("histogram.svg"), svg.as_bytes())?;
+    }
+    let html = report_html(
+        r,
+        &HtmlInputs {
+            scan_name,
+            reference_name,
+            map_png: png
+                .as_ref()
+                .map(|(b, (w, h), rings)| (b.as_slice(), [*w, *h], rings.as_slice())),
+            histogram_svg: hist_svg.as_deref(),
+        },
+    );
+    write_file(&dir.join("report.html"), html.as_bytes())
 }

@@ -41,7 +41,8 @@ pub struct InspectArgs {
     /// (metres, degrees; sim --pose's convention). Default: a global search.
     #[arg(long, value_name = "POSE", allow_hyphen_values = true)]
     pub pose_guess: Option<String>,
-    /// Output folder (inspection.json, deviation.ply, report.md; written atomically).
+    /// Output folder (inspection.json, deviation.ply, report.md, report.html,
+    /// deviation_map.png, histogram.svg; written atomically).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// Replace the output folder if it exists.
@@ -163,6 +164,7 @@ pub fn run(a: InspectArgs) -> anyhow::Result<()> {
         &report,
         &scan_mesh,
         &points,
+        &reference.mesh,
         &scan_path.display().to_string(),
         &a.reference.display().to_string(),
     )?;
@@ -175,7 +177,7 @@ pub fn run(a: InspectArgs) -> anyhow::Result<()> {
         100.0 * report.alignment.overlap,
         report.defects.len(),
         secs,
-        dir.join("report.md").display()
+        dir.join("report.html").display()
     );
     Ok(())
 }

@@ -7,7 +7,8 @@
 //! `inspection/deviation` (the cloud coloured by signed deviation: blue below,
 //! green nominal, red above, saturating at twice the band; grey not measured),
 //! and with `output_dir` writes the per-part report
-//! `<output_dir>/<scan_id>/` (inspection.json, deviation.ply, report.md).
+//! `<output_dir>/<scan_id>/` (inspection.json, deviation.ply, report.md,
+//! report.html with deviation_map.png and histogram.svg).
 //!
 //! A scan that cannot be inspected (aborted upstream, no rig, a cloud that
 //! does not align to the CAD) gets an UNCERTAIN verdict saying why: never a
@@ -81,7 +82,7 @@ impl NodeParams for InspectorParams {
             ParamSpec { name: "pose_guess", description: "where the reference's origin sits in the points' frame, \"x,y,z,yaw,pitch,roll\" (metres, degrees; linematch inspect --pose-guess); empty = a global search", unit: "-", range: Range::Any },
             ParamSpec { name: "max_edge_factor", description: "meshing of the cloud before inspection: longest triangle edge as a multiple of the pixel footprint z/f (as mesh_publisher's)", unit: "1", range: Range::Num(1.0, 100.0) },
             ParamSpec { name: "rig_file", description: "rig calibration YAML; empty = from the camera_info topics and /tf_static", unit: "path", range: Range::Any },
-            ParamSpec { name: "output_dir", description: "folder for the per-part reports <output_dir>/<scan_id>/ (inspection.json, deviation.ply, report.md; never overwritten); empty = publish only", unit: "path", range: Range::Any },
+            ParamSpec { name: "output_dir", description: "folder for the per-part reports <output_dir>/<scan_id>/ (inspection.json, deviation.ply, report.md, report.html, deviation_map.png, histogram.svg; never overwritten); empty = publish only", unit: "path", range: Range::Any },
             ParamSpec { name: "scans", description: "verdicts to publish before exiting, 0 = run until stopped", unit: "1", range: Range::Num(0.0, 1e9) },
             ParamSpec { name: "linger_s", description: "time to keep running after the last verdict so reliable messages are delivered", unit: "s", range: Range::Num(0.0, 3600.0) },
         ];
@@ -302,6 +303,7 @@ impl Inspector {
                 &r,
                 &mesh,
                 &per_point,
+                &self.reference.mesh,
                 &scan_id,
                 &self.params.reference,
             ) {
@@ -323,7 +325,7 @@ impl Inspector {
             seconds,
             output_dir
                 .as_ref()
-                .map(|d| format!("; report {}", d.join("report.md").display()))
+                .map(|d| format!("; report {}", d.join("report.html").display()))
                 .unwrap_or_default()
         );
         // Deviation colours on the organised grid (vertex k = the k-th finite pixel).
@@ -372,11 +374,12 @@ fn write_report(
     r: &inspect::inspection::Inspection,
     mesh: &scan::scene::Mesh,
     per_point: &inspect::inspection::PointResults,
+    reference_mesh: &scan::scene::Mesh,
     scan_id: &str,
     reference: &str,
 ) -> Result<PathBuf, String> {
     let out = AtomicDir::new(dir, false).map_err(|e| e.to_string())?;
-    inspect::output::write_outputs(out.path(), r, mesh, per_point, scan_id, reference)
+    inspect::output::write_outputs(out.path(), r, mesh, per_point, reference_mesh, scan_id, reference)
         .map_err(|e| e.to_string())?;
     out.commit().map_err(|e| e.to_string())
 }

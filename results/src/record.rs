@@ -1,0 +1,177 @@
+//! One inspected part as the database holds it: the part row (ids, time,
+//! verdict, reason, the headline figures, where its files are), its features
+//! (each value with the tolerance limits it was judged against, so SPC needs no
+//! spec file), its defects and its files.
+
+use chrono::{DateTime, Utc};
+use inspect::inspection::Inspection;
+use serde::Serialize;
+
+/// One feature value with its specification limits (None: that side has none).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Feature {
+    pub name: String,
+    pub value: f64,
+    pub unit: String,
+    /// Lower / upper specification limit, in the feature's unit.
+    pub lsl: Option<f64>,
+    pub usl: Option<f64>,
+}
+
+/// One defect of a part.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct DefectRow {
+    pub decision: String,
+    pub sign: i64,
+    pub centre_reference_m: [f64; 3],
+    pub peak_mm: f64,
+    pub area_mm2: f64,
+    pub region: Option<String>,
+}
+
+/// One inspected part.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PartRecord {
+    /// The part / scan id (the scan folder's name, or the scan's id on DDS).
+    pub scan_id: String,
+    /// The production run or batch this part belongs to ("" when not given).
+    pub run_id: String,
+    pub inspected_at: DateTime<Utc>,
+    /// "pass" | "fail" | "uncertain".
+    pub verdict: String,
+    pub reason: String,
+    pub reference: String,
+    pub scan_path: String,
+    /// The report folder (inspection.json, report.html, …), "" when none was written.
+    pub report_dir: String,
+    pub features: Vec<Feature>,
+    pub defects: Vec<DefectRow>,
+    /// (name, path) of each file written for the part.
+    pub files: Vec<(String, String)>,
+    /// The whole `inspection.json`.
+    pub inspection_json: String,
+}
+
+fn feature(name: &str, value: f64, unit: &str, lsl: Option<f64>, usl: Option<f64>) -> Feature {
+    Feature {
+        name: name.into(),
+        value,
+        unit: unit.into(),
+        lsl,
+        usl,
+    }
+}
+
+/// The features of an inspection, with their limits from the spec:
+/// `min_mm`, `max_mm`, `mean_mm` against the global band; `p95_abs_mm`
+/// against the larger half of the band (upper only); `in_tolerance_share`,
+/// `robust_sigma_mm`, `alignment_rms_mm`, `overlap`, `coverage`, `defects`
+/// without limits; per region `region.NAME.max_abs_mm` (upper: its band's
+/// larger half) and `region.NAME.coverage` (lower: its minimum coverage).
+pub fn features(r: &Inspection) -> Vec<Feature> {
+    let b = r.spec.band;
+    let half_max = b.upper_mm.max(-b.lower_mm);
+    let d = &r.deviation;
+    let mut f = vec![
+        feature("max_mm", d.max_mm, "mm", Some(b.lower_mm), Some(b.upper_mm)),
+        feature("min_mm", d.min_mm, "mm", Some(b.lower_mm), Some(b.upper_mm)),
+        feature(
+            "mean_mm",
+            d.mean_mm,
+            "mm",
+            Some(b.lower_mm),
+            Some(b.upper_mm),
+        ),
+        feature("p95_abs_mm", d.p95_abs_mm, "mm", None, Some(half_max)),
+        feature("in_tolerance_share", d.in_tolerance_share, "1", None, None),
+        feature("robust_sigma_mm", d.robust_sigma_mm, "mm", None, None),
+        feature("alignment_rms_mm", r.alignment.rms_mm, "mm", None, None),
+        feature("overlap", r.alignment.overlap, "1", None, None),
+        feature("coverage", r.coverage.reference_share, "1", None, None),
+        feature("defects", r.defects.len() as f64, "1", None, None),
+    ];
+    for g in &r.regions {
+        if let Some(m) = g.max_abs_mm {
+            let h = g.band.upper_mm.max(-g.band.lower_mm);
+            f.push(feature(
+                &format!("region.{}.max_abs_mm", g.name),
+                m,
+                "mm",
+                None,
+                Some(h),
+            ));
+        }
+        if let Some(c) = g.coverage {
+            f.push(feature(
+                &format!("region.{}.coverage", g.name),
+                c,
+                "1",
+                g.min_coverage,
+                None,
+            ));
+        }
+    }
+    f.retain(|x| x.value.is_finite());
+    f
+}
+
+impl PartRecord {
+    /// The record of an inspection. `report_dir` is where its files went
+    /// (None: not written); the files listed are those of
+    /// [`inspect::output::OUTPUT_FILES`] present there.
+    pub fn from_inspection(
+        r: &Inspection,
+        scan_id: &str,
+        run_id: &str,
+        inspected_at: DateTime<Utc>,
+        scan_path: &str,
+        reference: &str,
+        report_dir: Option<&std::path::Path>,
+    ) -> PartRecord {
+        let files = report_dir
+            .map(|d| {
+                inspect::output::OUTPUT_FILES
+                    .iter()
+                    .map(|n| (n.to_string(), d.join(n)))
+                    .filter(|(_, p)| p.is_file())
+                    .map(|(n, p)| (n, p.display().to_string()))
+                    .collect()
+            })
+            .unwrap_or_default();
+        PartRecord {
+            scan_id: scan_id.into(),
+            run_id: run_id.into(),
+            inspected_at,
+            verdict: r.verdict.to_string().to_lowercase(),
+            reason: r.reason.clone(),
+            reference: reference.into(),
+            scan_path: scan_path.into(),
+            report_dir: report_dir
+                .map(|d| d.display().to_string())
+                .unwrap_or_default(),
+            features: features(r),
+            defects: r
+                .defects
+                .iter()
+                .map(|d| DefectRow {
+                    decision: format!("{:?}", d.decision).to_lowercase(),
+                    sign: d.sign as i64,
+                    centre_reference_m: d.centre_reference_m,
+                    peak_mm: d.peak_mm,
+                    area_mm2: d.area_mm2,
+                    region: d.region.clone(),
+                })
+                .collect(),
+            files,
+            inspection_json: serde_json::to_string(r).unwrap_or_default(),
+        }
+    }
+
+    /// The value of a feature, if recorded.
+    pub fn feature(&self, name: &str) -> Option<f64> {
+        self.features
+            .iter()
+            .find(|f| f.name == name)
+            .map(|f| f.value)
+    }
+}
