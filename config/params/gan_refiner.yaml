@@ -5,9 +5,9 @@ gan_refiner:
     model: ""
     # ONNX Runtime intra-op threads, 0 = its default [unit: 1; range: 0 – 256]
     threads: 2
-    # publish the model's completion of pixels the rough flow lacks (off: refined flow only where the rough flow is valid; the shipped model's error over all pixels is 4.5-6x its error where the rough flow is valid at the training scale and 11-17x at full size (n = 20), models/README.md) [unit: bool; range: any]
+    # publish the model's completion of pixels the rough flow lacks (off: refined flow only where the rough flow is valid; the shipped model's error over all pixels is 4.5-6x its error where the rough flow is valid at the training scale and 11-17x at full size (n = 20), models/README.md) [unit: bool; range: any; settable at run time, from the next scan]
     complete_holes: false
-    # a refined pixel is valid where the model's validity logit exceeds this (0 = probability 0.5, the training's boundary; higher = fewer spurious points, lower coverage; the trade-off on the validation split is in models/README.md) [unit: logit; range: -20 – 20]
+    # a refined pixel is valid where the model's validity logit exceeds this (0 = probability 0.5, the training's boundary; higher = fewer spurious points, lower coverage; the trade-off on the validation split is in models/README.md) [unit: logit; range: -20 – 20; settable at run time, from the next scan]
     valid_threshold_logit: 0.0
     # scans (flows or texture pairs) held while waiting for their partner [unit: 1; range: 1 – 1000]
     max_pending: 4

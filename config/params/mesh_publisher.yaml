@@ -5,11 +5,11 @@ mesh_publisher:
     input: "refined"
     # rig calibration YAML; empty = from the camera_info topics and /tf_static [unit: path; range: any]
     rig_file: ""
-    # folder for per-scan outputs <output_dir>/<scan_id>/ (meshes, metrics.json, report.md); empty = publish only [unit: path; range: any]
+    # folder for per-scan outputs <output_dir>/<scan_id>/ (meshes, metrics.json, report.md); empty = publish only [unit: path; range: any; settable at run time, from the next scan]
     output_dir: ""
     # mesh files written per scan, comma separated: ply, ply-ascii, stl, obj [unit: -; range: any]
     mesh_formats: "ply,stl"
-    # longest triangle edge as a multiple of the pixel footprint z/f [unit: 1; range: 1 – 100]
+    # longest triangle edge as a multiple of the pixel footprint z/f [unit: 1; range: 1 – 100; settable at run time, from the next scan]
     max_edge_factor: 8.0
     # scans to publish before exiting, 0 = run until stopped [unit: 1; range: 0 – 1000000000]
     scans: 0

@@ -29,7 +29,7 @@ stereo_capture:
     dataset_dir: ""
     # MCAP bag recorded from the suite (bag_recorder): its camera_info, /tf_static, textures, frames and scan events; scans repeat in turn; source bag [unit: path; range: any]
     bag_file: ""
-    # camera frame rate the frame pairs are paced at [unit: Hz; range: 0.1 – 10000]
+    # camera frame rate the frame pairs are paced at [unit: Hz; range: 0.1 – 10000; settable at run time, from the next scan]
     rate_hz: 120.0
     # scans to capture before exiting, 0 = continuous [unit: 1; range: 0 – 1000000000]
     scans: 1

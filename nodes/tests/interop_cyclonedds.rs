@@ -693,6 +693,84 @@ fn ros2_param_on_rmw_cyclonedds_lists_gets_and_describes_the_parameters() {
     );
 }
 
+/// `ros2 param set` on rmw_cyclonedds_cpp (issue 16: every parameter was read
+/// only): the Cyclone client sets a parameter safe to change between scans
+/// (`method`, writable) and one that is not (`max_pending`): the first
+/// succeeds, changes the value `get` reports and is announced on
+/// `/parameter_events` (rcl_interfaces/msg/ParameterEvent, the node's fully
+/// qualified name, the new value); the second is refused with the reason and
+/// keeps its value; `describe` says which is which (`read_only`).
+#[test]
+fn ros2_param_set_on_rmw_cyclonedds_changes_a_writable_parameter_and_announces_it() {
+    let Some(python) = interop_python() else {
+        return;
+    };
+    let _serial = serial();
+    let domain = 120 + std::process::id() % 10;
+    let mut node = Command::new(env!("CARGO_BIN_EXE_line_matcher"))
+        .args(["-p", "max_pending:=20", "-p", "method:=paper"])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env("RMW_IMPLEMENTATION", "rmw_cyclonedds_cpp")
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let o = Command::new(&python)
+        .arg(root().join("tests/interop/rmw_cyclonedds_client.py"))
+        .args([
+            "params",
+            "--node",
+            "/scanner/line_matcher",
+            "--get",
+            "method,max_pending",
+            "--set",
+            "method=spacetime,max_pending=99",
+            "--describe",
+            "method,max_pending",
+        ])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .output()
+        .unwrap();
+    node.kill().ok();
+    node.wait().ok();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "rmw_cyclonedds_client: {stdout} {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let r: Value = serde_json::from_str(stdout.trim()).unwrap();
+    assert_eq!(r["get"]["method"], "paper");
+    let set = r["set"].as_array().unwrap();
+    assert_eq!(set.len(), 2);
+    assert_eq!(set[0]["name"], "method");
+    assert_eq!(set[0]["successful"], true, "{}", set[0]);
+    assert_eq!(set[1]["successful"], false, "{}", set[1]);
+    assert!(
+        set[1]["reason"]
+            .as_str()
+            .unwrap()
+            .contains("read when the node starts"),
+        "{}",
+        set[1]
+    );
+    assert_eq!(r["get_after_set"]["method"], "spacetime");
+    assert_eq!(r["get_after_set"]["max_pending"].as_i64(), Some(20));
+    let events = r["events"].as_array().unwrap();
+    assert_eq!(events.len(), 1, "one change, one event: {events:?}");
+    assert_eq!(events[0]["node"], "/scanner/line_matcher");
+    assert_eq!(events[0]["changed"]["method"], "spacetime");
+    assert!(events[0]["changed"].get("max_pending").is_none());
+    let d = r["describe"].as_array().unwrap();
+    assert_eq!(
+        (d[0]["name"].as_str(), d[0]["read_only"].as_bool()),
+        (Some("method"), Some(false))
+    );
+    assert_eq!(
+        (d[1]["name"].as_str(), d[1]["read_only"].as_bool()),
+        (Some("max_pending"), Some(true))
+    );
+}
+
 /// Runs `stereo_capture` (trigger mode, one scan of `frames` pairs at `rate_hz`,
 /// scale 0.1) on `domain` with `RMW_IMPLEMENTATION=rmw_cyclonedds_cpp`, and the
 /// Cyclone client with `client_args`; the client's JSON, and the capture's exit

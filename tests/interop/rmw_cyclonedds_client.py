@@ -12,6 +12,8 @@ second until answered), takes the reply whose header echoes its guid and
 sequence number, and prints one JSON object:
 
     params:  {"list": [names...], "get": {name: value...}, "describe": [{name, type, description, ...}...]}
+             with --set: also "set": [{name, successful, reason}...], "events": [{node, stamp_ns, changed: {name: value}}...]
+             (/parameter_events) and "get_after_set": {name: value...}
     trigger: {"success": bool, "message": str}
     action:  {"accepted": bool, "feedback": [[captured, expected]...], "status": int, "scan_id": str, ...}
 
@@ -92,6 +94,27 @@ class ListParametersResult(IdlStruct, typename="rcl_interfaces::msg::dds_::ListP
     prefixes: sequence[str] = _default(list)
 
 
+@dataclass
+class Parameter(IdlStruct, typename="rcl_interfaces::msg::dds_::Parameter_"):
+    name: str = ""
+    value: ParameterValue = _default(ParameterValue)
+
+
+@dataclass
+class SetParametersResult(IdlStruct, typename="rcl_interfaces::msg::dds_::SetParametersResult_"):
+    successful: bool = False
+    reason: str = ""
+
+
+@dataclass
+class ParameterEvent(IdlStruct, typename="rcl_interfaces::msg::dds_::ParameterEvent_"):
+    stamp: Time = _default(Time)
+    node: str = ""
+    new_parameters: sequence[Parameter] = _default(list)
+    changed_parameters: sequence[Parameter] = _default(list)
+    deleted_parameters: sequence[Parameter] = _default(list)
+
+
 # rcl_interfaces/srv with rmw_cyclonedds's request header in front.
 @dataclass
 class ListParametersRequest(IdlStruct, typename="rcl_interfaces::srv::dds_::ListParameters_Request_"):
@@ -134,6 +157,20 @@ class DescribeParametersResponse(IdlStruct, typename="rcl_interfaces::srv::dds_:
     guid: uint64 = 0
     seq: int64 = 0
     values: sequence[ParameterDescriptor] = _default(list)
+
+
+@dataclass
+class SetParametersRequest(IdlStruct, typename="rcl_interfaces::srv::dds_::SetParameters_Request_"):
+    guid: uint64 = 0
+    seq: int64 = 0
+    parameters: sequence[Parameter] = _default(list)
+
+
+@dataclass
+class SetParametersResponse(IdlStruct, typename="rcl_interfaces::srv::dds_::SetParameters_Response_"):
+    guid: uint64 = 0
+    seq: int64 = 0
+    results: sequence[SetParametersResult] = _default(list)
 
 
 # std_srvs/srv/Trigger with the header.
@@ -225,6 +262,29 @@ def value_of(v: ParameterValue):
     return {1: v.bool_value, 2: v.integer_value, 3: v.double_value, 4: v.string_value}.get(v.type)
 
 
+def value_from_text(text: str) -> ParameterValue:
+    """A value as `ros2 param set` reads one (YAML scalar): bool, integer, double or string."""
+    low = text.strip().lower()
+    if low in ("true", "false"):
+        return ParameterValue(type=1, bool_value=low == "true")
+    try:
+        return ParameterValue(type=2, integer_value=int(text))
+    except ValueError:
+        pass
+    try:
+        return ParameterValue(type=3, double_value=float(text))
+    except ValueError:
+        return ParameterValue(type=4, string_value=text)
+
+
+# rclcpp's ParameterEventsQoS: reliable, volatile, keep last 1000.
+EVENTS_QOS = Qos(
+    Policy.Reliability.Reliable(duration(seconds=1)),
+    Policy.Durability.Volatile,
+    Policy.History.KeepLast(1000),
+)
+
+
 def valid(samples):
     """The samples with data (a writer that goes away shows up as an InvalidSample)."""
     return [x for x in samples if not isinstance(x, InvalidSample)]
@@ -270,6 +330,38 @@ def params(dp, args, deadline: float) -> dict:
     names = split(args.get)
     r = c.call(GetParametersRequest(names=names), deadline)
     out["get"] = {n: value_of(v) for n, v in zip(names, r.values)}
+    if args.set:
+        # As `ros2 param set NODE NAME VALUE`, one call per parameter, with
+        # /parameter_events read meanwhile (as `ros2 param` users watch it).
+        events = DataReader(dp, Topic(dp, "rt/parameter_events", ParameterEvent), qos=EVENTS_QOS)
+        c = Caller(dp, f"{args.node}/set_parameters", SetParametersRequest, SetParametersResponse)
+        while not events.get_matched_publications():
+            if time.monotonic() > deadline:
+                raise TimeoutError("/parameter_events: no publisher matched")
+            time.sleep(0.05)
+        out["set"] = []
+        for item in split(args.set):
+            name, _, text = item.partition("=")
+            r = c.call(SetParametersRequest(parameters=[Parameter(name=name, value=value_from_text(text))]), deadline)
+            out["set"].append({"name": name, "successful": r.results[0].successful, "reason": r.results[0].reason})
+        # The events of the successful sets, waited for at most 5 s.
+        want = sum(1 for s in out["set"] if s["successful"])
+        out["events"] = []
+        until = min(deadline, time.monotonic() + 5.0)
+        while time.monotonic() < until:
+            for e in valid(events.take(N=100)):
+                if e.node == args.node:
+                    out["events"].append({
+                        "node": e.node,
+                        "stamp_ns": e.stamp.sec * 1_000_000_000 + e.stamp.nanosec,
+                        "changed": {p.name: value_of(p.value) for p in e.changed_parameters},
+                    })
+            if len(out["events"]) >= want:
+                break
+            time.sleep(0.02)
+        c = Caller(dp, f"{args.node}/get_parameters", GetParametersRequest, GetParametersResponse)
+        r = c.call(GetParametersRequest(names=names), deadline)
+        out["get_after_set"] = {n: value_of(v) for n, v in zip(names, r.values)}
     c = Caller(dp, f"{args.node}/describe_parameters", DescribeParametersRequest, DescribeParametersResponse)
     r = c.call(DescribeParametersRequest(names=split(args.describe)), deadline)
     out["describe"] = [
@@ -331,6 +423,9 @@ def main() -> int:
     p.add_argument("--node", required=True, help="fully qualified node name, e.g. /scanner/line_matcher")
     p.add_argument("--get", default="", help="comma-separated names to get")
     p.add_argument("--describe", default="", help="comma-separated names to describe")
+    p.add_argument("--set", default="",
+                   help="comma-separated NAME=VALUE to set (as ros2 param set; VALUE read as bool, int, float or string), "
+                        "then /parameter_events and the --get names again")
     t = sub.add_parser("trigger", help="call a std_srvs/Trigger service")
     t.add_argument("--service", required=True, help="fully qualified service name, e.g. /scanner/stereo_capture/capture")
     a = sub.add_parser("action", help="send one goal of linematch_msgs/action/Scan and wait for its result")

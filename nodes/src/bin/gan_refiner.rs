@@ -26,7 +26,13 @@ fn run() -> Result<(), NodeError> {
     let rough = ros.subscribe(topics::FLOW_ROUGH)?;
     ros.advertise(topics::FLOW_REFINED, &Msg::Image(Default::default()))?;
     let mut bad = 0u64;
+    ros.accept_param_updates();
     while !ros.stopping() && !r.finished() {
+        if let Some(np) = ros.param_update::<RefinerParams>() {
+            if let Err(e) = r.set_params(np) {
+                eprintln!("[{name}] warning: parameter change not applied: {e}");
+            }
+        }
         let mut busy = false;
         for img in take_all(&tl, &mut bad) {
             busy = true;

@@ -49,7 +49,13 @@ fn run() -> Result<(), NodeError> {
     )?;
     let mut bad = 0u64;
     let mut reported = 0usize;
+    ros.accept_param_updates();
     while !ros.stopping() && !m.finished() {
+        if let Some(np) = ros.param_update::<MatcherParams>() {
+            if let Err(e) = m.set_params(np) {
+                eprintln!("[{name}] warning: parameter change not applied: {e}");
+            }
+        }
         for (i, s) in infos.iter().enumerate() {
             for info in take_all(s, &mut bad) {
                 m.on_camera_info(i, info);

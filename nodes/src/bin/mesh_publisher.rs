@@ -33,7 +33,11 @@ fn run() -> Result<(), NodeError> {
     ros.advertise(topics::MESH, &Msg::Mesh(Default::default()))?;
     ros.advertise(topics::MESH_MARKER, &Msg::Marker(Default::default()))?;
     let mut bad = 0u64;
+    ros.accept_param_updates();
     while !ros.stopping() && !m.finished() {
+        if let Some(np) = ros.param_update::<MeshParamsNode>() {
+            m.set_params(np);
+        }
         let mut busy = false;
         for (i, s) in infos.iter().enumerate() {
             for info in take_all(s, &mut bad) {

@@ -60,7 +60,9 @@ pub fn run_capture(
     let mut action = ScanActionPort::new(ros.scan_action_server()?, &name);
     let mut goal_requested = false;
     let drops = Drops::default();
-    let period = Duration::from_secs_f64(1.0 / p.rate_hz);
+    let mut period = Duration::from_secs_f64(1.0 / p.rate_hz);
+    // `rate_hz` may change between scans (`ros2 param set`): taken at each start.
+    ros.accept_param_updates();
     ros.pause_serving(p.start_delay_s, || {});
     while !ros.stopping() && !cap.finished() {
         // Wait for the subscribers of the scan's bookkeeping.
@@ -125,6 +127,10 @@ pub fn run_capture(
         let n = ros.subscription_count(topics::SCAN_EVENTS)
             + sink.local_subscribers(topics::SCAN_EVENTS);
         eprintln!("[{name}] scan starts ({n} subscriber(s) of scan_events)");
+        if let Some(np) = ros.param_update::<CaptureParams>() {
+            eprintln!("[{name}] this scan's frame pairs at {} Hz", np.rate_hz);
+            period = Duration::from_secs_f64(1.0 / np.rate_hz);
+        }
         let started = Instant::now();
         let out = cap.start_scan(ros.now())?;
         sink.publish(ros, out)?;

@@ -46,6 +46,8 @@ impl Default for RefinerParams {
 
 impl NodeParams for RefinerParams {
     const NODE: &'static str = "gan_refiner";
+    /// Applied from the next flow ([`GanRefiner::set_params`]).
+    const WRITABLE: &'static [&'static str] = &["complete_holes", "valid_threshold_logit"];
     fn specs() -> &'static [ParamSpec] {
         const S: &[ParamSpec] = &[
             ParamSpec { name: "model", description: "LineMatchGAN ONNX model (e.g. models/linematchgan.onnx); empty = pass-through (rough flow republished unchanged, flagged in /diagnostics)", unit: "path", range: Range::Any },
@@ -95,6 +97,18 @@ impl GanRefiner {
             drops: Drops::default(),
             published: 0,
         })
+    }
+
+    /// New values of the writable parameters (`complete_holes`,
+    /// `valid_threshold_logit`), used from the next flow on (a flow is one
+    /// scan, refined at once); the other fields of `p` are ignored.
+    pub fn set_params(&mut self, p: RefinerParams) -> Result<(), NodeError> {
+        if let Some(Refiner::Model(m)) = self.refiner.as_mut() {
+            m.set_valid_threshold_logit(p.valid_threshold_logit as f32)?;
+        }
+        self.params.valid_threshold_logit = p.valid_threshold_logit;
+        self.params.complete_holes = p.complete_holes;
+        Ok(())
     }
 
     /// `pass-through` or the refiner kind (`gan`).

@@ -59,6 +59,13 @@ impl Default for MatcherParams {
 
 impl NodeParams for MatcherParams {
     const NODE: &'static str = "line_matcher";
+    /// Applied at the next START ([`LineMatcher::set_params`]).
+    const WRITABLE: &'static [&'static str] = &[
+        "method",
+        "complete_wait_s",
+        "idle_timeout_s",
+        "min_coverage",
+    ];
     fn specs() -> &'static [ParamSpec] {
         const S: &[ParamSpec] = &[
             ParamSpec { name: "method", description: "line matcher: the paper's Algorithm 1 or spacetime (temporal peak)", unit: "-", range: Range::Choice(&["paper", "spacetime"]) },
@@ -166,6 +173,8 @@ pub struct LineMatcher {
     ended_starts: std::collections::VecDeque<i64>,
     pub drops: Drops,
     pub reports: Vec<ScanReport>,
+    /// Writable parameters set at run time, for the next scan.
+    pending: Option<(MatcherParams, Method)>,
 }
 
 const NODE: &str = "line_matcher";
@@ -185,7 +194,29 @@ impl LineMatcher {
             ended_starts: Default::default(),
             drops: Drops::default(),
             reports: Vec::new(),
+            pending: None,
         })
+    }
+
+    /// New values of the writable parameters ([`MatcherParams`]'s
+    /// `WRITABLE`), taking effect at the next scan's START (a scan under way
+    /// keeps its method and timeouts); the other fields of `p` are ignored.
+    /// An unknown method is an error and changes nothing.
+    pub fn set_params(&mut self, p: MatcherParams) -> Result<(), NodeError> {
+        let method = Method::from_name(&p.method)
+            .ok_or_else(|| NodeError::param("method", format!("unknown method `{}`", p.method)))?;
+        let mut next = self.params.clone();
+        next.method = p.method;
+        next.complete_wait_s = p.complete_wait_s;
+        next.idle_timeout_s = p.idle_timeout_s;
+        next.min_coverage = p.min_coverage;
+        if self.scan.is_none() {
+            self.params = next;
+            self.method = method;
+        } else {
+            self.pending = Some((next, method));
+        }
+        Ok(())
     }
 
     /// The matcher's `/diagnostics` values (the executable and the container
@@ -327,6 +358,10 @@ impl LineMatcher {
     }
 
     fn start(&mut self, ev: ScanEvent) {
+        if let Some((p, m)) = self.pending.take() {
+            self.params = p;
+            self.method = m;
+        }
         let rig = match self.rig.rig() {
             Ok(r) => r.clone(),
             Err(why) => {

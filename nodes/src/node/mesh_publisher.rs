@@ -54,6 +54,8 @@ impl Default for MeshParamsNode {
 
 impl NodeParams for MeshParamsNode {
     const NODE: &'static str = "mesh_publisher";
+    /// Applied from the next scan ([`MeshPublisher::set_params`]).
+    const WRITABLE: &'static [&'static str] = &["output_dir", "max_edge_factor"];
     fn specs() -> &'static [ParamSpec] {
         const S: &[ParamSpec] = &[
             ParamSpec { name: "input", description: "which flow to triangulate: flow/refined or flow/rough", unit: "-", range: Range::Choice(&["refined", "rough"]) },
@@ -113,6 +115,14 @@ fn parse_formats(s: &str) -> Result<Vec<MeshFormat>, NodeError> {
 }
 
 impl MeshPublisher {
+    /// New values of the writable parameters (`output_dir`,
+    /// `max_edge_factor`), used from the next scan's flow on (a scan is meshed
+    /// at once when its flow comes); the other fields of `p` are ignored.
+    pub fn set_params(&mut self, p: MeshParamsNode) {
+        self.params.output_dir = p.output_dir;
+        self.params.max_edge_factor = p.max_edge_factor;
+    }
+
     pub fn new(params: MeshParamsNode) -> Result<MeshPublisher, NodeError> {
         Ok(MeshPublisher {
             formats: parse_formats(&params.mesh_formats)?,

@@ -18,6 +18,7 @@ pub mod inspector;
 pub mod line_matcher;
 pub mod mesh_publisher;
 pub mod param_services;
+pub mod param_table;
 pub mod params;
 pub mod raw;
 pub mod ros;

@@ -51,6 +51,19 @@ pub trait NodeParams: Serialize + DeserializeOwned + Default + Clone {
     const NODE: &'static str;
     /// One spec per field, in field order.
     fn specs() -> &'static [ParamSpec];
+    /// The parameters safe to change between scans: settable at run time
+    /// (`ros2 param set`, taking effect at the next scan); the others are read
+    /// only (see `param_table.rs`).
+    const WRITABLE: &'static [&'static str] = &[];
+}
+
+/// How a parameter may change, for the parameter file and the help table.
+pub fn mutability<P: NodeParams>(name: &str) -> &'static str {
+    if P::WRITABLE.contains(&name) {
+        "settable at run time, from the next scan"
+    } else {
+        "read at start"
+    }
 }
 
 fn defaults_object<P: NodeParams>() -> Result<Map<String, Value>, NodeError> {
@@ -73,8 +86,14 @@ pub fn defaults_yaml<P: NodeParams>() -> Result<String, NodeError> {
     );
     for spec in P::specs() {
         let v = defaults.get(spec.name).cloned().unwrap_or(Value::Null);
+        // Only the writable ones are marked (read at start is the rule).
+        let changes = if P::WRITABLE.contains(&spec.name) {
+            format!("; {}", mutability::<P>(spec.name))
+        } else {
+            String::new()
+        };
         s += &format!(
-            "    # {} [unit: {}; range: {}]\n    {}: {}\n",
+            "    # {} [unit: {}; range: {}{changes}]\n    {}: {}\n",
             spec.description,
             spec.unit,
             spec.range.describe(),
@@ -89,16 +108,17 @@ pub fn defaults_yaml<P: NodeParams>() -> Result<String, NodeError> {
 pub fn help_table<P: NodeParams>() -> String {
     let defaults = defaults_object::<P>().unwrap_or_default();
     let mut s = String::from(
-        "| parameter | default | unit | range | description |\n|---|---|---|---|---|\n",
+        "| parameter | default | unit | range | changes | description |\n|---|---|---|---|---|---|\n",
     );
     for spec in P::specs() {
         let v = defaults.get(spec.name).cloned().unwrap_or(Value::Null);
         s += &format!(
-            "| `{}` | `{}` | {} | {} | {} |\n",
+            "| `{}` | `{}` | {} | {} | {} | {} |\n",
             spec.name,
             v,
             spec.unit,
             spec.range.describe(),
+            mutability::<P>(spec.name),
             spec.description
         );
     }
@@ -256,7 +276,8 @@ pub fn use_sim_time(
     })
 }
 
-fn check_range(spec: &ParamSpec, v: &Value) -> Result<(), NodeError> {
+/// Whether `v` is in `spec`'s range (a number in `[min, max]`, one of the choices).
+pub fn check_range(spec: &ParamSpec, v: &Value) -> Result<(), NodeError> {
     match spec.range {
         Range::Any => Ok(()),
         Range::Num(lo, hi) => match v.as_f64() {

@@ -20,7 +20,7 @@ use serde::Serialize;
 
 use super::clock::{ClockReader, NodeClock};
 use super::diagnostics::Diagnostics;
-use super::param_services::{ParamServices, ParamTable};
+use super::param_services::{ParamServices, ParamTable, SharedTable};
 use super::params::{self, NodeParams};
 use super::{topics, Msg, NodeError, Out};
 
@@ -244,6 +244,8 @@ pub struct RosNode {
     pub node: Node,
     _context: Context,
     _param_services: ParamServices,
+    params: SharedTable,
+    params_seen: u64,
     _clock_reader: Option<ClockReader>,
     clock: NodeClock,
     name: String,
@@ -295,10 +297,16 @@ impl RosNode {
         let fully_qualified = format!("{}/{name}", namespace.trim_end_matches('/'));
         let sim_time = use_sim_time_of(args, P::NODE)?;
         let clock = NodeClock::new(sim_time);
+        let params = Arc::new(std::sync::Mutex::new(ParamTable::new(p, sim_time)));
+        let events = node
+            .create_publisher(&context.get_parameter_events_topic(), None)
+            .map_err(|e| err("publisher /parameter_events", e))?;
         let param_services = ParamServices::start(
             &mut node,
             &fully_qualified,
-            ParamTable::new(p, sim_time),
+            Arc::clone(&params),
+            events,
+            clock.clone(),
             Arc::clone(&shutdown),
         )?;
         let clock_reader = if sim_time {
@@ -355,6 +363,8 @@ impl RosNode {
             node,
             _context: context,
             _param_services: param_services,
+            params,
+            params_seen: 0,
             _clock_reader: clock_reader,
             clock,
             name,
@@ -494,6 +504,31 @@ impl RosNode {
     /// [`super::diagnostics`]).
     pub fn diagnostics(&mut self, status: impl FnOnce() -> DiagnosticStatus) {
         self.diag.update(status);
+    }
+
+    /// From now on the node applies changes of its writable parameters
+    /// (`NodeParams::WRITABLE`), taking them with [`RosNode::param_update`];
+    /// until then a set of one is refused, saying why.
+    pub fn accept_param_updates(&self) {
+        super::param_services::lock(&self.params).accept_updates();
+    }
+
+    /// The node's parameters with the changes set through `~/set_parameters`,
+    /// when there were any since the last call (the node applies them at its
+    /// next scan).
+    pub fn param_update<P: NodeParams>(&mut self) -> Option<P> {
+        let t = super::param_services::lock(&self.params);
+        if t.generation() == self.params_seen {
+            return None;
+        }
+        self.params_seen = t.generation();
+        match t.params::<P>() {
+            Ok(p) => Some(p),
+            Err(e) => {
+                eprintln!("[{}] warning: parameter change not applied: {e}", self.name);
+                None
+            }
+        }
     }
 
     /// The node's clock: the system clock, or `/clock` with `use_sim_time`.

@@ -91,6 +91,8 @@ impl Default for CaptureParams {
 
 impl NodeParams for CaptureParams {
     const NODE: &'static str = "stereo_capture";
+    /// The pace of the next scan's frames (capture_loop.rs applies it).
+    const WRITABLE: &'static [&'static str] = &["rate_hz"];
     fn specs() -> &'static [ParamSpec] {
         const S: &[ParamSpec] = &[
             ParamSpec { name: "source", description: "where frames come from: the built-in simulator, a sample folder with frames/, or the scans recorded in an MCAP bag", unit: "-", range: Range::Choice(&["sim", "dataset", "bag"]) },
