@@ -603,3 +603,81 @@ fn regression_every_frame_has_a_camera_info_of_its_stamp() {
     }
     assert_eq!(frames, 2 * 80);
 }
+
+/// Issue 16: a writable parameter set at run time takes effect at the next
+/// scan: the matcher keeps the scan under way on its method and timeouts, and
+/// the next START takes the new ones; between scans a set applies at once.
+#[test]
+fn a_parameter_set_during_a_scan_takes_effect_at_the_next_scan() {
+    let mut cap = Capture::new(CaptureParams {
+        scale: 0.25,
+        line_positions: 10,
+        scans: 2,
+        ..CaptureParams::default()
+    })
+    .unwrap();
+    let mut m = LineMatcher::new(MatcherParams::default()).unwrap();
+    m.drops.quiet = true;
+    assert_eq!(m.params.method, "paper");
+    let feed = |m: &mut LineMatcher, outs: Vec<Out>| {
+        for o in outs {
+            match o.msg {
+                Msg::CameraInfo(ci) => {
+                    let w = [
+                        topics::LEFT_INFO,
+                        topics::RIGHT_INFO,
+                        topics::PROJECTOR_INFO,
+                    ]
+                    .iter()
+                    .position(|t| *t == o.topic)
+                    .unwrap();
+                    m.on_camera_info(w, ci);
+                }
+                Msg::Tf(tf) => m.on_tf(tf),
+                Msg::ScanEvent(ev) => drop(m.on_scan_event(ev)),
+                Msg::FrameInfo(fi) => drop(m.on_frame_info(fi)),
+                Msg::Image(i) if o.topic == topics::LEFT_IMAGE => drop(m.on_image(0, i)),
+                Msg::Image(i) if o.topic == topics::RIGHT_IMAGE => drop(m.on_image(1, i)),
+                _ => {}
+            }
+        }
+    };
+    let sec = |s: f64| Time::from_nanos(1_700_000_000_000_000_000 + (s * 1e9) as i64);
+    feed(&mut m, cap.static_messages(sec(0.0)));
+    feed(&mut m, cap.start_scan(sec(1.0)).unwrap());
+    let changed = MatcherParams {
+        method: "spacetime".into(),
+        complete_wait_s: 2.0,
+        max_pending: 3, // read only: not taken
+        ..MatcherParams::default()
+    };
+    let mut k = 0;
+    while cap.scanning() {
+        if k == 3 {
+            m.set_params(changed.clone()).unwrap();
+        }
+        if k > 3 && cap.scanning() {
+            assert_eq!(
+                m.params.method, "paper",
+                "the scan under way keeps its method"
+            );
+            assert_eq!(m.params.complete_wait_s, 0.5);
+        }
+        feed(&mut m, cap.step(sec(1.1 + k as f64 * 0.01)).unwrap());
+        k += 1;
+    }
+    assert_eq!(m.reports.len(), 1, "scan 1 matched");
+    feed(&mut m, cap.start_scan(sec(2.0)).unwrap());
+    assert_eq!(
+        m.params.method, "spacetime",
+        "the next START takes the new method"
+    );
+    assert_eq!(m.params.complete_wait_s, 2.0);
+    assert_eq!(m.params.max_pending, MatcherParams::default().max_pending);
+    // An unknown method is refused and changes nothing.
+    let bad = MatcherParams {
+        method: "magic".into(),
+        ..MatcherParams::default()
+    };
+    assert!(m.set_params(bad).is_err());
+}
