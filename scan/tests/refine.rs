@@ -140,7 +140,8 @@ fn sizes_that_are_not_multiples_are_padded_and_cropped() {
     // Crop the fixture to 45×37 (not multiples of 16): the output has the input's
     // size, and away from the crop border (beyond the U-Net's reach, so only far
     // from the new edge) it stays close to the uncropped result. No exact value
-    // is promised near the edge, so only size and finiteness are checked there.
+    // is promised near the edge, so only size and finiteness are checked here; the
+    // exact check of padding and tiling is tests/refine_tiling.rs (pointwise model).
     let mut model = RefineModel::load(&fixture_dir().join("tiny.onnx"), 1).unwrap();
     let (flow, left, right, w, _) = fixture_inputs();
     let (cw, ch) = (45usize, 37usize);
