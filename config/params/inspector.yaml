@@ -17,6 +17,10 @@ inspector:
     rig_file: ""
     # folder for the per-part reports <output_dir>/<scan_id>/ (inspection.json, deviation.ply, report.md, report.html, deviation_map.png, histogram.svg; never overwritten); empty = publish only [unit: path; range: any]
     output_dir: ""
+    # results database each verdict is recorded in: a SQLite file or postgres://user:pass@host:port/db; empty = <output_dir>/results.sqlite when output_dir is set; none = no database. A failure is logged and shown on /diagnostics; the node keeps running [unit: -; range: any]
+    db: ""
+    # production run / batch recorded with each part (linematch spc --run) [unit: -; range: any]
+    run_id: ""
     # verdicts to publish before exiting, 0 = run until stopped [unit: 1; range: 0 – 1000000000]
     scans: 0
     # time to keep running after the last verdict so reliable messages are delivered [unit: s; range: 0 – 3600]

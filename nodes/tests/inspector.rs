@@ -193,6 +193,27 @@ fn a_dented_part_fails_at_the_dent_and_the_nominal_part_passes() {
     // Two reports, never one over the other.
     assert_ne!(dented.report_path, nominal.report_path);
     assert_eq!(insp.scans_done(), 2);
+    for f in ["report.html", "deviation_map.png", "histogram.svg"] {
+        assert!(Path::new(&dented.report_path).join(f).is_file(), "{f}");
+    }
+    // Both parts are in the default database, <output_dir>/results.sqlite,
+    // with their verdicts and the dent's defect row.
+    assert_eq!(insp.db_failures, 0, "{:?}", insp.db_last_error);
+    let db = rusqlite::Connection::open(dir.path().join("inspection/results.sqlite")).unwrap();
+    let rows: Vec<(String, String, String)> = db
+        .prepare("SELECT scan_id, verdict, report_dir FROM parts ORDER BY id")
+        .unwrap()
+        .query_map([], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)))
+        .unwrap()
+        .collect::<Result<_, _>>()
+        .unwrap();
+    assert_eq!(rows.len(), 2, "{rows:?}");
+    assert_eq!((rows[0].1.as_str(), rows[1].1.as_str()), ("pass", "fail"));
+    assert_eq!(rows[1].2, dented.report_path);
+    let defects: i64 = db
+        .query_row("SELECT COUNT(*) FROM defects d JOIN parts p ON p.id = d.part_id WHERE p.verdict = 'fail'", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(defects as usize, dented.defect_centres.len());
 
     // The nominal scan's points against another part (the block without its
     // step): never a pass.

@@ -48,6 +48,71 @@ pub struct InspectArgs {
     /// Replace the output folder if it exists.
     #[arg(long)]
     pub force: bool,
+    /// Results database the part is recorded in: a SQLite file (`PATH` or
+    /// `sqlite:PATH`, created when missing) or `postgres://user:pass@host:port/db`
+    /// (also postgresql://). Default: `results.sqlite` beside the output folder
+    /// (`DIR/../results.sqlite`), so the parts inspected into one folder share
+    /// one database.
+    #[arg(long, value_name = "URL", conflicts_with = "no_db")]
+    pub db: Option<String>,
+    /// Record nothing in a database.
+    #[arg(long)]
+    pub no_db: bool,
+    /// The part's id in the database; default: the scan's file or folder name.
+    #[arg(long, value_name = "ID")]
+    pub part_id: Option<String>,
+    /// The production run / batch the part belongs to (`linematch spc --run`).
+    #[arg(long, value_name = "ID", default_value = "")]
+    pub run: String,
+}
+
+/// The default database of an output folder: `results.sqlite` beside it.
+pub fn default_db(out: &Path) -> PathBuf {
+    let abs = std::path::absolute(out).unwrap_or_else(|_| out.to_path_buf());
+    abs.parent()
+        .map(|p| p.join("results.sqlite"))
+        .unwrap_or_else(|| PathBuf::from("results.sqlite"))
+}
+
+/// Records the part; the error says what was written already.
+fn record(
+    a: &InspectArgs,
+    report: &inspect::Inspection,
+    scan_path: &Path,
+    dir: &Path,
+) -> anyhow::Result<Option<String>> {
+    if a.no_db {
+        return Ok(None);
+    }
+    let db =
+        a.db.clone()
+            .unwrap_or_else(|| default_db(&a.out).display().to_string());
+    let part_id = a.part_id.clone().unwrap_or_else(|| {
+        a.scan
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| a.scan.display().to_string())
+    });
+    let rec = results::PartRecord::from_inspection(
+        report,
+        &part_id,
+        &a.run,
+        chrono::Utc::now(),
+        &scan_path.display().to_string(),
+        &a.reference.display().to_string(),
+        Some(dir),
+    );
+    let stored = results::Store::open(&db).and_then(|mut s| {
+        let id = s.insert(&rec)?;
+        Ok((s.location().display(), id))
+    });
+    match stored {
+        Ok((loc, id)) => Ok(Some(format!("recorded part `{part_id}` as #{id} in {loc}"))),
+        Err(e) => Err(anyhow::Error::new(e).context(format!(
+            "the verdict and report were written to {}, but the part was not recorded in the results database",
+            dir.display()
+        ))),
+    }
 }
 
 fn bad(what: &str, reason: String) -> anyhow::Error {
@@ -169,6 +234,7 @@ pub fn run(a: InspectArgs) -> anyhow::Result<()> {
         &a.reference.display().to_string(),
     )?;
     let dir = out.commit()?;
+    let recorded = record(&a, &report, &scan_path, &dir);
     println!(
         "{}: {}\nalignment rms {:.4} mm, overlap {:.1} %, {} defect(s), {:.2} s\nwrote {}",
         report.verdict,
@@ -179,5 +245,8 @@ pub fn run(a: InspectArgs) -> anyhow::Result<()> {
         secs,
         dir.join("report.html").display()
     );
+    if let Some(line) = recorded? {
+        println!("{line}");
+    }
     Ok(())
 }

@@ -20,6 +20,7 @@ mod refine;
 mod request;
 mod scan;
 mod sim;
+mod spc;
 
 use clap::{Parser, Subcommand};
 
@@ -47,6 +48,8 @@ pub enum Command {
     Metrology(metrology::MetrologyArgs),
     /// Inspect a scan against the part's CAD: align, deviations, defects, coverage, verdict (pass/fail/uncertain).
     Inspect(inspect::InspectArgs),
+    /// Statistical process control over the results database: per feature n, mean, sigma, Cp/Cpk, yield, I-MR chart PNG.
+    Spc(spc::SpcArgs),
     /// Start the ROS 2 nodes of a launch file (config/launch/demo.yaml) as processes.
     Launch(launch::LaunchArgs),
     /// Record the suite's topics into an MCAP bag (runs the bag_recorder node; FILE = its output).
@@ -88,6 +91,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Scan(a) => scan::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Inspect(a) => inspect::run(a),
+        Command::Spc(a) => spc::run(a),
         Command::Metrology(a) => metrology::run(a),
         Command::Match(a) => matchcmd::run(a),
         Command::Refine(a) => refine::run(a),

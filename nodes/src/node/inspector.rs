@@ -50,6 +50,8 @@ pub struct InspectorParams {
     pub max_edge_factor: f64,
     pub rig_file: String,
     pub output_dir: String,
+    pub db: String,
+    pub run_id: String,
     pub scans: u32,
     pub linger_s: f64,
 }
@@ -65,6 +67,8 @@ impl Default for InspectorParams {
             max_edge_factor: 8.0,
             rig_file: String::new(),
             output_dir: String::new(),
+            db: String::new(),
+            run_id: String::new(),
             scans: 0,
             linger_s: 1.0,
         }
@@ -83,6 +87,8 @@ impl NodeParams for InspectorParams {
             ParamSpec { name: "max_edge_factor", description: "meshing of the cloud before inspection: longest triangle edge as a multiple of the pixel footprint z/f (as mesh_publisher's)", unit: "1", range: Range::Num(1.0, 100.0) },
             ParamSpec { name: "rig_file", description: "rig calibration YAML; empty = from the camera_info topics and /tf_static", unit: "path", range: Range::Any },
             ParamSpec { name: "output_dir", description: "folder for the per-part reports <output_dir>/<scan_id>/ (inspection.json, deviation.ply, report.md, report.html, deviation_map.png, histogram.svg; never overwritten); empty = publish only", unit: "path", range: Range::Any },
+            ParamSpec { name: "db", description: "results database each verdict is recorded in: a SQLite file or postgres://user:pass@host:port/db; empty = <output_dir>/results.sqlite when output_dir is set; none = no database. A failure is logged and shown on /diagnostics; the node keeps running", unit: "-", range: Range::Any },
+            ParamSpec { name: "run_id", description: "production run / batch recorded with each part (linematch spc --run)", unit: "-", range: Range::Any },
             ParamSpec { name: "scans", description: "verdicts to publish before exiting, 0 = run until stopped", unit: "1", range: Range::Num(0.0, 1e9) },
             ParamSpec { name: "linger_s", description: "time to keep running after the last verdict so reliable messages are delivered", unit: "s", range: Range::Num(0.0, 3600.0) },
         ];
@@ -114,6 +120,11 @@ pub struct Inspector {
     scans: BTreeMap<i64, String>,
     pub drops: Drops,
     pub reports: Vec<VerdictReport>,
+    /// The results database, opened at the first part (again after a failure).
+    db: Option<results::Store>,
+    /// Parts not recorded, and the last cause.
+    pub db_failures: u64,
+    pub db_last_error: Option<String>,
 }
 
 fn decision_code(d: Decision) -> u8 {
@@ -180,6 +191,9 @@ impl Inspector {
             scans: BTreeMap::new(),
             drops: Drops::default(),
             reports: Vec::new(),
+            db: None,
+            db_failures: 0,
+            db_last_error: None,
         })
     }
 
@@ -315,6 +329,7 @@ impl Inspector {
                 }
             }
         };
+        self.record(&r, &scan_id, output_dir.as_deref());
         eprintln!(
             "[{NODE}] scan {scan_id}: {}: {} (alignment rms {:.4} mm, overlap {:.1} %, {} defect(s), {:.2} s){}",
             r.verdict,
@@ -369,6 +384,57 @@ impl Inspector {
     }
 }
 
+impl Inspector {
+    /// The database location of the params: `None` for `none`, or no
+    /// `db` and no `output_dir`.
+    pub fn db_location(&self) -> Option<String> {
+        match self.params.db.as_str() {
+            "none" => None,
+            "" if self.params.output_dir.is_empty() => None,
+            "" => Some(
+                Path::new(&self.params.output_dir)
+                    .join("results.sqlite")
+                    .display()
+                    .to_string(),
+            ),
+            db => Some(db.to_string()),
+        }
+    }
+
+    /// Records an inspected part; a failure is logged and kept for
+    /// /diagnostics, and the node goes on.
+    fn record(&mut self, r: &inspect::Inspection, scan_id: &str, dir: Option<&Path>) {
+        let Some(loc) = self.db_location() else {
+            return;
+        };
+        let rec = results::PartRecord::from_inspection(
+            r,
+            scan_id,
+            &self.params.run_id,
+            chrono::Utc::now(),
+            "",
+            &self.params.reference,
+            dir,
+        );
+        let res = match self.db.as_mut() {
+            Some(s) => s.insert(&rec),
+            None => results::Store::open(&loc).and_then(|mut s| {
+                let id = s.insert(&rec)?;
+                self.db = Some(s);
+                Ok(id)
+            }),
+        };
+        if let Err(e) = res {
+            // Reopen at the next part: the server may be back, the lock gone.
+            self.db = None;
+            self.db_failures += 1;
+            let text = format!("scan {scan_id} not recorded: {e}");
+            eprintln!("[{NODE}] error: results database: {text}");
+            self.db_last_error = Some(text);
+        }
+    }
+}
+
 fn write_report(
     dir: &Path,
     r: &inspect::inspection::Inspection,
@@ -379,8 +445,16 @@ fn write_report(
     reference: &str,
 ) -> Result<PathBuf, String> {
     let out = AtomicDir::new(dir, false).map_err(|e| e.to_string())?;
-    inspect::output::write_outputs(out.path(), r, mesh, per_point, reference_mesh, scan_id, reference)
-        .map_err(|e| e.to_string())?;
+    inspect::output::write_outputs(
+        out.path(),
+        r,
+        mesh,
+        per_point,
+        reference_mesh,
+        scan_id,
+        reference,
+    )
+    .map_err(|e| e.to_string())?;
     out.commit().map_err(|e| e.to_string())
 }
 
@@ -466,12 +540,29 @@ impl Inspector {
             KeyValue::new("uncertain", count(Decision::Uncertain).to_string()),
             KeyValue::new("reference", self.params.reference.clone()),
         ];
+        if let Some(loc) = self.db_location() {
+            values.push(KeyValue::new(
+                "db",
+                results::store::Location::parse(&loc)
+                    .map(|l| l.display())
+                    .unwrap_or(loc),
+            ));
+            values.push(KeyValue::new("db_failures", self.db_failures.to_string()));
+        }
         if let Some(last) = self.reports.last() {
             values.push(KeyValue::new(
                 "last",
                 format!("{}: {}: {}", last.scan_id, last.decision, last.reason),
             ));
         }
-        self.drops.status(name, values)
+        let mut st = self.drops.status(name, values);
+        if let Some(e) = &self.db_last_error {
+            st.level = msgs::diagnostic_msgs::DiagnosticStatus::ERROR;
+            st.message = format!(
+                "results database: {} part(s) not recorded; last: {e}",
+                self.db_failures
+            );
+        }
+        st
     }
 }
