@@ -141,11 +141,42 @@ fn panel(c: &mut Canvas, p: &Panel, title: &str) {
         let y = p.y(t);
         c.line((x0 + 1.0, y), (x1, y), GREY, 1, Some((2.0, 4.0)));
         c.line((x0 - 5.0, y), (x0, y), BLACK, 1, None);
-        let s = sig4(if t.abs() < step * 1e-6 { 0.0 } else { t });
+        let decimals = (-step.log10().floor()).max(0.0) as usize;
+        let s = format!("{:.decimals$}", if t.abs() < step * 1e-6 { 0.0 } else { t });
         c.text(x0 - 8.0 - text_w(&s, 1), y - 4.0, &s, BLACK, 1);
         t += step;
     }
     c.text(x0, p.top - 22.0, title, BLACK, 2);
+}
+
+type Label = (f64, String, Rgb<u8>);
+
+/// A horizontal line across the plot at `v`; its label is drawn by [`draw_labels`].
+fn hline(
+    c: &mut Canvas,
+    p: &Panel,
+    labels: &mut Vec<Label>,
+    v: f64,
+    col: Rgb<u8>,
+    dash: Option<(f64, f64)>,
+    label: &str,
+) {
+    if v.is_finite() {
+        let y = p.y(v);
+        c.line((LEFT, y), (W as f64 - RIGHT, y), col, 2, dash);
+        labels.push((y, format!("{label} {}", sig4(v)), col));
+    }
+}
+
+/// The labels at the lines' right ends, pushed apart where lines lie close.
+fn draw_labels(c: &mut Canvas, labels: &mut Vec<Label>) {
+    labels.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut last = f64::NEG_INFINITY;
+    for (y, text, col) in labels.drain(..) {
+        let y = y.max(last + 11.0);
+        c.text(W as f64 - RIGHT + 6.0, y - 4.0, &text, col, 1);
+        last = y;
+    }
 }
 
 fn nice_step(range: f64, n: usize) -> f64 {
@@ -229,22 +260,31 @@ pub fn control_chart(f: &FeatureStats, subtitle: &str) -> RgbImage {
         hi,
     };
     panel(&mut c, &pi, "Individuals");
-    let hline =
-        |c: &mut Canvas, p: &Panel, v: f64, col: Rgb<u8>, dash: Option<(f64, f64)>, label: &str| {
-            if v.is_finite() {
-                let y = p.y(v);
-                c.line((x0, y), (x1, y), col, 2, dash);
-                c.text(x1 + 6.0, y - 4.0, &format!("{label} {}", sig4(v)), col, 1);
-            }
-        };
-    hline(&mut c, &pi, f.i_cl, GREEN, None, "CL");
-    hline(&mut c, &pi, f.i_ucl, RED, Some((8.0, 5.0)), "UCL");
-    hline(&mut c, &pi, f.i_lcl, RED, Some((8.0, 5.0)), "LCL");
+    let mut labels = Vec::new();
+    hline(&mut c, &pi, &mut labels, f.i_cl, GREEN, None, "CL");
+    hline(
+        &mut c,
+        &pi,
+        &mut labels,
+        f.i_ucl,
+        RED,
+        Some((8.0, 5.0)),
+        "UCL",
+    );
+    hline(
+        &mut c,
+        &pi,
+        &mut labels,
+        f.i_lcl,
+        RED,
+        Some((8.0, 5.0)),
+        "LCL",
+    );
     if let Some(u) = f.usl {
-        hline(&mut c, &pi, u, ORANGE, Some((3.0, 3.0)), "USL");
+        hline(&mut c, &pi, &mut labels, u, ORANGE, Some((3.0, 3.0)), "USL");
     }
     if let Some(l) = f.lsl {
-        hline(&mut c, &pi, l, ORANGE, Some((3.0, 3.0)), "LSL");
+        hline(&mut c, &pi, &mut labels, l, ORANGE, Some((3.0, 3.0)), "LSL");
     }
     for i in 1..n {
         c.line(
@@ -264,6 +304,8 @@ pub fn control_chart(f: &FeatureStats, subtitle: &str) -> RgbImage {
         c.square(x_of(i), pi.y(*v), if col == RED { 4 } else { 3 }, col);
     }
 
+    draw_labels(&mut c, &mut labels);
+
     // Moving ranges.
     let mr: Vec<f64> = f.values.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
     let (_, mhi) = range_of(mr.iter().copied().chain([f.mr_ucl, 0.0]));
@@ -274,8 +316,17 @@ pub fn control_chart(f: &FeatureStats, subtitle: &str) -> RgbImage {
         hi: mhi,
     };
     panel(&mut c, &pm, "Moving range");
-    hline(&mut c, &pm, f.mr_cl, GREEN, None, "MR");
-    hline(&mut c, &pm, f.mr_ucl, RED, Some((8.0, 5.0)), "UCL");
+    hline(&mut c, &pm, &mut labels, f.mr_cl, GREEN, None, "MR");
+    hline(
+        &mut c,
+        &pm,
+        &mut labels,
+        f.mr_ucl,
+        RED,
+        Some((8.0, 5.0)),
+        "UCL",
+    );
+    draw_labels(&mut c, &mut labels);
     for i in 1..mr.len() {
         c.line(
             (x_of(i), pm.y(mr[i - 1])),

@@ -64,7 +64,9 @@ fn feature(name: &str, value: f64, unit: &str, lsl: Option<f64>, usl: Option<f64
 
 /// The features of an inspection, with their limits from the spec:
 /// `min_mm`, `max_mm`, `mean_mm` against the global band; `p95_abs_mm`
-/// against the larger half of the band (upper only); `in_tolerance_share`,
+/// against the larger half of the band (upper only); `filtered_min_mm`,
+/// `filtered_max_mm` (the filtered deviations defects are found on) against
+/// the band; `in_tolerance_share`,
 /// `robust_sigma_mm`, `alignment_rms_mm`, `overlap`, `coverage`, `defects`
 /// without limits; per region `region.NAME.max_abs_mm` (upper: its band's
 /// larger half) and `region.NAME.coverage` (lower: its minimum coverage).
@@ -83,6 +85,22 @@ pub fn features(r: &Inspection) -> Vec<Feature> {
             Some(b.upper_mm),
         ),
         feature("p95_abs_mm", d.p95_abs_mm, "mm", None, Some(half_max)),
+        // The filtered deviations defects are found on (the verdict's basis;
+        // the raw extremes above are single noisy points).
+        feature(
+            "filtered_min_mm",
+            r.filtered_deviation.min_mm,
+            "mm",
+            Some(b.lower_mm),
+            Some(b.upper_mm),
+        ),
+        feature(
+            "filtered_max_mm",
+            r.filtered_deviation.max_mm,
+            "mm",
+            Some(b.lower_mm),
+            Some(b.upper_mm),
+        ),
         feature("in_tolerance_share", d.in_tolerance_share, "1", None, None),
         feature("robust_sigma_mm", d.robust_sigma_mm, "mm", None, None),
         feature("alignment_rms_mm", r.alignment.rms_mm, "mm", None, None),
