@@ -39,7 +39,7 @@ echo "comparison of all methods: out/demo/compare/report.md"
 report="$(ls -d out/inspect/inspection/*/ 2>/dev/null | head -1)"
 if [ -n "$report" ] && [ -f "${report}inspection.json" ]; then
   verdict="$(grep -o '"verdict": *"[a-z]*"' "${report}inspection.json" | head -1 | sed 's/.*"\([a-z]*\)"$/\1/' | tr a-z A-Z)"
-  echo "verdict on the dented stepped block against its nominal CAD (±0.1 mm): $verdict (report: ${report}report.md)"
+  echo "verdict on the dented stepped block against its nominal CAD (±0.1 mm): $verdict (report: ${report}report.html)"
 else
   echo "inspection: no report under out/inspect/inspection/ (see the inspector's lines above)"
   exit 1
