@@ -305,3 +305,44 @@ fn a_missing_reference_or_a_broken_spec_is_an_error_naming_it() {
     .to_string();
     assert!(e.contains("spec.yaml"), "{e}");
 }
+
+#[test]
+fn an_unreachable_database_is_reported_on_diagnostics_and_the_node_goes_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let cad = dir.path().join("part.stl");
+    write_mm(&cad, &stepped_block(0.06, 0.04, 0.03, 0.015));
+    // A port nothing listens on: bound, then released.
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let mut insp = Inspector::new(InspectorParams {
+        reference: cad.display().to_string(),
+        reference_scale: 0.001,
+        tolerance_mm: TOLERANCE_MM,
+        output_dir: dir.path().join("inspection").display().to_string(),
+        db: format!("postgres://qc:secret@127.0.0.1:{port}/qc?connect_timeout=5"),
+        ..InspectorParams::default()
+    })
+    .unwrap();
+    insp.drops.quiet = true;
+    let outs = scan_through_nodes(&cad, "", &dir.path().join("nominal"), &mut insp);
+    // The verdict and the report are out all the same.
+    let v = verdicts(&outs);
+    assert_eq!(v.len(), 1);
+    assert_eq!(v[0].verdict, InspectionVerdict::PASS, "{}", v[0].summary);
+    assert!(Path::new(&v[0].report_path).join("report.html").is_file());
+    assert_eq!(insp.db_failures, 1);
+    let st = insp.status("inspector");
+    assert_eq!(st.level, msgs::diagnostic_msgs::DiagnosticStatus::ERROR);
+    assert!(
+        st.message.contains("1 part(s) not recorded"),
+        "{}",
+        st.message
+    );
+    assert!(st.message.contains("connecting"), "{}", st.message);
+    assert!(!st.message.contains("secret"), "{}", st.message);
+    // No SQLite file appeared instead.
+    assert!(!dir.path().join("inspection/results.sqlite").exists());
+}
