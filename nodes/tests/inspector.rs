@@ -271,6 +271,19 @@ fn an_aborted_scan_gets_an_uncertain_verdict_saying_so() {
         v[0].summary
     );
     assert_eq!(insp.scans_done(), 1);
+    // Recorded as an uncertain part with the reason, and no features.
+    let db = rusqlite::Connection::open(dir.path().join("inspection/results.sqlite")).unwrap();
+    let (id, verdict, reason): (String, String, String) = db
+        .query_row("SELECT scan_id, verdict, reason FROM parts", [], |r| {
+            Ok((r.get(0)?, r.get(1)?, r.get(2)?))
+        })
+        .unwrap();
+    assert_eq!((id.as_str(), verdict.as_str()), ("scan_0007", "uncertain"));
+    assert_eq!(reason, v[0].summary);
+    let features: i64 = db
+        .query_row("SELECT COUNT(*) FROM features", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(features, 0);
 }
 
 #[test]

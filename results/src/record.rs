@@ -185,6 +185,32 @@ impl PartRecord {
         }
     }
 
+    /// The record of a part that could not be inspected (aborted scan, no
+    /// rig, no alignment): verdict `uncertain` with the reason, no features,
+    /// so it counts in the parts and their verdicts but in no feature's SPC.
+    pub fn not_inspected(
+        scan_id: &str,
+        run_id: &str,
+        inspected_at: DateTime<Utc>,
+        reference: &str,
+        reason: &str,
+    ) -> PartRecord {
+        PartRecord {
+            scan_id: scan_id.into(),
+            run_id: run_id.into(),
+            inspected_at,
+            verdict: "uncertain".into(),
+            reason: reason.into(),
+            reference: reference.into(),
+            scan_path: String::new(),
+            report_dir: String::new(),
+            features: Vec::new(),
+            defects: Vec::new(),
+            files: Vec::new(),
+            inspection_json: String::new(),
+        }
+    }
+
     /// The value of a feature, if recorded.
     pub fn feature(&self, name: &str) -> Option<f64> {
         self.features

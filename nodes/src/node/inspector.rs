@@ -241,6 +241,14 @@ impl Inspector {
     /// The verdict on a scan that could not be inspected.
     fn uncertain(&mut self, header: Header, scan_id: String, reason: String) -> Vec<Out> {
         eprintln!("[{NODE}] scan {scan_id}: UNCERTAIN: {reason}");
+        let rec = results::PartRecord::not_inspected(
+            &scan_id,
+            &self.params.run_id,
+            chrono::Utc::now(),
+            &self.params.reference,
+            &reason,
+        );
+        self.store(&rec);
         self.reports.push(VerdictReport {
             scan_id: scan_id.clone(),
             decision: Decision::Uncertain,
@@ -404,9 +412,6 @@ impl Inspector {
     /// Records an inspected part; a failure is logged and kept for
     /// /diagnostics, and the node goes on.
     fn record(&mut self, r: &inspect::Inspection, scan_id: &str, dir: Option<&Path>) {
-        let Some(loc) = self.db_location() else {
-            return;
-        };
         let rec = results::PartRecord::from_inspection(
             r,
             scan_id,
@@ -416,10 +421,24 @@ impl Inspector {
             &self.params.reference,
             dir,
         );
+        self.store(&rec);
+    }
+
+    fn store(&mut self, rec: &results::PartRecord) {
+        let Some(loc) = self.db_location() else {
+            return;
+        };
+        if self.params.db.is_empty() && self.db.is_none() {
+            // The default database sits in output_dir, which the first report
+            // creates; a part not inspected may come before any report.
+            if let Err(e) = std::fs::create_dir_all(&self.params.output_dir) {
+                eprintln!("[{NODE}] warning: creating {}: {e}", self.params.output_dir);
+            }
+        }
         let res = match self.db.as_mut() {
-            Some(s) => s.insert(&rec),
+            Some(s) => s.insert(rec),
             None => results::Store::open(&loc).and_then(|mut s| {
-                let id = s.insert(&rec)?;
+                let id = s.insert(rec)?;
                 self.db = Some(s);
                 Ok(id)
             }),
@@ -428,7 +447,7 @@ impl Inspector {
             // Reopen at the next part: the server may be back, the lock gone.
             self.db = None;
             self.db_failures += 1;
-            let text = format!("scan {scan_id} not recorded: {e}");
+            let text = format!("scan {} not recorded: {e}", rec.scan_id);
             eprintln!("[{NODE}] error: results database: {text}");
             self.db_last_error = Some(text);
         }
