@@ -59,8 +59,8 @@ fn run_scan(
     chain: &mut Chain,
     mut mangle: impl FnMut(usize, Out) -> Option<Out>,
 ) -> Vec<Out> {
-    let mut published = chain.feed(cap.static_messages(t(0)));
-    published.extend(chain.feed(cap.start_scan(t(1_000)).unwrap()));
+    let mut published = chain.feed_and_flush(cap.static_messages(t(0)));
+    published.extend(chain.feed_and_flush(cap.start_scan(t(1_000)).unwrap()));
     let mut k = 0;
     while cap.scanning() {
         let outs = cap.step(t(1_000_000 + k as i64 * 8_333_333)).unwrap();
@@ -74,7 +74,7 @@ fn run_scan(
                 }
             })
             .collect();
-        published.extend(chain.feed(outs));
+        published.extend(chain.feed_and_flush(outs));
         k += 1;
     }
     published
@@ -262,9 +262,9 @@ fn frames_of_the_next_scan_before_its_start_are_kept_for_it() {
     })
     .unwrap();
     let mut chain = new_chain("");
-    chain.feed(cap.static_messages(t(0)));
+    chain.feed_and_flush(cap.static_messages(t(0)));
     // First scan: everything but its COMPLETE, which is held back.
-    chain.feed(cap.start_scan(t(1_000)).unwrap());
+    chain.feed_and_flush(cap.start_scan(t(1_000)).unwrap());
     let mut complete = Vec::new();
     let mut k = 0;
     while cap.scanning() {
@@ -273,7 +273,7 @@ fn frames_of_the_next_scan_before_its_start_are_kept_for_it() {
             .into_iter()
             .partition(|o| o.topic == topics::SCAN_EVENTS);
         complete.extend(ev);
-        chain.feed(frames);
+        chain.feed_and_flush(frames);
         k += 1;
     }
     assert_eq!(complete.len(), 1);
@@ -283,7 +283,7 @@ fn frames_of_the_next_scan_before_its_start_are_kept_for_it() {
     let (events, textures): (Vec<Out>, Vec<Out>) = start
         .into_iter()
         .partition(|o| o.topic == topics::SCAN_EVENTS);
-    chain.feed(textures);
+    chain.feed_and_flush(textures);
     let mut held = Some([complete, events].concat());
     let mut k = 0;
     let mut fifth = Vec::new();
@@ -292,10 +292,10 @@ fn frames_of_the_next_scan_before_its_start_are_kept_for_it() {
         if k == 5 {
             fifth = out.clone();
         }
-        chain.feed(out);
+        chain.feed_and_flush(out);
         k += 1;
         if k == 3 {
-            chain.feed(held.take().unwrap());
+            chain.feed_and_flush(held.take().unwrap());
         }
     }
     assert_eq!(chain.matcher.reports.len(), 2);
@@ -305,7 +305,7 @@ fn frames_of_the_next_scan_before_its_start_are_kept_for_it() {
     assert_eq!(chain.matcher.drops.total(), 0);
 
     // A frame pair of a scan that has ended is late: dropped, not held.
-    chain.feed(fifth);
+    chain.feed_and_flush(fifth);
     assert_eq!(chain.matcher.drops.count("late frame"), 1);
 }
 

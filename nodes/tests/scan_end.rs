@@ -69,8 +69,8 @@ enum Drop {
 /// Runs one scan from `t0_s` at 100 pairs/s through the chain, with `drop`.
 /// Returns everything the chain published.
 fn scan(cap: &mut Capture, chain: &mut Chain, t0_s: f64, drop: Drop) -> Vec<Out> {
-    let mut published = chain.feed(cap.static_messages(sec(t0_s)));
-    published.extend(chain.feed(cap.start_scan(sec(t0_s)).unwrap()));
+    let mut published = chain.feed_and_flush(cap.static_messages(sec(t0_s)));
+    published.extend(chain.feed_and_flush(cap.start_scan(sec(t0_s)).unwrap()));
     let mut k = 0u32;
     while cap.scanning() {
         let now = sec(t0_s + 0.01 * f64::from(k + 1));
@@ -82,10 +82,10 @@ fn scan(cap: &mut Capture, chain: &mut Chain, t0_s: f64, drop: Drop) -> Vec<Out>
             Drop::From(n) => k < n,
         };
         if keep {
-            published.extend(chain.feed(outs));
+            published.extend(chain.feed_and_flush(outs));
         }
         let ticked = chain_tick(chain, now);
-        published.extend(chain.feed(ticked));
+        published.extend(chain.feed_and_flush(ticked));
         k += 1;
     }
     published
@@ -160,7 +160,7 @@ fn a_capture_killed_mid_scan_ends_the_scan_after_idle_timeout_with_its_loss() {
     assert!(!r.aborted);
     assert_eq!((r.frames_received, r.frames_lost), (30, 10));
     // The flow goes on through the chain: a mesh, and every node's scan count.
-    let downstream = ch.feed(ended);
+    let downstream = ch.feed_and_flush(ended);
     assert!(downstream.iter().any(|o| o.topic == topics::POINTS));
     assert!(ch.matcher.finished() && ch.refiner.finished() && ch.mesh.finished());
 }
@@ -188,7 +188,7 @@ fn a_scan_below_min_coverage_is_aborted_and_still_ends_downstream() {
     assert!(flow.data.iter().all(|f| f[0].is_nan() && f[1].is_nan()));
     let r = &ch.matcher.reports[0];
     assert!(r.aborted && r.ended == ScanEnd::IdleTimeout);
-    let downstream = ch.feed(ended);
+    let downstream = ch.feed_and_flush(ended);
     assert!(
         !downstream.iter().any(|o| o.topic == topics::POINTS),
         "no mesh from an aborted scan"
@@ -211,14 +211,14 @@ fn a_restarted_capture_reusing_a_scan_id_gets_its_scan_matched() {
     assert_eq!(events(&ended)[0].event, ScanEvent::ABORT);
     let mut second = capture(1);
     let mut late_end = Some(ended);
-    ch.feed(second.static_messages(sec(20.0)));
-    ch.feed(second.start_scan(sec(20.0)).unwrap());
+    ch.feed_and_flush(second.static_messages(sec(20.0)));
+    ch.feed_and_flush(second.start_scan(sec(20.0)).unwrap());
     let mut k = 0;
     while second.scanning() {
         let outs = second.step(sec(20.0 + 0.01 * f64::from(k + 1))).unwrap();
-        ch.feed(outs);
+        ch.feed_and_flush(outs);
         if k == 5 {
-            ch.feed(late_end.take().unwrap());
+            ch.feed_and_flush(late_end.take().unwrap());
         }
         k += 1;
     }

@@ -87,7 +87,7 @@ impl Chain {
             self.record(o);
             self.route_to_bridge(o);
         }
-        for o in &self.nodes.feed(outs) {
+        for o in &self.nodes.feed_and_flush(outs) {
             self.record(o);
             self.route_to_bridge(o);
         }

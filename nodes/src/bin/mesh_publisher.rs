@@ -56,6 +56,8 @@ fn run() -> Result<(), NodeError> {
         for img in take_all(&flow, &mut bad) {
             busy = true;
             ros.publish(m.on_flow(img))?;
+            // Files and metrics after the products are out.
+            m.finish_pending();
         }
         let done = m.scans_done();
         ros.diagnostics(|| {

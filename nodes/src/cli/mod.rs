@@ -8,6 +8,7 @@ mod bench_record;
 mod bench_suite;
 mod bench_transport;
 mod calibrate;
+mod calibrated_rig;
 mod common;
 mod dataset;
 mod eval;

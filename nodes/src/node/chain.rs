@@ -41,6 +41,20 @@ impl Chain {
         published
     }
 
+    /// The after-work of what [`Chain::feed`] published (the mesh publisher's
+    /// files and metrics): call it once those products are out.
+    pub fn flush(&mut self) {
+        self.mesh.finish_pending();
+    }
+
+    /// [`Chain::feed`] then [`Chain::flush`], for callers that publish nothing
+    /// in between (tests, tools).
+    pub fn feed_and_flush(&mut self, outs: Vec<Out>) -> Vec<Out> {
+        let published = self.feed(outs);
+        self.flush();
+        published
+    }
+
     /// One message to its subscribers; returns what they publish.
     fn deliver(&mut self, o: Out) -> Vec<Out> {
         let mut next = Vec::new();

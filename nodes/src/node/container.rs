@@ -306,6 +306,8 @@ pub fn run_chain(
             publish_external(&mut ros_m, &m)?;
             publish_external(&mut ros_r, &r)?;
             publish_external(&mut ros_mesh, &mesh)?;
+            // The mesh publisher's files and metrics once its products are out.
+            chain.flush();
         }
         for r in &chain.matcher.reports[reported..] {
             eprintln!("[line_matcher] {r}");

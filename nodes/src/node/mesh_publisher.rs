@@ -93,6 +93,20 @@ pub struct MeshPublisher {
     pub reports: Vec<MeshReport>,
     /// Scans that ended here without a mesh: aborted upstream, or an empty flow.
     pub aborted: u32,
+    /// Scans published whose files and metrics are still to be made
+    /// ([`MeshPublisher::finish_pending`]).
+    pending: Vec<PendingScan>,
+}
+
+/// A published scan's after-work: metrics against ground truth and the files,
+/// done after its products went out so they do not wait for the disk.
+struct PendingScan {
+    report: MeshReport,
+    mesh: scan::scene::Mesh,
+    flow: scan::io::FlowImage,
+    rig: scan::rig::Rig,
+    mesh_params: MeshParams,
+    ground_truth: Option<PathBuf>,
 }
 
 const NODE: &str = "mesh_publisher";
@@ -133,6 +147,7 @@ impl MeshPublisher {
             drops: Drops::default(),
             reports: Vec::new(),
             aborted: 0,
+            pending: Vec::new(),
         })
     }
 
@@ -145,9 +160,55 @@ impl MeshPublisher {
         }
     }
 
-    /// Scans ended: meshes published, and scans that ended without one.
+    /// Scans ended: meshes published (their files and metrics made or still
+    /// pending), and scans that ended without one.
     pub fn scans_done(&self) -> u32 {
-        self.reports.len() as u32 + self.aborted
+        (self.reports.len() + self.pending.len()) as u32 + self.aborted
+    }
+
+    /// Makes the metrics and files of the scans published since the last call
+    /// (the runtime calls it right after publishing what [`MeshPublisher::on_flow`]
+    /// returned, so the products reach their readers before the disk is written).
+    pub fn finish_pending(&mut self) {
+        for job in std::mem::take(&mut self.pending) {
+            let r = self.finish(job);
+            self.reports.push(r);
+        }
+    }
+
+    fn finish(&mut self, job: PendingScan) -> MeshReport {
+        let PendingScan {
+            mut report,
+            mesh,
+            flow,
+            rig,
+            mesh_params,
+            ground_truth,
+        } = job;
+        if let Some(gt_dir) = &ground_truth {
+            match evaluate(&rig, &flow, gt_dir, &mesh_params) {
+                Ok(e) => report.evaluation = Some(e),
+                Err(e) => eprintln!("[{NODE}] scan {}: no metrics: {e}", report.scan_id),
+            }
+        }
+        if !self.params.output_dir.is_empty() {
+            let dir = free_dir(
+                &Path::new(&self.params.output_dir).join(&report.scan_id),
+                NODE,
+            );
+            match write_outputs(&dir, &mesh, &report, &self.formats, &self.params.input) {
+                Ok(()) => report.output_dir = Some(dir),
+                Err(e) => self.drops.drop(NODE, "write error", e),
+            }
+        }
+        match &report.evaluation {
+            Some(e) => eprintln!(
+                "[{NODE}] scan {}: {} points, {} triangles; EPE {:.4} px (coverage {:.1} %), SD {:.4} mm",
+                report.scan_id, report.points, report.triangles, e.epe.mean_px, 100.0 * e.epe.coverage, e.surface.mean_mm
+            ),
+            None => eprintln!("[{NODE}] scan {}: {} points, {} triangles", report.scan_id, report.points, report.triangles),
+        }
+        report
     }
 
     pub fn finished(&self) -> bool {
@@ -229,6 +290,7 @@ impl MeshPublisher {
             ));
         };
         let rig = self.rig.rig().map_err(|why| ("no rig", why))?.clone();
+        let started = std::time::Instant::now();
         let cloud =
             triangulate_flow(&rig, &flow, None).map_err(|e| ("size mismatch", e.to_string()))?;
         let mesh_params = MeshParams {
@@ -254,7 +316,7 @@ impl MeshPublisher {
                 a: 1.0,
             },
         );
-        let mut report = MeshReport {
+        let report = MeshReport {
             scan_id: event.scan_id.clone(),
             points: cloud.valid_count(),
             triangles: mesh.triangles.len(),
@@ -266,32 +328,23 @@ impl MeshPublisher {
         let has_gt = !event.message.is_empty()
             && gt_dir.join("B.exr").is_file()
             && gt_dir.join("mesh.ply").is_file();
-        if has_gt {
-            match evaluate(&rig, &flow, gt_dir, &mesh_params) {
-                Ok(e) => report.evaluation = Some(e),
-                Err(e) => eprintln!("[{NODE}] scan {}: no metrics: {e}", event.scan_id),
-            }
-        }
-        if !self.params.output_dir.is_empty() {
-            let dir = free_dir(
-                &Path::new(&self.params.output_dir).join(&event.scan_id),
-                NODE,
-            );
-            write_outputs(&dir, &mesh, &report, &self.formats, &self.params.input)
-                .map_err(|e| ("write error", e))?;
-            report.output_dir = Some(dir);
-        }
-        match &report.evaluation {
-            Some(e) => eprintln!(
-                "[{NODE}] scan {}: {} points, {} triangles; EPE {:.4} px (coverage {:.1} %), SD {:.4} mm",
-                report.scan_id, report.points, report.triangles, e.epe.mean_px, 100.0 * e.epe.coverage, e.surface.mean_mm
-            ),
-            None => eprintln!("[{NODE}] scan {}: {} points, {} triangles", report.scan_id, report.points, report.triangles),
-        }
-        self.reports.push(report);
+        let mesh_msg = mesh_to_msg(&mesh);
+        eprintln!(
+            "[{NODE}] scan {}: cloud and mesh made in {:.2} s",
+            event.scan_id,
+            started.elapsed().as_secs_f64()
+        );
+        self.pending.push(PendingScan {
+            report,
+            mesh,
+            flow,
+            rig,
+            mesh_params,
+            ground_truth: has_gt.then(|| gt_dir.to_path_buf()),
+        });
         Ok(vec![
             Out::new(topics::POINTS, Msg::Cloud(points)),
-            Out::new(topics::MESH, Msg::Mesh(mesh_to_msg(&mesh))),
+            Out::new(topics::MESH, Msg::Mesh(mesh_msg)),
             Out::new(topics::MESH_MARKER, Msg::Marker(marker)),
         ])
     }
