@@ -499,7 +499,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         "# Evaluation: split `{}` of {}\n\nMean over samples of each sample's mean. Pixel sets: `common` = valid in the \
          ground truth and in every method of this table; `own` = valid in the ground truth and in this method; `all` = \
          every ground-truth pixel, from a refiner's unmasked output; edge band = `common` within 0.5 mm of an albedo \
-         edge (edge_band.png), off edge = the rest of `common`. SD common / own: triangulated points on common / own pixels to the ground-truth mesh (mm). {}\n\n{table}",
+         edge (edge_band.png), off edge = the rest of `common`. SD common / own: mean distance to the ground-truth mesh (mm) of the triangulated points on common pixels / of every point the method publishes (its whole masked flow, pixels outside the ground truth included). {}\n\n{table}",
         split.name(),
         a.dataset.display(),
         if a.complete_holes.complete_holes {

@@ -197,7 +197,7 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
         "# Scan report: {}\n\n{}x{} px, {} line positions, seed {}.{rig_note}\n\n## Pixel sets\n\n`common` = valid in the \
          ground truth and in every method below; `own` = valid in the ground truth and in this method (coverage = own \
          / ground-truth pixels); `all` = every ground-truth pixel from a refiner's unmasked output; edge band = \
-         `common` within 0.5 mm of an albedo edge. SD common / own: triangulated points on common / own pixels to the ground-truth mesh (mm).\n\n{sets}\n\
+         `common` within 0.5 mm of an albedo edge. SD common / own: mean distance to the ground-truth mesh (mm) of the triangulated points on common pixels / of every point the method publishes (its whole masked flow, pixels outside the ground truth included).\n\n{sets}\n\
          ## Per method (each on its own pixels)\n\n{table}",
         scene.name, meta.width, meta.height, meta.line_positions, a.sim.seed
     );

@@ -6,7 +6,7 @@
 //! | `common` | valid in the ground truth **and** in every method of the table |
 //! | `own` | valid in the ground truth and in this method's (masked) flow; with `coverage_own` = own / ground-truth pixels |
 //! | `all` | every ground-truth-valid pixel, scored on the method's unmasked output (refiners that predict everywhere: completion); with `coverage_all` |
-//! | SD common / SD own | surface distance (mm) of the triangulated points on `common` / `own` pixels |
+//! | SD common / SD own | surface distance (mm) of the triangulated points on `common` pixels / of **every point the method publishes** (its whole masked flow, pixels outside the ground truth included: spurious points count) |
 //! | `edge_band_common` / `off_edge_common` | `common` within 0.5 mm of an albedo edge (the simulator's `edge_band.png`) / the rest of `common` |
 //! | `all_by_hole_distance` | `all`, binned by chessboard distance (px) to the nearest pixel valid in the rough flow the refiner took (0 = its support) |
 
