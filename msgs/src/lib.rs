@@ -14,6 +14,7 @@
 //! | [`diagnostic_msgs`] | `diagnostic_msgs` | `DiagnosticArray`, `DiagnosticStatus`, `KeyValue` |
 //! | [`rosgraph_msgs`] | `rosgraph_msgs` | `Clock` |
 //! | [`std_srvs`] | `std_srvs` | `Trigger` (`TriggerRequest`, `TriggerResponse`) |
+//! | [`lifecycle_msgs`] | `lifecycle_msgs` | `State`, `Transition`, `TransitionDescription`, `TransitionEvent`, services `ChangeState`, `GetState`, `GetAvailableStates`, `GetAvailableTransitions` |
 //! | [`linematch_msgs`] | `linematch_msgs` | `ScanEvent`, `FrameInfo`, `InspectionVerdict`, `Metric`, action `Scan` |
 //!
 //! Every message implements [`RosMessage`]: its full type name
@@ -39,6 +40,7 @@ pub mod cdr;
 pub mod convert;
 pub mod diagnostic_msgs;
 pub mod geometry_msgs;
+pub mod lifecycle_msgs;
 pub mod linematch_msgs;
 pub mod rosgraph_msgs;
 pub mod sensor_msgs;
@@ -274,6 +276,18 @@ pub fn all_definitions() -> Vec<&'static MessageDefinition> {
         rosgraph_msgs::Clock::DEFINITION,
         std_srvs::TriggerRequest::DEFINITION,
         std_srvs::TriggerResponse::DEFINITION,
+        lifecycle_msgs::State::DEFINITION,
+        lifecycle_msgs::Transition::DEFINITION,
+        lifecycle_msgs::TransitionDescription::DEFINITION,
+        lifecycle_msgs::TransitionEvent::DEFINITION,
+        lifecycle_msgs::ChangeStateRequest::DEFINITION,
+        lifecycle_msgs::ChangeStateResponse::DEFINITION,
+        lifecycle_msgs::GetStateRequest::DEFINITION,
+        lifecycle_msgs::GetStateResponse::DEFINITION,
+        lifecycle_msgs::GetAvailableStatesRequest::DEFINITION,
+        lifecycle_msgs::GetAvailableStatesResponse::DEFINITION,
+        lifecycle_msgs::GetAvailableTransitionsRequest::DEFINITION,
+        lifecycle_msgs::GetAvailableTransitionsResponse::DEFINITION,
         linematch_msgs::ScanEvent::DEFINITION,
         linematch_msgs::FrameInfo::DEFINITION,
         linematch_msgs::Metric::DEFINITION,

@@ -218,7 +218,8 @@ fn every_type_is_listed_once() {
     names.sort_unstable();
     names.dedup();
     assert_eq!(names.len(), defs.len());
-    assert_eq!(names.len(), 35);
+    // 35 before the 12 lifecycle_msgs types (managed nodes, issue 16).
+    assert_eq!(names.len(), 47);
 }
 
 #[test]

@@ -131,8 +131,10 @@ fn every_type_hashes_as_rosbags_computes_it() {
         let ours = type_hash(d).unwrap().to_string();
         let (from_schema, from_jazzy) = &theirs[d.type_name];
         assert_eq!(&ours, from_schema, "{}: rosbags on our schema", d.type_name);
-        // rosbags' Jazzy store has every standard package of ours but std_srvs.
-        let standard_type = !matches!(d.package, "linematch_msgs" | "linematch_test" | "std_srvs");
+        // rosbags' Jazzy store has every standard package of ours but std_srvs,
+        // and messages only (not lifecycle_msgs' service parts).
+        let standard_type = !matches!(d.package, "linematch_msgs" | "linematch_test" | "std_srvs")
+            && d.interface == "msg";
         if standard_type {
             assert_eq!(&ours, from_jazzy, "{}: rosbags' Jazzy store", d.type_name);
             standard += 1;
@@ -141,8 +143,13 @@ fn every_type_hashes_as_rosbags_computes_it() {
         }
         eprintln!("{} {ours}", d.type_name);
     }
-    // 25 before rosgraph_msgs/msg/Clock (/clock of bag_player, issue 16) came.
-    assert_eq!(standard, 26, "standard types compared with the Jazzy store");
+    // 25 before rosgraph_msgs/msg/Clock (/clock of bag_player, issue 16) came,
+    // 26 before lifecycle_msgs' State, Transition, TransitionDescription and
+    // TransitionEvent (managed nodes, issue 16).
+    assert_eq!(standard, 30, "standard types compared with the Jazzy store");
+    for t in ["lifecycle_msgs/msg/State", "lifecycle_msgs/msg/TransitionEvent"] {
+        assert_ne!(theirs[t].1, "-", "{t} is in rosbags' Jazzy store");
+    }
     let clock = "rosgraph_msgs/msg/Clock";
     assert_ne!(theirs[clock].1, "-", "{clock} is in rosbags' Jazzy store");
 }

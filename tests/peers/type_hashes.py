@@ -29,10 +29,30 @@ from rosbags.typesys import Stores, get_typestore, get_types_from_msg
 SEP = "=" * 80
 
 
+BUILTIN = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
+           "int32", "uint32", "int64", "uint64", "string", "wstring"}
+
+
+def qualify(text: str, pkg: str) -> str:
+    """`text` with its bare nested type names (`Transition`) as `pkg/Transition`:
+    rosbags 0.11 resolves a bare name in a srv or action part under the wrong
+    package (`lifecycle_msgs/srv/msg/Transition`); rosidl reads it as a message
+    of the same package, which is what this spells out."""
+    out = []
+    for line in text.splitlines(keepends=True):
+        word = line.split(maxsplit=1)
+        base = word[0].split("[")[0].split("<=")[0] if word else ""
+        if word and not line.lstrip().startswith("#") and base not in BUILTIN and "/" not in base:
+            line = line.replace(word[0], f"{pkg}/{word[0]}", 1)
+        out.append(line)
+    return "".join(out)
+
+
 def parse_schema(text: str, name: str) -> dict:
     """{type name: rosbags field definitions} of a ros2msg schema."""
     parts = text.split(SEP + "\n")
-    root = get_types_from_msg(parts[0], name)
+    pkg, kind = name.split("/")[:2]
+    root = get_types_from_msg(qualify(parts[0], pkg) if kind != "msg" else parts[0], name)
     if len(root) != 1:
         raise ValueError(f"{name}: rosbags read {len(root)} types from the schema's first part")
     # Keyed by the name we gave: rosbags 0.11 files an empty definition of a

@@ -314,6 +314,74 @@ pub fn scan_feedback() -> ScanFeedback {
     }
 }
 
+pub fn lifecycle_state() -> msgs::lifecycle_msgs::State {
+    msgs::lifecycle_msgs::State {
+        id: msgs::lifecycle_msgs::State::PRIMARY_STATE_INACTIVE,
+        label: "inactive".into(),
+    }
+}
+pub fn lifecycle_transition() -> msgs::lifecycle_msgs::Transition {
+    msgs::lifecycle_msgs::Transition {
+        id: msgs::lifecycle_msgs::Transition::TRANSITION_CONFIGURE,
+        label: "configure".into(),
+    }
+}
+pub fn transition_description() -> msgs::lifecycle_msgs::TransitionDescription {
+    msgs::lifecycle_msgs::TransitionDescription {
+        transition: lifecycle_transition(),
+        start_state: msgs::lifecycle_msgs::State {
+            id: 1,
+            label: "unconfigured".into(),
+        },
+        goal_state: msgs::lifecycle_msgs::State {
+            id: 10,
+            label: "configuring".into(),
+        },
+    }
+}
+pub fn transition_event() -> msgs::lifecycle_msgs::TransitionEvent {
+    let d = transition_description();
+    msgs::lifecycle_msgs::TransitionEvent {
+        timestamp: 1_766_000_000_123_456_789,
+        transition: d.transition,
+        start_state: d.start_state,
+        goal_state: d.goal_state,
+    }
+}
+pub fn change_state_request() -> msgs::lifecycle_msgs::ChangeStateRequest {
+    msgs::lifecycle_msgs::ChangeStateRequest {
+        transition: lifecycle_transition(),
+    }
+}
+pub fn change_state_response() -> msgs::lifecycle_msgs::ChangeStateResponse {
+    msgs::lifecycle_msgs::ChangeStateResponse { success: true }
+}
+pub fn get_state_request() -> msgs::lifecycle_msgs::GetStateRequest {
+    msgs::lifecycle_msgs::GetStateRequest::default()
+}
+pub fn get_state_response() -> msgs::lifecycle_msgs::GetStateResponse {
+    msgs::lifecycle_msgs::GetStateResponse {
+        current_state: lifecycle_state(),
+    }
+}
+pub fn get_available_states_request() -> msgs::lifecycle_msgs::GetAvailableStatesRequest {
+    msgs::lifecycle_msgs::GetAvailableStatesRequest::default()
+}
+pub fn get_available_states_response() -> msgs::lifecycle_msgs::GetAvailableStatesResponse {
+    msgs::lifecycle_msgs::GetAvailableStatesResponse {
+        available_states: vec![lifecycle_state(), Default::default()],
+    }
+}
+pub fn get_available_transitions_request() -> msgs::lifecycle_msgs::GetAvailableTransitionsRequest {
+    msgs::lifecycle_msgs::GetAvailableTransitionsRequest::default()
+}
+pub fn get_available_transitions_response() -> msgs::lifecycle_msgs::GetAvailableTransitionsResponse
+{
+    msgs::lifecycle_msgs::GetAvailableTransitionsResponse {
+        available_transitions: vec![transition_description()],
+    }
+}
+
 /// Calls `$f(args.., sample)` for a sample of every message type of the crate.
 #[macro_export]
 macro_rules! for_each_sample {
@@ -354,5 +422,17 @@ macro_rules! for_each_sample {
         $f($($arg,)* c::scan_goal());
         $f($($arg,)* c::scan_result());
         $f($($arg,)* c::scan_feedback());
+        $f($($arg,)* c::lifecycle_state());
+        $f($($arg,)* c::lifecycle_transition());
+        $f($($arg,)* c::transition_description());
+        $f($($arg,)* c::transition_event());
+        $f($($arg,)* c::change_state_request());
+        $f($($arg,)* c::change_state_response());
+        $f($($arg,)* c::get_state_request());
+        $f($($arg,)* c::get_state_response());
+        $f($($arg,)* c::get_available_states_request());
+        $f($($arg,)* c::get_available_states_response());
+        $f($($arg,)* c::get_available_transitions_request());
+        $f($($arg,)* c::get_available_transitions_response());
     }};
 }
