@@ -161,5 +161,28 @@ class FrameInfo(IdlStruct, typename="linematch_msgs::msg::dds_::FrameInfo_"):
     projector_column: float64 = 0.0
 
 
+@dataclass
+class Metric(IdlStruct, typename="linematch_msgs::msg::dds_::Metric_"):
+    name: str = ""
+    value: float64 = 0.0
+    unit: str = ""
+
+
+@dataclass
+class InspectionVerdict(IdlStruct, typename="linematch_msgs::msg::dds_::InspectionVerdict_"):
+    header: Header = _default(Header)
+    scan_id: str = ""
+    pass_: bool = False
+    metrics: sequence[Metric] = _default(list)
+    summary: str = ""
+    verdict: uint8 = 0
+    defect_centres: sequence[Point] = _default(list)
+    defect_peaks_mm: sequence[float64] = _default(list)
+    defect_areas_mm2: sequence[float64] = _default(list)
+    reference_from_scan: sequence[float64] = _default(list)
+    report_path: str = ""
+
+
 SCAN_START, SCAN_COMPLETE, SCAN_ABORT = 0, 1, 2
+VERDICT_PASS, VERDICT_FAIL, VERDICT_UNCERTAIN = 0, 1, 2
 FRAME_LINE = 0

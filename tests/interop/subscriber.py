@@ -74,6 +74,7 @@ class Topics:
         ("scan_events", t.ScanEvent, False, 64, "scan_events"),
         ("points", t.PointCloud2, False, 16, "points"),
         ("mesh", t.Mesh, False, 16, "mesh"),
+        ("inspection/verdict", t.InspectionVerdict, False, 32, "verdict"),
     ]
 
 
@@ -179,6 +180,14 @@ def summarise(kind: str, rec: dict, m) -> None:
         }
     elif kind == "mesh":
         rec["last"] = {"triangles": len(m.triangles), "vertices": len(m.vertices)}
+    elif kind == "verdict":
+        rec.setdefault("items", []).append(
+            {"stamp": stamp(m.header), "scan_id": m.scan_id, "pass": bool(m.pass_), "verdict": m.verdict,
+             "summary": m.summary, "metrics": {x.name: x.value for x in m.metrics},
+             "defect_centres": [[c.x, c.y, c.z] for c in m.defect_centres],
+             "defect_peaks_mm": list(m.defect_peaks_mm), "defect_areas_mm2": list(m.defect_areas_mm2),
+             "reference_from_scan": list(m.reference_from_scan), "report_path": m.report_path}
+        )
 
 
 def main() -> int:
