@@ -16,10 +16,14 @@ sequence number, and prints one JSON object:
              (/parameter_events) and "get_after_set": {name: value...}
     trigger: {"success": bool, "message": str}
     action:  {"accepted": bool, "feedback": [[captured, expected]...], "status": int, "scan_id": str, ...}
+    lifecycle: {"initial": [id, label], "states": [[id, label]...], "transitions": [[id, label, start, goal]...],
+             "steps": [{"label", "success", "state": [id, label], "transitions": [[id, label, start, goal]...]}...],
+             "events": [[transition id, label, start id, goal id, timestamp ns]...]} (~/transition_event)
 
     python rmw_cyclonedds_client.py params --node /scanner/line_matcher --get max_pending,method --describe max_pending
     python rmw_cyclonedds_client.py trigger --service /scanner/stereo_capture/capture
     python rmw_cyclonedds_client.py action --action /scanner/stereo_capture/scan
+    python rmw_cyclonedds_client.py lifecycle --node /scanner/gan_refiner --steps configure,activate
 """
 
 import argparse
@@ -251,6 +255,92 @@ class ScanFeedbackMessage(IdlStruct, typename="linematch_msgs::action::dds_::Sca
     feedback: ScanFeedback = _default(ScanFeedback)
 
 
+# lifecycle_msgs (Jazzy), field for field, and its services with the header.
+@dataclass
+class LcState(IdlStruct, typename="lifecycle_msgs::msg::dds_::State_"):
+    id: uint8 = 0
+    label: str = ""
+
+
+@dataclass
+class LcTransition(IdlStruct, typename="lifecycle_msgs::msg::dds_::Transition_"):
+    id: uint8 = 0
+    label: str = ""
+
+
+@dataclass
+class TransitionDescription(IdlStruct, typename="lifecycle_msgs::msg::dds_::TransitionDescription_"):
+    transition: LcTransition = _default(LcTransition)
+    start_state: LcState = _default(LcState)
+    goal_state: LcState = _default(LcState)
+
+
+@dataclass
+class TransitionEvent(IdlStruct, typename="lifecycle_msgs::msg::dds_::TransitionEvent_"):
+    timestamp: uint64 = 0
+    transition: LcTransition = _default(LcTransition)
+    start_state: LcState = _default(LcState)
+    goal_state: LcState = _default(LcState)
+
+
+@dataclass
+class ChangeStateRequest(IdlStruct, typename="lifecycle_msgs::srv::dds_::ChangeState_Request_"):
+    guid: uint64 = 0
+    seq: int64 = 0
+    transition: LcTransition = _default(LcTransition)
+
+
+@dataclass
+class ChangeStateResponse(IdlStruct, typename="lifecycle_msgs::srv::dds_::ChangeState_Response_"):
+    guid: uint64 = 0
+    seq: int64 = 0
+    success: bool = False
+
+
+@dataclass
+class GetStateRequest(IdlStruct, typename="lifecycle_msgs::srv::dds_::GetState_Request_"):
+    guid: uint64 = 0
+    seq: int64 = 0
+    structure_needs_at_least_one_member: uint8 = 0
+
+
+@dataclass
+class GetStateResponse(IdlStruct, typename="lifecycle_msgs::srv::dds_::GetState_Response_"):
+    guid: uint64 = 0
+    seq: int64 = 0
+    current_state: LcState = _default(LcState)
+
+
+@dataclass
+class GetAvailableStatesRequest(IdlStruct, typename="lifecycle_msgs::srv::dds_::GetAvailableStates_Request_"):
+    guid: uint64 = 0
+    seq: int64 = 0
+    structure_needs_at_least_one_member: uint8 = 0
+
+
+@dataclass
+class GetAvailableStatesResponse(IdlStruct, typename="lifecycle_msgs::srv::dds_::GetAvailableStates_Response_"):
+    guid: uint64 = 0
+    seq: int64 = 0
+    available_states: sequence[LcState] = _default(list)
+
+
+@dataclass
+class GetAvailableTransitionsRequest(IdlStruct,
+                                     typename="lifecycle_msgs::srv::dds_::GetAvailableTransitions_Request_"):
+    guid: uint64 = 0
+    seq: int64 = 0
+    structure_needs_at_least_one_member: uint8 = 0
+
+
+@dataclass
+class GetAvailableTransitionsResponse(IdlStruct,
+                                      typename="lifecycle_msgs::srv::dds_::GetAvailableTransitions_Response_"):
+    guid: uint64 = 0
+    seq: int64 = 0
+    available_transitions: sequence[TransitionDescription] = _default(list)
+
+
 QOS = Qos(
     Policy.Reliability.Reliable(duration(seconds=1)),
     Policy.Durability.Volatile,
@@ -415,6 +505,60 @@ def action(dp, args, deadline: float) -> dict:
     return out
 
 
+def lifecycle(dp, args, deadline: float) -> dict:
+    """As `ros2 lifecycle get / list / set`: the state, the states and transitions,
+    then each of --steps by label (with the id of the available transition of
+    that label, as `ros2 lifecycle set` sends it; 0 when there is none, so the
+    node itself refuses it), with ~/transition_event read all the while."""
+    node = args.node
+    events = DataReader(dp, Topic(dp, f"rt{node}/transition_event", TransitionEvent), qos=QOS)
+    get = Caller(dp, f"{node}/get_state", GetStateRequest, GetStateResponse)
+    states = Caller(dp, f"{node}/get_available_states", GetAvailableStatesRequest, GetAvailableStatesResponse)
+    trans = Caller(dp, f"{node}/get_available_transitions", GetAvailableTransitionsRequest,
+                   GetAvailableTransitionsResponse)
+    change = Caller(dp, f"{node}/change_state", ChangeStateRequest, ChangeStateResponse)
+    while not events.get_matched_publications():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"{node}/transition_event: no publisher matched")
+        time.sleep(0.05)
+    st = lambda s: [s.id, s.label]
+    tr = lambda d: [d.transition.id, d.transition.label, d.start_state.id, d.goal_state.id]
+    out = {"initial": st(get.call(GetStateRequest(), deadline).current_state)}
+    out["states"] = [st(s) for s in states.call(GetAvailableStatesRequest(), deadline).available_states]
+    available = trans.call(GetAvailableTransitionsRequest(), deadline).available_transitions
+    out["transitions"] = [tr(d) for d in available]
+    out["steps"] = []
+    got = []
+    for label in [x for x in args.steps.split(",") if x]:
+        tid = next((d.transition.id for d in available if d.transition.label == label), 0)
+        r = change.call(ChangeStateRequest(transition=LcTransition(id=tid, label=label)), deadline)
+        step = {"label": label, "success": r.success}
+        try:
+            # A node exits after its shutdown, answering only while it lingers.
+            until = min(deadline, time.monotonic() + 3.0) if label == "shutdown" and r.success else deadline
+            step["state"] = st(get.call(GetStateRequest(), until).current_state)
+            available = trans.call(GetAvailableTransitionsRequest(), until).available_transitions
+            step["transitions"] = [tr(d) for d in available]
+        except TimeoutError:
+            if label != "shutdown":
+                raise
+            step["state"] = None
+        out["steps"].append(step)
+        got.extend(valid(events.take(N=100)))
+    # The events of the last steps: until none came for 1 s (at most 5 s).
+    quiet_until = min(deadline, time.monotonic() + 1.0)
+    until = min(deadline, time.monotonic() + 5.0)
+    while time.monotonic() < min(quiet_until, until):
+        new = valid(events.take(N=100))
+        if new:
+            got.extend(new)
+            quiet_until = time.monotonic() + 1.0
+        time.sleep(0.02)
+    out["events"] = [[e.transition.id, e.transition.label, e.start_state.id, e.goal_state.id, e.timestamp]
+                     for e in got]
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--timeout", type=float, default=60.0)
@@ -433,11 +577,14 @@ def main() -> int:
     a.add_argument("--object", default="", help="the goal's object (empty = the configured one)")
     a.add_argument("--result-delay-s", type=float, default=0.0,
                    help="wait this long after the goal is accepted before asking for its result")
+    lc = sub.add_parser("lifecycle", help="get a managed node's state and transitions, then change its state")
+    lc.add_argument("--node", required=True, help="fully qualified node name, e.g. /scanner/gan_refiner")
+    lc.add_argument("--steps", default="", help="comma-separated transition labels to request in order")
     args = ap.parse_args()
     dp = DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID", "0") or 0))
     deadline = time.monotonic() + args.timeout
     try:
-        out = {"params": params, "trigger": trigger, "action": action}[args.mode](dp, args, deadline)
+        out = {"params": params, "trigger": trigger, "action": action, "lifecycle": lifecycle}[args.mode](dp, args, deadline)
     except TimeoutError as e:
         print(json.dumps({"error": str(e)}), flush=True)
         return 1

@@ -15,6 +15,8 @@ pub mod container;
 pub mod diagnostics;
 pub mod gan_refiner;
 pub mod inspector;
+pub mod lifecycle;
+pub mod lifecycle_services;
 pub mod line_matcher;
 pub mod mesh_publisher;
 pub mod param_services;

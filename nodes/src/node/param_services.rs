@@ -134,7 +134,7 @@ impl Drop for ParamServices {
 }
 
 /// Answers every waiting request of `server` with `answer`; whether there was one.
-fn answer<Q, P>(
+pub(super) fn answer<Q, P>(
     server: &Server<Q, P>,
     who: &str,
     what: &str,

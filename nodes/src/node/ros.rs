@@ -139,6 +139,67 @@ pub fn parse_args<P: NodeParams>(about: &'static str) -> Result<Option<(NodeArgs
     Ok(Some((args, p)))
 }
 
+/// The flag of a managed (lifecycle) node on the command line.
+pub const MANAGED_FLAG: &str = "--managed";
+
+/// `args` without [`MANAGED_FLAG`], and whether it was there (before a `--ros-args`
+/// section, or after its closing `--`).
+///
+/// ```
+/// use linematch_nodes::node::ros::take_managed_flag;
+/// let a = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+/// assert_eq!(take_managed_flag(a(&["n", "--managed", "-p", "scans:=1"])), (a(&["n", "-p", "scans:=1"]), true));
+/// assert_eq!(take_managed_flag(a(&["n", "-p", "scans:=1"])), (a(&["n", "-p", "scans:=1"]), false));
+/// // Inside --ros-args it is not ours (and ros_args_to_ours refuses it).
+/// let inside = a(&["n", "--ros-args", "--managed"]);
+/// assert_eq!(take_managed_flag(inside.clone()), (inside, false));
+/// assert_eq!(take_managed_flag(a(&["n", "--ros-args", "--", "--managed"])).1, true);
+/// ```
+pub fn take_managed_flag(args: Vec<String>) -> (Vec<String>, bool) {
+    let mut inside = false;
+    let mut managed = false;
+    let mut out = Vec::with_capacity(args.len());
+    for a in args {
+        match a.as_str() {
+            "--ros-args" => inside = true,
+            "--" if inside => inside = false,
+            MANAGED_FLAG if !inside => {
+                managed = true;
+                continue;
+            }
+            _ => {}
+        }
+        out.push(a);
+    }
+    (out, managed)
+}
+
+/// As [`parse_args`], for a node that can also run managed: with `--managed`
+/// it starts `unconfigured` and serves the lifecycle services
+/// ([`super::lifecycle_services`]); the flag is `true` then.
+pub fn parse_managed_args<P: NodeParams>(
+    about: &'static str,
+) -> Result<Option<(NodeArgs, P, bool)>, NodeError> {
+    let (argv, managed) = take_managed_flag(std::env::args().collect());
+    let help = format!(
+        "{MANAGED_FLAG}: start as a managed (lifecycle) node: unconfigured until `ros2 lifecycle set NODE configure`, processing only once `activate`d (docs/nodes.md, \"Lifecycle\").\n\nParameters (set in a --params-file or with -p NAME:=VALUE):\n\n{}",
+        params::help_table::<P>()
+    );
+    let cmd = NodeArgs::command()
+        .name(P::NODE)
+        .about(about)
+        .after_help(help);
+    let matches = cmd.get_matches_from(ros_args_to_ours(argv)?);
+    let args = NodeArgs::from_arg_matches(&matches)
+        .map_err(|e| NodeError::param("arguments", e.to_string()))?;
+    if args.print_params {
+        print!("{}", params::defaults_yaml::<P>()?);
+        return Ok(None);
+    }
+    let p = load_params::<P>(&args)?;
+    Ok(Some((args, p, managed)))
+}
+
 /// Node `P`'s parameters from a command line: its parameter files, then its
 /// `-p NAME:=VALUE` overrides, under its `--name` (default `P::NODE`).
 pub fn load_params<P: NodeParams>(args: &NodeArgs) -> Result<P, NodeError> {
@@ -529,6 +590,14 @@ impl RosNode {
                 None
             }
         }
+    }
+
+    /// The node's parameters as they are now, with every change set through
+    /// `~/set_parameters` (what a managed node's configure loads).
+    pub fn current_params<P: NodeParams>(&mut self) -> Result<P, NodeError> {
+        let t = super::param_services::lock(&self.params);
+        self.params_seen = t.generation();
+        t.params::<P>()
     }
 
     /// The node's clock: the system clock, or `/clock` with `use_sim_time`.
