@@ -33,6 +33,16 @@ pub enum Error {
 }
 
 impl Error {
+    /// Whether the input was at fault (a file's content, a value, views that
+    /// cannot be solved; the CLI's exit 2) rather than the environment (I/O).
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            Error::Io { .. } => false,
+            Error::Scan(e) => e.is_bad_input(),
+            _ => true,
+        }
+    }
+
     /// An [`Error::Invalid`] naming the value and why it is wrong.
     pub fn invalid(what: impl Into<String>, reason: impl Into<String>) -> Error {
         Error::Invalid {

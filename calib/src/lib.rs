@@ -10,6 +10,7 @@
 //! | [`zhang`] | homographies, Zhang's intrinsics, initial poses |
 //! | [`bundle`] | the bundle adjustment over both cameras and its covariance |
 //! | [`solve`] | directory → calibrated rig file, report, detected corners |
+//! | [`hand_eye`] | the scanner's pose on a robot flange from board views and flange poses |
 
 pub mod board;
 pub mod bundle;
@@ -18,6 +19,7 @@ pub mod detect;
 mod error;
 mod fimage;
 mod grid;
+pub mod hand_eye;
 pub mod model;
 pub mod poses;
 mod rays;

@@ -19,6 +19,8 @@ fn main() -> ExitCode {
                     .is_some_and(scan::Error::is_bad_input)
                     || c.downcast_ref::<inspect::Error>()
                         .is_some_and(inspect::Error::is_bad_input)
+                    || c.downcast_ref::<calib::Error>()
+                        .is_some_and(calib::Error::is_bad_input)
                     // A results database that cannot be written (unreachable,
                     // locked, read-only) is reported as exit 2 after the files.
                     || c.downcast_ref::<results::Error>().is_some()

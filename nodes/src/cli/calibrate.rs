@@ -17,6 +17,11 @@ pub enum CalibrateCommand {
     /// Detect the board in DIR's images and solve both cameras and the stereo extrinsics;
     /// writes the rig YAML, EST.report.json and EST.corners.json.
     Solve(SolveArgs),
+    /// The scanner's pose on a robot flange (eye in hand) from flange poses and measured
+    /// board poses: Park–Martin, then a joint refinement, with standard deviations.
+    HandEye(super::hand_eye::HandEyeArgs),
+    /// Write simulated hand-eye views (stated robot and measurement noise) to try hand-eye on.
+    HandEyeSim(super::hand_eye::HandEyeSimArgs),
 }
 
 #[derive(Args, Debug)]
@@ -66,6 +71,8 @@ pub fn run(command: CalibrateCommand) -> anyhow::Result<()> {
     match command {
         CalibrateCommand::Capture(a) => capture(a),
         CalibrateCommand::Solve(a) => solve(a),
+        CalibrateCommand::HandEye(a) => super::hand_eye::solve(a),
+        CalibrateCommand::HandEyeSim(a) => super::hand_eye::sim(a),
     }
 }
 

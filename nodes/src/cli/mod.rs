@@ -12,6 +12,7 @@ mod calibrated_rig;
 mod common;
 mod dataset;
 mod eval;
+mod hand_eye;
 mod inspect;
 mod launch;
 mod matchcmd;
