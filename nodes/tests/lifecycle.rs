@@ -391,3 +391,135 @@ fn gan_refiner_processes_only_while_active() {
         "refined while inactive again: {after:?}"
     );
 }
+
+/// On rmw_fastrtps's mapping: `stereo_capture --managed` starts no scan while
+/// unconfigured or inactive, scans once active, and a deactivate in the middle
+/// of a scan aborts it, saying why; no scan starts while it is inactive again,
+/// and it exits after its shutdown.
+#[test]
+fn stereo_capture_scans_only_while_active_and_a_deactivate_aborts_the_scan() {
+    use linematch_nodes::node::capture_loop::DEACTIVATED;
+    use linematch_nodes::node::ros::{qos_for, topic_name};
+    use linematch_nodes::node::topics;
+    use msgs::linematch_msgs::ScanEvent;
+
+    let dom = (200 + std::process::id() % 10) as u16;
+    let mut capture = KillOnDrop(
+        Command::new(bin("stereo_capture"))
+            .arg("--managed")
+            // 200 pairs at 20 Hz: a 10 s scan, deactivated in its first second.
+            .args([
+                "-p",
+                "scale:=0.1",
+                "-p",
+                "supersample:=1",
+                "-p",
+                "line_positions:=200",
+            ])
+            .args([
+                "-p",
+                "rate_hz:=20.0",
+                "-p",
+                "scans:=0",
+                "-p",
+                "start_delay_s:=0.0",
+            ])
+            .env("ROS_DOMAIN_ID", dom.to_string())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap(),
+    );
+    let ctx = Context::with_options(ContextOptions::new().domain_id(dom)).unwrap();
+    let mut node = ctx
+        .new_node(
+            NodeName::new("/test", "capture_lifecycle_client").unwrap(),
+            NodeOptions::new(),
+        )
+        .unwrap();
+    let qos = QosProfile::publisher_default();
+    let name = |s: &str| Name::new("/scanner/stereo_capture", s).unwrap();
+    let change = node
+        .create_client::<ChangeStateRequest, ChangeStateResponse>(
+            ServiceMapping::Enhanced,
+            &name("change_state"),
+            &ChangeState::service_type_name(),
+            qos.clone(),
+            qos.clone(),
+        )
+        .unwrap();
+    let get = node
+        .create_client::<GetStateRequest, GetStateResponse>(
+            ServiceMapping::Enhanced,
+            &name("get_state"),
+            &GetState::service_type_name(),
+            qos.clone(),
+            qos,
+        )
+        .unwrap();
+    let events_topic = node
+        .create_topic(
+            &topic_name("/scanner/scan_events").unwrap(),
+            <ScanEvent as msgs::RosMessage>::message_type_name(),
+            &qos_for(topics::SCAN_EVENTS),
+        )
+        .unwrap();
+    let events = node
+        .create_subscription::<ScanEvent>(&events_topic, None)
+        .unwrap();
+    let state = || call(&get, GetStateRequest::default()).current_state.label;
+    let set = |label: &str| {
+        call(
+            &change,
+            ChangeStateRequest {
+                transition: Transition {
+                    id: 0,
+                    label: label.into(),
+                },
+            },
+        )
+        .success
+    };
+    // The scan events that come within `secs` (until one of kind `until`).
+    let watch = |secs: u64, until: Option<u8>| {
+        let mut got = Vec::new();
+        let end = Instant::now() + Duration::from_secs(secs);
+        while Instant::now() < end {
+            while let Ok(Some((e, _))) = events.take() {
+                got.push(e);
+            }
+            if until.is_some_and(|k| got.iter().any(|e| e.event == k)) {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        got
+    };
+
+    assert_eq!(state(), "unconfigured");
+    assert!(watch(2, None).is_empty(), "a scan while unconfigured");
+    assert!(set("configure"));
+    assert_eq!(state(), "inactive");
+    assert!(watch(2, None).is_empty(), "a scan while inactive");
+    assert!(set("activate"));
+    let got = watch(30, Some(ScanEvent::START));
+    assert!(
+        got.iter().any(|e| e.event == ScanEvent::START),
+        "no scan started once active: {got:?}"
+    );
+    assert!(set("deactivate"));
+    assert_eq!(state(), "inactive");
+    let got = watch(10, Some(ScanEvent::ABORT));
+    let abort = got
+        .iter()
+        .find(|e| e.event == ScanEvent::ABORT)
+        .unwrap_or_else(|| panic!("the scan was not aborted: {got:?}"));
+    assert!(abort.message.contains(DEACTIVATED), "{}", abort.message);
+    let again = watch(2, None);
+    assert!(
+        !again.iter().any(|e| e.event == ScanEvent::START),
+        "a scan while inactive again: {again:?}"
+    );
+    assert!(set("shutdown"));
+    let st = exit_within(&mut capture.0, 15).expect("the capture exits after its shutdown");
+    assert!(st.success(), "stereo_capture exited with {st:?}");
+}

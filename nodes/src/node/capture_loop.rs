@@ -41,6 +41,24 @@ pub fn run_capture(
     p: &CaptureParams,
     sink: &mut dyn CaptureSink,
 ) -> Result<(), NodeError> {
+    run_capture_while(ros, cap, p, sink, &mut |_| true).map(|_| ())
+}
+
+/// Why a scan ends when a managed capture is deactivated or shut down.
+pub const DEACTIVATED: &str = "the capture node was deactivated (~/change_state)";
+
+/// [`run_capture`] for a managed node: `active` is asked whenever the loop
+/// serves its services (waiting and at every frame pair); when it says no, a
+/// scan under way is aborted ([`DEACTIVATED`], its `~/scan` goal too) and the
+/// loop returns at once, without lingering: `Ok(true)`. `Ok(false)`: the scans
+/// are done or a signal came (then it lingered).
+pub fn run_capture_while(
+    ros: &mut RosNode,
+    cap: &mut Capture,
+    p: &CaptureParams,
+    sink: &mut dyn CaptureSink,
+    active: &mut dyn FnMut(&mut RosNode) -> bool,
+) -> Result<bool, NodeError> {
     let name = ros.name().to_string();
     // Advertise everything first so discovery matches before the first scan.
     for t in [
@@ -64,7 +82,11 @@ pub fn run_capture(
     // `rate_hz` may change between scans (`ros2 param set`): taken at each start.
     ros.accept_param_updates();
     ros.pause_serving(p.start_delay_s, || {});
+    let mut deactivated = false;
     while !ros.stopping() && !cap.finished() {
+        if deactivated || !active(ros) {
+            return Ok(true);
+        }
         // Wait for the subscribers of the scan's bookkeeping.
         let waited = Instant::now();
         let ready = |ros: &RosNode, sink: &dyn CaptureSink| {
@@ -79,6 +101,9 @@ pub fn run_capture(
             && !ros.stopping()
         {
             serve(ros, &capture_srv, &mut action, cap, &mut goal_requested);
+            if !active(ros) {
+                return Ok(true);
+            }
             std::thread::sleep(Duration::from_millis(20));
         }
         // With start: trigger, wait for a ~/capture call or a ~/scan goal; both are
@@ -87,6 +112,22 @@ pub fn run_capture(
             serve(ros, &capture_srv, &mut action, cap, &mut goal_requested);
             if ros.stopping() || cap.take_trigger() {
                 break;
+            }
+            if !active(ros) {
+                if goal_requested {
+                    // A ~/scan goal accepted but not started: it ends with the node.
+                    if let Some((id, _)) = action.goals.start_next() {
+                        action.finish(
+                            id,
+                            GoalStatusEnum::Aborted,
+                            ScanResult {
+                                message: DEACTIVATED.to_string(),
+                                ..ScanResult::default()
+                            },
+                        );
+                    }
+                }
+                return Ok(true);
             }
             // /diagnostics between scans too, not only while scanning.
             ros.diagnostics(|| {
@@ -145,6 +186,9 @@ pub fn run_capture(
                 stopped = Some("the capture node is shutting down");
             } else if goal.is_some() && action.goals.cancel_requested() {
                 stopped = Some("canceled through ~/scan");
+            } else if !active(ros) {
+                stopped = Some(DEACTIVATED);
+                deactivated = true;
             }
             if let Some(why) = stopped {
                 let out = cap.abort(ros.now(), why);
@@ -219,6 +263,9 @@ pub fn run_capture(
             );
         }
     }
+    if deactivated {
+        return Ok(true);
+    }
     // Linger serving: a client that asks for a finished goal's result (or calls
     // ~/capture, refused: all scans done) during the linger gets its answer
     // (regression: the result request of a short goal, sent while the node
@@ -226,7 +273,7 @@ pub fn run_capture(
     ros.linger_serving(p.linger_s, || {
         serve(ros, &capture_srv, &mut action, cap, &mut goal_requested)
     });
-    Ok(())
+    Ok(false)
 }
 
 /// Feedback of a `~/scan` goal at most this often (and after its last frame).
