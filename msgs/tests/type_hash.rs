@@ -147,7 +147,10 @@ fn every_type_hashes_as_rosbags_computes_it() {
     // 26 before lifecycle_msgs' State, Transition, TransitionDescription and
     // TransitionEvent (managed nodes, issue 16).
     assert_eq!(standard, 30, "standard types compared with the Jazzy store");
-    for t in ["lifecycle_msgs/msg/State", "lifecycle_msgs/msg/TransitionEvent"] {
+    for t in [
+        "lifecycle_msgs/msg/State",
+        "lifecycle_msgs/msg/TransitionEvent",
+    ] {
         assert_ne!(theirs[t].1, "-", "{t} is in rosbags' Jazzy store");
     }
     let clock = "rosgraph_msgs/msg/Clock";
@@ -214,6 +217,59 @@ const PUBLISHED: &[(&str, &str)] = &[
 fn standard_types_hash_as_rosidl_generated_them() {
     let defs = all_definitions();
     for (name, hex) in PUBLISHED {
+        let d = defs
+            .iter()
+            .find(|d| d.type_name == *name)
+            .unwrap_or_else(|| panic!("{name} is not a type of the crate"));
+        assert_eq!(
+            type_hash(d).unwrap().to_string(),
+            format!("RIHS01_{hex}"),
+            "{name}"
+        );
+    }
+}
+
+/// RIHS01 hashes rosidl (`rosidl_generator_c`, `idl__description.c.em`) generated
+/// for lifecycle_msgs, messages and service parts: micro-ROS's generated sources
+/// in github.com/hpmicro/hpm_sdk at a52d08d1e9d2, files
+/// `middleware/microros/kilted/include/lifecycle_msgs/lifecycle_msgs/{msg,srv}/detail/*__description.c`
+/// (Kilted; lifecycle_msgs is the same in Jazzy, whose store in rosbags agrees
+/// for the messages above).
+const PUBLISHED_LIFECYCLE: &[(&str, &str)] = &[
+    (
+        "lifecycle_msgs/msg/State",
+        "dd2d02b82f3ebc858e53c431b1e6e91f3ffc71436fc81d0715214ac6ee2107a0",
+    ),
+    (
+        "lifecycle_msgs/msg/Transition",
+        "c65d7b31ea134cba4f54fc867b817979be799f7452035cd35fac9b7421fb3424",
+    ),
+    (
+        "lifecycle_msgs/msg/TransitionEvent",
+        "d5f8873a2f0146498f812d7885c7327ce27e463d36811d8792f35ee38c0d6c38",
+    ),
+    (
+        "lifecycle_msgs/srv/ChangeState_Request",
+        "d74c6f524e14cade7b67e7297190360ed749264af300524fc1456f27cc2a553a",
+    ),
+    (
+        "lifecycle_msgs/srv/ChangeState_Response",
+        "e1ddfed0271fefe63767aa71561926e4d9eac0f1ddf9e71a8873eb46b36deac2",
+    ),
+    (
+        "lifecycle_msgs/srv/GetState_Request",
+        "77a9c844e7975f15bc2221e8bbebafc4d118afb78c7f7071eef91f83f940f2f6",
+    ),
+    (
+        "lifecycle_msgs/srv/GetState_Response",
+        "fe249babab472e42cb5653b5d6a6b0c42a003b0fdfb84851aea3fde08760b4f5",
+    ),
+];
+
+#[test]
+fn lifecycle_msgs_hash_as_rosidl_generated_them() {
+    let defs = all_definitions();
+    for (name, hex) in PUBLISHED_LIFECYCLE {
         let d = defs
             .iter()
             .find(|d| d.type_name == *name)
