@@ -324,6 +324,34 @@ fn gan_refiner_processes_only_while_active() {
             &qos_for(topics::FLOW_REFINED),
         )
         .unwrap();
+    let diag_topic = node
+        .create_topic(
+            &topic_name("/diagnostics").unwrap(),
+            <msgs::diagnostic_msgs::DiagnosticArray as msgs::RosMessage>::message_type_name(),
+            &qos_for(topics::DIAGNOSTICS),
+        )
+        .unwrap();
+    let diagnostics = node
+        .create_subscription::<msgs::diagnostic_msgs::DiagnosticArray>(&diag_topic, None)
+        .unwrap();
+    // Whether /diagnostics says gan_refiner is in `state` within 5 s (1 Hz).
+    let diagnosed = |state: &str| {
+        let end = Instant::now() + Duration::from_secs(5);
+        while Instant::now() < end {
+            while let Ok(Some((a, _))) = diagnostics.take() {
+                if a.status.iter().any(|s| {
+                    s.name.contains("gan_refiner")
+                        && s.values
+                            .iter()
+                            .any(|kv| kv.key == "lifecycle state" && kv.value == state)
+                }) {
+                    return true;
+                }
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        false
+    };
     let rough = node.create_publisher::<Image>(&rough_topic, None).unwrap();
     let refined = node
         .create_subscription::<Image>(&refined_topic, None)
@@ -375,11 +403,13 @@ fn gan_refiner_processes_only_while_active() {
     assert!(set("configure"));
     assert_eq!(state().label, "inactive");
     assert!(feed(2, 2, false).is_empty(), "refined while inactive");
+    assert!(diagnosed("inactive"), "/diagnostics does not say inactive");
     assert!(!set("configure"), "configure is refused while inactive");
     assert!(set("activate"));
     assert_eq!(state().label, "active");
     let got = feed(3, 20, true);
     assert!(got.contains(&3), "no refined flow while active: {got:?}");
+    assert!(diagnosed("active"), "/diagnostics does not say active");
     assert!(set("deactivate"));
     assert_eq!(state().label, "inactive");
     // What was on the way before the deactivate may still come; then nothing.

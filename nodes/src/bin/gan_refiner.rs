@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use linematch_nodes::node::gan_refiner::{GanRefiner, RefinerParams};
 use linematch_nodes::node::lifecycle::{Callback, CallbackReturn, State};
-use linematch_nodes::node::lifecycle_services::LifecycleServices;
+use linematch_nodes::node::lifecycle_services::{idle_status, LifecycleServices, STATE_KEY};
 use linematch_nodes::node::params::NodeParams;
 use linematch_nodes::node::ros::{exit_code, parse_managed_args, take_all, RosNode};
 use linematch_nodes::node::{topics, Msg, NodeError};
@@ -96,7 +96,8 @@ fn run() -> Result<(), NodeError> {
             match lc.state() {
                 State::Finalized => break,
                 State::Active => {}
-                _ => {
+                state => {
+                    ros.diagnostics(|| idle_status(&name, state));
                     // Inactive: configured but not processing; what arrives is dropped.
                     if let Some(c) = conf.as_ref() {
                         for s in [&c.tl, &c.tr, &c.rough] {
@@ -135,14 +136,16 @@ fn run() -> Result<(), NodeError> {
         }
         let (mode, done) = (c.r.mode(), c.r.scans_done());
         let r = &c.r;
+        let managed_kv = lifecycle
+            .as_ref()
+            .map(|l| KeyValue::new(STATE_KEY, l.state().label()));
         ros.diagnostics(|| {
-            r.drops.status(
-                &name,
-                vec![
-                    KeyValue::new("mode", mode),
-                    KeyValue::new("flows published", done.to_string()),
-                ],
-            )
+            let mut values = vec![
+                KeyValue::new("mode", mode),
+                KeyValue::new("flows published", done.to_string()),
+            ];
+            values.extend(managed_kv);
+            r.drops.status(&name, values)
         });
         if !busy {
             std::thread::sleep(Duration::from_millis(2));

@@ -10,7 +10,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use linematch_nodes::node::lifecycle::{Callback, CallbackReturn, State};
-use linematch_nodes::node::lifecycle_services::LifecycleServices;
+use linematch_nodes::node::lifecycle_services::{idle_status, LifecycleServices, STATE_KEY};
 use linematch_nodes::node::line_matcher::{LineMatcher, MatcherParams};
 use linematch_nodes::node::params::NodeParams;
 use linematch_nodes::node::ros::{
@@ -152,7 +152,8 @@ fn run() -> Result<(), NodeError> {
             match lc.state() {
                 State::Finalized => break,
                 State::Active => {}
-                _ => {
+                state => {
+                    ros.diagnostics(|| idle_status(&name, state));
                     if let Some(c) = conf.as_mut() {
                         busy |= c.take_rig(&mut bad);
                         busy |= c.drop_frames(&mut bad);
@@ -217,11 +218,13 @@ fn run() -> Result<(), NodeError> {
         c.reported = c.m.reports.len();
         ros.publish(outs)?;
         let m = &c.m;
+        let managed_kv = lifecycle
+            .as_ref()
+            .map(|l| KeyValue::new(STATE_KEY, l.state().label()));
         ros.diagnostics(|| {
-            m.status(
-                &name,
-                vec![KeyValue::new("undecodable samples", bad.to_string())],
-            )
+            let mut values = vec![KeyValue::new("undecodable samples", bad.to_string())];
+            values.extend(managed_kv);
+            m.status(&name, values)
         });
         if !busy {
             std::thread::sleep(Duration::from_millis(1));

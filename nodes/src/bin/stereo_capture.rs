@@ -10,7 +10,7 @@ use std::time::Duration;
 
 use linematch_nodes::node::capture_loop::{run_capture, run_capture_while, DdsSink};
 use linematch_nodes::node::lifecycle::{Callback, CallbackReturn, State};
-use linematch_nodes::node::lifecycle_services::LifecycleServices;
+use linematch_nodes::node::lifecycle_services::{idle_status, LifecycleServices};
 use linematch_nodes::node::params::NodeParams;
 use linematch_nodes::node::ros::{exit_code, parse_managed_args, RosNode};
 use linematch_nodes::node::stereo_capture::{Capture, CaptureParams};
@@ -79,7 +79,8 @@ fn run() -> Result<(), NodeError> {
                     return Ok(());
                 }
             }
-            _ => {
+            (state, _) => {
+                ros.diagnostics(|| idle_status(&name, state));
                 if !busy {
                     std::thread::sleep(Duration::from_millis(5));
                 }

@@ -17,6 +17,7 @@
 
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
+use msgs::diagnostic_msgs::{DiagnosticStatus, KeyValue};
 use msgs::lifecycle_msgs::{
     self as lm, ChangeStateRequest, ChangeStateResponse, GetAvailableStatesRequest,
     GetAvailableStatesResponse, GetAvailableTransitionsRequest, GetAvailableTransitionsResponse,
@@ -79,6 +80,24 @@ pub fn event_msg(step: &Step, timestamp_ns: u64) -> TransitionEvent {
         },
         start_state: state_msg(step.start),
         goal_state: state_msg(step.goal),
+    }
+}
+
+/// The `/diagnostics` key of a managed node's state.
+pub const STATE_KEY: &str = "lifecycle state";
+
+/// The `/diagnostics` status of a managed node that is not processing
+/// (unconfigured, inactive): OK, saying the state and what starts it.
+pub fn idle_status(node_name: &str, state: State) -> DiagnosticStatus {
+    DiagnosticStatus {
+        level: DiagnosticStatus::OK,
+        name: node_name.to_string(),
+        message: format!(
+            "{}: not processing until activated (ros2 lifecycle set)",
+            state.label()
+        ),
+        hardware_id: "linematch".to_string(),
+        values: vec![KeyValue::new(STATE_KEY, state.label())],
     }
 }
 
