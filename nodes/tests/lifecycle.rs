@@ -276,8 +276,9 @@ fn gan_refiner_processes_only_while_active() {
 
     let dom = (190 + std::process::id() % 10) as u16;
     let _node = KillOnDrop(
+        // As `ros2 run` / launch_ros pass a parameter (the other tests use --managed).
         Command::new(bin("gan_refiner"))
-            .arg("--managed")
+            .args(["--ros-args", "-p", "managed:=true"])
             .env("ROS_DOMAIN_ID", dom.to_string())
             .stderr(Stdio::inherit())
             .spawn()
@@ -552,4 +553,100 @@ fn stereo_capture_scans_only_while_active_and_a_deactivate_aborts_the_scan() {
     assert!(set("shutdown"));
     let st = exit_within(&mut capture.0, 15).expect("the capture exits after its shutdown");
     assert!(st.success(), "stereo_capture exited with {st:?}");
+}
+
+/// Lifecycle clients of one node in rmw_fastrtps's mapping (ros2-client).
+struct LcClient {
+    change: Client<ChangeStateRequest, ChangeStateResponse>,
+    get: Client<GetStateRequest, GetStateResponse>,
+    _node: ros2_client::Node,
+    _ctx: Context,
+}
+
+impl LcClient {
+    fn new(dom: u16, node_fq: &str) -> LcClient {
+        let ctx = Context::with_options(ContextOptions::new().domain_id(dom)).unwrap();
+        let mut node = ctx
+            .new_node(
+                NodeName::new("/test", "launch_lifecycle_client").unwrap(),
+                NodeOptions::new(),
+            )
+            .unwrap();
+        let qos = QosProfile::publisher_default();
+        let name = |s: &str| Name::new(node_fq, s).unwrap();
+        let change = node
+            .create_client(
+                ServiceMapping::Enhanced,
+                &name("change_state"),
+                &ChangeState::service_type_name(),
+                qos.clone(),
+                qos.clone(),
+            )
+            .unwrap();
+        let get = node
+            .create_client(
+                ServiceMapping::Enhanced,
+                &name("get_state"),
+                &GetState::service_type_name(),
+                qos.clone(),
+                qos,
+            )
+            .unwrap();
+        LcClient {
+            change,
+            get,
+            _node: node,
+            _ctx: ctx,
+        }
+    }
+
+    fn state(&self) -> String {
+        call(&self.get, GetStateRequest::default())
+            .current_state
+            .label
+    }
+
+    fn set(&self, label: &str) -> bool {
+        call(
+            &self.change,
+            ChangeStateRequest {
+                transition: Transition {
+                    id: 0,
+                    label: label.into(),
+                },
+            },
+        )
+        .success
+    }
+}
+
+/// A launch file's `param: [{name: managed, value: true}]` starts the node
+/// managed and leaves it unconfigured; a client configures and activates it,
+/// its shutdown ends the node with 0 and so the launch.
+#[test]
+fn a_launch_file_starts_a_managed_node_unconfigured() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("managed.yaml");
+    std::fs::write(
+        &file,
+        "launch:\n  - node: {pkg: linematch, exec: gan_refiner, name: gan_refiner, param: [{name: managed, value: true}, {name: linger_s, value: 0.5}]}\n",
+    )
+    .unwrap();
+    let dom = (210 + std::process::id() % 10) as u16;
+    let mut launcher = KillOnDrop(
+        Command::new(env!("CARGO_BIN_EXE_linematch"))
+            .args(["launch", file.to_str().unwrap()])
+            .env("ROS_DOMAIN_ID", dom.to_string())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap(),
+    );
+    let lc = LcClient::new(dom, "/scanner/gan_refiner");
+    assert_eq!(lc.state(), "unconfigured");
+    assert!(lc.set("configure"));
+    assert!(lc.set("activate"));
+    assert_eq!(lc.state(), "active");
+    assert!(lc.set("shutdown"));
+    let st = exit_within(&mut launcher.0, 20).expect("the launch ends after the node's shutdown");
+    assert!(st.success(), "launch exited with {st:?}");
 }

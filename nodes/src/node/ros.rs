@@ -142,24 +142,32 @@ pub fn parse_args<P: NodeParams>(about: &'static str) -> Result<Option<(NodeArgs
 /// The flag of a managed (lifecycle) node on the command line.
 pub const MANAGED_FLAG: &str = "--managed";
 
-/// `args` without [`MANAGED_FLAG`], and whether it was there (before a `--ros-args`
-/// section, or after its closing `--`).
+/// `args` without [`MANAGED_FLAG`] and without a `-p managed:=true|false` (or
+/// `--param`) override, and whether the node is managed: the flag (outside a
+/// `--ros-args` section), or the override's value (as a launch file's `param`
+/// entry or `ros2 run … --ros-args -p managed:=true` gives it; the last one
+/// wins). Apply it after [`ros_args_to_ours`]. A value other than true / false is
+/// an error naming it.
 ///
 /// ```
 /// use linematch_nodes::node::ros::take_managed_flag;
 /// let a = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
-/// assert_eq!(take_managed_flag(a(&["n", "--managed", "-p", "scans:=1"])), (a(&["n", "-p", "scans:=1"]), true));
-/// assert_eq!(take_managed_flag(a(&["n", "-p", "scans:=1"])), (a(&["n", "-p", "scans:=1"]), false));
-/// // Inside --ros-args it is not ours (and ros_args_to_ours refuses it).
+/// assert_eq!(take_managed_flag(a(&["n", "--managed", "-p", "scans:=1"])).unwrap(), (a(&["n", "-p", "scans:=1"]), true));
+/// assert_eq!(take_managed_flag(a(&["n", "-p", "scans:=1"])).unwrap(), (a(&["n", "-p", "scans:=1"]), false));
+/// assert_eq!(take_managed_flag(a(&["n", "-p", "managed:=true"])).unwrap(), (a(&["n"]), true));
+/// assert_eq!(take_managed_flag(a(&["n", "--managed", "--param", "managed:=false"])).unwrap().1, false);
+/// assert!(take_managed_flag(a(&["n", "-p", "managed:=yes please"])).is_err());
+/// // Inside --ros-args the flag is not ours (and ros_args_to_ours refuses it).
 /// let inside = a(&["n", "--ros-args", "--managed"]);
-/// assert_eq!(take_managed_flag(inside.clone()), (inside, false));
-/// assert_eq!(take_managed_flag(a(&["n", "--ros-args", "--", "--managed"])).1, true);
+/// assert_eq!(take_managed_flag(inside.clone()).unwrap(), (inside, false));
+/// assert!(take_managed_flag(a(&["n", "--ros-args", "--", "--managed"])).unwrap().1);
 /// ```
-pub fn take_managed_flag(args: Vec<String>) -> (Vec<String>, bool) {
+pub fn take_managed_flag(args: Vec<String>) -> Result<(Vec<String>, bool), NodeError> {
     let mut inside = false;
     let mut managed = false;
     let mut out = Vec::with_capacity(args.len());
-    for a in args {
+    let mut it = args.into_iter();
+    while let Some(a) = it.next() {
         match a.as_str() {
             "--ros-args" => inside = true,
             "--" if inside => inside = false,
@@ -167,12 +175,37 @@ pub fn take_managed_flag(args: Vec<String>) -> (Vec<String>, bool) {
                 managed = true;
                 continue;
             }
+            "-p" | "--param" => {
+                let Some(v) = it.next() else {
+                    out.push(a);
+                    continue;
+                };
+                match v.split_once(":=") {
+                    Some((k, val)) if k.trim() == MANAGED_PARAM => {
+                        managed = match val.trim().to_ascii_lowercase().as_str() {
+                            "true" => true,
+                            "false" => false,
+                            _ => {
+                                return Err(NodeError::param(
+                                    MANAGED_PARAM,
+                                    format!("`{val}` is not a bool (true or false)"),
+                                ))
+                            }
+                        };
+                    }
+                    _ => out.extend([a, v]),
+                }
+                continue;
+            }
             _ => {}
         }
         out.push(a);
     }
-    (out, managed)
+    Ok((out, managed))
 }
+
+/// The command-line parameter that makes a node managed (`-p managed:=true`).
+pub const MANAGED_PARAM: &str = "managed";
 
 /// As [`parse_args`], for a node that can also run managed: with `--managed`
 /// it starts `unconfigured` and serves the lifecycle services
@@ -180,16 +213,16 @@ pub fn take_managed_flag(args: Vec<String>) -> (Vec<String>, bool) {
 pub fn parse_managed_args<P: NodeParams>(
     about: &'static str,
 ) -> Result<Option<(NodeArgs, P, bool)>, NodeError> {
-    let (argv, managed) = take_managed_flag(std::env::args().collect());
+    let (argv, managed) = take_managed_flag(ros_args_to_ours(std::env::args().collect())?)?;
     let help = format!(
-        "{MANAGED_FLAG}: start as a managed (lifecycle) node: unconfigured until `ros2 lifecycle set NODE configure`, processing only once `activate`d (docs/nodes.md, \"Lifecycle\").\n\nParameters (set in a --params-file or with -p NAME:=VALUE):\n\n{}",
+        "{MANAGED_FLAG} (or -p {MANAGED_PARAM}:=true): start as a managed (lifecycle) node: unconfigured until `ros2 lifecycle set NODE configure`, processing only once `activate`d (docs/nodes.md, \"Lifecycle\").\n\nParameters (set in a --params-file or with -p NAME:=VALUE):\n\n{}",
         params::help_table::<P>()
     );
     let cmd = NodeArgs::command()
         .name(P::NODE)
         .about(about)
         .after_help(help);
-    let matches = cmd.get_matches_from(ros_args_to_ours(argv)?);
+    let matches = cmd.get_matches_from(argv);
     let args = NodeArgs::from_arg_matches(&matches)
         .map_err(|e| NodeError::param("arguments", e.to_string()))?;
     if args.print_params {
