@@ -10,6 +10,19 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 command -v cargo >/dev/null || { echo "cargo is required (https://rustup.rs)"; exit 1; }
+# System packages the tests use, from Debian's registry when missing: headless
+# Chromium renders the inspection report (nodes/tests/inspect_report.rs); the
+# results database test starts a PostgreSQL server (nodes/tests/results_db.rs).
+need=()
+command -v chromium >/dev/null || need+=(chromium)
+compgen -G "/usr/lib/postgresql/*/bin/initdb" >/dev/null || need+=(postgresql)
+if [ ${#need[@]} -gt 0 ]; then
+  command -v apt-get >/dev/null || { echo "the tests need ${need[*]} (Debian packages): install them and rerun"; exit 1; }
+  sudo=""; [ "$(id -u)" -eq 0 ] || sudo="sudo"
+  echo "installing ${need[*]} (apt-get)"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${need[@]}" >/dev/null
+fi
 venv="$(bash scripts/python-env.sh)"
 ORT_DYLIB_PATH="$(ls "$venv"/lib/python3*/site-packages/onnxruntime/capi/libonnxruntime.so.* | head -1)"
 interop="$(bash scripts/python-env.sh tests/interop/requirements.txt)"
