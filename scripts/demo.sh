@@ -36,7 +36,7 @@ echo "through the nodes at 120 fps: out/demo/scan_0000/{mesh.ply,mesh.stl,report
 echo "MCAP bag of the scan: out/demo/scan.mcap (linematch bag info out/demo/scan.mcap; Foxglove; docs/bags.md)"
 echo "rerun recording: out/demo/scan.rrd (pip install rerun-sdk==0.36.3 && rerun out/demo/scan.rrd; docs/rerun.md)"
 echo "comparison of all methods: out/demo/compare/report.md"
-report="$(ls -d out/inspect/inspection/*/ 2>/dev/null | head -1)"
+report="$(ls -dt out/inspect/inspection/*/ 2>/dev/null | head -1)"  # the newest part: ids continue across runs
 if [ -n "$report" ] && [ -f "${report}inspection.json" ]; then
   verdict="$(grep -o '"verdict": *"[a-z]*"' "${report}inspection.json" | head -1 | sed 's/.*"\([a-z]*\)"$/\1/' | tr a-z A-Z)"
   echo "verdict on the dented stepped block against its nominal CAD (±0.1 mm): $verdict (report: ${report}report.html)"
