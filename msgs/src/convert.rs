@@ -48,7 +48,7 @@ pub enum ConvertError {
 }
 
 impl ConvertError {
-    fn new(what: &'static str, field: impl Into<String>, reason: impl Into<String>) -> Self {
+    pub(crate) fn new(what: &'static str, field: impl Into<String>, reason: impl Into<String>) -> Self {
         ConvertError::Field {
             what,
             field: field.into(),

@@ -25,6 +25,9 @@
 //! [`RosService`], [`RosAction`] give the `MessageTypeName`, `ServiceTypeName`,
 //! `ActionTypeName` to pass to ros2-client 0.12.
 //!
+//! [`ground_truth`] carries a scan's ground truth (true flow, reference mesh) on
+//! standard stamped messages.
+//!
 //! [`type_description`] builds the REP 2011 type description of each type from
 //! those texts and [`type_hash`] its RIHS01 hash, the one Jazzy's RMWs advertise
 //! and rosbag2 records per topic ([`RosMessage::type_hash`]).
@@ -40,6 +43,7 @@ pub mod cdr;
 pub mod convert;
 pub mod diagnostic_msgs;
 pub mod geometry_msgs;
+pub mod ground_truth;
 pub mod lifecycle_msgs;
 pub mod linematch_msgs;
 pub mod rosgraph_msgs;
