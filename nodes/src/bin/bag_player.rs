@@ -1,13 +1,21 @@
 //! `bag_player` node: publishes an MCAP bag's messages with their recorded timing
-//! (see `linematch_nodes::node::bag_player`).
+//! (see `linematch_nodes::node::bag_player`). With `--managed` a lifecycle node
+//! (docs/nodes.md, "Lifecycle"): configure loads the parameters, opens the bag
+//! and advertises its topics (and `/clock`), activate plays (the first time
+//! after waiting for subscribers and `start_delay_s`), deactivate pauses the
+//! replay where it is (as `ros2 bag play`'s pause; `/clock` stays at the
+//! paused time), a later activate resumes it, cleanup closes the bag, shutdown
+//! exits.
 
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use linematch_nodes::node::bag_player::{Player, PlayerParams};
+use linematch_nodes::node::lifecycle_services::LifecycleServices;
+use linematch_nodes::node::managed::{self, state_kv, ManagedNode, Round};
 use linematch_nodes::node::params::NodeParams;
-use linematch_nodes::node::raw::{publisher_raw, publisher_raw_acked, qos_from_desc};
-use linematch_nodes::node::ros::{exit_code, parse_args, RosNode};
+use linematch_nodes::node::raw::{publisher_raw, publisher_raw_acked, qos_from_desc, RawPublisher};
+use linematch_nodes::node::ros::{exit_code, RosNode};
 use linematch_nodes::node::{topics, NodeError};
 use msgs::builtin_interfaces::Time;
 use msgs::diagnostic_msgs::KeyValue;
@@ -41,123 +49,230 @@ impl ClockOut {
     }
 }
 
-fn run() -> Result<(), NodeError> {
-    let Some((args, p)) = parse_args::<PlayerParams>("Bag player: publishes an MCAP bag's messages with their recorded timing, a rate factor or as fast as possible")? else {
-        return Ok(());
-    };
-    let mut player = Player::new(p.clone())?;
-    let mut ros = RosNode::new(&args, &p)?;
-    let name = ros.name().to_string();
-    let mut pubs = Vec::new();
-    for t in player.topics() {
-        // rate 0: as fast as the subscribers keep up (each message acknowledged
-        // by every matched reader before the next).
-        let qos = qos_from_desc(&t.qos);
-        pubs.push(if p.rate == 0.0 {
-            publisher_raw_acked(&mut ros, &t.name, &t.type_name, &qos)?
-        } else {
-            publisher_raw(&mut ros, &t.name, &t.type_name, &qos)?
-        });
+/// Where the replay is: waiting for subscribers (since), in the start delay
+/// (until), or playing.
+#[derive(Clone, Copy, Debug)]
+enum Phase {
+    Waiting(Instant),
+    Delay(Instant),
+    Playing,
+}
+
+/// What configure makes: the bag, its publishers, and the replay's position.
+struct Configured {
+    player: Player,
+    pubs: Vec<Box<dyn RawPublisher>>,
+    clock: Option<ClockOut>,
+    /// The scan_events topic, whose subscribers are waited for.
+    events: Option<usize>,
+    phase: Option<Phase>,
+    /// Play time before the last activation, and when that began.
+    played_s: f64,
+    resumed: Option<Instant>,
+    published: u64,
+}
+
+impl Configured {
+    /// Seconds of replay so far (frozen while inactive).
+    fn play_s(&self) -> f64 {
+        self.played_s + self.resumed.map_or(0.0, |t| t.elapsed().as_secs_f64())
     }
-    // As `ros2 bag play --clock HZ --clock-topics-all` (rclcpp::ClockQoS).
-    let mut clock = if p.clock_hz > 0.0 {
-        Some(ClockOut {
-            publisher: ros.publisher::<Clock>(topics::CLOCK)?,
-            period: Duration::from_secs_f64(1.0 / p.clock_hz),
-            next: Instant::now(),
-        })
-    } else {
-        None
-    };
-    eprintln!(
-        "[{name}] playing {} messages on {} topics from {}",
-        player.len(),
-        pubs.len(),
-        p.bag
-    );
-    let wait_start = Instant::now();
-    // Like stereo_capture: wait on the subscribers of scan_events (every node of the
-    // suite subscribes to it), or, for a bag without it, on every topic in all.
-    let events = player
-        .topics()
-        .iter()
-        .position(|t| t.name.ends_with("/scan_events"));
-    while p.wait_for_subscribers > 0 && !ros.stopping() {
-        let n: usize = match events {
-            Some(i) => pubs[i].subscriptions(&ros.node),
-            None => pubs.iter().map(|x| x.subscriptions(&ros.node)).sum(),
+
+    fn tick_clock(&mut self, name: &str) {
+        let ns = match self.phase {
+            Some(Phase::Playing) => self.player.clock_ns(self.play_s()),
+            // Before the first message /clock holds the bag's start (rosbag2's paused clock).
+            _ => self.player.clock_ns(0.0),
         };
-        if n >= p.wait_for_subscribers as usize {
-            break;
+        if let Some(c) = &mut self.clock {
+            c.tick(ns, name);
         }
-        if wait_start.elapsed().as_secs_f64() > p.wait_timeout_s {
-            eprintln!(
-                "[{name}] warning: {n} of {} subscriptions after {} s; playing anyway",
-                p.wait_for_subscribers, p.wait_timeout_s
-            );
-            break;
-        }
-        if let Some(c) = &mut clock {
-            c.tick(player.clock_ns(0.0), &name);
-        }
-        std::thread::sleep(Duration::from_millis(20));
     }
-    // Before the first message /clock holds the bag's start (rosbag2's paused clock).
-    ros.pause_serving(p.start_delay_s, || {
-        if let Some(c) = &mut clock {
-            c.tick(player.clock_ns(0.0), &name);
+}
+
+impl ManagedNode for Configured {
+    type Params = PlayerParams;
+    const ABOUT: &'static str = "Bag player: publishes an MCAP bag's messages with their recorded timing, a rate factor or as fast as possible";
+
+    fn configure(ros: &mut RosNode, p: PlayerParams) -> Result<Configured, NodeError> {
+        let player = Player::new(p.clone())?;
+        let mut pubs = Vec::new();
+        for t in player.topics() {
+            // rate 0: as fast as the subscribers keep up (each message acknowledged
+            // by every matched reader before the next).
+            let qos = qos_from_desc(&t.qos);
+            pubs.push(if p.rate == 0.0 {
+                publisher_raw_acked(ros, &t.name, &t.type_name, &qos)?
+            } else {
+                publisher_raw(ros, &t.name, &t.type_name, &qos)?
+            });
         }
-    });
-    let t0 = Instant::now();
-    let mut published = 0u64;
-    while !ros.stopping() && !player.finished() {
-        let now = t0.elapsed().as_secs_f64();
-        let r = player.next_stamped(now).map(|(t, log_ns, data)| {
+        // As `ros2 bag play --clock HZ --clock-topics-all` (rclcpp::ClockQoS).
+        let clock = if p.clock_hz > 0.0 {
+            Some(ClockOut {
+                publisher: ros.publisher::<Clock>(topics::CLOCK)?,
+                period: Duration::from_secs_f64(1.0 / p.clock_hz),
+                next: Instant::now(),
+            })
+        } else {
+            None
+        };
+        eprintln!(
+            "[{}] playing {} messages on {} topics from {}",
+            ros.name(),
+            player.len(),
+            pubs.len(),
+            p.bag
+        );
+        // Like stereo_capture: wait on the subscribers of scan_events (every node of
+        // the suite subscribes to it), or, for a bag without it, on every topic in all.
+        let events = player
+            .topics()
+            .iter()
+            .position(|t| t.name.ends_with("/scan_events"));
+        Ok(Configured {
+            player,
+            pubs,
+            clock,
+            events,
+            phase: None,
+            played_s: 0.0,
+            resumed: None,
+            published: 0,
+        })
+    }
+
+    fn activate(&mut self, _ros: &mut RosNode) -> Result<(), NodeError> {
+        match self.phase {
+            None => self.phase = Some(Phase::Waiting(Instant::now())),
+            Some(Phase::Playing) => self.resumed = Some(Instant::now()),
+            Some(_) => {}
+        }
+        Ok(())
+    }
+
+    /// Pauses the replay where it is.
+    fn deactivate(&mut self, _ros: &mut RosNode) -> Result<(), NodeError> {
+        self.played_s = self.play_s();
+        self.resumed = None;
+        Ok(())
+    }
+
+    /// Paused: `/clock` stays where the replay is.
+    fn idle(&mut self, ros: &mut RosNode) -> bool {
+        let name = ros.name().to_string();
+        self.tick_clock(&name);
+        false
+    }
+
+    fn step(
+        &mut self,
+        ros: &mut RosNode,
+        lifecycle: Option<&mut LifecycleServices>,
+    ) -> Result<Round, NodeError> {
+        let name = ros.name().to_string();
+        let p = &self.player.params;
+        match self.phase {
+            Some(Phase::Waiting(since)) => {
+                let n: usize = match self.events {
+                    Some(i) => self.pubs[i].subscriptions(&ros.node),
+                    None => self.pubs.iter().map(|x| x.subscriptions(&ros.node)).sum(),
+                };
+                let timed_out = since.elapsed().as_secs_f64() > p.wait_timeout_s;
+                if timed_out {
+                    eprintln!(
+                        "[{name}] warning: {n} of {} subscriptions after {} s; playing anyway",
+                        p.wait_for_subscribers, p.wait_timeout_s
+                    );
+                }
+                if p.wait_for_subscribers == 0 || n >= p.wait_for_subscribers as usize || timed_out
+                {
+                    let delay = Duration::from_secs_f64(p.start_delay_s.max(0.0));
+                    self.phase = Some(Phase::Delay(Instant::now() + delay));
+                }
+                self.tick_clock(&name);
+                std::thread::sleep(Duration::from_millis(10));
+                return Ok(Round::Idle);
+            }
+            Some(Phase::Delay(until)) => {
+                if Instant::now() >= until {
+                    self.phase = Some(Phase::Playing);
+                    self.resumed = Some(Instant::now());
+                }
+                self.tick_clock(&name);
+                return Ok(Round::Idle);
+            }
+            Some(Phase::Playing) | None => {}
+        }
+        if self.player.finished() {
+            let secs = self.play_s();
+            eprintln!(
+                "[{name}] published {} messages in {secs:.2} s",
+                self.published
+            );
+            // The clock stays at the bag's end while the player lingers.
+            let end = self.player.clock_ns(secs);
+            let clock = &mut self.clock;
+            ros.linger_serving(self.player.params.linger_s, || {
+                if let Some(c) = clock.as_mut() {
+                    c.tick(end, &name);
+                }
+            });
+            return Ok(Round::DoneLingered);
+        }
+        let now = self.play_s();
+        let clock = &self.clock;
+        let pubs = &self.pubs;
+        let r = self.player.next_stamped(now).map(|(t, log_ns, data)| {
             // The bag's time immediately before each message (--clock-topics-all).
-            if let Some(c) = &clock {
+            if let Some(c) = clock {
                 c.send(log_ns, &name);
             }
             (t, pubs[t].publish_raw(data))
         });
-        match r {
-            Some((_, Ok(()))) => published += 1,
+        let busy = match r {
+            Some((_, Ok(()))) => {
+                self.published += 1;
+                true
+            }
             Some((t, Err(e))) => {
-                let topic = player.topics()[t].name.clone();
-                player
+                let topic = self.player.topics()[t].name.clone();
+                self.player
                     .drops
                     .drop(&name, "not published", format!("{topic}: {e}"));
+                true
             }
-            None => std::thread::sleep(Duration::from_secs_f64(
-                player.wait_s(now).clamp(0.0, 0.005),
-            )),
-        }
-        if let Some(c) = &mut clock {
-            c.tick(player.clock_ns(t0.elapsed().as_secs_f64()), &name);
-        }
+            None => {
+                std::thread::sleep(Duration::from_secs_f64(
+                    self.player.wait_s(now).clamp(0.0, 0.005),
+                ));
+                false
+            }
+        };
+        self.tick_clock(&name);
+        let (published, bag) = (self.published, self.player.params.bag.clone());
+        let player = &self.player;
+        let managed_kv = state_kv(&lifecycle);
         ros.diagnostics(|| {
-            player.drops.status(
-                &name,
-                vec![
-                    KeyValue::new("published", published.to_string()),
-                    KeyValue::new("bag", p.bag.clone()),
-                ],
-            )
+            let mut values = vec![
+                KeyValue::new("published", published.to_string()),
+                KeyValue::new("bag", bag),
+            ];
+            values.extend(managed_kv);
+            player.drops.status(&name, values)
         });
+        Ok(Round::busy(busy))
     }
-    eprintln!(
-        "[{name}] published {published} messages in {:.2} s",
-        t0.elapsed().as_secs_f64()
-    );
-    // The clock stays at the bag's end while the player lingers.
-    let end = player.clock_ns(t0.elapsed().as_secs_f64());
-    ros.linger_serving(p.linger_s, || {
-        if let Some(c) = &mut clock {
-            c.tick(end, &name);
-        }
-    });
-    Ok(())
+
+    fn linger_s(&self) -> f64 {
+        self.player.params.linger_s
+    }
+
+    fn linger_of(p: &PlayerParams) -> f64 {
+        p.linger_s
+    }
 }
 
 fn main() -> ExitCode {
-    exit_code(run(), PlayerParams::NODE)
+    exit_code(managed::run::<Configured>(), PlayerParams::NODE)
 }

@@ -5,13 +5,12 @@
 //! arrive meanwhile are dropped), cleanup unloads the model, shutdown exits.
 
 use std::process::ExitCode;
-use std::time::Duration;
 
 use linematch_nodes::node::gan_refiner::{GanRefiner, RefinerParams};
-use linematch_nodes::node::lifecycle::{Callback, CallbackReturn, State};
-use linematch_nodes::node::lifecycle_services::{idle_status, LifecycleServices, STATE_KEY};
+use linematch_nodes::node::lifecycle_services::LifecycleServices;
+use linematch_nodes::node::managed::{self, state_kv, ManagedNode, Round};
 use linematch_nodes::node::params::NodeParams;
-use linematch_nodes::node::ros::{exit_code, parse_managed_args, take_all, RosNode};
+use linematch_nodes::node::ros::{exit_code, take_all, RosNode};
 use linematch_nodes::node::{topics, Msg, NodeError};
 use msgs::diagnostic_msgs::KeyValue;
 use msgs::sensor_msgs::Image;
@@ -23,122 +22,68 @@ struct Configured {
     tl: Subscription<Image>,
     tr: Subscription<Image>,
     rough: Subscription<Image>,
+    /// Samples that could not be decoded.
+    bad: u64,
 }
 
-fn configure(ros: &mut RosNode, p: RefinerParams) -> Result<Configured, NodeError> {
-    let r = GanRefiner::new(p)?;
-    eprintln!("[{}] mode: {}", ros.name(), r.mode());
-    let c = Configured {
-        r,
-        tl: ros.subscribe(topics::LEFT_TEXTURE)?,
-        tr: ros.subscribe(topics::RIGHT_TEXTURE)?,
-        rough: ros.subscribe(topics::FLOW_ROUGH)?,
-    };
-    ros.advertise(topics::FLOW_REFINED, &Msg::Image(Default::default()))?;
-    Ok(c)
-}
+impl ManagedNode for Configured {
+    type Params = RefinerParams;
+    const ABOUT: &'static str =
+        "GAN refiner: LineMatchGAN refinement of the rough flow (or a flagged pass-through)";
 
-/// The node's lifecycle callbacks: configure (re)reads the parameters, with the
-/// changes set meanwhile, and loads the model; a failing configure is an error
-/// (rclcpp: an exception), so on_error drops what was made and the node is
-/// unconfigured again.
-fn on_transition(ros: &mut RosNode, conf: &mut Option<Configured>, cb: Callback) -> CallbackReturn {
-    let name = ros.name().to_string();
-    match cb {
-        Callback::Configure => {
-            match ros
-                .current_params::<RefinerParams>()
-                .and_then(|p| configure(ros, p))
-            {
-                Ok(c) => {
-                    *conf = Some(c);
-                    CallbackReturn::Success
-                }
-                Err(e) => {
-                    eprintln!("[{name}] error: configure: {e}");
-                    CallbackReturn::Error
-                }
-            }
-        }
-        Callback::Cleanup | Callback::Shutdown(_) | Callback::Error(_) => {
-            *conf = None;
-            CallbackReturn::Success
-        }
-        Callback::Activate | Callback::Deactivate => CallbackReturn::Success,
-    }
-}
-
-fn run() -> Result<(), NodeError> {
-    let Some((args, p, managed)) = parse_managed_args::<RefinerParams>(
-        "GAN refiner: LineMatchGAN refinement of the rough flow (or a flagged pass-through)",
-    )?
-    else {
-        return Ok(());
-    };
-    let mut ros = RosNode::new(&args, &p)?;
-    let name = ros.name().to_string();
-    let mut lifecycle = if managed {
-        Some(LifecycleServices::start(&mut ros)?)
-    } else {
-        None
-    };
-    let mut conf = if managed {
-        None
-    } else {
-        Some(configure(&mut ros, p.clone())?)
-    };
-    let mut bad = 0u64;
-    ros.accept_param_updates();
-    while !ros.stopping() {
-        let mut busy = false;
-        if let Some(lc) = lifecycle.as_mut() {
-            busy |= lc.serve(|cb| on_transition(&mut ros, &mut conf, cb));
-            match lc.state() {
-                State::Finalized => break,
-                State::Active => {}
-                state => {
-                    ros.diagnostics(|| idle_status(&name, state));
-                    // Inactive: configured but not processing; what arrives is dropped.
-                    if let Some(c) = conf.as_ref() {
-                        for s in [&c.tl, &c.tr, &c.rough] {
-                            busy |= !take_all(s, &mut bad).is_empty();
-                        }
-                    }
-                    if !busy {
-                        std::thread::sleep(Duration::from_millis(5));
-                    }
-                    continue;
-                }
-            }
-        }
-        let Some(c) = conf.as_mut() else {
-            break;
+    fn configure(ros: &mut RosNode, p: RefinerParams) -> Result<Configured, NodeError> {
+        let r = GanRefiner::new(p)?;
+        eprintln!("[{}] mode: {}", ros.name(), r.mode());
+        let c = Configured {
+            r,
+            tl: ros.subscribe(topics::LEFT_TEXTURE)?,
+            tr: ros.subscribe(topics::RIGHT_TEXTURE)?,
+            rough: ros.subscribe(topics::FLOW_ROUGH)?,
+            bad: 0,
         };
-        if c.r.finished() {
-            break;
+        ros.advertise(topics::FLOW_REFINED, &Msg::Image(Default::default()))?;
+        Ok(c)
+    }
+
+    /// Inactive: configured but not processing; what arrives is dropped.
+    fn idle(&mut self, _ros: &mut RosNode) -> bool {
+        let mut any = false;
+        for s in [&self.tl, &self.tr, &self.rough] {
+            any |= !take_all(s, &mut self.bad).is_empty();
         }
+        any
+    }
+
+    fn step(
+        &mut self,
+        ros: &mut RosNode,
+        lifecycle: Option<&mut LifecycleServices>,
+    ) -> Result<Round, NodeError> {
+        if self.r.finished() {
+            return Ok(Round::Done);
+        }
+        let name = ros.name().to_string();
         if let Some(np) = ros.param_update::<RefinerParams>() {
-            if let Err(e) = c.r.set_params(np) {
+            if let Err(e) = self.r.set_params(np) {
                 eprintln!("[{name}] warning: parameter change not applied: {e}");
             }
         }
-        for img in take_all(&c.tl, &mut bad) {
+        let mut busy = false;
+        for img in take_all(&self.tl, &mut self.bad) {
             busy = true;
-            ros.publish(c.r.on_texture(0, img))?;
+            ros.publish(self.r.on_texture(0, img))?;
         }
-        for img in take_all(&c.tr, &mut bad) {
+        for img in take_all(&self.tr, &mut self.bad) {
             busy = true;
-            ros.publish(c.r.on_texture(1, img))?;
+            ros.publish(self.r.on_texture(1, img))?;
         }
-        for img in take_all(&c.rough, &mut bad) {
+        for img in take_all(&self.rough, &mut self.bad) {
             busy = true;
-            ros.publish(c.r.on_rough(img))?;
+            ros.publish(self.r.on_rough(img))?;
         }
-        let (mode, done) = (c.r.mode(), c.r.scans_done());
-        let r = &c.r;
-        let managed_kv = lifecycle
-            .as_ref()
-            .map(|l| KeyValue::new(STATE_KEY, l.state().label()));
+        let (mode, done) = (self.r.mode(), self.r.scans_done());
+        let r = &self.r;
+        let managed_kv = state_kv(&lifecycle);
         ros.diagnostics(|| {
             let mut values = vec![
                 KeyValue::new("mode", mode),
@@ -147,22 +92,18 @@ fn run() -> Result<(), NodeError> {
             values.extend(managed_kv);
             r.drops.status(&name, values)
         });
-        if !busy {
-            std::thread::sleep(Duration::from_millis(2));
-        }
+        Ok(Round::busy(busy))
     }
-    let linger = conf.as_ref().map_or(p.linger_s, |c| c.r.params.linger_s);
-    match lifecycle.as_mut() {
-        // A managed node answers `~/get_state` (finalized, after a shutdown)
-        // while it lingers; no transition is available any more.
-        Some(lc) => ros.linger_serving(linger, || {
-            lc.serve(|_| CallbackReturn::Failure);
-        }),
-        None => ros.linger(linger),
+
+    fn linger_s(&self) -> f64 {
+        self.r.params.linger_s
     }
-    Ok(())
+
+    fn linger_of(p: &RefinerParams) -> f64 {
+        p.linger_s
+    }
 }
 
 fn main() -> ExitCode {
-    exit_code(run(), RefinerParams::NODE)
+    exit_code(managed::run::<Configured>(), RefinerParams::NODE)
 }

@@ -1,62 +1,122 @@
 //! `inspector` node: each scan's points against the part's CAD → a verdict
-//! (see `linematch_nodes::node::inspector`).
+//! (see `linematch_nodes::node::inspector`). With `--managed` a lifecycle node
+//! (docs/nodes.md, "Lifecycle"): configure loads the parameters and the
+//! reference (CAD and tolerance spec) and subscribes (the rig, latched, is
+//! taken while inactive too), activate starts inspecting, deactivate stops it
+//! (points and scan events that arrive meanwhile are dropped; the verdicts
+//! given so far stand), cleanup unloads the reference, shutdown exits.
 
 use std::process::ExitCode;
-use std::time::Duration;
 
 use linematch_nodes::node::inspector::{Inspector, InspectorParams};
+use linematch_nodes::node::lifecycle_services::{LifecycleServices, STATE_KEY};
+use linematch_nodes::node::managed::{self, ManagedNode, Round};
 use linematch_nodes::node::params::NodeParams;
-use linematch_nodes::node::ros::{exit_code, parse_args, take_all, RosNode};
+use linematch_nodes::node::ros::{exit_code, take_all, RosNode};
 use linematch_nodes::node::{topics, Msg, NodeError};
+use msgs::diagnostic_msgs::KeyValue;
+use msgs::linematch_msgs::ScanEvent;
+use msgs::sensor_msgs::{CameraInfo, PointCloud2};
+use msgs::tf2_msgs::TFMessage;
+use ros2_client::Subscription;
 
-fn run() -> Result<(), NodeError> {
-    let Some((args, p)) = parse_args::<InspectorParams>(
-        "Inspector: each scan's points against the part's CAD and tolerance spec, a PASS / FAIL / UNCERTAIN verdict",
-    )?
-    else {
-        return Ok(());
-    };
-    let mut ros = RosNode::new(&args, &p)?;
-    let name = ros.name().to_string();
-    eprintln!("[{name}] loading the reference {}…", p.reference);
-    let mut insp = Inspector::new(p.clone())?;
-    let infos = [
-        ros.subscribe(topics::LEFT_INFO)?,
-        ros.subscribe(topics::RIGHT_INFO)?,
-        ros.subscribe(topics::PROJECTOR_INFO)?,
-    ];
-    let tf = ros.subscribe(topics::TF_STATIC)?;
-    let events = ros.subscribe(topics::SCAN_EVENTS)?;
-    let points = ros.subscribe(topics::POINTS)?;
-    ros.advertise(topics::VERDICT, &Msg::Verdict(Default::default()))?;
-    ros.advertise(topics::DEVIATION, &Msg::Cloud(Default::default()))?;
-    let mut bad = 0u64;
-    while !ros.stopping() && !insp.finished() {
-        let mut busy = false;
-        for (i, s) in infos.iter().enumerate() {
-            for info in take_all(s, &mut bad) {
-                insp.on_camera_info(i, info);
+/// What configure makes: the inspector (reference loaded) and its subscriptions.
+struct Configured {
+    insp: Inspector,
+    infos: [Subscription<CameraInfo>; 3],
+    tf: Subscription<TFMessage>,
+    events: Subscription<ScanEvent>,
+    points: Subscription<PointCloud2>,
+    bad: u64,
+}
+
+impl Configured {
+    /// The rig: camera_info of the cameras and the projector, `/tf_static`.
+    fn take_rig(&mut self) -> bool {
+        let mut any = false;
+        for (i, s) in self.infos.iter().enumerate() {
+            for info in take_all(s, &mut self.bad) {
+                any = true;
+                self.insp.on_camera_info(i, info);
             }
         }
-        for t in take_all(&tf, &mut bad) {
-            insp.on_tf(t);
+        for t in take_all(&self.tf, &mut self.bad) {
+            any = true;
+            self.insp.on_tf(t);
         }
-        for ev in take_all(&events, &mut bad) {
-            ros.publish(insp.on_scan_event(ev))?;
-        }
-        for pc in take_all(&points, &mut bad) {
-            busy = true;
-            ros.publish(insp.on_points(&pc))?;
-        }
-        ros.diagnostics(|| insp.status(&name));
-        if !busy {
-            std::thread::sleep(Duration::from_millis(2));
-        }
+        any
     }
-    ros.linger(p.linger_s);
-    Ok(())
+}
+
+impl ManagedNode for Configured {
+    type Params = InspectorParams;
+    const ABOUT: &'static str = "Inspector: each scan's points against the part's CAD and tolerance spec, a PASS / FAIL / UNCERTAIN verdict";
+
+    fn configure(ros: &mut RosNode, p: InspectorParams) -> Result<Configured, NodeError> {
+        eprintln!("[{}] loading the reference {}…", ros.name(), p.reference);
+        let insp = Inspector::new(p)?;
+        let c = Configured {
+            insp,
+            infos: [
+                ros.subscribe(topics::LEFT_INFO)?,
+                ros.subscribe(topics::RIGHT_INFO)?,
+                ros.subscribe(topics::PROJECTOR_INFO)?,
+            ],
+            tf: ros.subscribe(topics::TF_STATIC)?,
+            events: ros.subscribe(topics::SCAN_EVENTS)?,
+            points: ros.subscribe(topics::POINTS)?,
+            bad: 0,
+        };
+        ros.advertise(topics::VERDICT, &Msg::Verdict(Default::default()))?;
+        ros.advertise(topics::DEVIATION, &Msg::Cloud(Default::default()))?;
+        Ok(c)
+    }
+
+    /// Inactive: the rig is kept; points and scan events are dropped.
+    fn idle(&mut self, _ros: &mut RosNode) -> bool {
+        let mut any = self.take_rig();
+        any |= !take_all(&self.events, &mut self.bad).is_empty();
+        any |= !take_all(&self.points, &mut self.bad).is_empty();
+        any
+    }
+
+    fn step(
+        &mut self,
+        ros: &mut RosNode,
+        lifecycle: Option<&mut LifecycleServices>,
+    ) -> Result<Round, NodeError> {
+        if self.insp.finished() {
+            return Ok(Round::Done);
+        }
+        let mut busy = false;
+        self.take_rig();
+        for ev in take_all(&self.events, &mut self.bad) {
+            ros.publish(self.insp.on_scan_event(ev))?;
+        }
+        for pc in take_all(&self.points, &mut self.bad) {
+            busy = true;
+            ros.publish(self.insp.on_points(&pc))?;
+        }
+        let name = ros.name().to_string();
+        let state = lifecycle.map(|l| l.state().label());
+        let insp = &self.insp;
+        ros.diagnostics(|| {
+            let mut s = insp.status(&name);
+            s.values.extend(state.map(|l| KeyValue::new(STATE_KEY, l)));
+            s
+        });
+        Ok(Round::busy(busy))
+    }
+
+    fn linger_s(&self) -> f64 {
+        self.insp.params.linger_s
+    }
+
+    fn linger_of(p: &InspectorParams) -> f64 {
+        p.linger_s
+    }
 }
 
 fn main() -> ExitCode {
-    exit_code(run(), InspectorParams::NODE)
+    exit_code(managed::run::<Configured>(), InspectorParams::NODE)
 }

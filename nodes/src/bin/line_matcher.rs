@@ -7,16 +7,13 @@
 //! shutdown exits.
 
 use std::process::ExitCode;
-use std::time::Duration;
 
-use linematch_nodes::node::lifecycle::{Callback, CallbackReturn, State};
-use linematch_nodes::node::lifecycle_services::{idle_status, LifecycleServices, STATE_KEY};
+use linematch_nodes::node::lifecycle_services::LifecycleServices;
 use linematch_nodes::node::line_matcher::{LineMatcher, MatcherParams};
+use linematch_nodes::node::managed::{self, state_kv, ManagedNode, Round};
 use linematch_nodes::node::params::NodeParams;
-use linematch_nodes::node::ros::{
-    exit_code, parse_managed_args, take_all, take_all_stamped, RosNode,
-};
-use linematch_nodes::node::{topics, NodeError};
+use linematch_nodes::node::ros::{exit_code, take_all, take_all_stamped, RosNode};
+use linematch_nodes::node::{topics, Msg, NodeError};
 use msgs::builtin_interfaces::Time;
 use msgs::diagnostic_msgs::KeyValue;
 use msgs::linematch_msgs::{FrameInfo, ScanEvent};
@@ -41,6 +38,8 @@ struct Configured {
     right: Subscription<Image>,
     frame_info: Subscription<FrameInfo>,
     reported: usize,
+    /// Samples that could not be decoded.
+    bad: u64,
 }
 
 impl Configured {
@@ -70,178 +69,117 @@ impl Configured {
     }
 }
 
-fn configure(ros: &mut RosNode, p: MatcherParams) -> Result<Configured, NodeError> {
-    let m = LineMatcher::new(p)?;
-    let c = Configured {
-        m,
-        infos: [
-            ros.subscribe(topics::LEFT_INFO)?,
-            ros.subscribe(topics::RIGHT_INFO)?,
-            ros.subscribe(topics::PROJECTOR_INFO)?,
-        ],
-        tf: ros.subscribe(topics::TF_STATIC)?,
-        events: ros.subscribe(topics::SCAN_EVENTS)?,
-        left: ros.subscribe(topics::LEFT_IMAGE)?,
-        right: ros.subscribe(topics::RIGHT_IMAGE)?,
-        frame_info: ros.subscribe(topics::FRAME_INFO)?,
-        reported: 0,
-    };
-    ros.advertise(
-        topics::FLOW_ROUGH,
-        &linematch_nodes::node::Msg::Image(Default::default()),
-    )?;
-    // A scan the matcher ends without the capture's COMPLETE is announced here.
-    ros.advertise(
-        topics::SCAN_EVENTS,
-        &linematch_nodes::node::Msg::ScanEvent(Default::default()),
-    )?;
-    Ok(c)
-}
+impl ManagedNode for Configured {
+    type Params = MatcherParams;
+    const ABOUT: &'static str =
+        "Line matcher: assembles scans from frame pairs and publishes the rough flow";
 
-/// The node's lifecycle callbacks: configure (re)reads the parameters, with the
-/// changes set meanwhile; a failing configure is an error (rclcpp: an
-/// exception), so on_error drops what was made and the node is unconfigured.
-fn on_transition(ros: &mut RosNode, conf: &mut Option<Configured>, cb: Callback) -> CallbackReturn {
-    match cb {
-        Callback::Configure => match ros
-            .current_params::<MatcherParams>()
-            .and_then(|p| configure(ros, p))
-        {
-            Ok(c) => {
-                *conf = Some(c);
-                CallbackReturn::Success
-            }
-            Err(e) => {
-                eprintln!("[{}] error: configure: {e}", ros.name());
-                CallbackReturn::Error
-            }
-        },
-        Callback::Cleanup | Callback::Shutdown(_) | Callback::Error(_) => {
-            *conf = None;
-            CallbackReturn::Success
-        }
-        Callback::Activate | Callback::Deactivate => CallbackReturn::Success,
-    }
-}
-
-fn run() -> Result<(), NodeError> {
-    let Some((args, p, managed)) = parse_managed_args::<MatcherParams>(
-        "Line matcher: assembles scans from frame pairs and publishes the rough flow",
-    )?
-    else {
-        return Ok(());
-    };
-    let mut ros = RosNode::new(&args, &p)?;
-    let name = ros.name().to_string();
-    let mut lifecycle = if managed {
-        Some(LifecycleServices::start(&mut ros)?)
-    } else {
-        None
-    };
-    let mut conf = if managed {
-        None
-    } else {
-        Some(configure(&mut ros, p.clone())?)
-    };
-    let mut bad = 0u64;
-    ros.accept_param_updates();
-    while !ros.stopping() {
-        let mut busy = false;
-        if let Some(lc) = lifecycle.as_mut() {
-            busy |= lc.serve(|cb| on_transition(&mut ros, &mut conf, cb));
-            match lc.state() {
-                State::Finalized => break,
-                State::Active => {}
-                state => {
-                    ros.diagnostics(|| idle_status(&name, state));
-                    if let Some(c) = conf.as_mut() {
-                        busy |= c.take_rig(&mut bad);
-                        busy |= c.drop_frames(&mut bad);
-                    }
-                    if !busy {
-                        std::thread::sleep(Duration::from_millis(5));
-                    }
-                    continue;
-                }
-            }
-        }
-        let Some(c) = conf.as_mut() else {
-            break;
+    fn configure(ros: &mut RosNode, p: MatcherParams) -> Result<Configured, NodeError> {
+        let m = LineMatcher::new(p)?;
+        let c = Configured {
+            m,
+            infos: [
+                ros.subscribe(topics::LEFT_INFO)?,
+                ros.subscribe(topics::RIGHT_INFO)?,
+                ros.subscribe(topics::PROJECTOR_INFO)?,
+            ],
+            tf: ros.subscribe(topics::TF_STATIC)?,
+            events: ros.subscribe(topics::SCAN_EVENTS)?,
+            left: ros.subscribe(topics::LEFT_IMAGE)?,
+            right: ros.subscribe(topics::RIGHT_IMAGE)?,
+            frame_info: ros.subscribe(topics::FRAME_INFO)?,
+            reported: 0,
+            bad: 0,
         };
-        if c.m.finished() {
-            break;
+        ros.advertise(topics::FLOW_ROUGH, &Msg::Image(Default::default()))?;
+        // A scan the matcher ends without the capture's COMPLETE is announced here.
+        ros.advertise(topics::SCAN_EVENTS, &Msg::ScanEvent(Default::default()))?;
+        Ok(c)
+    }
+
+    fn idle(&mut self, _ros: &mut RosNode) -> bool {
+        let mut bad = self.bad;
+        let any = self.take_rig(&mut bad) | self.drop_frames(&mut bad);
+        self.bad = bad;
+        any
+    }
+
+    fn step(
+        &mut self,
+        ros: &mut RosNode,
+        lifecycle: Option<&mut LifecycleServices>,
+    ) -> Result<Round, NodeError> {
+        if self.m.finished() {
+            return Ok(Round::Done);
         }
+        let name = ros.name().to_string();
         if let Some(np) = ros.param_update::<MatcherParams>() {
-            if let Err(e) = c.m.set_params(np) {
+            if let Err(e) = self.m.set_params(np) {
                 eprintln!("[{name}] warning: parameter change not applied: {e}");
             }
         }
-        c.take_rig(&mut bad);
+        let mut bad = self.bad;
+        self.take_rig(&mut bad);
         // Frames and events of this round in the order the capture wrote them (its
         // source timestamps): a COMPLETE finds its scan's last frames in, and the
         // next scan's first frames come after its START (continuous scanning).
         let mut round: Vec<(i64, Input)> = Vec::new();
         round.extend(
-            take_all_stamped(&c.left, &mut bad)
+            take_all_stamped(&self.left, &mut bad)
                 .into_iter()
                 .map(|(m, t)| (t, Input::Image(0, m))),
         );
         round.extend(
-            take_all_stamped(&c.right, &mut bad)
+            take_all_stamped(&self.right, &mut bad)
                 .into_iter()
                 .map(|(m, t)| (t, Input::Image(1, m))),
         );
         round.extend(
-            take_all_stamped(&c.frame_info, &mut bad)
+            take_all_stamped(&self.frame_info, &mut bad)
                 .into_iter()
                 .map(|(m, t)| (t, Input::Info(m))),
         );
         round.extend(
-            take_all_stamped(&c.events, &mut bad)
+            take_all_stamped(&self.events, &mut bad)
                 .into_iter()
                 .map(|(m, t)| (t, Input::Event(m))),
         );
+        self.bad = bad;
         round.sort_by_key(|(t, _)| *t);
-        busy |= !round.is_empty();
+        let busy = !round.is_empty();
         let mut outs = Vec::new();
         for (_, input) in round {
             outs.extend(match input {
-                Input::Image(side, img) => c.m.on_image(side, img),
-                Input::Info(fi) => c.m.on_frame_info(fi),
-                Input::Event(ev) => c.m.on_scan_event(ev),
+                Input::Image(side, img) => self.m.on_image(side, img),
+                Input::Info(fi) => self.m.on_frame_info(fi),
+                Input::Event(ev) => self.m.on_scan_event(ev),
             });
         }
-        outs.extend(c.m.tick(Time::now()));
-        for r in &c.m.reports[c.reported..] {
+        outs.extend(self.m.tick(Time::now()));
+        for r in &self.m.reports[self.reported..] {
             eprintln!("[{name}] {r}");
         }
-        c.reported = c.m.reports.len();
+        self.reported = self.m.reports.len();
         ros.publish(outs)?;
-        let m = &c.m;
-        let managed_kv = lifecycle
-            .as_ref()
-            .map(|l| KeyValue::new(STATE_KEY, l.state().label()));
+        let m = &self.m;
+        let managed_kv = state_kv(&lifecycle);
         ros.diagnostics(|| {
             let mut values = vec![KeyValue::new("undecodable samples", bad.to_string())];
             values.extend(managed_kv);
             m.status(&name, values)
         });
-        if !busy {
-            std::thread::sleep(Duration::from_millis(1));
-        }
+        Ok(Round::busy(busy))
     }
-    let linger = conf.as_ref().map_or(p.linger_s, |c| c.m.params.linger_s);
-    match lifecycle.as_mut() {
-        // A managed node answers `~/get_state` (finalized, after a shutdown)
-        // while it lingers; no transition is available any more.
-        Some(lc) => ros.linger_serving(linger, || {
-            lc.serve(|_| CallbackReturn::Failure);
-        }),
-        None => ros.linger(linger),
+
+    fn linger_s(&self) -> f64 {
+        self.m.params.linger_s
     }
-    Ok(())
+
+    fn linger_of(p: &MatcherParams) -> f64 {
+        p.linger_s
+    }
 }
 
 fn main() -> ExitCode {
-    exit_code(run(), MatcherParams::NODE)
+    exit_code(managed::run::<Configured>(), MatcherParams::NODE)
 }

@@ -1,79 +1,136 @@
 //! `mesh_publisher` node: flow to point cloud, mesh and RViz marker, files and
-//! metrics (see `linematch_nodes::node::mesh_publisher`).
+//! metrics (see `linematch_nodes::node::mesh_publisher`). With `--managed` a
+//! lifecycle node (docs/nodes.md, "Lifecycle"): configure loads the parameters
+//! and subscribes (the rig comes in on the latched camera_info and
+//! `/tf_static`, taken while inactive too), activate starts meshing,
+//! deactivate stops it (flows, textures and scan events that arrive meanwhile
+//! are dropped; every scan meshed so far has its files written), cleanup drops
+//! the publisher, shutdown exits.
 
 use std::process::ExitCode;
-use std::time::Duration;
 
+use linematch_nodes::node::lifecycle_services::LifecycleServices;
+use linematch_nodes::node::managed::{self, state_kv, ManagedNode, Round};
 use linematch_nodes::node::mesh_publisher::{MeshParamsNode, MeshPublisher};
 use linematch_nodes::node::params::NodeParams;
-use linematch_nodes::node::ros::{exit_code, parse_args, take_all, RosNode};
+use linematch_nodes::node::ros::{exit_code, take_all, RosNode};
 use linematch_nodes::node::{topics, Msg, NodeError};
 use msgs::diagnostic_msgs::KeyValue;
+use msgs::linematch_msgs::ScanEvent;
+use msgs::sensor_msgs::{CameraInfo, Image};
+use msgs::tf2_msgs::TFMessage;
+use ros2_client::Subscription;
 
-fn run() -> Result<(), NodeError> {
-    let Some((args, p)) = parse_args::<MeshParamsNode>(
-        "Mesh publisher: triangulates flow into a point cloud, a mesh and an RViz marker",
-    )?
-    else {
-        return Ok(());
-    };
-    let mut ros = RosNode::new(&args, &p)?;
-    let name = ros.name().to_string();
-    let mut m = MeshPublisher::new(p.clone())?;
-    let infos = [
-        ros.subscribe(topics::LEFT_INFO)?,
-        ros.subscribe(topics::RIGHT_INFO)?,
-        ros.subscribe(topics::PROJECTOR_INFO)?,
-    ];
-    let tf = ros.subscribe(topics::TF_STATIC)?;
-    let events = ros.subscribe(topics::SCAN_EVENTS)?;
-    let texture = ros.subscribe(topics::LEFT_TEXTURE)?;
-    let flow = ros.subscribe(m.input_topic())?;
-    ros.advertise(topics::POINTS, &Msg::Cloud(Default::default()))?;
-    ros.advertise(topics::MESH, &Msg::Mesh(Default::default()))?;
-    ros.advertise(topics::MESH_MARKER, &Msg::Marker(Default::default()))?;
-    let mut bad = 0u64;
-    ros.accept_param_updates();
-    while !ros.stopping() && !m.finished() {
-        if let Some(np) = ros.param_update::<MeshParamsNode>() {
-            m.set_params(np);
-        }
-        let mut busy = false;
-        for (i, s) in infos.iter().enumerate() {
-            for info in take_all(s, &mut bad) {
-                m.on_camera_info(i, info);
+/// What configure makes: the publisher and its subscriptions.
+struct Configured {
+    m: MeshPublisher,
+    infos: [Subscription<CameraInfo>; 3],
+    tf: Subscription<TFMessage>,
+    events: Subscription<ScanEvent>,
+    texture: Subscription<Image>,
+    flow: Subscription<Image>,
+    bad: u64,
+}
+
+impl Configured {
+    /// The rig: camera_info of the cameras and the projector, `/tf_static`.
+    fn take_rig(&mut self) -> bool {
+        let mut any = false;
+        for (i, s) in self.infos.iter().enumerate() {
+            for info in take_all(s, &mut self.bad) {
+                any = true;
+                self.m.on_camera_info(i, info);
             }
         }
-        for t in take_all(&tf, &mut bad) {
-            m.on_tf(t);
+        for t in take_all(&self.tf, &mut self.bad) {
+            any = true;
+            self.m.on_tf(t);
         }
-        for ev in take_all(&events, &mut bad) {
-            m.on_scan_event(ev);
-        }
-        for img in take_all(&texture, &mut bad) {
-            m.on_left_texture(img);
-        }
-        for img in take_all(&flow, &mut bad) {
-            busy = true;
-            ros.publish(m.on_flow(img))?;
-            // Files and metrics after the products are out.
-            m.finish_pending();
-        }
-        let done = m.scans_done();
-        ros.diagnostics(|| {
-            m.drops.status(
-                &name,
-                vec![KeyValue::new("scans published", done.to_string())],
-            )
-        });
-        if !busy {
-            std::thread::sleep(Duration::from_millis(2));
-        }
+        any
     }
-    ros.linger(p.linger_s);
-    Ok(())
+}
+
+impl ManagedNode for Configured {
+    type Params = MeshParamsNode;
+    const ABOUT: &'static str =
+        "Mesh publisher: triangulates flow into a point cloud, a mesh and an RViz marker";
+
+    fn configure(ros: &mut RosNode, p: MeshParamsNode) -> Result<Configured, NodeError> {
+        let m = MeshPublisher::new(p)?;
+        let c = Configured {
+            infos: [
+                ros.subscribe(topics::LEFT_INFO)?,
+                ros.subscribe(topics::RIGHT_INFO)?,
+                ros.subscribe(topics::PROJECTOR_INFO)?,
+            ],
+            tf: ros.subscribe(topics::TF_STATIC)?,
+            events: ros.subscribe(topics::SCAN_EVENTS)?,
+            texture: ros.subscribe(topics::LEFT_TEXTURE)?,
+            flow: ros.subscribe(m.input_topic())?,
+            m,
+            bad: 0,
+        };
+        ros.advertise(topics::POINTS, &Msg::Cloud(Default::default()))?;
+        ros.advertise(topics::MESH, &Msg::Mesh(Default::default()))?;
+        ros.advertise(topics::MESH_MARKER, &Msg::Marker(Default::default()))?;
+        Ok(c)
+    }
+
+    /// Inactive: the rig is kept; flows, textures and scan events are dropped.
+    fn idle(&mut self, _ros: &mut RosNode) -> bool {
+        let mut any = self.take_rig();
+        any |= !take_all(&self.events, &mut self.bad).is_empty();
+        any |= !take_all(&self.texture, &mut self.bad).is_empty();
+        any |= !take_all(&self.flow, &mut self.bad).is_empty();
+        any
+    }
+
+    fn step(
+        &mut self,
+        ros: &mut RosNode,
+        lifecycle: Option<&mut LifecycleServices>,
+    ) -> Result<Round, NodeError> {
+        if self.m.finished() {
+            return Ok(Round::Done);
+        }
+        if let Some(np) = ros.param_update::<MeshParamsNode>() {
+            self.m.set_params(np);
+        }
+        let mut busy = false;
+        self.take_rig();
+        for ev in take_all(&self.events, &mut self.bad) {
+            self.m.on_scan_event(ev);
+        }
+        for img in take_all(&self.texture, &mut self.bad) {
+            self.m.on_left_texture(img);
+        }
+        for img in take_all(&self.flow, &mut self.bad) {
+            busy = true;
+            ros.publish(self.m.on_flow(img))?;
+            // Files and metrics after the products are out.
+            self.m.finish_pending();
+        }
+        let done = self.m.scans_done();
+        let name = ros.name().to_string();
+        let m = &self.m;
+        let managed_kv = state_kv(&lifecycle);
+        ros.diagnostics(|| {
+            let mut values = vec![KeyValue::new("scans published", done.to_string())];
+            values.extend(managed_kv);
+            m.drops.status(&name, values)
+        });
+        Ok(Round::busy(busy))
+    }
+
+    fn linger_s(&self) -> f64 {
+        self.m.params.linger_s
+    }
+
+    fn linger_of(p: &MeshParamsNode) -> f64 {
+        p.linger_s
+    }
 }
 
 fn main() -> ExitCode {
-    exit_code(run(), MeshParamsNode::NODE)
+    exit_code(managed::run::<Configured>(), MeshParamsNode::NODE)
 }

@@ -6,94 +6,75 @@
 //! cleanup drops the source, shutdown exits.
 
 use std::process::ExitCode;
-use std::time::Duration;
 
 use linematch_nodes::node::capture_loop::{run_capture, run_capture_while, DdsSink};
-use linematch_nodes::node::lifecycle::{Callback, CallbackReturn, State};
-use linematch_nodes::node::lifecycle_services::{idle_status, LifecycleServices};
+use linematch_nodes::node::lifecycle::{CallbackReturn, State};
+use linematch_nodes::node::lifecycle_services::LifecycleServices;
+use linematch_nodes::node::managed::{self, ManagedNode, Round};
 use linematch_nodes::node::params::NodeParams;
-use linematch_nodes::node::ros::{exit_code, parse_managed_args, RosNode};
+use linematch_nodes::node::ros::{exit_code, RosNode};
 use linematch_nodes::node::stereo_capture::{Capture, CaptureParams};
 use linematch_nodes::node::NodeError;
 
-fn prepare(name: &str, p: &CaptureParams) -> Result<Capture, NodeError> {
-    eprintln!("[{name}] preparing source `{}`…", p.source);
-    let cap = Capture::new(p.clone())?;
-    eprintln!(
-        "[{name}] {} frame pairs per scan at {} Hz",
-        cap.num_frames(),
-        p.rate_hz
-    );
-    Ok(cap)
+/// What configure makes: the source, prepared, and the parameters it runs with.
+struct Configured {
+    cap: Capture,
+    p: CaptureParams,
 }
 
-fn run() -> Result<(), NodeError> {
-    let Some((args, p, managed)) = parse_managed_args::<CaptureParams>(
-        "Stereo capture: a simulated or recorded line sweep as ROS 2 frame pairs",
-    )?
-    else {
-        return Ok(());
-    };
-    let mut ros = RosNode::new(&args, &p)?;
-    let name = ros.name().to_string();
-    if !managed {
-        let mut cap = prepare(&name, &p)?;
-        return run_capture(&mut ros, &mut cap, &p, &mut DdsSink);
+impl ManagedNode for Configured {
+    type Params = CaptureParams;
+    const ABOUT: &'static str =
+        "Stereo capture: a simulated or recorded line sweep as ROS 2 frame pairs";
+
+    fn configure(ros: &mut RosNode, p: CaptureParams) -> Result<Configured, NodeError> {
+        let name = ros.name();
+        eprintln!("[{name}] preparing source `{}`…", p.source);
+        let cap = Capture::new(p.clone())?;
+        eprintln!(
+            "[{name}] {} frame pairs per scan at {} Hz",
+            cap.num_frames(),
+            p.rate_hz
+        );
+        Ok(Configured { cap, p })
     }
-    let mut lc = LifecycleServices::start(&mut ros)?;
-    let mut configured: Option<(Capture, CaptureParams)> = None;
-    while !ros.stopping() {
-        let busy = lc.serve(|cb| match cb {
-            // Configure (re)reads the parameters, with the changes set meanwhile;
-            // a source that cannot be prepared is an error (rclcpp: an exception).
-            Callback::Configure => match ros
-                .current_params::<CaptureParams>()
-                .and_then(|np| prepare(&name, &np).map(|c| (c, np)))
-            {
-                Ok(c) => {
-                    configured = Some(c);
-                    CallbackReturn::Success
-                }
-                Err(e) => {
-                    eprintln!("[{name}] error: configure: {e}");
-                    CallbackReturn::Error
-                }
-            },
-            Callback::Cleanup | Callback::Shutdown(_) | Callback::Error(_) => {
-                configured = None;
-                CallbackReturn::Success
-            }
-            Callback::Activate | Callback::Deactivate => CallbackReturn::Success,
-        });
-        match (lc.state(), configured.as_mut()) {
-            (State::Finalized, _) => break,
-            (State::Active, Some((cap, cp))) => {
-                // While active only deactivate and shutdown are available: they
-                // need nothing of the capture, which the loop holds.
-                let stopped = run_capture_while(&mut ros, cap, cp, &mut DdsSink, &mut |_| {
-                    lc.serve(|_| CallbackReturn::Success);
-                    lc.state() == State::Active
-                })?;
-                if !stopped {
-                    // Its scans are done (or a signal came): the node exits, as unmanaged.
-                    return Ok(());
-                }
-            }
-            (state, _) => {
-                ros.diagnostics(|| idle_status(&name, state));
-                if !busy {
-                    std::thread::sleep(Duration::from_millis(5));
-                }
-            }
-        }
+
+    /// The capture loop, which serves the lifecycle services itself; it returns
+    /// when the node is no longer active (a scan under way aborted), or when
+    /// its scans are done (then it has lingered, and the node exits as an
+    /// unmanaged one does, without a shutdown transition).
+    fn step(
+        &mut self,
+        ros: &mut RosNode,
+        lifecycle: Option<&mut LifecycleServices>,
+    ) -> Result<Round, NodeError> {
+        let Some(lc) = lifecycle else {
+            run_capture(ros, &mut self.cap, &self.p, &mut DdsSink)?;
+            return Ok(Round::DoneLingered);
+        };
+        // While active only deactivate and shutdown are available: they need
+        // nothing of the capture, which the loop holds (the runner's cleanup
+        // drops it after a shutdown).
+        let stopped = run_capture_while(ros, &mut self.cap, &self.p, &mut DdsSink, &mut |_| {
+            lc.serve(|_| CallbackReturn::Success);
+            lc.state() == State::Active
+        })?;
+        Ok(if stopped {
+            Round::Busy
+        } else {
+            Round::DoneLingered
+        })
     }
-    // Finalized: `~/get_state` is answered while the node lingers.
-    ros.linger_serving(p.linger_s, || {
-        lc.serve(|_| CallbackReturn::Failure);
-    });
-    Ok(())
+
+    fn linger_s(&self) -> f64 {
+        self.p.linger_s
+    }
+
+    fn linger_of(p: &CaptureParams) -> f64 {
+        p.linger_s
+    }
 }
 
 fn main() -> ExitCode {
-    exit_code(run(), CaptureParams::NODE)
+    exit_code(managed::run::<Configured>(), CaptureParams::NODE)
 }

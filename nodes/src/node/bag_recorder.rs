@@ -286,6 +286,22 @@ impl Recorder {
         Ok(())
     }
 
+    /// Finishes the chunk in progress, so that everything recorded so far is
+    /// on disk in finished chunks (as at a scan's COMPLETE; a deactivated
+    /// managed recorder). The bag is closed only by [`Recorder::close`].
+    pub fn flush(&mut self) -> Result<(), NodeError> {
+        if self.failed.is_some() {
+            return Ok(());
+        }
+        if let Some(w) = self.writer.as_mut() {
+            if let Err(e) = w.flush() {
+                self.failed = Some(e.to_string());
+                return Err(NodeError::other("recording", e.to_string()));
+            }
+        }
+        Ok(())
+    }
+
     /// Scans ended on `scan_events` (COMPLETE, or line_matcher's ABORT), each once.
     pub fn scans_complete(&self) -> u32 {
         self.ledger.scans_ended()

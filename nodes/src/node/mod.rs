@@ -18,6 +18,7 @@ pub mod inspector;
 pub mod lifecycle;
 pub mod lifecycle_services;
 pub mod line_matcher;
+pub mod managed;
 pub mod mesh_publisher;
 pub mod param_services;
 pub mod param_table;
