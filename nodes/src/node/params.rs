@@ -192,6 +192,17 @@ pub fn load<P: NodeParams>(
     files: &[impl AsRef<Path>],
     overrides: &[(String, Value)],
 ) -> Result<P, NodeError> {
+    load_skipping::<P>(node_name, files, overrides, &[])
+}
+
+/// As [`load`], leaving out the parameters named in `skip` (those the runtime
+/// reads itself, such as `managed`: [`bool_param`]).
+pub fn load_skipping<P: NodeParams>(
+    node_name: &str,
+    files: &[impl AsRef<Path>],
+    overrides: &[(String, Value)],
+    skip: &[&str],
+) -> Result<P, NodeError> {
     let mut obj = defaults_object::<P>()?;
     let mut set = |k: &str, v: Value| -> Result<(), NodeError> {
         let Some(slot) = obj.get_mut(k) else {
@@ -229,15 +240,16 @@ pub fn load<P: NodeParams>(
         Ok(())
     };
     // `use_sim_time` belongs to every node, not to its struct ([`use_sim_time`]).
+    let ours = |k: &str| k == USE_SIM_TIME || skip.contains(&k);
     for f in files {
         for (k, v) in file_entries(f.as_ref(), node_name)? {
-            if k != USE_SIM_TIME {
+            if !ours(&k) {
                 set(&k, v)?;
             }
         }
     }
     for (k, v) in overrides {
-        if k != USE_SIM_TIME {
+        if !ours(k) {
             set(k, v.clone())?;
         }
     }
@@ -274,6 +286,30 @@ pub fn use_sim_time(
             format!("expected a boolean (true / false), got `{v}`"),
         )
     })
+}
+
+/// The boolean parameter `key` of `node_name` in the parameter files (each
+/// file's `/**` and node entries, later ones win), `None` where none sets it; a
+/// value that is not a boolean is an error naming it. (`managed` is read so.)
+pub fn bool_param(
+    node_name: &str,
+    files: &[impl AsRef<Path>],
+    key: &str,
+) -> Result<Option<bool>, NodeError> {
+    let mut v = None;
+    for f in files {
+        if let Some(x) = file_entries(f.as_ref(), node_name)?.remove(key) {
+            v = Some(x);
+        }
+    }
+    match v {
+        None => Ok(None),
+        Some(Value::Bool(b)) => Ok(Some(b)),
+        Some(x) => Err(NodeError::param(
+            key,
+            format!("expected a boolean (true / false), got `{x}`"),
+        )),
+    }
 }
 
 /// Whether `v` is in `spec`'s range (a number in `[min, max]`, one of the choices).

@@ -163,8 +163,22 @@ pub const MANAGED_FLAG: &str = "--managed";
 /// assert!(take_managed_flag(a(&["n", "--ros-args", "--", "--managed"])).unwrap().1);
 /// ```
 pub fn take_managed_flag(args: Vec<String>) -> Result<(Vec<String>, bool), NodeError> {
+    take_managed_arg(args).map(|(a, m)| (a, m.unwrap_or(false)))
+}
+
+/// As [`take_managed_flag`], with `None` when the command line does not say
+/// (then a parameter file may: [`parse_managed_args`]).
+///
+/// ```
+/// use linematch_nodes::node::ros::take_managed_arg;
+/// let a = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+/// assert_eq!(take_managed_arg(a(&["n", "-p", "scans:=1"])).unwrap().1, None);
+/// assert_eq!(take_managed_arg(a(&["n", "-p", "managed:=false"])).unwrap().1, Some(false));
+/// assert_eq!(take_managed_arg(a(&["n", "--managed"])).unwrap().1, Some(true));
+/// ```
+pub fn take_managed_arg(args: Vec<String>) -> Result<(Vec<String>, Option<bool>), NodeError> {
     let mut inside = false;
-    let mut managed = false;
+    let mut managed = None;
     let mut out = Vec::with_capacity(args.len());
     let mut it = args.into_iter();
     while let Some(a) = it.next() {
@@ -172,7 +186,7 @@ pub fn take_managed_flag(args: Vec<String>) -> Result<(Vec<String>, bool), NodeE
             "--ros-args" => inside = true,
             "--" if inside => inside = false,
             MANAGED_FLAG if !inside => {
-                managed = true;
+                managed = Some(true);
                 continue;
             }
             "-p" | "--param" => {
@@ -183,8 +197,8 @@ pub fn take_managed_flag(args: Vec<String>) -> Result<(Vec<String>, bool), NodeE
                 match v.split_once(":=") {
                     Some((k, val)) if k.trim() == MANAGED_PARAM => {
                         managed = match val.trim().to_ascii_lowercase().as_str() {
-                            "true" => true,
-                            "false" => false,
+                            "true" => Some(true),
+                            "false" => Some(false),
                             _ => {
                                 return Err(NodeError::param(
                                     MANAGED_PARAM,
@@ -207,13 +221,15 @@ pub fn take_managed_flag(args: Vec<String>) -> Result<(Vec<String>, bool), NodeE
 /// The command-line parameter that makes a node managed (`-p managed:=true`).
 pub const MANAGED_PARAM: &str = "managed";
 
-/// As [`parse_args`], for a node that can also run managed: with `--managed`
-/// it starts `unconfigured` and serves the lifecycle services
+/// As [`parse_args`], for a node that can also run managed: with `--managed`,
+/// `-p managed:=true` or `managed: true` in a `--params-file` (the command line
+/// wins over the files, a later file over an earlier one) it starts
+/// `unconfigured` and serves the lifecycle services
 /// ([`super::lifecycle_services`]); the flag is `true` then.
 pub fn parse_managed_args<P: NodeParams>(
     about: &'static str,
 ) -> Result<Option<(NodeArgs, P, bool)>, NodeError> {
-    let (argv, managed) = take_managed_flag(ros_args_to_ours(std::env::args().collect())?)?;
+    let (argv, managed) = take_managed_arg(ros_args_to_ours(std::env::args().collect())?)?;
     let help = format!(
         "{MANAGED_FLAG} (or -p {MANAGED_PARAM}:=true): start as a managed (lifecycle) node: unconfigured until `ros2 lifecycle set NODE configure`, processing only once `activate`d (docs/nodes.md, \"Lifecycle\").\n\nParameters (set in a --params-file or with -p NAME:=VALUE):\n\n{}",
         params::help_table::<P>()
@@ -229,13 +245,26 @@ pub fn parse_managed_args<P: NodeParams>(
         print!("{}", params::defaults_yaml::<P>()?);
         return Ok(None);
     }
-    let p = load_params::<P>(&args)?;
+    let name = args.name.clone().unwrap_or_else(|| P::NODE.to_string());
+    let managed = match managed {
+        Some(m) => m,
+        None => params::bool_param(&name, &args.params_file, MANAGED_PARAM)?.unwrap_or(false),
+    };
+    let p = load_params_skipping::<P>(&args, &[MANAGED_PARAM])?;
     Ok(Some((args, p, managed)))
 }
 
 /// Node `P`'s parameters from a command line: its parameter files, then its
 /// `-p NAME:=VALUE` overrides, under its `--name` (default `P::NODE`).
 pub fn load_params<P: NodeParams>(args: &NodeArgs) -> Result<P, NodeError> {
+    load_params_skipping::<P>(args, &[])
+}
+
+/// As [`load_params`], leaving out the parameters named in `skip`.
+pub fn load_params_skipping<P: NodeParams>(
+    args: &NodeArgs,
+    skip: &[&str],
+) -> Result<P, NodeError> {
     let overrides = args
         .param
         .iter()
@@ -244,7 +273,7 @@ pub fn load_params<P: NodeParams>(args: &NodeArgs) -> Result<P, NodeError> {
     let name = args.name.clone().unwrap_or_else(|| P::NODE.to_string());
     // Checked here too, so that a bad value fails at start like any parameter.
     params::use_sim_time(&name, &args.params_file, &overrides)?;
-    params::load::<P>(&name, &args.params_file, &overrides)
+    params::load_skipping::<P>(&name, &args.params_file, &overrides, skip)
 }
 
 /// `use_sim_time` of a command line (`-p use_sim_time:=true`, or a parameter
