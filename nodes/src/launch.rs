@@ -15,7 +15,19 @@
 //!         - { name: scale, value: 0.25 }
 //!       remap:
 //!         - { from: left/image_raw, to: /cam/left }
+//!   - lifecycle_node:                 # a managed node (started with --managed)
+//!       pkg: linematch
+//!       exec: gan_refiner
+//!       name: gan_refiner
+//!       namespace: /scanner
+//!       autostart: true               # configure, then activate, once it is up
 //! ```
+//!
+//! `lifecycle_node` and its `autostart` are launch_ros's spelling (its
+//! LifecycleNode action in the YAML frontend, Jazzy); the launcher drives an
+//! autostarted node through its lifecycle services ([`autostart`]).
+
+pub mod autostart;
 
 use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
@@ -33,11 +45,43 @@ pub struct LaunchFile {
     pub launch: Vec<Entry>,
 }
 
-/// One entry (only `node` is supported).
+/// One entry: a `node`, or a `lifecycle_node` (a managed node, with
+/// `autostart`), as launch_ros's YAML frontend spells them.
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(try_from = "RawEntry")]
 pub struct Entry {
     pub node: NodeEntry,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawEntry {
+    #[serde(default)]
+    node: Option<NodeEntry>,
+    #[serde(default)]
+    lifecycle_node: Option<NodeEntry>,
+}
+
+impl TryFrom<RawEntry> for Entry {
+    type Error = String;
+
+    fn try_from(r: RawEntry) -> Result<Entry, String> {
+        match (r.node, r.lifecycle_node) {
+            (Some(n), None) if n.autostart.is_some() => Err(format!(
+                "node `{}`: `autostart` belongs to a `lifecycle_node` entry (as in launch_ros), not to `node`",
+                n.display_name()
+            )),
+            (Some(node), None) => Ok(Entry { node }),
+            (None, Some(mut node)) => {
+                node.lifecycle = true;
+                Ok(Entry { node })
+            }
+            (None, None) => Err("an entry needs `node` or `lifecycle_node`".into()),
+            (Some(_), Some(_)) => {
+                Err("an entry is either a `node` or a `lifecycle_node`, not both".into())
+            }
+        }
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -53,6 +97,13 @@ pub struct NodeEntry {
     pub param: Vec<ParamEntry>,
     #[serde(default)]
     pub remap: Vec<Remap>,
+    /// launch_ros's `autostart` (a `lifecycle_node`'s only): once the node is
+    /// up, configure it, then activate it.
+    #[serde(default)]
+    pub autostart: Option<bool>,
+    /// A `lifecycle_node` entry: the node is started managed (`--managed`).
+    #[serde(skip)]
+    pub lifecycle: bool,
 }
 
 #[derive(Debug, Deserialize)]
@@ -134,6 +185,9 @@ pub fn command_for(
         });
     }
     let mut c = Command::new(exe);
+    if n.lifecycle {
+        c.arg(crate::node::ros::MANAGED_FLAG);
+    }
     c.arg("--name").arg(&name);
     if let Some(ns) = &n.namespace {
         c.arg("--namespace").arg(ns);
@@ -255,6 +309,9 @@ pub struct LaunchOptions {
     /// Filled with each node's name and process id as it starts (benchmarks read
     /// the nodes' memory from /proc).
     pub pids: Option<NodePids>,
+    /// Longest wait for an autostarted `lifecycle_node` to reach active
+    /// (default [`autostart::DEFAULT_TIMEOUT_S`]).
+    pub autostart_timeout_s: Option<f64>,
 }
 
 /// Node names and process ids, shared with whoever watches the nodes.
@@ -269,7 +326,7 @@ fn node_params<P: crate::node::params::NodeParams>(
     overrides: &[String],
     exec: &str,
 ) -> Option<P> {
-    use crate::node::params::{load, parse_override};
+    use crate::node::params::{load_skipping, parse_override};
     // A node hosted by a `scanner_container` entry: its section of the
     // container's files, the container's `exec.NAME` values and the overrides.
     let (n, name, prefix) = match f.launch.iter().find(|e| e.node.exec == exec) {
@@ -310,7 +367,7 @@ fn node_params<P: crate::node::params::NodeParams>(
             }
         }
     }
-    load(&name, &files, &values).ok()
+    load_skipping(&name, &files, &values, &[crate::node::ros::MANAGED_PARAM]).ok()
 }
 
 /// The `rerun_bridge` entry of `--rerun[=SINK]`: in the namespace of the file's
@@ -391,6 +448,8 @@ fn added_node(
         namespace: f.launch.first().and_then(|e| e.node.namespace.clone()),
         param,
         remap: Vec::new(),
+        autostart: None,
+        lifecycle: false,
     };
     (node, extra)
 }
@@ -522,6 +581,9 @@ pub fn run_with(
     }
     let mut children: Vec<(String, Child, Option<i32>)> = Vec::new();
     let mut threads = Vec::new();
+    // The autostarted lifecycle nodes being driven to active.
+    let mut autostarts = Vec::new();
+    let autostart_stop = Arc::new(AtomicBool::new(false));
     for (name, mut cmd) in cmds {
         cmd.stdout(Stdio::piped())
             .stderr(Stdio::piped())
@@ -552,6 +614,23 @@ pub fn run_with(
                 }
                 if let Some(e) = child.stderr.take() {
                     threads.push(forward(name.clone(), e, options.quiet));
+                }
+                if let Some(e) = f.launch.iter().find(|e| e.node.display_name() == name) {
+                    if e.node.lifecycle && e.node.autostart == Some(true) {
+                        let fq = autostart::fully_qualified(e.node.namespace.as_deref(), &name);
+                        let secs = options
+                            .autostart_timeout_s
+                            .unwrap_or(autostart::DEFAULT_TIMEOUT_S);
+                        autostarts.push((
+                            name.clone(),
+                            autostart::spawn(
+                                fq,
+                                &options.env,
+                                Duration::from_secs_f64(secs.max(0.0)),
+                                Arc::clone(&autostart_stop),
+                            ),
+                        ));
+                    }
                 }
                 children.push((name, child, None));
             }
@@ -590,6 +669,11 @@ pub fn run_with(
             terminate(&mut children);
             break 1;
         }
+        if let Some(why) = autostart::poll(&mut autostarts) {
+            eprintln!("[launch] autostart: {why}: stopping every node");
+            terminate(&mut children);
+            break 1;
+        }
         if children.iter().all(|c| c.2.is_some()) {
             break 0;
         }
@@ -619,6 +703,10 @@ pub fn run_with(
         }
         std::thread::sleep(Duration::from_millis(50));
     };
+    autostart_stop.store(true, Ordering::SeqCst);
+    for (_, t) in autostarts {
+        let _ = t.join();
+    }
     for t in threads {
         let _ = t.join();
     }

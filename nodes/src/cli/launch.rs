@@ -8,7 +8,8 @@ use clap::Args;
 
 #[derive(Args, Debug)]
 pub struct LaunchArgs {
-    /// Launch file (`launch: - node: {pkg, exec, name, namespace, param, remap}`).
+    /// Launch file (`launch: - node: {pkg, exec, name, namespace, param, remap}`;
+    /// `- lifecycle_node: {…, autostart: true}` for a managed node).
     #[arg(value_name = "FILE")]
     pub file: PathBuf,
     /// Parameter override for one node, NODE.NAME:=VALUE (e.g.
@@ -24,6 +25,11 @@ pub struct LaunchArgs {
     /// (default `<mesh_publisher output_dir, else out>/scan.mcap`, replaced).
     #[arg(long, value_name = "FILE", num_args = 0..=1, require_equals = true, default_missing_value = "")]
     pub record: Option<String>,
+    /// Longest wait, in all, for a `lifecycle_node` with `autostart: true` to
+    /// answer on its lifecycle services and reach active (configure, then
+    /// activate); past it the launch stops every node, saying what it gave up on.
+    #[arg(long, value_name = "SECONDS", default_value_t = linematch_nodes::launch::autostart::DEFAULT_TIMEOUT_S)]
+    pub autostart_timeout: f64,
 }
 
 pub fn run(a: LaunchArgs) -> anyhow::Result<()> {
@@ -33,6 +39,7 @@ pub fn run(a: LaunchArgs) -> anyhow::Result<()> {
     let options = linematch_nodes::launch::LaunchOptions {
         rerun: a.rerun,
         record: a.record,
+        autostart_timeout_s: Some(a.autostart_timeout),
         ..Default::default()
     };
     let code = linematch_nodes::launch::run_with(&a.file, &a.param, &options, stop)?;
