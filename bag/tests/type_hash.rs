@@ -89,21 +89,8 @@ fn every_channel_carries_its_type_hash_and_bag_info_shows_it() {
     }
 }
 
-fn peers_python() -> Option<String> {
-    const VAR: &str = "LINEMATCH_PEERS_PYTHON";
-    match std::env::var(VAR) {
-        Ok(v) if !v.is_empty() => Some(v),
-        _ => {
-            assert!(
-                std::env::var_os("CI").is_none(),
-                "{VAR} is not set under CI (scripts/test.sh sets it)"
-            );
-            eprintln!(
-                "SKIPPED: {VAR} is not set, so the bag's type hashes are not compared with rosbags; scripts/test.sh sets it"
-            );
-            None
-        }
-    }
+fn peers_python() -> Option<std::path::PathBuf> {
+    testenv::peer_python(testenv::PEERS, "the bag's type hashes are not compared with rosbags")
 }
 
 #[test]
@@ -120,7 +107,7 @@ fn the_channel_hashes_equal_those_rosbags_computes() {
         .arg("bag")
         .arg(&path)
         .output()
-        .unwrap_or_else(|e| panic!("{py}: {e}"));
+        .unwrap_or_else(|e| panic!("{}: {e}", py.display()));
     assert!(
         o.status.success(),
         "type_hashes.py bag: {}",

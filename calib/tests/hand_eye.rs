@@ -138,21 +138,8 @@ fn too_few_views_one_axis_or_nan_are_refused_with_the_cause() {
     assert!(e.contains("view 3") && e.contains("non-finite"), "{e}");
 }
 
-fn peers_python() -> Option<String> {
-    const VAR: &str = "LINEMATCH_PEERS_PYTHON";
-    match std::env::var(VAR) {
-        Ok(v) if !v.is_empty() => Some(v),
-        _ => {
-            assert!(
-                std::env::var_os("CI").is_none(),
-                "{VAR} is not set under CI (scripts/test.sh sets it)"
-            );
-            eprintln!(
-                "SKIPPED: {VAR} is not set, so OpenCV does not check the hand-eye calibration"
-            );
-            None
-        }
-    }
+fn peers_python() -> Option<std::path::PathBuf> {
+    testenv::peer_python(testenv::PEERS, "OpenCV does not check the hand-eye calibration")
 }
 
 fn pose_json(p: &Isometry3<f64>) -> Value {

@@ -34,19 +34,8 @@ use scan::rig::Rig;
 use scan::sim::SimParams;
 use serde_json::Value;
 
-fn peers_python() -> Option<String> {
-    const VAR: &str = "LINEMATCH_PEERS_PYTHON";
-    match std::env::var(VAR) {
-        Ok(v) if !v.is_empty() => Some(v),
-        _ => {
-            assert!(
-                std::env::var_os("CI").is_none(),
-                "{VAR} is not set under CI (scripts/test.sh sets it)"
-            );
-            eprintln!("SKIPPED: {VAR} is not set, so OpenCV does not check the calibration; scripts/test.sh sets it");
-            None
-        }
-    }
+fn peers_python() -> Option<std::path::PathBuf> {
+    testenv::peer_python(testenv::PEERS, "OpenCV does not check the calibration")
 }
 
 fn f(v: &Value) -> f64 {

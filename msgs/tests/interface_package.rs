@@ -923,21 +923,8 @@ x = ET.parse(root / "package.xml").getroot()
 print(f"XML\t{x.tag}\t{x.get('format')}\t{x.findtext('name')}")
 "#;
 
-fn peers_python() -> Option<String> {
-    const VAR: &str = "LINEMATCH_PEERS_PYTHON";
-    match std::env::var(VAR) {
-        Ok(v) if !v.is_empty() => Some(v),
-        _ => {
-            assert!(
-                std::env::var_os("CI").is_none(),
-                "{VAR} is not set under CI (scripts/test.sh sets it)"
-            );
-            eprintln!(
-                "SKIPPED: {VAR} is not set, so rosbags does not parse msgs/msg and msgs/action; scripts/test.sh sets it"
-            );
-            None
-        }
-    }
+fn peers_python() -> Option<std::path::PathBuf> {
+    testenv::peer_python(testenv::PEERS, "rosbags does not parse msgs/msg and msgs/action")
 }
 
 #[derive(Debug, Default, PartialEq)]
@@ -982,7 +969,7 @@ fn rosbags_parses_every_file_to_the_rust_fields() {
         .arg(ROSBAGS_SCRIPT)
         .arg(pkg_dir())
         .output()
-        .unwrap_or_else(|e| panic!("{py}: {e}"));
+        .unwrap_or_else(|e| panic!("{}: {e}", py.display()));
     assert!(
         o.status.success(),
         "rosbags parse: {}",

@@ -59,21 +59,8 @@ fn definitions() -> Vec<&'static MessageDefinition> {
     all
 }
 
-fn peers_python() -> Option<String> {
-    const VAR: &str = "LINEMATCH_PEERS_PYTHON";
-    match std::env::var(VAR) {
-        Ok(v) if !v.is_empty() => Some(v),
-        _ => {
-            assert!(
-                std::env::var_os("CI").is_none(),
-                "{VAR} is not set under CI (scripts/test.sh sets it)"
-            );
-            eprintln!(
-                "SKIPPED: {VAR} is not set, so the type hashes are not compared with rosbags; scripts/test.sh sets it"
-            );
-            None
-        }
-    }
+fn peers_python() -> Option<std::path::PathBuf> {
+    testenv::peer_python(testenv::PEERS, "the type hashes are not compared with rosbags")
 }
 
 fn script() -> PathBuf {
@@ -81,7 +68,7 @@ fn script() -> PathBuf {
 }
 
 /// `type name -> (rosbags on our schema, rosbags' Jazzy store or "-")`.
-fn rosbags_hashes(py: &str, defs: &[&MessageDefinition]) -> BTreeMap<String, (String, String)> {
+fn rosbags_hashes(py: &std::path::Path, defs: &[&MessageDefinition]) -> BTreeMap<String, (String, String)> {
     let mut input = String::new();
     for d in defs {
         input.push_str(&format!("%%%% {}\n", d.type_name));
@@ -93,7 +80,7 @@ fn rosbags_hashes(py: &str, defs: &[&MessageDefinition]) -> BTreeMap<String, (St
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
-        .unwrap_or_else(|e| panic!("{py}: {e}"));
+        .unwrap_or_else(|e| panic!("{}: {e}", py.display()));
     child
         .stdin
         .take()

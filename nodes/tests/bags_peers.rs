@@ -24,17 +24,8 @@ fn root() -> PathBuf {
 }
 
 fn need(var: &str) -> Option<String> {
-    match std::env::var(var) {
-        Ok(v) if !v.is_empty() => Some(v),
-        _ => {
-            assert!(
-                std::env::var_os("CI").is_none(),
-                "{var} is not set under CI (scripts/test.sh sets it)"
-            );
-            eprintln!("SKIPPED: {var} is not set, so the independent bag readers do not run; scripts/test.sh sets it");
-            None
-        }
-    }
+    testenv::peer_python(var, "the independent bag readers do not run")
+        .map(|p| p.display().to_string())
 }
 
 fn python(py: &str, args: &[&str]) -> String {

@@ -7,14 +7,18 @@
 //!
 //! Needs the Python of the interop venv in `LINEMATCH_INTEROP_PYTHON` (set by
 //! `scripts/test.sh`, made by `scripts/python-env.sh tests/interop/requirements.txt`);
-//! without it the test says so and passes, so `cargo test` alone still works.
+//! without it the test says so and passes, so `cargo test` alone still works,
+//! except under `CI`, where a missing peer fails the test.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Command, Stdio};
+use std::time::Instant;
+
+#[path = "common/cyclone.rs"]
+mod cyclone;
+use cyclone::{finish_peer, interop_python, root, start_peer, wait_at_most};
 
 use serde_json::Value;
 
@@ -34,79 +38,6 @@ fn serial() -> std::sync::MutexGuard<'static, ()> {
     SERIAL
         .lock()
         .unwrap_or_else(|poisoned| poisoned.into_inner())
-}
-
-fn interop_python() -> Option<PathBuf> {
-    match std::env::var_os("LINEMATCH_INTEROP_PYTHON") {
-        Some(p) if !p.is_empty() => Some(PathBuf::from(p)),
-        _ => {
-            eprintln!(
-                "SKIPPED: LINEMATCH_INTEROP_PYTHON is not set, so the Cyclone DDS interop test does not run. \
-                 scripts/test.sh sets it; by hand: \
-                 export LINEMATCH_INTEROP_PYTHON=\"$(bash scripts/python-env.sh tests/interop/requirements.txt)/bin/python\""
-            );
-            None
-        }
-    }
-}
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-/// Starts `tests/interop/<script>` with `args` on `domain` and waits for its
-/// `ready` line (its readers / writers exist).
-fn start_peer(python: &Path, script: &str, args: &[&str], domain: u32) -> Child {
-    let dir = root().join("tests/interop");
-    let mut child = Command::new(python)
-        .arg(dir.join(script))
-        .args(args)
-        .env("ROS_DOMAIN_ID", domain.to_string())
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .unwrap_or_else(|e| panic!("cannot start {} {script}: {e}", python.display()));
-    let mut line = String::new();
-    BufReader::new(child.stdout.as_mut().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    assert!(
-        line.starts_with("ready"),
-        "{script} did not start: `{line}`"
-    );
-    eprintln!("[{script}] {}", line.trim());
-    child
-}
-
-/// Closes the peer's stdin (its signal to finish) and waits up to `secs` for it.
-fn finish_peer(mut child: Child, secs: u64) {
-    drop(child.stdin.take());
-    let Some(st) = wait_at_most(&mut child, secs) else {
-        panic!("Cyclone DDS peer did not finish in {secs} s")
-    };
-    let mut rest = String::new();
-    if let Some(out) = child.stdout.as_mut() {
-        std::io::Read::read_to_string(out, &mut rest).ok();
-    }
-    eprintln!("[peer] {}", rest.trim());
-    assert!(st.success(), "Cyclone DDS peer exited with {st:?}");
-}
-
-/// Waits up to `secs` for `child` to exit; kills it and gives None if it has not.
-fn wait_at_most(child: &mut Child, secs: u64) -> Option<std::process::ExitStatus> {
-    let end = Instant::now() + Duration::from_secs(secs);
-    loop {
-        if let Some(st) = child.try_wait().unwrap() {
-            return Some(st);
-        }
-        if Instant::now() > end {
-            child.kill().ok();
-            child.wait().ok();
-            return None;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
 }
 
 /// The demo launch file with its output under `dir`.
@@ -846,7 +777,7 @@ fn capture_service_on_rmw_cyclonedds_starts_a_scan() {
         r["message"]
             .as_str()
             .unwrap()
-            .contains("scan_0000 starts (8 frame pairs)"),
+            .contains("Z_0000 starts (8 frame pairs)"),
         "{r}"
     );
     assert!(
@@ -878,7 +809,9 @@ fn scan_action_on_rmw_cyclonedds_runs_a_goal_with_feedback_and_result() {
     assert_eq!(r["accepted"], true, "{r}");
     // action_msgs/GoalStatus: 4 = SUCCEEDED.
     assert_eq!(r["status"].as_i64(), Some(4), "{r}");
-    assert_eq!(r["scan_id"], "scan_0000", "{r}");
+    let id = r["scan_id"].as_str().unwrap_or_default();
+    // Without output_dir the id carries the capture's run: scan_<UTC start>Z_0000.
+    assert!(id.starts_with("scan_") && id.ends_with("Z_0000"), "{r}");
     assert_eq!(
         (r["frame_count"].as_u64(), r["dropped_frames"].as_u64()),
         (Some(40), Some(0)),

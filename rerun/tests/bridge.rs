@@ -10,7 +10,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use linematch_nodes::node::bag_recorder::{
     recorded_topics, RecordedTopic, Recorder, RecorderParams,
@@ -94,19 +94,8 @@ impl Chain {
     }
 }
 
-fn peers_python() -> Option<PathBuf> {
-    match std::env::var_os("LINEMATCH_PEERS_PYTHON") {
-        Some(p) if !p.is_empty() => Some(PathBuf::from(p)),
-        _ => {
-            let msg = "LINEMATCH_PEERS_PYTHON is not set, so the .rrd is not checked with the rerun Python SDK. \
-                       By hand: export LINEMATCH_PEERS_PYTHON=\"$(bash scripts/python-env.sh tests/peers/requirements.txt)/bin/python\"";
-            if std::env::var_os("CI").is_some() {
-                panic!("CI is set but {msg}");
-            }
-            eprintln!("SKIPPED (Python check only; the Rust part ran): {msg}");
-            None
-        }
-    }
+fn peers_python() -> Option<std::path::PathBuf> {
+    testenv::peer_python(testenv::PEERS, "the .rrd is not checked with the rerun Python SDK (the Rust part ran)")
 }
 
 #[test]

@@ -11,20 +11,7 @@ use std::time::{Duration, Instant};
 /// The interop venv's Python (LINEMATCH_INTEROP_PYTHON, set by scripts/test.sh);
 /// `None`, said on stderr, outside CI when it is not set; under CI a failure.
 pub fn interop_python() -> Option<PathBuf> {
-    match std::env::var_os("LINEMATCH_INTEROP_PYTHON") {
-        Some(p) if !p.is_empty() => Some(PathBuf::from(p)),
-        _ => {
-            assert!(
-                std::env::var_os("CI").is_none(),
-                "LINEMATCH_INTEROP_PYTHON is not set under CI (scripts/test.sh sets it)"
-            );
-            eprintln!(
-                "SKIPPED: LINEMATCH_INTEROP_PYTHON is not set; scripts/test.sh sets it; by hand: \
-                 export LINEMATCH_INTEROP_PYTHON=\"$(bash scripts/python-env.sh tests/interop/requirements.txt)/bin/python\""
-            );
-            None
-        }
-    }
+    testenv::peer_python(testenv::INTEROP, "the Cyclone DDS peer does not run")
 }
 
 pub fn root() -> PathBuf {
@@ -51,23 +38,15 @@ pub fn start_peer(python: &Path, script: &str, args: &[&str], domain: u32) -> Ch
         line.starts_with("ready"),
         "{script} did not start: `{line}`"
     );
+    eprintln!("[{script}] {}", line.trim());
     child
 }
 
 /// Closes the peer's stdin (its signal to finish) and waits up to `secs` for it.
 pub fn finish_peer(mut child: Child, secs: u64) {
     drop(child.stdin.take());
-    let end = Instant::now() + Duration::from_secs(secs);
-    let st = loop {
-        if let Some(st) = child.try_wait().unwrap() {
-            break st;
-        }
-        if Instant::now() > end {
-            child.kill().ok();
-            child.wait().ok();
-            panic!("the Cyclone DDS peer did not finish in {secs} s");
-        }
-        std::thread::sleep(Duration::from_millis(50));
+    let Some(st) = wait_at_most(&mut child, secs) else {
+        panic!("the Cyclone DDS peer did not finish in {secs} s")
     };
     let mut rest = String::new();
     if let Some(out) = child.stdout.as_mut() {
@@ -75,4 +54,20 @@ pub fn finish_peer(mut child: Child, secs: u64) {
     }
     eprintln!("[peer] {}", rest.trim());
     assert!(st.success(), "the Cyclone DDS peer exited with {st:?}");
+}
+
+/// Waits up to `secs` for `child` to exit; kills it and gives `None` if it has not.
+pub fn wait_at_most(child: &mut Child, secs: u64) -> Option<std::process::ExitStatus> {
+    let end = Instant::now() + Duration::from_secs(secs);
+    loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            return Some(st);
+        }
+        if Instant::now() > end {
+            child.kill().ok();
+            child.wait().ok();
+            return None;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
 }
