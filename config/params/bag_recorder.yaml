@@ -3,7 +3,7 @@ bag_recorder:
   ros__parameters:
     # MCAP file to write (with a split option: OUTPUT_0.mcap, OUTPUT_1.mcap, … beside it); an existing file is refused unless overwrite [unit: path; range: any]
     output: "out/bags/scan.mcap"
-    # comma-separated topics to record (relative to the namespace or absolute; a topic outside the suite as NAME=pkg/msg/Type); empty = everything the suite publishes [unit: -; range: any]
+    # comma-separated topics to record (relative to the namespace or absolute; a topic outside the suite as NAME=pkg/msg/Type); empty = everything the suite publishes except the ground truth (ground_truth/flow, ground_truth/mesh: name them to record them) [unit: -; range: any]
     topics: ""
     # chunk compression [unit: -; range: none / lz4 / zstd]
     compression: "zstd"

@@ -35,9 +35,11 @@ stereo_capture:
     scans: 1
     # auto: each scan starts on its own (after wait_for_subscribers); trigger: each scan starts on a call of the std_srvs/Trigger service ~/capture or a goal of the linematch_msgs/action/Scan action ~/scan [unit: -; range: auto / trigger]
     start: "auto"
-    # folder where each simulated scan's ground truth (sample layout) is written and announced in ScanEvent.message; empty = none [unit: path; range: any]
+    # folder where each simulated scan's ground truth is written, <output_dir>/<scan_id>/ in the sample layout; empty = none [unit: path; range: any]
     output_dir: ""
-    # scan ids are this prefix plus a 4-digit counter, which continues after the highest id already in output_dir (a restarted capture never reuses an id there) [unit: -; range: any]
+    # how a scan's ground truth reaches the nodes that measure: topics = on ground_truth/flow (32FC2) and ground_truth/mesh (Marker TRIANGLE_LIST) under the scan's START stamp, any host (sim: the simulator's; dataset: the folder's B.exr, mesh.ply; bag: the recorded ones), and a folder holding it, if any, still named in ScanEvent.message (the measuring nodes take the topics first); folder = only the folder named in ScanEvent.message, for a file system shared by every node (sim: output_dir's, required; dataset: dataset_dir; bag: the recorded message); none = neither [unit: -; range: topics / folder / none]
+    ground_truth: "topics"
+    # scan ids are this prefix plus, with output_dir, a 4-digit counter that continues after the highest id already there, or, without it, the capture's start time (UTC, ms) and a 4-digit counter: PREFIXyyyymmddThhmmss.mmmZ_NNNN; a restarted capture never reuses an id [unit: -; range: any]
     scan_id_prefix: "scan_"
     # before each scan, wait until scan_events has this many subscribers [unit: 1; range: 0 – 1000]
     wait_for_subscribers: 0

@@ -106,11 +106,11 @@ fn trigger_mode_scans_once_per_call_and_auto_mode_refuses_calls() {
         "the capture must wait for a call"
     );
     let r = caller.call();
-    assert!(r.success && r.message.contains("scan_0000 starts"), "{r:?}");
+    assert!(r.success && r.message.contains("Z_0000 starts"), "{r:?}");
     // Busy while scanning or about to (8 pairs at 100 Hz: 80 ms) or accepted after.
     let r2 = caller.call();
     assert!(
-        r2.success == r2.message.contains("scan_0001 starts"),
+        r2.success == r2.message.contains("Z_0001 starts"),
         "{r2:?}"
     );
     if !r2.success {
@@ -118,7 +118,7 @@ fn trigger_mode_scans_once_per_call_and_auto_mode_refuses_calls() {
         std::thread::sleep(Duration::from_millis(500));
         let r3 = caller.call();
         assert!(
-            r3.success && r3.message.contains("scan_0001 starts"),
+            r3.success && r3.message.contains("Z_0001 starts"),
             "{r3:?}"
         );
     }

@@ -90,7 +90,8 @@ fn goals_run_scans_with_feedback_and_results_and_bad_goals_are_rejected() {
         "{out}"
     );
     assert!(
-        out.contains("succeeded: scan_id scan_0000 frame_count 40 dropped_frames 0"),
+        out.contains("succeeded: scan_id scan_")
+            && out.contains("Z_0000 frame_count 40 dropped_frames 0"),
         "{out}"
     );
 
@@ -103,7 +104,7 @@ fn goals_run_scans_with_feedback_and_results_and_bad_goals_are_rejected() {
     let out = text(&o);
     assert!(o.status.success(), "{out}");
     assert!(
-        out.contains("succeeded: scan_id scan_0001 frame_count 40"),
+        out.contains("succeeded: scan_id scan_") && out.contains("Z_0001 frame_count 40"),
         "{out}"
     );
 
@@ -205,7 +206,11 @@ fn a_goal_canceled_mid_scan_ends_canceled_and_the_next_goal_scans_in_full() {
     );
     let (status, result) = result.unwrap();
     assert_eq!(status, GoalStatusEnum::Canceled);
-    assert_eq!(result.scan_id, "scan_0000");
+    assert!(
+        result.scan_id.starts_with("scan_") && result.scan_id.ends_with("Z_0000"),
+        "{}",
+        result.scan_id
+    );
     assert!(
         result.frame_count >= 5 && result.frame_count < 60,
         "{result:?}"
@@ -218,12 +223,13 @@ fn a_goal_canceled_mid_scan_ends_canceled_and_the_next_goal_scans_in_full() {
     let out = text(&o);
     assert!(o.status.success(), "{out}");
     assert!(
-        out.contains("succeeded: scan_id scan_0001 frame_count 60 dropped_frames 0"),
+        out.contains("succeeded: scan_id scan_")
+            && out.contains("Z_0001 frame_count 60 dropped_frames 0"),
         "{out}"
     );
     let (st, log) = log_of(child);
     assert!(st.success(), "{log}");
-    assert!(log.contains("scan_0000 aborted after"), "{log}");
+    assert!(log.contains("Z_0000 aborted after"), "{log}");
     assert!(log.contains("scan 1 done"), "{log}");
 }
 
@@ -234,7 +240,8 @@ fn request_capture_starts_a_scan_and_reports_a_refusal() {
     let o = request(dom, &["capture"]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(
-        text(&o).contains("accepted: scan_0000 starts (8 frame pairs)"),
+        text(&o).contains("accepted: scan_")
+            && text(&o).contains("Z_0000 starts (8 frame pairs)"),
         "{}",
         text(&o)
     );

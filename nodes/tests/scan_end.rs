@@ -29,6 +29,19 @@ fn capture(scans: u32) -> Capture {
     .unwrap()
 }
 
+/// A capture whose scan ids count in `dir` (a fresh folder starts again at scan_0000).
+fn capture_in(scans: u32, dir: &std::path::Path) -> Capture {
+    Capture::new(CaptureParams {
+        scale: 0.2,
+        line_positions: PAIRS,
+        scans,
+        ground_truth: "none".into(),
+        output_dir: dir.display().to_string(),
+        ..CaptureParams::default()
+    })
+    .unwrap()
+}
+
 fn chain(scans: u32) -> Chain {
     let mut matcher = LineMatcher::new(MatcherParams {
         scans,
@@ -200,16 +213,19 @@ fn a_scan_below_min_coverage_is_aborted_and_still_ends_downstream() {
 #[test]
 fn a_restarted_capture_reusing_a_scan_id_gets_its_scan_matched() {
     // The killed capture's scan_0000 (8 of 40 pairs) is aborted by the idle
-    // timeout; a new capture process starts again at scan_0000. Its frames are not
+    // timeout; a new capture process starts again at scan_0000 (a capture's ids
+    // repeat only when its output folder is wiped: here each has a fresh one;
+    // without one the run is in the id). Its frames are not
     // dropped as late, and the matcher's own ABORT of the old scan_0000, heard
     // back over DDS after the new START, does not discard the new scan.
+    let (d1, d2) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let mut ch = chain(2);
-    let mut first = capture(1);
+    let mut first = capture_in(1, d1.path());
     scan(&mut first, &mut ch, 1.0, Drop::From(8));
     ch.matcher.tick(sec(2.0));
     let ended = ch.matcher.tick(sec(10.0));
     assert_eq!(events(&ended)[0].event, ScanEvent::ABORT);
-    let mut second = capture(1);
+    let mut second = capture_in(1, d2.path());
     let mut late_end = Some(ended);
     ch.feed_and_flush(second.static_messages(sec(20.0)));
     ch.feed_and_flush(second.start_scan(sec(20.0)).unwrap());

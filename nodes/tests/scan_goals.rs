@@ -232,8 +232,10 @@ fn the_capture_admits_requests_only_in_trigger_mode_and_one_at_a_time() {
 fn an_aborted_scan_emits_abort_with_the_frames_sent_and_does_not_count_as_done() {
     let mut c = small("trigger");
     let now = Time { sec: 1, nanosec: 0 };
+    let id = c.next_scan_id();
+    assert!(id.starts_with("scan_") && id.ends_with("Z_0000"), "{id}");
     c.start_scan(now).unwrap();
-    assert_eq!(c.scan_id(), Some("scan_0000"));
+    assert_eq!(c.scan_id(), Some(id.as_str()));
     c.step(now).unwrap();
     c.step(now).unwrap();
     assert_eq!(c.frames_sent(), Some(2));
@@ -247,7 +249,7 @@ fn an_aborted_scan_emits_abort_with_the_frames_sent_and_does_not_count_as_done()
         (ev.event, ev.frame_count, ev.line_positions),
         (ScanEvent::ABORT, 2, 6)
     );
-    assert_eq!(ev.scan_id, "scan_0000");
+    assert_eq!(ev.scan_id, id);
     assert!(!c.scanning());
     assert_eq!(c.scans_done(), 0);
     assert!(

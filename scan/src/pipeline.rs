@@ -100,20 +100,39 @@ pub fn reconstruct_and_measure(
 ) -> Result<Reconstruction> {
     let cloud = triangulate_flow(rig, flow, None)?;
     let mesh = grid_mesh(&cloud, rig.left.fx_px, mesh_params);
+    let (evaluation, sd_mm) = measure(method, flow, truth, &cloud, &mesh, reference)?;
+    Ok(Reconstruction {
+        evaluation,
+        cloud,
+        mesh,
+        sd_mm,
+    })
+}
+
+/// Measures a reconstruction already made (`cloud` triangulated from `flow`,
+/// `mesh` meshed from `cloud`) against ground truth: the same figures as
+/// [`reconstruct_and_measure`] without triangulating again. Returns the
+/// evaluation and the per-pixel surface distance (mm, NaN where no point).
+pub fn measure(
+    method: &str,
+    flow: &FlowImage,
+    truth: &FlowImage,
+    cloud: &PointCloud,
+    mesh: &Mesh,
+    reference: &Tracer,
+) -> Result<(Evaluation, Vec<f64>)> {
     let e = epe(flow, truth)?;
     let (surface, sd_mm) = surface_distance(&cloud.points_m, reference);
-    Ok(Reconstruction {
-        evaluation: Evaluation {
+    Ok((
+        Evaluation {
             method: method.to_string(),
             epe: e,
             surface,
             points: cloud.valid_count(),
             triangles: mesh.triangles.len(),
         },
-        cloud,
-        mesh,
         sd_mm,
-    })
+    ))
 }
 
 /// Writes a flow field as `A.exr`-style EXR plus its validity mask.

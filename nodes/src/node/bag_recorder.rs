@@ -62,7 +62,7 @@ impl NodeParams for RecorderParams {
     fn specs() -> &'static [ParamSpec] {
         const S: &[ParamSpec] = &[
             ParamSpec { name: "output", description: "MCAP file to write (with a split option: OUTPUT_0.mcap, OUTPUT_1.mcap, … beside it); an existing file is refused unless overwrite", unit: "path", range: Range::Any },
-            ParamSpec { name: "topics", description: "comma-separated topics to record (relative to the namespace or absolute; a topic outside the suite as NAME=pkg/msg/Type); empty = everything the suite publishes", unit: "-", range: Range::Any },
+            ParamSpec { name: "topics", description: "comma-separated topics to record (relative to the namespace or absolute; a topic outside the suite as NAME=pkg/msg/Type); empty = everything the suite publishes except the ground truth (ground_truth/flow, ground_truth/mesh: name them to record them)", unit: "-", range: Range::Any },
             ParamSpec { name: "compression", description: "chunk compression", unit: "-", range: Range::Choice(&["none", "lz4", "zstd"]) },
             ParamSpec { name: "chunk_size_kib", description: "target uncompressed chunk size; a chunk is also finished at each scan's COMPLETE", unit: "KiB", range: Range::Num(1.0, 1048576.0) },
             ParamSpec { name: "split_size_mib", description: "start a new file after this much message data, 0 = never", unit: "MiB", range: Range::Num(0.0, 1e7) },
@@ -114,6 +114,14 @@ pub const SUITE_TOPICS: &[(&str, &str)] = &[
     ),
 ];
 
+/// Topics of the suite recorded only when `topics` names them: a scan's ground
+/// truth (full-size, ~11 MB of flow and the reference mesh per scan, about what
+/// the frames of 4 line positions take).
+pub const GROUND_TRUTH_TOPICS: &[(&str, &str)] = &[
+    (topics::GT_FLOW, msgs::sensor_msgs::Image::TYPE_NAME),
+    (topics::GT_MESH, msgs::visualization_msgs::Marker::TYPE_NAME),
+];
+
 /// One recorded topic: absolute name, type, the QoS to subscribe and record with.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RecordedTopic {
@@ -145,7 +153,10 @@ pub fn recorded_topics(
             None => (e.clone(), None),
         };
         let full = resolve(&name);
-        let suite = SUITE_TOPICS.iter().find(|(t, _)| resolve(t) == full);
+        let suite = SUITE_TOPICS
+            .iter()
+            .chain(GROUND_TRUTH_TOPICS)
+            .find(|(t, _)| resolve(t) == full);
         let type_name = match (given_type, suite) {
             (Some(t), _) => t,
             (None, Some((_, t))) => t.to_string(),

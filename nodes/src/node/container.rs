@@ -430,6 +430,8 @@ const ALL_TOPICS: &[&str] = &[
     topics::VERDICT,
     topics::DEVIATION,
     topics::TF_STATIC,
+    topics::GT_FLOW,
+    topics::GT_MESH,
 ];
 
 /// The chain's output by the node that published it (matcher, refiner, mesh

@@ -4,8 +4,10 @@
 //! (shape_msgs/Mesh) and `mesh_marker` (RViz TRIANGLE_LIST), and with
 //! `output_dir` writes per scan `<output_dir>/<scan_id>/`: the mesh files,
 //! `metrics.json` and `report.md`. Metrics (EPE, surface distance) are measured
-//! when the scan's START event names a folder holding ground truth (`B.exr`,
-//! `mesh.ply`), as `stereo_capture` does for simulated scans.
+//! when the scan has ground truth: on `ground_truth/flow` and
+//! `ground_truth/mesh` under the scan's START stamp (`stereo_capture`'s
+//! default, any host), or in a folder its START event names (`B.exr`,
+//! `mesh.ply`; a shared file system). See [`super::ground_truth`].
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -16,11 +18,13 @@ use msgs::linematch_msgs::ScanEvent;
 use msgs::sensor_msgs::{CameraInfo, Image};
 use msgs::std_msgs::ColorRGBA;
 use msgs::tf2_msgs::TFMessage;
-use scan::io::{read_flow_exr, MeshFormat};
-use scan::pipeline::{reconstruct_and_measure, write_mesh_formats, Evaluation};
-use scan::recon::{grid_mesh, triangulate_flow, MeshParams};
-use scan::scene::{load_mesh, Tracer};
+use msgs::visualization_msgs::Marker;
+use scan::io::MeshFormat;
+use scan::pipeline::{measure, write_mesh_formats, Evaluation};
+use scan::recon::{grid_mesh, triangulate_flow, MeshParams, PointCloud};
 use serde::{Deserialize, Serialize};
+
+use super::ground_truth::{self, GroundTruth, GroundTruthBook};
 
 use super::params::{NodeParams, ParamSpec, Range};
 use super::{bounded_insert, free_dir, stamp_key, topics, Drops, Msg, NodeError, Out, RigSource};
@@ -89,6 +93,8 @@ pub struct MeshPublisher {
     pub rig: RigSource,
     scans: BTreeMap<i64, ScanEvent>,
     textures: BTreeMap<i64, RgbImage>,
+    /// Ground truth received on the topics, by START stamp.
+    truth: GroundTruthBook,
     pub drops: Drops,
     pub reports: Vec<MeshReport>,
     /// Scans that ended here without a mesh: aborted upstream, or an empty flow.
@@ -104,9 +110,9 @@ struct PendingScan {
     report: MeshReport,
     mesh: scan::scene::Mesh,
     flow: scan::io::FlowImage,
-    rig: scan::rig::Rig,
-    mesh_params: MeshParams,
-    ground_truth: Option<PathBuf>,
+    /// The cloud the mesh was made from (measured as it is, not triangulated again).
+    cloud: PointCloud,
+    ground_truth: Option<GroundTruth>,
 }
 
 const NODE: &str = "mesh_publisher";
@@ -144,6 +150,7 @@ impl MeshPublisher {
             params,
             scans: BTreeMap::new(),
             textures: BTreeMap::new(),
+            truth: GroundTruthBook::default(),
             drops: Drops::default(),
             reports: Vec::new(),
             aborted: 0,
@@ -181,14 +188,17 @@ impl MeshPublisher {
             mut report,
             mesh,
             flow,
-            rig,
-            mesh_params,
+            cloud,
             ground_truth,
         } = job;
-        if let Some(gt_dir) = &ground_truth {
-            match evaluate(&rig, &flow, gt_dir, &mesh_params) {
+        if let Some(gt) = ground_truth {
+            let from = gt.source();
+            match evaluate(gt, &flow, &cloud, &mesh) {
                 Ok(e) => report.evaluation = Some(e),
-                Err(e) => eprintln!("[{NODE}] scan {}: no metrics: {e}", report.scan_id),
+                Err(e) => eprintln!(
+                    "[{NODE}] scan {}: no metrics (ground truth from {from}): {e}",
+                    report.scan_id
+                ),
             }
         }
         if !self.params.output_dir.is_empty() {
@@ -240,10 +250,25 @@ impl MeshPublisher {
                         start.scan_id, ev.message
                     );
                     self.textures.remove(&key);
+                    self.truth.remove(key);
                     self.aborted += 1;
                 }
             }
             _ => {}
+        }
+    }
+
+    /// A `ground_truth/flow` message (the true flow of the scan of its stamp).
+    pub fn on_ground_truth_flow(&mut self, img: Image) {
+        if let Err(e) = self.truth.on_flow(&img) {
+            self.drops.drop(NODE, "malformed ground truth", e);
+        }
+    }
+
+    /// A `ground_truth/mesh` message (the reference surface of the scan of its stamp).
+    pub fn on_ground_truth_mesh(&mut self, m: Marker) {
+        if let Err(e) = self.truth.on_mesh(&m) {
+            self.drops.drop(NODE, "malformed ground truth", e);
         }
     }
 
@@ -278,6 +303,7 @@ impl MeshPublisher {
             let key = stamp_key(&img.header.stamp);
             if self.scans.remove(&key).is_some() {
                 self.textures.remove(&key);
+                self.truth.remove(key);
                 self.aborted += 1;
             }
             return Err(("empty flow", "every pixel is NaN".to_string()));
@@ -323,11 +349,8 @@ impl MeshPublisher {
             evaluation: None,
             output_dir: None,
         };
-        // Ground truth, when the START event names a folder that has it.
-        let gt_dir = Path::new(&event.message);
-        let has_gt = !event.message.is_empty()
-            && gt_dir.join("B.exr").is_file()
-            && gt_dir.join("mesh.ply").is_file();
+        // Ground truth: the folder the START event names, or the topics'.
+        let truth = ground_truth::for_scan(&mut self.truth, key, &event.message);
         let mesh_msg = mesh_to_msg(&mesh);
         eprintln!(
             "[{NODE}] scan {}: cloud and mesh made in {:.2} s",
@@ -338,9 +361,8 @@ impl MeshPublisher {
             report,
             mesh,
             flow,
-            rig,
-            mesh_params,
-            ground_truth: has_gt.then(|| gt_dir.to_path_buf()),
+            cloud,
+            ground_truth: truth,
         });
         Ok(vec![
             Out::new(topics::POINTS, Msg::Cloud(points)),
@@ -350,15 +372,15 @@ impl MeshPublisher {
     }
 }
 
+/// The scan's metrics against its ground truth, on the cloud and mesh published.
 fn evaluate(
-    rig: &scan::rig::Rig,
+    gt: GroundTruth,
     flow: &scan::io::FlowImage,
-    gt: &Path,
-    mp: &MeshParams,
+    cloud: &PointCloud,
+    mesh: &scan::scene::Mesh,
 ) -> scan::Result<Evaluation> {
-    let truth = read_flow_exr(&gt.join("B.exr"))?;
-    let reference = Tracer::new(&load_mesh(&gt.join("mesh.ply"), 1.0)?)?;
-    Ok(reconstruct_and_measure(rig, "nodes", flow, &truth, &reference, mp)?.evaluation)
+    let (truth, reference) = gt.load()?;
+    Ok(measure("nodes", flow, &truth, cloud, mesh, &reference)?.0)
 }
 
 fn write_outputs(

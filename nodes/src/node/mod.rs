@@ -14,6 +14,8 @@ pub mod clock;
 pub mod container;
 pub mod diagnostics;
 pub mod gan_refiner;
+pub mod ground_truth;
+pub mod ground_truth_subs;
 pub mod inspector;
 pub mod lifecycle;
 pub mod lifecycle_services;
@@ -61,6 +63,10 @@ pub mod topics {
     pub const MESH_MARKER: &str = "mesh_marker";
     pub const VERDICT: &str = "inspection/verdict";
     pub const DEVIATION: &str = "inspection/deviation";
+    /// A scan's true flow (`32FC2`, the scan's START stamp), from the capture in sim.
+    pub const GT_FLOW: &str = "ground_truth/flow";
+    /// A scan's reference surface (Marker TRIANGLE_LIST, the scan's START stamp).
+    pub const GT_MESH: &str = "ground_truth/mesh";
     pub const TF_STATIC: &str = "/tf_static";
     pub const DIAGNOSTICS: &str = "/diagnostics";
     /// The ROS time source (rosgraph_msgs/Clock) of nodes with `use_sim_time`.

@@ -2,8 +2,10 @@
 //! scans an MCAP bag holds, replayed with new stamps) a scan and
 //! emits it as messages: `/tf_static` and the three `camera_info` once (left and
 //! right again with every frame, under its stamp); per scan
-//! a `ScanEvent` START (its `message` is the folder holding the scan's ground
-//! truth, when one is written), the two textures (rgb8, stamped with the scan's
+//! a `ScanEvent` START, the scan's ground truth (`ground_truth`: on
+//! `ground_truth/flow` and `ground_truth/mesh` under the START stamp, or the
+//! folder holding it named in START's `message`; see [`super::ground_truth`]),
+//! the two textures (rgb8, stamped with the scan's
 //! stamp), one frame pair per step (mono8, identical stamps, plus a `FrameInfo`
 //! with the projector column), and a `ScanEvent` COMPLETE.
 
@@ -23,6 +25,7 @@ use scan::scene::BuiltinObject;
 use scan::sim::{FrameScratch, Scan, Side, SimParams};
 use serde::{Deserialize, Serialize};
 
+use super::ground_truth::{self, GroundTruthMode};
 use super::params::{NodeParams, ParamSpec, Range};
 use super::{topics, Msg, NodeError, Out};
 
@@ -48,6 +51,7 @@ pub struct CaptureParams {
     pub scans: u32,
     pub start: String,
     pub output_dir: String,
+    pub ground_truth: String,
     pub scan_id_prefix: String,
     pub wait_for_subscribers: u32,
     pub wait_timeout_s: f64,
@@ -78,6 +82,7 @@ impl Default for CaptureParams {
             scans: 1,
             start: "auto".into(),
             output_dir: String::new(),
+            ground_truth: "topics".into(),
             scan_id_prefix: "scan_".into(),
             wait_for_subscribers: 0,
             wait_timeout_s: 30.0,
@@ -112,8 +117,9 @@ impl NodeParams for CaptureParams {
             ParamSpec { name: "rate_hz", description: "camera frame rate the frame pairs are paced at", unit: "Hz", range: Range::Num(0.1, 10000.0) },
             ParamSpec { name: "scans", description: "scans to capture before exiting, 0 = continuous", unit: "1", range: Range::Num(0.0, 1e9) },
             ParamSpec { name: "start", description: "auto: each scan starts on its own (after wait_for_subscribers); trigger: each scan starts on a call of the std_srvs/Trigger service ~/capture or a goal of the linematch_msgs/action/Scan action ~/scan", unit: "-", range: Range::Choice(&["auto", "trigger"]) },
-            ParamSpec { name: "output_dir", description: "folder where each simulated scan's ground truth (sample layout) is written and announced in ScanEvent.message; empty = none", unit: "path", range: Range::Any },
-            ParamSpec { name: "scan_id_prefix", description: "scan ids are this prefix plus a 4-digit counter, which continues after the highest id already in output_dir (a restarted capture never reuses an id there)", unit: "-", range: Range::Any },
+            ParamSpec { name: "output_dir", description: "folder where each simulated scan's ground truth is written, <output_dir>/<scan_id>/ in the sample layout; empty = none", unit: "path", range: Range::Any },
+            ParamSpec { name: "ground_truth", description: "how a scan's ground truth reaches the nodes that measure: topics = on ground_truth/flow (32FC2) and ground_truth/mesh (Marker TRIANGLE_LIST) under the scan's START stamp, any host (sim: the simulator's; dataset: the folder's B.exr, mesh.ply; bag: the recorded ones), and a folder holding it, if any, still named in ScanEvent.message (the measuring nodes take the topics first); folder = only the folder named in ScanEvent.message, for a file system shared by every node (sim: output_dir's, required; dataset: dataset_dir; bag: the recorded message); none = neither", unit: "-", range: Range::Choice(&["topics", "folder", "none"]) },
+            ParamSpec { name: "scan_id_prefix", description: "scan ids are this prefix plus, with output_dir, a 4-digit counter that continues after the highest id already there, or, without it, the capture's start time (UTC, ms) and a 4-digit counter: PREFIXyyyymmddThhmmss.mmmZ_NNNN; a restarted capture never reuses an id", unit: "-", range: Range::Any },
             ParamSpec { name: "wait_for_subscribers", description: "before each scan, wait until scan_events has this many subscribers", unit: "1", range: Range::Num(0.0, 1000.0) },
             ParamSpec { name: "wait_timeout_s", description: "longest wait for subscribers before scanning anyway", unit: "s", range: Range::Num(0.0, 3600.0) },
             ParamSpec { name: "start_delay_s", description: "pause after the static messages and before the first scan", unit: "s", range: Range::Num(0.0, 3600.0) },
@@ -149,6 +155,8 @@ enum Source {
 struct BagScan {
     /// The START event's message (the recorded scan's ground-truth folder, if any).
     sample_dir: String,
+    /// The recorded scan's ground-truth messages (`ground_truth/*`), if any.
+    truth: Vec<Out>,
     textures: [Image; 2],
     /// Left image, right image, projector column, in frame order.
     frames: Vec<(Image, Image, f64)>,
@@ -212,6 +220,7 @@ fn read_bag_scans(path: &Path) -> Result<(Rig, Vec<BagScan>), NodeError> {
                 }
                 let s = BagScan {
                     sample_dir: ev.message,
+                    truth: Vec::new(),
                     textures: Default::default(),
                     frames: Vec::new(),
                 };
@@ -221,8 +230,14 @@ fn read_bag_scans(path: &Path) -> Result<(Rig, Vec<BagScan>), NodeError> {
                     close(o, &mut scans);
                 }
             }
-        } else if let Some((_, tex, frames)) = open.as_mut() {
-            if let Some(i) = [topics::LEFT_TEXTURE, topics::RIGHT_TEXTURE]
+        } else if let Some((s, tex, frames)) = open.as_mut() {
+            if ends(&name, topics::GT_FLOW) {
+                s.truth
+                    .push(Out::new(topics::GT_FLOW, Msg::Image(bag.decode(m).map_err(d)?)));
+            } else if ends(&name, topics::GT_MESH) {
+                s.truth
+                    .push(Out::new(topics::GT_MESH, Msg::Marker(bag.decode(m).map_err(d)?)));
+            } else if let Some(i) = [topics::LEFT_TEXTURE, topics::RIGHT_TEXTURE]
                 .iter()
                 .position(|t| ends(&name, t))
             {
@@ -279,6 +294,10 @@ pub struct Capture {
     /// The counter of the first scan of this process (past the ids already in
     /// `output_dir`, so a restarted capture's ids are new and nothing is overwritten).
     first_id: u32,
+    /// Without `output_dir`: this capture's start time, part of every scan id
+    /// (a restarted capture's ids are new though the counter starts again at 0).
+    run_id: Option<String>,
+    ground_truth: GroundTruthMode,
     scans_started: u32,
     scans_done: u32,
     running: Option<Running>,
@@ -427,12 +446,25 @@ impl Capture {
                 ),
             )),
         };
+        let ground_truth = GroundTruthMode::parse(&params.ground_truth)?;
+        if ground_truth == GroundTruthMode::Folder
+            && params.source == "sim"
+            && params.output_dir.is_empty()
+        {
+            return Err(NodeError::param(
+                "ground_truth",
+                "`folder` with source sim writes the ground truth to output_dir: set output_dir (or use topics)",
+            ));
+        }
         let first_id = next_free_id(&params.output_dir, &params.scan_id_prefix);
+        let run_id = params.output_dir.is_empty().then(|| run_id(chrono::Utc::now()));
         Ok(Capture {
             params,
             source,
             frames: RigFrames::default(),
             first_id,
+            run_id,
+            ground_truth,
             scans_started: first_id,
             scans_done: 0,
             running: None,
@@ -561,12 +593,21 @@ impl Capture {
         msgs::std_srvs::TriggerResponse {
             success: true,
             message: format!(
-                "{}{:04} starts ({} frame pairs)",
-                self.params.scan_id_prefix,
-                self.scans_started,
+                "{} starts ({} frame pairs)",
+                self.next_scan_id(),
                 self.num_frames()
             ),
         }
+    }
+
+    /// The id the next scan gets: the prefix, the run (without `output_dir`)
+    /// and the counter, e.g. `scan_0003` or `scan_20261218T172037.123Z_0000`.
+    pub fn next_scan_id(&self) -> String {
+        scan_id(
+            &self.params.scan_id_prefix,
+            self.run_id.as_deref(),
+            self.scans_started,
+        )
     }
 
     /// The running scan's id.
@@ -637,11 +678,14 @@ impl Capture {
     }
 
     /// Starts a scan stamped `now`: writes its ground truth (source `sim`, with
-    /// `output_dir`), emits START and the two textures.
+    /// `output_dir`), emits START, the ground truth (`ground_truth: topics`,
+    /// where the source has it) and the two textures.
     pub fn start_scan(&mut self, now: Time) -> Result<Vec<Out>, NodeError> {
-        let id = format!("{}{:04}", self.params.scan_id_prefix, self.scans_started);
+        let id = self.next_scan_id();
         self.scans_started += 1;
-        let (textures, sample_dir) = match &mut self.source {
+        let mode = self.ground_truth;
+        let gt_header = header(now, &self.frames.left);
+        let (textures, sample_dir, truth) = match &mut self.source {
             Source::Sim { scan, .. } => {
                 let dir = if self.params.output_dir.is_empty() {
                     String::new()
@@ -652,21 +696,53 @@ impl Capture {
                     scan::dataset::write_sample(&d, scan, None, false, &mut || {})?;
                     d.display().to_string()
                 };
-                ([scan.texture(Side::Left), scan.texture(Side::Right)], dir)
+                let truth = match mode {
+                    GroundTruthMode::Topics => ground_truth::sim_messages(scan, gt_header)?,
+                    _ => Vec::new(),
+                };
+                ([scan.texture(Side::Left), scan.texture(Side::Right)], dir, truth)
             }
             Source::Dataset { dir, .. } => {
                 let t: [RgbImage; 2] = [
                     read_rgb_png(&dir.join("S_l.png"))?,
                     read_rgb_png(&dir.join("S_r.png"))?,
                 ];
-                (t, dir.display().to_string())
+                let truth = match mode {
+                    GroundTruthMode::Topics => ground_truth::folder_messages(dir, gt_header)?,
+                    _ => Vec::new(),
+                };
+                (t, dir.display().to_string(), truth)
             }
             Source::Bag { scans, current, .. } => {
                 *current = (self.scans_started - self.first_id - 1) as usize % scans.len().max(1);
                 let s = &scans[*current];
                 let t = [image_to_rgb(&s.textures[0])?, image_to_rgb(&s.textures[1])?];
-                (t, s.sample_dir.clone())
+                // What the bag has, under the new START stamp.
+                let truth = match mode {
+                    GroundTruthMode::None | GroundTruthMode::Folder => Vec::new(),
+                    _ => s
+                        .truth
+                        .iter()
+                        .cloned()
+                        .map(|mut o| {
+                            match &mut o.msg {
+                                Msg::Image(i) => i.header.stamp = now,
+                                Msg::Marker(m) => m.header.stamp = now,
+                                _ => {}
+                            }
+                            o
+                        })
+                        .collect(),
+                };
+                (t, s.sample_dir.clone(), truth)
             }
+        };
+        // The folder (sim: written to output_dir; dataset: its own; bag: the
+        // recorded message) is named in START unless told none; with topics the
+        // nodes that measure take the topics first.
+        let sample_dir = match mode {
+            GroundTruthMode::None => String::new(),
+            _ => sample_dir,
         };
         let n = self.num_frames() as u32;
         let event = ScanEvent {
@@ -678,8 +754,9 @@ impl Capture {
             message: sample_dir.clone(),
         };
         let [tl, tr] = textures;
-        let out = vec![
-            Out::new(topics::SCAN_EVENTS, Msg::ScanEvent(event)),
+        let mut out = vec![Out::new(topics::SCAN_EVENTS, Msg::ScanEvent(event))];
+        out.extend(truth);
+        out.extend([
             Out::new(
                 topics::LEFT_TEXTURE,
                 Msg::Image(rgb_to_image(tl, header(now, &self.frames.left))),
@@ -688,7 +765,7 @@ impl Capture {
                 topics::RIGHT_TEXTURE,
                 Msg::Image(rgb_to_image(tr, header(now, &self.frames.right))),
             ),
-        ];
+        ]);
         self.running = Some(Running {
             id,
             next: 0,
@@ -818,4 +895,18 @@ fn next_free_id(output_dir: &str, prefix: &str) -> u32 {
         })
         .max()
         .map_or(0, |n| n.saturating_add(1))
+}
+
+/// A run id: the capture's start time, UTC to the millisecond
+/// (`20261218T172037.123Z`): sortable, readable, new at every start.
+pub fn run_id(t: chrono::DateTime<chrono::Utc>) -> String {
+    t.format("%Y%m%dT%H%M%S%.3fZ").to_string()
+}
+
+/// A scan id: `PREFIXNNNN`, or with a run `PREFIXRUN_NNNN`.
+pub fn scan_id(prefix: &str, run: Option<&str>, counter: u32) -> String {
+    match run {
+        Some(r) => format!("{prefix}{r}_{counter:04}"),
+        None => format!("{prefix}{counter:04}"),
+    }
 }
