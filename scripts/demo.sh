@@ -3,7 +3,7 @@
 # swept at the cameras' 120 fps through the four ROS 2 nodes composed in
 # scanner_container (stereo_capture → line_matcher (spacetime) → gan_refiner (the
 # shipped LineMatchGAN, models/linematchgan.onnx) → mesh_publisher), to a mesh and
-# a metrics report under out/demo/scan_0000/, an MCAP bag of every message
+# a metrics report under out/demo/scan_NNNN/ (ids go on across runs), an MCAP bag of every message
 # (out/demo/scan.mcap) and a rerun recording made from it (out/demo/scan.rrd,
 # docs/rerun.md); then a part with a simulated dent scanned and inspected against
 # its nominal CAD, ending with the verdict (out/inspect/, docs/inspect.md); then
@@ -32,7 +32,8 @@ rm -rf out/demo out/inspect
 ./target/release/linematch launch config/launch/inspect.yaml
 # 4. The same gnome through the library with every matcher and refiner.
 ./target/release/linematch scan --object gnome --out out/demo/compare --force --refine models/linematchgan.onnx
-echo "through the nodes at 120 fps: out/demo/scan_0000/{mesh.ply,mesh.stl,report.md,metrics.json}"
+scan_dir="$(ls -dt out/demo/scan_[0-9]*/ 2>/dev/null | head -1)"  # this run's scan: ids continue across runs
+echo "through the nodes at 120 fps: ${scan_dir:-out/demo/scan_NNNN/}{mesh.ply,mesh.stl,report.md,metrics.json}"
 echo "MCAP bag of the scan: out/demo/scan.mcap (linematch bag info out/demo/scan.mcap; Foxglove; docs/bags.md)"
 echo "rerun recording: out/demo/scan.rrd (pip install rerun-sdk==0.36.3 && rerun out/demo/scan.rrd; docs/rerun.md)"
 echo "comparison of all methods: out/demo/compare/report.md"
