@@ -164,13 +164,15 @@ impl ManagedNode for Configured {
             || since.elapsed().as_secs_f64() >= self.rec.params.product_wait_s
     }
 
-    /// The recorder's linger_s is spent recording before it closes the bag.
+    /// Unmanaged, the recorder's linger_s is spent recording before it closes
+    /// the bag (and it exits at once after); managed, a finalized recorder
+    /// answers `~/get_state` that long before it exits.
     fn linger_s(&self) -> f64 {
-        0.0
+        self.rec.params.linger_s
     }
 
-    fn linger_of(_p: &RecorderParams) -> f64 {
-        0.0
+    fn linger_of(p: &RecorderParams) -> f64 {
+        p.linger_s
     }
 }
 
