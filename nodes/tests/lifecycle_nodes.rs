@@ -260,3 +260,99 @@ fn bag_player_plays_only_while_active_and_resumes_after_a_pause() {
     // Every frame of the bag (160 pairs), none skipped over the pause.
     assert_eq!(count(0.5), 160);
 }
+
+/// Configured (the reference loaded) and active, `inspector` gives a verdict
+/// for a simulated part scanned through `line_matcher` and `mesh_publisher`;
+/// then deactivate, cleanup, shutdown.
+#[test]
+fn inspector_gives_a_verdict_once_active_and_goes_down_cleanly() {
+    use linematch_nodes::node::ros::{qos_for, topic_name};
+    use linematch_nodes::node::topics;
+    use msgs::linematch_msgs::InspectionVerdict;
+    let out = tempfile::tempdir().unwrap();
+    let dom = domain(4);
+    let part = root().join("config/parts/stepped_block.stl");
+    let reference_p = format!("reference:={}", part.display());
+    let out_p = format!("output_dir:={}", out.path().join("inspection").display());
+    let mut insp = start(
+        "inspector",
+        &[
+            "--managed",
+            "-p",
+            &reference_p,
+            "-p",
+            "reference_scale:=0.001",
+            "-p",
+            &out_p,
+            "-p",
+            "linger_s:=0.5",
+        ],
+        dom,
+    );
+    let mut lc = LcClient::new(dom, "/scanner/inspector");
+    let t = lc
+        .node
+        .create_topic(
+            &topic_name("/scanner/inspection/verdict").unwrap(),
+            <InspectionVerdict as msgs::RosMessage>::message_type_name(),
+            &qos_for(topics::VERDICT),
+        )
+        .unwrap();
+    let verdicts = lc
+        .node
+        .create_subscription::<InspectionVerdict>(&t, None)
+        .unwrap();
+    lc.bring_up();
+    let mesh_out = format!("output_dir:={}", out.path().display());
+    let mut mesh = start(
+        "mesh_publisher",
+        &["-p", "input:=rough", "-p", "scans:=1", "-p", &mesh_out, "-p", "linger_s:=0.5"],
+        dom,
+    );
+    let mut matcher = start(
+        "line_matcher",
+        &["-p", "scans:=1", "-p", "method:=spacetime", "-p", "linger_s:=0.5"],
+        dom,
+    );
+    let mesh_file = format!("mesh:={}", part.display());
+    let mut cap = start(
+        "stereo_capture",
+        &[
+            "-p",
+            "scale:=0.25",
+            "-p",
+            "supersample:=1",
+            "-p",
+            &mesh_file,
+            "-p",
+            "mesh_scale:=0.001",
+            "-p",
+            "pose:=0,0,0.7,25,150,0",
+            "-p",
+            "rate_hz:=60",
+            "-p",
+            "scans:=1",
+            "-p",
+            "wait_for_subscribers:=3",
+            "-p",
+            "start_delay_s:=1.0",
+            "-p",
+            "linger_s:=0.5",
+        ],
+        dom,
+    );
+    let mut got = Vec::new();
+    assert!(
+        wait_for(240, || {
+            while let Ok(Some((v, _))) = verdicts.take() {
+                got.push(v);
+            }
+            !got.is_empty()
+        }),
+        "no verdict from the active inspector"
+    );
+    for c in [&mut cap, &mut matcher, &mut mesh] {
+        assert!(exit_within(&mut c.0, 60).is_some_and(|s| s.success()));
+    }
+    lc.bring_down(&mut insp.0);
+}
