@@ -96,7 +96,10 @@ fn an_autostarted_lifecycle_node_becomes_active_and_refines() {
             &qos_for(topics::FLOW_REFINED),
         )
         .unwrap();
-    let rough = lc.node.create_publisher::<Image>(&rough_topic, None).unwrap();
+    let rough = lc
+        .node
+        .create_publisher::<Image>(&rough_topic, None)
+        .unwrap();
     let refined = lc
         .node
         .create_subscription::<Image>(&refined_topic, None)
@@ -110,7 +113,10 @@ fn an_autostarted_lifecycle_node_becomes_active_and_refines() {
             got.push(img.header.stamp.sec);
         }
     }
-    assert!(got.contains(&7), "no refined flow from the autostarted node: {got:?}");
+    assert!(
+        got.contains(&7),
+        "no refined flow from the autostarted node: {got:?}"
+    );
     assert!(lc.set("shutdown"));
     let st = exit_within(&mut l.0, 30).expect("the launch ends after the node's shutdown");
     assert!(st.success(), "launch exited with {st:?}");
@@ -162,7 +168,10 @@ fn an_autostart_that_times_out_says_what_it_gave_up_on() {
         domain(4),
         true,
     );
-    fails_saying(l, "gave up waiting for /cell/gan_refiner's lifecycle services");
+    fails_saying(
+        l,
+        "gave up waiting for /cell/gan_refiner's lifecycle services",
+    );
 }
 
 /// `autostart` is a `lifecycle_node`'s (launch_ros); on a `node` it is refused.
@@ -205,9 +214,16 @@ fn managed_can_come_from_a_params_file() {
 
     // `-p managed:=false` on the command line wins: the node processes at once
     // and serves no lifecycle; it is stopped with SIGTERM.
-    let mut un = start("gan_refiner", &["--params-file", f, "-p", "managed:=false"], domain(7));
+    let mut un = start(
+        "gan_refiner",
+        &["--params-file", f, "-p", "managed:=false"],
+        domain(7),
+    );
     std::thread::sleep(Duration::from_secs(2));
-    assert!(un.0.try_wait().unwrap().is_none(), "the unmanaged node runs");
+    assert!(
+        un.0.try_wait().unwrap().is_none(),
+        "the unmanaged node runs"
+    );
 
     // A value that is not a boolean is refused at start, naming it.
     std::fs::write(&file, "/**:\n  ros__parameters:\n    managed: sometimes\n").unwrap();

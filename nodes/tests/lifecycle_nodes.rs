@@ -45,7 +45,15 @@ fn mesh_publisher_meshes_only_once_active_and_goes_down_cleanly() {
     let out_p = format!("output_dir:={}", out.path().display());
     let mut mesh = start(
         "mesh_publisher",
-        &["--managed", "-p", "input:=rough", "-p", &out_p, "-p", "linger_s:=0.5"],
+        &[
+            "--managed",
+            "-p",
+            "input:=rough",
+            "-p",
+            &out_p,
+            "-p",
+            "linger_s:=0.5",
+        ],
         dom,
     );
     let lc = LcClient::new(dom, "/scanner/mesh_publisher");
@@ -55,7 +63,14 @@ fn mesh_publisher_meshes_only_once_active_and_goes_down_cleanly() {
     let topics_p = format!("topics:={CAPTURE_TOPICS}");
     let mut matcher = start(
         "line_matcher",
-        &["-p", "scans:=1", "-p", "method:=spacetime", "-p", "linger_s:=0.5"],
+        &[
+            "-p",
+            "scans:=1",
+            "-p",
+            "method:=spacetime",
+            "-p",
+            "linger_s:=0.5",
+        ],
         dom,
     );
     let mut player = start(
@@ -149,7 +164,10 @@ fn bag_recorder_keeps_what_it_recorded_across_deactivate_and_closes_on_cleanup()
     );
     // Deactivated once the scan is well under way (20 frames seen here).
     let mut seen = 0;
-    let sub = lc.node.create_subscription::<Image>(&frames_topic, None).unwrap();
+    let sub = lc
+        .node
+        .create_subscription::<Image>(&frames_topic, None)
+        .unwrap();
     assert!(
         wait_for(120, || {
             while let Ok(Some(_)) = sub.take() {
@@ -175,7 +193,11 @@ fn bag_recorder_keeps_what_it_recorded_across_deactivate_and_closes_on_cleanup()
     assert!(closed_file(), "cleanup closes the bag");
     let closed = bag::Bag::open(&file).unwrap();
     assert!(closed.damage.is_none(), "{:?}", closed.damage);
-    assert_eq!(frames(&closed), n, "every frame recorded before the deactivate");
+    assert_eq!(
+        frames(&closed),
+        n,
+        "every frame recorded before the deactivate"
+    );
     assert!(lc.set("shutdown"));
     let st = exit_within(&mut rec.0, 20).expect("the recorder exits after its shutdown");
     assert!(st.success(), "{st:?}");
@@ -306,12 +328,28 @@ fn inspector_gives_a_verdict_once_active_and_goes_down_cleanly() {
     let mesh_out = format!("output_dir:={}", out.path().display());
     let mut mesh = start(
         "mesh_publisher",
-        &["-p", "input:=rough", "-p", "scans:=1", "-p", &mesh_out, "-p", "linger_s:=0.5"],
+        &[
+            "-p",
+            "input:=rough",
+            "-p",
+            "scans:=1",
+            "-p",
+            &mesh_out,
+            "-p",
+            "linger_s:=0.5",
+        ],
         dom,
     );
     let mut matcher = start(
         "line_matcher",
-        &["-p", "scans:=1", "-p", "method:=spacetime", "-p", "linger_s:=0.5"],
+        &[
+            "-p",
+            "scans:=1",
+            "-p",
+            "method:=spacetime",
+            "-p",
+            "linger_s:=0.5",
+        ],
         dom,
     );
     let mesh_file = format!("mesh:={}", part.display());

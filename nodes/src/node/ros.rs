@@ -261,10 +261,7 @@ pub fn load_params<P: NodeParams>(args: &NodeArgs) -> Result<P, NodeError> {
 }
 
 /// As [`load_params`], leaving out the parameters named in `skip`.
-pub fn load_params_skipping<P: NodeParams>(
-    args: &NodeArgs,
-    skip: &[&str],
-) -> Result<P, NodeError> {
+pub fn load_params_skipping<P: NodeParams>(args: &NodeArgs, skip: &[&str]) -> Result<P, NodeError> {
     let overrides = args
         .param
         .iter()
