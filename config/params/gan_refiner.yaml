@@ -9,6 +9,8 @@ gan_refiner:
     complete_holes: false
     # a refined pixel is valid where the model's validity logit exceeds this (0 = probability 0.5, the training's boundary; higher = fewer spurious points, lower coverage; the trade-off on the validation split is in models/README.md) [unit: logit; range: -20 – 20; settable at run time, from the next scan]
     valid_threshold_logit: 0.0
+    # bound the refinement of each rough pixel to this correction (farther: the rough value; scan::refine::restrict::bounded_to_rough), so a model off its training distribution cannot move a measured point more; 0 = unbounded [unit: px; range: 0 – 100; settable at run time, from the next scan]
+    max_correction_px: 0.0
     # scans (flows or texture pairs) held while waiting for their partner [unit: 1; range: 1 – 1000]
     max_pending: 4
     # flows to publish before exiting, 0 = run until stopped [unit: 1; range: 0 – 1000000000]

@@ -564,6 +564,79 @@ fn refiner_publishes_refined_flow_only_where_the_rough_flow_is_valid_unless_comp
     );
 }
 
+#[test]
+fn refiner_bounds_each_rough_pixel_to_max_correction_px() {
+    // The tiny fixture model moves the smooth rough flow by some amount; with the
+    // bound every published pixel is within it of its rough value, and a pixel moved
+    // farther carries the rough value exactly.
+    let model = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../scan/tests/fixtures/refine/tiny.onnx");
+    let (w, h) = (64usize, 48usize);
+    let rough = scan::io::FlowImage {
+        width: w,
+        height: h,
+        data: (0..w * h)
+            .map(|k| [-120.0 + 0.1 * (k % w) as f32, 0.3 + 0.01 * (k / w) as f32])
+            .collect(),
+    };
+    let tex = image::RgbImage::from_fn(w as u32, h as u32, |x, y| {
+        image::Rgb([(x * 4) as u8, (y * 5) as u8, 90])
+    });
+    let header = msgs::std_msgs::Header {
+        stamp: t(5),
+        frame_id: "scanner_left_optical".into(),
+    };
+    let refine = |bound: f64| {
+        let mut r = GanRefiner::new(RefinerParams {
+            model: model.display().to_string(),
+            threads: 1,
+            max_correction_px: bound,
+            ..RefinerParams::default()
+        })
+        .unwrap();
+        for side in 0..2 {
+            assert!(r
+                .on_texture(side, msgs::convert::rgb_to_image(tex.clone(), header.clone()))
+                .is_empty());
+        }
+        let out = r.on_rough(msgs::convert::flow_to_image(&rough, header.clone()).unwrap());
+        let Msg::Image(img) = &out[0].msg else {
+            panic!("not an image")
+        };
+        msgs::convert::image_to_flow(img).unwrap()
+    };
+    let dist = |a: [f32; 2], b: [f32; 2]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+    let free = refine(0.0);
+    let moves: Vec<f32> = free
+        .data
+        .iter()
+        .zip(&rough.data)
+        .filter(|(f, _)| f[0].is_finite())
+        .map(|(f, r)| dist(*f, *r))
+        .collect();
+    let mut sorted = moves.clone();
+    sorted.sort_by(f32::total_cmp);
+    // The median correction as the bound: about half the pixels move farther.
+    let bound = sorted[sorted.len() / 2];
+    assert!(bound > 0.0, "the fixture model moves nothing: the test would not see the bound");
+    let bounded = refine(bound as f64);
+    let (mut kept, mut reverted) = (0, 0);
+    for k in 0..w * h {
+        let (b, f, r) = (bounded.data[k], free.data[k], rough.data[k]);
+        if !f[0].is_finite() {
+            continue;
+        }
+        if dist(f, r) <= bound {
+            assert_eq!(b, f, "pixel {k}: a correction within the bound is kept");
+            kept += 1;
+        } else {
+            assert_eq!(b, r, "pixel {k}: beyond the bound the rough value");
+            reverted += 1;
+        }
+    }
+    assert!(kept > 0 && reverted > 0, "{kept} kept, {reverted} reverted");
+}
+
 /// Issue: camera_info was published once, latched, so image_transport's
 /// CameraSubscriber (an exact-time pairing of each image with the camera_info
 /// of the same stamp), image_proc and RViz's Camera display paired no frame.

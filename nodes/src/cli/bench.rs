@@ -37,6 +37,9 @@ pub enum BenchCommand {
     /// Alignment and signed deviation of a ≈ 250 k-point scan against a ≈ 100 k-triangle CAD,
     /// beside brute-force closest points (same run).
     Inspect(super::bench_inspect::BenchInspectArgs),
+    /// The inspection's detection table: a CAD part scanned nominal and with dents and
+    /// bumps (depths × radii × poses × seeds), rough and refined flow inspected side by side.
+    Detection(super::bench_detection::BenchDetectionArgs),
 }
 
 #[derive(Args, Debug)]
@@ -77,6 +80,7 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Suite(a) => super::bench_suite::run(a),
         BenchCommand::Products(a) => super::bench_products::run(a),
         BenchCommand::Inspect(a) => super::bench_inspect::run(a),
+        BenchCommand::Detection(a) => super::bench_detection::run(a),
     }
 }
 

@@ -261,9 +261,31 @@ pub struct RefineOptions {
     pub valid_threshold: ValidThreshold,
     #[command(flatten)]
     pub complete_holes: CompleteHoles,
+    /// Bound the refinement of each rough pixel to this correction, px (farther: the
+    /// rough value), so a model off its training distribution cannot move a measured
+    /// point more; default unbounded.
+    #[arg(long, value_name = "PX")]
+    pub max_correction_px: Option<f32>,
 }
 
 impl RefineOptions {
+    /// The published refined flow: completion dropped unless --complete-holes, then
+    /// bounded by --max-correction-px when given.
+    pub fn publish(
+        &self,
+        refined: scan::refine::RefinerOutput,
+        rough: &scan::io::FlowImage,
+    ) -> scan::Result<scan::refine::RefinerOutput> {
+        let o = self.complete_holes.apply(refined, rough)?;
+        match self.max_correction_px {
+            Some(b) => Ok(scan::refine::RefinerOutput {
+                flow: scan::refine::restrict::bounded_to_rough(&o.flow, rough, b)?,
+                unmasked: o.unmasked,
+            }),
+            None => Ok(o),
+        }
+    }
+
     /// Loads the model, if one was asked for.
     pub fn load(&self) -> anyhow::Result<Option<scan::refine::RefineModel>> {
         match &self.refine {

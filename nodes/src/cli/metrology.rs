@@ -48,6 +48,10 @@ pub struct MetrologyArgs {
     pub threads: usize,
     #[command(flatten)]
     pub valid_threshold: ValidThreshold,
+    /// Also measure the refinement bounded to this correction of each rough pixel (px;
+    /// farther: the rough value): the variant <method>-refined-bounded.
+    #[arg(long, value_name = "PX")]
+    pub max_correction_px: Option<f32>,
     /// Artefact positions: full = the guideline's (sphere 10, ball bar 7, plane 6),
     /// small = 2 of each (a quick check).
     #[arg(long, value_enum, default_value_t = PositionsArg::Full)]
@@ -192,6 +196,9 @@ pub fn run(a: MetrologyArgs) -> anyhow::Result<()> {
     if model.is_some() {
         variants.push(format!("{rough_name}-refined"));
         variants.push(format!("{rough_name}-refined-complete"));
+        if a.max_correction_px.is_some() {
+            variants.push(format!("{rough_name}-refined-bounded"));
+        }
     }
     let mut artefacts: Vec<Artefact> = Vec::new();
     for x in &a.artefacts {
@@ -241,8 +248,14 @@ pub fn run(a: MetrologyArgs) -> anyhow::Result<()> {
             let refined = m
                 .refine(&rough, &sim.texture(Side::Left), &sim.texture(Side::Right))
                 .with_context(|| format!("refining {label} with {}", m.path().display()))?;
-            flows.push(restrict_to_rough(&refined.flow, &rough)?);
+            let restricted = restrict_to_rough(&refined.flow, &rough)?;
+            let bounded = a
+                .max_correction_px
+                .map(|b| scan::refine::restrict::bounded_to_rough(&restricted, &rough, b))
+                .transpose()?;
+            flows.push(restricted);
             flows.push(refined.flow);
+            flows.extend(bounded);
         }
         // The true geometry in the left-camera frame as the rig that triangulates
         // knows it, the points' frame (segmentation only: the figures are fits).

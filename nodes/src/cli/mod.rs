@@ -2,6 +2,7 @@
 
 mod bag;
 mod bench;
+mod bench_detection;
 mod bench_inspect;
 mod bench_products;
 mod bench_record;

@@ -137,8 +137,9 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
             let refined = m
                 .refine(&result.flow, &textures.0, &textures.1)
                 .with_context(|| format!("refining with {}", m.path().display()))?;
-            // Published on the rough flow's pixels unless --complete-holes.
-            let refined = a.refine.complete_holes.apply(
+            // Published on the rough flow's pixels unless --complete-holes, bounded
+            // by --max-correction-px when given.
+            let refined = a.refine.publish(
                 scan::refine::RefinerOutput {
                     flow: refined.flow,
                     unmasked: Some(refined.unmasked),

@@ -25,6 +25,7 @@ pub struct RefinerParams {
     pub threads: u32,
     pub complete_holes: bool,
     pub valid_threshold_logit: f64,
+    pub max_correction_px: f64,
     pub max_pending: u32,
     pub scans: u32,
     pub linger_s: f64,
@@ -37,6 +38,7 @@ impl Default for RefinerParams {
             threads: 2,
             complete_holes: false,
             valid_threshold_logit: 0.0,
+            max_correction_px: 0.0,
             max_pending: 4,
             scans: 0,
             linger_s: 1.0,
@@ -47,13 +49,15 @@ impl Default for RefinerParams {
 impl NodeParams for RefinerParams {
     const NODE: &'static str = "gan_refiner";
     /// Applied from the next flow ([`GanRefiner::set_params`]).
-    const WRITABLE: &'static [&'static str] = &["complete_holes", "valid_threshold_logit"];
+    const WRITABLE: &'static [&'static str] =
+        &["complete_holes", "valid_threshold_logit", "max_correction_px"];
     fn specs() -> &'static [ParamSpec] {
         const S: &[ParamSpec] = &[
             ParamSpec { name: "model", description: "LineMatchGAN ONNX model (e.g. models/linematchgan.onnx); empty = pass-through (rough flow republished unchanged, flagged in /diagnostics)", unit: "path", range: Range::Any },
             ParamSpec { name: "threads", description: "ONNX Runtime intra-op threads, 0 = its default", unit: "1", range: Range::Num(0.0, 256.0) },
             ParamSpec { name: "complete_holes", description: "publish the model's completion of pixels the rough flow lacks (off: refined flow only where the rough flow is valid; the shipped model's error over all pixels is 4.5-6x its error where the rough flow is valid at the training scale and 11-17x at full size (n = 20), models/README.md)", unit: "bool", range: Range::Any },
             ParamSpec { name: "valid_threshold_logit", description: "a refined pixel is valid where the model's validity logit exceeds this (0 = probability 0.5, the training's boundary; higher = fewer spurious points, lower coverage; the trade-off on the validation split is in models/README.md)", unit: "logit", range: Range::Num(-(MAX_VALID_THRESHOLD_LOGIT as f64), MAX_VALID_THRESHOLD_LOGIT as f64) },
+            ParamSpec { name: "max_correction_px", description: "bound the refinement of each rough pixel to this correction (farther: the rough value; scan::refine::restrict::bounded_to_rough), so a model off its training distribution cannot move a measured point more; 0 = unbounded", unit: "px", range: Range::Num(0.0, 100.0) },
             ParamSpec { name: "max_pending", description: "scans (flows or texture pairs) held while waiting for their partner", unit: "1", range: Range::Num(1.0, 1000.0) },
             ParamSpec { name: "scans", description: "flows to publish before exiting, 0 = run until stopped", unit: "1", range: Range::Num(0.0, 1e9) },
             ParamSpec { name: "linger_s", description: "time to keep running after the last scan so reliable messages are delivered", unit: "s", range: Range::Num(0.0, 3600.0) },
@@ -100,7 +104,7 @@ impl GanRefiner {
     }
 
     /// New values of the writable parameters (`complete_holes`,
-    /// `valid_threshold_logit`), used from the next flow on (a flow is one
+    /// `valid_threshold_logit`, `max_correction_px`), used from the next flow on (a flow is one
     /// scan, refined at once); the other fields of `p` are ignored.
     pub fn set_params(&mut self, p: RefinerParams) -> Result<(), NodeError> {
         if let Some(Refiner::Model(m)) = self.refiner.as_mut() {
@@ -108,6 +112,7 @@ impl GanRefiner {
         }
         self.params.valid_threshold_logit = p.valid_threshold_logit;
         self.params.complete_holes = p.complete_holes;
+        self.params.max_correction_px = p.max_correction_px;
         Ok(())
     }
 
@@ -238,12 +243,18 @@ impl GanRefiner {
         }
         let started = std::time::Instant::now();
         let complete = self.params.complete_holes;
-        // Off: refined flow only where the rough flow is valid (scan::refine::restrict).
+        let bound_px = self.params.max_correction_px as f32;
+        // Off: refined flow only where the rough flow is valid (scan::refine::restrict);
+        // a bound > 0 keeps each rough pixel within it of its rough value.
         let restrict = |o: scan::refine::RefinerOutput| {
-            if complete {
-                Ok(o)
+            let o = if complete { o } else { o.restricted_to(&rough)? };
+            if bound_px > 0.0 {
+                Ok(scan::refine::RefinerOutput {
+                    flow: scan::refine::restrict::bounded_to_rough(&o.flow, &rough, bound_px)?,
+                    unmasked: o.unmasked,
+                })
             } else {
-                o.restricted_to(&rough)
+                Ok(o)
             }
         };
         match refiner

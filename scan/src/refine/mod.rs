@@ -6,7 +6,7 @@
 //! | [`contract`] | what a model promises (input channels, outputs, units), read from its metadata |
 //! | [`onnx`] | loading a model with ort (`load-dynamic`), padding/tiling, inference |
 //! | [`refiner`] | one interface over all refiners |
-//! | [`restrict`] | a refiner's output restricted to the rough flow's pixels (no completion) |
+//! | [`restrict`] | a refiner's output restricted to the rough flow's pixels (no completion), or bounded to a correction of them |
 //! | [`classical`] | normalised convolution and the edge-aware local plane fit |
 
 pub mod classical;

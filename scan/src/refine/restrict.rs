@@ -59,6 +59,66 @@ pub fn restrict_to_rough(flow: &FlowImage, rough: &FlowImage) -> Result<FlowImag
     })
 }
 
+/// A refinement bounded to the correction the rough measurement's own error can
+/// explain: on each pixel where `rough` is valid, `flow` where it stays within
+/// `max_px` (Euclidean, px) of `rough`, else `rough` (also where `flow` has no
+/// estimate there). Elsewhere (a completion, or nothing) `flow` is kept as it is:
+/// restrict first ([`restrict_to_rough`]) to publish no completion. So a refiner
+/// off its training distribution (a CAD face at grazing view, a sharp concave
+/// edge) cannot move a measured point by more than `max_px`.
+///
+/// ```
+/// use scan::io::FlowImage;
+/// use scan::refine::restrict::bounded_to_rough;
+/// let rough = FlowImage { width: 3, height: 1, data: vec![[1.0, 0.0], [5.0, 0.0], [f32::NAN; 2]] };
+/// let refined = FlowImage { width: 3, height: 1, data: vec![[1.02, 0.0], [5.3, 0.0], [2.0, 0.0]] };
+/// let r = bounded_to_rough(&refined, &rough, 0.05).unwrap();
+/// assert_eq!(r.data[0], [1.02, 0.0]); // a small correction is kept
+/// assert_eq!(r.data[1], [5.0, 0.0]); // 0.3 px > 0.05 px: the rough value
+/// assert_eq!(r.data[2], [2.0, 0.0]); // not a rough pixel: the flow as it is
+/// ```
+pub fn bounded_to_rough(flow: &FlowImage, rough: &FlowImage, max_px: f32) -> Result<FlowImage> {
+    if !(max_px.is_finite() && max_px >= 0.0) {
+        return Err(Error::invalid(
+            "max correction",
+            format!("must be a finite number of px ≥ 0, got {max_px}"),
+        ));
+    }
+    if (flow.width, flow.height) != (rough.width, rough.height)
+        || flow.data.len() != rough.data.len()
+    {
+        return Err(Error::invalid(
+            "refined flow",
+            format!(
+                "is {}x{} px, its rough input {}x{} px",
+                flow.width, flow.height, rough.width, rough.height
+            ),
+        ));
+    }
+    let data = flow
+        .data
+        .iter()
+        .zip(&rough.data)
+        .map(|(f, r)| {
+            if !(r[0].is_finite() && r[1].is_finite()) {
+                return *f;
+            }
+            let d = ((f[0] - r[0]).powi(2) + (f[1] - r[1]).powi(2)).sqrt();
+            // Farther, or NaN (no estimate): the rough measurement.
+            if d <= max_px {
+                *f
+            } else {
+                *r
+            }
+        })
+        .collect();
+    Ok(FlowImage {
+        width: flow.width,
+        height: flow.height,
+        data,
+    })
+}
+
 impl RefinerOutput {
     /// The output with its masked flow restricted to `rough`'s valid pixels
     /// ([`restrict_to_rough`]); the unmasked output is kept as it is.
@@ -122,6 +182,32 @@ mod tests {
         assert!(o.flow.data[0][0].is_nan());
         assert_eq!(o.flow.data[1], [1.2, 0.0]);
         assert_eq!(o.unmasked.unwrap().data, unmasked.data);
+    }
+
+    #[test]
+    fn a_bounded_refinement_keeps_small_corrections_and_the_rough_value_beyond() {
+        let n = f32::NAN;
+        let rough = image(vec![[1.0, 0.0], [1.0, 0.0], [1.0, 0.0], [n, n], [1.0, 0.0]]);
+        // Corrections of 0.05 px (on the bound), 0.06 px diagonal, 1 px, a completion, no estimate.
+        let refined = image(vec![[1.05, 0.0], [1.0424, 0.0424], [2.0, 0.0], [3.0, 0.0], [n, n]]);
+        let r = bounded_to_rough(&refined, &rough, 0.05).unwrap();
+        assert_eq!(r.data[0], [1.05, 0.0]);
+        assert_eq!(r.data[1], [1.0, 0.0]);
+        assert_eq!(r.data[2], [1.0, 0.0]);
+        assert_eq!(r.data[3], [3.0, 0.0]);
+        assert_eq!(r.data[4], [1.0, 0.0]);
+        // Restricted first: no completion.
+        let rr = bounded_to_rough(&restrict_to_rough(&refined, &rough).unwrap(), &rough, 0.05).unwrap();
+        assert!(rr.data[3][0].is_nan() && rr.data[3][1].is_nan());
+        assert_eq!(rr.data[0], [1.05, 0.0]);
+        assert!(bounded_to_rough(&refined, &rough, f32::NAN).is_err());
+        assert!(bounded_to_rough(&refined, &rough, -1.0).is_err());
+        assert!(bounded_to_rough(&image(vec![[0.0; 2]; 3]), &rough, 0.05).is_err());
+        // Bound 0 on a restricted flow gives the rough flow back exactly.
+        let z = bounded_to_rough(&restrict_to_rough(&refined, &rough).unwrap(), &rough, 0.0).unwrap();
+        for (a, b) in z.data.iter().zip(&rough.data) {
+            assert!(a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits());
+        }
     }
 
     #[test]
