@@ -149,8 +149,10 @@ fn outcome(r: &Inspection, truth_m: Option<(Point3<f64>, i8)>, place_mm: f64) ->
     }
 }
 
-/// The table, one row per defect case (and the nominal row), rough | refined.
-pub fn table_markdown(trials: &[Trial]) -> String {
+/// The table, one row per defect case (and the nominal row), rough | refined. A
+/// defect no deeper than `tolerance_mm` is within tolerance: its case is marked
+/// `(conforming)`, where a PASS is the right verdict.
+pub fn table_markdown(trials: &[Trial], tolerance_mm: f64) -> String {
     let mut groups: BTreeMap<(String, u64, u64), Vec<&Trial>> = BTreeMap::new();
     for t in trials {
         // Keyed in µm so the map orders numerically; nominal first.
@@ -200,7 +202,12 @@ pub fn table_markdown(trials: &[Trial]) -> String {
         } else {
             (format!("{}", t0.depth_mm), format!("{}", t0.radius_mm))
         };
-        md += &format!("| {} | {depth} | {radius} | {n} | {rd} | {re} | {fd} | {fe} |", kind.trim());
+        let case = if kind.trim() != "nominal" && t0.depth_mm <= tolerance_mm {
+            format!("{} (conforming)", kind.trim())
+        } else {
+            kind.trim().to_string()
+        };
+        md += &format!("| {case} | {depth} | {radius} | {n} | {rd} | {re} | {fd} | {fe} |");
         if with_bounded {
             let (bd, be) = cell(&|t| t.bounded.as_ref().unwrap_or(&t.refined));
             md += &format!(" {bd} | {be} |");
@@ -364,7 +371,7 @@ pub fn run(a: BenchDetectionArgs) -> anyhow::Result<()> {
         a.poses.iter().map(|p| format!("`{p}`")).collect::<Vec<_>>().join(", "),
         a.seeds,
         started.elapsed().as_secs_f64(),
-        table_markdown(&trials)
+        table_markdown(&trials, a.tolerance_mm)
     );
     std::fs::write(out.path().join("detection.md"), &md).context("writing detection.md")?;
     std::fs::write(
@@ -414,11 +421,29 @@ mod tests {
             t("dent", o("FAIL", true, Some(1.0)), o("FAIL", false, Some(3.0))),
             t("dent", o("FAIL", true, Some(0.5)), o("UNCERTAIN", false, None)),
             t("nominal", o("PASS", false, None), o("FAIL", false, None)),
-        ]);
+        ], 0.1);
         let lines: Vec<&str> = md.lines().collect();
         assert_eq!(lines[2], "| nominal | – | – | 1 | 1 PASS, 0 false alarm, 0 UNCERTAIN | – | 0 PASS, 1 false alarm, 0 UNCERTAIN | – |");
         assert_eq!(lines[3], "| dent | 0.5 | 10 | 2 | 2 of 2 | 0.75 (max 1.00) | 0 of 2 | – |");
         assert!(md.contains("UNCERTAIN verdicts:\n\n- dent 0.5 mm × 10 mm, pose `p`, seed 1, refined: r"));
+    }
+
+    #[test]
+    fn a_defect_within_the_tolerance_is_marked_conforming() {
+        let trial = |depth_mm: f64| Trial {
+            kind: "bump".into(),
+            depth_mm,
+            radius_mm: 5.0,
+            pose: "p".into(),
+            seed: 1,
+            rough: o("PASS", false, None),
+            refined: o("PASS", false, None),
+            bounded: None,
+        };
+        let md = table_markdown(&[trial(0.1), trial(0.2)], 0.1);
+        let lines: Vec<&str> = md.lines().collect();
+        assert!(lines[2].starts_with("| bump (conforming) | 0.1 | 5 |"), "{md}");
+        assert!(lines[3].starts_with("| bump | 0.2 | 5 |"), "{md}");
     }
 
     #[test]
@@ -433,7 +458,7 @@ mod tests {
             refined: o("FAIL", false, None),
             bounded: Some(o("PASS", false, None)),
         };
-        let md = table_markdown(&[trial]);
+        let md = table_markdown(&[trial], 0.1);
         let lines: Vec<&str> = md.lines().collect();
         assert!(lines[0].ends_with("| bounded: detected | bounded: centre error (mm) |"));
         assert_eq!(lines[1].matches("---").count(), 10);
