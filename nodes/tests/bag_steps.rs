@@ -265,16 +265,24 @@ fn bad_bags_are_parameter_errors_naming_the_file() {
 fn capture_from_a_bag_replays_the_recorded_scan() {
     let dir = tempfile::tempdir().unwrap();
     let (path, _) = record_scan(dir.path(), RecorderParams::default());
+    // The bag holds no ground truth (the recorder's default topics leave it
+    // out), so the live capture sends none either; each counts its scan ids in
+    // an output folder of its own, so both scans are scan_0000 (without one the
+    // ids would carry each capture's start time).
+    let (out_live, out_bag) = (dir.path().join("live"), dir.path().join("from_bag"));
     let mut live = Capture::new(CaptureParams {
         scale: 0.1,
         line_positions: 12,
         supersample: 1,
+        ground_truth: "none".into(),
+        output_dir: out_live.display().to_string(),
         ..CaptureParams::default()
     })
     .unwrap();
     let mut from_bag = Capture::new(CaptureParams {
         source: "bag".into(),
         bag_file: path.display().to_string(),
+        output_dir: out_bag.display().to_string(),
         ..CaptureParams::default()
     })
     .unwrap();
