@@ -317,6 +317,68 @@ fn scan_writes_meshes_metrics_and_pictures() {
 /// What broke: `linematch refine --sample` on a `linematch scan` folder said
 /// "A_spacetime.exr: No such file" for a spacetime model, although the scan had written
 /// that rough flow as results/spacetime/A.exr.
+/// Issue 17: no test checked that the shipped model beats its own classical base.
+/// The base is the untrained model of the same preset (`lm-st-base-f1`: its output
+/// is the classical fill and plane fit of the spacetime rough flow that the network
+/// refines, training/README.md); the requirement is that the trained model's error
+/// is below it, on the same pixels (valid in the ground truth and in both outputs,
+/// each restricted to the rough flow's pixels as published). A sphere at scale 0.2,
+/// an object of no split.
+#[test]
+fn the_shipped_model_beats_its_classical_base_on_common_pixels() {
+    if std::env::var_os("ORT_DYLIB_PATH").is_none_or(|p| p.is_empty()) {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "ORT_DYLIB_PATH is not set under CI (scripts/test.sh sets it)"
+        );
+        eprintln!("SKIPPED: ORT_DYLIB_PATH is not set; scripts/test.sh sets it");
+        return;
+    }
+    let t = tempfile::tempdir().unwrap();
+    let sample = t.path().join("sphere");
+    let o = linematch(&[
+        "scan", "--object", "sphere", "--scale", "0.2", "--method", "spacetime", "--out",
+        sample.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models");
+    let refined = |model: &str| {
+        let out = t.path().join(model.replace('/', "_"));
+        let o = linematch(&[
+            "refine",
+            "--sample",
+            sample.to_str().unwrap(),
+            "--model",
+            models.join(model).to_str().unwrap(),
+            "--threads",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{model}: {}", stderr(&o));
+        scan::io::read_flow_exr(&out.join("B_hat.exr")).unwrap()
+    };
+    let truth = scan::io::read_flow_exr(&sample.join("B.exr")).unwrap();
+    let (shipped, base) = (refined("linematchgan.onnx"), refined("ablations/lm-st-base-f1.onnx"));
+    let ok = |f: [f32; 2]| f[0].is_finite() && f[1].is_finite();
+    let err = |f: [f32; 2], t: [f32; 2]| (((f[0] - t[0]).powi(2) + (f[1] - t[1]).powi(2)) as f64).sqrt();
+    let (mut n, mut e_shipped, mut e_base) = (0usize, 0.0, 0.0);
+    for k in 0..truth.data.len() {
+        let (t, s, b) = (truth.data[k], shipped.data[k], base.data[k]);
+        if ok(t) && ok(s) && ok(b) {
+            n += 1;
+            e_shipped += err(s, t);
+            e_base += err(b, t);
+        }
+    }
+    assert!(n > 1000, "{n} common pixels"); // a 266x210 px scan of a sphere
+    let (e_shipped, e_base) = (e_shipped / n as f64, e_base / n as f64);
+    assert!(
+        e_shipped < e_base,
+        "on {n} common pixels the shipped model's EPE {e_shipped} px is not below its classical base's {e_base} px"
+    );
+}
+
 #[test]
 fn regression_refine_reads_the_rough_flow_of_a_scan_folder() {
     if std::env::var_os("ORT_DYLIB_PATH").is_none_or(|p| p.is_empty()) {
