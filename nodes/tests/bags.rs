@@ -66,8 +66,16 @@ fn bags() -> Vec<PathBuf> {
     v
 }
 
+/// The metrics of the one scan in `out` (`scan_0000` from a replayed bag; a
+/// capture without an output folder puts its start time in the id).
 fn metrics(out: &Path) -> Value {
-    serde_json::from_slice(&std::fs::read(out.join("scan_0000/metrics.json")).unwrap()).unwrap()
+    let scans: Vec<PathBuf> = std::fs::read_dir(out)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.join("metrics.json").is_file())
+        .collect();
+    assert_eq!(scans.len(), 1, "one scan in {}: {scans:?}", out.display());
+    serde_json::from_slice(&std::fs::read(scans[0].join("metrics.json")).unwrap()).unwrap()
 }
 
 fn f(v: &Value, p: &str) -> f64 {
