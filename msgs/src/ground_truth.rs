@@ -69,7 +69,7 @@ pub fn marker_to_mesh(m: &Marker) -> Result<CoreMesh, ConvertError> {
             format!("is {}, must be TRIANGLE_LIST ({})", m.type_, Marker::TRIANGLE_LIST),
         ));
     }
-    if m.points.is_empty() || m.points.len() % 3 != 0 {
+    if m.points.is_empty() || !m.points.len().is_multiple_of(3) {
         return Err(ConvertError::new(
             what,
             "points",
