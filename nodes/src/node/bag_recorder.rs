@@ -115,8 +115,9 @@ pub const SUITE_TOPICS: &[(&str, &str)] = &[
 ];
 
 /// Topics of the suite recorded only when `topics` names them: a scan's ground
-/// truth (full-size, ~11 MB of flow and the reference mesh per scan, about what
-/// the frames of 4 line positions take).
+/// truth (per scan 11.1 MB of flow at full size, and the reference mesh as three
+/// points per triangle: 10.6 MB for the gnome's 146,688 triangles at any scale;
+/// about the frames of 8 line positions at full size).
 pub const GROUND_TRUTH_TOPICS: &[(&str, &str)] = &[
     (topics::GT_FLOW, msgs::sensor_msgs::Image::TYPE_NAME),
     (topics::GT_MESH, msgs::visualization_msgs::Marker::TYPE_NAME),
