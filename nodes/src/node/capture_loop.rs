@@ -73,6 +73,11 @@ pub fn run_capture_while(
     }
     ros.advertise(topics::FRAME_INFO, &Msg::FrameInfo(Default::default()))?;
     ros.advertise(topics::SCAN_EVENTS, &Msg::ScanEvent(Default::default()))?;
+    if p.ground_truth == "topics" {
+        // Volatile: a reader must have matched before the first scan's START.
+        ros.advertise(topics::GT_FLOW, &Msg::Image(Default::default()))?;
+        ros.advertise(topics::GT_MESH, &Msg::Marker(Default::default()))?;
+    }
     sink.publish(ros, cap.static_messages(ros.now()))?;
     let capture_srv = ros.capture_service()?;
     let mut action = ScanActionPort::new(ros.scan_action_server()?, &name);
