@@ -10,8 +10,11 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+#[path = "common/logs.rs"]
+mod logs;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
@@ -284,6 +287,7 @@ fn a_recorder_killed_mid_scan_leaves_a_readable_recoverable_bag() {
     let dom = domain(60);
     let bin = |n: &str| Path::new(env!("CARGO_BIN_EXE_linematch")).with_file_name(n);
     let output_param = format!("output:={}", bagfile.display());
+    let logs = logs::Logs::new();
     let mut rec = Command::new(bin("bag_recorder"))
         .args([
             "-p",
@@ -294,7 +298,7 @@ fn a_recorder_killed_mid_scan_leaves_a_readable_recoverable_bag() {
             "compression:=lz4",
         ])
         .env("ROS_DOMAIN_ID", &dom)
-        .stderr(Stdio::null())
+        .stderr(logs.to("bag_recorder"))
         .spawn()
         .unwrap();
     let mut cap = Command::new(bin("stereo_capture"))
@@ -311,7 +315,7 @@ fn a_recorder_killed_mid_scan_leaves_a_readable_recoverable_bag() {
             "start_delay_s:=0.5",
         ])
         .env("ROS_DOMAIN_ID", &dom)
-        .stderr(Stdio::null())
+        .stderr(logs.to("stereo_capture"))
         .spawn()
         .unwrap();
     // Kill once the file has grown past a few chunks (frames arrive at 40 Hz, ~87 kB each).

@@ -16,9 +16,12 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+#[path = "common/logs.rs"]
+mod logs;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use linematch_nodes::node::ros::qos_for;
@@ -100,12 +103,13 @@ fn every_node_of_a_launch_publishes_diagnostics_at_1_hz_while_idle() {
     ] {
         args.extend(p(format!("{n}.scans:=0")));
     }
+    let logs = logs::Logs::new();
     let _launch = KillOnDrop(
         Command::new(env!("CARGO_BIN_EXE_linematch"))
             .current_dir(root())
             .args(&args)
             .env("ROS_DOMAIN_ID", domain.to_string())
-            .stderr(Stdio::null())
+            .stderr(logs.to("launch"))
             .spawn()
             .unwrap(),
     );

@@ -18,6 +18,8 @@ use std::time::Instant;
 
 #[path = "common/cyclone.rs"]
 mod cyclone;
+#[path = "common/logs.rs"]
+mod logs;
 use cyclone::{finish_peer, interop_python, root, start_peer, wait_at_most};
 
 use serde_json::Value;
@@ -539,11 +541,12 @@ fn ros2_param_on_rmw_cyclonedds_lists_gets_and_describes_the_parameters() {
     let _serial = serial();
     // A domain of its own (the other tests here use 10–89 and 100–109, 230–232).
     let domain = 90 + std::process::id() % 10;
+    let logs = logs::Logs::new();
     let mut node = Command::new(env!("CARGO_BIN_EXE_line_matcher"))
         .args(["-p", "max_pending:=20", "-p", "method:=spacetime"])
         .env("ROS_DOMAIN_ID", domain.to_string())
         .env("RMW_IMPLEMENTATION", "rmw_cyclonedds_cpp")
-        .stderr(Stdio::null())
+        .stderr(logs.to("line_matcher"))
         .spawn()
         .unwrap();
     let o = Command::new(&python)
@@ -638,11 +641,12 @@ fn ros2_param_set_on_rmw_cyclonedds_changes_a_writable_parameter_and_announces_i
     };
     let _serial = serial();
     let domain = 120 + std::process::id() % 10;
+    let logs = logs::Logs::new();
     let mut node = Command::new(env!("CARGO_BIN_EXE_line_matcher"))
         .args(["-p", "max_pending:=20", "-p", "method:=paper"])
         .env("ROS_DOMAIN_ID", domain.to_string())
         .env("RMW_IMPLEMENTATION", "rmw_cyclonedds_cpp")
-        .stderr(Stdio::null())
+        .stderr(logs.to("line_matcher"))
         .spawn()
         .unwrap();
     let o = Command::new(&python)

@@ -3,6 +3,9 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+#[path = "common/logs.rs"]
+mod logs;
+
 use std::path::Path;
 use std::process::Command;
 use std::time::Instant;
@@ -112,10 +115,11 @@ fn regression_a_killed_launcher_takes_its_nodes_with_it() {
         "launch:\n  - node: {pkg: linematch, exec: mesh_publisher, name: mesh_publisher, param: [{name: linger_s, value: 0}]}\n",
     )
     .unwrap();
+    let logs = logs::Logs::new();
     let mut launcher = Command::new(env!("CARGO_BIN_EXE_linematch"))
         .args(["launch", file.to_str().unwrap()])
         .env("ROS_DOMAIN_ID", (230 + std::process::id() % 2).to_string())
-        .stderr(std::process::Stdio::null())
+        .stderr(logs.to("launch"))
         .spawn()
         .unwrap();
     let parent = launcher.id();

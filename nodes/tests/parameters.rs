@@ -7,8 +7,11 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+#[path = "common/logs.rs"]
+mod logs;
+
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use linematch_nodes::node::line_matcher::MatcherParams;
@@ -46,6 +49,7 @@ fn call<Q: Message + Clone + 'static, P: Message + 'static>(c: &Client<Q, P>, re
 #[test]
 fn parameters_are_listed_with_their_values_and_a_set_is_refused_with_the_reason() {
     let dom = (120 + std::process::id() % 25) as u16;
+    let logs = logs::Logs::new();
     let _node = KillOnDrop(
         Command::new(Path::new(env!("CARGO_BIN_EXE_linematch")).with_file_name("line_matcher"))
             .args([
@@ -57,7 +61,7 @@ fn parameters_are_listed_with_their_values_and_a_set_is_refused_with_the_reason(
                 "complete_wait_s:=0.25",
             ])
             .env("ROS_DOMAIN_ID", dom.to_string())
-            .stderr(Stdio::null())
+            .stderr(logs.to("line_matcher"))
             .spawn()
             .unwrap(),
     );
