@@ -37,17 +37,12 @@ impl CalibratedRigArgs {
         };
         let est = scan::rig::load_rig(p)
             .with_context(|| format!("loading the calibrated rig {}", p.display()))?;
-        let size = |c: &scan::rig::Camera| (c.width_px, c.height_px);
-        if size(&est.left) != size(&truth.left) || size(&est.right) != size(&truth.right) {
+        if let Some(why) = est.image_size_mismatch(truth) {
             return Err(scan::Error::Invalid {
                 what: "--calibrated-rig".into(),
                 reason: format!(
-                    "{} is for {}x{} px images, the scan renders {}x{} px: calibrate at the same --scale",
-                    p.display(),
-                    est.left.width_px,
-                    est.left.height_px,
-                    truth.left.width_px,
-                    truth.left.height_px
+                    "{} is {why}: calibrate at the same --scale",
+                    p.display()
                 ),
             }
             .into());

@@ -425,15 +425,10 @@ impl Capture {
             ("", _) => None,
             (file, Source::Sim { scan, .. }) => {
                 let est = load_rig(Path::new(file))?;
-                let size = |c: &scan::rig::Camera| (c.width_px, c.height_px);
-                let truth = &scan.rig;
-                if size(&est.left) != size(&truth.left) || size(&est.right) != size(&truth.right) {
+                if let Some(why) = est.image_size_mismatch(&scan.rig) {
                     return Err(NodeError::param(
                         "calibration_file",
-                        format!(
-                            "{file} is for {}x{} px images, the simulator renders {}x{} px: calibrate at the same scale",
-                            est.left.width_px, est.left.height_px, truth.left.width_px, truth.left.height_px
-                        ),
+                        format!("{file} is {why}: calibrate at the same scale"),
                     ));
                 }
                 Some(Box::new(est))

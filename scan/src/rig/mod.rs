@@ -116,6 +116,28 @@ impl Rig {
         }
     }
 
+    /// `None` when both cameras of `self` have the image sizes of `rendered`'s,
+    /// else what differs ("for 664x524 px images, rendered 1328x1048 px"): a
+    /// calibration made at another scale cannot match or triangulate these images.
+    ///
+    /// ```
+    /// use scan::rig::Rig;
+    /// let full = Rig::table1();
+    /// assert_eq!(full.image_size_mismatch(&full), None);
+    /// let why = full.scaled(0.5).image_size_mismatch(&full).unwrap();
+    /// assert_eq!(why, "for 664x524 px images, rendered 1328x1048 px");
+    /// ```
+    pub fn image_size_mismatch(&self, rendered: &Rig) -> Option<String> {
+        let size = |c: &Camera| (c.width_px, c.height_px);
+        if size(&self.left) == size(&rendered.left) && size(&self.right) == size(&rendered.right) {
+            return None;
+        }
+        Some(format!(
+            "for {}x{} px images, rendered {}x{} px",
+            self.left.width_px, self.left.height_px, rendered.left.width_px, rendered.left.height_px
+        ))
+    }
+
     /// Two-view geometry between the left and right cameras.
     pub fn stereo(&self) -> Stereo<'_> {
         Stereo::new(&self.left, &self.right)
