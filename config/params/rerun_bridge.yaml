@@ -11,7 +11,7 @@ rerun_bridge:
     frame_decimation: 8
     # which frame topics to subscribe to: preview (left/image_preview, right/image_preview: every preview_decimation-th pair of stereo_capture, best effort, so a viewer never loads the pipeline) or raw (left/image_raw, right/image_raw: every pair, reliable) [unit: -; range: preview / raw]
     frames: "preview"
-    # when a scan's START names a folder with ground truth (B.exr, mesh.ply), log EPE maps of both flows and the surface distance of the points [unit: bool; range: any]
+    # when a scan has ground truth (on ground_truth/flow and ground_truth/mesh, or in a folder its START names: B.exr, mesh.ply), log EPE maps of both flows and the surface distance of the points [unit: bool; range: any]
     ground_truth: true
     # end-point error drawn red in the EPE maps (as epe.png of linematch scan) [unit: px; range: 0.000001 – 1000]
     epe_max_px: 0.2

@@ -65,6 +65,12 @@ pub struct BridgeStats {
     pub verdicts_logged: u64,
 }
 
+/// A scan's reference surface: a folder's `mesh.ply`, or from `ground_truth/mesh`.
+enum TruthMesh {
+    File(PathBuf),
+    Mesh(scan::scene::Mesh),
+}
+
 /// One scan as the bridge knows it.
 struct ScanState {
     index: i64,
@@ -72,7 +78,7 @@ struct ScanState {
     /// Frames of the sweep (from COMPLETE, else the highest frame index + 1).
     frames: i64,
     truth: Option<FlowImage>,
-    truth_mesh: Option<PathBuf>,
+    truth_mesh: Option<TruthMesh>,
     /// Seconds (the caller's clock) when COMPLETE or ABORT came.
     completed_at: Option<f64>,
     got_points: bool,
@@ -401,7 +407,34 @@ impl RerunBridge {
                 if let Some(s) = self.scans.get_mut(&key) {
                     s.truth = Some(f);
                     let mesh = dir.join("mesh.ply");
-                    s.truth_mesh = mesh.is_file().then_some(mesh);
+                    s.truth_mesh = mesh.is_file().then_some(TruthMesh::File(mesh));
+                }
+            }
+            Err(e) => self.drops.drop(NODE, "bad ground truth", e),
+        }
+    }
+
+    /// `ground_truth/flow`: the true flow of the scan of its START stamp (taken
+    /// before a folder's).
+    pub fn on_ground_truth_flow(&mut self, img: Image) {
+        let key = stamp_key(&img.header.stamp);
+        match msgs::convert::image_to_flow(&img) {
+            Ok(f) => {
+                if let Some(s) = self.scans.get_mut(&key) {
+                    s.truth = Some(f);
+                }
+            }
+            Err(e) => self.drops.drop(NODE, "bad ground truth", e),
+        }
+    }
+
+    /// `ground_truth/mesh`: the reference surface of the scan of its START stamp.
+    pub fn on_ground_truth_mesh(&mut self, m: msgs::visualization_msgs::Marker) {
+        let key = stamp_key(&m.header.stamp);
+        match msgs::ground_truth::marker_to_mesh(&m) {
+            Ok(mesh) => {
+                if let Some(s) = self.scans.get_mut(&key) {
+                    s.truth_mesh = Some(TruthMesh::Mesh(mesh));
                 }
             }
             Err(e) => self.drops.drop(NODE, "bad ground truth", e),
@@ -654,9 +687,14 @@ impl RerunBridge {
         self.log(paths::POINTS, &points);
         self.stats.clouds_logged += 1;
         self.stats.last_cloud_points = n;
-        let truth_mesh = self.scans.get(&key).and_then(|s| s.truth_mesh.clone());
-        if let Some(mesh_path) = truth_mesh.filter(|_| self.params.ground_truth) {
-            match load_mesh(&mesh_path, 1.0).and_then(|m| Tracer::new(&m)) {
+        let tracer = match self.scans.get(&key).and_then(|s| s.truth_mesh.as_ref()) {
+            Some(_) if !self.params.ground_truth => None,
+            Some(TruthMesh::File(p)) => Some(load_mesh(p, 1.0).and_then(|m| Tracer::new(&m))),
+            Some(TruthMesh::Mesh(m)) => Some(Tracer::new(m)),
+            None => None,
+        };
+        if let Some(tracer) = tracer {
+            match tracer {
                 Ok(tracer) => {
                     let (stats, sd) = scan::metrics::surface_distance(&cloud.points_m, &tracer);
                     let heat =

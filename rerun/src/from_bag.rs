@@ -31,6 +31,8 @@ enum Role {
     Mesh,
     Deviation,
     Verdict,
+    TruthFlow,
+    TruthMesh,
 }
 
 /// The role of topic `name` (absolute, any namespace), with `frames` the
@@ -48,7 +50,7 @@ fn role(name: &str, frames: &str) -> Option<Role> {
     } else {
         (topics::LEFT_PREVIEW, topics::RIGHT_PREVIEW)
     };
-    let table: [(&str, Role); 16] = [
+    let table: [(&str, Role); 18] = [
         (topics::LEFT_INFO, Role::Info(0)),
         (topics::RIGHT_INFO, Role::Info(1)),
         (topics::PROJECTOR_INFO, Role::Info(2)),
@@ -65,6 +67,8 @@ fn role(name: &str, frames: &str) -> Option<Role> {
         (topics::MESH, Role::Mesh),
         (topics::DEVIATION, Role::Deviation),
         (topics::VERDICT, Role::Verdict),
+        (topics::GT_FLOW, Role::TruthFlow),
+        (topics::GT_MESH, Role::TruthMesh),
     ];
     table.iter().find(|(t, _)| is(t)).map(|&(_, r)| r)
 }
@@ -145,6 +149,10 @@ pub fn log_bag(
             Role::Mesh => bag.decode::<Mesh>(m).map(|x| b.on_mesh(x, now_s)),
             Role::Deviation => bag.decode::<PointCloud2>(m).map(|x| b.on_deviation(x)),
             Role::Verdict => bag.decode::<InspectionVerdict>(m).map(|x| b.on_verdict(x)),
+            Role::TruthFlow => bag.decode::<Image>(m).map(|x| b.on_ground_truth_flow(x)),
+            Role::TruthMesh => bag
+                .decode::<msgs::visualization_msgs::Marker>(m)
+                .map(|x| b.on_ground_truth_mesh(x)),
         };
         match fed {
             Ok(()) => out.logged += 1,

@@ -61,6 +61,8 @@ impl Chain {
             (topics::FLOW_REFINED, Msg::Image(i)) => b.on_flow(FlowKind::Refined, i),
             (topics::POINTS, Msg::Cloud(c)) => b.on_points(c, now),
             (topics::MESH, Msg::Mesh(m)) => b.on_mesh(m, now),
+            (topics::GT_FLOW, Msg::Image(i)) => b.on_ground_truth_flow(i),
+            (topics::GT_MESH, Msg::Marker(m)) => b.on_ground_truth_mesh(m),
             _ => {}
         }
     }
@@ -96,6 +98,53 @@ impl Chain {
 
 fn peers_python() -> Option<std::path::PathBuf> {
     testenv::peer_python(testenv::PEERS, "the .rrd is not checked with the rerun Python SDK (the Rust part ran)")
+}
+
+/// A capture with no output folder: the ground truth comes on its topics only,
+/// and the maps are logged all the same.
+#[test]
+fn the_ground_truth_topics_give_the_maps_without_a_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let params = BridgeParams {
+        rrd_path: dir.path().join("scan.rrd").display().to_string(),
+        frame_decimation: DECIMATION,
+        scans: 1,
+        ..BridgeParams::default()
+    };
+    let rec = linematch_rerun::open_recording(&params).unwrap();
+    let mut cap = Capture::new(CaptureParams {
+        scale: 0.2,
+        line_positions: LINE_POSITIONS,
+        ..CaptureParams::default()
+    })
+    .unwrap();
+    let mut matcher = LineMatcher::new(MatcherParams::default()).unwrap();
+    matcher.drops.quiet = true;
+    let mut chain = Chain {
+        nodes: linematch_nodes::node::chain::Chain::new(
+            matcher,
+            GanRefiner::new(RefinerParams::default()).unwrap(),
+            MeshPublisher::new(MeshParamsNode::default()).unwrap(),
+        ),
+        bridge: RerunBridge::new(params, rec).unwrap(),
+        now_s: 0.0,
+        bag: None,
+    };
+    chain.feed(cap.static_messages(t(0)));
+    let start = cap.start_scan(t(1_000)).unwrap();
+    assert!(start.iter().any(|o| o.topic == topics::GT_MESH));
+    chain.feed(start);
+    let mut k = 0i64;
+    while cap.scanning() {
+        chain.feed(cap.step(t(1_000_000 + k * 8_333_333)).unwrap());
+        k += 1;
+        chain.now_s += 0.01;
+    }
+    let b = &chain.bridge;
+    assert_eq!(b.drops.total(), 0, "{:?}", b.drops.counts());
+    assert_eq!(b.stats.epe_maps_logged, [1, 1]);
+    assert_eq!(b.stats.sd_maps_logged, 1);
+    assert!(chain.nodes.mesh.reports[0].evaluation.is_some());
 }
 
 #[test]

@@ -25,6 +25,8 @@ struct Subs {
     mesh: Subscription<msgs::shape_msgs::Mesh>,
     deviation: Subscription<PointCloud2>,
     verdict: Subscription<msgs::linematch_msgs::InspectionVerdict>,
+    truth_flow: Subscription<Image>,
+    truth_mesh: Subscription<msgs::visualization_msgs::Marker>,
 }
 
 /// Takes every waiting message into the bridge; whether there was any.
@@ -84,6 +86,14 @@ fn poll(s: &Subs, b: &mut RerunBridge, start: Instant, bad: &mut u64) -> bool {
         busy = true;
         b.on_verdict(v);
     }
+    for img in take_all(&s.truth_flow, bad) {
+        busy = true;
+        b.on_ground_truth_flow(img);
+    }
+    for m in take_all(&s.truth_mesh, bad) {
+        busy = true;
+        b.on_ground_truth_mesh(m);
+    }
     b.tick(now());
     busy
 }
@@ -134,6 +144,8 @@ fn run() -> Result<(), NodeError> {
         mesh: ros.subscribe(topics::MESH)?,
         deviation: ros.subscribe(topics::DEVIATION)?,
         verdict: ros.subscribe(topics::VERDICT)?,
+        truth_flow: ros.subscribe(topics::GT_FLOW)?,
+        truth_mesh: ros.subscribe(topics::GT_MESH)?,
     };
     let start = Instant::now();
     let mut bad = 0u64;
