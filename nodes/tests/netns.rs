@@ -139,10 +139,9 @@ fn the_suite_runs_across_two_network_namespaces() {
     ] {
         cap_args.extend(p(s.into()));
     }
-    cap_args.extend(p(format!(
-        "output_dir:={}",
-        tmp.path().join("samples").display()
-    )));
+    // No output folder for the capture: the ground truth reaches mesh_publisher in
+    // the other namespace only on its topics (issue 19: the folder in
+    // ScanEvent.message was a side channel that fails between hosts).
     let cap = in_ns(&net.a, "stereo_capture", &cap_args);
     let out = cap.wait_with_output().unwrap();
     let cap_log = String::from_utf8_lossy(&out.stderr).into_owned();
@@ -164,11 +163,23 @@ fn the_suite_runs_across_two_network_namespaces() {
         "only {sent} bytes left namespace {}",
         net.a
     );
-    let m: serde_json::Value = serde_json::from_slice(
-        &std::fs::read(tmp.path().join("out/scan_0000/metrics.json")).unwrap(),
-    )
-    .unwrap();
+    // The one scan's folder (its id has the capture's start time: no output_dir there).
+    let scans: Vec<_> = std::fs::read_dir(tmp.path().join("out"))
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.join("metrics.json").is_file())
+        .collect();
+    assert_eq!(scans.len(), 1, "{scans:?}");
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(scans[0].join("metrics.json")).unwrap()).unwrap();
     assert!(m["points"].as_u64().unwrap() > 1000);
+    // Metrics against the ground truth that came over the veth on its topics. Stated
+    // tolerance, as in cli.rs: a sub-pixel flow is better than a tenth of a pixel.
+    let epe = m["evaluation"]["epe"]["mean_px"].as_f64();
+    assert!(
+        epe.is_some_and(|e| e > 0.0 && e < 0.1),
+        "no metrics from the ground-truth topics: {m}\n{logs}"
+    );
     eprintln!(
         "two namespaces: {sent} bytes over the veth, {} points",
         m["points"]

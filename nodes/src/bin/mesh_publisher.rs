@@ -9,6 +9,7 @@
 
 use std::process::ExitCode;
 
+use linematch_nodes::node::ground_truth_subs::GroundTruthSubs;
 use linematch_nodes::node::lifecycle_services::LifecycleServices;
 use linematch_nodes::node::managed::{self, state_kv, ManagedNode, Round};
 use linematch_nodes::node::mesh_publisher::{MeshParamsNode, MeshPublisher};
@@ -29,6 +30,8 @@ struct Configured {
     events: Subscription<ScanEvent>,
     texture: Subscription<Image>,
     flow: Subscription<Image>,
+    /// The simulator's ground truth (`ground_truth/flow`, `ground_truth/mesh`).
+    gt: GroundTruthSubs,
     bad: u64,
 }
 
@@ -67,6 +70,7 @@ impl ManagedNode for Configured {
             events: ros.subscribe(topics::SCAN_EVENTS)?,
             texture: ros.subscribe(topics::LEFT_TEXTURE)?,
             flow: ros.subscribe(m.input_topic())?,
+            gt: GroundTruthSubs::new(ros)?,
             m,
             bad: 0,
         };
@@ -82,6 +86,7 @@ impl ManagedNode for Configured {
         any |= !take_all(&self.events, &mut self.bad).is_empty();
         any |= !take_all(&self.texture, &mut self.bad).is_empty();
         any |= !take_all(&self.flow, &mut self.bad).is_empty();
+        any |= self.gt.discard(&mut self.bad);
         any
     }
 
@@ -104,6 +109,8 @@ impl ManagedNode for Configured {
         for img in take_all(&self.texture, &mut self.bad) {
             self.m.on_left_texture(img);
         }
+        // Before the flows: a scan's ground truth is published at its START.
+        self.gt.take(&mut self.m, &mut self.bad);
         for img in take_all(&self.flow, &mut self.bad) {
             busy = true;
             ros.publish(self.m.on_flow(img))?;
