@@ -25,10 +25,8 @@ use crate::{Error, Result};
 
 use super::{Refined, RefinerOutput};
 
-/// `flow` where `rough` is valid (both components finite), NaN elsewhere. A pixel
-/// that `flow` has no estimate for stays NaN, so the result's valid pixels are the
-/// intersection of both. Images of different sizes are an error.
-pub fn restrict_to_rough(flow: &FlowImage, rough: &FlowImage) -> Result<FlowImage> {
+/// A refined flow and its rough input must be the same image size.
+fn same_size(flow: &FlowImage, rough: &FlowImage) -> Result<()> {
     if (flow.width, flow.height) != (rough.width, rough.height)
         || flow.data.len() != rough.data.len()
     {
@@ -40,6 +38,14 @@ pub fn restrict_to_rough(flow: &FlowImage, rough: &FlowImage) -> Result<FlowImag
             ),
         ));
     }
+    Ok(())
+}
+
+/// `flow` where `rough` is valid (both components finite), NaN elsewhere. A pixel
+/// that `flow` has no estimate for stays NaN, so the result's valid pixels are the
+/// intersection of both. Images of different sizes are an error.
+pub fn restrict_to_rough(flow: &FlowImage, rough: &FlowImage) -> Result<FlowImage> {
+    same_size(flow, rough)?;
     let data = flow
         .data
         .iter()
@@ -84,17 +90,7 @@ pub fn bounded_to_rough(flow: &FlowImage, rough: &FlowImage, max_px: f32) -> Res
             format!("must be a finite number of px ≥ 0, got {max_px}"),
         ));
     }
-    if (flow.width, flow.height) != (rough.width, rough.height)
-        || flow.data.len() != rough.data.len()
-    {
-        return Err(Error::invalid(
-            "refined flow",
-            format!(
-                "is {}x{} px, its rough input {}x{} px",
-                flow.width, flow.height, rough.width, rough.height
-            ),
-        ));
-    }
+    same_size(flow, rough)?;
     let data = flow
         .data
         .iter()
