@@ -11,6 +11,21 @@ fn linematch(args: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
+/// Whether the ONNX Runtime library is there (`ORT_DYLIB_PATH`, set by
+/// scripts/test.sh); outside CI a missing one skips the test, saying so; under CI
+/// it fails.
+fn have_ort() -> bool {
+    if std::env::var_os("ORT_DYLIB_PATH").is_none_or(|p| p.is_empty()) {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "ORT_DYLIB_PATH is not set under CI (scripts/test.sh sets it)"
+        );
+        eprintln!("SKIPPED: ORT_DYLIB_PATH is not set; scripts/test.sh sets it");
+        return false;
+    }
+    true
+}
+
 fn stderr(o: &std::process::Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
@@ -326,12 +341,7 @@ fn scan_writes_meshes_metrics_and_pictures() {
 /// an object of no split.
 #[test]
 fn the_shipped_model_beats_its_classical_base_on_common_pixels() {
-    if std::env::var_os("ORT_DYLIB_PATH").is_none_or(|p| p.is_empty()) {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "ORT_DYLIB_PATH is not set under CI (scripts/test.sh sets it)"
-        );
-        eprintln!("SKIPPED: ORT_DYLIB_PATH is not set; scripts/test.sh sets it");
+    if !have_ort() {
         return;
     }
     let t = tempfile::tempdir().unwrap();
@@ -381,12 +391,7 @@ fn the_shipped_model_beats_its_classical_base_on_common_pixels() {
 
 #[test]
 fn regression_refine_reads_the_rough_flow_of_a_scan_folder() {
-    if std::env::var_os("ORT_DYLIB_PATH").is_none_or(|p| p.is_empty()) {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "ORT_DYLIB_PATH is not set under CI (scripts/test.sh sets it)"
-        );
-        eprintln!("SKIPPED: ORT_DYLIB_PATH is not set; scripts/test.sh sets it");
+    if !have_ort() {
         return;
     }
     let t = tempfile::tempdir().unwrap();
@@ -834,12 +839,7 @@ fn mask(path: &Path) -> Vec<bool> {
 /// is now kept only where the rough flow is valid; `--complete-holes` opts in.
 #[test]
 fn regression_scan_refine_publishes_no_completed_points_by_default() {
-    if std::env::var_os("ORT_DYLIB_PATH").is_none_or(|p| p.is_empty()) {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "ORT_DYLIB_PATH is not set under CI (scripts/test.sh sets it)"
-        );
-        eprintln!("SKIPPED: ORT_DYLIB_PATH is not set; scripts/test.sh sets it");
+    if !have_ort() {
         return;
     }
     let t = tempfile::tempdir().unwrap();
