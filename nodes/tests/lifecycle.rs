@@ -17,8 +17,13 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+#[path = "common/lifecycle_client.rs"]
+mod lifecycle_client;
+
+use lifecycle_client::{bin, call, exit_within, root, KillOnDrop, LcClient};
+
+use std::path::Path;
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use msgs::lifecycle_msgs::{
@@ -28,56 +33,9 @@ use msgs::lifecycle_msgs::{
 use msgs::sensor_msgs::Image;
 use msgs::RosService;
 use ros2_client::{
-    Client, Context, ContextOptions, Message, Name, NodeName, NodeOptions, QosProfile,
-    ServiceMapping,
+    Context, ContextOptions, Name, NodeName, NodeOptions, QosProfile, ServiceMapping,
 };
 use serde_json::{json, Value};
-
-struct KillOnDrop(Child);
-
-impl Drop for KillOnDrop {
-    fn drop(&mut self) {
-        self.0.kill().ok();
-        self.0.wait().ok();
-    }
-}
-
-fn interop_python() -> Option<PathBuf> {
-    match std::env::var_os("LINEMATCH_INTEROP_PYTHON") {
-        Some(p) if !p.is_empty() => Some(PathBuf::from(p)),
-        _ => {
-            assert!(
-                std::env::var_os("CI").is_none(),
-                "LINEMATCH_INTEROP_PYTHON is not set under CI (scripts/test.sh sets it)"
-            );
-            eprintln!(
-                "SKIPPED: LINEMATCH_INTEROP_PYTHON is not set, so the lifecycle is not driven from Cyclone DDS; \
-                 scripts/test.sh sets it"
-            );
-            None
-        }
-    }
-}
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-fn bin(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_BIN_EXE_linematch")).with_file_name(name)
-}
-
-/// Waits up to `secs` for `child` to exit.
-fn exit_within(child: &mut Child, secs: u64) -> Option<std::process::ExitStatus> {
-    let end = Instant::now() + Duration::from_secs(secs);
-    while Instant::now() < end {
-        if let Some(st) = child.try_wait().unwrap() {
-            return Some(st);
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    None
-}
 
 /// Runs `node --managed ARGS` on rmw_cyclonedds_cpp and the Cyclone client's
 /// `lifecycle` mode with `steps`; the client's JSON and the node.
@@ -129,7 +87,10 @@ fn events(r: &Value) -> Vec<Value> {
 /// `ros2 lifecycle get / list / set` on rmw_cyclonedds_cpp, for one node: every
 /// transition of the cycle, two refused ones, the events, and the exit.
 fn full_cycle_from_cyclone(node: &str, domain: u32) {
-    let Some(python) = interop_python() else {
+    let Some(python) = testenv::peer_python(
+        testenv::INTEROP,
+        "the lifecycle is not driven from Cyclone DDS",
+    ) else {
         return;
     };
     let steps = "activate,configure,configure,activate,deactivate,cleanup,shutdown";
@@ -219,7 +180,10 @@ fn line_matcher_goes_through_its_lifecycle_from_cyclone() {
 /// says it did not succeed, and a configure after that is available again.
 #[test]
 fn a_failing_configure_goes_through_errorprocessing_to_unconfigured() {
-    let Some(python) = interop_python() else {
+    let Some(python) = testenv::peer_python(
+        testenv::INTEROP,
+        "the lifecycle is not driven from Cyclone DDS",
+    ) else {
         return;
     };
     let domain = 180 + std::process::id() % 10;
@@ -246,24 +210,6 @@ fn a_failing_configure_goes_through_errorprocessing_to_unconfigured() {
         ],
         "{r}"
     );
-}
-
-fn call<Q: Message + Clone + 'static, P: Message + 'static>(c: &Client<Q, P>, req: Q) -> P {
-    // Discovery of the services may still be under way: resend once a second.
-    let t0 = Instant::now();
-    while t0.elapsed() < Duration::from_secs(30) {
-        let id = c.send_request(req.clone()).unwrap();
-        let sent = Instant::now();
-        while sent.elapsed() < Duration::from_secs(1) {
-            if let Ok(Some((rid, r))) = c.receive_response() {
-                if rid == id {
-                    return r;
-                }
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-    }
-    panic!("no response in 30 s");
 }
 
 /// On rmw_fastrtps's mapping: `gan_refiner --managed` (pass-through) passes on no
@@ -553,71 +499,6 @@ fn stereo_capture_scans_only_while_active_and_a_deactivate_aborts_the_scan() {
     assert!(set("shutdown"));
     let st = exit_within(&mut capture.0, 15).expect("the capture exits after its shutdown");
     assert!(st.success(), "stereo_capture exited with {st:?}");
-}
-
-/// Lifecycle clients of one node in rmw_fastrtps's mapping (ros2-client).
-struct LcClient {
-    change: Client<ChangeStateRequest, ChangeStateResponse>,
-    get: Client<GetStateRequest, GetStateResponse>,
-    _node: ros2_client::Node,
-    _ctx: Context,
-}
-
-impl LcClient {
-    fn new(dom: u16, node_fq: &str) -> LcClient {
-        let ctx = Context::with_options(ContextOptions::new().domain_id(dom)).unwrap();
-        let mut node = ctx
-            .new_node(
-                NodeName::new("/test", "launch_lifecycle_client").unwrap(),
-                NodeOptions::new(),
-            )
-            .unwrap();
-        let qos = QosProfile::publisher_default();
-        let name = |s: &str| Name::new(node_fq, s).unwrap();
-        let change = node
-            .create_client(
-                ServiceMapping::Enhanced,
-                &name("change_state"),
-                &ChangeState::service_type_name(),
-                qos.clone(),
-                qos.clone(),
-            )
-            .unwrap();
-        let get = node
-            .create_client(
-                ServiceMapping::Enhanced,
-                &name("get_state"),
-                &GetState::service_type_name(),
-                qos.clone(),
-                qos,
-            )
-            .unwrap();
-        LcClient {
-            change,
-            get,
-            _node: node,
-            _ctx: ctx,
-        }
-    }
-
-    fn state(&self) -> String {
-        call(&self.get, GetStateRequest::default())
-            .current_state
-            .label
-    }
-
-    fn set(&self, label: &str) -> bool {
-        call(
-            &self.change,
-            ChangeStateRequest {
-                transition: Transition {
-                    id: 0,
-                    label: label.into(),
-                },
-            },
-        )
-        .success
-    }
 }
 
 /// A launch file's `param: [{name: managed, value: true}]` starts the node

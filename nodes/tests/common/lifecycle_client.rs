@@ -84,7 +84,7 @@ pub struct LcClient {
 
 /// Sends `req` (again every second while nothing came: discovery may still be
 /// under way) until a response to one of the requests comes.
-fn call<Q: Message + Clone + 'static, P: Message + 'static>(c: &Client<Q, P>, req: Q) -> P {
+pub fn call<Q: Message + Clone + 'static, P: Message + 'static>(c: &Client<Q, P>, req: Q) -> P {
     let t0 = Instant::now();
     let mut ids = Vec::new();
     while t0.elapsed() < Duration::from_secs(60) {
