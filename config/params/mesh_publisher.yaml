@@ -15,3 +15,5 @@ mesh_publisher:
     scans: 0
     # time to keep running after the last scan so reliable messages are delivered [unit: s; range: 0 – 3600]
     linger_s: 1.0
+    # publish only points whose standard uncertainty (k = 1, from the flow's local scatter) is known and at most this; the cloud then carries an `uncertainty` field (m); 0 = off [unit: mm; range: 0 – 1000; settable at run time, from the next scan]
+    max_uncertainty_mm: 0.0

@@ -34,6 +34,13 @@ pub struct InspectOptions {
     /// Below this overlap after alignment the scan is refused as not of this
     /// reference (or not near the pose guess).
     pub min_overlap: f64,
+    /// The scanner's standard uncertainty (k = 1, mm) of each scan vertex, in the
+    /// order of `scan.vertices_m` (NaN where unknown), e.g. from the cloud's
+    /// `uncertainty` field. With `decision_rule: guard_banded` a point's expanded
+    /// uncertainty is then the larger of the spec's U and 2σ of the point: the
+    /// conformance zone shrinks where the scanner measured worse. Conservative for
+    /// filtered deviations, which average several points.
+    pub vertex_sigma_mm: Option<Vec<f64>>,
 }
 
 impl Default for InspectOptions {
@@ -43,6 +50,7 @@ impl Default for InspectOptions {
             reference_from_scan_guess: None,
             boundary_rings: 2,
             min_overlap: 0.5,
+            vertex_sigma_mm: None,
         }
     }
 }
@@ -145,6 +153,15 @@ pub fn inspect(
     spec: &Spec,
     opt: &InspectOptions,
 ) -> Result<(Inspection, PointResults)> {
+    if let Some(s) = &opt.vertex_sigma_mm {
+        if s.len() != scan.vertices_m.len() {
+            return Err(Error::BadScan(format!(
+                "{} per-vertex uncertainties for a scan of {} vertices",
+                s.len(),
+                scan.vertices_m.len()
+            )));
+        }
+    }
     let finite: Vec<Point3<f64>> = scan
         .vertices_m
         .iter()
@@ -218,7 +235,14 @@ pub fn inspect(
         .collect();
     let filtered_deviation = stats(&interior, &filtered_in_band);
     let class: Vec<PointClass> = (0..dev.len())
-        .map(|i| classify(filtered[i], bands[i], spec.rule, spec.uncertainty_mm))
+        .map(|i| {
+            classify(
+                filtered[i],
+                bands[i],
+                spec.rule,
+                expanded_uncertainty_mm(spec, opt, i),
+            )
+        })
         .collect();
     let region_of: Vec<Option<String>> = region_idx
         .iter()
@@ -311,4 +335,16 @@ pub fn inspect(
             deviation_mm: dev,
         },
     ))
+}
+
+/// The expanded uncertainty U (mm) the decision rule uses at scan vertex `i`: the
+/// spec's, or twice the vertex's standard uncertainty when that is larger.
+fn expanded_uncertainty_mm(spec: &Spec, opt: &InspectOptions, i: usize) -> f64 {
+    let point = opt
+        .vertex_sigma_mm
+        .as_ref()
+        .and_then(|s| s.get(i).copied())
+        .filter(|s| s.is_finite())
+        .map_or(0.0, |s| 2.0 * s);
+    spec.uncertainty_mm.max(point)
 }

@@ -129,3 +129,41 @@ fn bad_scans_are_refused_with_their_cause() {
     let e = inspect(&nominal, &reference, &spec, &opt).unwrap_err();
     assert!(e.to_string().contains("does not overlap"), "{e}");
 }
+
+/// The scanner's per-point σ enters the guard-banded rule: a 0.2 mm dent against
+/// ±0.1 mm fails with U = 0.02 mm; when the scanner says its points there have
+/// σ = 0.1 mm (U = 2σ = 0.2 mm), the dent at 0.2 mm lies in the zone
+/// [0.1 − 0.2, 0.1 + 0.2] mm that the measurement cannot decide: UNCERTAIN, not FAIL.
+#[test]
+fn per_point_uncertainty_turns_an_unprovable_fail_into_uncertain() {
+    let reference = Reference::from_mesh(cad()).unwrap();
+    let spec = Spec::parse(
+        "units: mm\ntolerance: {minus: 0.1, plus: 0.1}\ndecision_rule: guard_banded\nuncertainty: 0.02\n",
+    )
+    .unwrap();
+    let dent = SimDefect::parse("dent:centre=0.012,0.022,0.03,radius_mm=8,depth_mm=0.2").unwrap();
+    let (dented, _) = scan_of(&dent.apply(&cad()));
+    let (r, _) = inspect(&dented, &reference, &spec, &InspectOptions::default()).unwrap();
+    assert_eq!(r.verdict, Decision::Fail, "{}", r.reason);
+    let sigma = vec![0.1; dented.vertices_m.len()];
+    let opt = InspectOptions {
+        vertex_sigma_mm: Some(sigma),
+        ..Default::default()
+    };
+    let (r, _) = inspect(&dented, &reference, &spec, &opt).unwrap();
+    assert_eq!(r.verdict, Decision::Uncertain, "{}", r.reason);
+    // Small σ (U = 2σ below the spec's 0.02 mm) changes nothing.
+    let opt = InspectOptions {
+        vertex_sigma_mm: Some(vec![0.005; dented.vertices_m.len()]),
+        ..Default::default()
+    };
+    let (r, _) = inspect(&dented, &reference, &spec, &opt).unwrap();
+    assert_eq!(r.verdict, Decision::Fail, "{}", r.reason);
+    // A σ list of the wrong length is refused.
+    let opt = InspectOptions {
+        vertex_sigma_mm: Some(vec![0.1; 3]),
+        ..Default::default()
+    };
+    let e = inspect(&dented, &reference, &spec, &opt).unwrap_err();
+    assert!(e.to_string().contains("per-vertex uncertainties"), "{e}");
+}

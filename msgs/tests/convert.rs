@@ -541,3 +541,44 @@ fn pose_and_transform_round_trip() {
     let r = isometry_from_transform(&q).unwrap();
     assert!((r.rotation.into_inner().norm() - 1.0).abs() < 1e-15);
 }
+
+#[test]
+fn a_cloud_with_uncertainty_carries_it_as_a_fifth_float32_field() {
+    let c = cloud();
+    let sigma: Vec<f32> = (0..12)
+        .map(|i| {
+            if i % 5 == 2 {
+                f32::NAN
+            } else {
+                1e-5 * i as f32
+            }
+        })
+        .collect();
+    let msg = point_cloud_to_msg_with_uncertainty(&c, None, Some(&sigma), header()).unwrap();
+    assert_eq!(msg.point_step, 20);
+    assert_eq!(msg.row_step, 80);
+    assert_eq!(msg.data.len(), 20 * 12);
+    let last = msg.fields.last().unwrap();
+    assert_eq!(
+        (last.name.as_str(), last.offset, last.datatype, last.count),
+        ("uncertainty", 16, 7, 1)
+    );
+    // Point 3's σ is 3e-5 m, little-endian at bytes 16..20 of its 20.
+    assert_eq!(&msg.data[3 * 20 + 16..3 * 20 + 20], &3e-5f32.to_le_bytes());
+    let wire: PointCloud2 = from_cdr_payload(&to_cdr_payload(&msg).unwrap()).unwrap();
+    let (back, _) = point_cloud_from_msg(&wire).unwrap();
+    assert!(same_points(&back, &c));
+    let back_sigma = uncertainty_from_msg(&wire).unwrap().unwrap();
+    assert!(back_sigma
+        .iter()
+        .zip(&sigma)
+        .all(|(a, b)| a.to_bits() == b.to_bits()));
+    // A cloud without the field has none; a wrong count is refused.
+    assert!(
+        uncertainty_from_msg(&point_cloud_to_msg(&c, None, header()).unwrap())
+            .unwrap()
+            .is_none()
+    );
+    let e = point_cloud_to_msg_with_uncertainty(&c, None, Some(&sigma[..5]), header()).unwrap_err();
+    assert_eq!(field_of(e), "uncertainty");
+}

@@ -596,7 +596,10 @@ fn refiner_bounds_each_rough_pixel_to_max_correction_px() {
         .unwrap();
         for side in 0..2 {
             assert!(r
-                .on_texture(side, msgs::convert::rgb_to_image(tex.clone(), header.clone()))
+                .on_texture(
+                    side,
+                    msgs::convert::rgb_to_image(tex.clone(), header.clone())
+                )
                 .is_empty());
         }
         let out = r.on_rough(msgs::convert::flow_to_image(&rough, header.clone()).unwrap());
@@ -618,7 +621,10 @@ fn refiner_bounds_each_rough_pixel_to_max_correction_px() {
     sorted.sort_by(f32::total_cmp);
     // The median correction as the bound: about half the pixels move farther.
     let bound = sorted[sorted.len() / 2];
-    assert!(bound > 0.0, "the fixture model moves nothing: the test would not see the bound");
+    assert!(
+        bound > 0.0,
+        "the fixture model moves nothing: the test would not see the bound"
+    );
     let bounded = refine(bound as f64);
     let (mut kept, mut reverted) = (0, 0);
     for k in 0..w * h {
@@ -753,4 +759,66 @@ fn a_parameter_set_during_a_scan_takes_effect_at_the_next_scan() {
         ..MatcherParams::default()
     };
     assert!(m.set_params(bad).is_err());
+}
+
+#[test]
+fn mesh_publisher_publishes_only_the_points_within_max_uncertainty_mm() {
+    let bound_mm = 0.05;
+    let mut cap = small_capture("");
+    let mut matcher = LineMatcher::new(MatcherParams {
+        complete_wait_s: 0.0,
+        ..MatcherParams::default()
+    })
+    .unwrap();
+    matcher.drops.quiet = true;
+    let mut chain = Chain::new(
+        matcher,
+        GanRefiner::new(RefinerParams::default()).unwrap(),
+        MeshPublisher::new(MeshParamsNode {
+            max_uncertainty_mm: bound_mm,
+            ..MeshParamsNode::default()
+        })
+        .unwrap(),
+    );
+    let published = run_scan(&mut cap, &mut chain, |_, o| Some(o));
+    let rough = LineMatcher::flow_of(&published).expect("flow/rough published");
+    let cloud = published
+        .iter()
+        .find_map(|o| match (&o.msg, o.topic) {
+            (Msg::Cloud(c), topics::POINTS) => Some(c.clone()),
+            _ => None,
+        })
+        .expect("points published");
+    let (points, _) = msgs::convert::point_cloud_from_msg(&cloud).unwrap();
+    let sigma = msgs::convert::uncertainty_from_msg(&cloud)
+        .unwrap()
+        .expect("the cloud carries the uncertainty field");
+    // Every published point has a known σ within the bound; pixels without a point have none.
+    let mut kept = 0;
+    for (p, s) in points.points_m.iter().zip(&sigma) {
+        if p[0].is_finite() {
+            assert!(*s <= (bound_mm * 1e-3) as f32, "σ {s} m above the bound");
+            kept += 1;
+        } else {
+            assert!(s.is_nan());
+        }
+    }
+    // The same bound through the library on the same flow keeps the same points
+    // (the refiner passes the rough flow through; the mesh publisher's input is
+    // refined, its σ from the rough flow's scatter).
+    let rig = cap.sim_scan().unwrap().rig.clone();
+    let lib = scan::uncertainty::bound_flow(
+        &rig,
+        &rough,
+        &rough,
+        &scan::uncertainty::UncertaintyModel::SHIPPED_REFINED,
+        (bound_mm * 1e-3) as f32,
+    )
+    .unwrap();
+    let lib_kept = lib.flow.data.iter().filter(|f| f[0].is_finite()).count();
+    assert_eq!(kept, lib_kept);
+    // Silhouette pixels have fewer than 12 of 25 neighbours with flow, so no σ:
+    // any bound removes them.
+    assert!(lib.removed > 0, "a bound of {bound_mm} mm removed nothing");
+    assert_eq!(chain.mesh.reports[0].points, kept);
 }

@@ -7,6 +7,7 @@
 //! | [`sim`] | the physically based scan simulator and its ground truth |
 //! | [`dataset`] | ZebraScan-like dataset layout, EXR/PNG I/O, splits |
 //! | [`refine`] | LineMatchGAN inference (ONNX Runtime) and classical flow filters |
+//! | [`uncertainty`] | per-pixel flow uncertainty, its calibration, per-point σ in metres |
 
 pub mod dataset;
 mod error;
@@ -20,6 +21,7 @@ pub mod rig;
 pub mod scene;
 pub mod sim;
 pub mod stripe;
+pub mod uncertainty;
 pub mod viz;
 
 pub use error::{Error, Result};

@@ -1,4 +1,6 @@
-//! Organised `sensor_msgs/PointCloud2` (x y z rgb float32) to and from the core point cloud.
+//! Organised `sensor_msgs/PointCloud2` (x y z rgb float32, optionally a fifth
+//! float32 `uncertainty`: the point's standard uncertainty in metres, k = 1) to
+//! and from the core point cloud.
 
 use image::RgbImage;
 use scan::recon::PointCloud;
@@ -12,6 +14,11 @@ use super::{ConvertError, Result, CLOUD_WHAT};
 
 /// Bytes per point of the clouds written here: x, y, z, rgb as float32.
 pub const POINT_STEP: u32 = 16;
+/// Bytes per point with the `uncertainty` field after rgb.
+pub const POINT_STEP_WITH_UNCERTAINTY: u32 = 20;
+/// Name of the per-point uncertainty field: standard uncertainty (k = 1), metres,
+/// NaN where unknown.
+pub const UNCERTAINTY_FIELD: &str = "uncertainty";
 
 /// Packs a colour the ROS/PCL way: `0x00RRGGBB` reinterpreted as a float32.
 pub fn pack_rgb(r: u8, g: u8, b: u8) -> f32 {
@@ -43,6 +50,17 @@ pub fn point_cloud_to_msg(
     colours: Option<&RgbImage>,
     header: Header,
 ) -> Result<PointCloud2> {
+    point_cloud_to_msg_with_uncertainty(cloud, colours, None, header)
+}
+
+/// [`point_cloud_to_msg`] with, when `uncertainty_m` is given (one value per
+/// pixel of the cloud), a fifth float32 field [`UNCERTAINTY_FIELD`] after rgb.
+pub fn point_cloud_to_msg_with_uncertainty(
+    cloud: &PointCloud,
+    colours: Option<&RgbImage>,
+    uncertainty_m: Option<&[f32]>,
+    header: Header,
+) -> Result<PointCloud2> {
     let (w, h) = (cloud.width, cloud.height);
     if w == 0 || h == 0 {
         return Err(ConvertError::new(
@@ -70,16 +88,30 @@ pub fn point_cloud_to_msg(
             ));
         }
     }
+    if let Some(u) = uncertainty_m {
+        if u.len() != cloud.points_m.len() {
+            return Err(ConvertError::new(
+                CLOUD_WHAT,
+                "uncertainty",
+                format!("{} values for a cloud of {w} × {h}", u.len()),
+            ));
+        }
+    }
+    let point_step = if uncertainty_m.is_some() {
+        POINT_STEP_WITH_UNCERTAINTY
+    } else {
+        POINT_STEP
+    };
     let width = u32::try_from(w)
         .map_err(|_| ConvertError::new(CLOUD_WHAT, "width", "does not fit in uint32"))?;
     let height = u32::try_from(h)
         .map_err(|_| ConvertError::new(CLOUD_WHAT, "height", "does not fit in uint32"))?;
     let row_step = width
-        .checked_mul(POINT_STEP)
+        .checked_mul(point_step)
         .ok_or_else(|| ConvertError::new(CLOUD_WHAT, "width", "row size overflows uint32"))?;
     let white = pack_rgb(255, 255, 255);
     let colour_raw = colours.map(|c| c.as_raw().as_slice());
-    let mut data = Vec::with_capacity(cloud.points_m.len() * POINT_STEP as usize);
+    let mut data = Vec::with_capacity(cloud.points_m.len() * point_step as usize);
     for (i, p) in cloud.points_m.iter().enumerate() {
         let rgb = match colour_raw {
             Some(raw) => pack_rgb(raw[3 * i], raw[3 * i + 1], raw[3 * i + 2]),
@@ -88,14 +120,26 @@ pub fn point_cloud_to_msg(
         for v in [p[0], p[1], p[2], rgb] {
             data.extend_from_slice(&v.to_le_bytes());
         }
+        if let Some(u) = uncertainty_m {
+            data.extend_from_slice(&u[i].to_le_bytes());
+        }
+    }
+    let mut fields = xyz_rgb_fields();
+    if uncertainty_m.is_some() {
+        fields.push(PointField::new(
+            UNCERTAINTY_FIELD,
+            16,
+            PointField::FLOAT32,
+            1,
+        ));
     }
     Ok(PointCloud2 {
         header,
         height,
         width,
-        fields: xyz_rgb_fields(),
+        fields,
         is_bigendian: false,
-        point_step: POINT_STEP,
+        point_step,
         row_step,
         data,
         is_dense: false,
@@ -235,5 +279,38 @@ pub fn point_cloud_from_msg(msg: &PointCloud2) -> Result<(PointCloud, Option<Rgb
             points_m,
         },
         colours,
+    ))
+}
+
+/// The [`UNCERTAINTY_FIELD`] of a cloud, one value per point in row order
+/// (metres, NaN where unknown); `None` when the cloud has no such field. The
+/// layout checks are [`point_cloud_from_msg`]'s: call it first.
+pub fn uncertainty_from_msg(msg: &PointCloud2) -> Result<Option<Vec<f32>>> {
+    let Some((o, _)) = find_field(msg, &[UNCERTAINTY_FIELD], false)? else {
+        return Ok(None);
+    };
+    let (w, point_step, row_step) = (
+        msg.width as usize,
+        msg.point_step as usize,
+        msg.row_step as usize,
+    );
+    let min_row = w.checked_mul(point_step).unwrap_or(usize::MAX);
+    if row_step < min_row || msg.data.len() != row_step.saturating_mul(msg.height as usize) {
+        return Err(ConvertError::new(
+            PointCloud2::TYPE_NAME,
+            "data",
+            "does not fit width, height, point_step and row_step",
+        ));
+    }
+    let be = msg.is_bigendian;
+    Ok(Some(
+        msg.data
+            .chunks_exact(row_step)
+            .flat_map(|row| {
+                row[..min_row]
+                    .chunks_exact(point_step)
+                    .map(move |p| read_f32(&p[o..o + 4], be))
+            })
+            .collect(),
     ))
 }

@@ -30,6 +30,9 @@ struct Configured {
     events: Subscription<ScanEvent>,
     texture: Subscription<Image>,
     flow: Subscription<Image>,
+    /// `flow/rough` beside a refined input when `max_uncertainty_mm` is set at
+    /// configure (its scatter gives the refined points' σ).
+    rough: Option<Subscription<Image>>,
     /// The simulator's ground truth (`ground_truth/flow`, `ground_truth/mesh`).
     gt: GroundTruthSubs,
     bad: u64,
@@ -70,6 +73,11 @@ impl ManagedNode for Configured {
             events: ros.subscribe(topics::SCAN_EVENTS)?,
             texture: ros.subscribe(topics::LEFT_TEXTURE)?,
             flow: ros.subscribe(m.input_topic())?,
+            rough: if m.wants_rough_flow() {
+                Some(ros.subscribe(topics::FLOW_ROUGH)?)
+            } else {
+                None
+            },
             gt: GroundTruthSubs::new(ros)?,
             m,
             bad: 0,
@@ -86,6 +94,9 @@ impl ManagedNode for Configured {
         any |= !take_all(&self.events, &mut self.bad).is_empty();
         any |= !take_all(&self.texture, &mut self.bad).is_empty();
         any |= !take_all(&self.flow, &mut self.bad).is_empty();
+        if let Some(r) = &self.rough {
+            any |= !take_all(r, &mut self.bad).is_empty();
+        }
         any |= self.gt.discard(&mut self.bad);
         any
     }
@@ -109,8 +120,14 @@ impl ManagedNode for Configured {
         for img in take_all(&self.texture, &mut self.bad) {
             self.m.on_left_texture(img);
         }
-        // Before the flows: a scan's ground truth is published at its START.
+        // Before the flows: a scan's ground truth is published at its START, its
+        // rough flow before its refined flow.
         self.gt.take(&mut self.m, &mut self.bad);
+        if let Some(r) = &self.rough {
+            for img in take_all(r, &mut self.bad) {
+                self.m.on_rough_flow(&img);
+            }
+        }
         for img in take_all(&self.flow, &mut self.bad) {
             busy = true;
             ros.publish(self.m.on_flow(img))?;

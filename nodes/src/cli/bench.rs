@@ -40,6 +40,9 @@ pub enum BenchCommand {
     /// The inspection's detection table: a CAD part scanned nominal and with dents and
     /// bumps (depths × radii × poses × seeds), rough and refined flow inspected side by side.
     Detection(super::bench_detection::BenchDetectionArgs),
+    /// The flow uncertainty model: fitted on the val object, its reliability by decile
+    /// (predicted against actual error) on the test objects, rough and refined.
+    Uncertainty(super::bench_uncertainty::BenchUncertaintyArgs),
 }
 
 #[derive(Args, Debug)]
@@ -81,6 +84,7 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Products(a) => super::bench_products::run(a),
         BenchCommand::Inspect(a) => super::bench_inspect::run(a),
         BenchCommand::Detection(a) => super::bench_detection::run(a),
+        BenchCommand::Uncertainty(a) => super::bench_uncertainty::run(a),
     }
 }
 

@@ -19,12 +19,13 @@ use inspect::defect::{DefectKind, SimDefect};
 use inspect::reference::Reference;
 use inspect::spec::Spec;
 use inspect::verdict::Decision;
-use inspect::{Inspection, InspectOptions};
+use inspect::{InspectOptions, Inspection};
 use nalgebra::Point3;
 use scan::io::{AtomicDir, FlowImage};
 use scan::matching::{MatchParams, Method};
 use scan::pipeline::match_scan_methods;
 use scan::recon::{grid_mesh, triangulate_flow, MeshParams};
+use scan::refine::restrict::PublishRule;
 use scan::scene::{load_mesh, Material, Pattern, Pose, Scene};
 use scan::sim::{Scan, Side};
 use serde::Serialize;
@@ -34,7 +35,11 @@ use super::common::{RenderArgs, RigArgs, SHIPPED_MODEL};
 #[derive(Args, Debug)]
 pub struct BenchDetectionArgs {
     /// The part's CAD (STL/PLY/OBJ); the reference stays nominal.
-    #[arg(long, default_value = "config/parts/stepped_block.stl", value_name = "CAD")]
+    #[arg(
+        long,
+        default_value = "config/parts/stepped_block.stl",
+        value_name = "CAD"
+    )]
     pub part: PathBuf,
     /// The part file's unit in metres (0.001: millimetres).
     #[arg(long, default_value_t = 0.001, value_name = "M_PER_UNIT")]
@@ -156,8 +161,16 @@ pub fn table_markdown(trials: &[Trial], tolerance_mm: f64) -> String {
     let mut groups: BTreeMap<(String, u64, u64), Vec<&Trial>> = BTreeMap::new();
     for t in trials {
         // Keyed in µm so the map orders numerically; nominal first.
-        let kind = if t.kind == "nominal" { " nominal".to_string() } else { t.kind.clone() };
-        let key = (kind, (t.depth_mm * 1000.0).round() as u64, (t.radius_mm * 1000.0).round() as u64);
+        let kind = if t.kind == "nominal" {
+            " nominal".to_string()
+        } else {
+            t.kind.clone()
+        };
+        let key = (
+            kind,
+            (t.depth_mm * 1000.0).round() as u64,
+            (t.radius_mm * 1000.0).round() as u64,
+        );
         groups.entry(key).or_default().push(t);
     }
     let with_bounded = trials.iter().all(|t| t.bounded.is_some()) && !trials.is_empty();
@@ -177,7 +190,10 @@ pub fn table_markdown(trials: &[Trial], tolerance_mm: f64) -> String {
                 let pass = ts.iter().filter(|t| pick(t).verdict == "PASS").count();
                 let fail = ts.iter().filter(|t| pick(t).verdict == "FAIL").count();
                 let unc = n - pass - fail;
-                (format!("{pass} PASS, {fail} false alarm, {unc} UNCERTAIN"), "–".into())
+                (
+                    format!("{pass} PASS, {fail} false alarm, {unc} UNCERTAIN"),
+                    "–".into(),
+                )
             } else {
                 let hits: Vec<f64> = ts
                     .iter()
@@ -215,11 +231,19 @@ pub fn table_markdown(trials: &[Trial], tolerance_mm: f64) -> String {
         md += "\n";
         for t in ts {
             let b = t.bounded.as_ref().map(|b| ("bounded", b));
-            for (flow, o) in [("rough", &t.rough), ("refined", &t.refined)].into_iter().chain(b) {
+            for (flow, o) in [("rough", &t.rough), ("refined", &t.refined)]
+                .into_iter()
+                .chain(b)
+            {
                 if o.verdict == "UNCERTAIN" {
                     uncertain.push(format!(
                         "- {} {} mm × {} mm, pose `{}`, seed {}, {flow}: {}",
-                        kind.trim(), t.depth_mm, t.radius_mm, t.pose, t.seed, o.reason
+                        kind.trim(),
+                        t.depth_mm,
+                        t.radius_mm,
+                        t.pose,
+                        t.seed,
+                        o.reason
                     ));
                 }
             }
@@ -243,7 +267,10 @@ pub fn run(a: BenchDetectionArgs) -> anyhow::Result<()> {
         .collect::<Result<_, _>>()
         .map_err(|e| bad("--centre-mm", format!("`{}`: {e}", a.centre_mm)))?;
     let [cx, cy, cz] = c[..] else {
-        return Err(bad("--centre-mm", format!("expected x,y,z, got `{}`", a.centre_mm)));
+        return Err(bad(
+            "--centre-mm",
+            format!("expected x,y,z, got `{}`", a.centre_mm),
+        ));
     };
     let centre_m = Point3::new(cx, cy, cz) * 0.001;
     let mut kinds = Vec::new();
@@ -251,13 +278,25 @@ pub fn run(a: BenchDetectionArgs) -> anyhow::Result<()> {
         kinds.push(match k.as_str() {
             "dent" => DefectKind::Dent,
             "bump" => DefectKind::Bump,
-            other => return Err(bad("--kinds", format!("unknown defect kind `{other}` (dent, bump)"))),
+            other => {
+                return Err(bad(
+                    "--kinds",
+                    format!("unknown defect kind `{other}` (dent, bump)"),
+                ))
+            }
         });
     }
     let poses: Vec<Pose> = a
         .poses
         .iter()
-        .map(|p| Pose::parse(p).ok_or_else(|| bad("--pose", format!("expected x,y,z,yaw,pitch,roll, got `{p}`"))))
+        .map(|p| {
+            Pose::parse(p).ok_or_else(|| {
+                bad(
+                    "--pose",
+                    format!("expected x,y,z,yaw,pitch,roll, got `{p}`"),
+                )
+            })
+        })
         .collect::<anyhow::Result<_>>()?;
     let mut model = scan::refine::RefineModel::load(&a.model, a.threads)?;
     let nominal = load_mesh(&a.part, a.part_scale).context("loading --part")?;
@@ -292,29 +331,43 @@ pub fn run(a: BenchDetectionArgs) -> anyhow::Result<()> {
                     Some(d) => d.apply(&nominal),
                     None => nominal.clone(),
                 };
-                let mut scene = Scene::from_mesh("part", mesh, Material::matte(Pattern::Uniform, seed));
+                let mut scene =
+                    Scene::from_mesh("part", mesh, Material::matte(Pattern::Uniform, seed));
                 scene.pose = *pose;
                 let params = a.render.params(seed);
                 let sim = Scan::render(&rig, &scene, &params).context("rendering a scan")?;
-                let results = match_scan_methods(&sim, &[Method::Spacetime], &MatchParams::default(), false, &mut || {})?;
+                let results = match_scan_methods(
+                    &sim,
+                    &[Method::Spacetime],
+                    &MatchParams::default(),
+                    false,
+                    &mut || {},
+                )?;
                 let rough = results
                     .into_iter()
                     .next()
                     .map(|r| r.flow)
                     .ok_or_else(|| bad("matching", "no spacetime result".into()))?;
-                let refined = model.refine(&rough, &sim.texture(Side::Left), &sim.texture(Side::Right))?;
-                let refined = scan::refine::RefinerOutput {
+                let refined =
+                    model.refine(&rough, &sim.texture(Side::Left), &sim.texture(Side::Right))?;
+                let output = scan::refine::RefinerOutput {
                     flow: refined.flow,
                     unmasked: Some(refined.unmasked),
-                }
-                .restricted_to(&rough)?
-                .flow;
-                let bounded = a
-                    .max_correction_px
-                    .map(|b| scan::refine::restrict::bounded_to_rough(&refined, &rough, b))
-                    .transpose()?;
+                };
+                let publish = |max_correction_px| {
+                    let rule = PublishRule {
+                        complete_holes: false,
+                        max_correction_px,
+                    };
+                    output.clone().published(&rough, rule).map(|o| o.flow)
+                };
+                let refined = publish(None)?;
+                let bounded = a.max_correction_px.map(|b| publish(Some(b))).transpose()?;
                 let truth = case.map(|d| {
-                    (d.centre_m, if d.kind == DefectKind::Dent { -1i8 } else { 1 })
+                    (
+                        d.centre_m,
+                        if d.kind == DefectKind::Dent { -1i8 } else { 1 },
+                    )
                 });
                 let inspect_flow = |flow: &FlowImage| -> anyhow::Result<Outcome> {
                     let cloud = triangulate_flow(&rig, flow, None)?;
@@ -417,15 +470,31 @@ mod tests {
             refined,
             bounded: None,
         };
-        let md = table_markdown(&[
-            t("dent", o("FAIL", true, Some(1.0)), o("FAIL", false, Some(3.0))),
-            t("dent", o("FAIL", true, Some(0.5)), o("UNCERTAIN", false, None)),
-            t("nominal", o("PASS", false, None), o("FAIL", false, None)),
-        ], 0.1);
+        let md = table_markdown(
+            &[
+                t(
+                    "dent",
+                    o("FAIL", true, Some(1.0)),
+                    o("FAIL", false, Some(3.0)),
+                ),
+                t(
+                    "dent",
+                    o("FAIL", true, Some(0.5)),
+                    o("UNCERTAIN", false, None),
+                ),
+                t("nominal", o("PASS", false, None), o("FAIL", false, None)),
+            ],
+            0.1,
+        );
         let lines: Vec<&str> = md.lines().collect();
         assert_eq!(lines[2], "| nominal | – | – | 1 | 1 PASS, 0 false alarm, 0 UNCERTAIN | – | 0 PASS, 1 false alarm, 0 UNCERTAIN | – |");
-        assert_eq!(lines[3], "| dent | 0.5 | 10 | 2 | 2 of 2 | 0.75 (max 1.00) | 0 of 2 | – |");
-        assert!(md.contains("UNCERTAIN verdicts:\n\n- dent 0.5 mm × 10 mm, pose `p`, seed 1, refined: r"));
+        assert_eq!(
+            lines[3],
+            "| dent | 0.5 | 10 | 2 | 2 of 2 | 0.75 (max 1.00) | 0 of 2 | – |"
+        );
+        assert!(md.contains(
+            "UNCERTAIN verdicts:\n\n- dent 0.5 mm × 10 mm, pose `p`, seed 1, refined: r"
+        ));
     }
 
     #[test]
@@ -442,7 +511,10 @@ mod tests {
         };
         let md = table_markdown(&[trial(0.1), trial(0.2)], 0.1);
         let lines: Vec<&str> = md.lines().collect();
-        assert!(lines[2].starts_with("| bump (conforming) | 0.1 | 5 |"), "{md}");
+        assert!(
+            lines[2].starts_with("| bump (conforming) | 0.1 | 5 |"),
+            "{md}"
+        );
         assert!(lines[3].starts_with("| bump | 0.2 | 5 |"), "{md}");
     }
 
@@ -462,6 +534,8 @@ mod tests {
         let lines: Vec<&str> = md.lines().collect();
         assert!(lines[0].ends_with("| bounded: detected | bounded: centre error (mm) |"));
         assert_eq!(lines[1].matches("---").count(), 10);
-        assert!(lines[2].ends_with("| 0 PASS, 1 false alarm, 0 UNCERTAIN | – | 1 PASS, 0 false alarm, 0 UNCERTAIN | – |"));
+        assert!(lines[2].ends_with(
+            "| 0 PASS, 1 false alarm, 0 UNCERTAIN | – | 1 PASS, 0 false alarm, 0 UNCERTAIN | – |"
+        ));
     }
 }

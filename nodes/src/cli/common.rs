@@ -276,14 +276,13 @@ impl RefineOptions {
         refined: scan::refine::RefinerOutput,
         rough: &scan::io::FlowImage,
     ) -> scan::Result<scan::refine::RefinerOutput> {
-        let o = self.complete_holes.apply(refined, rough)?;
-        match self.max_correction_px {
-            Some(b) => Ok(scan::refine::RefinerOutput {
-                flow: scan::refine::restrict::bounded_to_rough(&o.flow, rough, b)?,
-                unmasked: o.unmasked,
-            }),
-            None => Ok(o),
-        }
+        refined.published(
+            rough,
+            scan::refine::restrict::PublishRule {
+                complete_holes: self.complete_holes.complete_holes,
+                max_correction_px: self.max_correction_px,
+            },
+        )
     }
 
     /// Loads the model, if one was asked for.
@@ -296,5 +295,47 @@ impl RefineOptions {
                 Ok(Some(m))
             }
         }
+    }
+}
+
+/// `--max-uncertainty-mm` of `scan` and `metrology`.
+#[derive(Args, Debug, Clone, Default)]
+pub struct UncertaintyOptions {
+    /// Publish only the points whose standard uncertainty (k = 1, mm; from the flow's
+    /// local scatter, scan::uncertainty) is known and at most this. Applies to the
+    /// outputs that have a fitted model (spacetime, spacetime-refined); default off.
+    #[arg(long, value_name = "MM")]
+    pub max_uncertainty_mm: Option<f64>,
+}
+
+impl UncertaintyOptions {
+    /// The flow of output `name` (a method, or `<method>-refined`) with its
+    /// uncertain pixels removed, when a bound was asked for and the output has a
+    /// model; otherwise the flow as it is. `rough` is the rough flow whose
+    /// scatter gives σ (for a rough output, the flow itself). Says on stderr how
+    /// many were removed.
+    pub fn apply(
+        &self,
+        rig: &scan::rig::Rig,
+        name: &str,
+        flow: scan::io::FlowImage,
+        rough: &scan::io::FlowImage,
+    ) -> anyhow::Result<scan::io::FlowImage> {
+        let Some(max_mm) = self.max_uncertainty_mm else {
+            return Ok(flow);
+        };
+        if !(max_mm > 0.0) {
+            anyhow::bail!("--max-uncertainty-mm must be positive, got {max_mm}");
+        }
+        let Some(model) = scan::uncertainty::UncertaintyModel::for_output(name) else {
+            eprintln!("{name}: no uncertainty model fitted, published unbounded");
+            return Ok(flow);
+        };
+        let b = scan::uncertainty::bound_flow(rig, &flow, rough, &model, (max_mm * 1e-3) as f32)?;
+        eprintln!(
+            "{name}: {} points above {max_mm} mm or of unknown uncertainty removed",
+            b.removed
+        );
+        Ok(b.flow)
     }
 }

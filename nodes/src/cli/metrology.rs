@@ -15,14 +15,15 @@ use scan::metrics::artefact::{measure_artefact, ArtefactMeasurement, SEGMENT_BAN
 use scan::metrics::MAX_REJECTED_FRACTION;
 use scan::pipeline::match_scan;
 use scan::recon::triangulate_flow;
-use scan::refine::{restrict_to_rough, RefineModel};
+use scan::refine::restrict::PublishRule;
+use scan::refine::RefineModel;
 use scan::scene::artefacts::{
     Artefact, BALL_BAR_LENGTH_M, BALL_BAR_SPHERE_DIAMETER_M, PLANE_SIZE_M, SPHERE_DIAMETER_M,
 };
 use scan::sim::{Scan, Side};
 
 use super::calibrated_rig::CalibratedRigArgs;
-use super::common::{RenderArgs, RigArgs, ValidThreshold, SHIPPED_MODEL};
+use super::common::{RenderArgs, RigArgs, UncertaintyOptions, ValidThreshold, SHIPPED_MODEL};
 use super::metrology_dir;
 
 #[derive(Args, Debug)]
@@ -52,6 +53,11 @@ pub struct MetrologyArgs {
     /// farther: the rough value): the variant <method>-refined-bounded.
     #[arg(long, value_name = "PX")]
     pub max_correction_px: Option<f32>,
+    /// Also measure the rough flow and the refinement with the points above this
+    /// standard uncertainty (mm, k = 1, scan::uncertainty) or of unknown uncertainty
+    /// removed: the variants <method>-ubound and <method>-refined-ubound.
+    #[arg(long, value_name = "MM")]
+    pub max_uncertainty_mm: Option<f64>,
     /// Artefact positions: full = the guideline's (sphere 10, ball bar 7, plane 6),
     /// small = 2 of each (a quick check).
     #[arg(long, value_enum, default_value_t = PositionsArg::Full)]
@@ -200,6 +206,15 @@ pub fn run(a: MetrologyArgs) -> anyhow::Result<()> {
             variants.push(format!("{rough_name}-refined-bounded"));
         }
     }
+    let uncertainty = UncertaintyOptions {
+        max_uncertainty_mm: a.max_uncertainty_mm,
+    };
+    if a.max_uncertainty_mm.is_some() {
+        variants.push(format!("{rough_name}-ubound"));
+        if model.is_some() {
+            variants.push(format!("{rough_name}-refined-ubound"));
+        }
+    }
     let mut artefacts: Vec<Artefact> = Vec::new();
     for x in &a.artefacts {
         if !artefacts.contains(&x.artefact()) {
@@ -248,14 +263,29 @@ pub fn run(a: MetrologyArgs) -> anyhow::Result<()> {
             let refined = m
                 .refine(&rough, &sim.texture(Side::Left), &sim.texture(Side::Right))
                 .with_context(|| format!("refining {label} with {}", m.path().display()))?;
-            let restricted = restrict_to_rough(&refined.flow, &rough)?;
-            let bounded = a
-                .max_correction_px
-                .map(|b| scan::refine::restrict::bounded_to_rough(&restricted, &rough, b))
-                .transpose()?;
+            let output = scan::refine::RefinerOutput {
+                flow: refined.flow.clone(),
+                unmasked: None,
+            };
+            let publish = |max_correction_px| {
+                let rule = PublishRule {
+                    complete_holes: false,
+                    max_correction_px,
+                };
+                output.clone().published(&rough, rule).map(|o| o.flow)
+            };
+            let restricted = publish(None)?;
+            let bounded = a.max_correction_px.map(|b| publish(Some(b))).transpose()?;
             flows.push(restricted);
             flows.push(refined.flow);
             flows.extend(bounded);
+        }
+        if a.max_uncertainty_mm.is_some() {
+            flows.push(uncertainty.apply(&est, &rough_name, rough.clone(), &rough)?);
+            if model.is_some() {
+                let refined_name = format!("{rough_name}-refined");
+                flows.push(uncertainty.apply(&est, &refined_name, flows[1].clone(), &rough)?);
+            }
         }
         // The true geometry in the left-camera frame as the rig that triangulates
         // knows it, the points' frame (segmentation only: the figures are fits).

@@ -8,6 +8,7 @@ mod bench_products;
 mod bench_record;
 mod bench_suite;
 mod bench_transport;
+mod bench_uncertainty;
 mod calibrate;
 mod calibrated_rig;
 mod common;

@@ -14,7 +14,7 @@ use scan::scene::Tracer;
 use scan::sim::Scan;
 
 use super::calibrated_rig::CalibratedRigArgs;
-use super::common::{progress, MatchOptions, RefineOptions};
+use super::common::{progress, MatchOptions, RefineOptions, UncertaintyOptions};
 use super::sim::{scene_from_args, SimArgs};
 
 #[derive(Args, Debug)]
@@ -27,6 +27,8 @@ pub struct ScanArgs {
     pub refine: RefineOptions,
     #[command(flatten)]
     pub calibration: CalibratedRigArgs,
+    #[command(flatten)]
+    pub uncertainty: UncertaintyOptions,
 }
 
 pub fn run(a: ScanArgs) -> anyhow::Result<()> {
@@ -105,8 +107,14 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
     );
     // Every method's flow, for the pixel-set table: (name, masked, unmasked, index of the rough flow refined).
     let mut flows: Vec<(String, FlowImage, Option<FlowImage>, Option<usize>)> = Vec::new();
-    for (i, result) in results.into_iter().enumerate() {
+    for (i, mut result) in results.into_iter().enumerate() {
         let method = result.method;
+        // The refiner gets the matcher's whole flow; what is published and measured
+        // is bounded by --max-uncertainty-mm when given.
+        let raw_rough = result.flow.clone();
+        result.flow = a
+            .uncertainty
+            .apply(&rig, method.name(), result.flow, &raw_rough)?;
         let rec = reconstruct_and_measure(
             &rig,
             method.name(),
@@ -135,7 +143,7 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
         {
             let started = std::time::Instant::now();
             let refined = m
-                .refine(&result.flow, &textures.0, &textures.1)
+                .refine(&raw_rough, &textures.0, &textures.1)
                 .with_context(|| format!("refining with {}", m.path().display()))?;
             // Published on the rough flow's pixels unless --complete-holes, bounded
             // by --max-correction-px when given.
@@ -144,7 +152,7 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
                     flow: refined.flow,
                     unmasked: Some(refined.unmasked),
                 },
-                &result.flow,
+                &raw_rough,
             )?;
             eprintln!(
                 "refined {} flow in {:.2} s",
@@ -152,6 +160,10 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
                 started.elapsed().as_secs_f64()
             );
             let name = format!("{}-refined", method.name());
+            let refined = scan::refine::RefinerOutput {
+                flow: a.uncertainty.apply(&rig, &name, refined.flow, &raw_rough)?,
+                unmasked: refined.unmasked,
+            };
             let rec = reconstruct_and_measure(
                 &rig,
                 &name,

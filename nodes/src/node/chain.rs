@@ -85,7 +85,10 @@ impl Chain {
                 next.extend(self.refiner.on_texture(0, i));
             }
             (topics::RIGHT_TEXTURE, Msg::Image(i)) => next.extend(self.refiner.on_texture(1, i)),
-            (topics::FLOW_ROUGH, Msg::Image(i)) => next.extend(self.refiner.on_rough(i)),
+            (topics::FLOW_ROUGH, Msg::Image(i)) => {
+                self.mesh.on_rough_flow(&i);
+                next.extend(self.refiner.on_rough(i));
+            }
             (topics::FLOW_REFINED, Msg::Image(i)) => next.extend(self.mesh.on_flow(i)),
             (topics::GT_FLOW, Msg::Image(i)) => self.mesh.on_ground_truth_flow(i),
             (topics::GT_MESH, Msg::Marker(m)) => self.mesh.on_ground_truth_mesh(m),

@@ -49,8 +49,11 @@ impl Default for RefinerParams {
 impl NodeParams for RefinerParams {
     const NODE: &'static str = "gan_refiner";
     /// Applied from the next flow ([`GanRefiner::set_params`]).
-    const WRITABLE: &'static [&'static str] =
-        &["complete_holes", "valid_threshold_logit", "max_correction_px"];
+    const WRITABLE: &'static [&'static str] = &[
+        "complete_holes",
+        "valid_threshold_logit",
+        "max_correction_px",
+    ];
     fn specs() -> &'static [ParamSpec] {
         const S: &[ParamSpec] = &[
             ParamSpec { name: "model", description: "LineMatchGAN ONNX model (e.g. models/linematchgan.onnx); empty = pass-through (rough flow republished unchanged, flagged in /diagnostics)", unit: "path", range: Range::Any },
@@ -242,21 +245,14 @@ impl GanRefiner {
             return Vec::new();
         }
         let started = std::time::Instant::now();
-        let complete = self.params.complete_holes;
-        let bound_px = self.params.max_correction_px as f32;
         // Off: refined flow only where the rough flow is valid (scan::refine::restrict);
         // a bound > 0 keeps each rough pixel within it of its rough value.
-        let restrict = |o: scan::refine::RefinerOutput| {
-            let o = if complete { o } else { o.restricted_to(&rough)? };
-            if bound_px > 0.0 {
-                Ok(scan::refine::RefinerOutput {
-                    flow: scan::refine::restrict::bounded_to_rough(&o.flow, &rough, bound_px)?,
-                    unmasked: o.unmasked,
-                })
-            } else {
-                Ok(o)
-            }
+        let rule = scan::refine::restrict::PublishRule {
+            complete_holes: self.params.complete_holes,
+            max_correction_px: (self.params.max_correction_px > 0.0)
+                .then_some(self.params.max_correction_px as f32),
         };
+        let restrict = |o: scan::refine::RefinerOutput| o.published(&rough, rule);
         match refiner
             .apply(&rough, &l, &r)
             .and_then(restrict)

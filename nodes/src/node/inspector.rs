@@ -22,7 +22,7 @@ use inspect::reference::Reference;
 use inspect::spec::Spec;
 use inspect::verdict::Decision;
 use inspect::InspectOptions;
-use msgs::convert::{point_cloud_from_msg, point_cloud_to_msg};
+use msgs::convert::{point_cloud_from_msg, point_cloud_to_msg, uncertainty_from_msg};
 use msgs::geometry_msgs::Point;
 use msgs::linematch_msgs::{InspectionVerdict, Metric, ScanEvent};
 use msgs::sensor_msgs::{CameraInfo, PointCloud2};
@@ -296,6 +296,27 @@ impl Inspector {
                 )
             }
         };
+        // The scanner's per-point σ (the cloud's `uncertainty` field, m), in the
+        // order of the mesh's vertices: the finite points, row by row.
+        let sigma_m = match uncertainty_from_msg(msg) {
+            Ok(s) => s,
+            Err(e) => {
+                return self.uncertain(
+                    header,
+                    scan_id,
+                    format!("not inspected: malformed uncertainty field: {e}"),
+                )
+            }
+        };
+        self.options.vertex_sigma_mm = sigma_m.map(|s| {
+            cloud
+                .points_m
+                .iter()
+                .zip(&s)
+                .filter(|(p, _)| p.iter().all(|c| c.is_finite()))
+                .map(|(_, &u)| f64::from(u) * 1e3)
+                .collect()
+        });
         let focal_px = match self.rig.rig() {
             Ok(rig) => rig.left.fx_px,
             Err(why) => {

@@ -13,7 +13,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use image::RgbImage;
-use msgs::convert::{image_to_flow, image_to_rgb, mesh_to_marker, mesh_to_msg, point_cloud_to_msg};
+use msgs::convert::{
+    image_to_flow, image_to_rgb, mesh_to_marker, mesh_to_msg, point_cloud_to_msg_with_uncertainty,
+};
 use msgs::linematch_msgs::ScanEvent;
 use msgs::sensor_msgs::{CameraInfo, Image};
 use msgs::std_msgs::ColorRGBA;
@@ -22,6 +24,7 @@ use msgs::visualization_msgs::Marker;
 use scan::io::MeshFormat;
 use scan::pipeline::{measure, write_mesh_formats, Evaluation};
 use scan::recon::{grid_mesh, triangulate_flow, MeshParams, PointCloud};
+use scan::uncertainty::{bound_flow, UncertaintyModel};
 use serde::{Deserialize, Serialize};
 
 use super::ground_truth::{self, GroundTruth, GroundTruthBook};
@@ -40,6 +43,7 @@ pub struct MeshParamsNode {
     pub max_edge_factor: f64,
     pub scans: u32,
     pub linger_s: f64,
+    pub max_uncertainty_mm: f64,
 }
 
 impl Default for MeshParamsNode {
@@ -52,6 +56,7 @@ impl Default for MeshParamsNode {
             max_edge_factor: 8.0,
             scans: 0,
             linger_s: 1.0,
+            max_uncertainty_mm: 0.0,
         }
     }
 }
@@ -59,7 +64,8 @@ impl Default for MeshParamsNode {
 impl NodeParams for MeshParamsNode {
     const NODE: &'static str = "mesh_publisher";
     /// Applied from the next scan ([`MeshPublisher::set_params`]).
-    const WRITABLE: &'static [&'static str] = &["output_dir", "max_edge_factor"];
+    const WRITABLE: &'static [&'static str] =
+        &["output_dir", "max_edge_factor", "max_uncertainty_mm"];
     fn specs() -> &'static [ParamSpec] {
         const S: &[ParamSpec] = &[
             ParamSpec { name: "input", description: "which flow to triangulate: flow/refined or flow/rough", unit: "-", range: Range::Choice(&["refined", "rough"]) },
@@ -69,6 +75,7 @@ impl NodeParams for MeshParamsNode {
             ParamSpec { name: "max_edge_factor", description: "longest triangle edge as a multiple of the pixel footprint z/f", unit: "1", range: Range::Num(1.0, 100.0) },
             ParamSpec { name: "scans", description: "scans to publish before exiting, 0 = run until stopped", unit: "1", range: Range::Num(0.0, 1e9) },
             ParamSpec { name: "linger_s", description: "time to keep running after the last scan so reliable messages are delivered", unit: "s", range: Range::Num(0.0, 3600.0) },
+            ParamSpec { name: "max_uncertainty_mm", description: "publish only points whose standard uncertainty (k = 1, from the flow's local scatter) is known and at most this; the cloud then carries an `uncertainty` field (m); 0 = off", unit: "mm", range: Range::Num(0.0, 1000.0) },
         ];
         S
     }
@@ -93,6 +100,9 @@ pub struct MeshPublisher {
     pub rig: RigSource,
     scans: BTreeMap<i64, ScanEvent>,
     textures: BTreeMap<i64, RgbImage>,
+    /// Rough flows by stamp, kept when the bound needs their scatter
+    /// ([`MeshPublisher::wants_rough_flow`]).
+    rough_flows: BTreeMap<i64, scan::io::FlowImage>,
     /// Ground truth received on the topics, by START stamp.
     truth: GroundTruthBook,
     pub drops: Drops,
@@ -141,6 +151,7 @@ impl MeshPublisher {
     pub fn set_params(&mut self, p: MeshParamsNode) {
         self.params.output_dir = p.output_dir;
         self.params.max_edge_factor = p.max_edge_factor;
+        self.params.max_uncertainty_mm = p.max_uncertainty_mm;
     }
 
     pub fn new(params: MeshParamsNode) -> Result<MeshPublisher, NodeError> {
@@ -150,6 +161,7 @@ impl MeshPublisher {
             params,
             scans: BTreeMap::new(),
             textures: BTreeMap::new(),
+            rough_flows: BTreeMap::new(),
             truth: GroundTruthBook::default(),
             drops: Drops::default(),
             reports: Vec::new(),
@@ -272,6 +284,26 @@ impl MeshPublisher {
         }
     }
 
+    /// Whether the rough flow is wanted as well: the bound is on and the input
+    /// is the refined flow, whose σ comes from the rough flow's scatter.
+    pub fn wants_rough_flow(&self) -> bool {
+        self.params.max_uncertainty_mm > 0.0 && self.params.input != "rough"
+    }
+
+    /// A rough flow (`flow/rough`), kept by stamp for the refined flow of the same
+    /// scan when [`MeshPublisher::wants_rough_flow`]; ignored otherwise.
+    pub fn on_rough_flow(&mut self, img: &Image) {
+        if !self.wants_rough_flow() {
+            return;
+        }
+        match image_to_flow(img) {
+            Ok(f) => {
+                bounded_insert(&mut self.rough_flows, stamp_key(&img.header.stamp), f, 4);
+            }
+            Err(e) => self.drops.drop(NODE, "malformed rough flow", e.to_string()),
+        }
+    }
+
     pub fn on_left_texture(&mut self, img: Image) {
         match image_to_rgb(&img) {
             Ok(t) => {
@@ -303,6 +335,7 @@ impl MeshPublisher {
             let key = stamp_key(&img.header.stamp);
             if self.scans.remove(&key).is_some() {
                 self.textures.remove(&key);
+                self.rough_flows.remove(&key);
                 self.truth.remove(key);
                 self.aborted += 1;
             }
@@ -317,6 +350,37 @@ impl MeshPublisher {
         };
         let rig = self.rig.rig().map_err(|why| ("no rig", why))?.clone();
         let started = std::time::Instant::now();
+        let rough = self.rough_flows.remove(&key);
+        let (flow, uncertainty) = if self.params.max_uncertainty_mm > 0.0 {
+            // σ from the rough flow's scatter (the models are fitted that way);
+            // the refined flow's own scatter when its rough flow did not come.
+            let (model, scatter_of) = match (self.params.input == "rough", &rough) {
+                (true, _) => (UncertaintyModel::SPACETIME_ROUGH, &flow),
+                (false, Some(r)) => (UncertaintyModel::SHIPPED_REFINED, r),
+                (false, None) => {
+                    eprintln!(
+                        "[{NODE}] scan {}: no rough flow of this stamp; the refined flow's σ comes from its own scatter (less well calibrated)",
+                        event.scan_id
+                    );
+                    (UncertaintyModel::SHIPPED_REFINED_FROM_OWN_SCATTER, &flow)
+                }
+            };
+            let b = bound_flow(
+                &rig,
+                &flow,
+                scatter_of,
+                &model,
+                (self.params.max_uncertainty_mm * 1e-3) as f32,
+            )
+            .map_err(|e| ("size mismatch", e.to_string()))?;
+            eprintln!(
+                "[{NODE}] scan {}: {} points above max_uncertainty_mm {} or of unknown uncertainty not published",
+                event.scan_id, b.removed, self.params.max_uncertainty_mm
+            );
+            (b.flow, Some(b.sigma_m))
+        } else {
+            (flow, None)
+        };
         let cloud =
             triangulate_flow(&rig, &flow, None).map_err(|e| ("size mismatch", e.to_string()))?;
         let mesh_params = MeshParams {
@@ -328,8 +392,13 @@ impl MeshPublisher {
             .remove(&key)
             .filter(|t| (t.width() as usize, t.height() as usize) == (cloud.width, cloud.height));
         let header = img.header.clone();
-        let points = point_cloud_to_msg(&cloud, texture.as_ref(), header.clone())
-            .map_err(|e| ("triangulation", e.to_string()))?;
+        let points = point_cloud_to_msg_with_uncertainty(
+            &cloud,
+            texture.as_ref(),
+            uncertainty.as_deref(),
+            header.clone(),
+        )
+        .map_err(|e| ("triangulation", e.to_string()))?;
         let marker = mesh_to_marker(
             &mesh,
             header.clone(),

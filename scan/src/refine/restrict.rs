@@ -115,7 +115,36 @@ pub fn bounded_to_rough(flow: &FlowImage, rough: &FlowImage, max_px: f32) -> Res
     })
 }
 
+/// What of a refiner's output is published: the defaults of the nodes and the
+/// CLI are `complete_holes: false` (the rough flow's pixels only) and no bound.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PublishRule {
+    /// Keep the model's completion of pixels the rough flow lacks.
+    pub complete_holes: bool,
+    /// Bound each rough pixel's correction to this, px ([`bounded_to_rough`]).
+    pub max_correction_px: Option<f32>,
+}
+
 impl RefinerOutput {
+    /// The output as `rule` publishes it: restricted to `rough`'s valid pixels
+    /// unless `complete_holes`, then bounded when `max_correction_px` is given.
+    /// The one sequence the refiner node, `scan`, `metrology` and `bench
+    /// detection` all run.
+    pub fn published(self, rough: &FlowImage, rule: PublishRule) -> Result<RefinerOutput> {
+        let o = if rule.complete_holes {
+            self
+        } else {
+            self.restricted_to(rough)?
+        };
+        match rule.max_correction_px {
+            Some(b) => Ok(RefinerOutput {
+                flow: bounded_to_rough(&o.flow, rough, b)?,
+                unmasked: o.unmasked,
+            }),
+            None => Ok(o),
+        }
+    }
+
     /// The output with its masked flow restricted to `rough`'s valid pixels
     /// ([`restrict_to_rough`]); the unmasked output is kept as it is.
     pub fn restricted_to(self, rough: &FlowImage) -> Result<RefinerOutput> {
@@ -185,7 +214,13 @@ mod tests {
         let n = f32::NAN;
         let rough = image(vec![[1.0, 0.0], [1.0, 0.0], [1.0, 0.0], [n, n], [1.0, 0.0]]);
         // Corrections of 0.05 px (on the bound), 0.06 px diagonal, 1 px, a completion, no estimate.
-        let refined = image(vec![[1.05, 0.0], [1.0424, 0.0424], [2.0, 0.0], [3.0, 0.0], [n, n]]);
+        let refined = image(vec![
+            [1.05, 0.0],
+            [1.0424, 0.0424],
+            [2.0, 0.0],
+            [3.0, 0.0],
+            [n, n],
+        ]);
         let r = bounded_to_rough(&refined, &rough, 0.05).unwrap();
         assert_eq!(r.data[0], [1.05, 0.0]);
         assert_eq!(r.data[1], [1.0, 0.0]);
@@ -193,14 +228,16 @@ mod tests {
         assert_eq!(r.data[3], [3.0, 0.0]);
         assert_eq!(r.data[4], [1.0, 0.0]);
         // Restricted first: no completion.
-        let rr = bounded_to_rough(&restrict_to_rough(&refined, &rough).unwrap(), &rough, 0.05).unwrap();
+        let rr =
+            bounded_to_rough(&restrict_to_rough(&refined, &rough).unwrap(), &rough, 0.05).unwrap();
         assert!(rr.data[3][0].is_nan() && rr.data[3][1].is_nan());
         assert_eq!(rr.data[0], [1.05, 0.0]);
         assert!(bounded_to_rough(&refined, &rough, f32::NAN).is_err());
         assert!(bounded_to_rough(&refined, &rough, -1.0).is_err());
         assert!(bounded_to_rough(&image(vec![[0.0; 2]; 3]), &rough, 0.05).is_err());
         // Bound 0 on a restricted flow gives the rough flow back exactly.
-        let z = bounded_to_rough(&restrict_to_rough(&refined, &rough).unwrap(), &rough, 0.0).unwrap();
+        let z =
+            bounded_to_rough(&restrict_to_rough(&refined, &rough).unwrap(), &rough, 0.0).unwrap();
         for (a, b) in z.data.iter().zip(&rough.data) {
             assert!(a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits());
         }
