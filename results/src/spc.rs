@@ -49,6 +49,9 @@ pub struct FeatureStats {
     pub mr_ucl: f64,
     /// Indices (time order) of values beyond the I chart's limits.
     pub out_of_control: Vec<usize>,
+    /// The Western Electric rules' signals on the I chart (rule 1 repeats
+    /// `out_of_control`), [`crate::run_rules`].
+    pub run_rule_signals: Vec<crate::run_rules::RuleSignal>,
     /// First and last inspection time of the rows.
     pub first: String,
     pub last: String,
@@ -140,6 +143,7 @@ pub fn feature_stats(rows: &[&FeatureRow]) -> Option<FeatureStats> {
             .filter(|(_, v)| **v > i_ucl || **v < i_lcl)
             .map(|(i, _)| i)
             .collect(),
+        run_rule_signals: crate::run_rules::western_electric(&x, mean, sigma_within),
         first: rows[0].inspected_at.clone(),
         last: newest.inspected_at.clone(),
         values: x,

@@ -69,6 +69,32 @@ pub fn parse_time(flag: &str, s: &str) -> anyhow::Result<f64> {
     ))
 }
 
+/// "  2 beyond the control limits; run rules 2 (at 5), 4 (at 11)": what the
+/// operator should look at, empty when the chart is in control.
+fn run_rules_note(f: &results::spc::FeatureStats) -> String {
+    let mut parts = Vec::new();
+    if !f.out_of_control.is_empty() {
+        parts.push(format!(
+            "{} beyond the control limits",
+            f.out_of_control.len()
+        ));
+    }
+    let others: Vec<String> = f
+        .run_rule_signals
+        .iter()
+        .filter(|s| s.rule != 1)
+        .map(|s| format!("{} (at {})", s.rule, s.index))
+        .collect();
+    if !others.is_empty() {
+        parts.push(format!("run rules {}", others.join(", ")));
+    }
+    if parts.is_empty() {
+        String::new()
+    } else {
+        format!("  {}", parts.join("; "))
+    }
+}
+
 pub fn run(a: SpcArgs) -> anyhow::Result<()> {
     let since = a
         .since
@@ -145,11 +171,7 @@ pub fn run(a: SpcArgs) -> anyhow::Result<()> {
             cap(f.cp),
             cap(f.cpk),
             100.0 * f.yield_share,
-            if f.out_of_control.is_empty() {
-                String::new()
-            } else {
-                format!("  {} beyond the control limits", f.out_of_control.len())
-            }
+            run_rules_note(f)
         );
     }
     println!(
