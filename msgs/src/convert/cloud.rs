@@ -294,7 +294,7 @@ pub fn uncertainty_from_msg(msg: &PointCloud2) -> Result<Option<Vec<f32>>> {
         msg.point_step as usize,
         msg.row_step as usize,
     );
-    let min_row = w.checked_mul(point_step).unwrap_or(usize::MAX);
+    let min_row = w.saturating_mul(point_step);
     if row_step < min_row || msg.data.len() != row_step.saturating_mul(msg.height as usize) {
         return Err(ConvertError::new(
             PointCloud2::TYPE_NAME,

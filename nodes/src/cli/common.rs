@@ -324,7 +324,7 @@ impl UncertaintyOptions {
         let Some(max_mm) = self.max_uncertainty_mm else {
             return Ok(flow);
         };
-        if !(max_mm > 0.0) {
+        if !max_mm.is_finite() || max_mm <= 0.0 {
             anyhow::bail!("--max-uncertainty-mm must be positive, got {max_mm}");
         }
         let Some(model) = scan::uncertainty::UncertaintyModel::for_output(name) else {

@@ -99,7 +99,7 @@ pub fn drop_uncertain(cloud: &mut PointCloud, sigma_m: &[f32], max_m: f32) -> Re
     }
     let mut removed = 0;
     for (p, &s) in cloud.points_m.iter_mut().zip(sigma_m) {
-        if p[0].is_finite() && !(s <= max_m) {
+        if p[0].is_finite() && (s.is_nan() || s > max_m) {
             *p = [f32::NAN; 3];
             removed += 1;
         }
@@ -150,7 +150,7 @@ pub fn bound_flow(
             *s = f32::NAN;
             continue;
         }
-        if !(*s <= max_m) {
+        if s.is_nan() || *s > max_m {
             *f = [f32::NAN; 2];
             *s = f32::NAN;
             removed += 1;
