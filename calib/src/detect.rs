@@ -1,15 +1,18 @@
-//! Chessboard detection: saddle points of the smoothed image (Hessian response,
-//! non-maximum suppression), kept only where a ring around them alternates dark /
-//! bright four times (an X-junction, not the L-corner of an outer square), grown
-//! into the board's lattice, numbered, refined to sub-pixel accuracy
+//! Board detection. A chessboard: saddle points of the smoothed image (Hessian
+//! response, non-maximum suppression), kept only where a ring around them
+//! alternates dark / bright four times (an X-junction, not the L-corner of an outer
+//! square), grown into the board's lattice, numbered, refined to sub-pixel accuracy
 //! ([`crate::subpix`]), and checked for blur. A view is rejected, with the reason,
-//! when the board is not found, only partly found, or too blurred.
+//! when the board is not found, only partly found, or too blurred. A `charuco`
+//! board goes to [`crate::charuco`]: any part of it with enough identified corners
+//! counts.
 
 use image::GrayImage;
 use nalgebra::{Point2, Vector2};
 use serde::{Deserialize, Serialize};
 
-use crate::board::Board;
+use crate::board::{Board, BoardKind};
+use crate::charuco::detect_charuco;
 use crate::fimage::FImage;
 use crate::grid::{board_order, grow_candidates, orient};
 use crate::subpix::{refine_corner, GRADIENT_SIGMA_PX};
@@ -23,6 +26,13 @@ const RESPONSE_FRACTION: f32 = 0.05;
 const RING_SAMPLES: usize = 48;
 /// Least dark-to-bright contrast on the ring, DN.
 const RING_CONTRAST_DN: f64 = 12.0;
+/// Edge profiles of a chessboard reach 0.3 of the corner spacing to either side.
+const CHESS_EDGE_HALF: f64 = 0.3;
+
+/// Default [`DetectOptions::min_corners`]: a view's pose has 6 unknowns, so 8
+/// corners (16 coordinates) leave it over-determined, and its homography for
+/// Zhang's initialisation (8 unknowns) too.
+pub const DEFAULT_MIN_CORNERS: usize = 8;
 
 /// Detector settings.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -30,6 +40,9 @@ pub struct DetectOptions {
     /// Views whose median edge spread (Gaussian σ of the black/white edges,
     /// pixels) exceeds this are rejected as too blurred.
     pub max_edge_sigma_px: f64,
+    /// A `charuco` view needs at least this many identified corners, spanning two
+    /// rows and two columns (a chessboard view needs all of them).
+    pub min_corners: usize,
 }
 
 impl Default for DetectOptions {
@@ -38,14 +51,18 @@ impl Default for DetectOptions {
     fn default() -> Self {
         DetectOptions {
             max_edge_sigma_px: 1.5,
+            min_corners: DEFAULT_MIN_CORNERS,
         }
     }
 }
 
-/// Corners of one view in board order, pixels.
+/// Corners of one view, pixels, with their board corner indices.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Detection {
     pub corners_px: Vec<[f64; 2]>,
+    /// Board corner index of each corner ([`Board::corner_board_m`]), ascending:
+    /// `0..n` for a chessboard, the identified subset for a `charuco` board.
+    pub corner_ids: Vec<usize>,
     /// Median edge spread, pixels (Gaussian σ, including the pixel area).
     pub edge_sigma_px: f64,
 }
@@ -64,6 +81,12 @@ pub enum Rejection {
     RefinementFailed { corner: usize },
     /// Edges are blurred beyond the limit.
     TooBlurred { edge_sigma_px: f64, limit_px: f64 },
+    /// Too few corners identified on a `charuco` board.
+    TooFewCorners {
+        found: usize,
+        markers: usize,
+        min: usize,
+    },
     /// Found by this camera only, and the solve uses views both cameras found.
     OtherCameraMissed,
     /// The board is seen too obliquely (decided after the initial poses).
@@ -91,6 +114,15 @@ impl std::fmt::Display for Rejection {
             } => write!(
                 f,
                 "too blurred: edge sigma {edge_sigma_px:.2} px > {limit_px:.2} px"
+            ),
+            Rejection::TooFewCorners {
+                found,
+                markers,
+                min,
+            } => write!(
+                f,
+                "{found} corners identified from {markers} markers: fewer than {min}, or all \
+                 in one row or column"
             ),
             Rejection::OtherCameraMissed => {
                 write!(f, "the other camera missed the board (stereo views only)")
@@ -150,7 +182,7 @@ fn saddle_candidates(smooth: &FImage) -> Vec<Point2<f64>> {
 }
 
 /// True when the ring of `radius_px` around `p` crosses dark/bright four times.
-fn is_x_junction(img: &FImage, p: Point2<f64>, radius_px: f64) -> bool {
+pub(crate) fn is_x_junction(img: &FImage, p: Point2<f64>, radius_px: f64) -> bool {
     let vals: Option<Vec<f64>> = (0..RING_SAMPLES)
         .map(|k| {
             let a = k as f64 * std::f64::consts::TAU / RING_SAMPLES as f64;
@@ -175,14 +207,20 @@ fn is_x_junction(img: &FImage, p: Point2<f64>, radius_px: f64) -> bool {
 }
 
 /// Gaussian σ of the edge between two neighbouring corners, from its profile
-/// across the edge: contrast / (max slope · √(2π)).
-fn edge_sigma(img: &FImage, p: Point2<f64>, q: Point2<f64>) -> Option<f64> {
+/// across the edge (`half_fraction` of their distance to either side of the
+/// midpoint): contrast / (max slope · √(2π)).
+pub(crate) fn edge_sigma(
+    img: &FImage,
+    p: Point2<f64>,
+    q: Point2<f64>,
+    half_fraction: f64,
+) -> Option<f64> {
     let d = q - p;
     let len = d.norm();
     let t = d / len;
     let n = Vector2::new(-t.y, t.x);
     let m = p + d * 0.5;
-    let half = 0.3 * len;
+    let half = half_fraction * len;
     let step = 0.25;
     let count = (2.0 * half / step) as usize + 1;
     let prof: Option<Vec<f64>> = (0..count)
@@ -211,6 +249,9 @@ pub fn detect(
     opts: &DetectOptions,
 ) -> Result<Detection, Rejection> {
     let raw = FImage::from_gray(img);
+    if board.kind == BoardKind::Charuco {
+        return detect_charuco(&raw, board, opts);
+    }
     let smooth = raw.gaussian(DETECT_SIGMA_PX);
     let cands = saddle_candidates(&smooth);
     // Ring radius from each candidate's nearest neighbour (a third of the spacing).
@@ -284,10 +325,20 @@ pub fn detect(
     for k in 0..corners_px.len() {
         let (i, j) = (k % nx, k / nx);
         if i + 1 < nx {
-            sigmas.extend(edge_sigma(&raw, corners_px[k], corners_px[k + 1]));
+            sigmas.extend(edge_sigma(
+                &raw,
+                corners_px[k],
+                corners_px[k + 1],
+                CHESS_EDGE_HALF,
+            ));
         }
         if j + 1 < ny {
-            sigmas.extend(edge_sigma(&raw, corners_px[k], corners_px[k + nx]));
+            sigmas.extend(edge_sigma(
+                &raw,
+                corners_px[k],
+                corners_px[k + nx],
+                CHESS_EDGE_HALF,
+            ));
         }
     }
     sigmas.sort_by(f64::total_cmp);
@@ -300,6 +351,7 @@ pub fn detect(
     }
     Ok(Detection {
         corners_px: corners_px.iter().map(|p| [p.x, p.y]).collect(),
+        corner_ids: (0..board.num_corners()).collect(),
         edge_sigma_px,
     })
 }

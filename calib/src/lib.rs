@@ -1,4 +1,4 @@
-//! Stereo rig calibration from images of a chessboard.
+//! Stereo rig calibration from images of a chessboard or a ChArUco-like board.
 //!
 //! | module | role |
 //! |---|---|
@@ -6,7 +6,10 @@
 //! | [`poses`] | board poses in the working volume |
 //! | [`render`] | the board as a camera sees it, with the scan renderer's physics |
 //! | [`capture`] | render many views, write a calibration directory |
-//! | [`detect`] | chessboard corners to sub-pixel accuracy, rejections with reasons |
+//! | [`dictionary`] | the markers' 4×4-bit codes (minimum distance 4), decoding |
+//! | [`markers`] | markers in an image: threshold, quads, decoded ids |
+//! | [`charuco`] | a ChArUco-like board's corners named by the markers around them |
+//! | [`detect`] | board corners to sub-pixel accuracy, rejections with reasons |
 //! | [`zhang`] | homographies, Zhang's intrinsics, initial poses |
 //! | [`bundle`] | the bundle adjustment over both cameras and its covariance |
 //! | [`solve`] | directory → calibrated rig file, report, detected corners |
@@ -15,11 +18,14 @@
 pub mod board;
 pub mod bundle;
 pub mod capture;
+pub mod charuco;
 pub mod detect;
+pub mod dictionary;
 mod error;
 mod fimage;
 mod grid;
 pub mod hand_eye;
+pub mod markers;
 pub mod model;
 pub mod poses;
 mod rays;
@@ -29,7 +35,7 @@ pub mod solve;
 mod subpix;
 pub mod zhang;
 
-pub use board::{load_board, parse_board, Board};
+pub use board::{load_board, parse_board, Board, BoardKind};
 pub use capture::{capture, load_manifest, Manifest};
 pub use error::{Error, Result};
 pub use poses::{working_volume_poses, PoseRanges};

@@ -81,12 +81,7 @@ mod tests {
 
     #[test]
     fn poses_are_in_the_volume_and_reproducible() {
-        let b = Board {
-            squares_x: 9,
-            squares_y: 6,
-            square_size_mm: 20.0,
-            margin_mm: 10.0,
-        };
+        let b = Board::standard();
         let r = PoseRanges::default();
         let p = working_volume_poses(&b, 50, 7, &r);
         assert_eq!(p, working_volume_poses(&b, 50, 7, &r));

@@ -64,12 +64,16 @@ pub struct Report {
     pub evaluations: usize,
 }
 
-/// The corners of one view that the solve used (`None`: not used).
+/// The corners of one view that the solve used (`None`: not used), and the
+/// board corner index of each (`corners_board_m` row; all of them, in order, for a
+/// chessboard; the identified ones for a `charuco` board).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ViewCorners {
     pub view: usize,
     pub left_px: Option<Vec<[f64; 2]>>,
     pub right_px: Option<Vec<[f64; 2]>>,
+    pub left_ids: Option<Vec<usize>>,
+    pub right_ids: Option<Vec<usize>>,
 }
 
 /// Everything an independent solver needs to solve the same problem.

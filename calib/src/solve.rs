@@ -196,9 +196,6 @@ pub fn solve(
             }
         }
     }
-    let board_xy: Vec<Point2<f64>> = (0..board.num_corners())
-        .map(|k| board.corner_board_m(k).xy())
-        .collect();
     // Zhang per camera, obliquity check, again without the oblique views.
     let mut init: [Option<Intrinsics>; 2] = [None, None];
     let mut camera_from_board: Vec<[Option<Isometry3<f64>>; 2]> = vec![[None, None]; n];
@@ -208,6 +205,11 @@ pub fn solve(
             let hs: Vec<(usize, Matrix3<f64>)> = (0..n)
                 .filter_map(|v| {
                     let d = det[v][c].as_ref().ok()?;
+                    let board_xy: Vec<Point2<f64>> = d
+                        .corner_ids
+                        .iter()
+                        .map(|&k| board.corner_board_m(k).xy())
+                        .collect();
                     let px: Vec<Point2<f64>> = d
                         .corners_px
                         .iter()
@@ -314,7 +316,7 @@ pub fn solve(
                 continue;
             }
             if let Ok(d) = &det[v][cam as usize] {
-                for (corner, p) in d.corners_px.iter().enumerate() {
+                for (&corner, p) in d.corner_ids.iter().zip(&d.corners_px) {
                     observations.push(Observation {
                         view: slot,
                         cam,
@@ -418,7 +420,12 @@ pub fn solve(
             camera_from_board[v][0],
             camera_from_board[v][1],
         ) {
-            for (a, b) in l.corners_px.iter().zip(&r.corners_px) {
+            // Pairs of the same corner id (both lists ascending).
+            for (a, id) in l.corners_px.iter().zip(&l.corner_ids) {
+                let Ok(k) = r.corner_ids.binary_search(id) else {
+                    continue;
+                };
+                let b = r.corners_px[k];
                 if let Some(e) =
                     st.epipolar_residual(Point2::new(a[0], a[1]), Point2::new(b[0], b[1]))
                 {
@@ -466,12 +473,14 @@ pub fn solve(
             .map(|v| {
                 let side = |c: usize| {
                     camera_from_board[v][c]?;
-                    det[v][c].as_ref().ok().map(|d| d.corners_px.clone())
+                    det[v][c].as_ref().ok()
                 };
                 ViewCorners {
                     view: v,
-                    left_px: side(0),
-                    right_px: side(1),
+                    left_px: side(0).map(|d| d.corners_px.clone()),
+                    right_px: side(1).map(|d| d.corners_px.clone()),
+                    left_ids: side(0).map(|d| d.corner_ids.clone()),
+                    right_ids: side(1).map(|d| d.corner_ids.clone()),
                 }
             })
             .collect(),

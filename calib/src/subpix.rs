@@ -9,6 +9,12 @@
 //! enough for its unit-spaced samples to have a nearly unbiased centroid (a
 //! symmetric blur does not move an X-junction's centre); what is left is up to
 //! 0.02 px, varying with the corner's sub-pixel phase.
+//!
+//! The ChArUco-like board ([`crate::charuco`]) smooths by σ 1 px
+//! ([`NARROW_GRADIENT_SIGMA_PX`]) with half-windows of 3–5 px: a marker's edges lie
+//! a white gap (a fifth of a square) from the corner, and σ 2 px spreads their
+//! gradient into the window (corners of a 45° view pulled by up to 1.1 px). The
+//! price is a larger phase bias, up to 0.065 px on the synthetic junctions below.
 
 use nalgebra::{Matrix2, Point2, Vector2};
 
@@ -16,6 +22,8 @@ use crate::fimage::FImage;
 
 /// Smoothing of the image before its gradient is taken, pixels.
 pub const GRADIENT_SIGMA_PX: f64 = 2.0;
+/// The smoothing where other edges lie a few pixels from the corner (markers).
+pub const NARROW_GRADIENT_SIGMA_PX: f64 = 1.0;
 /// Iterations before giving up.
 const MAX_ITERATIONS: usize = 40;
 /// Convergence: the last step, pixels.
@@ -118,6 +126,14 @@ mod tests {
             assert!(
                 (q.x - cx).abs() < 0.025 && (q.y - cy).abs() < 0.025,
                 "{q} vs {cx} {cy}"
+            );
+            // The narrow smoothing with a 3 px half-window (the charuco board's
+            // smallest): measured up to 0.062 px; the bound is 0.065 px.
+            let (gx, gy) = img.gaussian(NARROW_GRADIENT_SIGMA_PX).gradient();
+            let q = refine_corner(&gx, &gy, Point2::new(20.0, 20.0), 3).unwrap();
+            assert!(
+                (q.x - cx).abs() < 0.065 && (q.y - cy).abs() < 0.065,
+                "narrow: {q} vs {cx} {cy}"
             );
         }
     }

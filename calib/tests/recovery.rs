@@ -39,12 +39,7 @@ fn truth(rig: &Rig) -> Vec<f64> {
 #[test]
 fn recovers_the_rig_from_rendered_images() {
     let rig = Rig::table1().scaled(0.5);
-    let board = Board {
-        squares_x: 9,
-        squares_y: 6,
-        square_size_mm: 20.0,
-        margin_mm: 10.0,
-    };
+    let board = Board::standard();
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("capture");
     let poses = working_volume_poses(&board, 12, 3, &PoseRanges::default());

@@ -9,12 +9,7 @@ use scan::sim::SimParams;
 
 fn setup() -> (Rig, Board, Isometry3<f64>) {
     let rig = Rig::table1().scaled(0.4);
-    let board = Board {
-        squares_x: 9,
-        squares_y: 6,
-        square_size_mm: 20.0,
-        margin_mm: 10.0,
-    };
+    let board = Board::standard();
     let pose = working_volume_poses(&board, 1, 11, &PoseRanges::default())[0];
     (rig, board, pose)
 }

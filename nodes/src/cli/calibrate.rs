@@ -126,6 +126,7 @@ fn solve(a: SolveArgs) -> anyhow::Result<()> {
     let opts = calib::solve::SolveOptions {
         detect: calib::detect::DetectOptions {
             max_edge_sigma_px: a.max_blur,
+            ..Default::default()
         },
         max_obliquity_deg: a.max_obliquity,
         stereo_views_only: a.stereo_only,
