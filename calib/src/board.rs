@@ -103,7 +103,8 @@ impl Board {
 
     /// The default ChArUco-like board: 9×6 squares of 30 mm with 18 mm markers,
     /// 10 mm margin (`calib/boards/charuco_9x6_30mm.yaml`). At the paper rig's half
-    /// size (f ≈ 1100 px) and 0.6–0.8 m a marker cell is 3.5–5 px wide frontally.
+    /// size (f ≈ 1100 px) and 0.6–0.8 m a marker cell (3 mm) is 4.1–5.5 px wide
+    /// frontally.
     pub fn standard_charuco() -> Board {
         Board {
             kind: BoardKind::Charuco,

@@ -16,8 +16,8 @@
 //! - it differs from every rotation of every word already kept by at least
 //!   [`MIN_DISTANCE`] bits.
 //!
-//! The pass yields [`dictionary()`]`.len()` codes; code `k` is marker id `k`. A
-//! board uses the first ones, so adding codes could never change a board.
+//! The pass keeps 140 codes; code `k` is marker id `k`, so a board may have up
+//! to 140 white squares. A board uses the first ones.
 //!
 //! **Decoding** ([`decode`]): a read word is compared with all four rotations of
 //! every code. With minimum distance 4, a word with one wrong bit is still
@@ -157,8 +157,10 @@ mod tests {
     #[test]
     fn the_dictionary_keeps_its_distances() {
         let d = dictionary();
-        // Enough for the shipped 9×6 board's 27 markers and more.
-        assert!(d.len() >= 100, "{} codes", d.len());
+        // The same pass written independently in Python (SplitMix64, the rules of
+        // the module doc) keeps 140 codes, the first three 0x9caa, 0xb1b3, 0x1c9e.
+        assert_eq!(d.len(), 140);
+        assert_eq!(d[..3], [0x9caa, 0xb1b3, 0x1c9e]);
         for (i, &a) in d.iter().enumerate() {
             let w = a.count_ones();
             assert!((MIN_DISTANCE..=16 - MIN_DISTANCE).contains(&w), "code {i}");
