@@ -197,6 +197,66 @@ fn an_occluded_board_names_the_corners_left_in_view() {
     );
 }
 
+/// True when `p` lies inside the convex polygon `poly` (either orientation).
+fn inside(poly: &[Point2<f64>], p: Point2<f64>) -> bool {
+    let side = |k: usize| {
+        let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
+        (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x)
+    };
+    (0..poly.len()).all(|k| side(k) > 0.0) || (0..poly.len()).all(|k| side(k) < 0.0)
+}
+
+/// A wrong marker in a square (as if misprinted, or misread with every bit
+/// agreeing): square (4, 3)'s marker replaced by the one two squares to its right
+/// (the same board moved two squares left, pasted inside the square's white gap).
+/// That marker names corners two squares away from the ones it sits at, so they
+/// disagree with the neighbours' markers; its id is then also seen at its own
+/// place, so both are dropped. No corner may come out with a wrong id.
+#[test]
+fn a_wrong_marker_gives_no_wrong_corner() {
+    let rig = Rig::table1().scaled(0.5);
+    let board = Board::standard_charuco();
+    let rays = RayTable::new(&rig.left, 4);
+    let p = pose(&board, Vector3::new(0.0, 0.0, 0.7), 15.0, 0.1);
+    let s = board.square_m();
+    let moved = p * Translation3::new(-2.0 * s, 0.0, 0.0);
+    let mut img = render_board(&rig, &rig.left, &rays, &board, &p, &params(), 4);
+    let other = render_board(&rig, &rig.left, &rays, &board, &moved, &params(), 4);
+    let (a, b) = (4usize, 3usize);
+    // The square shrunk by half the white gap: the marker and most of the gap.
+    let g = 0.5 * (s - board.marker_m().unwrap());
+    let poly: Vec<Point2<f64>> = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]
+        .iter()
+        .map(|&(u, v)| {
+            let x = a as f64 * s + 0.5 * g + u * (s - g);
+            let y = b as f64 * s + 0.5 * g + v * (s - g);
+            project(&rig, &p, &Point3::new(x, y, 0.0)).unwrap()
+        })
+        .collect();
+    for y in 0..img.height() {
+        for x in 0..img.width() {
+            if inside(&poly, Point2::new(f64::from(x), f64::from(y))) {
+                img.put_pixel(x, y, *other.get_pixel(x, y));
+            }
+        }
+    }
+    let m = board.square_marker(a, b).unwrap();
+    let found = calib::markers::find_markers(&img);
+    assert!(
+        !found.iter().any(|k| k.id == m || k.id == m + 1),
+        "the replaced marker and the id it now shows are both dropped: {:?}",
+        found.iter().map(|k| k.id).collect::<Vec<_>>()
+    );
+    let ids = check_ids(&rig, &board, &p, &img);
+    let nx = board.corners_x();
+    for (i, j) in [(a - 1, b - 1), (a, b - 1), (a - 1, b), (a, b)] {
+        assert!(!ids.contains(&(j * nx + i)), "corner ({i}, {j}) of the wrong marker's square");
+    }
+    // The rest of the board is still found: all corners but those of the two
+    // dropped markers' squares (4 each; (4, 3) and (6, 3) share none).
+    assert_eq!(ids.len(), board.num_corners() - 8, "{ids:?}");
+}
+
 fn truth(rig: &Rig) -> Vec<f64> {
     let cam = |c: &scan::rig::Camera| {
         Intrinsics {
