@@ -5,9 +5,9 @@
 //! known board positions give a homography of its square's neighbourhood; every
 //! inner corner touches two white squares, and is kept only when **both** of
 //! their markers were found and predict it at the same place (within
-//! [`AGREEMENT`] of a square side: a misread id would name corners at least a
+//! 0.2 of a square side: a misread id would name corners at least a
 //! whole square away). The mean prediction is refined to sub-pixel accuracy
-//! ([`crate::subpix`], gradients of the image smoothed by σ 1 px, not the
+//! (the crate's `subpix` refinement, gradients of the image smoothed by σ 1 px, not the
 //! chessboard's 2 px) with a window that stays clear of the markers, and the
 //! result must still be an X-junction (an occluder over the corner fails).
 

@@ -1,20 +1,21 @@
 //! Marker detection: black-bordered square markers ([`crate::dictionary`]) in a
 //! mono image, each with its id and its four corners.
 //!
-//! 1. **Threshold**: a pixel is dark when it is [`THRESHOLD_OFFSET_DN`] below the
-//!    mean of a square window around it (box filter on an integral image), for
-//!    each of [`WINDOW_HALF_PX`] (a window near the marker's size keeps its border
-//!    and the white gap around it apart under the projector's fall-off).
+//! 1. **Threshold**: a pixel is dark when it is 8 DN below the mean of a square
+//!    window around it (box filter on an integral image), for half-sizes 6, 12
+//!    and 24 px (a window near the marker's size keeps its border and the white
+//!    gap around it apart under the projector's fall-off).
 //! 2. **Quads**: 4-connected dark components of plausible size; the convex hull of
-//!    a component's pixels, its four extreme points (farthest from the centroid,
-//!    farthest from that, farthest either side of their diagonal) when the hull
-//!    fills the quadrilateral they span; each side re-fitted to the component's
-//!    outer edge pixels, the corners at the fitted lines' intersections.
+//!    a component's edge pixels and its four extreme points (farthest from the
+//!    centroid, farthest from that, farthest either side of their diagonal), kept
+//!    when their quadrilateral covers at least 90 % of the hull; each side
+//!    re-fitted to the component's outer edge pixels, the corners at the fitted
+//!    lines' intersections.
 //! 3. **Decode**: the 6×6 cells sampled through the quad's homography; the border
 //!    must be dark and the ring just outside (the white gap, at least a cell wide
-//!    on the board) bright, with at least [`MIN_CONTRAST_DN`] between them; bits
-//!    are cells brighter than the midpoint; the word goes to
-//!    [`crate::dictionary::decode`] (one wrong bit corrected, two refused).
+//!    on the board) bright, with at least 12 DN between them; bits are cells
+//!    brighter than the midpoint; the word goes to [`crate::dictionary::decode`]
+//!    (one wrong bit corrected, two refused).
 //! 4. An id found at two places is dropped at both: one of them is a misread.
 
 use std::collections::HashMap;
