@@ -250,7 +250,10 @@ fn a_wrong_marker_gives_no_wrong_corner() {
     let ids = check_ids(&rig, &board, &p, &img);
     let nx = board.corners_x();
     for (i, j) in [(a - 1, b - 1), (a, b - 1), (a - 1, b), (a, b)] {
-        assert!(!ids.contains(&(j * nx + i)), "corner ({i}, {j}) of the wrong marker's square");
+        assert!(
+            !ids.contains(&(j * nx + i)),
+            "corner ({i}, {j}) of the wrong marker's square"
+        );
     }
     // The rest of the board is still found: all corners but those of the two
     // dropped markers' squares (4 each; (4, 3) and (6, 3) share none).
