@@ -122,6 +122,14 @@ fn a_whole_view_finds_every_corner() {
     let img = render_board(&rig, &rig.left, &rays, &board, &p, &params(), 1);
     let ids = check_ids(&rig, &board, &p, &img);
     assert_eq!(ids, (0..board.num_corners()).collect::<Vec<_>>());
+    // The edge blur is measured inside the white gaps: the rig's optical blur
+    // (σ 0.3–0.5 px incl. the pixel area, as the chessboard test bounds it).
+    let d = detect(&img, &board, &DetectOptions::default()).unwrap();
+    assert!(
+        d.edge_sigma_px > 0.2 && d.edge_sigma_px < 1.0,
+        "{}",
+        d.edge_sigma_px
+    );
 }
 
 #[test]
