@@ -25,6 +25,8 @@
 //!   on a 8 mm lens's field — so OpenCV's k3 σ cannot be right. Its RMS cannot
 //!   exceed ours (the unconstrained minimum
 //!   of the same residuals is at most the constrained one).
+//! - Charuco, partial views: the mono comparison alone, on each camera's
+//!   identified corners (see `opencv_agrees_on_partial_charuco_views`).
 
 use std::process::Command;
 
@@ -50,12 +52,28 @@ fn camera_params(k: &Value, d: &Value) -> Vec<f64> {
     v
 }
 
+/// Runs tests/peers/calib_opencv.py on the corners file of `cal`.
+fn opencv(py: &std::path::Path, cal: &calib::Calibration, tmp: &std::path::Path) -> Value {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let (_, corners) = cal.write(&tmp.join("est.yaml")).unwrap();
+    let o = Command::new(py)
+        .arg(root.join("tests/peers/calib_opencv.py"))
+        .arg(&corners)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "calib_opencv.py: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
 #[test]
 fn opencv_agrees_with_our_calibration() {
     let Some(py) = peers_python() else {
         return;
     };
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let rig = Rig::table1().scaled(0.5);
     let board = Board::standard();
     let tmp = tempfile::tempdir().unwrap();
@@ -71,18 +89,7 @@ fn opencv_agrees_with_our_calibration() {
         ..SolveOptions::default()
     };
     let cal = solve(&dir, &opts, &|s| eprintln!("{s}")).unwrap();
-    let (_, corners) = cal.write(&tmp.path().join("est.yaml")).unwrap();
-    let o = Command::new(&py)
-        .arg(root.join("tests/peers/calib_opencv.py"))
-        .arg(&corners)
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "calib_opencv.py: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let cv: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let cv = opencv(&py, &cal, tmp.path());
     let r = &cal.report;
     let ours: Vec<f64> = r.parameters.iter().map(|p| p.value).collect();
     let std: Vec<f64> = r.parameters.iter().map(|p| p.std).collect();
@@ -108,7 +115,13 @@ fn opencv_agrees_with_our_calibration() {
         "stereo RMS ours {} opencv {rms_cv}",
         r.rms.stereo_px
     );
-    // Mono.
+    check_mono(&cv, r);
+}
+
+/// `calibrateCamera` per camera against our joint solve (see the module doc).
+fn check_mono(cv: &Value, r: &calib::report::Report) {
+    let ours: Vec<f64> = r.parameters.iter().map(|p| p.value).collect();
+    let std: Vec<f64> = r.parameters.iter().map(|p| p.std).collect();
     for (c, side, rms_ours) in [
         (0usize, "left", r.rms.left_px),
         (1, "right", r.rms.right_px),
@@ -132,4 +145,40 @@ fn opencv_agrees_with_our_calibration() {
             "{side}: mono RMS {rms_mono} above our joint {rms_ours}"
         );
     }
+}
+
+/// The ChArUco-like board with many partial views: OpenCV's `calibrateCamera` on
+/// each camera's identified corners (different corners per view, board points by
+/// id) agrees with our joint solve as above. The stereo run is not compared: with
+/// partial views `stereoCalibrate` sees only the corners both cameras found, a
+/// different problem from ours.
+#[test]
+fn opencv_agrees_on_partial_charuco_views() {
+    let Some(py) = peers_python() else {
+        return;
+    };
+    let rig = Rig::table1().scaled(0.5);
+    let board = Board::standard_charuco();
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("capture");
+    let ranges = PoseRanges {
+        lateral_m: (0.15, 0.11),
+        ..PoseRanges::default()
+    };
+    let poses = working_volume_poses(&board, 12, 6, &ranges);
+    let params = SimParams {
+        supersample: 4,
+        ..SimParams::default()
+    };
+    capture(&rig, &board, &poses, 6, &params, &dir, &mut |_, _| {}).unwrap();
+    let cal = solve(&dir, &SolveOptions::default(), &|s| eprintln!("{s}")).unwrap();
+    let partial = cal
+        .report
+        .per_image
+        .iter()
+        .filter(|i| i.used && i.corners < board.num_corners())
+        .count();
+    assert!(partial >= 4, "only {partial} partial images");
+    let cv = opencv(&py, &cal, tmp.path());
+    check_mono(&cv, &cal.report);
 }

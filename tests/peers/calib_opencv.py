@@ -47,6 +47,8 @@ def main() -> None:
     il, ir, objs = [], [], []
     for v in both:
         common = sorted(set(ids(v, "left")) & set(ids(v, "right")))
+        if len(common) < 6:
+            continue  # too few shared corners for a view of its own
         pick = {s: [ids(v, s).index(c) for c in common] for s in ("left", "right")}
         il.append(np.asarray(v["left_px"], dtype=np.float32)[pick["left"]].reshape(-1, 1, 2))
         ir.append(np.asarray(v["right_px"], dtype=np.float32)[pick["right"]].reshape(-1, 1, 2))
