@@ -28,6 +28,8 @@
 //! - Charuco, partial views: the mono comparison alone, on each camera's
 //!   identified corners (see `opencv_agrees_on_partial_charuco_views`).
 
+#![allow(clippy::unwrap_used)]
+
 use std::process::Command;
 
 use calib::solve::SolveOptions;
