@@ -11,8 +11,8 @@ use super::common::RigArgs;
 
 #[derive(Subcommand, Debug)]
 pub enum CalibrateCommand {
-    /// Render a chessboard at N poses in the working volume (0.6–0.8 m) into left/right PNGs,
-    /// with the rig kept apart under DIR/truth/ for checking only.
+    /// Render a board (chessboard or ChArUco-like) at N poses in the working volume (0.6–0.8 m)
+    /// into left/right PNGs, with the rig kept apart under DIR/truth/ for checking only.
     Capture(CaptureArgs),
     /// Detect the board in DIR's images and solve both cameras and the stereo extrinsics;
     /// writes the rig YAML, EST.report.json and EST.corners.json.
@@ -28,10 +28,17 @@ pub enum CalibrateCommand {
 pub struct CaptureArgs {
     #[command(flatten)]
     pub rig: RigArgs,
-    /// Board YAML (squares_x, squares_y, square_size_mm, margin_mm); default: 9×6 squares of 20 mm
-    /// (calib/boards/chessboard_9x6_20mm.yaml).
+    /// Board YAML ([kind: chessboard | charuco,] squares_x, squares_y, square_size_mm, margin_mm
+    /// [, marker_size_mm]); default: a 9×6 chessboard of 20 mm squares
+    /// (calib/boards/chessboard_9x6_20mm.yaml); calib/boards/charuco_9x6_30mm.yaml has markers,
+    /// so that views of part of it count.
     #[arg(long, value_name = "FILE")]
     pub board: Option<PathBuf>,
+    /// Largest offset of the board centre across and up/down from the rig's axis, millimetres.
+    /// Beyond about (image width − board width) / 2 the board is partly out of view: a chessboard
+    /// view is then rejected, a charuco one still counts.
+    #[arg(long, value_delimiter = ',', default_values_t = [40.0, 30.0], value_name = "X,Y")]
+    pub lateral_mm: Vec<f64>,
     /// Number of board poses (image pairs).
     #[arg(long, default_value_t = 20, value_name = "N")]
     pub poses: usize,
@@ -62,6 +69,9 @@ pub struct SolveArgs {
     /// Reject views whose board normal is further than this from the line of sight, degrees.
     #[arg(long, default_value_t = calib::solve::SolveOptions::default().max_obliquity_deg, value_name = "DEG")]
     pub max_obliquity: f64,
+    /// Least identified corners for a view of a charuco board (a chessboard view needs them all).
+    #[arg(long, default_value_t = calib::detect::DEFAULT_MIN_CORNERS, value_name = "N")]
+    pub min_corners: usize,
     /// Use only views both cameras detected (the problem OpenCV's stereoCalibrate solves).
     #[arg(long)]
     pub stereo_only: bool,
@@ -90,10 +100,32 @@ fn capture(a: CaptureArgs) -> anyhow::Result<()> {
         extra_blur_px: a.extra_blur,
         ..SimParams::default()
     };
-    let poses = calib::working_volume_poses(&board, a.poses, a.seed, &calib::PoseRanges::default());
+    let [x_mm, y_mm] = a.lateral_mm[..] else {
+        return Err(calib::Error::invalid(
+            "--lateral-mm",
+            format!(
+                "takes two values, X,Y (millimetres), got {}",
+                a.lateral_mm.len()
+            ),
+        )
+        .into());
+    };
+    if !(x_mm.is_finite() && y_mm.is_finite() && x_mm >= 0.0 && y_mm >= 0.0) {
+        return Err(calib::Error::invalid(
+            "--lateral-mm",
+            format!("{x_mm},{y_mm}: offsets must be finite and ≥ 0"),
+        )
+        .into());
+    }
+    let ranges = calib::PoseRanges {
+        lateral_m: (x_mm * 1e-3, y_mm * 1e-3),
+        ..calib::PoseRanges::default()
+    };
+    let poses = calib::working_volume_poses(&board, a.poses, a.seed, &ranges);
     eprintln!(
-        "calibrate capture: {} poses of a {}×{} board ({} mm squares), {}×{} px, into {}",
+        "calibrate capture: {} poses of a {:?} {}×{} board ({} mm squares), {}×{} px, into {}",
         a.poses,
+        board.kind,
         board.squares_x,
         board.squares_y,
         board.square_size_mm,
@@ -126,7 +158,7 @@ fn solve(a: SolveArgs) -> anyhow::Result<()> {
     let opts = calib::solve::SolveOptions {
         detect: calib::detect::DetectOptions {
             max_edge_sigma_px: a.max_blur,
-            ..Default::default()
+            min_corners: a.min_corners,
         },
         max_obliquity_deg: a.max_obliquity,
         stereo_views_only: a.stereo_only,
