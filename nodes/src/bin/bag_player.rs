@@ -195,14 +195,9 @@ impl ManagedNode for Configured {
                 return Ok(Round::Idle);
             }
             Some(Phase::Delay(until)) => {
-                let now = Instant::now();
-                if now >= until {
+                if Instant::now() >= until {
                     self.phase = Some(Phase::Playing);
-                    self.resumed = Some(now);
-                } else {
-                    // The player paces itself (no wake sources): until the
-                    // delay ends, at most 10 ms (its /clock ticks meanwhile).
-                    std::thread::sleep((until - now).min(Duration::from_millis(10)));
+                    self.resumed = Some(Instant::now());
                 }
                 self.tick_clock(&name);
                 return Ok(Round::Idle);

@@ -20,8 +20,6 @@ use linematch_nodes::node::NodeError;
 struct Configured {
     cap: Capture,
     p: CaptureParams,
-    /// Frames out over DDS; line_matcher's scan ends in.
-    sink: DdsSink,
 }
 
 impl ManagedNode for Configured {
@@ -38,8 +36,7 @@ impl ManagedNode for Configured {
             cap.num_frames(),
             p.rate_hz
         );
-        let sink = DdsSink::new(ros)?;
-        Ok(Configured { cap, p, sink })
+        Ok(Configured { cap, p })
     }
 
     /// The capture loop, which serves the lifecycle services itself; it returns
@@ -52,13 +49,13 @@ impl ManagedNode for Configured {
         lifecycle: Option<&mut LifecycleServices>,
     ) -> Result<Round, NodeError> {
         let Some(lc) = lifecycle else {
-            run_capture(ros, &mut self.cap, &self.p, &mut self.sink)?;
+            run_capture(ros, &mut self.cap, &self.p, &mut DdsSink)?;
             return Ok(Round::DoneLingered);
         };
         // While active only deactivate and shutdown are available: they need
         // nothing of the capture, which the loop holds (the runner's cleanup
         // drops it after a shutdown).
-        let stopped = run_capture_while(ros, &mut self.cap, &self.p, &mut self.sink, &mut |_| {
+        let stopped = run_capture_while(ros, &mut self.cap, &self.p, &mut DdsSink, &mut |_| {
             lc.serve(|_| CallbackReturn::Success);
             lc.state() == State::Active
         })?;
