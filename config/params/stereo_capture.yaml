@@ -49,6 +49,8 @@ stereo_capture:
     start_delay_s: 0.5
     # time to keep running after the last scan so reliable messages are delivered [unit: s; range: 0 – 3600]
     linger_s: 1.0
+    # a ~/scan goal ends when line_matcher says on scan_ends how it ended the goal's scan; after the capture's COMPLETE, the longest wait for that (line_matcher's idle_timeout_s, complete_wait_s and the time to finish the flow, with margin) before the result says it gave up; no wait when no line_matcher publishes scan_ends [unit: s; range: 0 – 3600]
+    matcher_wait_s: 10.0
     # source sim: synthesise the whole sweep into memory once (2 x width x height bytes per line position: 1.78 GB at full size, 640 positions) so the frames go out at the camera rate even when synthesis alone is slower than that [unit: bool; range: any]
     prerender: false
     # every Nth frame pair (frame index divisible by N) also goes out on left/image_preview and right/image_preview, best effort, for viewers (the rerun bridge); 0 = no preview [unit: 1; range: 0 – 100000]

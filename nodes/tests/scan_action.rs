@@ -260,3 +260,41 @@ fn request_capture_starts_a_scan_and_reports_a_refusal() {
         text(&o)
     );
 }
+
+#[test]
+fn a_goal_result_says_how_line_matcher_ended_the_scan() {
+    // Capture and matcher over DDS: the goal ends when the matcher's end of its
+    // scan comes on scan_ends, and the result carries it.
+    let dom = (125 + std::process::id() % 25) as u16;
+    let child = capture(dom, 40, 40, 1);
+    let matcher = Command::new(bin("line_matcher"))
+        .args(["-p", "scans:=1", "-p", "linger_s:=0.3"])
+        .env("ROS_DOMAIN_ID", dom.to_string())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The capture's goal waits for the matcher only once it is discovered:
+    // give discovery the time the other tests give it.
+    std::thread::sleep(Duration::from_secs(3));
+    let o = request(dom, &["scan"]);
+    let out = text(&o);
+    assert!(o.status.success(), "{out}");
+    assert!(out.contains("; line_matcher: ended: "), "{out}");
+    let (st, mlog) = log_of(matcher);
+    assert!(st.success(), "{mlog}");
+    // The matcher's own count of lost pairs is the result's dropped_frames.
+    let lost: u32 = mlog
+        .lines()
+        .find_map(|l| {
+            let (_, rest) = l.split_once(" frame pairs, ")?;
+            rest.split_once(" lost")?.0.parse().ok()
+        })
+        .unwrap_or_else(|| panic!("no scan line in the matcher's log: {mlog}"));
+    assert!(
+        out.contains(&format!("dropped_frames {lost}: 40 frame pairs published")),
+        "{out}"
+    );
+    assert!(out.contains(&format!("{lost} of 40 pairs lost")), "{out}");
+    let (st, log) = log_of(child);
+    assert!(st.success(), "{log}");
+}

@@ -379,3 +379,189 @@ fn the_ledger_counts_each_scan_once_and_a_reused_id_again() {
     l.on_product(Product::FlowRough, Some(300));
     assert!(l.missing().is_empty());
 }
+
+/// `line_matcher`'s ends on `scan_ends` in `out`.
+fn scan_ends(out: &[Out]) -> Vec<ScanEvent> {
+    out.iter()
+        .filter_map(|o| match &o.msg {
+            Msg::ScanEvent(e) if o.topic == topics::SCAN_ENDS => Some(e.clone()),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn the_matcher_announces_every_end_on_scan_ends_under_the_start_stamp_with_its_loss() {
+    let idle = MatcherParams::default().idle_timeout_s;
+    // (what is dropped, event, pairs in, how it ended): all pairs in; a capture
+    // killed after 30 pairs (75 % >= min_coverage 50 %: published incomplete);
+    // after 8 (20 %: aborted).
+    for (drop, event, pairs_in, ended) in [
+        (
+            Drop::Nothing,
+            ScanEvent::COMPLETE,
+            PAIRS,
+            "ended: all pairs in",
+        ),
+        (Drop::From(30), ScanEvent::COMPLETE, 30, "no frame pair for"),
+        (Drop::From(8), ScanEvent::ABORT, 8, "below min_coverage"),
+    ] {
+        let mut cap = capture(1);
+        let mut ch = chain(1);
+        let t0 = 1.0;
+        let mut out = scan(&mut cap, &mut ch, t0, drop);
+        let t_last = t0 + 0.01 * f64::from(PAIRS + 1);
+        out.extend(ch.matcher.tick(sec(t_last)));
+        out.extend(ch.matcher.tick(sec(t_last + idle + 0.01)));
+        let ends = scan_ends(&out);
+        assert_eq!(ends.len(), 1, "one end per scan: {ends:?}");
+        let e = &ends[0];
+        assert_eq!(e.event, event, "{}", e.message);
+        assert_eq!(e.header.stamp, sec(t0), "under the START stamp");
+        assert_eq!((e.frame_count, e.line_positions), (pairs_in, PAIRS));
+        let lost = PAIRS - pairs_in;
+        assert_eq!(ch.matcher.reports[0].frames_lost, lost);
+        assert!(e.message.contains(ended), "{}", e.message);
+        assert!(
+            e.message.contains(&format!("{lost} of {PAIRS} pairs lost")),
+            "{}",
+            e.message
+        );
+    }
+}
+
+mod goal_end {
+    use super::*;
+    use linematch_nodes::node::matcher_end::{
+        CapturedScan, EndWait, MatcherEnds, Waited, KEEP_ENDS,
+    };
+    use ros2_client::action::GoalStatusEnum;
+
+    fn captured(id: &str, start: Time) -> CapturedScan {
+        CapturedScan {
+            scan_id: id.into(),
+            start,
+            frames_sent: PAIRS,
+            frames_expected: PAIRS,
+            unpublished: 0,
+        }
+    }
+
+    /// The matcher's end of one scan that lost everything from pair `from` on
+    /// (`PAIRS`: none), as the chain publishes it, and the START stamp.
+    fn matcher_end(from: u32) -> (ScanEvent, Time) {
+        let mut cap = capture(1);
+        let mut ch = chain(1);
+        let drop = if from >= PAIRS {
+            Drop::Nothing
+        } else {
+            Drop::From(from)
+        };
+        let mut out = scan(&mut cap, &mut ch, 1.0, drop);
+        out.extend(ch.matcher.tick(sec(2.0)));
+        out.extend(ch.matcher.tick(sec(10.0)));
+        (scan_ends(&out).remove(0), sec(1.0))
+    }
+
+    #[test]
+    fn a_goal_ends_with_the_matchers_end_heard_before_or_during_the_wait() {
+        let (end, start) = matcher_end(PAIRS);
+        let mut ends = MatcherEnds::default();
+        // Heard before the capture's COMPLETE (every pair in ends the scan first).
+        ends.on_end(end.clone());
+        let wait = EndWait::new(captured(&end.scan_id, start), sec(3.0), 10.0);
+        let Waited::Done(status, r) = wait.step(&mut ends, true, sec(3.0)) else {
+            panic!("the end was heard");
+        };
+        assert_eq!(status, GoalStatusEnum::Succeeded);
+        assert_eq!((r.frame_count, r.dropped_frames), (PAIRS, 0));
+        assert!(
+            r.message
+                .contains("40 frame pairs published; line_matcher: ended: all pairs in"),
+            "{}",
+            r.message
+        );
+        // Taken: a second goal of the same id and stamp would wait.
+        assert_eq!(wait.step(&mut ends, true, sec(3.5)), Waited::Waiting);
+    }
+
+    #[test]
+    fn a_goal_whose_scan_the_matcher_aborted_is_aborted_with_the_loss() {
+        let (end, start) = matcher_end(8);
+        assert_eq!(end.event, ScanEvent::ABORT);
+        let mut ends = MatcherEnds::default();
+        let wait = EndWait::new(captured(&end.scan_id, start), sec(3.0), 10.0);
+        assert_eq!(wait.step(&mut ends, true, sec(4.0)), Waited::Waiting);
+        ends.on_end(end);
+        let Waited::Done(status, r) = wait.step(&mut ends, true, sec(5.0)) else {
+            panic!("the end was heard");
+        };
+        assert_eq!(status, GoalStatusEnum::Aborted);
+        assert_eq!(
+            r.dropped_frames,
+            PAIRS - 8,
+            "the pairs the matcher did not get"
+        );
+        assert!(r.message.contains("below min_coverage"), "{}", r.message);
+    }
+
+    #[test]
+    fn a_goal_gives_up_after_matcher_wait_s_and_says_so_and_another_scans_end_is_not_its() {
+        let (end, start) = matcher_end(PAIRS);
+        let mut ends = MatcherEnds::default();
+        // The same id under another START stamp: a restarted capture's scan.
+        let mut other = end.clone();
+        other.header.stamp = sec(0.5);
+        ends.on_end(other);
+        let wait = EndWait::new(captured(&end.scan_id, start), sec(3.0), 10.0);
+        assert_eq!(wait.step(&mut ends, true, sec(12.99)), Waited::Waiting);
+        let Waited::Done(status, r) = wait.step(&mut ends, true, sec(13.0)) else {
+            panic!("10 s have passed");
+        };
+        assert_eq!(
+            status,
+            GoalStatusEnum::Succeeded,
+            "the capture's part is done"
+        );
+        assert_eq!(r.dropped_frames, 0);
+        assert!(
+            r.message
+                .contains("gave up after 10.0 s waiting for line_matcher's end"),
+            "{}",
+            r.message
+        );
+        // Cut short (a cancel): says after how long.
+        let cut = wait.cut_short(sec(4.5), "canceled through ~/scan");
+        assert!(
+            cut.message
+                .contains("canceled through ~/scan after 1.5 s waiting"),
+            "{}",
+            cut.message
+        );
+    }
+
+    #[test]
+    fn without_a_matcher_a_goal_ends_at_once_and_the_kept_ends_are_bounded() {
+        let (end, start) = matcher_end(PAIRS);
+        let mut ends = MatcherEnds::default();
+        let wait = EndWait::new(captured(&end.scan_id, start), sec(3.0), 10.0);
+        let Waited::Done(status, r) = wait.step(&mut ends, false, sec(3.0)) else {
+            panic!("nobody to wait for");
+        };
+        assert_eq!(status, GoalStatusEnum::Succeeded);
+        assert!(
+            r.message.contains("no line_matcher publishes scan_ends"),
+            "{}",
+            r.message
+        );
+        // The oldest of KEEP_ENDS + 1 ends is forgotten, the others kept.
+        for k in 0..=KEEP_ENDS {
+            let mut e = end.clone();
+            e.scan_id = format!("scan_{k:04}");
+            ends.on_end(e);
+        }
+        assert!(ends.take("scan_0000", &start).is_none());
+        assert!(ends.take("scan_0001", &start).is_some());
+        assert!(ends.take(&format!("scan_{KEEP_ENDS:04}"), &start).is_some());
+    }
+}

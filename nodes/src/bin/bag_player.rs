@@ -195,9 +195,14 @@ impl ManagedNode for Configured {
                 return Ok(Round::Idle);
             }
             Some(Phase::Delay(until)) => {
-                if Instant::now() >= until {
+                let now = Instant::now();
+                if now >= until {
                     self.phase = Some(Phase::Playing);
-                    self.resumed = Some(Instant::now());
+                    self.resumed = Some(now);
+                } else {
+                    // The player paces itself (no wake sources): until the
+                    // delay ends, at most 10 ms (its /clock ticks meanwhile).
+                    std::thread::sleep((until - now).min(Duration::from_millis(10)));
                 }
                 self.tick_clock(&name);
                 return Ok(Round::Idle);

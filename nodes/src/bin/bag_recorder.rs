@@ -17,6 +17,7 @@ use linematch_nodes::node::raw::{qos_from_desc, subscribe_raw, RawSubscription};
 use linematch_nodes::node::ros::{exit_code, RosNode};
 use linematch_nodes::node::NodeError;
 use msgs::diagnostic_msgs::{DiagnosticStatus, KeyValue};
+use ros2_client::dds::rustdds::mio1::event::Source;
 
 fn now_ns() -> u64 {
     u64::try_from(msgs::builtin_interfaces::Time::now().to_nanos()).unwrap_or(0)
@@ -167,6 +168,10 @@ impl ManagedNode for Configured {
     /// Unmanaged, the recorder's linger_s is spent recording before it closes
     /// the bag (and it exits at once after); managed, a finalized recorder
     /// answers `~/get_state` that long before it exits.
+    fn wake_sources(&mut self) -> Vec<&mut dyn Source> {
+        self.subs.iter_mut().map(|s| s.wake_source()).collect()
+    }
+
     fn linger_s(&self) -> f64 {
         self.rec.params.linger_s
     }

@@ -14,6 +14,7 @@ use linematch_nodes::node::ros::{exit_code, take_all, RosNode};
 use linematch_nodes::node::{topics, Msg, NodeError};
 use msgs::diagnostic_msgs::KeyValue;
 use msgs::sensor_msgs::Image;
+use ros2_client::dds::rustdds::mio1::event::Source;
 use ros2_client::Subscription;
 
 /// What configure makes: the refiner (model loaded) and its subscriptions.
@@ -93,6 +94,10 @@ impl ManagedNode for Configured {
             r.drops.status(&name, values)
         });
         Ok(Round::busy(busy))
+    }
+
+    fn wake_sources(&mut self) -> Vec<&mut dyn Source> {
+        vec![&mut self.tl, &mut self.tr, &mut self.rough]
     }
 
     fn linger_s(&self) -> f64 {

@@ -18,6 +18,7 @@ use msgs::diagnostic_msgs::KeyValue;
 use msgs::linematch_msgs::ScanEvent;
 use msgs::sensor_msgs::{CameraInfo, PointCloud2};
 use msgs::tf2_msgs::TFMessage;
+use ros2_client::dds::rustdds::mio1::event::Source;
 use ros2_client::Subscription;
 
 /// What configure makes: the inspector (reference loaded) and its subscriptions.
@@ -106,6 +107,11 @@ impl ManagedNode for Configured {
             s
         });
         Ok(Round::busy(busy))
+    }
+
+    fn wake_sources(&mut self) -> Vec<&mut dyn Source> {
+        let [a, b, c] = &mut self.infos;
+        vec![a, b, c, &mut self.tf, &mut self.events, &mut self.points]
     }
 
     fn linger_s(&self) -> f64 {

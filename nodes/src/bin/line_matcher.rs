@@ -19,6 +19,7 @@ use msgs::diagnostic_msgs::KeyValue;
 use msgs::linematch_msgs::{FrameInfo, ScanEvent};
 use msgs::sensor_msgs::{CameraInfo, Image};
 use msgs::tf2_msgs::TFMessage;
+use ros2_client::dds::rustdds::mio1::event::Source;
 use ros2_client::Subscription;
 
 /// A frame-topic or scan-event sample of one loop round.
@@ -94,6 +95,8 @@ impl ManagedNode for Configured {
         ros.advertise(topics::FLOW_ROUGH, &Msg::Image(Default::default()))?;
         // A scan the matcher ends without the capture's COMPLETE is announced here.
         ros.advertise(topics::SCAN_EVENTS, &Msg::ScanEvent(Default::default()))?;
+        // How every scan ended, for the capture's ~/scan goals.
+        ros.advertise(topics::SCAN_ENDS, &Msg::ScanEvent(Default::default()))?;
         Ok(c)
     }
 
@@ -169,6 +172,20 @@ impl ManagedNode for Configured {
             m.status(&name, values)
         });
         Ok(Round::busy(busy))
+    }
+
+    fn wake_sources(&mut self) -> Vec<&mut dyn Source> {
+        let [a, b, c] = &mut self.infos;
+        vec![
+            a,
+            b,
+            c,
+            &mut self.tf,
+            &mut self.events,
+            &mut self.left,
+            &mut self.right,
+            &mut self.frame_info,
+        ]
     }
 
     fn linger_s(&self) -> f64 {

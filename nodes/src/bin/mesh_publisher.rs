@@ -20,6 +20,7 @@ use msgs::diagnostic_msgs::KeyValue;
 use msgs::linematch_msgs::ScanEvent;
 use msgs::sensor_msgs::{CameraInfo, Image};
 use msgs::tf2_msgs::TFMessage;
+use ros2_client::dds::rustdds::mio1::event::Source;
 use ros2_client::Subscription;
 
 /// What configure makes: the publisher and its subscriptions.
@@ -144,6 +145,21 @@ impl ManagedNode for Configured {
             m.drops.status(&name, values)
         });
         Ok(Round::busy(busy))
+    }
+
+    fn wake_sources(&mut self) -> Vec<&mut dyn Source> {
+        let [a, b, c] = &mut self.infos;
+        let mut v: Vec<&mut dyn Source> = vec![
+            a,
+            b,
+            c,
+            &mut self.tf,
+            &mut self.events,
+            &mut self.texture,
+            &mut self.flow,
+        ];
+        v.extend(self.gt.sources());
+        v
     }
 
     fn linger_s(&self) -> f64 {

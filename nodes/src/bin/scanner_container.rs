@@ -40,10 +40,10 @@ fn run() -> Result<(), NodeError> {
         cap.num_frames(),
         pc.rate_hz
     );
-    let (mut sink, rx) = container::channel(cp.channel_depth);
+    let (mut sink, ports) = container::channel(cp.channel_depth);
     let chain_args = args.clone();
     let chain_params = cp.clone();
-    let chain = std::thread::spawn(move || container::run_chain(&chain_args, rx, &chain_params));
+    let chain = std::thread::spawn(move || container::run_chain(&chain_args, ports, &chain_params));
     let captured = run_capture(&mut ros, &mut cap, &pc, &mut sink);
     // The chain ends once the capture's channel is closed and no scan is open.
     drop(sink);

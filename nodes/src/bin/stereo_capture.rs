@@ -20,6 +20,8 @@ use linematch_nodes::node::NodeError;
 struct Configured {
     cap: Capture,
     p: CaptureParams,
+    /// Frames out over DDS; line_matcher's scan ends in.
+    sink: DdsSink,
 }
 
 impl ManagedNode for Configured {
@@ -36,7 +38,8 @@ impl ManagedNode for Configured {
             cap.num_frames(),
             p.rate_hz
         );
-        Ok(Configured { cap, p })
+        let sink = DdsSink::new(ros)?;
+        Ok(Configured { cap, p, sink })
     }
 
     /// The capture loop, which serves the lifecycle services itself; it returns
@@ -49,13 +52,13 @@ impl ManagedNode for Configured {
         lifecycle: Option<&mut LifecycleServices>,
     ) -> Result<Round, NodeError> {
         let Some(lc) = lifecycle else {
-            run_capture(ros, &mut self.cap, &self.p, &mut DdsSink)?;
+            run_capture(ros, &mut self.cap, &self.p, &mut self.sink)?;
             return Ok(Round::DoneLingered);
         };
         // While active only deactivate and shutdown are available: they need
         // nothing of the capture, which the loop holds (the runner's cleanup
         // drops it after a shutdown).
-        let stopped = run_capture_while(ros, &mut self.cap, &self.p, &mut DdsSink, &mut |_| {
+        let stopped = run_capture_while(ros, &mut self.cap, &self.p, &mut self.sink, &mut |_| {
             lc.serve(|_| CallbackReturn::Success);
             lc.state() == State::Active
         })?;

@@ -19,6 +19,7 @@ use ros2_client::{Context, ContextOptions, Node, NodeName, NodeOptions, Publishe
 
 use linematch_nodes::node::ros::{qos_for, topic_name};
 use linematch_nodes::node::topics;
+use linematch_nodes::node::wake::{Wake, IDLE_WAIT};
 
 #[derive(Args, Debug)]
 pub struct BenchProductsArgs {
@@ -91,7 +92,7 @@ fn run_once(a: &BenchProductsArgs, fps: f64) -> anyhow::Result<(Vec<Option<f64>>
         image_sub(&mut mid, topics::RIGHT_IMAGE)?,
     ];
     let product_pub = image_pub(&mut mid, topics::FLOW_ROUGH)?;
-    let product_sub = image_sub(&mut end, topics::FLOW_ROUGH)?;
+    let mut product_sub = image_sub(&mut end, topics::FLOW_ROUGH)?;
     let t0 = Instant::now();
     while (frame_pubs
         .iter()
@@ -168,6 +169,8 @@ fn run_once(a: &BenchProductsArgs, fps: f64) -> anyhow::Result<(Vec<Option<f64>>
     let mut got = 0;
     let deadline = Instant::now()
         + Duration::from_secs_f64(0.5 + a.period_s * f64::from(a.products) + a.wait_s);
+    // Woken by each product as it arrives (its latency is taken then).
+    let mut wake = Wake::new("bench", vec![&mut product_sub]);
     while got < a.products && Instant::now() < deadline {
         while let Ok(Some((img, _))) = product_sub.take() {
             let secs = (Time::now().to_nanos() - img.header.stamp.to_nanos()) as f64 / 1e9;
@@ -176,7 +179,7 @@ fn run_once(a: &BenchProductsArgs, fps: f64) -> anyhow::Result<(Vec<Option<f64>>
             }
             got += 1;
         }
-        std::thread::sleep(Duration::from_millis(1));
+        wake.wait(IDLE_WAIT.min(deadline.saturating_duration_since(Instant::now())));
     }
     stop.store(true, Ordering::SeqCst);
     let _ = camera.join();

@@ -22,6 +22,7 @@ use ros2_client::{Context, ContextOptions, NodeName, NodeOptions, Subscription};
 use linematch_nodes::launch::{run_with, LaunchOptions};
 use linematch_nodes::node::ros::{qos_for, topic_name};
 use linematch_nodes::node::topics;
+use linematch_nodes::node::wake::{Wake, IDLE_WAIT};
 
 #[derive(Args, Debug)]
 pub struct BenchSuiteArgs {
@@ -169,9 +170,11 @@ pub fn run(a: BenchSuiteArgs) -> anyhow::Result<()> {
             NodeOptions::new(),
         )
         .map_err(|e| anyhow!("observer node: {e:?}"))?;
-    let frames: Subscription<FrameInfo> = subscribe(&mut node, topics::FRAME_INFO)?;
-    let events: Subscription<ScanEvent> = subscribe(&mut node, topics::SCAN_EVENTS)?;
-    let meshes: Subscription<Mesh> = subscribe(&mut node, topics::MESH)?;
+    let mut frames: Subscription<FrameInfo> = subscribe(&mut node, topics::FRAME_INFO)?;
+    let mut events: Subscription<ScanEvent> = subscribe(&mut node, topics::SCAN_EVENTS)?;
+    let mut meshes: Subscription<Mesh> = subscribe(&mut node, topics::MESH)?;
+    // Idle rounds wait for the next sample instead of polling.
+    let mut wake = Wake::new("bench", vec![&mut frames, &mut events, &mut meshes]);
 
     let pids = Arc::new(Mutex::new(Vec::new()));
     let options = LaunchOptions {
@@ -273,7 +276,7 @@ pub fn run(a: BenchSuiteArgs) -> anyhow::Result<()> {
             stop.store(true, Ordering::SeqCst);
         }
         if !any {
-            std::thread::sleep(Duration::from_millis(2));
+            wake.wait(IDLE_WAIT);
         }
     }
     let code = launcher

@@ -5,12 +5,15 @@
 
 use std::time::{Duration, Instant};
 
+use msgs::builtin_interfaces::Time;
 use msgs::diagnostic_msgs::KeyValue;
-use msgs::linematch_msgs::{ScanFeedback, ScanResult};
+use msgs::linematch_msgs::{ScanEvent, ScanFeedback, ScanResult};
 use ros2_client::action::GoalStatusEnum;
 use ros2_client::builtin_interfaces::Time as RosTime;
+use ros2_client::Subscription;
 
-use super::ros::{CaptureServer, RosNode};
+use super::matcher_end::{CapturedScan, EndWait, MatcherEnds, Waited};
+use super::ros::{take_all, CaptureServer, RosNode};
 use super::scan_action::ScanActionPort;
 use super::stereo_capture::{Capture, CaptureParams};
 use super::{topics, Drops, Msg, NodeError, Out};
@@ -23,14 +26,38 @@ pub trait CaptureSink {
     fn local_subscribers(&self, _topic: &str) -> usize {
         0
     }
+    /// `line_matcher`'s scan ends (`scan_ends`) heard since the last call.
+    fn scan_ends(&mut self, ros: &RosNode) -> Vec<ScanEvent>;
+    /// Whether a `line_matcher` is there to end the scans (a `~/scan` goal
+    /// waits for its end only then).
+    fn matcher_present(&self, ros: &RosNode) -> bool;
 }
 
 /// Everything over DDS (the `stereo_capture` executable).
-pub struct DdsSink;
+pub struct DdsSink {
+    ends: Subscription<ScanEvent>,
+    bad: u64,
+}
+
+impl DdsSink {
+    /// Subscribes to `scan_ends` (before the first scan: the topic is volatile).
+    pub fn new(ros: &mut RosNode) -> Result<DdsSink, NodeError> {
+        Ok(DdsSink {
+            ends: ros.subscribe(topics::SCAN_ENDS)?,
+            bad: 0,
+        })
+    }
+}
 
 impl CaptureSink for DdsSink {
     fn publish(&mut self, ros: &mut RosNode, outs: Vec<Out>) -> Result<usize, NodeError> {
         ros.publish(outs)
+    }
+    fn scan_ends(&mut self, _ros: &RosNode) -> Vec<ScanEvent> {
+        take_all(&self.ends, &mut self.bad)
+    }
+    fn matcher_present(&self, ros: &RosNode) -> bool {
+        self.ends.get_publisher_count(&ros.node) > 0
     }
 }
 
@@ -83,6 +110,8 @@ pub fn run_capture_while(
     let mut action = ScanActionPort::new(ros.scan_action_server()?, &name);
     let mut goal_requested = false;
     let drops = Drops::default();
+    // line_matcher's ends of the last scans, for the ~/scan goals.
+    let mut ends = MatcherEnds::default();
     let mut period = Duration::from_secs_f64(1.0 / p.rate_hz);
     // `rate_hz` may change between scans (`ros2 param set`): taken at each start.
     ros.accept_param_updates();
@@ -178,7 +207,8 @@ pub fn run_capture_while(
             period = Duration::from_secs_f64(1.0 / np.rate_hz);
         }
         let started = Instant::now();
-        let out = cap.start_scan(ros.now())?;
+        let start_stamp = ros.now();
+        let out = cap.start_scan(start_stamp)?;
         sink.publish(ros, out)?;
         let scan_id = cap.scan_id().unwrap_or_default().to_string();
         let expected = cap.num_frames() as u32;
@@ -216,6 +246,9 @@ pub fn run_capture_while(
                 }
             }
             serve(ros, &capture_srv, &mut action, cap, &mut goal_requested);
+            for ev in sink.scan_ends(ros) {
+                ends.on_end(ev);
+            }
             if let Some((id, _)) = &goal {
                 if last_feedback.is_none_or(|t| t.elapsed() >= FEEDBACK_PERIOD) || !cap.scanning() {
                     action.feedback(
@@ -236,28 +269,59 @@ pub fn run_capture_while(
             });
         }
         if let Some((id, _)) = goal {
-            let message = match stopped {
-                Some(why) => format!("{why} after {sent} of {expected} frame pairs"),
-                None if dropped > 0 => {
-                    format!("{dropped} of {expected} frame pairs could not be published")
+            let (status, result) = match stopped {
+                Some(why) => (
+                    GoalStatusEnum::Aborted,
+                    ScanResult {
+                        scan_id: scan_id.clone(),
+                        frame_count: sent,
+                        dropped_frames: dropped,
+                        message: format!("{why} after {sent} of {expected} frame pairs"),
+                    },
+                ),
+                // The goal ends when line_matcher says how it ended the scan, or
+                // when no matcher is there, or after matcher_wait_s.
+                None => {
+                    let scanned = CapturedScan {
+                        scan_id: scan_id.clone(),
+                        start: start_stamp,
+                        frames_sent: sent,
+                        frames_expected: expected,
+                        unpublished: dropped,
+                    };
+                    let wait = EndWait::new(scanned, Time::now(), p.matcher_wait_s);
+                    loop {
+                        for ev in sink.scan_ends(ros) {
+                            ends.on_end(ev);
+                        }
+                        let now = Time::now();
+                        if let Waited::Done(s, r) =
+                            wait.step(&mut ends, sink.matcher_present(ros), now)
+                        {
+                            break (s, r);
+                        }
+                        let cut = if ros.stopping() {
+                            Some("the capture node is shutting down")
+                        } else if action.goals.cancel_requested() {
+                            Some("canceled through ~/scan")
+                        } else if !active(ros) {
+                            deactivated = true;
+                            Some(DEACTIVATED)
+                        } else {
+                            None
+                        };
+                        if let Some(why) = cut {
+                            break (GoalStatusEnum::Succeeded, wait.cut_short(now, why));
+                        }
+                        serve(ros, &capture_srv, &mut action, cap, &mut goal_requested);
+                        std::thread::sleep(Duration::from_millis(10));
+                    }
                 }
-                None => format!("{expected} frame pairs published"),
             };
-            let status = if stopped.is_some() {
-                GoalStatusEnum::Aborted
-            } else {
-                GoalStatusEnum::Succeeded
-            };
-            action.finish(
-                id,
-                status,
-                ScanResult {
-                    scan_id: scan_id.clone(),
-                    frame_count: sent,
-                    dropped_frames: dropped,
-                    message,
-                },
-            );
+            if status == GoalStatusEnum::Aborted && stopped.is_none() {
+                eprintln!("[{name}] ~/scan: goal aborted: {}", result.message);
+            }
+            action.finish(id, status, result);
         }
         if stopped.is_none() {
             eprintln!(

@@ -73,7 +73,7 @@ impl Chain {
                 self.matcher.on_tf(tf.clone());
                 self.mesh.on_tf(tf);
             }
-            (_, Msg::ScanEvent(ev)) => {
+            (topics::SCAN_EVENTS, Msg::ScanEvent(ev)) => {
                 self.mesh.on_scan_event(ev.clone());
                 next.extend(self.matcher.on_scan_event(ev));
             }

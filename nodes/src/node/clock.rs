@@ -105,7 +105,8 @@ impl NodeClock {
 }
 
 /// Reads `/clock` into a [`NodeClock`] on a thread of its own (the latest
-/// sample every 2 ms), until dropped or the node's shutdown flag is set.
+/// sample, woken by each one that arrives, [`super::wake`]), until dropped or
+/// the node's shutdown flag is set (seen within [`super::wake::IDLE_WAIT`]).
 pub struct ClockReader {
     stop: Arc<AtomicBool>,
 }
@@ -114,7 +115,7 @@ impl ClockReader {
     /// Starts reading `sub` (a `/clock` subscription, best effort keep last 1
     /// as rclcpp's `ClockQoS`) into `clock`; `node` names the node in warnings.
     pub fn start(
-        sub: ros2_client::Subscription<Clock>,
+        mut sub: ros2_client::Subscription<Clock>,
         clock: NodeClock,
         node: &str,
         node_stopping: Arc<AtomicBool>,
@@ -125,6 +126,7 @@ impl ClockReader {
         std::thread::Builder::new()
             .name("clock".into())
             .spawn(move || {
+                let mut wake = super::wake::Wake::new(&who, vec![&mut sub]);
                 let mut bad = 0u64;
                 while !s.load(Ordering::SeqCst) && !node_stopping.load(Ordering::SeqCst) {
                     let mut latest = None;
@@ -144,7 +146,7 @@ impl ClockReader {
                     if let Some(t) = latest {
                         clock.on_clock(t);
                     }
-                    std::thread::sleep(std::time::Duration::from_millis(2));
+                    wake.wait(super::wake::IDLE_WAIT);
                 }
             })
             .map_err(|e| NodeError::other("/clock thread", e.to_string()))?;

@@ -17,9 +17,10 @@
 //!   a reader is matched, then with one copy. Each hosted node has its own ROS
 //!   node (name, parameter services, `/diagnostics`).
 //! - A hosted node subscribes to nothing over DDS: the container hosts every
-//!   producer of what its nodes consume.
+//!   producer of what its nodes consume. The matcher's scan ends go back to the
+//!   capture (its `~/scan` goals) through a channel of their own.
 
-use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender, SyncSender};
 use std::time::{Duration, Instant};
 
 use msgs::builtin_interfaces::Time;
@@ -36,6 +37,7 @@ use super::line_matcher::{LineMatcher, MatcherParams};
 use super::mesh_publisher::{MeshParamsNode, MeshPublisher};
 use super::params::{NodeParams, ParamSpec, Range};
 use super::ros::{NodeArgs, RosNode};
+use super::wake::IDLE_WAIT;
 use super::{topics, Msg, NodeError, Out};
 
 /// Parameters of `scanner_container` itself (the hosted nodes' own come from
@@ -87,6 +89,7 @@ fn always_published(topic: &str) -> bool {
     matches!(
         topic,
         topics::SCAN_EVENTS
+            | topics::SCAN_ENDS
             | topics::FRAME_INFO
             | topics::LEFT_INFO
             | topics::RIGHT_INFO
@@ -110,9 +113,12 @@ fn publish_external(ros: &mut RosNode, outs: &[Out]) -> Result<usize, NodeError>
     ros.publish(wanted)
 }
 
-/// The capture's side: messages to the chain thread, and to DDS readers.
+/// The capture's side: messages to the chain thread, and to DDS readers; the
+/// in-process matcher's scan ends back.
 pub struct ContainerSink {
     tx: SyncSender<Vec<Out>>,
+    ends: Receiver<ScanEvent>,
+    chain_gone: bool,
 }
 
 impl CaptureSink for ContainerSink {
@@ -122,6 +128,23 @@ impl CaptureSink for ContainerSink {
             .send(outs)
             .map_err(|_| NodeError::other("scanner_container", "the in-process nodes stopped"))?;
         Ok(failed)
+    }
+    fn scan_ends(&mut self, _ros: &RosNode) -> Vec<ScanEvent> {
+        let mut out = Vec::new();
+        loop {
+            match self.ends.try_recv() {
+                Ok(ev) => out.push(ev),
+                Err(mpsc::TryRecvError::Empty) => return out,
+                Err(mpsc::TryRecvError::Disconnected) => {
+                    self.chain_gone = true;
+                    return out;
+                }
+            }
+        }
+    }
+    fn matcher_present(&self, _ros: &RosNode) -> bool {
+        // The chain thread hosts the matcher until it has done its scans.
+        !self.chain_gone
     }
     fn local_subscribers(&self, topic: &str) -> usize {
         match topic {
@@ -180,10 +203,26 @@ pub fn load_hosted<P: NodeParams>(args: &NodeArgs) -> Result<(NodeArgs, P), Node
     Ok((a, p))
 }
 
-/// A channel from the capture to the chain, and the capture's sink of it.
-pub fn channel(depth: u32) -> (ContainerSink, Receiver<Vec<Out>>) {
+/// The chain's ends of the channels with the capture: its messages in, the
+/// matcher's scan ends back (for the capture's `~/scan` goals).
+pub struct ChainPorts {
+    pub rx: Receiver<Vec<Out>>,
+    pub ends: Sender<ScanEvent>,
+}
+
+/// A channel from the capture to the chain and one back, and the capture's
+/// sink of them.
+pub fn channel(depth: u32) -> (ContainerSink, ChainPorts) {
     let (tx, rx) = mpsc::sync_channel(depth.max(1) as usize);
-    (ContainerSink { tx }, rx)
+    let (ends_tx, ends_rx) = mpsc::channel();
+    (
+        ContainerSink {
+            tx,
+            ends: ends_rx,
+            chain_gone: false,
+        },
+        ChainPorts { rx, ends: ends_tx },
+    )
 }
 
 /// What the chain thread did.
@@ -199,9 +238,10 @@ pub struct ChainSummary {
 /// signal comes.
 pub fn run_chain(
     args: &NodeArgs,
-    rx: Receiver<Vec<Out>>,
+    ports: ChainPorts,
     cp: &ContainerParams,
 ) -> Result<ChainSummary, NodeError> {
+    let ChainPorts { rx, ends } = ports;
     let record = cp.record.as_str();
     let (am, pm) = load_hosted::<MatcherParams>(args)?;
     let (ar, pr) = load_hosted::<RefinerParams>(args)?;
@@ -211,6 +251,7 @@ pub fn run_chain(
     let mut ros_mesh = RosNode::new(&amesh, &pmesh)?;
     ros_m.advertise(topics::FLOW_ROUGH, &Msg::Image(Default::default()))?;
     ros_m.advertise(topics::SCAN_EVENTS, &Msg::ScanEvent(Default::default()))?;
+    ros_m.advertise(topics::SCAN_ENDS, &Msg::ScanEvent(Default::default()))?;
     ros_r.advertise(topics::FLOW_REFINED, &Msg::Image(Default::default()))?;
     ros_mesh.advertise(topics::POINTS, &Msg::Cloud(Default::default()))?;
     ros_mesh.advertise(topics::MESH, &Msg::Mesh(Default::default()))?;
@@ -267,7 +308,9 @@ pub fn run_chain(
             break;
         }
         let mut produced = Vec::new();
-        match rx.recv_timeout(Duration::from_millis(5)) {
+        // Woken by the capture's next batch; at most IDLE_WAIT for the
+        // matcher's timeouts (complete_wait_s, idle_timeout_s) and signals.
+        match rx.recv_timeout(IDLE_WAIT) {
             Ok(batch) => {
                 capture_scan.see(&batch);
                 record_outs(&batch);
@@ -298,6 +341,12 @@ pub fn run_chain(
             produced.extend(verdicts);
         }
         if !produced.is_empty() {
+            for o in &produced {
+                if let (topics::SCAN_ENDS, Msg::ScanEvent(ev)) = (o.topic, &o.msg) {
+                    // The capture may have ended already: nobody to tell.
+                    let _ = ends.send(ev.clone());
+                }
+            }
             record_outs(&produced);
             let (m, r, mesh, verdicts) = split4(produced);
             if let Some((_, ros_i)) = &mut inspector {
@@ -440,7 +489,7 @@ fn split4(outs: Vec<Out>) -> (Vec<Out>, Vec<Out>, Vec<Out>, Vec<Out>) {
     let (mut m, mut r, mut mesh, mut insp) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for o in outs {
         match o.topic {
-            topics::FLOW_ROUGH | topics::SCAN_EVENTS => m.push(o),
+            topics::FLOW_ROUGH | topics::SCAN_EVENTS | topics::SCAN_ENDS => m.push(o),
             topics::FLOW_REFINED => r.push(o),
             topics::VERDICT | topics::DEVIATION => insp.push(o),
             _ => mesh.push(o),

@@ -8,6 +8,7 @@
 
 use msgs::sensor_msgs::Image;
 use msgs::visualization_msgs::Marker;
+use ros2_client::dds::rustdds::mio1::event::Source;
 use ros2_client::Subscription;
 
 use super::mesh_publisher::MeshPublisher;
@@ -42,6 +43,11 @@ impl GroundTruthSubs {
             m.on_ground_truth_mesh(mk);
         }
         any
+    }
+
+    /// The two subscriptions, for an idle wait ([`super::wake`]).
+    pub fn sources(&mut self) -> [&mut dyn Source; 2] {
+        [&mut self.flow, &mut self.mesh]
     }
 
     /// Drops what came (an inactive node); whether anything came.

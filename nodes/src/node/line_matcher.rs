@@ -7,7 +7,8 @@
 //! scan ends at COMPLETE when every pair is in, else when the missing pairs have
 //! come or `complete_wait_s` after COMPLETE (frames and events are separate
 //! topics: the last pairs may arrive after COMPLETE); it then publishes
-//! `flow/rough` (`32FC2`, NaN invalid) stamped with the scan's stamp. Pairs of a
+//! `flow/rough` (`32FC2`, NaN invalid) stamped with the scan's stamp, and on
+//! `scan_ends` how the scan ended (see [`super::matcher_end`]). Pairs of a
 //! scan whose START has not arrived yet are held for it (bounded).
 
 use std::collections::BTreeMap;
@@ -609,6 +610,7 @@ impl LineMatcher {
             f64::from(scan.received) / scan.expected as f64
         };
         let mut out = Vec::new();
+        let mut early_message = None;
         if early {
             let abort = coverage < self.params.min_coverage;
             let missing = scan.expected.saturating_sub(scan.received as usize);
@@ -630,20 +632,16 @@ impl LineMatcher {
                 }
             );
             eprintln!("[{NODE}] scan {}: {message}", scan.id);
-            out.push(Out::new(
+            let event = if abort {
+                ScanEvent::ABORT
+            } else {
+                ScanEvent::COMPLETE
+            };
+            out.push(end_event(
                 topics::SCAN_EVENTS,
-                Msg::ScanEvent(ScanEvent {
-                    header: scan.header.clone(),
-                    scan_id: scan.id.clone(),
-                    event: if abort {
-                        ScanEvent::ABORT
-                    } else {
-                        ScanEvent::COMPLETE
-                    },
-                    frame_count: scan.received,
-                    line_positions: scan.expected as u32,
-                    message,
-                }),
+                &scan,
+                event,
+                message.clone(),
             ));
             if abort {
                 // An empty flow under the scan's stamp ends the scan in the
@@ -661,10 +659,13 @@ impl LineMatcher {
                     ended,
                     aborted: true,
                 });
+                out.push(end_event(topics::SCAN_ENDS, &scan, event, message));
                 return out;
             }
+            early_message = Some(message);
         }
         if let Err(e) = drain(&mut scan, 0) {
+            out.push(matcher_error(&scan, &e));
             self.drops.drop(NODE, "matcher error", e);
             return out;
         }
@@ -674,9 +675,14 @@ impl LineMatcher {
                 scan.id, scan.lost, scan.expected
             );
         }
+        // How the scan ended, made before `finish` consumes the matcher.
+        let mut end = end_msg(&scan, ScanEvent::COMPLETE, String::new());
         let result = match scan.matcher.finish() {
             Ok(r) => r,
             Err(e) => {
+                end.event = ScanEvent::ABORT;
+                end.message = format!("line_matcher: matcher error: {e}");
+                out.push(Out::new(topics::SCAN_ENDS, Msg::ScanEvent(end)));
                 self.drops.drop(NODE, "matcher error", e);
                 return out;
             }
@@ -689,12 +695,24 @@ impl LineMatcher {
             ended,
             aborted: false,
         };
+        let message = early_message.unwrap_or_else(|| {
+            format!(
+                "line_matcher: ended: {}, {} of {} pairs lost, {} valid pixels",
+                ended.name(),
+                report.frames_lost,
+                scan.expected,
+                report.valid_pixels
+            )
+        });
         self.reports.push(report);
         match flow_to_image(&result.flow, scan.header.clone()) {
             // The flow first: a node that ends its scan on the event finds it in.
             Ok(img) => out.insert(0, Out::new(topics::FLOW_ROUGH, Msg::Image(img))),
             Err(e) => self.drops.drop(NODE, "matcher error", e),
         }
+        // Last: how the scan ended, for the capture's `~/scan` goal.
+        end.message = message;
+        out.push(Out::new(topics::SCAN_ENDS, Msg::ScanEvent(end)));
         out
     }
 
@@ -705,6 +723,35 @@ impl LineMatcher {
             _ => None,
         })
     }
+}
+
+/// A `ScanEvent` on `topic` about the end of `scan`, under its START stamp:
+/// `frame_count` = the pairs that came, `line_positions` = those announced.
+fn end_event(topic: &'static str, scan: &ScanState, event: u8, message: String) -> Out {
+    Out::new(topic, Msg::ScanEvent(end_msg(scan, event, message)))
+}
+
+/// The `ScanEvent` of [`end_event`].
+fn end_msg(scan: &ScanState, event: u8, message: String) -> ScanEvent {
+    ScanEvent {
+        header: scan.header.clone(),
+        scan_id: scan.id.clone(),
+        event,
+        frame_count: scan.received,
+        line_positions: scan.expected as u32,
+        message,
+    }
+}
+
+/// The end of a scan the matcher could not finish (no flow): an ABORT on
+/// `scan_ends`, so that a `~/scan` goal does not wait for it.
+fn matcher_error(scan: &ScanState, e: &impl std::fmt::Display) -> Out {
+    end_event(
+        topics::SCAN_ENDS,
+        scan,
+        ScanEvent::ABORT,
+        format!("line_matcher: matcher error: {e}"),
+    )
 }
 
 /// Whether every expected pair of the scan has been pushed or is pending.

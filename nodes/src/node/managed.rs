@@ -23,20 +23,21 @@
 //! done or a signal comes, then cleans up. Either way it lingers before it exits
 //! ([`RosNode::linger`]); managed, it answers `~/get_state` (finalized) meanwhile.
 
-use std::time::Duration;
-
 use msgs::diagnostic_msgs::KeyValue;
+use ros2_client::dds::rustdds::mio1::event::Source;
 
 use super::lifecycle::{Callback, CallbackReturn, State};
 use super::lifecycle_services::{idle_status, LifecycleServices, STATE_KEY};
 use super::params::NodeParams;
 use super::ros::{parse_managed_args, RosNode};
+use super::wake::{Wake, IDLE_WAIT};
 use super::NodeError;
 
 /// What one round of processing came to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Round {
-    /// Nothing came: the loop sleeps a little.
+    /// Nothing came: the loop waits for a sample on the node's
+    /// [`ManagedNode::wake_sources`], at most [`IDLE_WAIT`].
     Idle,
     /// Something was processed: the loop goes on at once.
     Busy,
@@ -100,6 +101,14 @@ pub trait ManagedNode: Sized {
         lifecycle: Option<&mut LifecycleServices>,
     ) -> Result<Round, NodeError>;
 
+    /// The subscriptions whose samples end an idle wait (every one that
+    /// [`ManagedNode::step`] or [`ManagedNode::idle`] reads). A node with none
+    /// paces its idle rounds itself (the bag player sleeps until its next
+    /// message is due): the loop then goes on at once.
+    fn wake_sources(&mut self) -> Vec<&mut dyn Source> {
+        Vec::new()
+    }
+
     /// Whether a node asked to stop (SIGINT / SIGTERM) may end now (a recorder
     /// waits for the products of scans that ended); until then it keeps stepping.
     fn may_stop(&mut self, _ros: &mut RosNode) -> bool {
@@ -155,6 +164,25 @@ pub fn on_transition<N: ManagedNode>(
     }
 }
 
+/// The wait of an idle loop on `conf`'s subscriptions (none: an unconfigured
+/// managed node waits for its lifecycle requests).
+fn make_wake<N: ManagedNode>(name: &str, conf: Option<&mut N>) -> Option<Wake> {
+    conf.map(|c| Wake::new(name, c.wake_sources()))
+}
+
+/// An idle round's wait: for a sample, at most [`IDLE_WAIT`]; after an active
+/// `step` of a node without wake sources not at all (`self_paced`: it paces
+/// itself), else [`IDLE_WAIT`].
+fn idle_wait(wake: &mut Option<Wake>, self_paced: bool) {
+    match wake {
+        Some(w) if w.sources() == 0 && self_paced => {}
+        Some(w) => {
+            w.wait(IDLE_WAIT);
+        }
+        None => std::thread::sleep(IDLE_WAIT),
+    }
+}
+
 /// The main of node `N`: command line, DDS node, then the loop (managed with
 /// `--managed` or `managed: true`, see the module's documentation).
 pub fn run<N: ManagedNode>() -> Result<(), NodeError> {
@@ -177,13 +205,19 @@ pub fn run<N: ManagedNode>() -> Result<(), NodeError> {
     };
     ros.accept_param_updates();
     let mut lingered = false;
+    // Registered anew after each lifecycle request (configure and activate
+    // make the subscriptions, cleanup drops them).
+    let mut wake = make_wake(&name, conf.as_mut());
     let mut result = loop {
         if ros.stopping() && conf.as_mut().is_none_or(|c| c.may_stop(&mut ros)) {
             break Ok(());
         }
         let mut busy = false;
         if let Some(lc) = lifecycle.as_mut() {
-            busy |= lc.serve(|cb| on_transition(&mut ros, &mut conf, cb));
+            if lc.serve(|cb| on_transition(&mut ros, &mut conf, cb)) {
+                busy = true;
+                wake = make_wake(&name, conf.as_mut());
+            }
             match lc.state() {
                 State::Finalized => break Ok(()),
                 State::Active => {}
@@ -193,7 +227,7 @@ pub fn run<N: ManagedNode>() -> Result<(), NodeError> {
                         busy |= c.idle(&mut ros);
                     }
                     if !busy {
-                        std::thread::sleep(Duration::from_millis(5));
+                        idle_wait(&mut wake, false);
                     }
                     continue;
                 }
@@ -204,7 +238,7 @@ pub fn run<N: ManagedNode>() -> Result<(), NodeError> {
             break Ok(());
         };
         match c.step(&mut ros, lifecycle.as_mut()) {
-            Ok(Round::Idle) if !busy => std::thread::sleep(Duration::from_millis(2)),
+            Ok(Round::Idle) if !busy => idle_wait(&mut wake, true),
             Ok(Round::Idle | Round::Busy) => {}
             Ok(Round::Done) => break Ok(()),
             Ok(Round::DoneLingered) => {

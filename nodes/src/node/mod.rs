@@ -21,6 +21,7 @@ pub mod lifecycle;
 pub mod lifecycle_services;
 pub mod line_matcher;
 pub mod managed;
+pub mod matcher_end;
 pub mod mesh_publisher;
 pub mod param_services;
 pub mod param_table;
@@ -31,6 +32,7 @@ pub mod scan_action;
 pub mod scan_ledger;
 pub mod sim_scene;
 pub mod stereo_capture;
+pub mod wake;
 
 use std::collections::BTreeMap;
 
@@ -56,6 +58,9 @@ pub mod topics {
     pub const PROJECTOR_INFO: &str = "projector/camera_info";
     pub const FRAME_INFO: &str = "frame_info";
     pub const SCAN_EVENTS: &str = "scan_events";
+    /// `line_matcher`'s end of every scan (`ScanEvent` COMPLETE or ABORT under
+    /// the START stamp), which the capture's `~/scan` goals wait for.
+    pub const SCAN_ENDS: &str = "scan_ends";
     pub const FLOW_ROUGH: &str = "flow/rough";
     pub const FLOW_REFINED: &str = "flow/refined";
     pub const POINTS: &str = "points";

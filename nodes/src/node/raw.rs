@@ -3,6 +3,7 @@
 //! publishers, and the QoS of each topic as rosbag2 describes it.
 
 use msgs::RosMessage;
+use ros2_client::dds::rustdds::mio1::event::Source;
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{Publisher, QosProfile, Subscription};
 use std::time::Duration;
@@ -25,7 +26,7 @@ pub fn qos_desc_for(topic: &str) -> bag::QosDesc {
             ..bag::QosDesc::reliable(4)
         },
         topics::FRAME_INFO => bag::QosDesc::reliable(256),
-        topics::SCAN_EVENTS | topics::VERDICT => bag::QosDesc::reliable(32),
+        topics::SCAN_EVENTS | topics::SCAN_ENDS | topics::VERDICT => bag::QosDesc::reliable(32),
         // rclcpp::ClockQoS (what rclcpp's TimeSource reads and rosbag2's player
         // writes /clock with): best effort, keep last 1.
         topics::CLOCK => bag::QosDesc {
@@ -60,9 +61,14 @@ pub fn qos_from_desc(d: &bag::QosDesc) -> QosProfile {
 /// time (ns since the epoch, when the sample carries one).
 pub trait RawSubscription {
     fn take_raw(&self, bad: &mut u64) -> Vec<(Vec<u8>, Option<i64>)>;
+    /// The subscription as an event source, for an idle wait ([`super::wake`]).
+    fn wake_source(&mut self) -> &mut dyn Source;
 }
 
 impl<M: RosMessage + 'static> RawSubscription for Subscription<M> {
+    fn wake_source(&mut self) -> &mut dyn Source {
+        self
+    }
     fn take_raw(&self, bad: &mut u64) -> Vec<(Vec<u8>, Option<i64>)> {
         let mut out = Vec::new();
         for _ in 0..256 {

@@ -5,7 +5,9 @@
 //! Goal life cycle, as in ROS 2's action design: a goal is ACCEPTED when the
 //! capture can take it (`start: trigger`, no scan running or pending, scans left,
 //! a known object), else rejected; it becomes EXECUTING when its scan starts;
-//! SUCCEEDED when the scan's COMPLETE is published; CANCELED when a cancel request
+//! after the scan's COMPLETE, SUCCEEDED (or ABORTED) with `line_matcher`'s end
+//! of the scan ([`super::matcher_end`], the capture loop waits for it, bounded);
+//! CANCELED when a cancel request
 //! reaches it (an accepted goal at once, an executing one after its scan is
 //! aborted with a `ScanEvent` ABORT); ABORTED when the scan could not run (e.g. the
 //! requested object failed to render). Result requests for goals still running are

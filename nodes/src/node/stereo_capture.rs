@@ -57,6 +57,7 @@ pub struct CaptureParams {
     pub wait_timeout_s: f64,
     pub start_delay_s: f64,
     pub linger_s: f64,
+    pub matcher_wait_s: f64,
     pub prerender: bool,
     pub preview_decimation: u32,
 }
@@ -88,6 +89,7 @@ impl Default for CaptureParams {
             wait_timeout_s: 30.0,
             start_delay_s: 0.5,
             linger_s: 1.0,
+            matcher_wait_s: 10.0,
             prerender: false,
             preview_decimation: 8,
         }
@@ -124,6 +126,7 @@ impl NodeParams for CaptureParams {
             ParamSpec { name: "wait_timeout_s", description: "longest wait for subscribers before scanning anyway", unit: "s", range: Range::Num(0.0, 3600.0) },
             ParamSpec { name: "start_delay_s", description: "pause after the static messages and before the first scan", unit: "s", range: Range::Num(0.0, 3600.0) },
             ParamSpec { name: "linger_s", description: "time to keep running after the last scan so reliable messages are delivered", unit: "s", range: Range::Num(0.0, 3600.0) },
+            ParamSpec { name: "matcher_wait_s", description: "a ~/scan goal ends when line_matcher says on scan_ends how it ended the goal's scan; after the capture's COMPLETE, the longest wait for that (line_matcher's idle_timeout_s, complete_wait_s and the time to finish the flow, with margin) before the result says it gave up; no wait when no line_matcher publishes scan_ends", unit: "s", range: Range::Num(0.0, 3600.0) },
             ParamSpec { name: "prerender", description: "source sim: synthesise the whole sweep into memory once (2 x width x height bytes per line position: 1.78 GB at full size, 640 positions) so the frames go out at the camera rate even when synthesis alone is slower than that", unit: "bool", range: Range::Any },
             ParamSpec { name: "preview_decimation", description: "every Nth frame pair (frame index divisible by N) also goes out on left/image_preview and right/image_preview, best effort, for viewers (the rerun bridge); 0 = no preview", unit: "1", range: Range::Num(0.0, 100000.0) },
         ];

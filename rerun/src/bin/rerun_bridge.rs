@@ -6,10 +6,12 @@ use std::time::{Duration, Instant};
 
 use linematch_nodes::node::params::NodeParams;
 use linematch_nodes::node::ros::{exit_code, parse_args, take_all, RosNode};
+use linematch_nodes::node::wake::{Wake, IDLE_WAIT};
 use linematch_nodes::node::{topics, NodeError};
 use linematch_rerun::{log_bag, open_recording, BridgeParams, FlowKind, RerunBridge, NODE};
 use msgs::diagnostic_msgs::KeyValue;
 use msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
+use ros2_client::dds::rustdds::mio1::event::Source;
 use ros2_client::Subscription;
 
 struct Subs {
@@ -27,6 +29,35 @@ struct Subs {
     verdict: Subscription<msgs::linematch_msgs::InspectionVerdict>,
     truth_flow: Subscription<Image>,
     truth_mesh: Subscription<msgs::visualization_msgs::Marker>,
+}
+
+impl Subs {
+    /// Every subscription, for the idle wait ([`Wake`]).
+    fn sources(&mut self) -> Vec<&mut dyn Source> {
+        let [i0, i1, i2] = &mut self.infos;
+        let [r0, r1] = &mut self.raw;
+        let [t0, t1] = &mut self.textures;
+        vec![
+            i0,
+            i1,
+            i2,
+            &mut self.tf,
+            &mut self.events,
+            &mut self.frame_info,
+            r0,
+            r1,
+            t0,
+            t1,
+            &mut self.rough,
+            &mut self.refined,
+            &mut self.points,
+            &mut self.mesh,
+            &mut self.deviation,
+            &mut self.verdict,
+            &mut self.truth_flow,
+            &mut self.truth_mesh,
+        ]
+    }
 }
 
 /// Takes every waiting message into the bridge; whether there was any.
@@ -114,7 +145,7 @@ fn run() -> Result<(), NodeError> {
         _ => eprintln!("[{name}] streaming to a spawned viewer"),
     }
     let mut b = RerunBridge::new(p.clone(), rec)?;
-    let subs = Subs {
+    let mut subs = Subs {
         infos: [
             ros.subscribe(topics::LEFT_INFO)?,
             ros.subscribe(topics::RIGHT_INFO)?,
@@ -147,6 +178,8 @@ fn run() -> Result<(), NodeError> {
         truth_flow: ros.subscribe(topics::GT_FLOW)?,
         truth_mesh: ros.subscribe(topics::GT_MESH)?,
     };
+    // Idle rounds wait for the next sample instead of polling.
+    let mut wake = Wake::new(&name, subs.sources());
     let start = Instant::now();
     let mut bad = 0u64;
     while !ros.stopping() && !b.finished() {
@@ -166,14 +199,14 @@ fn run() -> Result<(), NodeError> {
             )
         });
         if !busy {
-            std::thread::sleep(Duration::from_millis(2));
+            wake.wait(IDLE_WAIT);
         }
     }
     // Keep logging what is still in flight, then close the recording.
     let end = Instant::now() + Duration::from_secs_f64(p.linger_s.max(0.0));
     while Instant::now() < end && !ros.stopping() {
         if !poll(&subs, &mut b, start, &mut bad) {
-            std::thread::sleep(Duration::from_millis(10));
+            wake.wait(IDLE_WAIT.min(end.saturating_duration_since(Instant::now())));
         }
     }
     b.flush()?;
