@@ -51,7 +51,7 @@ impl Chain {
             (topics::RIGHT_INFO, Msg::CameraInfo(ci)) => b.on_camera_info(1, ci),
             (topics::PROJECTOR_INFO, Msg::CameraInfo(ci)) => b.on_camera_info(2, ci),
             (_, Msg::Tf(tf)) => b.on_tf(tf),
-            (_, Msg::ScanEvent(ev)) => b.on_scan_event(ev, now),
+            (topics::SCAN_EVENTS, Msg::ScanEvent(ev)) => b.on_scan_event(ev, now),
             (_, Msg::FrameInfo(fi)) => b.on_frame_info(fi),
             (topics::LEFT_IMAGE, Msg::Image(i)) => b.on_image_raw(0, i),
             (topics::RIGHT_IMAGE, Msg::Image(i)) => b.on_image_raw(1, i),
