@@ -12,6 +12,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+use linematch_nodes::node::ros::EXIT_ACK_WAIT;
+
 fn bin(n: &str) -> PathBuf {
     Path::new(env!("CARGO_BIN_EXE_linematch")).with_file_name(n)
 }
@@ -181,9 +183,14 @@ fn a_killed_and_restarted_capture_scans_again_through_the_running_nodes() {
 
 /// A capture killed mid-scan (SIGKILL: no COMPLETE, no ABORT) never leaves the
 /// matcher waiting: with `scans: 1` it ends the scan `idle_timeout_s` after the
-/// last pair and exits 0. The bound is the issue's: within idle_timeout_s + 1 s
-/// of the kill (the kill comes after the last pair, so this is a loose bound on
-/// the node; no speed is asserted).
+/// last pair and exits 0. The bounds are the issue's: the scan ends (the
+/// matcher's "ended: idle timeout" report) within idle_timeout_s + 1 s of the
+/// kill (the kill comes after the last pair, so this is a loose bound on the node;
+/// no speed is asserted). The exit may then take up to `EXIT_ACK_WAIT` more: the
+/// killed capture's reader of `scan_ends` stays matched until its lease runs out,
+/// and the matcher's last samples wait that long for its acknowledgement (it
+/// warns naming the topic). Regression: with that reader the old test's exit
+/// bound of idle_timeout_s + 1 s failed although the scan had ended in time.
 #[test]
 fn a_capture_killed_mid_scan_ends_the_matchers_scan_within_idle_timeout() {
     let dom = (120 + std::process::id() % 20).to_string();
@@ -220,11 +227,26 @@ fn a_capture_killed_mid_scan_ends_the_matchers_scan_within_idle_timeout() {
     cap.kill().unwrap();
     cap.wait().unwrap();
     let killed = Instant::now();
+    let matcher_log = logs.join("line_matcher.log");
+    let ended = |deadline: Duration| loop {
+        let text = std::fs::read_to_string(&matcher_log).unwrap_or_default();
+        if text.contains("ended: idle timeout") {
+            break Some(killed.elapsed());
+        }
+        if killed.elapsed() > deadline {
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let scan_end = ended(Duration::from_secs_f64(idle_s + 1.0));
+    // The exit: the scan's end, the bounded acknowledgement wait, linger 0, and
+    // 2 s for the process to wind down.
+    let exit_bound = Duration::from_secs_f64(idle_s + 1.0 + 2.0) + EXIT_ACK_WAIT;
     let status = loop {
         if let Some(s) = matcher.try_wait().unwrap() {
             break Some(s);
         }
-        if killed.elapsed() > Duration::from_secs_f64(idle_s + 1.0) {
+        if killed.elapsed() > exit_bound {
             break None;
         }
         std::thread::sleep(Duration::from_millis(20));
@@ -234,10 +256,18 @@ fn a_capture_killed_mid_scan_ends_the_matchers_scan_within_idle_timeout() {
         stop(matcher);
     }
     let log = logs_of(&logs);
+    let Some(scan_end) = scan_end else {
+        panic!(
+            "line_matcher did not end the scan within {:.1} s of the capture's kill\n{log}",
+            idle_s + 1.0
+        )
+    };
     let status = status.unwrap_or_else(|| {
-        panic!("line_matcher still waiting {waited:.1} s after the capture was killed\n{log}")
+        panic!("line_matcher still running {waited:.1} s after the capture was killed\n{log}")
     });
     assert!(status.success(), "{log}");
-    assert!(log.contains("ended: idle timeout"), "{log}");
-    eprintln!("line_matcher ended the killed capture's scan {waited:.2} s after the kill");
+    eprintln!(
+        "line_matcher ended the killed capture's scan {:.2} s after the kill and exited after {waited:.2} s",
+        scan_end.as_secs_f64()
+    );
 }
