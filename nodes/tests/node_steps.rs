@@ -813,6 +813,7 @@ fn mesh_publisher_publishes_only_the_points_within_max_uncertainty_mm() {
         &rough,
         &scan::uncertainty::UncertaintyModel::SHIPPED_REFINED,
         (bound_mm * 1e-3) as f32,
+        None,
     )
     .unwrap();
     let lib_kept = lib.flow.data.iter().filter(|f| f[0].is_finite()).count();

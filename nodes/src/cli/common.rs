@@ -331,7 +331,8 @@ impl UncertaintyOptions {
             eprintln!("{name}: no uncertainty model fitted, published unbounded");
             return Ok(flow);
         };
-        let b = scan::uncertainty::bound_flow(rig, &flow, rough, &model, (max_mm * 1e-3) as f32)?;
+        let b =
+            scan::uncertainty::bound_flow(rig, &flow, rough, &model, (max_mm * 1e-3) as f32, None)?;
         eprintln!(
             "{name}: {} points above {max_mm} mm or of unknown uncertainty removed",
             b.removed

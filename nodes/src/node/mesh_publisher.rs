@@ -22,6 +22,7 @@ use msgs::std_msgs::ColorRGBA;
 use msgs::tf2_msgs::TFMessage;
 use msgs::visualization_msgs::Marker;
 use scan::io::MeshFormat;
+use scan::matching::UndistortMap;
 use scan::pipeline::{measure, write_mesh_formats, Evaluation};
 use scan::recon::{grid_mesh, triangulate_flow, MeshParams, PointCloud};
 use scan::uncertainty::{bound_flow, UncertaintyModel};
@@ -351,6 +352,9 @@ impl MeshPublisher {
         let rig = self.rig.rig().map_err(|why| ("no rig", why))?.clone();
         let started = std::time::Instant::now();
         let rough = self.rough_flows.remove(&key);
+        // The left grid's undistortion, built once for the bound and the
+        // triangulation.
+        let left_map = UndistortMap::new(&rig.left);
         let (flow, uncertainty) = if self.params.max_uncertainty_mm > 0.0 {
             // σ from the rough flow's scatter (the models are fitted that way);
             // the refined flow's own scatter when its rough flow did not come.
@@ -371,6 +375,7 @@ impl MeshPublisher {
                 scatter_of,
                 &model,
                 (self.params.max_uncertainty_mm * 1e-3) as f32,
+                Some(&left_map),
             )
             .map_err(|e| ("size mismatch", e.to_string()))?;
             eprintln!(
@@ -381,8 +386,8 @@ impl MeshPublisher {
         } else {
             (flow, None)
         };
-        let cloud =
-            triangulate_flow(&rig, &flow, None).map_err(|e| ("size mismatch", e.to_string()))?;
+        let cloud = triangulate_flow(&rig, &flow, Some(&left_map))
+            .map_err(|e| ("size mismatch", e.to_string()))?;
         let mesh_params = MeshParams {
             max_edge_factor: self.params.max_edge_factor,
         };

@@ -15,6 +15,18 @@ pub struct UndistortMap {
 }
 
 impl UndistortMap {
+    /// `map` when given (a caller that reuses the grid's undistortion), else a
+    /// new map of `camera`.
+    pub fn given_or_new<'a>(
+        map: Option<&'a UndistortMap>,
+        camera: &Camera,
+    ) -> std::borrow::Cow<'a, UndistortMap> {
+        match map {
+            Some(m) => std::borrow::Cow::Borrowed(m),
+            None => std::borrow::Cow::Owned(UndistortMap::new(camera)),
+        }
+    }
+
     pub fn new(camera: &Camera) -> UndistortMap {
         let (w, h) = (camera.width_px as usize, camera.height_px as usize);
         let map = (0..w * h)

@@ -45,14 +45,8 @@ pub fn triangulate_flow(
             ),
         ));
     }
-    let owned;
-    let map = match left_map {
-        Some(m) => m,
-        None => {
-            owned = UndistortMap::new(&rig.left);
-            &owned
-        }
-    };
+    let map = UndistortMap::given_or_new(left_map, &rig.left);
+    let map = map.as_ref();
     let stereo = rig.stereo();
     let points_m = (0..h)
         .into_par_iter()

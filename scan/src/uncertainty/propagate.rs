@@ -39,14 +39,8 @@ pub fn point_sigma_m(
             ),
         ));
     }
-    let owned;
-    let map = match left_map {
-        Some(m) => m,
-        None => {
-            owned = UndistortMap::new(&rig.left);
-            &owned
-        }
-    };
+    let map = UndistortMap::given_or_new(left_map, &rig.left);
+    let map = map.as_ref();
     let stereo = rig.stereo();
     Ok((0..h)
         .into_par_iter()
@@ -125,12 +119,15 @@ pub struct Bounded {
 /// fitted for), σ by `model`, σ in metres through the triangulation of `flow`,
 /// and the pixels above `max_m` or of unknown σ removed from `flow`. Everything
 /// after it (cloud, mesh, metrics) then sees only the points the bound keeps.
+/// `left_map` may be passed in to share the left grid's undistortion with the
+/// triangulation that follows.
 pub fn bound_flow(
     rig: &Rig,
     flow: &FlowImage,
     scatter_of: &FlowImage,
     model: &super::UncertaintyModel,
     max_m: f32,
+    left_map: Option<&UndistortMap>,
 ) -> Result<Bounded> {
     if (scatter_of.width, scatter_of.height) != (flow.width, flow.height) {
         return Err(Error::invalid(
@@ -142,7 +139,7 @@ pub fn bound_flow(
         ));
     }
     let scatter = super::local_scatter_px(scatter_of, &super::LocalScatterParams::default());
-    let mut sigma_m = point_sigma_m(rig, flow, &model.sigma_image_px(&scatter), None)?;
+    let mut sigma_m = point_sigma_m(rig, flow, &model.sigma_image_px(&scatter), left_map)?;
     let mut out = flow.clone();
     let mut removed = 0;
     for (f, s) in out.data.iter_mut().zip(sigma_m.iter_mut()) {
