@@ -13,6 +13,8 @@ gan_refiner:
     max_correction_px: 0.0
     # scans (flows or texture pairs) held while waiting for their partner [unit: 1; range: 1 – 1000]
     max_pending: 4
+    # after line_matcher announces a scan's end (scan_ends), wait at most this for the scan's rough flow and textures; then the scan is given up: logged, counted toward `scans` and in /diagnostics (`scans given up`), so a lost sample never leaves the node waiting [unit: s; range: 0.1 – 3600; settable at run time, from the next scan]
+    input_timeout_s: 30.0
     # flows to publish before exiting, 0 = run until stopped [unit: 1; range: 0 – 1000000000]
     scans: 0
     # time to keep running after the last scan so reliable messages are delivered [unit: s; range: 0 – 3600]

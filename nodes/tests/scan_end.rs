@@ -565,3 +565,100 @@ mod goal_end {
         assert!(ends.take(&format!("scan_{KEEP_ENDS:04}"), &start).is_some());
     }
 }
+
+/// The end `line_matcher` announces on `scan_ends` for a scan started at `t_s`.
+fn matcher_end(id: &str, t_s: f64) -> ScanEvent {
+    let mut ev = ScanEvent {
+        scan_id: id.into(),
+        event: ScanEvent::COMPLETE,
+        frame_count: PAIRS,
+        line_positions: PAIRS,
+        ..ScanEvent::default()
+    };
+    ev.header.stamp = sec(t_s);
+    ev
+}
+
+/// Regression: a replayed scan whose rough flow never reached `gan_refiner` left
+/// it, and `mesh_publisher` behind it, waiting until killed (the launch of
+/// `nodes/tests/bags.rs` hung 15 min on a loaded machine). Now each gives the
+/// scan up `input_timeout_s` after `line_matcher`'s end, counts it toward
+/// `scans` (so `scans: 1` ends) and says so; not a moment before.
+#[test]
+fn regression_a_lost_flow_is_given_up_input_timeout_s_after_the_matchers_end() {
+    let timeout_s = 30.0;
+    let mut refiner = GanRefiner::new(RefinerParams {
+        scans: 1,
+        input_timeout_s: timeout_s,
+        ..RefinerParams::default()
+    })
+    .unwrap();
+    let mut mesh = MeshPublisher::new(MeshParamsNode {
+        scans: 1,
+        input_timeout_s: timeout_s,
+        ..MeshParamsNode::default()
+    })
+    .unwrap();
+    let end = matcher_end("scan_0007", 5.0);
+    let mut start = end.clone();
+    start.event = ScanEvent::START;
+    mesh.on_scan_event(start);
+    let t0 = std::time::Instant::now();
+    refiner.on_scan_end(&end, t0);
+    mesh.on_scan_end(&end, t0);
+    let just_before = t0 + std::time::Duration::from_secs_f64(timeout_s - 0.001);
+    refiner.tick(just_before);
+    mesh.tick(just_before);
+    assert_eq!((refiner.given_up, mesh.given_up), (0, 0));
+    assert!(!refiner.finished() && !mesh.finished());
+    let after = t0 + std::time::Duration::from_secs_f64(timeout_s);
+    refiner.tick(after);
+    mesh.tick(after);
+    assert_eq!((refiner.given_up, mesh.given_up), (1, 1));
+    assert!(refiner.finished() && mesh.finished());
+    assert_eq!(refiner.scans_done(), 0, "nothing was published");
+    // Given up once: later ticks count nothing more.
+    refiner.tick(after + std::time::Duration::from_secs(100));
+    mesh.tick(after + std::time::Duration::from_secs(100));
+    assert_eq!((refiner.given_up, mesh.given_up), (1, 1));
+}
+
+/// A scan whose flow came is never given up, whichever of the flow and the
+/// matcher's end arrives first; and a scan whose START the mesh publisher
+/// missed is opened from the end, so it still ends.
+#[test]
+fn a_scan_whose_flow_came_is_not_given_up_and_a_lost_start_still_ends() {
+    let mut refiner = GanRefiner::new(RefinerParams {
+        input_timeout_s: 1.0,
+        ..RefinerParams::default()
+    })
+    .unwrap();
+    let t0 = std::time::Instant::now();
+    let later = t0 + std::time::Duration::from_secs(10);
+    // Flow first (pass-through: published at once), end after it.
+    let a = matcher_end("scan_0001", 1.0);
+    let flow = msgs::convert::flow_to_image(&scan::io::FlowImage::new_invalid(8, 6), a.header.clone())
+        .unwrap();
+    assert_eq!(refiner.on_rough(flow).len(), 1);
+    refiner.on_scan_end(&a, t0);
+    // End first, flow within the timeout.
+    let b = matcher_end("scan_0002", 2.0);
+    refiner.on_scan_end(&b, t0);
+    let flow = msgs::convert::flow_to_image(&scan::io::FlowImage::new_invalid(8, 6), b.header.clone())
+        .unwrap();
+    assert_eq!(refiner.on_rough(flow).len(), 1);
+    refiner.tick(later);
+    assert_eq!(refiner.given_up, 0);
+    assert_eq!(refiner.scans_done(), 2);
+
+    let mut mesh = MeshPublisher::new(MeshParamsNode {
+        scans: 1,
+        input_timeout_s: 1.0,
+        ..MeshParamsNode::default()
+    })
+    .unwrap();
+    mesh.on_scan_end(&matcher_end("scan_0003", 3.0), t0);
+    mesh.tick(later);
+    assert_eq!(mesh.given_up, 1);
+    assert!(mesh.finished());
+}

@@ -13,6 +13,7 @@ use linematch_nodes::node::params::NodeParams;
 use linematch_nodes::node::ros::{exit_code, take_all, RosNode};
 use linematch_nodes::node::{topics, Msg, NodeError};
 use msgs::diagnostic_msgs::KeyValue;
+use msgs::linematch_msgs::ScanEvent;
 use msgs::sensor_msgs::Image;
 use ros2_client::dds::rustdds::mio1::event::Source;
 use ros2_client::Subscription;
@@ -23,6 +24,8 @@ struct Configured {
     tl: Subscription<Image>,
     tr: Subscription<Image>,
     rough: Subscription<Image>,
+    /// `line_matcher`'s ends of scans: the start of each scan's input timeout.
+    ends: Subscription<ScanEvent>,
     /// Samples that could not be decoded.
     bad: u64,
 }
@@ -40,6 +43,7 @@ impl ManagedNode for Configured {
             tl: ros.subscribe(topics::LEFT_TEXTURE)?,
             tr: ros.subscribe(topics::RIGHT_TEXTURE)?,
             rough: ros.subscribe(topics::FLOW_ROUGH)?,
+            ends: ros.subscribe(topics::SCAN_ENDS)?,
             bad: 0,
         };
         ros.advertise(topics::FLOW_REFINED, &Msg::Image(Default::default()))?;
@@ -52,6 +56,7 @@ impl ManagedNode for Configured {
         for s in [&self.tl, &self.tr, &self.rough] {
             any |= !take_all(s, &mut self.bad).is_empty();
         }
+        any |= !take_all(&self.ends, &mut self.bad).is_empty();
         any
     }
 
@@ -82,13 +87,20 @@ impl ManagedNode for Configured {
             busy = true;
             ros.publish(self.r.on_rough(img))?;
         }
-        let (mode, done) = (self.r.mode(), self.r.scans_done());
+        let now = std::time::Instant::now();
+        for ev in take_all(&self.ends, &mut self.bad) {
+            busy = true;
+            self.r.on_scan_end(&ev, now);
+        }
+        self.r.tick(now);
+        let (mode, done, given_up) = (self.r.mode(), self.r.scans_done(), self.r.given_up);
         let r = &self.r;
         let managed_kv = state_kv(&lifecycle);
         ros.diagnostics(|| {
             let mut values = vec![
                 KeyValue::new("mode", mode),
                 KeyValue::new("flows published", done.to_string()),
+                KeyValue::new("scans given up", given_up.to_string()),
             ];
             values.extend(managed_kv);
             r.drops.status(&name, values)
@@ -97,7 +109,7 @@ impl ManagedNode for Configured {
     }
 
     fn wake_sources(&mut self) -> Vec<&mut dyn Source> {
-        vec![&mut self.tl, &mut self.tr, &mut self.rough]
+        vec![&mut self.tl, &mut self.tr, &mut self.rough, &mut self.ends]
     }
 
     fn linger_s(&self) -> f64 {

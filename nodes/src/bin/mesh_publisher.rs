@@ -29,6 +29,8 @@ struct Configured {
     infos: [Subscription<CameraInfo>; 3],
     tf: Subscription<TFMessage>,
     events: Subscription<ScanEvent>,
+    /// `line_matcher`'s ends of scans: the start of each scan's input timeout.
+    ends: Subscription<ScanEvent>,
     texture: Subscription<Image>,
     flow: Subscription<Image>,
     /// `flow/rough` beside a refined input when `max_uncertainty_mm` is set at
@@ -72,6 +74,7 @@ impl ManagedNode for Configured {
             ],
             tf: ros.subscribe(topics::TF_STATIC)?,
             events: ros.subscribe(topics::SCAN_EVENTS)?,
+            ends: ros.subscribe(topics::SCAN_ENDS)?,
             texture: ros.subscribe(topics::LEFT_TEXTURE)?,
             flow: ros.subscribe(m.input_topic())?,
             rough: if m.wants_rough_flow() {
@@ -93,6 +96,7 @@ impl ManagedNode for Configured {
     fn idle(&mut self, _ros: &mut RosNode) -> bool {
         let mut any = self.take_rig();
         any |= !take_all(&self.events, &mut self.bad).is_empty();
+        any |= !take_all(&self.ends, &mut self.bad).is_empty();
         any |= !take_all(&self.texture, &mut self.bad).is_empty();
         any |= !take_all(&self.flow, &mut self.bad).is_empty();
         if let Some(r) = &self.rough {
@@ -135,12 +139,22 @@ impl ManagedNode for Configured {
             // Files and metrics after the products are out.
             self.m.finish_pending();
         }
-        let done = self.m.scans_done();
+        // After the flows: an end heard with its flow in this round is done.
+        let now = std::time::Instant::now();
+        for ev in take_all(&self.ends, &mut self.bad) {
+            busy = true;
+            self.m.on_scan_end(&ev, now);
+        }
+        self.m.tick(now);
+        let (done, given_up) = (self.m.scans_done(), self.m.given_up);
         let name = ros.name().to_string();
         let m = &self.m;
         let managed_kv = state_kv(&lifecycle);
         ros.diagnostics(|| {
-            let mut values = vec![KeyValue::new("scans published", done.to_string())];
+            let mut values = vec![
+                KeyValue::new("scans published", done.to_string()),
+                KeyValue::new("scans given up", given_up.to_string()),
+            ];
             values.extend(managed_kv);
             m.drops.status(&name, values)
         });
@@ -155,6 +169,7 @@ impl ManagedNode for Configured {
             c,
             &mut self.tf,
             &mut self.events,
+            &mut self.ends,
             &mut self.texture,
             &mut self.flow,
         ];

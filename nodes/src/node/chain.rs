@@ -2,6 +2,8 @@
 //! one process, wired as their topics wire them over DDS, for driving a scan through
 //! the step functions without DDS (tests, tools).
 
+use std::time::Instant;
+
 use super::gan_refiner::GanRefiner;
 use super::line_matcher::LineMatcher;
 use super::mesh_publisher::MeshPublisher;
@@ -12,6 +14,9 @@ pub struct Chain {
     pub matcher: LineMatcher,
     pub refiner: GanRefiner,
     pub mesh: MeshPublisher,
+    /// The time of the last [`Chain::tick`]: when the scan ends delivered since
+    /// were heard.
+    now: Instant,
 }
 
 impl Chain {
@@ -20,7 +25,17 @@ impl Chain {
             matcher,
             refiner,
             mesh,
+            now: Instant::now(),
         }
+    }
+
+    /// The refiner's and the mesh publisher's input timeouts at `now`
+    /// ([`GanRefiner::tick`], [`MeshPublisher::tick`]); ends delivered after it
+    /// count from `now`.
+    pub fn tick(&mut self, now: Instant) {
+        self.now = now;
+        self.refiner.tick(now);
+        self.mesh.tick(now);
     }
 
     /// Delivers `outs` (what the capture published) to the nodes that subscribe to
@@ -76,6 +91,10 @@ impl Chain {
             (topics::SCAN_EVENTS, Msg::ScanEvent(ev)) => {
                 self.mesh.on_scan_event(ev.clone());
                 next.extend(self.matcher.on_scan_event(ev));
+            }
+            (topics::SCAN_ENDS, Msg::ScanEvent(ev)) => {
+                self.refiner.on_scan_end(&ev, self.now);
+                self.mesh.on_scan_end(&ev, self.now);
             }
             (_, Msg::FrameInfo(fi)) => next.extend(self.matcher.on_frame_info(fi)),
             (topics::LEFT_IMAGE, Msg::Image(i)) => next.extend(self.matcher.on_image(0, i)),

@@ -331,6 +331,7 @@ pub fn run_chain(
             Err(RecvTimeoutError::Timeout) => {}
             Err(RecvTimeoutError::Disconnected) => capture_done = true,
         }
+        chain.tick(std::time::Instant::now());
         let ticked = chain.matcher.tick(Time::now());
         if !ticked.is_empty() {
             produced.extend(ticked.iter().cloned());
@@ -514,6 +515,7 @@ fn diagnostics(ros_m: &mut RosNode, ros_r: &mut RosNode, ros_mesh: &mut RosNode,
             vec![
                 KeyValue::new("mode", mode),
                 KeyValue::new("flows published", done.to_string()),
+                KeyValue::new("scans given up", chain.refiner.given_up.to_string()),
             ],
         )
     });
@@ -522,7 +524,10 @@ fn diagnostics(ros_m: &mut RosNode, ros_r: &mut RosNode, ros_mesh: &mut RosNode,
     ros_mesh.diagnostics(|| {
         chain.mesh.drops.status(
             &name_mesh,
-            vec![KeyValue::new("scans published", done.to_string())],
+            vec![
+                KeyValue::new("scans published", done.to_string()),
+                KeyValue::new("scans given up", chain.mesh.given_up.to_string()),
+            ],
         )
     });
 }

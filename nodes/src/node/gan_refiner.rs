@@ -5,11 +5,13 @@
 //! flagged pass-through: the rough flow is republished unchanged at once, and
 //! `/diagnostics` says `mode: pass-through`.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::path::Path;
+use std::time::{Duration, Instant};
 
 use image::RgbImage;
 use msgs::convert::{flow_to_image, image_to_flow, image_to_rgb};
+use msgs::linematch_msgs::ScanEvent;
 use msgs::sensor_msgs::Image;
 use scan::refine::{RefineModel, Refiner, MAX_VALID_THRESHOLD_LOGIT};
 use serde::{Deserialize, Serialize};
@@ -27,6 +29,7 @@ pub struct RefinerParams {
     pub valid_threshold_logit: f64,
     pub max_correction_px: f64,
     pub max_pending: u32,
+    pub input_timeout_s: f64,
     pub scans: u32,
     pub linger_s: f64,
 }
@@ -40,6 +43,7 @@ impl Default for RefinerParams {
             valid_threshold_logit: 0.0,
             max_correction_px: 0.0,
             max_pending: 4,
+            input_timeout_s: 30.0,
             scans: 0,
             linger_s: 1.0,
         }
@@ -53,6 +57,7 @@ impl NodeParams for RefinerParams {
         "complete_holes",
         "valid_threshold_logit",
         "max_correction_px",
+        "input_timeout_s",
     ];
     fn specs() -> &'static [ParamSpec] {
         const S: &[ParamSpec] = &[
@@ -62,6 +67,7 @@ impl NodeParams for RefinerParams {
             ParamSpec { name: "valid_threshold_logit", description: "a refined pixel is valid where the model's validity logit exceeds this (0 = probability 0.5, the training's boundary; higher = fewer spurious points, lower coverage; the trade-off on the validation split is in models/README.md)", unit: "logit", range: Range::Num(-(MAX_VALID_THRESHOLD_LOGIT as f64), MAX_VALID_THRESHOLD_LOGIT as f64) },
             ParamSpec { name: "max_correction_px", description: "bound the refinement of each rough pixel to this correction (farther: the rough value; scan::refine::restrict::bounded_to_rough), so a model off its training distribution cannot move a measured point more; 0 = unbounded", unit: "px", range: Range::Num(0.0, 100.0) },
             ParamSpec { name: "max_pending", description: "scans (flows or texture pairs) held while waiting for their partner", unit: "1", range: Range::Num(1.0, 1000.0) },
+            ParamSpec { name: "input_timeout_s", description: "after line_matcher announces a scan's end (scan_ends), wait at most this for the scan's rough flow and textures; then the scan is given up: logged, counted toward `scans` and in /diagnostics (`scans given up`), so a lost sample never leaves the node waiting", unit: "s", range: Range::Num(0.1, 3600.0) },
             ParamSpec { name: "scans", description: "flows to publish before exiting, 0 = run until stopped", unit: "1", range: Range::Num(0.0, 1e9) },
             ParamSpec { name: "linger_s", description: "time to keep running after the last scan so reliable messages are delivered", unit: "s", range: Range::Num(0.0, 3600.0) },
         ];
@@ -83,6 +89,13 @@ pub struct GanRefiner {
     flows: BTreeMap<i64, Image>,
     pub drops: Drops,
     published: u32,
+    /// Scans whose end `line_matcher` announced and whose flow is not yet
+    /// published, by START stamp: the time to give them up.
+    deadlines: BTreeMap<i64, (String, Instant)>,
+    /// START stamps of the scans published lately (an end heard after the flow).
+    recent: VecDeque<i64>,
+    /// Scans given up ([`GanRefiner::tick`]).
+    pub given_up: u32,
 }
 
 const NODE: &str = "gan_refiner";
@@ -103,11 +116,14 @@ impl GanRefiner {
             flows: BTreeMap::new(),
             drops: Drops::default(),
             published: 0,
+            deadlines: BTreeMap::new(),
+            recent: VecDeque::new(),
+            given_up: 0,
         })
     }
 
     /// New values of the writable parameters (`complete_holes`,
-    /// `valid_threshold_logit`, `max_correction_px`), used from the next flow on (a flow is one
+    /// `valid_threshold_logit`, `max_correction_px`, `input_timeout_s`), used from the next flow on (a flow is one
     /// scan, refined at once); the other fields of `p` are ignored.
     pub fn set_params(&mut self, p: RefinerParams) -> Result<(), NodeError> {
         if let Some(Refiner::Model(m)) = self.refiner.as_mut() {
@@ -116,7 +132,75 @@ impl GanRefiner {
         self.params.valid_threshold_logit = p.valid_threshold_logit;
         self.params.complete_holes = p.complete_holes;
         self.params.max_correction_px = p.max_correction_px;
+        self.params.input_timeout_s = p.input_timeout_s;
         Ok(())
+    }
+
+    /// `line_matcher`'s end of a scan (`scan_ends`, under the scan's START
+    /// stamp), heard at `now`: unless the scan's flow is out already, the scan is
+    /// given up `input_timeout_s` later if its inputs have not come by then.
+    pub fn on_scan_end(&mut self, ev: &ScanEvent, now: Instant) {
+        let key = stamp_key(&ev.header.stamp);
+        if self.recent.contains(&key) {
+            return;
+        }
+        let at = now + Duration::from_secs_f64(self.params.input_timeout_s.max(0.0));
+        bounded_insert(&mut self.deadlines, key, (ev.scan_id.clone(), at), 64);
+    }
+
+    /// Gives up the scans whose inputs did not come within `input_timeout_s` of
+    /// their end: what came of them is dropped, the scan counts toward `scans`,
+    /// and the log and [`GanRefiner::given_up`] say so. Nothing is published for
+    /// it (the mesh publisher gives the scan up on its own timeout).
+    pub fn tick(&mut self, now: Instant) {
+        let due: Vec<i64> = self
+            .deadlines
+            .iter()
+            .filter(|(_, (_, at))| *at <= now)
+            .map(|(k, _)| *k)
+            .collect();
+        for key in due {
+            let Some((id, _)) = self.deadlines.remove(&key) else {
+                continue;
+            };
+            let had_flow = self.flows.remove(&key).is_some();
+            let textures = self.textures.remove(&key);
+            // A pass-through needs no textures.
+            let (left, right) = match textures {
+                _ if self.refiner.is_none() => (true, true),
+                Some(t) => (t.left.is_some(), t.right.is_some()),
+                None => (false, false),
+            };
+            let absent: Vec<&str> = [
+                (had_flow, "the rough flow"),
+                (left, "the left texture"),
+                (right, "the right texture"),
+            ]
+            .iter()
+            .filter(|(had, _)| !had)
+            .map(|(_, what)| *what)
+            .collect();
+            let missing = if absent.is_empty() {
+                "its refinement (failed, see the drops)".to_string()
+            } else {
+                absent.join(", ")
+            };
+            eprintln!(
+                "[{NODE}] warning: scan {id} given up, no flow published: {missing} missing {} s after line_matcher's end (input_timeout_s)",
+                self.params.input_timeout_s
+            );
+            self.given_up += 1;
+            self.mark_done(key);
+        }
+    }
+
+    /// A scan's flow went out (or the scan was given up): no deadline for it.
+    fn mark_done(&mut self, key: i64) {
+        self.deadlines.remove(&key);
+        if self.recent.len() >= 64 {
+            self.recent.pop_front();
+        }
+        self.recent.push_back(key);
     }
 
     /// `pass-through` or the refiner kind (`gan`).
@@ -129,8 +213,9 @@ impl GanRefiner {
         self.published
     }
 
+    /// Scans ended here: flows published and scans given up.
     pub fn finished(&self) -> bool {
-        self.params.scans > 0 && self.published >= self.params.scans
+        self.params.scans > 0 && self.published + self.given_up >= self.params.scans
     }
 
     /// A texture, left (`side` 0) or right (1).
@@ -184,10 +269,12 @@ impl GanRefiner {
             );
             self.textures.remove(&stamp_key(&img.header.stamp));
             self.published += 1;
+            self.mark_done(stamp_key(&img.header.stamp));
             return vec![Out::new(topics::FLOW_REFINED, Msg::Image(img))];
         }
         if self.refiner.is_none() {
             self.published += 1;
+            self.mark_done(stamp_key(&img.header.stamp));
             return vec![Out::new(topics::FLOW_REFINED, Msg::Image(img))];
         }
         let key = stamp_key(&img.header.stamp);
@@ -267,6 +354,7 @@ impl GanRefiner {
                     started.elapsed().as_secs_f64()
                 );
                 self.published += 1;
+                self.mark_done(key);
                 vec![Out::new(topics::FLOW_REFINED, Msg::Image(out))]
             }
             Err(e) => {

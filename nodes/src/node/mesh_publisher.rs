@@ -9,8 +9,9 @@
 //! default, any host), or in a folder its START event names (`B.exr`,
 //! `mesh.ply`; a shared file system). See [`super::ground_truth`].
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use image::RgbImage;
 use msgs::convert::{
@@ -45,6 +46,7 @@ pub struct MeshParamsNode {
     pub scans: u32,
     pub linger_s: f64,
     pub max_uncertainty_mm: f64,
+    pub input_timeout_s: f64,
 }
 
 impl Default for MeshParamsNode {
@@ -58,6 +60,7 @@ impl Default for MeshParamsNode {
             scans: 0,
             linger_s: 1.0,
             max_uncertainty_mm: 0.0,
+            input_timeout_s: 30.0,
         }
     }
 }
@@ -65,8 +68,12 @@ impl Default for MeshParamsNode {
 impl NodeParams for MeshParamsNode {
     const NODE: &'static str = "mesh_publisher";
     /// Applied from the next scan ([`MeshPublisher::set_params`]).
-    const WRITABLE: &'static [&'static str] =
-        &["output_dir", "max_edge_factor", "max_uncertainty_mm"];
+    const WRITABLE: &'static [&'static str] = &[
+        "output_dir",
+        "max_edge_factor",
+        "max_uncertainty_mm",
+        "input_timeout_s",
+    ];
     fn specs() -> &'static [ParamSpec] {
         const S: &[ParamSpec] = &[
             ParamSpec { name: "input", description: "which flow to triangulate: flow/refined or flow/rough", unit: "-", range: Range::Choice(&["refined", "rough"]) },
@@ -77,6 +84,7 @@ impl NodeParams for MeshParamsNode {
             ParamSpec { name: "scans", description: "scans to publish before exiting, 0 = run until stopped", unit: "1", range: Range::Num(0.0, 1e9) },
             ParamSpec { name: "linger_s", description: "time to keep running after the last scan so reliable messages are delivered", unit: "s", range: Range::Num(0.0, 3600.0) },
             ParamSpec { name: "max_uncertainty_mm", description: "publish only points whose standard uncertainty (k = 1, from the flow's local scatter) is known and at most this; the cloud then carries an `uncertainty` field (m); 0 = off", unit: "mm", range: Range::Num(0.0, 1000.0) },
+            ParamSpec { name: "input_timeout_s", description: "after line_matcher announces a scan's end (scan_ends), wait at most this for the scan's flow (the refiner's time included); then the scan is given up: logged, counted toward `scans` and in /diagnostics (`scans given up`), so a lost sample never leaves the node waiting", unit: "s", range: Range::Num(0.1, 3600.0) },
         ];
         S
     }
@@ -113,6 +121,13 @@ pub struct MeshPublisher {
     /// Scans published whose files and metrics are still to be made
     /// ([`MeshPublisher::finish_pending`]).
     pending: Vec<PendingScan>,
+    /// Scans whose end `line_matcher` announced and that have not ended here, by
+    /// START stamp: the time to give them up.
+    deadlines: BTreeMap<i64, (String, Instant)>,
+    /// START stamps of the scans ended here lately (an end heard after them).
+    recent: VecDeque<i64>,
+    /// Scans given up ([`MeshPublisher::tick`]).
+    pub given_up: u32,
 }
 
 /// A published scan's after-work: metrics against ground truth and the files,
@@ -153,6 +168,68 @@ impl MeshPublisher {
         self.params.output_dir = p.output_dir;
         self.params.max_edge_factor = p.max_edge_factor;
         self.params.max_uncertainty_mm = p.max_uncertainty_mm;
+        self.params.input_timeout_s = p.input_timeout_s;
+    }
+
+    /// `line_matcher`'s end of a scan (`scan_ends`, under its START stamp), heard
+    /// at `now`: unless the scan has ended here already, it is given up
+    /// `input_timeout_s` later if its flow has not come by then. A scan whose
+    /// START was lost is opened from it, so its flow still finds it.
+    pub fn on_scan_end(&mut self, ev: &ScanEvent, now: Instant) {
+        let key = stamp_key(&ev.header.stamp);
+        if self.recent.contains(&key) {
+            return;
+        }
+        if !self.scans.contains_key(&key) {
+            let start = ScanEvent {
+                event: ScanEvent::START,
+                message: String::new(),
+                ..ev.clone()
+            };
+            bounded_insert(&mut self.scans, key, start, 16);
+        }
+        let at = now + Duration::from_secs_f64(self.params.input_timeout_s.max(0.0));
+        bounded_insert(&mut self.deadlines, key, (ev.scan_id.clone(), at), 64);
+    }
+
+    /// Gives up the scans whose flow did not come (or could not be meshed) within
+    /// `input_timeout_s` of their end: what came of them is dropped, the scan
+    /// counts toward `scans`, and the log and [`MeshPublisher::given_up`] say so.
+    pub fn tick(&mut self, now: Instant) {
+        let due: Vec<i64> = self
+            .deadlines
+            .iter()
+            .filter(|(_, (_, at))| *at <= now)
+            .map(|(k, _)| *k)
+            .collect();
+        for key in due {
+            let Some((id, _)) = self.deadlines.remove(&key) else {
+                continue;
+            };
+            let why = if self.scans.remove(&key).is_some() {
+                format!("no {} flow came", self.params.input)
+            } else {
+                "its flow could not be meshed (see the drops)".into()
+            };
+            self.textures.remove(&key);
+            self.rough_flows.remove(&key);
+            self.truth.remove(key);
+            eprintln!(
+                "[{NODE}] warning: scan {id} given up, no mesh: {why} within {} s of line_matcher's end (input_timeout_s)",
+                self.params.input_timeout_s
+            );
+            self.given_up += 1;
+            self.mark_done(key);
+        }
+    }
+
+    /// The scan ended here: no deadline for it.
+    fn mark_done(&mut self, key: i64) {
+        self.deadlines.remove(&key);
+        if self.recent.len() >= 64 {
+            self.recent.pop_front();
+        }
+        self.recent.push_back(key);
     }
 
     pub fn new(params: MeshParamsNode) -> Result<MeshPublisher, NodeError> {
@@ -168,6 +245,9 @@ impl MeshPublisher {
             reports: Vec::new(),
             aborted: 0,
             pending: Vec::new(),
+            deadlines: BTreeMap::new(),
+            recent: VecDeque::new(),
+            given_up: 0,
         })
     }
 
@@ -181,9 +261,9 @@ impl MeshPublisher {
     }
 
     /// Scans ended: meshes published (their files and metrics made or still
-    /// pending), and scans that ended without one.
+    /// pending), and scans that ended without one (aborted or given up).
     pub fn scans_done(&self) -> u32 {
-        (self.reports.len() + self.pending.len()) as u32 + self.aborted
+        (self.reports.len() + self.pending.len()) as u32 + self.aborted + self.given_up
     }
 
     /// Makes the metrics and files of the scans published since the last call
@@ -265,6 +345,7 @@ impl MeshPublisher {
                     self.textures.remove(&key);
                     self.truth.remove(key);
                     self.aborted += 1;
+                    self.mark_done(key);
                 }
             }
             _ => {}
@@ -339,6 +420,7 @@ impl MeshPublisher {
                 self.rough_flows.remove(&key);
                 self.truth.remove(key);
                 self.aborted += 1;
+                self.mark_done(key);
             }
             return Err(("empty flow", "every pixel is NaN".to_string()));
         }
@@ -431,6 +513,7 @@ impl MeshPublisher {
             event.scan_id,
             started.elapsed().as_secs_f64()
         );
+        self.mark_done(key);
         self.pending.push(PendingScan {
             report,
             mesh,
