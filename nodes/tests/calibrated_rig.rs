@@ -226,3 +226,82 @@ fn a_calibrated_dataset_keeps_the_true_rig_apart_and_evaluates_with_the_calibrat
     let manifest = std::fs::read_to_string(d.join("ds/dataset.json")).unwrap();
     assert!(manifest.contains("calibrated rig"), "{manifest}");
 }
+
+/// `--calibration-board` names the board `--calibrate-first` renders: the
+/// calibration folder then holds that board and a solve from its views (a
+/// ChArUco-like board at half size, where its markers are 4–5 px a cell). The
+/// metrology report names the board.
+#[test]
+fn calibrate_first_renders_and_solves_the_board_calibration_board_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let o = linematch(d, &["rig", "--scale", "0.5"]);
+    assert!(o.status.success());
+    std::fs::write(d.join("half.yaml"), &o.stdout).unwrap();
+    let board = Path::new(env!("CARGO_MANIFEST_DIR")).join("../calib/boards/charuco_9x6_30mm.yaml");
+    let o = linematch(
+        d,
+        &[
+            "metrology",
+            "--no-refine",
+            "--positions",
+            "small",
+            "--artefacts",
+            "sphere",
+            "--rig",
+            "half.yaml",
+            "--calibrate-first",
+            "6",
+            "--calibration-board",
+            board.to_str().unwrap(),
+            "--out",
+            "cal",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let written = std::fs::read_to_string(d.join("cal/calibration/board.yaml")).unwrap();
+    assert!(written.contains("kind: charuco"), "{written}");
+    let report: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(d.join("cal/calibration/est.report.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(report["views"].as_u64(), Some(6), "{report}");
+    assert!(report["views_used"].as_u64().unwrap() >= 3, "{report}");
+    let json = std::fs::read_to_string(d.join("cal/metrology.json")).unwrap();
+    assert!(json.contains("charuco_9x6_30mm.yaml"), "{json}");
+}
+
+/// A `--calibration-board` that does not parse is refused, naming the file,
+/// before anything is rendered or written.
+#[test]
+fn a_broken_calibration_board_is_refused_before_anything_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("board.yaml"), "kind: charuco\nsquares_x: [\n").unwrap();
+    let o = linematch(
+        d,
+        &[
+            "metrology",
+            "--no-refine",
+            "--positions",
+            "small",
+            "--artefacts",
+            "sphere",
+            "--scale",
+            "0.25",
+            "--calibrate-first",
+            "6",
+            "--calibration-board",
+            "board.yaml",
+            "--out",
+            "cal",
+        ],
+    );
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("board.yaml"), "{err}");
+    assert!(
+        !d.join("cal").exists(),
+        "an output folder was written: {err}"
+    );
+}

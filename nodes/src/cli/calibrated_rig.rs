@@ -21,6 +21,11 @@ pub struct CalibratedRigArgs {
     /// est.report.json).
     #[arg(long, value_name = "N", conflicts_with = "calibrated_rig")]
     pub calibrate_first: Option<usize>,
+    /// The board --calibrate-first renders (YAML, as `linematch calibrate capture --board`);
+    /// default: the 9×6 chessboard of 20 mm squares. calib/boards/charuco_9x6_30mm.yaml has
+    /// markers, so that partly visible views count too.
+    #[arg(long, value_name = "BOARD.yaml", requires = "calibrate_first")]
+    pub calibration_board: Option<PathBuf>,
 }
 
 impl CalibratedRigArgs {
@@ -31,7 +36,9 @@ impl CalibratedRigArgs {
 
     /// `--calibrated-rig`, loaded and checked against the true rig's image size
     /// (before any rendering, so bad input fails at once); `None` without it.
+    /// A `--calibration-board` that does not load fails here too.
     pub fn load_given(&self, truth: &Rig) -> anyhow::Result<Option<Rig>> {
+        self.board()?;
         let Some(p) = &self.calibrated_rig else {
             return Ok(None);
         };
@@ -40,10 +47,7 @@ impl CalibratedRigArgs {
         if let Some(why) = est.image_size_mismatch(truth) {
             return Err(scan::Error::Invalid {
                 what: "--calibrated-rig".into(),
-                reason: format!(
-                    "{} is {why}: calibrate at the same --scale",
-                    p.display()
-                ),
+                reason: format!("{} is {why}: calibrate at the same --scale", p.display()),
             }
             .into());
         }
@@ -62,8 +66,18 @@ impl CalibratedRigArgs {
     ) -> anyhow::Result<Option<Rig>> {
         match (given, self.calibrate_first) {
             (Some(est), _) => Ok(Some(est)),
-            (None, Some(n)) => calibrate_first(truth, n, seed, dir).map(Some),
+            (None, Some(n)) => calibrate_first(truth, &self.board()?, n, seed, dir).map(Some),
             (None, None) => Ok(None),
+        }
+    }
+
+    /// The board of `--calibrate-first`: `--calibration-board`, or the standard
+    /// chessboard.
+    pub fn board(&self) -> anyhow::Result<calib::Board> {
+        match &self.calibration_board {
+            Some(p) => calib::load_board(p)
+                .with_context(|| format!("loading the calibration board {}", p.display())),
+            None => Ok(calib::Board::standard()),
         }
     }
 
@@ -76,7 +90,11 @@ impl CalibratedRigArgs {
             ),
             (None, Some(n)) => format!(
                 "Rendered with the true rig, matched and triangulated with a rig calibrated from {n} \
-                 simulated board views (`calibration/est.yaml`)."
+                 simulated views of {} (`calibration/est.yaml`).",
+                match &self.calibration_board {
+                    Some(p) => format!("the board `{}`", p.display()),
+                    None => "the standard chessboard".into(),
+                }
             ),
             (None, None) => "Perfect rig: rendered, matched and triangulated with the same rig.".into(),
         }
@@ -84,7 +102,13 @@ impl CalibratedRigArgs {
 }
 
 /// `--calibrate-first`: capture and solve a calibration with the true rig.
-fn calibrate_first(rig: &Rig, views: usize, seed: u64, dir: &Path) -> anyhow::Result<Rig> {
+fn calibrate_first(
+    rig: &Rig,
+    board: &calib::Board,
+    views: usize,
+    seed: u64,
+    dir: &Path,
+) -> anyhow::Result<Rig> {
     if views < 3 {
         return Err(scan::Error::Invalid {
             what: "--calibrate-first".into(),
@@ -92,14 +116,13 @@ fn calibrate_first(rig: &Rig, views: usize, seed: u64, dir: &Path) -> anyhow::Re
         }
         .into());
     }
-    let board = calib::Board::standard();
-    let poses = calib::working_volume_poses(&board, views, seed, &calib::PoseRanges::default());
+    let poses = calib::working_volume_poses(board, views, seed, &calib::PoseRanges::default());
     let params = scan::sim::SimParams {
         supersample: 4,
         ..scan::sim::SimParams::default()
     };
     eprintln!("calibrating first: {views} board views…");
-    calib::capture(rig, &board, &poses, seed, &params, dir, &mut |_, _| {})
+    calib::capture(rig, board, &poses, seed, &params, dir, &mut |_, _| {})
         .context("rendering the calibration views")?;
     let cal = calib::solve(dir, &calib::solve::SolveOptions::default(), &|l| {
         eprintln!("  {l}")

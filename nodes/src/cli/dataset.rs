@@ -200,6 +200,7 @@ fn generate(a: GenerateArgs) -> anyhow::Result<()> {
         "only_split": a.only_split.map(|s| s.name()),
         "calibrated_rig": given.as_ref().map(rig_to_yaml),
         "calibrate_first": a.calibration.calibrate_first,
+        "calibration_board": a.calibration.board()?.to_yaml(),
     });
     if a.out.exists() && !a.force {
         return Err(invalid(

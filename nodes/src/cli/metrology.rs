@@ -343,6 +343,7 @@ pub fn run(a: MetrologyArgs) -> anyhow::Result<()> {
         "rig": a.calibration.note(),
         "calibrated_rig": a.calibration.calibrated_rig.as_ref().map(|p| p.display().to_string()),
         "calibrate_first_views": a.calibration.calibrate_first,
+        "calibration_board": a.calibration.calibration_board.as_ref().map(|p| p.display().to_string()),
         "image_px": [rig.left.width_px, rig.left.height_px],
         "scale": a.rig.scale,
         "sim_params": a.render.params(a.seed),

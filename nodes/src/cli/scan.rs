@@ -220,6 +220,7 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
         "model": model.as_ref().map(|m| m.path().display().to_string()),
         "calibrated_rig": a.calibration.calibrated_rig.as_ref().map(|p| p.display().to_string()),
         "calibrate_first_views": a.calibration.calibrate_first,
+        "calibration_board": a.calibration.calibration_board.as_ref().map(|p| p.display().to_string()),
     });
     std::fs::write(
         out.path().join("metrics.json"),
