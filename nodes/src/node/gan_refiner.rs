@@ -5,7 +5,7 @@
 //! flagged pass-through: the rough flow is republished unchanged at once, and
 //! `/diagnostics` says `mode: pass-through`.
 
-use std::collections::{BTreeMap, VecDeque};
+use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -16,6 +16,7 @@ use msgs::sensor_msgs::Image;
 use scan::refine::{RefineModel, Refiner, MAX_VALID_THRESHOLD_LOGIT};
 use serde::{Deserialize, Serialize};
 
+use super::input_deadlines::InputDeadlines;
 use super::params::{NodeParams, ParamSpec, Range};
 use super::{bounded_insert, stamp_key, topics, Drops, Msg, NodeError, Out};
 
@@ -89,11 +90,8 @@ pub struct GanRefiner {
     flows: BTreeMap<i64, Image>,
     pub drops: Drops,
     published: u32,
-    /// Scans whose end `line_matcher` announced and whose flow is not yet
-    /// published, by START stamp: the time to give them up.
-    deadlines: BTreeMap<i64, (String, Instant)>,
-    /// START stamps of the scans published lately (an end heard after the flow).
-    recent: VecDeque<i64>,
+    /// When to give up the scans whose end `line_matcher` announced.
+    deadlines: InputDeadlines,
     /// Scans given up ([`GanRefiner::tick`]).
     pub given_up: u32,
 }
@@ -116,8 +114,7 @@ impl GanRefiner {
             flows: BTreeMap::new(),
             drops: Drops::default(),
             published: 0,
-            deadlines: BTreeMap::new(),
-            recent: VecDeque::new(),
+            deadlines: InputDeadlines::default(),
             given_up: 0,
         })
     }
@@ -140,12 +137,9 @@ impl GanRefiner {
     /// stamp), heard at `now`: unless the scan's flow is out already, the scan is
     /// given up `input_timeout_s` later if its inputs have not come by then.
     pub fn on_scan_end(&mut self, ev: &ScanEvent, now: Instant) {
-        let key = stamp_key(&ev.header.stamp);
-        if self.recent.contains(&key) {
-            return;
-        }
         let at = now + Duration::from_secs_f64(self.params.input_timeout_s.max(0.0));
-        bounded_insert(&mut self.deadlines, key, (ev.scan_id.clone(), at), 64);
+        self.deadlines
+            .arm(stamp_key(&ev.header.stamp), &ev.scan_id, at);
     }
 
     /// Gives up the scans whose inputs did not come within `input_timeout_s` of
@@ -153,16 +147,7 @@ impl GanRefiner {
     /// and the log and [`GanRefiner::given_up`] say so. Nothing is published for
     /// it (the mesh publisher gives the scan up on its own timeout).
     pub fn tick(&mut self, now: Instant) {
-        let due: Vec<i64> = self
-            .deadlines
-            .iter()
-            .filter(|(_, (_, at))| *at <= now)
-            .map(|(k, _)| *k)
-            .collect();
-        for key in due {
-            let Some((id, _)) = self.deadlines.remove(&key) else {
-                continue;
-            };
+        for (key, id) in self.deadlines.due(now) {
             let had_flow = self.flows.remove(&key).is_some();
             let textures = self.textures.remove(&key);
             // A pass-through needs no textures.
@@ -190,17 +175,7 @@ impl GanRefiner {
                 self.params.input_timeout_s
             );
             self.given_up += 1;
-            self.mark_done(key);
         }
-    }
-
-    /// A scan's flow went out (or the scan was given up): no deadline for it.
-    fn mark_done(&mut self, key: i64) {
-        self.deadlines.remove(&key);
-        if self.recent.len() >= 64 {
-            self.recent.pop_front();
-        }
-        self.recent.push_back(key);
     }
 
     /// `pass-through` or the refiner kind (`gan`).
@@ -269,12 +244,12 @@ impl GanRefiner {
             );
             self.textures.remove(&stamp_key(&img.header.stamp));
             self.published += 1;
-            self.mark_done(stamp_key(&img.header.stamp));
+            self.deadlines.done(stamp_key(&img.header.stamp));
             return vec![Out::new(topics::FLOW_REFINED, Msg::Image(img))];
         }
         if self.refiner.is_none() {
             self.published += 1;
-            self.mark_done(stamp_key(&img.header.stamp));
+            self.deadlines.done(stamp_key(&img.header.stamp));
             return vec![Out::new(topics::FLOW_REFINED, Msg::Image(img))];
         }
         let key = stamp_key(&img.header.stamp);
@@ -354,7 +329,7 @@ impl GanRefiner {
                     started.elapsed().as_secs_f64()
                 );
                 self.published += 1;
-                self.mark_done(key);
+                self.deadlines.done(key);
                 vec![Out::new(topics::FLOW_REFINED, Msg::Image(out))]
             }
             Err(e) => {

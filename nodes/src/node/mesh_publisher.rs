@@ -9,7 +9,7 @@
 //! default, any host), or in a folder its START event names (`B.exr`,
 //! `mesh.ply`; a shared file system). See [`super::ground_truth`].
 
-use std::collections::{BTreeMap, VecDeque};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -31,6 +31,7 @@ use serde::{Deserialize, Serialize};
 
 use super::ground_truth::{self, GroundTruth, GroundTruthBook};
 
+use super::input_deadlines::InputDeadlines;
 use super::params::{NodeParams, ParamSpec, Range};
 use super::{bounded_insert, free_dir, stamp_key, topics, Drops, Msg, NodeError, Out, RigSource};
 
@@ -121,11 +122,8 @@ pub struct MeshPublisher {
     /// Scans published whose files and metrics are still to be made
     /// ([`MeshPublisher::finish_pending`]).
     pending: Vec<PendingScan>,
-    /// Scans whose end `line_matcher` announced and that have not ended here, by
-    /// START stamp: the time to give them up.
-    deadlines: BTreeMap<i64, (String, Instant)>,
-    /// START stamps of the scans ended here lately (an end heard after them).
-    recent: VecDeque<i64>,
+    /// When to give up the scans whose end `line_matcher` announced.
+    deadlines: InputDeadlines,
     /// Scans given up ([`MeshPublisher::tick`]).
     pub given_up: u32,
 }
@@ -177,7 +175,8 @@ impl MeshPublisher {
     /// START was lost is opened from it, so its flow still finds it.
     pub fn on_scan_end(&mut self, ev: &ScanEvent, now: Instant) {
         let key = stamp_key(&ev.header.stamp);
-        if self.recent.contains(&key) {
+        let at = now + Duration::from_secs_f64(self.params.input_timeout_s.max(0.0));
+        if !self.deadlines.arm(key, &ev.scan_id, at) {
             return;
         }
         if !self.scans.contains_key(&key) {
@@ -188,24 +187,13 @@ impl MeshPublisher {
             };
             bounded_insert(&mut self.scans, key, start, 16);
         }
-        let at = now + Duration::from_secs_f64(self.params.input_timeout_s.max(0.0));
-        bounded_insert(&mut self.deadlines, key, (ev.scan_id.clone(), at), 64);
     }
 
     /// Gives up the scans whose flow did not come (or could not be meshed) within
     /// `input_timeout_s` of their end: what came of them is dropped, the scan
     /// counts toward `scans`, and the log and [`MeshPublisher::given_up`] say so.
     pub fn tick(&mut self, now: Instant) {
-        let due: Vec<i64> = self
-            .deadlines
-            .iter()
-            .filter(|(_, (_, at))| *at <= now)
-            .map(|(k, _)| *k)
-            .collect();
-        for key in due {
-            let Some((id, _)) = self.deadlines.remove(&key) else {
-                continue;
-            };
+        for (key, id) in self.deadlines.due(now) {
             let why = if self.scans.remove(&key).is_some() {
                 format!("no {} flow came", self.params.input)
             } else {
@@ -219,17 +207,7 @@ impl MeshPublisher {
                 self.params.input_timeout_s
             );
             self.given_up += 1;
-            self.mark_done(key);
         }
-    }
-
-    /// The scan ended here: no deadline for it.
-    fn mark_done(&mut self, key: i64) {
-        self.deadlines.remove(&key);
-        if self.recent.len() >= 64 {
-            self.recent.pop_front();
-        }
-        self.recent.push_back(key);
     }
 
     pub fn new(params: MeshParamsNode) -> Result<MeshPublisher, NodeError> {
@@ -245,8 +223,7 @@ impl MeshPublisher {
             reports: Vec::new(),
             aborted: 0,
             pending: Vec::new(),
-            deadlines: BTreeMap::new(),
-            recent: VecDeque::new(),
+            deadlines: InputDeadlines::default(),
             given_up: 0,
         })
     }
@@ -345,7 +322,7 @@ impl MeshPublisher {
                     self.textures.remove(&key);
                     self.truth.remove(key);
                     self.aborted += 1;
-                    self.mark_done(key);
+                    self.deadlines.done(key);
                 }
             }
             _ => {}
@@ -420,7 +397,7 @@ impl MeshPublisher {
                 self.rough_flows.remove(&key);
                 self.truth.remove(key);
                 self.aborted += 1;
-                self.mark_done(key);
+                self.deadlines.done(key);
             }
             return Err(("empty flow", "every pixel is NaN".to_string()));
         }
@@ -513,7 +490,7 @@ impl MeshPublisher {
             event.scan_id,
             started.elapsed().as_secs_f64()
         );
-        self.mark_done(key);
+        self.deadlines.done(key);
         self.pending.push(PendingScan {
             report,
             mesh,
