@@ -20,6 +20,7 @@ pub mod refine;
 pub mod rig;
 pub mod scene;
 pub mod sim;
+mod solve3;
 pub mod stripe;
 pub mod uncertainty;
 pub mod viz;

@@ -12,6 +12,7 @@
 use rayon::prelude::*;
 
 use crate::io::FlowImage;
+use crate::solve3::solve3;
 
 /// Zero-order normalised convolution with a Gaussian of `sigma_px`; output valid
 /// exactly where the input is.
@@ -201,29 +202,6 @@ pub fn plane_fit(flow: &FlowImage, texture_grad: Option<&[f32]>, p: &PlaneFitPar
         height: h,
         data,
     }
-}
-
-/// Solves a symmetric 3×3 system by Cramer's rule; `None` when ill-conditioned.
-fn solve3(m: [[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
-    let det = |a: [[f64; 3]; 3]| {
-        a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
-            - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
-            + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
-    };
-    let d = det(m);
-    let scale = m[0][0] * m[1][1] * m[2][2];
-    if !(d.is_finite() && scale > 0.0 && d.abs() > 1e-9 * scale) {
-        return None;
-    }
-    let mut out = [0.0; 3];
-    for (c, o) in out.iter_mut().enumerate() {
-        let mut a = m;
-        for r in 0..3 {
-            a[r][c] = b[r];
-        }
-        *o = det(a) / d;
-    }
-    Some(out)
 }
 
 #[cfg(test)]

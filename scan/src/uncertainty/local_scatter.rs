@@ -24,6 +24,7 @@
 use rayon::prelude::*;
 
 use crate::io::FlowImage;
+use crate::solve3::solve3;
 
 /// Window of the local plane fit.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -107,29 +108,6 @@ fn scatter_at(flow: &FlowImage, x: isize, y: isize, r: isize, min_n: usize) -> O
     // SSR = uᵀu − coefᵀ Mᵀ... for the least-squares solution: SSR = uᵀu − coef · v.
     let ssr = (uu - (coef[0] * v[0] + coef[1] * v[1] + coef[2] * v[2])).max(0.0);
     Some((ssr / (n - 3) as f64).sqrt() as f32)
-}
-
-/// Solves a symmetric 3 × 3 system by Cramer's rule (`None` when singular: the
-/// window's pixels lie on one line).
-fn solve3(m: [[f64; 3]; 3], v: [f64; 3]) -> Option<[f64; 3]> {
-    let det = |a: [[f64; 3]; 3]| {
-        a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
-            - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
-            + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
-    };
-    let d = det(m);
-    if d.abs() < 1e-9 {
-        return None;
-    }
-    let mut out = [0f64; 3];
-    for (k, o) in out.iter_mut().enumerate() {
-        let mut a = m;
-        for i in 0..3 {
-            a[i][k] = v[i];
-        }
-        *o = det(a) / d;
-    }
-    Some(out)
 }
 
 #[cfg(test)]
