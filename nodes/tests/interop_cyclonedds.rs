@@ -875,3 +875,157 @@ fn regression_a_result_asked_for_after_the_goal_ended_is_answered_while_lingerin
         "the capture did not finish: {status:?}\n{log}"
     );
 }
+
+/// `type name -> (rosbags on our schema, rosbags' own Jazzy definition or "-")`:
+/// tests/peers/type_hashes.py (rosbags' `hash_rihs01`) on `types` (name, schema).
+fn rosbags_hashes(
+    peers: &Path,
+    types: &[(&str, String)],
+) -> std::collections::BTreeMap<String, (String, String)> {
+    use std::io::Write;
+    let mut child = Command::new(peers)
+        .arg(root().join("tests/peers/type_hashes.py"))
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut input = String::new();
+    for (name, schema) in types {
+        input.push_str(&format!("%%%% {name}\n{schema}"));
+    }
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert!(
+        o.status.success(),
+        "type_hashes.py: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8(o.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let c: Vec<&str> = l.split('\t').collect();
+            assert_eq!(c.len(), 3, "`{l}`");
+            (c[0].to_string(), (c[1].to_string(), c[2].to_string()))
+        })
+        .collect()
+}
+
+/// Issue 16: ROS 2 Jazzy's RMWs put each DataWriter's and DataReader's type hash in
+/// its USER_DATA QoS, `typehash=RIHS01_<64 hex>;` (rmw_dds_common), which
+/// `ros2 topic info -v` shows; ours do too (patches/rustdds sends PID_USER_DATA).
+/// Cyclone DDS reads, from its builtin DCPSPublication and DCPSSubscription topics
+/// (`tests/interop/endpoint_user_data.py`), stereo_capture's writers of
+/// left/image_raw (sensor_msgs/msg/Image) and scan_events
+/// (linematch_msgs/msg/ScanEvent) and its reader of scan_ends; their USER_DATA
+/// carries the hashes rosbags computes (tests/peers/type_hashes.py): from its own
+/// Jazzy definition of Image, and from our schema of ScanEvent.
+#[test]
+fn cyclonedds_reads_the_type_hash_in_our_endpoints_user_data() {
+    use msgs::linematch_msgs::ScanEvent;
+    use msgs::sensor_msgs::Image;
+    use msgs::RosMessage;
+
+    let Some(python) = interop_python() else {
+        return;
+    };
+    let Some(peers) = testenv::peer_python(
+        testenv::PEERS,
+        "the type hashes in USER_DATA are not compared with rosbags",
+    ) else {
+        return;
+    };
+    let theirs = rosbags_hashes(
+        &peers,
+        &[
+            (Image::TYPE_NAME, Image::schema_text()),
+            (ScanEvent::TYPE_NAME, ScanEvent::schema_text()),
+        ],
+    );
+    let image = &theirs[Image::TYPE_NAME].1;
+    let scan_event = &theirs[ScanEvent::TYPE_NAME].0;
+    assert!(
+        image.starts_with("RIHS01_"),
+        "rosbags' Jazzy Image: {image}"
+    );
+    assert!(
+        scan_event.starts_with("RIHS01_"),
+        "rosbags on ScanEvent: {scan_event}"
+    );
+
+    let _serial = serial();
+    // A domain of its own (the other tests here use 10–129 and 230–232).
+    let domain = 130 + std::process::id() % 10;
+    let logs = logs::Logs::new();
+    // Trigger mode: the capture advertises its topics and waits for a call.
+    let mut capture = Command::new(env!("CARGO_BIN_EXE_stereo_capture"))
+        .args(["-p", "start:=trigger", "-p", "scale:=0.1"])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .stderr(logs.to("stereo_capture"))
+        .spawn()
+        .unwrap();
+    let o = Command::new(&python)
+        .arg(root().join("tests/interop/endpoint_user_data.py"))
+        .args([
+            "--writers",
+            "rt/scanner/left/image_raw,rt/scanner/scan_events",
+            "--readers",
+            "rt/scanner/scan_ends",
+            "--timeout",
+            "60",
+        ])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .output()
+        .unwrap();
+    capture.kill().ok();
+    capture.wait().ok();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "endpoint_user_data.py: {stdout} {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let r: Value = serde_json::from_str(stdout.trim()).unwrap();
+    assert_eq!(r["missing"], serde_json::json!([]), "not discovered: {r}");
+    let endpoints = r["endpoints"].as_array().unwrap();
+    for (kind, topic, type_name, hash) in [
+        (
+            "writer",
+            "rt/scanner/left/image_raw",
+            "sensor_msgs::msg::dds_::Image_",
+            image,
+        ),
+        (
+            "writer",
+            "rt/scanner/scan_events",
+            "linematch_msgs::msg::dds_::ScanEvent_",
+            scan_event,
+        ),
+        (
+            "reader",
+            "rt/scanner/scan_ends",
+            "linematch_msgs::msg::dds_::ScanEvent_",
+            scan_event,
+        ),
+    ] {
+        let mine: Vec<&Value> = endpoints
+            .iter()
+            .filter(|e| e["kind"] == kind && e["topic"] == topic)
+            .collect();
+        assert!(!mine.is_empty(), "no {kind} of {topic}: {r}");
+        for e in mine {
+            assert_eq!(e["type"], type_name, "{e}");
+            assert_eq!(
+                e["user_data"].as_str(),
+                Some(format!("typehash={hash};").as_str()),
+                "the USER_DATA of the {kind} of {topic}"
+            );
+        }
+    }
+}

@@ -23,7 +23,7 @@ use msgs::lifecycle_msgs::{
     GetAvailableStatesResponse, GetAvailableTransitionsRequest, GetAvailableTransitionsResponse,
     GetStateRequest, GetStateResponse, TransitionEvent,
 };
-use msgs::{RosMessage, RosService};
+use msgs::RosService;
 use ros2_client::{Publisher, QosProfile, Server};
 
 use super::lifecycle::{Available, Callback, CallbackReturn, State, StateMachine, Step};
@@ -126,10 +126,12 @@ impl LifecycleServices {
         let transitions = server!("get_available_transitions", lm::GetAvailableTransitions);
         let graph = server!("get_transition_graph", lm::GetAvailableTransitions);
         let name = ros.private_name("transition_event")?;
-        let topic = ros
-            .node
-            .create_topic(&name, TransitionEvent::message_type_name(), &event_qos())
-            .map_err(|e| NodeError::other("topic ~/transition_event", format!("{e:?}")))?;
+        let topic = super::ros::create_topic::<TransitionEvent>(
+            &ros.node,
+            &ros.participant(),
+            &name,
+            &event_qos(),
+        )?;
         let events = ros
             .node
             .create_publisher(&topic, None)

@@ -8,7 +8,7 @@ use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{Publisher, QosProfile, Subscription};
 use std::time::Duration;
 
-use super::ros::{topic_name, RosNode};
+use super::ros::{create_topic, topic_name, RosNode};
 use super::{topics, NodeError};
 
 /// The QoS each of the suite's topics is offered with (see docs/nodes.md): the one
@@ -154,10 +154,7 @@ fn make_sub<M: RosMessage + 'static>(
     full: &str,
     qos: &QosProfile,
 ) -> Result<Box<dyn RawSubscription>, NodeError> {
-    let topic = ros
-        .node
-        .create_topic(&topic_name(full)?, M::message_type_name(), qos)
-        .map_err(|e| NodeError::other(format!("topic {full}"), format!("{e:?}")))?;
+    let topic = create_topic::<M>(&ros.node, &ros.participant(), &topic_name(full)?, qos)?;
     let s: Subscription<M> = ros
         .node
         .create_subscription(&topic, None)
@@ -170,10 +167,7 @@ fn make_pub<M: RosMessage + 'static>(
     full: &str,
     qos: &QosProfile,
 ) -> Result<Box<dyn RawPublisher>, NodeError> {
-    let topic = ros
-        .node
-        .create_topic(&topic_name(full)?, M::message_type_name(), qos)
-        .map_err(|e| NodeError::other(format!("topic {full}"), format!("{e:?}")))?;
+    let topic = create_topic::<M>(&ros.node, &ros.participant(), &topic_name(full)?, qos)?;
     let p: Publisher<M> = ros
         .node
         .create_publisher(&topic, None)
@@ -258,10 +252,7 @@ fn make_acked<M: RosMessage + 'static>(
     let e = |what: &str, x: &dyn std::fmt::Debug| {
         NodeError::other(format!("{what} {full}"), format!("{x:?}"))
     };
-    let topic = ros
-        .node
-        .create_topic(&topic_name(full)?, M::message_type_name(), qos)
-        .map_err(|x| e("topic", &x))?;
+    let topic = create_topic::<M>(&ros.node, &ros.participant(), &topic_name(full)?, qos)?;
     let policies: ros2_client::dds::rustdds::QosPolicies = qos.into();
     let publisher = ros
         .participant()

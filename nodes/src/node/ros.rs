@@ -430,12 +430,12 @@ impl RosNode {
             Arc::clone(&shutdown),
         )?;
         let clock_reader = if sim_time {
-            let t = Self::topic_in(
-                &mut node,
+            let t = Self::topic_in::<msgs::rosgraph_msgs::Clock>(
+                &node,
+                &context.domain_participant(),
                 &namespace,
                 &remaps,
                 topics::CLOCK,
-                msgs::rosgraph_msgs::Clock::message_type_name(),
             )?;
             let sub = node
                 .create_subscription(&t, None)
@@ -449,12 +449,12 @@ impl RosNode {
         } else {
             None
         };
-        let diag_topic = Self::topic_in(
-            &mut node,
+        let diag_topic = Self::topic_in::<DiagnosticArray>(
+            &node,
+            &context.domain_participant(),
             &namespace,
             &remaps,
             topics::DIAGNOSTICS,
-            DiagnosticArray::message_type_name(),
         )?;
         let diag_pub = node
             .create_publisher(&diag_topic, None)
@@ -501,29 +501,28 @@ impl RosNode {
         resolve(&self.namespace, &self.remaps, topic)
     }
 
-    fn topic_in(
-        node: &mut Node,
+    fn topic_in<M: RosMessage>(
+        node: &Node,
+        participant: &ros2_client::dds::rustdds::DomainParticipant,
         namespace: &str,
         remaps: &HashMap<String, String>,
         topic: &str,
-        type_name: ros2_client::MessageTypeName,
     ) -> Result<ros2_client::dds::rustdds::Topic, NodeError> {
         let full = resolve(namespace, remaps, topic);
         let name = topic_name(&full)?;
-        node.create_topic(&name, type_name, &qos_for(topic))
-            .map_err(|e| err(&format!("topic {full}"), e))
+        create_topic::<M>(node, participant, &name, &qos_for(topic))
     }
 
     fn topic<M: RosMessage>(
         &mut self,
         topic: &str,
     ) -> Result<ros2_client::dds::rustdds::Topic, NodeError> {
-        Self::topic_in(
-            &mut self.node,
+        Self::topic_in::<M>(
+            &self.node,
+            &self._context.domain_participant(),
             &self.namespace,
             &self.remaps,
             topic,
-            M::message_type_name(),
         )
     }
 
@@ -855,6 +854,44 @@ pub type CaptureServer =
     ros2_client::Server<msgs::std_srvs::TriggerRequest, msgs::std_srvs::TriggerResponse>;
 
 /// The ros2-client name of an absolute topic `/a/b/c` (namespace `/a/b`, base `c`).
+/// The USER_DATA with which ROS 2 Jazzy's RMWs advertise an endpoint's type in
+/// DDS discovery: `typehash=RIHS01_<64 hex>;`, no terminating NUL (rmw_dds_common's
+/// `encode_type_hash_for_user_data_qos`, which rmw_cyclonedds_cpp and
+/// rmw_fastrtps_cpp put in every DataWriter's and DataReader's USER_DATA QoS).
+pub fn type_hash_user_data(hash: &msgs::TypeHash) -> Vec<u8> {
+    format!("typehash={hash};").into_bytes()
+}
+
+/// ros2-client's `Node::create_topic` for messages `M`, the topic's QoS with `M`'s
+/// [`type_hash_user_data`] as its USER_DATA: the writers and readers created on
+/// the topic announce it in their discovery (SEDP) data, `PID_USER_DATA`
+/// (patches/rustdds), so `ros2 topic info -v` shows their type hash. (The topic is
+/// created twice: ros2-client's for its DDS name, then RustDDS's with that name
+/// and the QoS ros2-client's `QosProfile` has no room for.)
+pub fn create_topic<M: RosMessage>(
+    node: &Node,
+    participant: &ros2_client::dds::rustdds::DomainParticipant,
+    name: &Name,
+    qos: &QosProfile,
+) -> Result<ros2_client::dds::rustdds::Topic, NodeError> {
+    use ros2_client::dds::rustdds::{policy, QosPolicies, TopicDescription, TopicKind};
+    let plain = node
+        .create_topic(name, M::message_type_name(), qos)
+        .map_err(|e| err(&format!("topic {name}"), e))?;
+    let hash = M::type_hash().map_err(|e| err(&format!("type hash of {}", M::TYPE_NAME), e))?;
+    let policies = QosPolicies::from(qos).with_user_data(policy::UserData {
+        value: type_hash_user_data(&hash),
+    });
+    participant
+        .create_topic(
+            plain.name(),
+            plain.get_type().name().to_string(),
+            &policies,
+            TopicKind::NoKey,
+        )
+        .map_err(|e| err(&format!("topic {name}"), e))
+}
+
 pub fn topic_name(full: &str) -> Result<Name, NodeError> {
     let (ns, base) = full.rsplit_once('/').unwrap_or(("", full));
     let ns = if ns.is_empty() { "/" } else { ns };
@@ -921,6 +958,81 @@ pub fn exit_code(r: Result<(), NodeError>, node: &str) -> std::process::ExitCode
 mod tests {
     use super::service_mapping_for;
     use ros2_client::ServiceMapping;
+
+    /// `typehash=RIHS01_<64 lower-case hex>;` and nothing more (no NUL), as
+    /// rmw_dds_common's `encode_type_hash_for_user_data_qos` writes it.
+    #[test]
+    fn type_hash_user_data_is_written_as_jazzys_rmws_write_it() {
+        let h = msgs::TypeHash([0xab; 32]);
+        assert_eq!(
+            super::type_hash_user_data(&h),
+            format!("typehash=RIHS01_{};", "ab".repeat(32)).into_bytes()
+        );
+    }
+
+    /// The writers and readers made on a [`super::create_topic`] topic carry its
+    /// type hash in their discovery data (PID_USER_DATA, patches/rustdds): a
+    /// second RustDDS participant of the process discovers them over the wire with
+    /// it. Fails without the patch (RustDDS 0.15.1 sends no USER_DATA).
+    #[test]
+    #[allow(clippy::unwrap_used)]
+    fn the_sedp_data_of_a_typed_topics_endpoints_carries_the_type_hash() {
+        use msgs::linematch_msgs::ScanEvent;
+        use msgs::RosMessage;
+        use ros2_client::{
+            Context, ContextOptions, Name, NodeName, NodeOptions, Publisher, Subscription,
+        };
+        use std::time::{Duration, Instant};
+
+        // A domain of its own (the integration tests use 10–211, 230–232).
+        let domain = (212 + std::process::id() % 18) as u16;
+        let context = Context::with_options(ContextOptions::new().domain_id(domain)).unwrap();
+        let mut node = context
+            .new_node(
+                NodeName::new("/test", "user_data").unwrap(),
+                NodeOptions::new(),
+            )
+            .unwrap();
+        let base = format!("user_data_{}", std::process::id());
+        let topic = super::create_topic::<ScanEvent>(
+            &node,
+            &context.domain_participant(),
+            &Name::new("/test", &base).unwrap(),
+            &super::qos_for(super::topics::SCAN_EVENTS),
+        )
+        .unwrap();
+        let _writer: Publisher<ScanEvent> = node.create_publisher(&topic, None).unwrap();
+        let _reader: Subscription<ScanEvent> = node.create_subscription(&topic, None).unwrap();
+
+        let observer = ros2_client::dds::rustdds::DomainParticipant::new(domain).unwrap();
+        let dds_name = format!("rt/test/{base}");
+        let want = super::type_hash_user_data(&ScanEvent::type_hash().unwrap());
+        let (mut writer, mut reader) = (None, None);
+        let end = Instant::now() + Duration::from_secs(30);
+        while (writer.is_none() || reader.is_none()) && Instant::now() < end {
+            writer = observer
+                .discovered_writers()
+                .into_iter()
+                .find(|w| w.publication_topic_data.topic_name == dds_name)
+                .map(|w| w.user_data);
+            reader = observer
+                .discovered_readers()
+                .into_iter()
+                .find(|r| r.subscription_topic_data.topic_name == dds_name)
+                .map(|r| r.user_data);
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        let text =
+            |u: &Option<Vec<u8>>| u.as_ref().map(|u| String::from_utf8_lossy(u).into_owned());
+        let want_text = String::from_utf8(want.clone()).unwrap();
+        assert!(want_text.starts_with("typehash=RIHS01_"), "{want_text}");
+        assert_eq!(
+            text(&writer),
+            Some(want_text.clone()),
+            "the writer's USER_DATA"
+        );
+        assert_eq!(text(&reader), Some(want_text), "the reader's USER_DATA");
+    }
 
     #[test]
     fn rmw_implementation_picks_the_service_mapping() {
