@@ -843,7 +843,11 @@ impl DiscoveredWriterData {
       last_updated: Instant::now(),
       writer_proxy,
       publication_topic_data,
-      user_data: writer.qos().user_data().map(|u| u.value).unwrap_or_default(),
+      user_data: writer
+        .qos()
+        .user_data()
+        .map(|u| u.value)
+        .unwrap_or_default(),
     }
   }
 }
@@ -1130,7 +1134,7 @@ impl HasQoSPolicy for TopicBuiltinTopicData {
       resource_limits: self.resource_limits,
       lifespan: self.lifespan,
       data_representation: None, // Topic-level DATA_REPRESENTATION not tracked
-      user_data: None, // USER_DATA is in Discovered{Reader,Writer}Data::user_data
+      user_data: None,           // USER_DATA is in Discovered{Reader,Writer}Data::user_data
       #[cfg(feature = "security")]
       property: None, // TODO: no property Qos?
     }
