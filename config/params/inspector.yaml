@@ -25,3 +25,5 @@ inspector:
     scans: 0
     # time to keep running after the last verdict so reliable messages are delivered [unit: s; range: 0 – 3600]
     linger_s: 1.0
+    # after line_matcher announces a scan's end (scan_ends), wait at most this for the scan's points (refinement and meshing included: longer than mesh_publisher's own input_timeout_s, 30 s); then the part gets an UNCERTAIN verdict, not inspected, so every scan gets a verdict [unit: s; range: 0.1 – 3600]
+    input_timeout_s: 45.0

@@ -286,6 +286,45 @@ fn an_aborted_scan_gets_an_uncertain_verdict_saying_so() {
     assert_eq!(features, 0);
 }
 
+/// Regression (the inspector's share of a lost product): a scan whose points
+/// never came left the inspector without a verdict, waiting. Now the part gets
+/// UNCERTAIN `input_timeout_s` after `line_matcher`'s end (not before), once,
+/// under the scan's id and stamp, and it counts toward `scans`.
+#[test]
+fn a_scan_whose_points_never_come_gets_an_uncertain_verdict_after_input_timeout_s() {
+    let dir = tempfile::tempdir().unwrap();
+    let cad = dir.path().join("part.stl");
+    write_mm(&cad, &stepped_block(0.06, 0.04, 0.03, 0.015));
+    let mut insp = inspector(&cad, &dir.path().join("inspection"));
+    let timeout_s = insp.params.input_timeout_s;
+    let end = ScanEvent {
+        header: msgs::std_msgs::Header {
+            stamp: t(9),
+            frame_id: String::new(),
+        },
+        scan_id: "scan_0009".into(),
+        event: ScanEvent::COMPLETE,
+        ..ScanEvent::default()
+    };
+    let mut start = end.clone();
+    start.event = ScanEvent::START;
+    assert!(insp.on_scan_event(start).is_empty());
+    let t0 = std::time::Instant::now();
+    insp.on_scan_end(&end, t0);
+    let before = t0 + std::time::Duration::from_secs_f64(timeout_s - 0.001);
+    assert!(insp.tick(before).is_empty());
+    assert_eq!(insp.scans_done(), 0);
+    let after = t0 + std::time::Duration::from_secs_f64(timeout_s);
+    let v = verdicts(&insp.tick(after));
+    assert_eq!(v.len(), 1);
+    assert_eq!(v[0].verdict, InspectionVerdict::UNCERTAIN);
+    assert_eq!(v[0].scan_id, "scan_0009");
+    assert_eq!(v[0].header.stamp, t(9));
+    assert!(v[0].summary.contains("no points came"), "{}", v[0].summary);
+    assert_eq!(insp.scans_done(), 1);
+    assert!(insp.tick(after + std::time::Duration::from_secs(100)).is_empty());
+}
+
 #[test]
 fn a_missing_reference_or_a_broken_spec_is_an_error_naming_it() {
     let dir = tempfile::tempdir().unwrap();

@@ -27,6 +27,8 @@ struct Configured {
     infos: [Subscription<CameraInfo>; 3],
     tf: Subscription<TFMessage>,
     events: Subscription<ScanEvent>,
+    /// `line_matcher`'s ends of scans: the start of each scan's input timeout.
+    ends: Subscription<ScanEvent>,
     points: Subscription<PointCloud2>,
     bad: u64,
 }
@@ -65,6 +67,7 @@ impl ManagedNode for Configured {
             ],
             tf: ros.subscribe(topics::TF_STATIC)?,
             events: ros.subscribe(topics::SCAN_EVENTS)?,
+            ends: ros.subscribe(topics::SCAN_ENDS)?,
             points: ros.subscribe(topics::POINTS)?,
             bad: 0,
         };
@@ -77,6 +80,7 @@ impl ManagedNode for Configured {
     fn idle(&mut self, _ros: &mut RosNode) -> bool {
         let mut any = self.take_rig();
         any |= !take_all(&self.events, &mut self.bad).is_empty();
+        any |= !take_all(&self.ends, &mut self.bad).is_empty();
         any |= !take_all(&self.points, &mut self.bad).is_empty();
         any
     }
@@ -98,6 +102,13 @@ impl ManagedNode for Configured {
             busy = true;
             ros.publish(self.insp.on_points(&pc))?;
         }
+        // After the points: an end heard with its points in this round is done.
+        let now = std::time::Instant::now();
+        for ev in take_all(&self.ends, &mut self.bad) {
+            busy = true;
+            self.insp.on_scan_end(&ev, now);
+        }
+        ros.publish(self.insp.tick(now))?;
         let name = ros.name().to_string();
         let state = lifecycle.map(|l| l.state().label());
         let insp = &self.insp;
@@ -111,7 +122,15 @@ impl ManagedNode for Configured {
 
     fn wake_sources(&mut self) -> Vec<&mut dyn Source> {
         let [a, b, c] = &mut self.infos;
-        vec![a, b, c, &mut self.tf, &mut self.events, &mut self.points]
+        vec![
+            a,
+            b,
+            c,
+            &mut self.tf,
+            &mut self.events,
+            &mut self.ends,
+            &mut self.points,
+        ]
     }
 
     fn linger_s(&self) -> f64 {

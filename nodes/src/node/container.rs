@@ -331,7 +331,11 @@ pub fn run_chain(
             Err(RecvTimeoutError::Timeout) => {}
             Err(RecvTimeoutError::Disconnected) => capture_done = true,
         }
-        chain.tick(std::time::Instant::now());
+        let now = std::time::Instant::now();
+        chain.tick(now);
+        if let Some((insp, _)) = &mut inspector {
+            produced.extend(insp.tick(now));
+        }
         let ticked = chain.matcher.tick(Time::now());
         if !ticked.is_empty() {
             produced.extend(ticked.iter().cloned());

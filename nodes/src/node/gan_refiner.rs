@@ -139,7 +139,7 @@ impl GanRefiner {
     pub fn on_scan_end(&mut self, ev: &ScanEvent, now: Instant) {
         let at = now + Duration::from_secs_f64(self.params.input_timeout_s.max(0.0));
         self.deadlines
-            .arm(stamp_key(&ev.header.stamp), &ev.scan_id, at);
+            .arm(stamp_key(&ev.header.stamp), ev.scan_id.as_str(), at);
     }
 
     /// Gives up the scans whose inputs did not come within `input_timeout_s` of

@@ -20,41 +20,51 @@
 use std::collections::{BTreeMap, VecDeque};
 use std::time::Instant;
 
-/// Scans bounded by their kept number ([`InputDeadlines::CAP`]).
-#[derive(Debug, Default)]
-pub struct InputDeadlines {
-    /// START stamp → (scan id, when to give it up).
-    armed: BTreeMap<i64, (String, Instant)>,
+/// Scans by START stamp, each with what the node keeps of it (`T`: its id, or
+/// its end event), bounded by [`CAP`].
+#[derive(Debug)]
+pub struct InputDeadlines<T = String> {
+    /// START stamp → (what is kept, when to give it up).
+    armed: BTreeMap<i64, (T, Instant)>,
     /// START stamps of the scans ended lately (an end heard after them).
     recent: VecDeque<i64>,
 }
 
-impl InputDeadlines {
-    /// Scans kept armed and remembered as ended (the oldest go first).
-    pub const CAP: usize = 64;
+/// Scans kept armed and remembered as ended (the oldest go first).
+pub const CAP: usize = 64;
 
+impl<T> Default for InputDeadlines<T> {
+    fn default() -> Self {
+        InputDeadlines {
+            armed: BTreeMap::new(),
+            recent: VecDeque::new(),
+        }
+    }
+}
+
+impl<T> InputDeadlines<T> {
     /// The end of scan `key` was heard: give it up at `at`, unless it has
     /// ended here already. Returns whether it was armed.
-    pub fn arm(&mut self, key: i64, scan_id: &str, at: Instant) -> bool {
+    pub fn arm(&mut self, key: i64, kept: impl Into<T>, at: Instant) -> bool {
         if self.recent.contains(&key) {
             return false;
         }
-        super::bounded_insert(&mut self.armed, key, (scan_id.to_string(), at), Self::CAP);
+        super::bounded_insert(&mut self.armed, key, (kept.into(), at), CAP);
         true
     }
 
     /// Scan `key` ended here (its product went out, or it was given up).
     pub fn done(&mut self, key: i64) {
         self.armed.remove(&key);
-        if self.recent.len() >= Self::CAP {
+        if self.recent.len() >= CAP {
             self.recent.pop_front();
         }
         self.recent.push_back(key);
     }
 
-    /// The scans whose time has come at `now`, as (START stamp, scan id); each
-    /// is marked ended, so it comes once.
-    pub fn due(&mut self, now: Instant) -> Vec<(i64, String)> {
+    /// The scans whose time has come at `now`, as (START stamp, what was kept);
+    /// each is marked ended, so it comes once.
+    pub fn due(&mut self, now: Instant) -> Vec<(i64, T)> {
         let keys: Vec<i64> = self
             .armed
             .iter()

@@ -16,6 +16,7 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use image::RgbImage;
 use inspect::reference::Reference;
@@ -33,6 +34,7 @@ use scan::recon::{grid_mesh, MeshParams};
 use scan::scene::Pose;
 use serde::{Deserialize, Serialize};
 
+use super::input_deadlines::InputDeadlines;
 use super::params::{NodeParams, ParamSpec, Range};
 use super::{bounded_insert, free_dir, stamp_key, topics, Drops, Msg, NodeError, Out, RigSource};
 
@@ -54,6 +56,7 @@ pub struct InspectorParams {
     pub run_id: String,
     pub scans: u32,
     pub linger_s: f64,
+    pub input_timeout_s: f64,
 }
 
 impl Default for InspectorParams {
@@ -71,6 +74,7 @@ impl Default for InspectorParams {
             run_id: String::new(),
             scans: 0,
             linger_s: 1.0,
+            input_timeout_s: 45.0,
         }
     }
 }
@@ -91,6 +95,7 @@ impl NodeParams for InspectorParams {
             ParamSpec { name: "run_id", description: "production run / batch recorded with each part (linematch spc --run)", unit: "-", range: Range::Any },
             ParamSpec { name: "scans", description: "verdicts to publish before exiting, 0 = run until stopped", unit: "1", range: Range::Num(0.0, 1e9) },
             ParamSpec { name: "linger_s", description: "time to keep running after the last verdict so reliable messages are delivered", unit: "s", range: Range::Num(0.0, 3600.0) },
+            ParamSpec { name: "input_timeout_s", description: "after line_matcher announces a scan's end (scan_ends), wait at most this for the scan's points (refinement and meshing included: longer than mesh_publisher's own input_timeout_s, 30 s); then the part gets an UNCERTAIN verdict, not inspected, so every scan gets a verdict", unit: "s", range: Range::Num(0.1, 3600.0) },
         ];
         S
     }
@@ -125,6 +130,11 @@ pub struct Inspector {
     /// Parts not recorded, and the last cause.
     pub db_failures: u64,
     pub db_last_error: Option<String>,
+    /// When to give up waiting for the points of the scans whose end
+    /// `line_matcher` announced (their end event kept, for the verdict's header).
+    deadlines: InputDeadlines<ScanEvent>,
+    /// The time of the last [`Inspector::tick`], for the ends [`Inspector::feed`] routes.
+    now: Instant,
 }
 
 fn decision_code(d: Decision) -> u8 {
@@ -194,6 +204,8 @@ impl Inspector {
             db: None,
             db_failures: 0,
             db_last_error: None,
+            deadlines: InputDeadlines::default(),
+            now: Instant::now(),
         })
     }
 
@@ -213,6 +225,40 @@ impl Inspector {
         self.rig.on_tf(tf);
     }
 
+    /// `line_matcher`'s end of a scan (`scan_ends`), heard at `now`: unless the
+    /// scan was inspected already, it gets an UNCERTAIN verdict
+    /// `input_timeout_s` later if its points have not come by then.
+    pub fn on_scan_end(&mut self, ev: &ScanEvent, now: Instant) {
+        let key = stamp_key(&ev.header.stamp);
+        let at = now + Duration::from_secs_f64(self.params.input_timeout_s.max(0.0));
+        if self.deadlines.arm(key, ev.clone(), at) && !self.scans.contains_key(&key) {
+            // Its START was lost: the points still find the scan's id.
+            bounded_insert(&mut self.scans, key, ev.scan_id.clone(), 16);
+        }
+    }
+
+    /// UNCERTAIN verdicts on the scans whose points did not come within
+    /// `input_timeout_s` of `line_matcher`'s end; they count toward `scans`.
+    pub fn tick(&mut self, now: Instant) -> Vec<Out> {
+        self.now = now;
+        let mut out = Vec::new();
+        for (key, end) in self.deadlines.due(now) {
+            let id = self
+                .scans
+                .remove(&key)
+                .unwrap_or_else(|| end.scan_id.clone());
+            out.extend(self.uncertain(
+                end.header,
+                id,
+                format!(
+                    "not inspected: no points came within {} s of line_matcher's end (input_timeout_s)",
+                    self.params.input_timeout_s
+                ),
+            ));
+        }
+        out
+    }
+
     /// START names the scan whose points come under its stamp; an ABORT of a
     /// pending scan (line_matcher ended it below its coverage) gets an
     /// UNCERTAIN verdict: the part was not measured.
@@ -224,14 +270,17 @@ impl Inspector {
                 Vec::new()
             }
             ScanEvent::ABORT => match self.scans.remove(&key) {
-                Some(id) => self.uncertain(
-                    ev.header,
-                    id,
-                    format!(
-                        "not inspected: the scan was aborted upstream ({})",
-                        ev.message
-                    ),
-                ),
+                Some(id) => {
+                    self.deadlines.done(key);
+                    self.uncertain(
+                        ev.header,
+                        id,
+                        format!(
+                            "not inspected: the scan was aborted upstream ({})",
+                            ev.message
+                        ),
+                    )
+                }
                 None => Vec::new(),
             },
             _ => Vec::new(),
@@ -274,6 +323,7 @@ impl Inspector {
     /// cloud, write the report.
     pub fn on_points(&mut self, msg: &PointCloud2) -> Vec<Out> {
         let key = stamp_key(&msg.header.stamp);
+        self.deadlines.done(key);
         let header = msg.header.clone();
         let scan_id = match self.scans.remove(&key) {
             Some(id) => id,
@@ -547,7 +597,7 @@ pub fn verdict_msg(
 
 impl Inspector {
     /// Routes messages as a subscriber to camera_info, /tf_static,
-    /// scan_events and points would get them (in-process hand-off in
+    /// scan_events, scan_ends and points would get them (in-process hand-off in
     /// `scanner_container`); returns what the inspector published.
     pub fn feed(&mut self, outs: &[Out]) -> Vec<Out> {
         let mut produced = Vec::new();
@@ -560,6 +610,7 @@ impl Inspector {
                 (topics::SCAN_EVENTS, Msg::ScanEvent(ev)) => {
                     produced.extend(self.on_scan_event(ev.clone()))
                 }
+                (topics::SCAN_ENDS, Msg::ScanEvent(ev)) => self.on_scan_end(ev, self.now),
                 (topics::POINTS, Msg::Cloud(pc)) => produced.extend(self.on_points(pc)),
                 _ => {}
             }

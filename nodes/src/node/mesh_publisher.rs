@@ -176,7 +176,7 @@ impl MeshPublisher {
     pub fn on_scan_end(&mut self, ev: &ScanEvent, now: Instant) {
         let key = stamp_key(&ev.header.stamp);
         let at = now + Duration::from_secs_f64(self.params.input_timeout_s.max(0.0));
-        if !self.deadlines.arm(key, &ev.scan_id, at) {
+        if !self.deadlines.arm(key, ev.scan_id.as_str(), at) {
             return;
         }
         if !self.scans.contains_key(&key) {

@@ -853,7 +853,6 @@ pub fn socket_limit_line() -> String {
 pub type CaptureServer =
     ros2_client::Server<msgs::std_srvs::TriggerRequest, msgs::std_srvs::TriggerResponse>;
 
-/// The ros2-client name of an absolute topic `/a/b/c` (namespace `/a/b`, base `c`).
 /// The USER_DATA with which ROS 2 Jazzy's RMWs advertise an endpoint's type in
 /// DDS discovery: `typehash=RIHS01_<64 hex>;`, no terminating NUL (rmw_dds_common's
 /// `encode_type_hash_for_user_data_qos`, which rmw_cyclonedds_cpp and
@@ -892,6 +891,7 @@ pub fn create_topic<M: RosMessage>(
         .map_err(|e| err(&format!("topic {name}"), e))
 }
 
+/// The ros2-client name of an absolute topic `/a/b/c` (namespace `/a/b`, base `c`).
 pub fn topic_name(full: &str) -> Result<Name, NodeError> {
     let (ns, base) = full.rsplit_once('/').unwrap_or(("", full));
     let ns = if ns.is_empty() { "/" } else { ns };
