@@ -28,6 +28,14 @@ fn small_capture(out: &str) -> Capture {
 
 /// The other three nodes, routed as DDS would.
 fn new_chain(out_dir: &str) -> Chain {
+    chain_with_mesh(MeshParamsNode {
+        output_dir: out_dir.to_string(),
+        ..MeshParamsNode::default()
+    })
+}
+
+/// [`new_chain`] with the mesh publisher's parameters given.
+fn chain_with_mesh(mesh: MeshParamsNode) -> Chain {
     // Messages arrive here in the order they were made, so a COMPLETE with
     // pairs missing means they were lost: end at once (the wait for late
     // pairs is tested in `a_complete_before_the_last_pairs_waits_for_them`).
@@ -40,11 +48,7 @@ fn new_chain(out_dir: &str) -> Chain {
     Chain::new(
         matcher,
         GanRefiner::new(RefinerParams::default()).unwrap(),
-        MeshPublisher::new(MeshParamsNode {
-            output_dir: out_dir.to_string(),
-            ..MeshParamsNode::default()
-        })
-        .unwrap(),
+        MeshPublisher::new(mesh).unwrap(),
     )
 }
 
@@ -765,21 +769,10 @@ fn a_parameter_set_during_a_scan_takes_effect_at_the_next_scan() {
 fn mesh_publisher_publishes_only_the_points_within_max_uncertainty_mm() {
     let bound_mm = 0.05;
     let mut cap = small_capture("");
-    let mut matcher = LineMatcher::new(MatcherParams {
-        complete_wait_s: 0.0,
-        ..MatcherParams::default()
-    })
-    .unwrap();
-    matcher.drops.quiet = true;
-    let mut chain = Chain::new(
-        matcher,
-        GanRefiner::new(RefinerParams::default()).unwrap(),
-        MeshPublisher::new(MeshParamsNode {
-            max_uncertainty_mm: bound_mm,
-            ..MeshParamsNode::default()
-        })
-        .unwrap(),
-    );
+    let mut chain = chain_with_mesh(MeshParamsNode {
+        max_uncertainty_mm: bound_mm,
+        ..MeshParamsNode::default()
+    });
     let published = run_scan(&mut cap, &mut chain, |_, o| Some(o));
     let rough = LineMatcher::flow_of(&published).expect("flow/rough published");
     let cloud = published
