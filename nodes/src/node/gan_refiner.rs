@@ -7,7 +7,7 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use image::RgbImage;
 use msgs::convert::{flow_to_image, image_to_flow, image_to_rgb};
@@ -137,9 +137,12 @@ impl GanRefiner {
     /// stamp), heard at `now`: unless the scan's flow is out already, the scan is
     /// given up `input_timeout_s` later if its inputs have not come by then.
     pub fn on_scan_end(&mut self, ev: &ScanEvent, now: Instant) {
-        let at = now + Duration::from_secs_f64(self.params.input_timeout_s.max(0.0));
-        self.deadlines
-            .arm(stamp_key(&ev.header.stamp), ev.scan_id.as_str(), at);
+        self.deadlines.arm(
+            stamp_key(&ev.header.stamp),
+            ev.scan_id.as_str(),
+            now,
+            self.params.input_timeout_s,
+        );
     }
 
     /// Gives up the scans whose inputs did not come within `input_timeout_s` of

@@ -8,17 +8,17 @@
 //! use linematch_nodes::node::input_deadlines::InputDeadlines;
 //! let mut d = InputDeadlines::default();
 //! let t0 = Instant::now();
-//! d.arm(7, "scan_0007", t0 + Duration::from_secs(30));
-//! d.arm(8, "scan_0008", t0 + Duration::from_secs(30));
+//! d.arm(7, "scan_0007", t0, 30.0);
+//! d.arm(8, "scan_0008", t0, 30.0);
 //! d.done(8); // its flow came
-//! d.arm(8, "scan_0008", t0 + Duration::from_secs(30)); // a late end: ignored
+//! d.arm(8, "scan_0008", t0, 30.0); // a late end: ignored
 //! assert!(d.due(t0 + Duration::from_secs(29)).is_empty());
 //! assert_eq!(d.due(t0 + Duration::from_secs(30)), vec![(7, "scan_0007".to_string())]);
 //! assert!(d.due(t0 + Duration::from_secs(99)).is_empty()); // given up once
 //! ```
 
 use std::collections::{BTreeMap, VecDeque};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// Scans by START stamp, each with what the node keeps of it (`T`: its id, or
 /// its end event), bounded by [`CAP`].
@@ -43,12 +43,14 @@ impl<T> Default for InputDeadlines<T> {
 }
 
 impl<T> InputDeadlines<T> {
-    /// The end of scan `key` was heard: give it up at `at`, unless it has
-    /// ended here already. Returns whether it was armed.
-    pub fn arm(&mut self, key: i64, kept: impl Into<T>, at: Instant) -> bool {
+    /// The end of scan `key` was heard at `now`: give it up `timeout_s` later
+    /// (a node's `input_timeout_s`), unless it has ended here already. Returns
+    /// whether it was armed.
+    pub fn arm(&mut self, key: i64, kept: impl Into<T>, now: Instant, timeout_s: f64) -> bool {
         if self.recent.contains(&key) {
             return false;
         }
+        let at = now + Duration::from_secs_f64(timeout_s.max(0.0));
         super::bounded_insert(&mut self.armed, key, (kept.into(), at), CAP);
         true
     }

@@ -16,7 +16,7 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use image::RgbImage;
 use inspect::reference::Reference;
@@ -230,8 +230,11 @@ impl Inspector {
     /// `input_timeout_s` later if its points have not come by then.
     pub fn on_scan_end(&mut self, ev: &ScanEvent, now: Instant) {
         let key = stamp_key(&ev.header.stamp);
-        let at = now + Duration::from_secs_f64(self.params.input_timeout_s.max(0.0));
-        if self.deadlines.arm(key, ev.clone(), at) && !self.scans.contains_key(&key) {
+        if self
+            .deadlines
+            .arm(key, ev.clone(), now, self.params.input_timeout_s)
+            && !self.scans.contains_key(&key)
+        {
             // Its START was lost: the points still find the scan's id.
             bounded_insert(&mut self.scans, key, ev.scan_id.clone(), 16);
         }

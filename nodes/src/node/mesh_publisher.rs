@@ -11,7 +11,7 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use image::RgbImage;
 use msgs::convert::{
@@ -175,8 +175,10 @@ impl MeshPublisher {
     /// START was lost is opened from it, so its flow still finds it.
     pub fn on_scan_end(&mut self, ev: &ScanEvent, now: Instant) {
         let key = stamp_key(&ev.header.stamp);
-        let at = now + Duration::from_secs_f64(self.params.input_timeout_s.max(0.0));
-        if !self.deadlines.arm(key, ev.scan_id.as_str(), at) {
+        if !self
+            .deadlines
+            .arm(key, ev.scan_id.as_str(), now, self.params.input_timeout_s)
+        {
             return;
         }
         if !self.scans.contains_key(&key) {
