@@ -1,8 +1,10 @@
 //! The individuals and moving-range (I-MR) control chart of one feature as a
 //! PNG: values in time order with the centre line, the 3-sigma control
 //! limits (red, dashed), the specification limits (orange, dashed), points
-//! beyond the control limits in red; below, the moving ranges with their
-//! centre line and UCL. Labels in an 8×8 bitmap font (font8x8), drawn ×2.
+//! beyond the control limits in red (Western Electric rule 1), points that
+//! complete a run-rule pattern (rules 2–4, [`crate::run_rules`]) in purple with
+//! the rule numbers above them; below, the moving ranges with their centre line
+//! and UCL. Labels in an 8×8 bitmap font (font8x8), drawn ×2.
 
 use image::{Rgb, RgbImage};
 
@@ -19,6 +21,7 @@ const BLUE: Rgb<u8> = Rgb([25, 80, 200]);
 const RED: Rgb<u8> = Rgb([210, 30, 30]);
 const GREEN: Rgb<u8> = Rgb([30, 140, 50]);
 const ORANGE: Rgb<u8> = Rgb([230, 130, 0]);
+const PURPLE: Rgb<u8> = Rgb([140, 40, 170]);
 
 struct Canvas(RgbImage);
 
@@ -296,13 +299,27 @@ pub fn control_chart(f: &FeatureStats, subtitle: &str) -> RgbImage {
         );
     }
     for (i, v) in f.values.iter().enumerate() {
-        let col = if f.out_of_control.contains(&i) {
-            RED
+        let rules = run_rules_at(f, i);
+        let (col, r) = if f.out_of_control.contains(&i) {
+            (RED, 4)
+        } else if !rules.is_empty() {
+            (PURPLE, 4)
         } else {
-            BLUE
+            (BLUE, 3)
         };
-        c.square(x_of(i), pi.y(*v), if col == RED { 4 } else { 3 }, col);
+        c.square(x_of(i), pi.y(*v), r, col);
+        if !rules.is_empty() {
+            let x = x_of(i) - text_w(&rules, 1) / 2.0;
+            c.text(x, pi.y(*v) - 16.0, &rules, PURPLE, 1);
+        }
     }
+    c.text(
+        x0,
+        384.0,
+        "red: beyond the control limits (rule 1); purple: run rules 2-4 (Western Electric), numbered",
+        BLACK,
+        1,
+    );
 
     draw_labels(&mut c, &mut labels);
 
@@ -356,6 +373,16 @@ pub fn control_chart(f: &FeatureStats, subtitle: &str) -> RgbImage {
     c.0
 }
 
+/// The run rules 2–4 that value `i` of `f` completes, as "2,4" (empty when none).
+fn run_rules_at(f: &FeatureStats, i: usize) -> String {
+    f.run_rule_signals
+        .iter()
+        .filter(|s| s.index == i && s.rule > 1)
+        .map(|s| s.rule.to_string())
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
 /// A feature name as a file name (`region.step.coverage` → `region.step.coverage`;
 /// anything but letters, digits, `.`, `-` and `_` becomes `_`).
 pub fn file_stem(name: &str) -> String {
@@ -402,9 +429,8 @@ mod tests {
     use crate::spc::all_stats;
     use crate::store::FeatureRow;
 
-    #[test]
-    fn limits_and_points_are_drawn_in_their_colours() {
-        let rows: Vec<FeatureRow> = [0.05, 0.06, 0.04, 0.07, 0.30]
+    fn rows(values: &[f64]) -> Vec<FeatureRow> {
+        values
             .iter()
             .enumerate()
             .map(|(i, v)| FeatureRow {
@@ -420,15 +446,49 @@ mod tests {
                 lsl: Some(-0.1),
                 usl: Some(0.1),
             })
-            .collect();
-        let s = &all_stats(&rows)[0];
+            .collect()
+    }
+
+    fn count(img: &RgbImage, c: Rgb<u8>) -> usize {
+        img.pixels().filter(|p| **p == c).count()
+    }
+
+    #[test]
+    fn limits_and_points_are_drawn_in_their_colours() {
+        let s = &all_stats(&rows(&[0.05, 0.06, 0.04, 0.07, 0.30]))[0];
         let img = control_chart(s, "test");
         assert_eq!(img.dimensions(), (W, H));
-        let count = |c: Rgb<u8>| img.pixels().filter(|p| **p == c).count();
         // CL and MR centre lines (green), UCL/LCL (red), USL/LSL (orange),
         // the values (blue): each colour is on the picture.
         for col in [GREEN, RED, ORANGE, BLUE] {
-            assert!(count(col) > 100, "{col:?}: {}", count(col));
+            assert!(count(&img, col) > 100, "{col:?}: {}", count(&img, col));
         }
+        // No run rule 2-4 trips on these five values: nothing is purple.
+        assert!(s.run_rule_signals.iter().all(|r| r.rule == 1));
+        assert_eq!(count(&img, PURPLE), 0);
+    }
+
+    #[test]
+    fn a_run_on_one_side_is_marked_purple_with_its_rule_number() {
+        // Mean 0.25; moving ranges 7 × 1.0, 0.2, 7 × 0.4, so σ_within =
+        // (10 / 15) / 1.128 = 0.591 and every |z| < 1.3: no rule 1, 2 or 3.
+        // Values 7..=15 all lie above the mean, so rule 4 (eight in a row on
+        // one side) trips at 14 (7..=14) and 15, and nowhere else.
+        let v = [
+            -0.5, 0.5, -0.5, 0.5, -0.5, 0.5, -0.5, 0.5, 0.3, 0.7, 0.3, 0.7, 0.3, 0.7, 0.3, 0.7,
+        ];
+        let s = &all_stats(&rows(&v))[0];
+        assert!(s.out_of_control.is_empty(), "{:?}", s.out_of_control);
+        let marked: Vec<(u8, usize)> = s
+            .run_rule_signals
+            .iter()
+            .map(|r| (r.rule, r.index))
+            .collect();
+        assert_eq!(marked, vec![(4, 14), (4, 15)]);
+        assert_eq!(run_rules_at(s, 14), "4");
+        assert_eq!(run_rules_at(s, 13), "");
+        let img = control_chart(s, "test");
+        // A 9×9 purple square per marked value, and its rule number above it.
+        assert!(count(&img, PURPLE) >= 2 * 81, "{}", count(&img, PURPLE));
     }
 }
