@@ -3,6 +3,7 @@
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
+use crate::rr::{self, RecordingStream};
 use linematch_nodes::node::{stamp_key, Drops, NodeError, RigSource};
 use msgs::builtin_interfaces::Time;
 use msgs::convert::{
@@ -12,7 +13,6 @@ use msgs::linematch_msgs::{FrameInfo, ScanEvent};
 use msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
 use msgs::shape_msgs::Mesh;
 use msgs::tf2_msgs::TFMessage;
-use rerun::RecordingStream;
 use scan::io::{read_flow_exr, FlowImage};
 use scan::scene::{load_mesh, Tracer};
 
@@ -133,23 +133,23 @@ impl RerunBridge {
         // The rig frame: x towards the right camera, y down, z towards the object.
         let r = bridge
             .rec
-            .log_static(paths::WORLD, &rerun::ViewCoordinates::RDF());
+            .log_static(paths::WORLD, &rr::ViewCoordinates::RDF());
         bridge.check(r)?;
         Ok(bridge)
     }
 
-    fn check(&self, r: rerun::RecordingStreamResult<()>) -> Result<(), NodeError> {
+    fn check(&self, r: rr::RecordingStreamResult<()>) -> Result<(), NodeError> {
         r.map_err(|e| rerun_err("rerun", e))
     }
 
     /// Logs one archetype; a failure is counted, not fatal.
-    fn log(&mut self, path: &str, what: &impl rerun::AsComponents) {
+    fn log(&mut self, path: &str, what: &impl rr::AsComponents) {
         if let Err(e) = self.rec.log(path, what) {
             self.drops.drop(NODE, "rerun error", e);
         }
     }
 
-    fn log_static(&mut self, path: &str, what: &impl rerun::AsComponents) {
+    fn log_static(&mut self, path: &str, what: &impl rr::AsComponents) {
         if let Err(e) = self.rec.log_static(path, what) {
             self.drops.drop(NODE, "rerun error", e);
         }
@@ -298,7 +298,7 @@ impl RerunBridge {
                 cam.cx_px as f32,
                 cam.cy_px as f32,
             );
-            let pinhole = rerun::Pinhole::new([[fx, 0.0, 0.0], [0.0, fy, 0.0], [cx, cy, 1.0]])
+            let pinhole = rr::Pinhole::new([[fx, 0.0, 0.0], [0.0, fy, 0.0], [cx, cy, 1.0]])
                 .with_resolution([cam.width_px as f32, cam.height_px as f32])
                 .with_image_plane_distance(0.1_f32);
             self.log_static(path, &pinhole);
@@ -381,13 +381,13 @@ impl RerunBridge {
             text += &format!(": {}", ev.message);
         }
         let level = if ev.event == ScanEvent::ABORT {
-            rerun::TextLogLevel::WARN
+            rr::TextLogLevel::WARN
         } else {
-            rerun::TextLogLevel::INFO
+            rr::TextLogLevel::INFO
         };
         self.log(
             paths::SCAN_EVENTS,
-            &rerun::TextLog::new(text).with_level(level),
+            &rr::TextLog::new(text).with_level(level),
         );
         self.stats.events_logged += 1;
         self.update_done(skey, now_s);
@@ -478,7 +478,7 @@ impl RerunBridge {
             self.set_time(index, Some(frame), &fi.header.stamp);
             self.log(
                 paths::PROJECTOR_COLUMN,
-                &rerun::Scalars::single(fi.projector_column),
+                &rr::Scalars::single(fi.projector_column),
             );
         }
         let n = self.params.frame_decimation;
@@ -519,7 +519,7 @@ impl RerunBridge {
                         } else {
                             paths::RIGHT_IMAGE
                         };
-                        self.log(path, &rerun::Image::from_l8(g.into_raw(), [w, h]));
+                        self.log(path, &rr::Image::from_l8(g.into_raw(), [w, h]));
                         self.stats.frames_logged[side] += 1;
                     }
                 }
@@ -562,7 +562,7 @@ impl RerunBridge {
         } else {
             paths::RIGHT_TEXTURE
         };
-        self.log(path, &rerun::Image::from_rgb24(rgb.into_raw(), [w, h]));
+        self.log(path, &rr::Image::from_rgb24(rgb.into_raw(), [w, h]));
         self.stats.textures_logged += 1;
     }
 
@@ -592,7 +592,7 @@ impl RerunBridge {
         let picture = scan::viz::flow_picture(&flow);
         self.log(
             &paths::flow(k, "color"),
-            &rerun::Image::from_rgb24(picture.into_raw(), [w, h]),
+            &rr::Image::from_rgb24(picture.into_raw(), [w, h]),
         );
         // Magnitude in px; 0 (no data for a depth image) where the flow is invalid.
         let magnitude = f32_bytes(flow.data.iter().map(|f| {
@@ -603,13 +603,10 @@ impl RerunBridge {
                 0.0
             }
         }));
-        let depth = rerun::DepthImage::from_data_type_and_bytes(
-            magnitude,
-            [w, h],
-            rerun::ChannelDatatype::F32,
-        )
-        .with_meter(1.0_f32)
-        .with_colormap(rerun::components::Colormap::Turbo);
+        let depth =
+            rr::DepthImage::from_data_type_and_bytes(magnitude, [w, h], rr::ChannelDatatype::F32)
+                .with_meter(1.0_f32)
+                .with_colormap(rr::components::Colormap::Turbo);
         self.log(&paths::flow(k, "magnitude"), &depth);
         self.stats.flows_logged[kind as usize] += 1;
         let truth = self
@@ -640,18 +637,18 @@ impl RerunBridge {
                 scan::viz::heat_map(flow.width, flow.height, &per_pixel, self.params.epe_max_px);
             self.log(
                 &paths::flow(k, "epe"),
-                &rerun::Image::from_rgb24(heat.into_raw(), [w, h]),
+                &rr::Image::from_rgb24(heat.into_raw(), [w, h]),
             );
             if let Ok(s) = stats {
                 if s.count > 0 {
                     self.log(
                         &paths::metric("epe_mean_px", k),
-                        &rerun::Scalars::single(s.mean_px),
+                        &rr::Scalars::single(s.mean_px),
                     );
                 }
                 self.log(
                     &paths::metric("coverage", k),
-                    &rerun::Scalars::single(s.coverage),
+                    &rr::Scalars::single(s.coverage),
                 );
             }
             self.stats.epe_maps_logged[kind as usize] += 1;
@@ -677,13 +674,13 @@ impl RerunBridge {
             if p.iter().all(|c| c.is_finite()) {
                 positions.push(*p);
                 let [r, g, b] = colour_at(colours.as_ref(), i);
-                colors.push(rerun::Color::from_rgb(r, g, b));
+                colors.push(rr::Color::from_rgb(r, g, b));
             }
         }
         let n = positions.len();
-        let points = rerun::Points3D::new(positions)
+        let points = rr::Points3D::new(positions)
             .with_colors(colors)
-            .with_radii([rerun::Radius::new_ui_points(1.5)]);
+            .with_radii([rr::Radius::new_ui_points(1.5)]);
         self.log(paths::POINTS, &points);
         self.stats.clouds_logged += 1;
         self.stats.last_cloud_points = n;
@@ -702,10 +699,10 @@ impl RerunBridge {
                     let (w, h) = heat.dimensions();
                     self.log(
                         paths::POINTS_SD,
-                        &rerun::Image::from_rgb24(heat.into_raw(), [w, h]),
+                        &rr::Image::from_rgb24(heat.into_raw(), [w, h]),
                     );
                     if stats.count > 0 {
-                        self.log(paths::SD_MEAN, &rerun::Scalars::single(stats.mean_mm));
+                        self.log(paths::SD_MEAN, &rr::Scalars::single(stats.mean_mm));
                     }
                     self.stats.sd_maps_logged += 1;
                 }
@@ -746,10 +743,10 @@ impl RerunBridge {
             .map(|v| [v.x as f32, v.y as f32, v.z as f32])
             .collect();
         let normals = vertex_normals(&positions, &mesh.triangles);
-        let m = rerun::Mesh3D::new(positions)
+        let m = rr::Mesh3D::new(positions)
             .with_triangle_indices(mesh.triangles.iter().copied())
             .with_vertex_normals(normals)
-            .with_albedo_factor(rerun::Rgba32::from_rgb(200, 200, 200));
+            .with_albedo_factor(rr::Rgba32::from_rgb(200, 200, 200));
         self.log(paths::MESH, &m);
         self.stats.meshes_logged += 1;
         self.stats.last_mesh_triangles = mesh.triangles.len();

@@ -1,5 +1,7 @@
 //! Small conversions from message data to what rerun logs.
 
+use crate::rr;
+
 /// `[u8; 3]` per valid point of a cloud, grey without colours.
 pub(crate) fn colour_at(colours: Option<&image::RgbImage>, i: usize) -> [u8; 3] {
     colours
@@ -12,11 +14,11 @@ pub(crate) fn f32_bytes(values: impl Iterator<Item = f32>) -> Vec<u8> {
 }
 
 /// A rig pose (the device's pose in the rig frame) as a rerun transform.
-pub(crate) fn transform_of(iso: &nalgebra::Isometry3<f64>) -> rerun::Transform3D {
+pub(crate) fn transform_of(iso: &nalgebra::Isometry3<f64>) -> rr::Transform3D {
     let t = iso.translation.vector;
     let q = iso.rotation.quaternion().coords;
-    rerun::Transform3D::from_translation([t.x as f32, t.y as f32, t.z as f32]).with_quaternion(
-        rerun::Quaternion::from_xyzw([q.x as f32, q.y as f32, q.z as f32, q.w as f32]),
+    rr::Transform3D::from_translation([t.x as f32, t.y as f32, t.z as f32]).with_quaternion(
+        rr::Quaternion::from_xyzw([q.x as f32, q.y as f32, q.z as f32, q.w as f32]),
     )
 }
 

@@ -7,7 +7,7 @@
 //! Like the other nodes, the logic is a step struct ([`RerunBridge`]): `on_*` calls
 //! with a message, time passed in, no DDS; the executable
 //! (`src/bin/rerun_bridge.rs`) subscribes and calls it. Its output is a
-//! [`rerun::RecordingStream`] (an `.rrd` file, a running viewer, or a spawned one:
+//! [`rr::RecordingStream`] (an `.rrd` file, a running viewer, or a spawned one:
 //! [`open_recording`]). Messages that cannot be used are dropped and counted in
 //! [`Drops`](linematch_nodes::node::Drops), never a panic.
 
@@ -17,6 +17,7 @@ mod from_bag;
 mod params;
 pub mod paths;
 mod recording;
+pub mod rr;
 pub mod timelines;
 
 pub use bridge::{BridgeStats, FlowKind, RerunBridge};

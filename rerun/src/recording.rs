@@ -2,8 +2,8 @@
 
 use std::path::PathBuf;
 
+use crate::rr::{self, RecordingStream};
 use linematch_nodes::node::NodeError;
-use rerun::RecordingStream;
 
 use crate::{paths, BridgeParams};
 
@@ -15,8 +15,8 @@ pub(crate) fn rerun_err(what: &str, e: impl std::fmt::Display) -> NodeError {
 /// opened: the rig, points and mesh in 3D beside the scan events; the raw frames
 /// and textures; the flows and their maps; the time series. (Sent as the default
 /// only, the web viewer kept its own heuristic layout.)
-pub fn default_blueprint() -> rerun::blueprint::Blueprint {
-    use rerun::blueprint::{
+pub fn default_blueprint() -> rr::blueprint::Blueprint {
+    use rr::blueprint::{
         Blueprint, ContainerLike, Horizontal, Spatial2DView, Spatial3DView, Tabs, TextLogView,
         TimeSeriesView, Vertical,
     };
@@ -80,8 +80,7 @@ pub fn default_blueprint() -> rerun::blueprint::Blueprint {
 /// Opens the recording the parameters name (`sink`: rrd, connect, spawn), with
 /// [`default_blueprint`] active.
 pub fn open_recording(p: &BridgeParams) -> Result<RecordingStream, NodeError> {
-    let builder =
-        rerun::RecordingStreamBuilder::new("linematch").with_blueprint(default_blueprint());
+    let builder = rr::RecordingStreamBuilder::new("linematch").with_blueprint(default_blueprint());
     match p.sink.as_str() {
         "rrd" => {
             let path = PathBuf::from(&p.rrd_path);

@@ -97,7 +97,10 @@ impl Chain {
 }
 
 fn peers_python() -> Option<std::path::PathBuf> {
-    testenv::peer_python(testenv::PEERS, "the .rrd is not checked with the rerun Python SDK (the Rust part ran)")
+    testenv::peer_python(
+        testenv::PEERS,
+        "the .rrd is not checked with the rerun Python SDK (the Rust part ran)",
+    )
 }
 
 /// A capture with no output folder: the ground truth comes on its topics only,
@@ -341,7 +344,7 @@ fn recorder(path: &Path) -> (Recorder, Vec<RecordedTopic>) {
 }
 
 fn memory_bridge(params: BridgeParams) -> RerunBridge {
-    let rec = rerun::RecordingStreamBuilder::new("linematch_test")
+    let rec = linematch_rerun::rr::RecordingStreamBuilder::new("linematch_test")
         .buffered()
         .unwrap();
     let mut b = RerunBridge::new(params, rec).unwrap();

@@ -8,6 +8,7 @@ use msgs::sensor_msgs::PointCloud2;
 
 use super::RerunBridge;
 use crate::convert::colour_at;
+use crate::rr;
 use crate::{paths, NODE};
 
 impl RerunBridge {
@@ -29,12 +30,12 @@ impl RerunBridge {
             if p.iter().all(|c| c.is_finite()) {
                 positions.push(*p);
                 let [r, g, b] = colour_at(colours.as_ref(), i);
-                colors.push(rerun::Color::from_rgb(r, g, b));
+                colors.push(rr::Color::from_rgb(r, g, b));
             }
         }
-        let points = rerun::Points3D::new(positions)
+        let points = rr::Points3D::new(positions)
             .with_colors(colors)
-            .with_radii([rerun::Radius::new_ui_points(1.5)]);
+            .with_radii([rr::Radius::new_ui_points(1.5)]);
         self.log(paths::DEVIATION, &points);
         self.stats.deviations_logged += 1;
     }
@@ -42,9 +43,9 @@ impl RerunBridge {
     /// `inspection/verdict`: one text log entry.
     pub fn on_verdict(&mut self, v: InspectionVerdict) {
         let (label, level) = match v.verdict {
-            InspectionVerdict::PASS => ("PASS", rerun::TextLogLevel::INFO),
-            InspectionVerdict::FAIL => ("FAIL", rerun::TextLogLevel::ERROR),
-            InspectionVerdict::UNCERTAIN => ("UNCERTAIN", rerun::TextLogLevel::WARN),
+            InspectionVerdict::PASS => ("PASS", rr::TextLogLevel::INFO),
+            InspectionVerdict::FAIL => ("FAIL", rr::TextLogLevel::ERROR),
+            InspectionVerdict::UNCERTAIN => ("UNCERTAIN", rr::TextLogLevel::WARN),
             other => {
                 self.drops
                     .drop(NODE, "malformed verdict", format!("verdict {other}"));
@@ -66,7 +67,7 @@ impl RerunBridge {
             v.defect_centres.len(),
             figures.join(", ")
         );
-        self.log(paths::VERDICT, &rerun::TextLog::new(text).with_level(level));
+        self.log(paths::VERDICT, &rr::TextLog::new(text).with_level(level));
         self.stats.verdicts_logged += 1;
     }
 }
