@@ -28,19 +28,28 @@ pub struct CalibratedRigArgs {
     pub calibration_board: Option<PathBuf>,
 }
 
+/// What [`CalibratedRigArgs::load_given`] read before any rendering.
+#[derive(Debug, Clone)]
+pub struct GivenCalibration {
+    /// `--calibrated-rig`, checked against the true rig's image size.
+    pub rig: Option<Rig>,
+    /// The board `--calibrate-first` renders.
+    pub board: calib::Board,
+}
+
 impl CalibratedRigArgs {
     /// Whether matching and triangulation use a rig other than the true one.
     pub fn is_calibrated(&self) -> bool {
         self.calibrated_rig.is_some() || self.calibrate_first.is_some()
     }
 
-    /// `--calibrated-rig`, loaded and checked against the true rig's image size
-    /// (before any rendering, so bad input fails at once); `None` without it.
-    /// A `--calibration-board` that does not load fails here too.
-    pub fn load_given(&self, truth: &Rig) -> anyhow::Result<Option<Rig>> {
-        self.board()?;
+    /// `--calibrated-rig`, loaded and checked against the true rig's image size,
+    /// and the board of `--calibrate-first`, loaded: before any rendering, so bad
+    /// input fails at once. [`Self::resolve`] takes what this read.
+    pub fn load_given(&self, truth: &Rig) -> anyhow::Result<GivenCalibration> {
+        let board = self.board()?;
         let Some(p) = &self.calibrated_rig else {
-            return Ok(None);
+            return Ok(GivenCalibration { rig: None, board });
         };
         let est = scan::rig::load_rig(p)
             .with_context(|| format!("loading the calibrated rig {}", p.display()))?;
@@ -51,29 +60,33 @@ impl CalibratedRigArgs {
             }
             .into());
         }
-        Ok(Some(est))
+        Ok(GivenCalibration {
+            rig: Some(est),
+            board,
+        })
     }
 
-    /// The rig to match and triangulate with: `given` (from [`Self::load_given`]),
-    /// or one calibrated now from `--calibrate-first` views rendered with `truth`
-    /// into `dir` (images, est.yaml, est.report.json), or `None` (the true rig).
+    /// The rig to match and triangulate with: the given one (from
+    /// [`Self::load_given`]), or one calibrated now from `--calibrate-first` views
+    /// of the given board rendered with `truth` into `dir` (images, est.yaml,
+    /// est.report.json), or `None` (the true rig).
     pub fn resolve(
         &self,
-        given: Option<Rig>,
+        given: GivenCalibration,
         truth: &Rig,
         seed: u64,
         dir: &Path,
     ) -> anyhow::Result<Option<Rig>> {
-        match (given, self.calibrate_first) {
+        match (given.rig, self.calibrate_first) {
             (Some(est), _) => Ok(Some(est)),
-            (None, Some(n)) => calibrate_first(truth, &self.board()?, n, seed, dir).map(Some),
+            (None, Some(n)) => calibrate_first(truth, &given.board, n, seed, dir).map(Some),
             (None, None) => Ok(None),
         }
     }
 
     /// The board of `--calibrate-first`: `--calibration-board`, or the standard
     /// chessboard.
-    pub fn board(&self) -> anyhow::Result<calib::Board> {
+    fn board(&self) -> anyhow::Result<calib::Board> {
         match &self.calibration_board {
             Some(p) => calib::load_board(p)
                 .with_context(|| format!("loading the calibration board {}", p.display())),

@@ -198,9 +198,9 @@ fn generate(a: GenerateArgs) -> anyhow::Result<()> {
         "meshes": options.meshes.iter().map(|(p, s)| format!("{}@{s}", p.display())).collect::<Vec<_>>(),
         "rig": rig_to_yaml(&rig), "render": a.render.params(0), "frames": a.frames,
         "only_split": a.only_split.map(|s| s.name()),
-        "calibrated_rig": given.as_ref().map(rig_to_yaml),
+        "calibrated_rig": given.rig.as_ref().map(rig_to_yaml),
         "calibrate_first": a.calibration.calibrate_first,
-        "calibration_board": a.calibration.board()?.to_yaml(),
+        "calibration_board": given.board.to_yaml(),
     });
     if a.out.exists() && !a.force {
         return Err(invalid(
@@ -250,12 +250,12 @@ fn generate(a: GenerateArgs) -> anyhow::Result<()> {
     std::fs::write(&plan_file, serde_json::to_string_pretty(&fingerprint)?)
         .map_err(|e| scan::Error::io(&plan_file, e))?;
     // The rig that matches: given, or calibrated now (once: a resumed run reuses it).
-    let est = match (given, a.calibration.calibrate_first) {
+    let est = match (&given.rig, a.calibration.calibrate_first) {
         (None, Some(_)) if partial.join("calibration/est.yaml").is_file() => Some(
             scan::rig::load_rig(&partial.join("calibration/est.yaml"))
                 .context("loading the calibration of the run being resumed")?,
         ),
-        (given, _) => a
+        _ => a
             .calibration
             .resolve(given, &rig, a.seed, &partial.join("calibration"))?,
     };
