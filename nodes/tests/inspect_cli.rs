@@ -436,3 +436,102 @@ fn spec_rules_critical_coverage_and_guard_bands_decide_uncertain_or_pass() {
         );
     }
 }
+
+/// The per-point σ that `mesh_publisher` writes into mesh.ply (vertex property
+/// `uncertainty`, metres) reaches the guard-banded rule through the command: the
+/// library's case (inspect/tests/synthetic_parts.rs) of a 0.2 mm dent against
+/// ±0.1 mm with U = 0.02 mm, FAIL; with σ = 0.1 mm on every point, U = 2σ =
+/// 0.2 mm and the dent lies in the zone the measurement cannot decide:
+/// UNCERTAIN. The same mesh without the property, or with σ = 0.005 mm
+/// (2σ below the spec's U), FAILs. A negative σ is refused naming the vertex.
+#[test]
+fn a_ply_scans_uncertainty_property_turns_an_unprovable_fail_into_uncertain() {
+    use inspect::defect::SimDefect;
+    use inspect::synthetic::ortho_scan;
+    use scan::io::write_mesh_with_uncertainty;
+    let t = tempfile::tempdir().unwrap();
+    let part = stepped_block(0.06, 0.04, 0.03, 0.015);
+    let cad = t.path().join("part.stl");
+    write_mm(&cad, &part);
+    let dent = SimDefect::parse("dent:centre=0.012,0.022,0.03,radius_mm=8,depth_mm=0.2").unwrap();
+    let scan = ortho_scan(
+        &dent.apply(&part),
+        nalgebra::Vector3::new(0.3, 0.4, -1.0),
+        0.0005,
+    );
+    let n = scan.vertices_m.len();
+    let spec = t.path().join("spec.yaml");
+    std::fs::write(
+        &spec,
+        "units: mm\ntolerance: {minus: 0.1, plus: 0.1}\ndecision_rule: guard_banded\nuncertainty: 0.02\n",
+    )
+    .unwrap();
+    let run = |name: &str, sigma_m: Option<f32>| {
+        let ply = t.path().join(format!("{name}.ply"));
+        let s = sigma_m.map(|s| vec![s; n]);
+        write_mesh_with_uncertainty(&ply, &scan, MeshFormat::PlyBinary, s.as_deref()).unwrap();
+        let out = t.path().join(format!("out_{name}"));
+        let o = linematch(&[
+            "inspect",
+            "--scan",
+            ply.to_str().unwrap(),
+            "--reference",
+            cad.to_str().unwrap(),
+            "--spec",
+            spec.to_str().unwrap(),
+            "--no-db",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let json: Option<serde_json::Value> = std::fs::read(out.join("inspection.json"))
+            .ok()
+            .map(|b| serde_json::from_slice(&b).unwrap());
+        (o, json)
+    };
+    for (name, sigma_m, verdict) in [
+        ("plain", None, "fail"),
+        ("small_sigma", Some(5e-6), "fail"),
+        ("large_sigma", Some(1e-4), "uncertain"),
+    ] {
+        let (o, json) = run(name, sigma_m);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        let json = json.unwrap();
+        assert_eq!(json["verdict"], verdict, "{name}: {}", json["reason"]);
+        assert_eq!(
+            stderr(&o).contains("per-point uncertainty: the scan's `uncertainty` property"),
+            sigma_m.is_some(),
+            "{name}: {}",
+            stderr(&o)
+        );
+    }
+    // Our writer refuses a negative σ; another tool's file may hold one.
+    let bad = t.path().join("negative.ply");
+    std::fs::write(
+        &bad,
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n\
+         property float z\nproperty float uncertainty\nelement face 1\n\
+         property list uchar int vertex_indices\nend_header\n\
+         0 0 0.03 -0.0001\n0.01 0 0.03 0.0001\n0 0.01 0.03 0.0001\n3 0 1 2\n",
+    )
+    .unwrap();
+    let out = t.path().join("out_negative");
+    let o = linematch(&[
+        "inspect",
+        "--scan",
+        bad.to_str().unwrap(),
+        "--reference",
+        cad.to_str().unwrap(),
+        "--spec",
+        spec.to_str().unwrap(),
+        "--no-db",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("vertex 0's uncertainty is -0.0000999"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.exists());
+}

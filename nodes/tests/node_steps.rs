@@ -768,9 +768,11 @@ fn a_parameter_set_during_a_scan_takes_effect_at_the_next_scan() {
 #[test]
 fn mesh_publisher_publishes_only_the_points_within_max_uncertainty_mm() {
     let bound_mm = 0.05;
+    let out = tempfile::tempdir().unwrap();
     let mut cap = small_capture("");
     let mut chain = chain_with_mesh(MeshParamsNode {
         max_uncertainty_mm: bound_mm,
+        output_dir: out.path().display().to_string(),
         ..MeshParamsNode::default()
     });
     let published = run_scan(&mut cap, &mut chain, |_, o| Some(o));
@@ -815,4 +817,26 @@ fn mesh_publisher_publishes_only_the_points_within_max_uncertainty_mm() {
     // any bound removes them.
     assert!(lib.removed > 0, "a bound of {bound_mm} mm removed nothing");
     assert_eq!(chain.mesh.reports[0].points, kept);
+    // mesh.ply carries the same σ per vertex (the cloud's finite points, row by
+    // row), as the vertex property `uncertainty` that `linematch inspect` reads.
+    let dir = chain.mesh.reports[0]
+        .output_dir
+        .clone()
+        .expect("files written");
+    let ply = dir.join("mesh.ply");
+    let in_file = scan::scene::load_ply_vertex_scalar(&ply, scan::io::PLY_UNCERTAINTY)
+        .unwrap()
+        .expect("mesh.ply has the uncertainty property");
+    let published: Vec<f64> = points
+        .points_m
+        .iter()
+        .zip(&sigma)
+        .filter(|(p, _)| p[0].is_finite())
+        .map(|(_, s)| f64::from(*s))
+        .collect();
+    assert_eq!(in_file, published);
+    assert_eq!(
+        scan::scene::load_mesh(&ply, 1.0).unwrap().vertices_m.len(),
+        kept
+    );
 }

@@ -7,7 +7,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::io::{
-    save_png, write_flow_exr, write_mask_png, write_mesh, write_scalar_exr, FlowImage, MeshFormat,
+    save_png, write_flow_exr, write_mask_png, write_mesh_with_uncertainty, write_scalar_exr,
+    FlowImage, MeshFormat,
 };
 use crate::matching::{MatchParams, MatchResult, Matcher, Method, Reference};
 use crate::metrics::{epe, surface_distance, EpeStats, SurfaceStats};
@@ -164,6 +165,18 @@ pub fn write_match_outputs(dir: &Path, result: &MatchResult) -> Result<()> {
 
 /// Writes `mesh` in every format of `formats` as `dir/mesh.EXT` (`mesh_ascii.ply` for ASCII PLY).
 pub fn write_mesh_formats(dir: &Path, mesh: &Mesh, formats: &[MeshFormat]) -> Result<()> {
+    write_mesh_formats_with_uncertainty(dir, mesh, formats, None)
+}
+
+/// [`write_mesh_formats`], the PLY files with each vertex's standard
+/// uncertainty (m, k = 1) as the vertex property `uncertainty` when given
+/// ([`crate::io::write_mesh_with_uncertainty`]).
+pub fn write_mesh_formats_with_uncertainty(
+    dir: &Path,
+    mesh: &Mesh,
+    formats: &[MeshFormat],
+    vertex_sigma_m: Option<&[f32]>,
+) -> Result<()> {
     for f in formats {
         let name = match f {
             MeshFormat::PlyBinary => "mesh.ply",
@@ -171,7 +184,7 @@ pub fn write_mesh_formats(dir: &Path, mesh: &Mesh, formats: &[MeshFormat]) -> Re
             MeshFormat::Stl => "mesh.stl",
             MeshFormat::Obj => "mesh.obj",
         };
-        write_mesh(&dir.join(name), mesh, *f)?;
+        write_mesh_with_uncertainty(&dir.join(name), mesh, *f, vertex_sigma_m)?;
     }
     Ok(())
 }

@@ -184,6 +184,53 @@ fn resolve_scan(path: &Path) -> anyhow::Result<(PathBuf, String)> {
     ))
 }
 
+/// The scan's per-vertex standard uncertainty (mm, k = 1) from a PLY's
+/// `uncertainty` vertex property (metres; mesh_publisher writes it with
+/// `max_uncertainty_mm`), or `None` when the file has none. NaN means unknown;
+/// a negative or infinite value is an error naming the vertex.
+fn vertex_sigma_mm(scan_path: &Path, vertices: usize) -> anyhow::Result<Option<Vec<f64>>> {
+    let is_ply = scan_path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("ply"));
+    if !is_ply {
+        return Ok(None);
+    }
+    let Some(sigma_m) = scan::scene::load_ply_vertex_scalar(scan_path, scan::io::PLY_UNCERTAINTY)
+        .context("reading the scan's per-vertex uncertainty")?
+    else {
+        return Ok(None);
+    };
+    if sigma_m.len() != vertices {
+        return Err(bad(
+            "--scan",
+            format!(
+                "{}: {} uncertainties for {vertices} vertices",
+                scan_path.display(),
+                sigma_m.len()
+            ),
+        ));
+    }
+    if let Some((i, v)) = sigma_m
+        .iter()
+        .enumerate()
+        .find(|(_, v)| !v.is_nan() && !(v.is_finite() && **v >= 0.0))
+    {
+        return Err(bad(
+            "--scan",
+            format!(
+                "{}: vertex {i}'s uncertainty is {v} m (must be at least 0, or NaN for unknown)",
+                scan_path.display()
+            ),
+        ));
+    }
+    let known = sigma_m.iter().filter(|v| !v.is_nan()).count();
+    eprintln!(
+        "per-point uncertainty: the scan's `{}` property ({known} of {vertices} vertices known); under decision_rule guard_banded each point's U is at least 2σ",
+        scan::io::PLY_UNCERTAINTY
+    );
+    Ok(Some(sigma_m.iter().map(|v| v * 1e3).collect()))
+}
+
 pub fn run(a: InspectArgs) -> anyhow::Result<()> {
     let spec = match (&a.tolerance, &a.spec) {
         (Some(t), None) => Spec::symmetric(*t)?,
@@ -217,8 +264,10 @@ pub fn run(a: InspectArgs) -> anyhow::Result<()> {
     if let Some(w) = reference.warning() {
         eprintln!("warning: {w}");
     }
+    let vertex_sigma_mm = vertex_sigma_mm(&scan_path, scan_mesh.vertices_m.len())?;
     let opt = InspectOptions {
         reference_from_scan_guess: guess,
+        vertex_sigma_mm,
         ..Default::default()
     };
     let started = std::time::Instant::now();

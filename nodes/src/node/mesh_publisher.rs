@@ -24,7 +24,7 @@ use msgs::tf2_msgs::TFMessage;
 use msgs::visualization_msgs::Marker;
 use scan::io::MeshFormat;
 use scan::matching::UndistortMap;
-use scan::pipeline::{measure, write_mesh_formats, Evaluation};
+use scan::pipeline::{measure, write_mesh_formats_with_uncertainty, Evaluation};
 use scan::recon::{grid_mesh, triangulate_flow, MeshParams, PointCloud};
 use scan::uncertainty::{bound_flow, UncertaintyModel};
 use serde::{Deserialize, Serialize};
@@ -84,7 +84,7 @@ impl NodeParams for MeshParamsNode {
             ParamSpec { name: "max_edge_factor", description: "longest triangle edge as a multiple of the pixel footprint z/f", unit: "1", range: Range::Num(1.0, 100.0) },
             ParamSpec { name: "scans", description: "scans to publish before exiting, 0 = run until stopped", unit: "1", range: Range::Num(0.0, 1e9) },
             ParamSpec { name: "linger_s", description: "time to keep running after the last scan so reliable messages are delivered", unit: "s", range: Range::Num(0.0, 3600.0) },
-            ParamSpec { name: "max_uncertainty_mm", description: "publish only points whose standard uncertainty (k = 1, from the flow's local scatter) is known and at most this; the cloud then carries an `uncertainty` field (m); 0 = off", unit: "mm", range: Range::Num(0.0, 1000.0) },
+            ParamSpec { name: "max_uncertainty_mm", description: "publish only points whose standard uncertainty (k = 1, from the flow's local scatter) is known and at most this; the cloud then carries an `uncertainty` field (m), and the PLY files an `uncertainty` vertex property (m) that `linematch inspect` reads; 0 = off", unit: "mm", range: Range::Num(0.0, 1000.0) },
             ParamSpec { name: "input_timeout_s", description: "after line_matcher announces a scan's end (scan_ends), wait at most this for the scan's flow (the refiner's time included); then the scan is given up: logged, counted toward `scans` and in /diagnostics (`scans given up`), so a lost sample never leaves the node waiting", unit: "s", range: Range::Num(0.1, 3600.0) },
         ];
         S
@@ -136,6 +136,9 @@ struct PendingScan {
     flow: scan::io::FlowImage,
     /// The cloud the mesh was made from (measured as it is, not triangulated again).
     cloud: PointCloud,
+    /// Each mesh vertex's standard uncertainty (m, k = 1), with
+    /// `max_uncertainty_mm`: mesh.ply carries it as the vertex property `uncertainty`.
+    vertex_sigma_m: Option<Vec<f32>>,
     ground_truth: Option<GroundTruth>,
 }
 
@@ -261,6 +264,7 @@ impl MeshPublisher {
             mesh,
             flow,
             cloud,
+            vertex_sigma_m,
             ground_truth,
         } = job;
         if let Some(gt) = ground_truth {
@@ -278,7 +282,14 @@ impl MeshPublisher {
                 &Path::new(&self.params.output_dir).join(&report.scan_id),
                 NODE,
             );
-            match write_outputs(&dir, &mesh, &report, &self.formats, &self.params.input) {
+            match write_outputs(
+                &dir,
+                &mesh,
+                vertex_sigma_m.as_deref(),
+                &report,
+                &self.formats,
+                &self.params.input,
+            ) {
                 Ok(()) => report.output_dir = Some(dir),
                 Err(e) => self.drops.drop(NODE, "write error", e),
             }
@@ -493,11 +504,22 @@ impl MeshPublisher {
             started.elapsed().as_secs_f64()
         );
         self.deadlines.done(key);
+        // The mesh's vertices are the cloud's finite points, row by row.
+        let vertex_sigma_m = uncertainty.map(|u| {
+            cloud
+                .points_m
+                .iter()
+                .zip(u)
+                .filter(|(p, _)| p.iter().all(|c| c.is_finite()))
+                .map(|(_, s)| s)
+                .collect()
+        });
         self.pending.push(PendingScan {
             report,
             mesh,
             flow,
             cloud,
+            vertex_sigma_m,
             ground_truth: truth,
         });
         Ok(vec![
@@ -522,12 +544,14 @@ fn evaluate(
 fn write_outputs(
     dir: &Path,
     mesh: &scan::scene::Mesh,
+    vertex_sigma_m: Option<&[f32]>,
     r: &MeshReport,
     formats: &[MeshFormat],
     input: &str,
 ) -> Result<(), String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    write_mesh_formats(dir, mesh, formats).map_err(|e| e.to_string())?;
+    write_mesh_formats_with_uncertainty(dir, mesh, formats, vertex_sigma_m)
+        .map_err(|e| e.to_string())?;
     let json = serde_json::to_string_pretty(r).map_err(|e| e.to_string())?;
     std::fs::write(dir.join("metrics.json"), json).map_err(|e| e.to_string())?;
     let mut md = format!(

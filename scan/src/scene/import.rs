@@ -79,26 +79,64 @@ fn load_obj(path: &Path) -> Result<Mesh, String> {
     Ok(mesh)
 }
 
-fn load_ply(path: &Path) -> Result<Mesh, String> {
+/// The per-vertex scalar property `name` of the PLY file at `path` (e.g.
+/// [`crate::io::PLY_UNCERTAINTY`]), in vertex order; `None` when its vertices
+/// have no such property. Fails on a file that does not parse or a vertex whose
+/// value is not a number.
+pub fn load_ply_vertex_scalar(path: &Path, name: &str) -> Result<Option<Vec<f64>>> {
+    let bad = |reason: String| Error::Mesh {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let ply = read_ply(path).map_err(bad)?;
+    let has = ply
+        .header
+        .elements
+        .get("vertex")
+        .is_some_and(|e| e.properties.contains_key(name));
+    if !has {
+        return Ok(None);
+    }
+    let verts = ply.payload.get("vertex").map_or(&[][..], |v| &v[..]);
+    verts
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            ply_number(v.get(name))
+                .ok_or_else(|| bad(format!("vertex {i}'s `{name}` is not a number")))
+        })
+        .collect::<Result<Vec<f64>>>()
+        .map(Some)
+}
+
+fn read_ply(path: &Path) -> Result<ply_rs_bw::ply::Ply<ply_rs_bw::ply::DefaultElement>, String> {
     use ply_rs_bw::parser::Parser;
-    use ply_rs_bw::ply::{DefaultElement, Property};
     let f = std::fs::File::open(path).map_err(|e| e.to_string())?;
     let mut reader = std::io::BufReader::new(f);
-    let parser = Parser::<DefaultElement>::new();
-    let ply = parser.read_ply(&mut reader).map_err(|e| e.to_string())?;
-    let num = |p: Option<&Property>| -> Option<f64> {
-        match p? {
-            Property::Float(v) => Some(f64::from(*v)),
-            Property::Double(v) => Some(*v),
-            Property::Int(v) => Some(f64::from(*v)),
-            Property::UInt(v) => Some(f64::from(*v)),
-            Property::Short(v) => Some(f64::from(*v)),
-            Property::UShort(v) => Some(f64::from(*v)),
-            Property::Char(v) => Some(f64::from(*v)),
-            Property::UChar(v) => Some(f64::from(*v)),
-            _ => None,
-        }
-    };
+    Parser::<ply_rs_bw::ply::DefaultElement>::new()
+        .read_ply(&mut reader)
+        .map_err(|e| e.to_string())
+}
+
+fn ply_number(p: Option<&ply_rs_bw::ply::Property>) -> Option<f64> {
+    use ply_rs_bw::ply::Property;
+    match p? {
+        Property::Float(v) => Some(f64::from(*v)),
+        Property::Double(v) => Some(*v),
+        Property::Int(v) => Some(f64::from(*v)),
+        Property::UInt(v) => Some(f64::from(*v)),
+        Property::Short(v) => Some(f64::from(*v)),
+        Property::UShort(v) => Some(f64::from(*v)),
+        Property::Char(v) => Some(f64::from(*v)),
+        Property::UChar(v) => Some(f64::from(*v)),
+        _ => None,
+    }
+}
+
+fn load_ply(path: &Path) -> Result<Mesh, String> {
+    use ply_rs_bw::ply::Property;
+    let ply = read_ply(path)?;
+    let num = ply_number;
     let verts = ply.payload.get("vertex").ok_or("no `vertex` element")?;
     let mut mesh = Mesh::default();
     for (i, v) in verts.iter().enumerate() {
