@@ -15,7 +15,7 @@ mesh_publisher:
     scans: 0
     # time to keep running after the last scan so reliable messages are delivered [unit: s; range: 0 – 3600]
     linger_s: 1.0
-    # publish only points whose standard uncertainty (k = 1, from the flow's local scatter) is known and at most this; the cloud then carries an `uncertainty` field (m); 0 = off [unit: mm; range: 0 – 1000; settable at run time, from the next scan]
+    # publish only points whose standard uncertainty (k = 1, from the flow's local scatter) is known and at most this; the cloud then carries an `uncertainty` field (m), and the PLY files an `uncertainty` vertex property (m) that `linematch inspect` reads; 0 = off [unit: mm; range: 0 – 1000; settable at run time, from the next scan]
     max_uncertainty_mm: 0.0
     # after line_matcher announces a scan's end (scan_ends), wait at most this for the scan's flow (the refiner's time included); then the scan is given up: logged, counted toward `scans` and in /diagnostics (`scans given up`), so a lost sample never leaves the node waiting [unit: s; range: 0.1 – 3600; settable at run time, from the next scan]
     input_timeout_s: 30.0

@@ -23,7 +23,7 @@ use msgs::std_msgs::ColorRGBA;
 use msgs::tf2_msgs::TFMessage;
 use msgs::visualization_msgs::Marker;
 use scan::io::MeshFormat;
-use scan::matching::UndistortMap;
+use scan::matching::CachedUndistortMap;
 use scan::pipeline::{measure, write_mesh_formats_with_uncertainty, Evaluation};
 use scan::recon::{grid_mesh, triangulate_flow, MeshParams, PointCloud};
 use scan::uncertainty::{bound_flow, UncertaintyModel};
@@ -126,6 +126,8 @@ pub struct MeshPublisher {
     deadlines: InputDeadlines,
     /// Scans given up ([`MeshPublisher::tick`]).
     pub given_up: u32,
+    /// The left camera's undistortion, kept while the rig stays the same.
+    left_map: CachedUndistortMap,
 }
 
 /// A published scan's after-work: metrics against ground truth and the files,
@@ -230,6 +232,7 @@ impl MeshPublisher {
             pending: Vec::new(),
             deadlines: InputDeadlines::default(),
             given_up: 0,
+            left_map: CachedUndistortMap::default(),
         })
     }
 
@@ -424,9 +427,9 @@ impl MeshPublisher {
         let rig = self.rig.rig().map_err(|why| ("no rig", why))?.clone();
         let started = std::time::Instant::now();
         let rough = self.rough_flows.remove(&key);
-        // The left grid's undistortion, built once for the bound and the
-        // triangulation.
-        let left_map = UndistortMap::new(&rig.left);
+        // The left grid's undistortion, for the bound and the triangulation:
+        // built once per rig, not per scan.
+        let left_map = self.left_map.get(&rig.left);
         let (flow, uncertainty) = if self.params.max_uncertainty_mm > 0.0 {
             // σ from the rough flow's scatter (the models are fitted that way);
             // the refined flow's own scatter when its rough flow did not come.
@@ -447,7 +450,7 @@ impl MeshPublisher {
                 scatter_of,
                 &model,
                 (self.params.max_uncertainty_mm * 1e-3) as f32,
-                Some(&left_map),
+                Some(left_map),
             )
             .map_err(|e| ("size mismatch", e.to_string()))?;
             eprintln!(
@@ -458,7 +461,7 @@ impl MeshPublisher {
         } else {
             (flow, None)
         };
-        let cloud = triangulate_flow(&rig, &flow, Some(&left_map))
+        let cloud = triangulate_flow(&rig, &flow, Some(left_map))
             .map_err(|e| ("size mismatch", e.to_string()))?;
         let mesh_params = MeshParams {
             max_edge_factor: self.params.max_edge_factor,

@@ -67,6 +67,36 @@ impl UndistortMap {
     }
 }
 
+/// The [`UndistortMap`] of the last camera asked for, rebuilt only when the
+/// camera changes: a node that triangulates scan after scan with one rig builds
+/// it once, not per scan.
+///
+/// ```
+/// use scan::matching::CachedUndistortMap;
+/// let rig = scan::rig::Rig::table1().scaled(0.05);
+/// let mut cache = CachedUndistortMap::default();
+/// let first: *const _ = cache.get(&rig.left);
+/// assert!(std::ptr::eq(first, cache.get(&rig.left)), "same camera: not rebuilt");
+/// assert_eq!(cache.get(&rig.right).width, rig.right.width_px as usize);
+/// ```
+#[derive(Clone, Debug, Default)]
+pub struct CachedUndistortMap {
+    cached: Option<(Camera, UndistortMap)>,
+}
+
+impl CachedUndistortMap {
+    /// The undistortion of `camera`, from the cache when it was the last one.
+    pub fn get(&mut self, camera: &Camera) -> &UndistortMap {
+        if self.cached.as_ref().is_some_and(|(c, _)| c != camera) {
+            self.cached = None;
+        }
+        &self
+            .cached
+            .get_or_insert_with(|| (camera.clone(), UndistortMap::new(camera)))
+            .1
+    }
+}
+
 /// What the matchers need of the rig.
 #[derive(Clone, Debug)]
 pub struct EpipolarGeometry {

@@ -11,7 +11,7 @@ mod epipolar;
 mod paper;
 mod spacetime;
 
-pub use epipolar::{EpipolarGeometry, UndistortMap};
+pub use epipolar::{CachedUndistortMap, EpipolarGeometry, UndistortMap};
 pub use paper::PaperMatcher;
 pub use spacetime::SpacetimeMatcher;
 
