@@ -1,7 +1,8 @@
 //! Simulated defects for testing: a dent or bump pressed into a mesh (vertices
 //! within radius R of a centre displaced along their normals by a smooth
 //! profile of depth D; the mesh is refined there first so the profile is
-//! resolved). The reference stays nominal.
+//! resolved), or the whole part scaled ([`crate::scale_error`]). The reference
+//! stays nominal.
 
 use std::collections::HashMap;
 
@@ -11,6 +12,7 @@ use parry3d_f64::query::PointQuery;
 use parry3d_f64::shape::Triangle;
 use scan::scene::Mesh;
 
+use crate::scale_error::ScaleError;
 use crate::{Error, Result};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -54,27 +56,13 @@ impl SimDefect {
         let kind = match kind.trim() {
             "dent" => DefectKind::Dent,
             "bump" => DefectKind::Bump,
-            k => return Err(bad(format!("unknown defect kind `{k}`"))),
+            k => {
+                return Err(bad(format!(
+                    "unknown defect kind `{k}` (dent, bump, or scale:percent=P)"
+                )))
+            }
         };
-        let mut fields: Vec<(String, Vec<f64>)> = Vec::new();
-        for tok in rest.split(',') {
-            let (key, val) = match tok.split_once('=') {
-                Some((k, v)) => (Some(k.trim().to_string()), v),
-                None => (None, tok),
-            };
-            let v: f64 = val
-                .trim()
-                .parse()
-                .map_err(|_| bad(format!("`{}` is not a number", val.trim())))?;
-            if !v.is_finite() {
-                return Err(bad(format!("`{v}` is not finite")));
-            }
-            match (key, fields.last_mut()) {
-                (Some(k), _) => fields.push((k, vec![v])),
-                (None, Some(last)) => last.1.push(v),
-                (None, None) => return Err(bad("a value without a key".into())),
-            }
-        }
+        let fields = key_values(rest).map_err(bad)?;
         let get = |k: &str| fields.iter().find(|f| f.0 == k).map(|f| f.1.clone());
         if let Some(f) = fields
             .iter()
@@ -219,6 +207,67 @@ impl SimDefect {
         }
         m
     }
+}
+
+/// Any simulated defect `--defect` takes: a local dent or bump, or a scale error.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Defect {
+    Local(SimDefect),
+    Scale(ScaleError),
+}
+
+impl Defect {
+    /// `dent|bump:…` ([`SimDefect::parse`]) or `scale:…` ([`ScaleError::parse`]).
+    ///
+    /// ```
+    /// use inspect::defect::Defect;
+    /// assert!(matches!(Defect::parse("scale:percent=-0.5").unwrap(), Defect::Scale(_)));
+    /// assert!(matches!(
+    ///     Defect::parse("bump:centre=0,0,0,radius_mm=5,depth_mm=0.1").unwrap(),
+    ///     Defect::Local(_)
+    /// ));
+    /// assert!(Defect::parse("crack:width_mm=1").unwrap_err().to_string().contains("unknown defect kind `crack`"));
+    /// ```
+    pub fn parse(s: &str) -> Result<Defect> {
+        if s.trim_start().starts_with("scale:") {
+            ScaleError::parse(s.trim_start()).map(Defect::Scale)
+        } else {
+            SimDefect::parse(s).map(Defect::Local)
+        }
+    }
+
+    /// The mesh with the defect applied.
+    pub fn apply(&self, mesh: &Mesh) -> Mesh {
+        match self {
+            Defect::Local(d) => d.apply(mesh),
+            Defect::Scale(d) => d.apply(mesh),
+        }
+    }
+}
+
+/// `key=v[,v…],key=v…` as (key, values): a value without a key extends the
+/// key before it (`centre=1,2,3`). Every value must be a finite number.
+pub(crate) fn key_values(s: &str) -> std::result::Result<Vec<(String, Vec<f64>)>, String> {
+    let mut fields: Vec<(String, Vec<f64>)> = Vec::new();
+    for tok in s.split(',') {
+        let (key, val) = match tok.split_once('=') {
+            Some((k, v)) => (Some(k.trim().to_string()), v),
+            None => (None, tok),
+        };
+        let v: f64 = val
+            .trim()
+            .parse()
+            .map_err(|_| format!("`{}` is not a number", val.trim()))?;
+        if !v.is_finite() {
+            return Err(format!("`{v}` is not finite"));
+        }
+        match (key, fields.last_mut()) {
+            (Some(k), _) => fields.push((k, vec![v])),
+            (None, Some(last)) => last.1.push(v),
+            (None, None) => return Err("a value without a key".into()),
+        }
+    }
+    Ok(fields)
 }
 
 #[cfg(test)]

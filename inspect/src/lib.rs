@@ -15,7 +15,8 @@
 //! | [`histogram`] | the deviation histogram (SVG, tolerance band marked) |
 //! | [`render`] | the deviation map picture (orthographic, z-buffered PNG) |
 //! | [`report_html`] | the supervisor's self-contained HTML page |
-//! | [`defect`] | simulated dents and bumps for tests |
+//! | [`defect`] | simulated dents and bumps for tests, and [`defect::Defect`], any `--defect` |
+//! | [`scale_error`] | a simulated scale error (shrinkage) of the whole part |
 //! | [`synthetic`] | parts and scans with answers known by construction |
 
 pub mod align;
@@ -31,6 +32,7 @@ pub mod output;
 pub mod reference;
 pub mod render;
 pub mod report_html;
+pub mod scale_error;
 pub mod spec;
 pub mod synthetic;
 pub mod verdict;

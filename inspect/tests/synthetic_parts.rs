@@ -167,3 +167,31 @@ fn per_point_uncertainty_turns_an_unprovable_fail_into_uncertain() {
     let e = inspect(&dented, &reference, &spec, &opt).unwrap_err();
     assert!(e.to_string().contains("per-vertex uncertainties"), "{e}");
 }
+
+/// A 2 % shrink about the block's centre (30, 20, 15) mm: the two top faces
+/// (z = 30 and z = 15 mm, both facing +z) end 14.7 mm apart instead of 15 mm.
+/// A rigid motion moves two parallel faces by the same normal offset (to first
+/// order in the small rotation), so wherever the best fit puts the scan, the
+/// faces' deviations differ by 0.3 mm and one of them is at least 0.15 mm out:
+/// beyond ±0.1 mm over a whole face, FAIL. The same part shrunk by 0.1 %
+/// (0.015 mm between the faces, at most 0.04 mm at the corners, 39 mm from
+/// its centre) PASSes at ±0.1 mm.
+#[test]
+fn a_two_percent_shrink_fails_where_the_fit_cannot_absorb_it() {
+    use inspect::defect::Defect;
+    let reference = Reference::from_mesh(cad()).unwrap();
+    let spec = Spec::symmetric(0.1).unwrap();
+    let shrunk = Defect::parse("scale:percent=-2").unwrap().apply(&cad());
+    let (scan, _) = scan_of(&shrunk);
+    let (r, _) = inspect(&scan, &reference, &spec, &InspectOptions::default()).unwrap();
+    assert_eq!(r.verdict, Decision::Fail, "{}", r.reason);
+    assert!(
+        r.deviation.max_mm.abs().max(r.deviation.min_mm.abs()) >= 0.15 - 0.005,
+        "{:?}",
+        r.deviation
+    );
+    let slight = Defect::parse("scale:percent=-0.1").unwrap().apply(&cad());
+    let (scan, _) = scan_of(&slight);
+    let (r, _) = inspect(&scan, &reference, &spec, &InspectOptions::default()).unwrap();
+    assert_eq!(r.verdict, Decision::Pass, "{}", r.reason);
+}

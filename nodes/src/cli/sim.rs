@@ -24,7 +24,9 @@ pub struct SimArgs {
     pub mesh_scale: f64,
     /// Simulated defect pressed into --mesh before scanning:
     /// "dent|bump:centre=x,y,z,radius_mm=R,depth_mm=D" (centre in metres in the mesh's
-    /// frame after --mesh-scale, or centre_mm=…); the reference to inspect against stays nominal.
+    /// frame after --mesh-scale, or centre_mm=…), or the whole part scaled (shrinkage):
+    /// "scale:percent=P[,centre_mm=x,y,z]" (about the bounding box's centre by default);
+    /// the reference to inspect against stays nominal.
     #[arg(long, value_name = "SPEC", requires = "mesh")]
     pub defect: Option<String>,
     /// Albedo pattern: uniform, strokes, checkers, patches, noise, targets, edge, mixed
@@ -74,7 +76,7 @@ pub fn scene_from_args(a: &SimArgs) -> anyhow::Result<(Scene, Option<Split>)> {
         (None, Some(path)) => {
             let mut mesh = load_mesh(path, a.mesh_scale).context("loading --mesh")?;
             if let Some(d) = &a.defect {
-                mesh = inspect::defect::SimDefect::parse(d)?.apply(&mesh);
+                mesh = inspect::defect::Defect::parse(d)?.apply(&mesh);
             }
             let name = path
                 .file_stem()

@@ -35,7 +35,7 @@ pub fn sim_scene(params: &CaptureParams) -> Result<Scene, NodeError> {
         let mut mesh = load_mesh(path, params.mesh_scale)
             .map_err(|e| NodeError::param("mesh", format!("{}: {e}", path.display())))?;
         if !params.defect.is_empty() {
-            let d = inspect::defect::SimDefect::parse(&params.defect)
+            let d = inspect::defect::Defect::parse(&params.defect)
                 .map_err(|e| NodeError::param("defect", e.to_string()))?;
             mesh = d.apply(&mesh);
         }
