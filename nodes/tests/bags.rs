@@ -89,12 +89,14 @@ fn f(v: &Value, p: &str) -> f64 {
 
 /// Runs `linematch launch ARGS` in the repository root; returns its log.
 fn launch(args: &[&str], dom: &str) -> String {
-    let o = linematch()
-        .arg("launch")
-        .args(args)
-        .env("ROS_DOMAIN_ID", dom)
-        .output()
-        .unwrap();
+    let o = testenv::output_within(
+        linematch()
+            .arg("launch")
+            .args(args)
+            .env("ROS_DOMAIN_ID", dom),
+        testenv::LAUNCH_WATCHDOG,
+        "linematch launch",
+    );
     let log = String::from_utf8_lossy(&o.stderr).into_owned();
     assert!(
         o.status.success(),

@@ -64,28 +64,30 @@ fn rosbags_and_mcap_ros2_decode_every_message_of_every_bag() {
         "stereo_capture.output_dir:={}",
         tmp.path().join("samples").display()
     );
-    let o = Command::new(env!("CARGO_BIN_EXE_linematch"))
-        .current_dir(root())
-        .args([
-            "launch",
-            "config/launch/demo.yaml",
-            &format!("--record={}", full.display()),
-        ])
-        .args([
-            "-p",
-            "stereo_capture.scale:=0.25",
-            "-p",
-            "stereo_capture.line_positions:=40",
-            "-p",
-            "stereo_capture.rate_hz:=40",
-            "-p",
-            &out_param,
-            "-p",
-            &samples,
-        ])
-        .env("ROS_DOMAIN_ID", domain(0))
-        .output()
-        .unwrap();
+    let o = testenv::output_within(
+        Command::new(env!("CARGO_BIN_EXE_linematch"))
+            .current_dir(root())
+            .args([
+                "launch",
+                "config/launch/demo.yaml",
+                &format!("--record={}", full.display()),
+            ])
+            .args([
+                "-p",
+                "stereo_capture.scale:=0.25",
+                "-p",
+                "stereo_capture.line_positions:=40",
+                "-p",
+                "stereo_capture.rate_hz:=40",
+                "-p",
+                &out_param,
+                "-p",
+                &samples,
+            ])
+            .env("ROS_DOMAIN_ID", domain(0)),
+        testenv::LAUNCH_WATCHDOG,
+        "linematch launch",
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let mut bags: Vec<PathBuf> = std::fs::read_dir(root().join("bags"))
         .unwrap()
@@ -169,19 +171,21 @@ fn a_bag_written_by_rosbags_plays_through_our_nodes() {
         assert!(t.unusable.is_none(), "{}: {:?}", t.name, t.unusable);
     }
     let out = tmp.path().join("out");
-    let o = Command::new(env!("CARGO_BIN_EXE_linematch"))
-        .current_dir(root())
-        .args([
-            "launch",
-            "config/launch/replay.yaml",
-            "-p",
-            &format!("bag_player.bag:={}", file.display()),
-            "-p",
-            &format!("mesh_publisher.output_dir:={}", out.display()),
-        ])
-        .env("ROS_DOMAIN_ID", domain(1))
-        .output()
-        .unwrap();
+    let o = testenv::output_within(
+        Command::new(env!("CARGO_BIN_EXE_linematch"))
+            .current_dir(root())
+            .args([
+                "launch",
+                "config/launch/replay.yaml",
+                "-p",
+                &format!("bag_player.bag:={}", file.display()),
+                "-p",
+                &format!("mesh_publisher.output_dir:={}", out.display()),
+            ])
+            .env("ROS_DOMAIN_ID", domain(1)),
+        testenv::LAUNCH_WATCHDOG,
+        "linematch launch",
+    );
     let log = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success() && log.contains(" 0 lost"), "{log}");
     let m: Value =

@@ -36,20 +36,22 @@ fn launch_file(dir: &Path, name: &str) -> (PathBuf, PathBuf) {
 }
 
 fn launch(file: &Path, domain: u32, extra: &[&str]) -> String {
-    let o = Command::new(env!("CARGO_BIN_EXE_linematch"))
-        .args(["launch", file.to_str().unwrap()])
-        .args(SMALL)
-        // Pass-through refiner in both (the model's parity is tested elsewhere).
-        .args([
-            "-p",
-            "gan_refiner.model:=",
-            "-p",
-            "line_matcher.method:=spacetime",
-        ])
-        .args(extra)
-        .env("ROS_DOMAIN_ID", domain.to_string())
-        .output()
-        .unwrap();
+    let o = testenv::output_within(
+        Command::new(env!("CARGO_BIN_EXE_linematch"))
+            .args(["launch", file.to_str().unwrap()])
+            .args(SMALL)
+            // Pass-through refiner in both (the model's parity is tested elsewhere).
+            .args([
+                "-p",
+                "gan_refiner.model:=",
+                "-p",
+                "line_matcher.method:=spacetime",
+            ])
+            .args(extra)
+            .env("ROS_DOMAIN_ID", domain.to_string()),
+        testenv::LAUNCH_WATCHDOG,
+        "linematch launch",
+    );
     let log = String::from_utf8_lossy(&o.stderr).into_owned();
     assert!(
         o.status.success(),

@@ -50,14 +50,16 @@ fn a_cyclone_reader_receives_the_fail_verdict_of_a_dented_part() {
         ],
         domain,
     );
-    let o = Command::new(env!("CARGO_BIN_EXE_linematch"))
-        .args(["launch", file.to_str().unwrap()])
-        .args(["-p", "stereo_capture.scale:=0.25"])
-        .args(["-p", "gan_refiner.model:="])
-        .args(["-p", "inspector.tolerance_mm:=0.198"])
-        .env("ROS_DOMAIN_ID", domain.to_string())
-        .output()
-        .unwrap();
+    let o = testenv::output_within(
+        Command::new(env!("CARGO_BIN_EXE_linematch"))
+            .args(["launch", file.to_str().unwrap()])
+            .args(["-p", "stereo_capture.scale:=0.25"])
+            .args(["-p", "gan_refiner.model:="])
+            .args(["-p", "inspector.tolerance_mm:=0.198"])
+            .env("ROS_DOMAIN_ID", domain.to_string()),
+        testenv::LAUNCH_WATCHDOG,
+        "linematch launch",
+    );
     let log = String::from_utf8_lossy(&o.stderr);
     cyclone::finish_peer(peer, 30);
     assert!(o.status.success(), "launch failed: {:?}\n{log}", o.status);

@@ -25,17 +25,19 @@ fn demo_profile_runs_one_scan_through_four_processes() {
     // A domain of its own (tests and other sessions run in parallel).
     let domain = 100 + std::process::id() % 100;
     let started = Instant::now();
-    let o = Command::new(env!("CARGO_BIN_EXE_linematch"))
-        .args(["launch", file.to_str().unwrap()])
-        .args([
-            "-p",
-            "stereo_capture.scale:=0.25",
-            "-p",
-            "stereo_capture.line_positions:=80",
-        ])
-        .env("ROS_DOMAIN_ID", domain.to_string())
-        .output()
-        .unwrap();
+    let o = testenv::output_within(
+        Command::new(env!("CARGO_BIN_EXE_linematch"))
+            .args(["launch", file.to_str().unwrap()])
+            .args([
+                "-p",
+                "stereo_capture.scale:=0.25",
+                "-p",
+                "stereo_capture.line_positions:=80",
+            ])
+            .env("ROS_DOMAIN_ID", domain.to_string()),
+        testenv::LAUNCH_WATCHDOG,
+        "linematch launch",
+    );
     let log = String::from_utf8_lossy(&o.stderr);
     eprintln!("{log}");
     assert!(o.status.success(), "launch failed: {:?}", o.status);
@@ -90,11 +92,13 @@ fn a_failing_node_stops_the_launch_and_is_named() {
         "launch:\n  - node: {pkg: linematch, exec: mesh_publisher, name: mesh_publisher, param: [{name: linger_s, value: 0}]}\n  - node: {pkg: linematch, exec: line_matcher, name: broken, param: [{name: method, value: nonsense}]}\n",
     )
     .unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_linematch"))
-        .args(["launch", file.to_str().unwrap()])
-        .env("ROS_DOMAIN_ID", (200 + std::process::id() % 30).to_string())
-        .output()
-        .unwrap();
+    let o = testenv::output_within(
+        Command::new(env!("CARGO_BIN_EXE_linematch"))
+            .args(["launch", file.to_str().unwrap()])
+            .env("ROS_DOMAIN_ID", (200 + std::process::id() % 30).to_string()),
+        testenv::LAUNCH_WATCHDOG,
+        "linematch launch",
+    );
     let log = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
     assert!(

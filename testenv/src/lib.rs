@@ -74,3 +74,95 @@ mod tests {
         assert!(!matches!(r, Ok(Some(_))), "an empty path is no Python");
     }
 }
+
+/// The watchdog of a test's `linematch launch` run ([`output_within`]): every
+/// launch of the tests ended within a minute on the 2-core machine
+/// (`nodes/tests/bags.rs`, the file with the most launches, took 47 s in all,
+/// its replays about 6 s each); ten minutes is far above that under load and
+/// still ends a hung pipeline well inside CI's own limit.
+pub const LAUNCH_WATCHDOG: std::time::Duration = std::time::Duration::from_secs(600);
+
+/// Runs `cmd` to its end as [`std::process::Command::output`] does, but for at
+/// most `limit`: a watchdog, so a hung pipeline fails its test instead of
+/// holding CI until its own limit. On expiry the process gets SIGKILL (a
+/// `linematch launch` takes its nodes with it) and this panics naming `what`,
+/// with the output it had written.
+///
+/// The limit is a liveness bound, not a speed target: give one far above any
+/// run's time.
+///
+/// ```
+/// use std::process::Command;
+/// use std::time::Duration;
+/// let o = testenv::output_within(Command::new("echo").arg("hi"), Duration::from_secs(30), "echo");
+/// assert_eq!(o.stdout, b"hi\n");
+/// let hung = std::panic::catch_unwind(|| {
+///     testenv::output_within(Command::new("sleep").arg("60"), Duration::from_millis(200), "a sleep")
+/// });
+/// let why = hung.unwrap_err();
+/// assert!(why.downcast_ref::<String>().unwrap().contains("a sleep did not end within 0.2 s"));
+/// ```
+///
+/// # Panics
+/// When `cmd` cannot be started, or is still running after `limit`.
+pub fn output_within(
+    cmd: &mut std::process::Command,
+    limit: std::time::Duration,
+    what: &str,
+) -> std::process::Output {
+    use std::io::Read;
+    use std::process::Stdio;
+    let mut child = cmd
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{what}: cannot start: {e}"));
+    let drain = |r: Option<Box<dyn Read + Send>>| {
+        std::thread::spawn(move || {
+            let mut buf = Vec::new();
+            if let Some(mut r) = r {
+                let _ = r.read_to_end(&mut buf);
+            }
+            buf
+        })
+    };
+    let out = drain(
+        child
+            .stdout
+            .take()
+            .map(|r| Box::new(r) as Box<dyn Read + Send>),
+    );
+    let err = drain(
+        child
+            .stderr
+            .take()
+            .map(|r| Box::new(r) as Box<dyn Read + Send>),
+    );
+    let started = std::time::Instant::now();
+    let status = loop {
+        match child.try_wait() {
+            Ok(Some(s)) => break Some(s),
+            Ok(None) if started.elapsed() < limit => {
+                std::thread::sleep(std::time::Duration::from_millis(20));
+            }
+            Ok(None) | Err(_) => break None,
+        }
+    };
+    let Some(status) = status else {
+        let _ = child.kill();
+        let _ = child.wait();
+        let stdout = out.join().unwrap_or_default();
+        let stderr = err.join().unwrap_or_default();
+        panic!(
+            "{what} did not end within {:.1} s (killed). stdout:\n{}\nstderr:\n{}",
+            limit.as_secs_f64(),
+            String::from_utf8_lossy(&stdout),
+            String::from_utf8_lossy(&stderr)
+        );
+    };
+    std::process::Output {
+        status,
+        stdout: out.join().unwrap_or_default(),
+        stderr: err.join().unwrap_or_default(),
+    }
+}
