@@ -12,20 +12,19 @@ use linematch_nodes::node::inspector::{Inspector, InspectorParams};
 use linematch_nodes::node::lifecycle_services::{LifecycleServices, STATE_KEY};
 use linematch_nodes::node::managed::{self, ManagedNode, Round};
 use linematch_nodes::node::params::NodeParams;
+use linematch_nodes::node::rig_subs::RigSubs;
 use linematch_nodes::node::ros::{exit_code, take_all, RosNode};
 use linematch_nodes::node::{topics, Msg, NodeError};
 use msgs::diagnostic_msgs::KeyValue;
 use msgs::linematch_msgs::ScanEvent;
-use msgs::sensor_msgs::{CameraInfo, PointCloud2};
-use msgs::tf2_msgs::TFMessage;
+use msgs::sensor_msgs::PointCloud2;
 use ros2_client::dds::rustdds::mio1::event::Source;
 use ros2_client::Subscription;
 
 /// What configure makes: the inspector (reference loaded) and its subscriptions.
 struct Configured {
     insp: Inspector,
-    infos: [Subscription<CameraInfo>; 3],
-    tf: Subscription<TFMessage>,
+    rig: RigSubs,
     events: Subscription<ScanEvent>,
     /// `line_matcher`'s ends of scans: the start of each scan's input timeout.
     ends: Subscription<ScanEvent>,
@@ -36,18 +35,7 @@ struct Configured {
 impl Configured {
     /// The rig: camera_info of the cameras and the projector, `/tf_static`.
     fn take_rig(&mut self) -> bool {
-        let mut any = false;
-        for (i, s) in self.infos.iter().enumerate() {
-            for info in take_all(s, &mut self.bad) {
-                any = true;
-                self.insp.on_camera_info(i, info);
-            }
-        }
-        for t in take_all(&self.tf, &mut self.bad) {
-            any = true;
-            self.insp.on_tf(t);
-        }
-        any
+        self.rig.take(&mut self.insp.rig, &mut self.bad)
     }
 }
 
@@ -60,12 +48,7 @@ impl ManagedNode for Configured {
         let insp = Inspector::new(p)?;
         let c = Configured {
             insp,
-            infos: [
-                ros.subscribe(topics::LEFT_INFO)?,
-                ros.subscribe(topics::RIGHT_INFO)?,
-                ros.subscribe(topics::PROJECTOR_INFO)?,
-            ],
-            tf: ros.subscribe(topics::TF_STATIC)?,
+            rig: RigSubs::new(ros)?,
             events: ros.subscribe(topics::SCAN_EVENTS)?,
             ends: ros.subscribe(topics::SCAN_ENDS)?,
             points: ros.subscribe(topics::POINTS)?,
@@ -121,16 +104,9 @@ impl ManagedNode for Configured {
     }
 
     fn wake_sources(&mut self) -> Vec<&mut dyn Source> {
-        let [a, b, c] = &mut self.infos;
-        vec![
-            a,
-            b,
-            c,
-            &mut self.tf,
-            &mut self.events,
-            &mut self.ends,
-            &mut self.points,
-        ]
+        let mut v: Vec<&mut dyn Source> = vec![&mut self.events, &mut self.ends, &mut self.points];
+        v.extend(self.rig.sources());
+        v
     }
 
     fn linger_s(&self) -> f64 {

@@ -12,13 +12,13 @@ use linematch_nodes::node::lifecycle_services::LifecycleServices;
 use linematch_nodes::node::line_matcher::{LineMatcher, MatcherParams};
 use linematch_nodes::node::managed::{self, state_kv, ManagedNode, Round};
 use linematch_nodes::node::params::NodeParams;
+use linematch_nodes::node::rig_subs::RigSubs;
 use linematch_nodes::node::ros::{exit_code, take_all, take_all_stamped, RosNode};
 use linematch_nodes::node::{topics, Msg, NodeError};
 use msgs::builtin_interfaces::Time;
 use msgs::diagnostic_msgs::KeyValue;
 use msgs::linematch_msgs::{FrameInfo, ScanEvent};
-use msgs::sensor_msgs::{CameraInfo, Image};
-use msgs::tf2_msgs::TFMessage;
+use msgs::sensor_msgs::Image;
 use ros2_client::dds::rustdds::mio1::event::Source;
 use ros2_client::Subscription;
 
@@ -32,8 +32,7 @@ enum Input {
 /// What configure makes: the matcher and its subscriptions.
 struct Configured {
     m: LineMatcher,
-    infos: [Subscription<CameraInfo>; 3],
-    tf: Subscription<TFMessage>,
+    rig: RigSubs,
     events: Subscription<ScanEvent>,
     left: Subscription<Image>,
     right: Subscription<Image>,
@@ -46,18 +45,7 @@ struct Configured {
 impl Configured {
     /// The rig: camera_info of the cameras and the projector, `/tf_static`.
     fn take_rig(&mut self, bad: &mut u64) -> bool {
-        let mut any = false;
-        for (i, s) in self.infos.iter().enumerate() {
-            for info in take_all(s, bad) {
-                any = true;
-                self.m.on_camera_info(i, info);
-            }
-        }
-        for t in take_all(&self.tf, bad) {
-            any = true;
-            self.m.on_tf(t);
-        }
-        any
+        self.rig.take(&mut self.m.rig, bad)
     }
 
     /// Drops the frames and scan events that came (an inactive node's).
@@ -79,12 +67,7 @@ impl ManagedNode for Configured {
         let m = LineMatcher::new(p)?;
         let c = Configured {
             m,
-            infos: [
-                ros.subscribe(topics::LEFT_INFO)?,
-                ros.subscribe(topics::RIGHT_INFO)?,
-                ros.subscribe(topics::PROJECTOR_INFO)?,
-            ],
-            tf: ros.subscribe(topics::TF_STATIC)?,
+            rig: RigSubs::new(ros)?,
             events: ros.subscribe(topics::SCAN_EVENTS)?,
             left: ros.subscribe(topics::LEFT_IMAGE)?,
             right: ros.subscribe(topics::RIGHT_IMAGE)?,
@@ -175,17 +158,14 @@ impl ManagedNode for Configured {
     }
 
     fn wake_sources(&mut self) -> Vec<&mut dyn Source> {
-        let [a, b, c] = &mut self.infos;
-        vec![
-            a,
-            b,
-            c,
-            &mut self.tf,
+        let mut v: Vec<&mut dyn Source> = vec![
             &mut self.events,
             &mut self.left,
             &mut self.right,
             &mut self.frame_info,
-        ]
+        ];
+        v.extend(self.rig.sources());
+        v
     }
 
     fn linger_s(&self) -> f64 {

@@ -14,20 +14,19 @@ use linematch_nodes::node::lifecycle_services::LifecycleServices;
 use linematch_nodes::node::managed::{self, state_kv, ManagedNode, Round};
 use linematch_nodes::node::mesh_publisher::{MeshParamsNode, MeshPublisher};
 use linematch_nodes::node::params::NodeParams;
+use linematch_nodes::node::rig_subs::RigSubs;
 use linematch_nodes::node::ros::{exit_code, take_all, RosNode};
 use linematch_nodes::node::{topics, Msg, NodeError};
 use msgs::diagnostic_msgs::KeyValue;
 use msgs::linematch_msgs::ScanEvent;
-use msgs::sensor_msgs::{CameraInfo, Image};
-use msgs::tf2_msgs::TFMessage;
+use msgs::sensor_msgs::Image;
 use ros2_client::dds::rustdds::mio1::event::Source;
 use ros2_client::Subscription;
 
 /// What configure makes: the publisher and its subscriptions.
 struct Configured {
     m: MeshPublisher,
-    infos: [Subscription<CameraInfo>; 3],
-    tf: Subscription<TFMessage>,
+    rig: RigSubs,
     events: Subscription<ScanEvent>,
     /// `line_matcher`'s ends of scans: the start of each scan's input timeout.
     ends: Subscription<ScanEvent>,
@@ -44,18 +43,7 @@ struct Configured {
 impl Configured {
     /// The rig: camera_info of the cameras and the projector, `/tf_static`.
     fn take_rig(&mut self) -> bool {
-        let mut any = false;
-        for (i, s) in self.infos.iter().enumerate() {
-            for info in take_all(s, &mut self.bad) {
-                any = true;
-                self.m.on_camera_info(i, info);
-            }
-        }
-        for t in take_all(&self.tf, &mut self.bad) {
-            any = true;
-            self.m.on_tf(t);
-        }
-        any
+        self.rig.take(&mut self.m.rig, &mut self.bad)
     }
 }
 
@@ -67,12 +55,7 @@ impl ManagedNode for Configured {
     fn configure(ros: &mut RosNode, p: MeshParamsNode) -> Result<Configured, NodeError> {
         let m = MeshPublisher::new(p)?;
         let c = Configured {
-            infos: [
-                ros.subscribe(topics::LEFT_INFO)?,
-                ros.subscribe(topics::RIGHT_INFO)?,
-                ros.subscribe(topics::PROJECTOR_INFO)?,
-            ],
-            tf: ros.subscribe(topics::TF_STATIC)?,
+            rig: RigSubs::new(ros)?,
             events: ros.subscribe(topics::SCAN_EVENTS)?,
             ends: ros.subscribe(topics::SCAN_ENDS)?,
             texture: ros.subscribe(topics::LEFT_TEXTURE)?,
@@ -162,18 +145,14 @@ impl ManagedNode for Configured {
     }
 
     fn wake_sources(&mut self) -> Vec<&mut dyn Source> {
-        let [a, b, c] = &mut self.infos;
         let mut v: Vec<&mut dyn Source> = vec![
-            a,
-            b,
-            c,
-            &mut self.tf,
             &mut self.events,
             &mut self.ends,
             &mut self.texture,
             &mut self.flow,
         ];
         v.extend(self.gt.sources());
+        v.extend(self.rig.sources());
         v
     }
 

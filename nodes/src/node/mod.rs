@@ -16,6 +16,7 @@ pub mod diagnostics;
 pub mod gan_refiner;
 pub mod ground_truth;
 pub mod ground_truth_subs;
+pub mod rig_subs;
 pub mod input_deadlines;
 pub mod inspector;
 pub mod lifecycle;
