@@ -466,11 +466,8 @@ fn a_ply_scans_uncertainty_property_turns_an_unprovable_fail_into_uncertain() {
         "units: mm\ntolerance: {minus: 0.1, plus: 0.1}\ndecision_rule: guard_banded\nuncertainty: 0.02\n",
     )
     .unwrap();
-    let run = |name: &str, sigma_m: Option<f32>| {
-        let ply = t.path().join(format!("{name}.ply"));
-        let s = sigma_m.map(|s| vec![s; n]);
-        write_mesh_with_uncertainty(&ply, &scan, MeshFormat::PlyBinary, s.as_deref()).unwrap();
-        let out = t.path().join(format!("out_{name}"));
+    // `linematch inspect` of the PLY `ply` into `out`, and its inspection.json.
+    let inspect_ply = |ply: &Path, out: &Path| {
         let o = linematch(&[
             "inspect",
             "--scan",
@@ -487,6 +484,12 @@ fn a_ply_scans_uncertainty_property_turns_an_unprovable_fail_into_uncertain() {
             .ok()
             .map(|b| serde_json::from_slice(&b).unwrap());
         (o, json)
+    };
+    let run = |name: &str, sigma_m: Option<f32>| {
+        let ply = t.path().join(format!("{name}.ply"));
+        let s = sigma_m.map(|s| vec![s; n]);
+        write_mesh_with_uncertainty(&ply, &scan, MeshFormat::PlyBinary, s.as_deref()).unwrap();
+        inspect_ply(&ply, &t.path().join(format!("out_{name}")))
     };
     for (name, sigma_m, verdict) in [
         ("plain", None, "fail"),
@@ -515,18 +518,7 @@ fn a_ply_scans_uncertainty_property_turns_an_unprovable_fail_into_uncertain() {
     )
     .unwrap();
     let out = t.path().join("out_negative");
-    let o = linematch(&[
-        "inspect",
-        "--scan",
-        bad.to_str().unwrap(),
-        "--reference",
-        cad.to_str().unwrap(),
-        "--spec",
-        spec.to_str().unwrap(),
-        "--no-db",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let (o, _) = inspect_ply(&bad, &out);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(
         stderr(&o).contains("vertex 0's uncertainty is -0.0000999"),
