@@ -12,7 +12,7 @@ use crate::deviation::{signed_deviations_mm, stats, DeviationStats};
 use crate::filter::smooth_deviations;
 use crate::reference::Reference;
 use crate::spec::{Band, DecisionRule, Spec};
-use crate::verdict::{decide, Decision, RegionCoverage};
+use crate::verdict::{decide, Decision, RegionCheck};
 use crate::{Error, Result};
 
 /// Out-of-tolerance points this many filter radii apart belong to one defect
@@ -73,6 +73,11 @@ pub struct RegionReport {
     pub points: usize,
     pub in_tolerance_share: Option<f64>,
     pub max_abs_mm: Option<f64>,
+    /// The spec's flatness tolerance, mm, when it has one.
+    pub flatness_tolerance_mm: Option<f64>,
+    /// The region's measured flatness, mm ([`crate::flatness`]), when its
+    /// tolerance is given and its points span a plane.
+    pub flatness_mm: Option<f64>,
 }
 
 /// The result, as `inspection.json`.
@@ -285,6 +290,17 @@ pub fn inspect(
             .filter(|&i| region_idx[i] == Some(k) && dev[i].is_finite())
             .collect();
         let cov = covered_share(&samples, &grid, |p| r.contains(p));
+        // Every measured point in the box, also those an earlier region's
+        // band took.
+        let flat = r.flatness_mm.and_then(|_| {
+            let pts: Vec<Point3<f64>> = points
+                .iter()
+                .zip(&dev)
+                .filter(|(p, d)| d.is_finite() && r.contains(p))
+                .map(|(p, _)| *p)
+                .collect();
+            crate::flatness::flatness_mm(&pts)
+        });
         regions.push(RegionReport {
             name: r.name.clone(),
             critical: r.critical,
@@ -295,12 +311,16 @@ pub fn inspect(
             in_tolerance_share: (!mine.is_empty())
                 .then(|| mine.iter().filter(|&&i| in_band[i]).count() as f64 / mine.len() as f64),
             max_abs_mm: mine.iter().map(|&i| dev[i].abs()).reduce(f64::max),
+            flatness_tolerance_mm: r.flatness_mm,
+            flatness_mm: flat,
         });
-        region_cov.push(RegionCoverage {
+        region_cov.push(RegionCheck {
             name: r.name.clone(),
             critical: r.critical,
             coverage: cov,
             min_coverage: r.min_coverage,
+            flatness_tolerance_mm: r.flatness_mm,
+            flatness_mm: flat,
         });
     }
     let verdict = decide(spec, &defects, &region_cov, min_defect_area_mm2);

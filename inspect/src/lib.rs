@@ -8,6 +8,7 @@
 //! | [`spec`] | the tolerance spec (YAML): bands, regions, critical coverage, decision rule |
 //! | [`filter`] | moving-average filter of the deviations before defect detection |
 //! | [`defects`] | connected out-of-tolerance regions on the scan mesh |
+//! | [`flatness`] | a region's flatness (least-squares plane, residual range) |
 //! | [`coverage`] | share of the reference surface measured |
 //! | [`verdict`] | pass / fail / uncertain (ISO 14253-1 guard bands) |
 //! | [`inspection`] | all of the above in order: [`inspection::inspect`] |
@@ -26,6 +27,7 @@ pub mod defects;
 pub mod deviation;
 mod error;
 pub mod filter;
+pub mod flatness;
 pub mod histogram;
 pub mod inspection;
 pub mod output;

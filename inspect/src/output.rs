@@ -132,10 +132,10 @@ pub fn report_markdown(r: &Inspection, scan_name: &str, reference_name: &str) ->
         }
     }
     if !r.regions.is_empty() {
-        md += "\n## Regions\n\n| region | critical | coverage | minimum | in tolerance |\n|---|---|---|---|---|\n";
+        md += "\n## Regions\n\n| region | critical | coverage | minimum | in tolerance | flatness / tolerance |\n|---|---|---|---|---|---|\n";
         for x in &r.regions {
             md += &format!(
-                "| {} | {} | {} | {} | {} |\n",
+                "| {} | {} | {} | {} | {} | {} |\n",
                 x.name,
                 x.critical,
                 x.coverage
@@ -144,6 +144,7 @@ pub fn report_markdown(r: &Inspection, scan_name: &str, reference_name: &str) ->
                     .map_or("-".into(), |c| format!("{:.1} %", 100.0 * c)),
                 x.in_tolerance_share
                     .map_or("-".into(), |c| format!("{:.2} %", 100.0 * c)),
+                crate::report_html::flatness_cell(x),
             );
         }
     }

@@ -262,18 +262,19 @@ pub fn report_html(r: &Inspection, inp: &HtmlInputs) -> String {
     );
     s += "</table>\n";
     if !r.regions.is_empty() {
-        s += "<table id=\"regions\"><tr><th>region</th><th>critical</th><th>coverage</th><th>minimum</th><th>in tolerance</th><th>max |dev|</th></tr>\n";
+        s += "<table id=\"regions\"><tr><th>region</th><th>critical</th><th>coverage</th><th>minimum</th><th>in tolerance</th><th>max |dev|</th><th>flatness / tolerance</th></tr>\n";
         for x in &r.regions {
             let o = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map_or("-".to_string(), f);
             let _ = writeln!(
                 s,
-                "<tr><td>{}</td><td>{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td></tr>",
+                "<tr><td>{}</td><td>{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td></tr>",
                 escape(&x.name),
                 if x.critical { "yes" } else { "no" },
                 o(x.coverage, &pct),
                 o(x.min_coverage, &pct),
                 o(x.in_tolerance_share, &|v| format!("{:.2} %", 100.0 * v)),
                 o(x.max_abs_mm, &|v| format!("{v:.3} mm")),
+                flatness_cell(x),
             );
         }
         s += "</table>\n";
@@ -284,4 +285,13 @@ pub fn report_html(r: &Inspection, inp: &HtmlInputs) -> String {
           function mark(){document.body.setAttribute('data-images-loaded',imagesLoaded()?'true':'false');}\n\
           window.addEventListener('load',mark);mark();\n</script>\n</body></html>\n";
     s
+}
+
+/// "measured / tolerance" of a region's flatness; "-" without a tolerance.
+pub(crate) fn flatness_cell(x: &crate::inspection::RegionReport) -> String {
+    match (x.flatness_mm, x.flatness_tolerance_mm) {
+        (_, None) => "-".into(),
+        (Some(f), Some(t)) => format!("{f:.3} / {t:.3} mm"),
+        (None, Some(t)) => format!("not measured / {t:.3} mm"),
+    }
 }

@@ -79,6 +79,9 @@ pub struct RegionFile {
     pub critical: bool,
     #[serde(default)]
     pub min_coverage: Option<f64>,
+    /// Flatness tolerance of the region's points (GD&T-lite), in `units`.
+    #[serde(default)]
+    pub flatness: Option<f64>,
 }
 
 /// The file as written.
@@ -134,6 +137,9 @@ pub struct Region {
     pub band: Band,
     pub critical: bool,
     pub min_coverage: Option<f64>,
+    /// Flatness tolerance, mm: the region's points must lie within it of their
+    /// least-squares plane ([`crate::flatness`]).
+    pub flatness_mm: Option<f64>,
 }
 
 impl Region {
@@ -286,6 +292,7 @@ impl Spec {
                 },
                 critical: r.critical,
                 min_coverage,
+                flatness_mm: positive(r.flatness, &format!("{at}.flatness"))?.map(|f| f * u),
             });
         }
         Ok(Spec {

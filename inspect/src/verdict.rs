@@ -25,15 +25,43 @@ impl std::fmt::Display for Decision {
     }
 }
 
-/// Coverage of one region, as the verdict needs it.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct RegionCoverage {
+/// What the verdict needs of one region: its coverage and its flatness.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct RegionCheck {
     pub name: String,
     pub critical: bool,
     /// Covered share of the region's reference area (`None`: no reference
     /// surface inside the box).
     pub coverage: Option<f64>,
     pub min_coverage: Option<f64>,
+    /// The spec's flatness tolerance, mm (`None`: not checked).
+    pub flatness_tolerance_mm: Option<f64>,
+    /// The measured flatness, mm (`None`: too few points to span a plane).
+    pub flatness_mm: Option<f64>,
+}
+
+/// How a region's measured flatness `f` compares with its tolerance `t` under
+/// the rule (U the expanded uncertainty): out beyond t + U (or beyond t, simple
+/// rule) fails; within U of t is uncertain under guard bands.
+fn flatness_decision(spec: &Spec, f: f64, t: f64) -> Decision {
+    let u = match spec.rule {
+        DecisionRule::GuardBanded => spec.uncertainty_mm,
+        DecisionRule::Simple => 0.0,
+    };
+    if f > t + u {
+        Decision::Fail
+    } else if f > t - u {
+        Decision::Uncertain
+    } else {
+        Decision::Pass
+    }
+}
+
+fn flatness_words(r: &RegionCheck, f: f64, t: f64) -> String {
+    format!(
+        "region `{}`: flatness {f:.3} mm against its tolerance {t:.3} mm",
+        r.name
+    )
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -76,7 +104,7 @@ fn where_(d: &Defect) -> String {
 pub fn decide(
     spec: &Spec,
     defects: &[Defect],
-    regions: &[RegionCoverage],
+    regions: &[RegionCheck],
     min_area_mm2: f64,
 ) -> Verdict {
     let fails: Vec<&Defect> = defects
@@ -96,6 +124,16 @@ pub fn decide(
                 where_(worst)
             ),
         };
+    }
+    for r in regions {
+        if let (Some(t), Some(f)) = (r.flatness_tolerance_mm, r.flatness_mm) {
+            if flatness_decision(spec, f, t) == Decision::Fail {
+                return Verdict {
+                    decision: Decision::Fail,
+                    reason: format!("{}: out of tolerance", flatness_words(r, f, t)),
+                };
+            }
+        }
     }
     if spec.rule == DecisionRule::GuardBanded {
         let u = spec.uncertainty_mm;
@@ -130,6 +168,30 @@ pub fn decide(
                     100.0 * need
                 ),
             };
+        }
+    }
+    for r in regions {
+        match (r.flatness_tolerance_mm, r.flatness_mm) {
+            (Some(t), None) => {
+                return Verdict {
+                    decision: Decision::Uncertain,
+                    reason: format!(
+                        "region `{}`: flatness not measured (its points span no plane) against its tolerance {t:.3} mm",
+                        r.name
+                    ),
+                }
+            }
+            (Some(t), Some(f)) if flatness_decision(spec, f, t) == Decision::Uncertain => {
+                return Verdict {
+                    decision: Decision::Uncertain,
+                    reason: format!(
+                        "{}: within the uncertainty U = {:.3} mm of it",
+                        flatness_words(r, f, t),
+                        spec.uncertainty_mm
+                    ),
+                }
+            }
+            _ => {}
         }
     }
     if let Some(d) = defects.first() {
@@ -187,11 +249,12 @@ mod tests {
             "{}",
             v.reason
         );
-        let short = RegionCoverage {
+        let short = RegionCheck {
             name: "boss".into(),
             critical: true,
             coverage: Some(0.4),
             min_coverage: Some(0.9),
+            ..Default::default()
         };
         let v = decide(&s, &[], std::slice::from_ref(&short), 4.0);
         assert_eq!(v.decision, Decision::Uncertain);
@@ -205,5 +268,59 @@ mod tests {
         assert_eq!(v.decision, Decision::Fail);
         let v = decide(&s, &[defect(DefectDecision::Uncertain, 0.11)], &[], 4.0);
         assert_eq!(v.decision, Decision::Uncertain);
+    }
+
+    #[test]
+    fn flatness_fails_beyond_its_tolerance_and_is_uncertain_within_u_of_it() {
+        let flat = |f: Option<f64>| RegionCheck {
+            name: "top".into(),
+            flatness_tolerance_mm: Some(0.05),
+            flatness_mm: f,
+            ..Default::default()
+        };
+        let simple = Spec::symmetric(0.1).unwrap();
+        let v = decide(&simple, &[], &[flat(Some(0.06))], 4.0);
+        assert_eq!(v.decision, Decision::Fail);
+        assert!(
+            v.reason
+                .contains("region `top`: flatness 0.060 mm against its tolerance 0.050 mm"),
+            "{}",
+            v.reason
+        );
+        assert_eq!(
+            decide(&simple, &[], &[flat(Some(0.04))], 4.0).decision,
+            Decision::Pass
+        );
+        // Too few points to measure it: the part cannot be passed.
+        let v = decide(&simple, &[], &[flat(None)], 4.0);
+        assert_eq!(v.decision, Decision::Uncertain);
+        assert!(v.reason.contains("not measured"), "{}", v.reason);
+        // Guard bands, U = 0.02 mm: 0.06 lies in (0.03, 0.07], uncertain;
+        // 0.08 beyond it fails; 0.02 within 0.05 - U passes.
+        let guarded = Spec::parse(
+            "units: mm\ntolerance: {minus: 0.1, plus: 0.1}\ndecision_rule: guard_banded\nuncertainty: 0.02\n",
+        )
+        .unwrap();
+        assert_eq!(
+            decide(&guarded, &[], &[flat(Some(0.06))], 4.0).decision,
+            Decision::Uncertain
+        );
+        assert_eq!(
+            decide(&guarded, &[], &[flat(Some(0.08))], 4.0).decision,
+            Decision::Fail
+        );
+        assert_eq!(
+            decide(&guarded, &[], &[flat(Some(0.02))], 4.0).decision,
+            Decision::Pass
+        );
+        // A region without a flatness tolerance is not checked.
+        let unchecked = RegionCheck {
+            flatness_tolerance_mm: None,
+            ..flat(Some(9.0))
+        };
+        assert_eq!(
+            decide(&simple, &[], &[unchecked], 4.0).decision,
+            Decision::Pass
+        );
     }
 }

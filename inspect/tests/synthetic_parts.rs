@@ -195,3 +195,47 @@ fn a_two_percent_shrink_fails_where_the_fit_cannot_absorb_it() {
     let (r, _) = inspect(&scan, &reference, &spec, &InspectOptions::default()).unwrap();
     assert_eq!(r.verdict, Decision::Pass, "{}", r.reason);
 }
+
+/// Flatness of the block's upper top face (z = 30 mm), a region of the spec.
+/// Nominal, the exact synthetic scan lies on the face: flatness ≈ 0. With a
+/// 0.1 mm bump of radius 8 mm on it, the face's least-squares plane rises by the
+/// bump's mean height over the face (its volume π R² D / 3 = 6.7 mm³ over
+/// 30 × 40 mm, 0.006 mm), so the residual range is the bump's height, 0.1 mm,
+/// less what the 0.5 mm grid misses of the peak (≤ 0.5 %) and a tilt of the
+/// plane: within 0.01 mm of 0.1 mm. Against a flatness tolerance of 0.05 mm the
+/// bumped part FAILs, naming the region, though the ±0.5 mm band holds the
+/// bump; against 0.2 mm it PASSes.
+#[test]
+fn a_bump_fails_the_flatness_of_its_face_within_the_band() {
+    let reference = Reference::from_mesh(cad()).unwrap();
+    // The face without its edges (the riser at x = 30 mm, the block's sides).
+    let spec = |flatness_mm: f64| {
+        Spec::parse(&format!(
+            "units: mm\ntolerance: {{minus: 0.5, plus: 0.5}}\nregions:\n  - name: top\n    box: {{min: [0.5, 0.5, 29.5], max: [29.5, 39.5, 30.5]}}\n    flatness: {flatness_mm}\n"
+        ))
+        .unwrap()
+    };
+    let (nominal, _) = scan_of(&cad());
+    let (r, _) = inspect(
+        &nominal,
+        &reference,
+        &spec(0.05),
+        &InspectOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(r.verdict, Decision::Pass, "{}", r.reason);
+    let top = &r.regions[0];
+    assert!(top.points > 1000, "{}", top.points);
+    assert!(top.flatness_mm.unwrap() < 1e-3, "{:?}", top.flatness_mm);
+
+    let bump = SimDefect::parse("bump:centre=0.012,0.022,0.03,radius_mm=8,depth_mm=0.1").unwrap();
+    let (bumped, _) = scan_of(&bump.apply(&cad()));
+    let (r, _) = inspect(&bumped, &reference, &spec(0.05), &InspectOptions::default()).unwrap();
+    assert_eq!(r.verdict, Decision::Fail, "{}", r.reason);
+    assert!(r.reason.contains("region `top`: flatness"), "{}", r.reason);
+    let f = r.regions[0].flatness_mm.unwrap();
+    assert!((f - 0.1).abs() < 0.01, "{f}");
+    assert_eq!(r.regions[0].flatness_tolerance_mm, Some(0.05));
+    let (r, _) = inspect(&bumped, &reference, &spec(0.2), &InspectOptions::default()).unwrap();
+    assert_eq!(r.verdict, Decision::Pass, "{}", r.reason);
+}

@@ -69,7 +69,8 @@ fn feature(name: &str, value: f64, unit: &str, lsl: Option<f64>, usl: Option<f64
 /// the band; `in_tolerance_share`,
 /// `robust_sigma_mm`, `alignment_rms_mm`, `overlap`, `coverage`, `defects`
 /// without limits; per region `region.NAME.max_abs_mm` (upper: its band's
-/// larger half) and `region.NAME.coverage` (lower: its minimum coverage).
+/// larger half), `region.NAME.coverage` (lower: its minimum coverage) and,
+/// with a flatness tolerance, `region.NAME.flatness_mm` (upper: the tolerance).
 pub fn features(r: &Inspection) -> Vec<Feature> {
     let b = r.spec.band;
     let half_max = b.upper_mm.max(-b.lower_mm);
@@ -126,6 +127,15 @@ pub fn features(r: &Inspection) -> Vec<Feature> {
                 "1",
                 g.min_coverage,
                 None,
+            ));
+        }
+        if let Some(fl) = g.flatness_mm {
+            f.push(feature(
+                &format!("region.{}.flatness_mm", g.name),
+                fl,
+                "mm",
+                None,
+                g.flatness_tolerance_mm,
             ));
         }
     }
