@@ -69,6 +69,7 @@ fn metrology_small_run_reports_bounded_figures_and_restricted_refinement() {
         "1",
         "--refine",
         model.to_str().unwrap(),
+        "--classical",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let stdout = String::from_utf8_lossy(&o.stdout);
@@ -87,7 +88,8 @@ fn metrology_small_run_reports_bounded_figures_and_restricted_refinement() {
         [
             "spacetime",
             "spacetime-refined",
-            "spacetime-refined-complete"
+            "spacetime-refined-complete",
+            "spacetime-planefit"
         ]
     );
     let scans = j["scans"].as_array().unwrap();
@@ -101,7 +103,7 @@ fn metrology_small_run_reports_bounded_figures_and_restricted_refinement() {
             s["position"].as_u64().unwrap()
         );
         let vs = s["variants"].as_array().unwrap();
-        assert_eq!(vs.len(), 3, "{name}");
+        assert_eq!(vs.len(), 4, "{name}");
         for v in vs {
             let (points, rejected) = (
                 v["points"].as_u64().unwrap(),
@@ -132,9 +134,16 @@ fn metrology_small_run_reports_bounded_figures_and_restricted_refinement() {
         let r = mask(&dir.join("spacetime_valid.png"));
         let f = mask(&dir.join("spacetime-refined_valid.png"));
         let c = mask(&dir.join("spacetime-refined-complete_valid.png"));
+        // The plane fit (--classical) too is published on the rough flow's pixels only.
+        let p = mask(&dir.join("spacetime-planefit_valid.png"));
         for i in 0..r.len() {
             assert_eq!(f[i], r[i] && c[i], "{name}: pixel {i}");
+            assert!(
+                !p[i] || r[i],
+                "{name}: plane fit at pixel {i} without rough flow"
+            );
         }
+        assert!(vs[3]["valid_pixels"].as_u64().unwrap() > 100, "{name}");
         assert_eq!(
             f.iter().filter(|&&x| x).count() as u64,
             vs[1]["valid_pixels"].as_u64().unwrap()

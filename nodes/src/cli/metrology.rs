@@ -16,7 +16,7 @@ use scan::metrics::MAX_REJECTED_FRACTION;
 use scan::pipeline::match_scan;
 use scan::recon::triangulate_flow;
 use scan::refine::restrict::PublishRule;
-use scan::refine::RefineModel;
+use scan::refine::{PlaneFitParams, RefineModel, Refiner};
 use scan::scene::artefacts::{
     Artefact, BALL_BAR_LENGTH_M, BALL_BAR_SPHERE_DIAMETER_M, PLANE_SIZE_M, SPHERE_DIAMETER_M,
 };
@@ -58,6 +58,12 @@ pub struct MetrologyArgs {
     /// removed: the variants <method>-ubound and <method>-refined-ubound.
     #[arg(long, value_name = "MM")]
     pub max_uncertainty_mm: Option<f64>,
+    /// Also measure the classical refiner, the edge-aware local plane fit with its
+    /// default (validation-tuned) parameters, on the rough flow's pixels as the
+    /// learned refinement is published: the variant <method>-planefit, the learned
+    /// model's own classical base.
+    #[arg(long)]
+    pub classical: bool,
     /// Artefact positions: full = the guideline's (sphere 10, ball bar 7, plane 6),
     /// small = 2 of each (a quick check).
     #[arg(long, value_enum, default_value_t = PositionsArg::Full)]
@@ -215,6 +221,9 @@ pub fn run(a: MetrologyArgs) -> anyhow::Result<()> {
             variants.push(format!("{rough_name}-refined-ubound"));
         }
     }
+    if a.classical {
+        variants.push(format!("{rough_name}-planefit"));
+    }
     let mut artefacts: Vec<Artefact> = Vec::new();
     for x in &a.artefacts {
         if !artefacts.contains(&x.artefact()) {
@@ -286,6 +295,18 @@ pub fn run(a: MetrologyArgs) -> anyhow::Result<()> {
                 let refined_name = format!("{rough_name}-refined");
                 flows.push(uncertainty.apply(&est, &refined_name, flows[1].clone(), &rough)?);
             }
+        }
+        if a.classical {
+            let left = sim.texture(Side::Left);
+            let right = sim.texture(Side::Right);
+            let fitted = Refiner::PlaneFit(PlaneFitParams::default())
+                .apply(&rough, &left, &right)
+                .with_context(|| format!("plane fit of {label}"))?;
+            let rule = PublishRule {
+                complete_holes: false,
+                max_correction_px: None,
+            };
+            flows.push(fitted.published(&rough, rule)?.flow);
         }
         // The true geometry in the left-camera frame as the rig that triangulates
         // knows it, the points' frame (segmentation only: the figures are fits).
