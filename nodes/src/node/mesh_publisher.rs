@@ -507,16 +507,29 @@ impl MeshPublisher {
             started.elapsed().as_secs_f64()
         );
         self.deadlines.done(key);
-        // The mesh's vertices are the cloud's finite points, row by row.
-        let vertex_sigma_m = uncertainty.map(|u| {
-            cloud
-                .points_m
-                .iter()
-                .zip(u)
-                .filter(|(p, _)| p.iter().all(|c| c.is_finite()))
-                .map(|(_, s)| s)
-                .collect()
-        });
+        // The mesh's vertices are the cloud's finite points, row by row. The bound
+        // keeps only points of known σ; should one be unknown all the same, the
+        // files go out without σ rather than not at all.
+        let vertex_sigma_m = uncertainty
+            .map(|u| -> Vec<f32> {
+                cloud
+                    .points_m
+                    .iter()
+                    .zip(u)
+                    .filter(|(p, _)| p.iter().all(|c| c.is_finite()))
+                    .map(|(_, s)| s)
+                    .collect()
+            })
+            .filter(|s| {
+                let known = s.iter().all(|v| v.is_finite() && *v >= 0.0);
+                if !known {
+                    eprintln!(
+                        "[{NODE}] scan {}: a published point has no σ; mesh files written without the uncertainty property",
+                        event.scan_id
+                    );
+                }
+                known
+            });
         self.pending.push(PendingScan {
             report,
             mesh,
