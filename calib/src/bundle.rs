@@ -8,9 +8,10 @@
 //! residuals, so a Jacobian costs about `2 (24 + 6)` evaluations of the whole
 //! problem, not `2 n`.
 
-use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
-use nalgebra::{DMatrix, DVector, Dyn, Owned, Point3};
+use levenberg_marquardt::LevenbergMarquardt;
+use nalgebra::{DMatrix, DVector, Point3};
 
+use crate::lm::Lm;
 use crate::model::{Observation, Params, GLOBAL_PARAMS};
 
 /// Residual of a corner that projects behind its camera, pixels (steers the
@@ -125,11 +126,11 @@ impl Bundle {
                 "{m} residuals for {n} parameters: too few corners for the views"
             ));
         }
-        let (problem, report) = LevenbergMarquardt::new()
+        let (Lm(problem), report) = LevenbergMarquardt::new()
             .with_ftol(1e-14)
             .with_xtol(1e-14)
             .with_patience(400)
-            .minimize(self);
+            .minimize(Lm(self));
         if report.termination.was_usage_issue() {
             return Err(format!("solver usage error: {:?}", report.termination));
         }
@@ -160,24 +161,20 @@ impl Bundle {
     }
 }
 
-impl LeastSquaresProblem<f64, Dyn, Dyn> for Bundle {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
-
-    fn set_params(&mut self, x: &DVector<f64>) {
-        self.params.copy_from(x);
+impl crate::lm::Residuals for Bundle {
+    fn params(&self) -> &DVector<f64> {
+        &self.params
     }
 
-    fn params(&self) -> DVector<f64> {
-        self.params.clone()
+    fn params_mut(&mut self) -> &mut DVector<f64> {
+        &mut self.params
     }
 
-    fn residuals(&self) -> Option<DVector<f64>> {
-        Some(self.all_residuals(&self.params))
+    fn all_residuals(&self, x: &DVector<f64>) -> DVector<f64> {
+        Bundle::all_residuals(self, x)
     }
 
-    fn jacobian(&self) -> Option<DMatrix<f64>> {
-        Some(self.numeric_jacobian())
+    fn jacobian_at_params(&self) -> DMatrix<f64> {
+        self.numeric_jacobian()
     }
 }

@@ -14,7 +14,7 @@
 use nalgebra::{Matrix3, Point2, Vector3};
 
 use crate::board::Board;
-use crate::detect::{edge_sigma, is_x_junction, DetectOptions, Detection, Rejection};
+use crate::detect::{edge_sigma, is_x_junction, sharp_enough, DetectOptions, Detection, Rejection};
 use crate::fimage::FImage;
 use crate::markers::{detect_markers, Marker};
 use crate::subpix::{refine_corner, NARROW_GRADIENT_SIGMA_PX};
@@ -121,14 +121,7 @@ pub(crate) fn detect_charuco(
             }
         }
     }
-    sigmas.sort_by(f64::total_cmp);
-    let edge_sigma_px = sigmas.get(sigmas.len() / 2).copied().unwrap_or(f64::NAN);
-    if edge_sigma_px.is_nan() || edge_sigma_px > opts.max_edge_sigma_px {
-        return Err(Rejection::TooBlurred {
-            edge_sigma_px,
-            limit_px: opts.max_edge_sigma_px,
-        });
-    }
+    let edge_sigma_px = sharp_enough(sigmas, opts)?;
     Ok(Detection {
         corners_px: corners.iter().map(|p| [p.x, p.y]).collect(),
         corner_ids: ids,

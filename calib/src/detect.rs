@@ -209,6 +209,20 @@ pub(crate) fn is_x_junction(img: &FImage, p: Point2<f64>, radius_px: f64) -> boo
 /// Gaussian σ of the edge between two neighbouring corners, from its profile
 /// across the edge (`half_fraction` of their distance to either side of the
 /// midpoint): contrast / (max slope · √(2π)).
+/// The median of a view's edge blurs (px), or the view rejected as too blurred
+/// when it exceeds `opts.max_edge_sigma_px` (or no edge was measured).
+pub(crate) fn sharp_enough(mut sigmas: Vec<f64>, opts: &DetectOptions) -> Result<f64, Rejection> {
+    sigmas.sort_by(f64::total_cmp);
+    let edge_sigma_px = sigmas.get(sigmas.len() / 2).copied().unwrap_or(f64::NAN);
+    if edge_sigma_px.is_nan() || edge_sigma_px > opts.max_edge_sigma_px {
+        return Err(Rejection::TooBlurred {
+            edge_sigma_px,
+            limit_px: opts.max_edge_sigma_px,
+        });
+    }
+    Ok(edge_sigma_px)
+}
+
 pub(crate) fn edge_sigma(
     img: &FImage,
     p: Point2<f64>,
@@ -341,14 +355,7 @@ pub fn detect(
             ));
         }
     }
-    sigmas.sort_by(f64::total_cmp);
-    let edge_sigma_px = sigmas.get(sigmas.len() / 2).copied().unwrap_or(f64::NAN);
-    if edge_sigma_px.is_nan() || edge_sigma_px > opts.max_edge_sigma_px {
-        return Err(Rejection::TooBlurred {
-            edge_sigma_px,
-            limit_px: opts.max_edge_sigma_px,
-        });
-    }
+    let edge_sigma_px = sharp_enough(sigmas, opts)?;
     Ok(Detection {
         corners_px: corners_px.iter().map(|p| [p.x, p.y]).collect(),
         corner_ids: (0..board.num_corners()).collect(),

@@ -31,13 +31,13 @@
 //! assert!((est.flange_from_camera.translation.vector - x.translation.vector).norm() < 1e-9);
 //! ```
 
-use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
-use nalgebra::storage::Owned;
+use levenberg_marquardt::LevenbergMarquardt;
 use nalgebra::{
-    DMatrix, DVector, Dyn, Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3,
+    DMatrix, DVector, Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3,
 };
 use serde::{Deserialize, Serialize};
 
+use crate::lm::Lm;
 use crate::poses::mix64;
 use crate::{Error, Result};
 
@@ -199,8 +199,8 @@ pub fn solve_hand_eye(views: &[HandEyeView], board_points: &[Point3<f64>]) -> Re
         .with_ftol(1e-15)
         .with_xtol(1e-15)
         .with_patience(200)
-        .minimize(problem);
-    problem = solved;
+        .minimize(Lm(problem));
+    problem = solved.0;
     if report.termination.was_usage_issue() {
         return Err(Error::invalid(
             "hand-eye refinement",
@@ -313,25 +313,21 @@ impl Loop {
     }
 }
 
-impl LeastSquaresProblem<f64, Dyn, Dyn> for Loop {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
-
-    fn set_params(&mut self, x: &DVector<f64>) {
-        self.params.copy_from(x);
+impl crate::lm::Residuals for Loop {
+    fn params(&self) -> &DVector<f64> {
+        &self.params
     }
 
-    fn params(&self) -> DVector<f64> {
-        self.params.clone()
+    fn params_mut(&mut self) -> &mut DVector<f64> {
+        &mut self.params
     }
 
-    fn residuals(&self) -> Option<DVector<f64>> {
-        Some(self.all_residuals(&self.params))
+    fn all_residuals(&self, x: &DVector<f64>) -> DVector<f64> {
+        Loop::all_residuals(self, x)
     }
 
-    fn jacobian(&self) -> Option<DMatrix<f64>> {
-        Some(self.numeric_jacobian())
+    fn jacobian_at_params(&self) -> DMatrix<f64> {
+        self.numeric_jacobian()
     }
 }
 
