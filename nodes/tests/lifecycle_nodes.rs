@@ -57,6 +57,8 @@ fn mesh_publisher_meshes_only_once_active_and_goes_down_cleanly() {
         dom,
     );
     let lc = LcClient::new(dom, "/scanner/mesh_publisher");
+    // `ros2 param get /scanner/mesh_publisher managed`: a managed node says so.
+    assert_eq!(lc.param_bool("managed"), Some(true));
     lc.bring_up();
     let bag = root().join("bags/gnome/scan.mcap");
     let bag_p = format!("bag:={}", bag.display());

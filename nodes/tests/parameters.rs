@@ -129,7 +129,13 @@ fn parameters_are_listed_with_their_values_and_a_set_is_refused_with_the_reason(
         );
     }
 
-    let want = ["method", "max_pending", "complete_wait_s", "scans"];
+    let want = [
+        "method",
+        "max_pending",
+        "complete_wait_s",
+        "scans",
+        "managed",
+    ];
     let values = call(
         &get,
         GetParametersRequest {
@@ -145,6 +151,8 @@ fn parameters_are_listed_with_their_values_and_a_set_is_refused_with_the_reason(
             ParameterValue::Integer(20),
             ParameterValue::Double(0.25),
             ParameterValue::Integer(0),
+            // Started without --managed.
+            ParameterValue::Boolean(false),
         ]
     );
 

@@ -190,6 +190,7 @@ pub fn run<N: ManagedNode>() -> Result<(), NodeError> {
         return Ok(());
     };
     let mut ros = RosNode::new(&args, &p)?;
+    ros.set_started_managed(managed);
     let name = ros.name().to_string();
     let mut lifecycle = if managed {
         Some(LifecycleServices::start(&mut ros)?)

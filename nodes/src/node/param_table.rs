@@ -24,6 +24,9 @@ use super::NodeError;
 /// `use_sim_time`, which every rclcpp node has (see [`super::clock`]): listed
 /// with the value the node started with; read only (the clock is chosen at start).
 pub use super::clock::USE_SIM_TIME;
+/// `managed`, listed after `use_sim_time` (read only: a node is managed or not
+/// from its start, [`super::ros::MANAGED_PARAM`]).
+pub use super::ros::MANAGED_PARAM as MANAGED;
 
 /// One parameter: its spec, the value the node runs with, whether it may change.
 #[derive(Clone, Debug)]
@@ -94,7 +97,8 @@ fn refused(reason: String) -> raw::SetParametersResult {
 }
 
 impl ParamTable {
-    /// The table of `p`'s values, in spec order, then `use_sim_time`; changes
+    /// The table of `p`'s values, in spec order, then `use_sim_time` and
+    /// `managed` (false: [`ParamTable::set_started_managed`]); changes
     /// refused until [`ParamTable::accept_updates`].
     pub fn new<P: NodeParams>(p: &P, use_sim_time: bool) -> ParamTable {
         let mut entries: Vec<Entry> = spec_values(p)
@@ -115,10 +119,28 @@ impl ParamTable {
             value: ParameterValue::Boolean(use_sim_time),
             writable: false,
         });
+        entries.push(Entry {
+            spec: ParamSpec {
+                name: MANAGED,
+                description: "started as a managed (lifecycle) node: --managed, -p managed:=true or a parameter file; set at start only",
+                unit: "1",
+                range: Range::Any,
+            },
+            value: ParameterValue::Boolean(false),
+            writable: false,
+        });
         ParamTable {
             entries,
             accepting: false,
             generation: 0,
+        }
+    }
+
+    /// Records that the node was started managed (the `managed` parameter reads
+    /// true; it is false until then, as for every unmanaged node).
+    pub fn set_started_managed(&mut self, managed: bool) {
+        if let Some(e) = self.entries.iter_mut().find(|e| e.spec.name == MANAGED) {
+            e.value = ParameterValue::Boolean(managed);
         }
     }
 
@@ -362,7 +384,7 @@ mod tests {
     }
 
     #[test]
-    fn every_spec_is_listed_once_in_spec_order_then_use_sim_time() {
+    fn every_spec_is_listed_once_in_spec_order_then_use_sim_time_and_managed() {
         let names = table()
             .list(&ListParametersRequest {
                 prefixes: vec![],
@@ -374,6 +396,7 @@ mod tests {
             .map(|s| s.name.to_string())
             .collect();
         want.push(USE_SIM_TIME.into());
+        want.push(MANAGED.into());
         assert_eq!(names, want);
         let one = table()
             .list(&ListParametersRequest {
@@ -390,6 +413,22 @@ mod tests {
             })
             .names;
         assert!(none.is_empty(), "{none:?}");
+    }
+
+    #[test]
+    fn managed_reads_false_until_the_node_is_started_managed_and_is_read_only() {
+        let mut t = table();
+        let get = |t: &ParamTable| ParameterValue::from(t.get(&[MANAGED.into()])[0].clone());
+        assert!(matches!(get(&t), ParameterValue::Boolean(false)));
+        t.set_started_managed(true);
+        assert!(matches!(get(&t), ParameterValue::Boolean(true)));
+        t.accept_updates();
+        let (r, change) = t.set_one(&raw::Parameter {
+            name: MANAGED.into(),
+            value: ParameterValue::Boolean(false).into(),
+        });
+        assert!(!r.successful && change.is_none(), "{r:?}");
+        assert!(matches!(get(&t), ParameterValue::Boolean(true)));
     }
 
     #[test]

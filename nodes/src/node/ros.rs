@@ -632,6 +632,12 @@ impl RosNode {
         super::param_services::lock(&self.params).accept_updates();
     }
 
+    /// The `managed` parameter reads `managed` (a managed node's main sets it
+    /// at start; it reads false otherwise).
+    pub fn set_started_managed(&self, managed: bool) {
+        super::param_services::lock(&self.params).set_started_managed(managed);
+    }
+
     /// The node's parameters with the changes set through `~/set_parameters`,
     /// when there were any since the last call (the node applies them at its
     /// next scan).

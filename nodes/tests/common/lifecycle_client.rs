@@ -78,6 +78,11 @@ pub fn wait_for(secs: u64, mut cond: impl FnMut() -> bool) -> bool {
 pub struct LcClient {
     change: Client<ChangeStateRequest, ChangeStateResponse>,
     get: Client<GetStateRequest, GetStateResponse>,
+    /// `ros2 param get` of the same node.
+    params: Client<
+        ros2_client::rcl_interfaces::GetParametersRequest,
+        ros2_client::rcl_interfaces::GetParametersResponse,
+    >,
     pub node: ros2_client::Node,
     pub ctx: Context,
 }
@@ -128,14 +133,44 @@ impl LcClient {
                 &name("get_state"),
                 &GetState::service_type_name(),
                 qos.clone(),
+                qos.clone(),
+            )
+            .unwrap();
+        let params = node
+            .create_client(
+                ServiceMapping::Enhanced,
+                &name("get_parameters"),
+                &ros2_client::ServiceTypeName::new("rcl_interfaces", "GetParameters"),
+                qos.clone(),
                 qos,
             )
             .unwrap();
         LcClient {
             change,
             get,
+            params,
             node,
             ctx,
+        }
+    }
+
+    /// `ros2 param get NODE NAME` of a bool parameter; `None` when the node
+    /// does not have it (or it is not a bool).
+    pub fn param_bool(&self, name: &str) -> Option<bool> {
+        let v = call(
+            &self.params,
+            ros2_client::rcl_interfaces::GetParametersRequest {
+                names: vec![name.into()],
+            },
+        )
+        .values;
+        match v
+            .into_iter()
+            .next()
+            .map(ros2_client::parameters::ParameterValue::from)
+        {
+            Some(ros2_client::parameters::ParameterValue::Boolean(b)) => Some(b),
+            _ => None,
         }
     }
 
