@@ -91,17 +91,8 @@ impl ScaleError {
 }
 
 fn bounding_box_centre(mesh: &Mesh) -> Point3<f64> {
-    let mut lo = Point3::from([f64::INFINITY; 3]);
-    let mut hi = Point3::from([f64::NEG_INFINITY; 3]);
-    for p in &mesh.vertices_m {
-        lo = lo.inf(p);
-        hi = hi.sup(p);
-    }
-    if mesh.vertices_m.is_empty() {
-        Point3::origin()
-    } else {
-        nalgebra::center(&lo, &hi)
-    }
+    mesh.bounds()
+        .map_or(Point3::origin(), |(lo, hi)| nalgebra::center(&lo, &hi))
 }
 
 #[cfg(test)]

@@ -824,9 +824,9 @@ fn mesh_publisher_publishes_only_the_points_within_max_uncertainty_mm() {
         .clone()
         .expect("files written");
     let ply = dir.join("mesh.ply");
-    let in_file = scan::scene::load_ply_vertex_scalar(&ply, scan::io::PLY_UNCERTAINTY)
-        .unwrap()
-        .expect("mesh.ply has the uncertainty property");
+    let (in_mesh, in_file) =
+        scan::scene::load_mesh_with_vertex_scalar(&ply, 1.0, scan::io::PLY_UNCERTAINTY).unwrap();
+    let in_file = in_file.expect("mesh.ply has the uncertainty property");
     let published: Vec<f64> = points
         .points_m
         .iter()
@@ -835,8 +835,5 @@ fn mesh_publisher_publishes_only_the_points_within_max_uncertainty_mm() {
         .map(|(_, s)| f64::from(*s))
         .collect();
     assert_eq!(in_file, published);
-    assert_eq!(
-        scan::scene::load_mesh(&ply, 1.0).unwrap().vertices_m.len(),
-        kept
-    );
+    assert_eq!(in_mesh.vertices_m.len(), kept);
 }

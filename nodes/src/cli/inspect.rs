@@ -9,7 +9,7 @@ use inspect::reference::Reference;
 use inspect::spec::Spec;
 use inspect::InspectOptions;
 use scan::io::AtomicDir;
-use scan::scene::{load_mesh, Pose};
+use scan::scene::{load_mesh_with_vertex_scalar, Pose};
 
 #[derive(Args, Debug)]
 pub struct InspectArgs {
@@ -184,32 +184,18 @@ fn resolve_scan(path: &Path) -> anyhow::Result<(PathBuf, String)> {
     ))
 }
 
-/// The scan's per-vertex standard uncertainty (mm, k = 1) from a PLY's
-/// `uncertainty` vertex property (metres; mesh_publisher writes it with
-/// `max_uncertainty_mm`), or `None` when the file has none. NaN means unknown;
-/// a negative or infinite value is an error naming the vertex.
-fn vertex_sigma_mm(scan_path: &Path, vertices: usize) -> anyhow::Result<Option<Vec<f64>>> {
-    let is_ply = scan_path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("ply"));
-    if !is_ply {
-        return Ok(None);
-    }
-    let Some(sigma_m) = scan::scene::load_ply_vertex_scalar(scan_path, scan::io::PLY_UNCERTAINTY)
-        .context("reading the scan's per-vertex uncertainty")?
-    else {
+/// The scan's per-vertex standard uncertainty (mm, k = 1) from the values of a
+/// PLY's `uncertainty` vertex property (metres; mesh_publisher writes it with
+/// `max_uncertainty_mm`), `None` when the file has none. NaN means unknown; a
+/// negative or infinite value is an error naming the vertex.
+/// (The values come from the same parse as the mesh: one per vertex.)
+fn vertex_sigma_mm(
+    scan_path: &Path,
+    sigma_m: Option<Vec<f64>>,
+) -> anyhow::Result<Option<Vec<f64>>> {
+    let Some(sigma_m) = sigma_m else {
         return Ok(None);
     };
-    if sigma_m.len() != vertices {
-        return Err(bad(
-            "--scan",
-            format!(
-                "{}: {} uncertainties for {vertices} vertices",
-                scan_path.display(),
-                sigma_m.len()
-            ),
-        ));
-    }
     if let Some((i, v)) = sigma_m
         .iter()
         .enumerate()
@@ -225,8 +211,9 @@ fn vertex_sigma_mm(scan_path: &Path, vertices: usize) -> anyhow::Result<Option<V
     }
     let known = sigma_m.iter().filter(|v| !v.is_nan()).count();
     eprintln!(
-        "per-point uncertainty: the scan's `{}` property ({known} of {vertices} vertices known); under decision_rule guard_banded each point's U is at least 2σ",
-        scan::io::PLY_UNCERTAINTY
+        "per-point uncertainty: the scan's `{}` property ({known} of {} vertices known); under decision_rule guard_banded each point's U is at least 2σ",
+        scan::io::PLY_UNCERTAINTY,
+        sigma_m.len()
     );
     Ok(Some(sigma_m.iter().map(|v| v * 1e3).collect()))
 }
@@ -259,12 +246,14 @@ pub fn run(a: InspectArgs) -> anyhow::Result<()> {
     let (scan_path, why) = resolve_scan(&a.scan)?;
     let out = AtomicDir::new(&a.out, a.force)?;
     eprintln!("scan: {} ({why})", scan_path.display());
-    let scan_mesh = load_mesh(&scan_path, 1.0).context("loading --scan")?;
+    let (scan_mesh, sigma_m) =
+        load_mesh_with_vertex_scalar(&scan_path, 1.0, scan::io::PLY_UNCERTAINTY)
+            .context("loading --scan")?;
     let reference = Reference::load(&a.reference, a.reference_scale)?;
     if let Some(w) = reference.warning() {
         eprintln!("warning: {w}");
     }
-    let vertex_sigma_mm = vertex_sigma_mm(&scan_path, scan_mesh.vertices_m.len())?;
+    let vertex_sigma_mm = vertex_sigma_mm(&scan_path, sigma_m)?;
     let opt = InspectOptions {
         reference_from_scan_guess: guess,
         vertex_sigma_mm,

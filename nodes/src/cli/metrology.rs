@@ -268,23 +268,31 @@ pub fn run(a: MetrologyArgs) -> anyhow::Result<()> {
             .with_context(|| format!("matching {label}"))?
             .flow;
         let mut flows: Vec<FlowImage> = vec![rough.clone()];
-        if let Some(m) = model.as_mut() {
+        // The refiners' inputs, rendered once for both.
+        let textures = (model.is_some() || a.classical)
+            .then(|| (sim.texture(Side::Left), sim.texture(Side::Right)));
+        // A refiner's output as it is published by default: on the rough flow's
+        // pixels, bounded to `max_correction_px` when given.
+        let publish = |output: scan::refine::RefinerOutput, max_correction_px| {
+            let rule = PublishRule {
+                complete_holes: false,
+                max_correction_px,
+            };
+            output.published(&rough, rule).map(|o| o.flow)
+        };
+        if let (Some(m), Some((left, right))) = (model.as_mut(), &textures) {
             let refined = m
-                .refine(&rough, &sim.texture(Side::Left), &sim.texture(Side::Right))
+                .refine(&rough, left, right)
                 .with_context(|| format!("refining {label} with {}", m.path().display()))?;
             let output = scan::refine::RefinerOutput {
                 flow: refined.flow.clone(),
                 unmasked: None,
             };
-            let publish = |max_correction_px| {
-                let rule = PublishRule {
-                    complete_holes: false,
-                    max_correction_px,
-                };
-                output.clone().published(&rough, rule).map(|o| o.flow)
-            };
-            let restricted = publish(None)?;
-            let bounded = a.max_correction_px.map(|b| publish(Some(b))).transpose()?;
+            let restricted = publish(output.clone(), None)?;
+            let bounded = a
+                .max_correction_px
+                .map(|b| publish(output.clone(), Some(b)))
+                .transpose()?;
             flows.push(restricted);
             flows.push(refined.flow);
             flows.extend(bounded);
@@ -296,17 +304,11 @@ pub fn run(a: MetrologyArgs) -> anyhow::Result<()> {
                 flows.push(uncertainty.apply(&est, &refined_name, flows[1].clone(), &rough)?);
             }
         }
-        if a.classical {
-            let left = sim.texture(Side::Left);
-            let right = sim.texture(Side::Right);
+        if let (true, Some((left, right))) = (a.classical, &textures) {
             let fitted = Refiner::PlaneFit(PlaneFitParams::default())
-                .apply(&rough, &left, &right)
+                .apply(&rough, left, right)
                 .with_context(|| format!("plane fit of {label}"))?;
-            let rule = PublishRule {
-                complete_holes: false,
-                max_correction_px: None,
-            };
-            flows.push(fitted.published(&rough, rule)?.flow);
+            flows.push(publish(fitted, None)?);
         }
         // The true geometry in the left-camera frame as the rig that triangulates
         // knows it, the points' frame (segmentation only: the figures are fits).

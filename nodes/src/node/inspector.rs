@@ -30,7 +30,7 @@ use msgs::sensor_msgs::{CameraInfo, PointCloud2};
 use msgs::std_msgs::Header;
 use msgs::tf2_msgs::TFMessage;
 use scan::io::AtomicDir;
-use scan::recon::{grid_mesh, MeshParams};
+use scan::recon::{grid_mesh, vertex_values, MeshParams};
 use scan::scene::Pose;
 use serde::{Deserialize, Serialize};
 
@@ -362,12 +362,9 @@ impl Inspector {
             }
         };
         self.options.vertex_sigma_mm = sigma_m.map(|s| {
-            cloud
-                .points_m
-                .iter()
-                .zip(&s)
-                .filter(|(p, _)| p.iter().all(|c| c.is_finite()))
-                .map(|(_, &u)| f64::from(u) * 1e3)
+            vertex_values(&cloud, &s)
+                .into_iter()
+                .map(|u| f64::from(u) * 1e3)
                 .collect()
         });
         let focal_px = match self.rig.rig() {

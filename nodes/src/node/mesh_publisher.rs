@@ -25,7 +25,7 @@ use msgs::visualization_msgs::Marker;
 use scan::io::MeshFormat;
 use scan::matching::CachedUndistortMap;
 use scan::pipeline::{measure, write_mesh_formats_with_uncertainty, Evaluation};
-use scan::recon::{grid_mesh, triangulate_flow, MeshParams, PointCloud};
+use scan::recon::{grid_mesh, triangulate_flow, vertex_values, MeshParams, PointCloud};
 use scan::uncertainty::{bound_flow, UncertaintyModel};
 use serde::{Deserialize, Serialize};
 
@@ -507,19 +507,10 @@ impl MeshPublisher {
             started.elapsed().as_secs_f64()
         );
         self.deadlines.done(key);
-        // The mesh's vertices are the cloud's finite points, row by row. The bound
-        // keeps only points of known σ; should one be unknown all the same, the
-        // files go out without σ rather than not at all.
+        // Each mesh vertex's σ. The bound keeps only points of known σ; should one
+        // be unknown all the same, the files go out without σ rather than not at all.
         let vertex_sigma_m = uncertainty
-            .map(|u| -> Vec<f32> {
-                cloud
-                    .points_m
-                    .iter()
-                    .zip(u)
-                    .filter(|(p, _)| p.iter().all(|c| c.is_finite()))
-                    .map(|(_, s)| s)
-                    .collect()
-            })
+            .map(|u| vertex_values(&cloud, &u))
             .filter(|s| {
                 let known = s.iter().all(|v| v.is_finite() && *v >= 0.0);
                 if !known {

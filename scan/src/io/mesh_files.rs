@@ -168,7 +168,7 @@ fn write_obj(w: &mut impl Write, m: &Mesh) -> std::io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::{load_mesh, load_ply_vertex_scalar};
+    use crate::scene::{load_mesh, load_mesh_with_vertex_scalar};
     use nalgebra::Point3;
 
     fn triangle() -> Mesh {
@@ -194,8 +194,9 @@ mod tests {
             let m = load_mesh(&p, 1.0).unwrap();
             assert_eq!(m.triangles, triangle().triangles);
             assert_eq!(m.vertices_m.len(), 3);
-            let back = load_ply_vertex_scalar(&p, PLY_UNCERTAINTY)
+            let back = load_mesh_with_vertex_scalar(&p, 1.0, PLY_UNCERTAINTY)
                 .unwrap()
+                .1
                 .unwrap();
             assert_eq!(back.len(), 3);
             assert_eq!(back[0], f64::from(sigma[0]), "{f:?}");
@@ -209,7 +210,12 @@ mod tests {
         let t = tempfile::tempdir().unwrap();
         let p = t.path().join("plain.ply");
         write_mesh(&p, &triangle(), MeshFormat::PlyBinary).unwrap();
-        assert_eq!(load_ply_vertex_scalar(&p, PLY_UNCERTAINTY).unwrap(), None);
+        assert_eq!(
+            load_mesh_with_vertex_scalar(&p, 1.0, PLY_UNCERTAINTY)
+                .unwrap()
+                .1,
+            None
+        );
         let e = write_mesh_with_uncertainty(&p, &triangle(), MeshFormat::PlyBinary, Some(&[0.0]))
             .unwrap_err();
         assert!(

@@ -24,13 +24,38 @@ impl Default for MeshParams {
     }
 }
 
+/// Per-pixel values of `cloud`'s grid (each point's σ, say) as the per-vertex
+/// values of its [`grid_mesh`], whose vertices are the cloud's finite points,
+/// row by row.
+///
+/// ```
+/// use scan::recon::{vertex_values, PointCloud};
+/// let nan = [f32::NAN; 3];
+/// let cloud = PointCloud { width: 3, height: 1, points_m: vec![[0.0, 0.0, 1.0], nan, [0.1, 0.0, 1.0]] };
+/// assert_eq!(vertex_values(&cloud, &[7, 8, 9]), vec![7, 9]);
+/// ```
+pub fn vertex_values<T: Copy>(cloud: &PointCloud, per_pixel: &[T]) -> Vec<T> {
+    cloud
+        .points_m
+        .iter()
+        .zip(per_pixel)
+        .filter(|(p, _)| is_vertex(p))
+        .map(|(_, v)| *v)
+        .collect()
+}
+
+/// Whether a cloud point becomes a mesh vertex.
+fn is_vertex(p: &[f32; 3]) -> bool {
+    p.iter().all(|c| c.is_finite())
+}
+
 /// Builds a mesh from `cloud`; `focal_px` is the left camera's focal length.
 pub fn grid_mesh(cloud: &PointCloud, focal_px: f64, params: &MeshParams) -> Mesh {
     let (w, h) = (cloud.width, cloud.height);
     let mut index = vec![u32::MAX; w * h];
     let mut mesh = Mesh::default();
     for (i, p) in cloud.points_m.iter().enumerate() {
-        if p[0].is_finite() && p[1].is_finite() && p[2].is_finite() {
+        if is_vertex(p) {
             index[i] = mesh.vertices_m.len() as u32;
             mesh.vertices_m.push(Point3::new(
                 f64::from(p[0]),

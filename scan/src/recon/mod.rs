@@ -3,5 +3,5 @@
 mod mesh;
 mod triangulate;
 
-pub use mesh::{grid_mesh, MeshParams};
+pub use mesh::{grid_mesh, vertex_values, MeshParams};
 pub use triangulate::{triangulate_flow, PointCloud};

@@ -9,6 +9,22 @@ use crate::{Error, Result};
 
 /// Loads a mesh; `scale` converts file units to metres (0.001 for millimetres).
 pub fn load_mesh(path: &Path, scale: f64) -> Result<Mesh> {
+    load(path, scale, None).map(|(mesh, _)| mesh)
+}
+
+/// [`load_mesh`], and the per-vertex scalar property `name` of a PLY file (e.g.
+/// [`crate::io::PLY_UNCERTAINTY`]) in vertex order, from the same parse, not
+/// scaled; `None` for another format or a PLY whose vertices have no such
+/// property. A vertex whose value is not a number fails the load.
+pub fn load_mesh_with_vertex_scalar(
+    path: &Path,
+    scale: f64,
+    name: &str,
+) -> Result<(Mesh, Option<Vec<f64>>)> {
+    load(path, scale, Some(name))
+}
+
+fn load(path: &Path, scale: f64, scalar: Option<&str>) -> Result<(Mesh, Option<Vec<f64>>)> {
     let bad = |reason: String| Error::Mesh {
         path: path.to_path_buf(),
         reason,
@@ -21,10 +37,17 @@ pub fn load_mesh(path: &Path, scale: f64) -> Result<Mesh> {
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase)
         .unwrap_or_default();
-    let mut mesh = match ext.as_str() {
-        "obj" => load_obj(path).map_err(bad)?,
-        "ply" => load_ply(path).map_err(bad)?,
-        "stl" => load_stl(path).map_err(bad)?,
+    let (mut mesh, values) = match ext.as_str() {
+        "obj" => (load_obj(path).map_err(bad)?, None),
+        "ply" => {
+            let ply = read_ply(path).map_err(bad)?;
+            let values = match scalar {
+                Some(name) => vertex_scalar(&ply, name).map_err(bad)?,
+                None => None,
+            };
+            (mesh_from_ply(&ply).map_err(bad)?, values)
+        }
+        "stl" => (load_stl(path).map_err(bad)?, None),
         other => {
             return Err(bad(format!(
                 "unknown mesh format `.{other}` (use .obj, .ply or .stl)"
@@ -36,7 +59,7 @@ pub fn load_mesh(path: &Path, scale: f64) -> Result<Mesh> {
     }
     mesh.validate(&path.display().to_string())
         .map_err(|e| bad(e.to_string()))?;
-    Ok(mesh)
+    Ok((mesh, values))
 }
 
 fn load_obj(path: &Path) -> Result<Mesh, String> {
@@ -79,16 +102,9 @@ fn load_obj(path: &Path) -> Result<Mesh, String> {
     Ok(mesh)
 }
 
-/// The per-vertex scalar property `name` of the PLY file at `path` (e.g.
-/// [`crate::io::PLY_UNCERTAINTY`]), in vertex order; `None` when its vertices
-/// have no such property. Fails on a file that does not parse or a vertex whose
-/// value is not a number.
-pub fn load_ply_vertex_scalar(path: &Path, name: &str) -> Result<Option<Vec<f64>>> {
-    let bad = |reason: String| Error::Mesh {
-        path: path.to_path_buf(),
-        reason,
-    };
-    let ply = read_ply(path).map_err(bad)?;
+/// The vertices' scalar property `name`, in vertex order; `None` when they have
+/// no such property.
+fn vertex_scalar(ply: &Ply, name: &str) -> Result<Option<Vec<f64>>, String> {
     let has = ply
         .header
         .elements
@@ -102,14 +118,15 @@ pub fn load_ply_vertex_scalar(path: &Path, name: &str) -> Result<Option<Vec<f64>
         .iter()
         .enumerate()
         .map(|(i, v)| {
-            ply_number(v.get(name))
-                .ok_or_else(|| bad(format!("vertex {i}'s `{name}` is not a number")))
+            ply_number(v.get(name)).ok_or_else(|| format!("vertex {i}'s `{name}` is not a number"))
         })
-        .collect::<Result<Vec<f64>>>()
+        .collect::<Result<Vec<f64>, String>>()
         .map(Some)
 }
 
-fn read_ply(path: &Path) -> Result<ply_rs_bw::ply::Ply<ply_rs_bw::ply::DefaultElement>, String> {
+type Ply = ply_rs_bw::ply::Ply<ply_rs_bw::ply::DefaultElement>;
+
+fn read_ply(path: &Path) -> Result<Ply, String> {
     use ply_rs_bw::parser::Parser;
     let f = std::fs::File::open(path).map_err(|e| e.to_string())?;
     let mut reader = std::io::BufReader::new(f);
@@ -133,9 +150,8 @@ fn ply_number(p: Option<&ply_rs_bw::ply::Property>) -> Option<f64> {
     }
 }
 
-fn load_ply(path: &Path) -> Result<Mesh, String> {
+fn mesh_from_ply(ply: &Ply) -> Result<Mesh, String> {
     use ply_rs_bw::ply::Property;
-    let ply = read_ply(path)?;
     let num = ply_number;
     let verts = ply.payload.get("vertex").ok_or("no `vertex` element")?;
     let mut mesh = Mesh::default();

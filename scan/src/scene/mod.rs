@@ -10,7 +10,7 @@ mod texture;
 mod tracer;
 
 pub mod shapes;
-pub use import::{load_mesh, load_ply_vertex_scalar};
+pub use import::{load_mesh, load_mesh_with_vertex_scalar};
 pub use mesh::Mesh;
 pub use objects::BuiltinObject;
 pub use pose::Pose;
