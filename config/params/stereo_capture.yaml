@@ -9,7 +9,7 @@ stereo_capture:
     mesh: ""
     # metres per unit of the mesh file (0.001 for millimetres) [unit: m; range: 0.000000001 – 1000000000]
     mesh_scale: 1.0
-    # simulated defect pressed into `mesh` before rendering, "dent|bump:centre=x,y,z|centre_mm=x,y,z,radius_mm=R,depth_mm=D", or the whole part scaled, "scale:percent=P[,centre_mm=x,y,z]" (shrinkage; about the bounding box's centre by default) (the mesh's frame after mesh_scale; the reference to inspect against stays nominal); empty = none [unit: -; range: any]
+    # simulated defect pressed into `mesh` before rendering, "dent|bump:centre=x,y,z|centre_mm=x,y,z,radius_mm=R,depth_mm=D", the whole part scaled, "scale:percent=P[,centre_mm=x,y,z]" (shrinkage; about the bounding box's centre by default), a hole capped, "missing_hole:centre_mm=x,y,z,diameter_mm=D[,axis=ax,ay,az]", or a flange bent, "bend:hinge_mm=x,y,z,axis=ax,ay,az,side=sx,sy,sz,angle_deg=A" (the mesh's frame after mesh_scale; the reference to inspect against stays nominal); empty = none [unit: -; range: any]
     defect: ""
     # object pose "x,y,z,yaw,pitch,roll" in the rig frame (metres, degrees; linematch sim --pose); empty = the object's own, 0.7 m ahead [unit: -; range: any]
     pose: ""

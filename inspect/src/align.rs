@@ -1,6 +1,7 @@
 //! Alignment of a scan to the reference: coarse starts (a pose guess, or, with
 //! none, many rotations about the centroids), then point-to-plane ICP with a
-//! Tukey kernel and trimming.
+//! Tukey kernel, annealing and trimming; with the scan's normals, a fine
+//! correspondence whose normals face opposite ways is left out.
 
 use nalgebra::{Isometry3, Matrix6, Point3, Translation3, UnitQuaternion, Vector3, Vector6};
 use rayon::prelude::*;
@@ -116,6 +117,11 @@ fn subsample(points: &[Point3<f64>], max: usize) -> Vec<Point3<f64>> {
     points.iter().step_by(step).copied().collect()
 }
 
+fn subsample_vectors(v: &[Vector3<f64>], max: usize) -> Vec<Vector3<f64>> {
+    let step = v.len().div_ceil(max.max(1)).max(1);
+    v.iter().step_by(step).copied().collect()
+}
+
 fn centroid(points: &[Point3<f64>]) -> Point3<f64> {
     let s: Vector3<f64> = points.iter().map(|p| p.coords).sum();
     Point3::from(s / points.len().max(1) as f64)
@@ -135,18 +141,42 @@ struct Icp {
     rms_m: f64,
     converged: bool,
     iterations: usize,
+    /// Share of the last iteration's correspondences left out for facing
+    /// opposite ways.
+    opposed: f64,
 }
+
+/// A fine-stage correspondence is left out if the scan point's normal and the
+/// reference face's are more than 120° apart (cosine below this): a face's
+/// points are not pulled onto the face behind it (a plate's top onto its
+/// bottom). Faces at right angles still pair, as the closest point of a wall
+/// point away from its wall may be on the face next to it.
+pub const NORMAL_COMPATIBLE_COS: f64 = -0.5;
+
+/// Each fine iteration's annealing distance is this share of the one before.
+pub const ANNEAL_RATE: f64 = 0.8;
 
 /// Point-to-plane ICP from `start`. `robust`: Tukey kernel (fine stage) or
 /// plain least squares (coarse stage); both trimmed.
+///
+/// The fine stage anneals: it starts with every correspondence within the
+/// first iteration's trimming distance kept, and a kernel that wide, and
+/// narrows both by [`ANNEAL_RATE`] per iteration down to the trimmed share and
+/// the residuals' own kernel. Without that, a part whose large face fits
+/// before its small ones (a plate, whose walls alone fix its turn in its
+/// plane) converges with the small faces trimmed and down-weighted, and the
+/// pose they alone fix stays where the start put it. It converges only once
+/// the annealing is over.
 fn icp(
     reference: &Reference,
     points: &[Point3<f64>],
+    normals: Option<&[Vector3<f64>]>,
     start: Isometry3<f64>,
     iterations: usize,
     robust: bool,
     p: &AlignParams,
 ) -> Icp {
+    let normals = normals.filter(|_| robust);
     let gate = reference.diagonal_m();
     let radius = {
         let c = centroid(points);
@@ -162,28 +192,47 @@ fn icp(
         rms_m: f64::INFINITY,
         converged: false,
         iterations: 0,
+        opposed: 0.0,
     };
+    let mut anneal_m: Option<f64> = None;
     for it in 0..iterations {
         // Correspondences: (point in the reference frame, unit normal, residual, distance).
+        let mut opposed = 0usize;
         let corr: Vec<(Point3<f64>, Vector3<f64>, f64, f64)> = points
             .iter()
-            .filter_map(|s| {
+            .enumerate()
+            .filter_map(|(i, s)| {
                 let q = iso.transform_point(s);
                 let c = reference.closest(&q, gate)?;
                 let n = reference.normals[c.triangle as usize];
+                if let Some(ns) = normals.map(|v| v[i]) {
+                    if ns != Vector3::zeros() && (iso.rotation * ns).dot(&n) < NORMAL_COMPATIBLE_COS
+                    {
+                        opposed += 1;
+                        return None;
+                    }
+                }
                 Some((q, n, n.dot(&(q - c.point_m)), (q - c.point_m).norm()))
             })
             .collect();
+        state.opposed = opposed as f64 / (opposed + corr.len()).max(1) as f64;
         if corr.len() < 6 {
             break;
         }
         let mut d: Vec<f64> = corr.iter().map(|c| c.3).collect();
         let k = ((d.len() as f64 * p.trim_keep) as usize).clamp(1, d.len() - 1);
         let cut = *d.select_nth_unstable_by(k, f64::total_cmp).1;
-        let kept: Vec<_> = corr.iter().filter(|c| c.3 <= cut).collect();
+        let anneal = if robust {
+            let a = anneal_m.map_or(cut, |a| a * ANNEAL_RATE);
+            anneal_m = Some(a);
+            a
+        } else {
+            0.0
+        };
+        let kept: Vec<_> = corr.iter().filter(|c| c.3 <= cut.max(anneal)).collect();
         let mut abs_r: Vec<f64> = kept.iter().map(|c| c.2.abs()).collect();
         let sigma = 1.4826 * median(&mut abs_r);
-        let width = (4.685 * sigma).max(p.min_kernel_m);
+        let width = (4.685 * sigma).max(p.min_kernel_m).max(anneal);
         let centre = centroid(&kept.iter().map(|c| c.0).collect::<Vec<_>>());
         let (mut a, mut b) = (Matrix6::<f64>::zeros(), Vector6::<f64>::zeros());
         let (mut sum_r2, mut count) = (0.0, 0usize);
@@ -219,7 +268,7 @@ fn icp(
         let delta = Translation3::from(c + t) * rot * Translation3::from(-c);
         iso = delta * iso;
         state.iso = iso;
-        if w.norm() * radius + t.norm() < p.converged_step_m {
+        if w.norm() * radius + t.norm() < p.converged_step_m && anneal <= p.min_kernel_m {
             state.converged = true;
             break;
         }
@@ -250,11 +299,46 @@ pub fn align(
     reference_from_scan_guess: Option<Isometry3<f64>>,
     p: &AlignParams,
 ) -> Result<Alignment> {
-    let finite: Vec<Point3<f64>> = scan_points
+    align_oriented(reference, scan_points, None, reference_from_scan_guess, p)
+}
+
+/// Unit normals of a mesh's vertices (area-weighted over their triangles;
+/// zero where a vertex has none), as [`align_oriented`] takes them.
+pub fn vertex_normals(mesh: &scan::scene::Mesh) -> Vec<Vector3<f64>> {
+    let mut n = vec![Vector3::zeros(); mesh.vertices_m.len()];
+    for t in &mesh.triangles {
+        let [a, b, c] = t.map(|i| mesh.vertices_m[i as usize]);
+        let f = (b - a).cross(&(c - a));
+        if f.iter().all(|v| v.is_finite()) {
+            for &i in t {
+                n[i as usize] += f;
+            }
+        }
+    }
+    n.iter()
+        .map(|v| v.try_normalize(0.0).unwrap_or_default())
+        .collect()
+}
+
+/// [`align`], with the scan points' normals (`scan_normals[i]` of
+/// `scan_points[i]`, zero for unknown): the fine stages then leave out
+/// correspondences whose normals face opposite ways ([`NORMAL_COMPATIBLE_COS`]). A scan
+/// mesh may wind its triangles either way: its normals are flipped when most
+/// correspondences at the fine stage's start face against the reference's.
+pub fn align_oriented(
+    reference: &Reference,
+    scan_points: &[Point3<f64>],
+    scan_normals: Option<&[Vector3<f64>]>,
+    reference_from_scan_guess: Option<Isometry3<f64>>,
+    p: &AlignParams,
+) -> Result<Alignment> {
+    let normals_given = scan_normals.filter(|n| n.len() == scan_points.len());
+    let (finite, finite_normals): (Vec<Point3<f64>>, Vec<Vector3<f64>>) = scan_points
         .iter()
-        .filter(|q| q.coords.iter().all(|c| c.is_finite()))
-        .copied()
-        .collect();
+        .enumerate()
+        .filter(|(_, q)| q.coords.iter().all(|c| c.is_finite()))
+        .map(|(i, q)| (*q, normals_given.map_or(Vector3::zeros(), |n| n[i])))
+        .unzip();
     if finite.len() < 6 {
         return Err(Error::BadScan(format!(
             "{} finite points; alignment needs at least 6",
@@ -262,6 +346,8 @@ pub fn align(
         )));
     }
     let fine_points = subsample(&finite, p.max_points);
+    let fine_normals = normals_given.map(|_| subsample_vectors(&finite_normals, p.max_points));
+    let more_normals = normals_given.map(|_| subsample_vectors(&finite_normals, 1500));
     let starts: Vec<Isometry3<f64>> = match reference_from_scan_guess {
         Some(g) => vec![g],
         None => {
@@ -280,7 +366,7 @@ pub fn align(
         let mut ranked: Vec<(f64, Isometry3<f64>)> = starts
             .par_iter()
             .map(|s| {
-                let r = icp(reference, &coarse, *s, 12, false, p);
+                let r = icp(reference, &coarse, None, *s, 12, false, p);
                 (score(reference, &coarse, &r.iso, tau), r.iso)
             })
             .collect();
@@ -291,13 +377,24 @@ pub fn align(
             .par_iter()
             .take(6)
             .map(|(_, s)| {
-                let r = icp(reference, &more, *s, 30, true, p);
+                let r = icp(reference, &more, more_normals.as_deref(), *s, 30, true, p);
                 (score(reference, &more, &r.iso, tau), r.iso)
             })
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .map_or(starts[0], |x| x.1)
     };
-    let fine = icp(reference, &fine_points, best, p.max_iterations, true, p);
+    let run = |n: Option<&[Vector3<f64>]>| {
+        icp(reference, &fine_points, n, best, p.max_iterations, true, p)
+    };
+    let mut fine = run(fine_normals.as_deref());
+    if fine.opposed > 0.5 {
+        let flipped: Option<Vec<Vector3<f64>>> =
+            fine_normals.map(|n| n.iter().map(|v| -v).collect());
+        let other = run(flipped.as_deref());
+        if other.opposed < fine.opposed {
+            fine = other;
+        }
+    }
     let within = finite
         .par_iter()
         .filter(|s| {

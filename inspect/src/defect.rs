@@ -1,7 +1,8 @@
 //! Simulated defects for testing: a dent or bump pressed into a mesh (vertices
 //! within radius R of a centre displaced along their normals by a smooth
 //! profile of depth D; the mesh is refined there first so the profile is
-//! resolved), or the whole part scaled ([`crate::scale_error`]). The reference
+//! resolved), the whole part scaled ([`crate::scale_error`]), a hole capped
+//! ([`crate::missing_hole`]) or a flange bent ([`crate::bend`]). The reference
 //! stays nominal.
 
 use std::collections::HashMap;
@@ -12,6 +13,8 @@ use parry3d_f64::query::PointQuery;
 use parry3d_f64::shape::Triangle;
 use scan::scene::Mesh;
 
+use crate::bend::Bend;
+use crate::missing_hole::MissingHole;
 use crate::scale_error::ScaleError;
 use crate::{Error, Result};
 
@@ -58,7 +61,7 @@ impl SimDefect {
             "bump" => DefectKind::Bump,
             k => {
                 return Err(bad(format!(
-                    "unknown defect kind `{k}` (dent, bump, or scale:percent=P)"
+                    "unknown defect kind `{k}` (dent, bump, scale, missing_hole or bend)"
                 )))
             }
         };
@@ -70,14 +73,9 @@ impl SimDefect {
         {
             return Err(bad(format!("unknown key `{}`", f.0)));
         }
-        let centre = match (get("centre"), get("centre_mm")) {
-            (Some(c), None) => c,
-            (None, Some(c)) => c.iter().map(|v| v * 1e-3).collect(),
-            _ => return Err(bad("give one of centre= (m) or centre_mm=".into())),
-        };
-        if centre.len() != 3 {
-            return Err(bad(format!("centre needs 3 numbers, got {}", centre.len())));
-        }
+        let centre_m = point_field(&fields, "centre")
+            .map_err(bad)?
+            .ok_or_else(|| bad("give one of centre= (m) or centre_mm=".into()))?;
         let one = |k: &str| -> Result<f64> {
             match get(k).as_deref() {
                 Some([v]) if *v > 0.0 => Ok(*v * 1e-3),
@@ -87,7 +85,7 @@ impl SimDefect {
         };
         Ok(SimDefect {
             kind,
-            centre_m: Point3::new(centre[0], centre[1], centre[2]),
+            centre_m,
             radius_m: one("radius_mm")?,
             depth_m: one("depth_mm")?,
         })
@@ -209,15 +207,19 @@ impl SimDefect {
     }
 }
 
-/// Any simulated defect `--defect` takes: a local dent or bump, or a scale error.
+/// Any simulated defect `--defect` takes: a local dent or bump, a scale
+/// error, a missing hole or a bent flange.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Defect {
     Local(SimDefect),
     Scale(ScaleError),
+    MissingHole(MissingHole),
+    Bend(Bend),
 }
 
 impl Defect {
-    /// `dent|bump:…` ([`SimDefect::parse`]) or `scale:…` ([`ScaleError::parse`]).
+    /// `dent|bump:…` ([`SimDefect::parse`]), `scale:…` ([`ScaleError::parse`]),
+    /// `missing_hole:…` ([`MissingHole::parse`]) or `bend:…` ([`Bend::parse`]).
     ///
     /// ```
     /// use inspect::defect::Defect;
@@ -229,8 +231,13 @@ impl Defect {
     /// assert!(Defect::parse("crack:width_mm=1").unwrap_err().to_string().contains("unknown defect kind `crack`"));
     /// ```
     pub fn parse(s: &str) -> Result<Defect> {
-        if s.trim_start().starts_with("scale:") {
-            ScaleError::parse(s.trim_start()).map(Defect::Scale)
+        let t = s.trim_start();
+        if t.starts_with("scale:") {
+            ScaleError::parse(t).map(Defect::Scale)
+        } else if t.starts_with("missing_hole:") {
+            MissingHole::parse(t).map(Defect::MissingHole)
+        } else if t.starts_with("bend:") {
+            Bend::parse(t).map(Defect::Bend)
         } else {
             SimDefect::parse(s).map(Defect::Local)
         }
@@ -241,6 +248,8 @@ impl Defect {
         match self {
             Defect::Local(d) => d.apply(mesh),
             Defect::Scale(d) => d.apply(mesh),
+            Defect::MissingHole(d) => d.apply(mesh),
+            Defect::Bend(d) => d.apply(mesh),
         }
     }
 }
@@ -268,6 +277,25 @@ pub(crate) fn key_values(s: &str) -> std::result::Result<Vec<(String, Vec<f64>)>
         }
     }
     Ok(fields)
+}
+
+/// The point `KEY=x,y,z` (metres) or `KEY_mm=x,y,z` of `fields`; `None`
+/// when neither is given.
+pub(crate) fn point_field(
+    fields: &[(String, Vec<f64>)],
+    key: &str,
+) -> std::result::Result<Option<Point3<f64>>, String> {
+    let get = |k: &str| fields.iter().find(|f| f.0 == k).map(|f| f.1.clone());
+    let v = match (get(key), get(&format!("{key}_mm"))) {
+        (None, None) => return Ok(None),
+        (Some(c), None) => c,
+        (None, Some(c)) => c.iter().map(|v| v * 1e-3).collect(),
+        _ => return Err(format!("give at most one of {key}= (m) or {key}_mm=")),
+    };
+    match v[..] {
+        [x, y, z] => Ok(Some(Point3::new(x, y, z))),
+        _ => Err(format!("{key} needs 3 numbers, got {}", v.len())),
+    }
 }
 
 #[cfg(test)]

@@ -5,11 +5,12 @@ use nalgebra::{Isometry3, Point3};
 use scan::scene::Mesh;
 use serde::Serialize;
 
-use crate::align::{align, AlignParams, Alignment};
+use crate::align::{align_oriented, vertex_normals, AlignParams, Alignment};
 use crate::coverage::{covered_share, surface_samples, PointGrid};
 use crate::defects::{boundary_band, classify, find_defects, Defect, DefectParams, PointClass};
 use crate::deviation::{signed_deviations_mm, stats, DeviationStats};
 use crate::filter::smooth_deviations;
+use crate::hole::{check_hole, measure_hole, HoleReport};
 use crate::reference::Reference;
 use crate::spec::{Band, DecisionRule, Spec};
 use crate::verdict::{decide, Decision, RegionCheck};
@@ -98,6 +99,8 @@ pub struct Inspection {
     pub min_defect_area_mm2: f64,
     pub defects: Vec<Defect>,
     pub regions: Vec<RegionReport>,
+    /// The spec's GD&T-lite features: its holes ([`crate::hole`]).
+    pub features: Vec<HoleReport>,
     pub spec: Spec,
     pub scan_points: usize,
     pub warnings: Vec<String>,
@@ -181,9 +184,10 @@ pub fn inspect(
         )));
     }
     check_sizes(&finite, reference)?;
-    let alignment = align(
+    let alignment = align_oriented(
         reference,
-        &finite,
+        &scan.vertices_m,
+        Some(&vertex_normals(scan)),
         opt.reference_from_scan_guess,
         &opt.align,
     )?;
@@ -323,7 +327,16 @@ pub fn inspect(
             flatness_mm: flat,
         });
     }
-    let verdict = decide(spec, &defects, &region_cov, min_defect_area_mm2);
+    let features: Vec<HoleReport> = if spec.holes.is_empty() {
+        Vec::new()
+    } else {
+        let grid_mm = crate::hole::grid_spacing_mm(scan);
+        spec.holes
+            .iter()
+            .map(|h| check_hole(spec, h, measure_hole(&h.geometry, &points, grid_mm)))
+            .collect()
+    };
+    let verdict = decide(spec, &defects, &region_cov, &features, min_defect_area_mm2);
     let mut warnings: Vec<String> = reference.warning().into_iter().collect();
     if !alignment.converged {
         warnings.push(format!(
@@ -346,6 +359,7 @@ pub fn inspect(
             min_defect_area_mm2,
             defects,
             regions,
+            features,
             spec: spec.clone(),
             scan_points: finite.len(),
             warnings,

@@ -9,6 +9,7 @@
 //! | [`filter`] | moving-average filter of the deviations before defect detection |
 //! | [`defects`] | connected out-of-tolerance regions on the scan mesh |
 //! | [`flatness`] | a region's flatness (least-squares plane, residual range) |
+//! | [`hole`] | a hole's presence, diameter and true position from its rim |
 //! | [`coverage`] | share of the reference surface measured |
 //! | [`verdict`] | pass / fail / uncertain (ISO 14253-1 guard bands) |
 //! | [`inspection`] | all of the above in order: [`inspection::inspect`] |
@@ -18,9 +19,12 @@
 //! | [`report_html`] | the supervisor's self-contained HTML page |
 //! | [`defect`] | simulated dents and bumps for tests, and [`defect::Defect`], any `--defect` |
 //! | [`scale_error`] | a simulated scale error (shrinkage) of the whole part |
+//! | [`missing_hole`] | a simulated missing hole (the bore capped) |
+//! | [`bend`] | a simulated bent flange (vertices rotated about a hinge) |
 //! | [`synthetic`] | parts and scans with answers known by construction |
 
 pub mod align;
+pub mod bend;
 pub mod coverage;
 pub mod defect;
 pub mod defects;
@@ -29,7 +33,9 @@ mod error;
 pub mod filter;
 pub mod flatness;
 pub mod histogram;
+pub mod hole;
 pub mod inspection;
+pub mod missing_hole;
 pub mod output;
 pub mod reference;
 pub mod render;

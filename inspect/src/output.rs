@@ -148,6 +148,16 @@ pub fn report_markdown(r: &Inspection, scan_name: &str, reference_name: &str) ->
             );
         }
     }
+    if !r.features.is_empty() {
+        md += "\n## Features\n\n| feature | decision | diameter (mm) | nominal and band (mm) | position / tolerance (mm) | rim sectors |\n|---|---|---|---|---|---|\n";
+        for h in &r.features {
+            let c = crate::report_html::hole_cells(h);
+            md += &format!(
+                "| {} | {} | {} | {} | {} | {} |\n",
+                c[0], c[1], c[2], c[3], c[4], c[5]
+            );
+        }
+    }
     for w in &r.warnings {
         md += &format!("\nWarning: {w}\n");
     }

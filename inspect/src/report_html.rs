@@ -279,6 +279,18 @@ pub fn report_html(r: &Inspection, inp: &HtmlInputs) -> String {
         }
         s += "</table>\n";
     }
+    if !r.features.is_empty() {
+        s += "<table id=\"features\"><tr><th>feature</th><th>decision</th><th>diameter</th><th>nominal and band</th><th>position / tolerance</th><th>rim sectors</th></tr>\n";
+        for h in &r.features {
+            let c = hole_cells(h).map(|x| escape(&x));
+            let _ = writeln!(
+                s,
+                "<tr><td>{}</td><td>{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td></tr>",
+                c[0], c[1], c[2], c[3], c[4], c[5]
+            );
+        }
+        s += "</table>\n";
+    }
     s += "</div></div>\n<p class=\"small\">Files beside this page: inspection.json (all figures), deviation.ply (the scan in the reference frame, \
           coloured), deviation_map.png, histogram.svg, report.md.</p>\n";
     s += "<script>\nfunction imagesLoaded(){var im=document.images;for(var i=0;i<im.length;i++){if(!im[i].complete||im[i].naturalWidth===0)return false;}return true;}\n\
@@ -294,4 +306,29 @@ pub(crate) fn flatness_cell(x: &crate::inspection::RegionReport) -> String {
         (Some(f), Some(t)) => format!("{f:.3} / {t:.3} mm"),
         (None, Some(t)) => format!("not measured / {t:.3} mm"),
     }
+}
+
+/// A hole's report cells: name, decision, measured diameter, nominal and
+/// band, position against tolerance, rim sectors seen.
+pub(crate) fn hole_cells(h: &crate::hole::HoleReport) -> [String; 6] {
+    let m = &h.measured;
+    [
+        format!("hole {}", h.name),
+        h.decision.to_string(),
+        match (m.present, m.diameter_mm) {
+            (Some(false), _) => "missing".into(),
+            (_, Some(d)) => format!("{d:.3}"),
+            _ => "not measured".into(),
+        },
+        format!(
+            "{:.3} [{:+.3}, {:+.3}]",
+            h.nominal_diameter_mm, h.diameter_band.lower_mm, h.diameter_band.upper_mm
+        ),
+        match (m.position_mm, h.position_tolerance_mm) {
+            (Some(p), Some(t)) => format!("{p:.3} / {t:.3}"),
+            (Some(p), None) => format!("{p:.3} / -"),
+            _ => "-".into(),
+        },
+        format!("{} of {}", m.rim_sectors, m.sectors),
+    ]
 }

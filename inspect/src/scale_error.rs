@@ -56,17 +56,7 @@ impl ScaleError {
             Some(_) => return Err(bad("`percent` needs one number in (-50, 50), not 0".into())),
             None => return Err(bad("missing `percent`".into())),
         };
-        let centre = match (get("centre"), get("centre_mm")) {
-            (None, None) => None,
-            (Some(c), None) => Some(c),
-            (None, Some(c)) => Some(c.iter().map(|v| v * 1e-3).collect()),
-            _ => return Err(bad("give at most one of centre= (m) or centre_mm=".into())),
-        };
-        let centre_m = match centre.as_deref() {
-            None => None,
-            Some([x, y, z]) => Some(Point3::new(*x, *y, *z)),
-            Some(c) => return Err(bad(format!("centre needs 3 numbers, got {}", c.len()))),
-        };
+        let centre_m = crate::defect::point_field(&fields, "centre").map_err(bad)?;
         Ok(ScaleError { percent, centre_m })
     }
 

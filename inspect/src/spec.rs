@@ -17,6 +17,13 @@
 //!     tolerance: {minus: 0.05, plus: 0.05}   # optional, default the global band
 //!     critical: true          # needs min_coverage
 //!     min_coverage: 0.8       # share of the region's reference area
+//! holes:                      # cylindrical holes (GD&T-lite, see inspect::hole)
+//!   - name: bore
+//!     centre: [30, 20, 5]     # on the axis, in the entry face
+//!     axis: [0, 0, 1]         # optional (default +z): out of the material
+//!     diameter: 10
+//!     diameter_tolerance: {minus: 0.1, plus: 0.1}
+//!     position_tolerance: 0.2 # optional: true position ⌖, a diameter
 //! ```
 
 use std::path::Path;
@@ -24,6 +31,7 @@ use std::path::Path;
 use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 
+use crate::hole::HoleGeometry;
 use crate::{Error, Result};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
@@ -84,6 +92,19 @@ pub struct RegionFile {
     pub flatness: Option<f64>,
 }
 
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HoleFile {
+    pub name: String,
+    pub centre: [f64; 3],
+    #[serde(default)]
+    pub axis: Option<[f64; 3]>,
+    pub diameter: f64,
+    pub diameter_tolerance: BandFile,
+    #[serde(default)]
+    pub position_tolerance: Option<f64>,
+}
+
 /// The file as written.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -102,6 +123,8 @@ pub struct SpecFile {
     pub filter_radius: Option<f64>,
     #[serde(default)]
     pub regions: Vec<RegionFile>,
+    #[serde(default)]
+    pub holes: Vec<HoleFile>,
 }
 
 /// A tolerance band in millimetres: deviation ∈ [lower_mm, upper_mm].
@@ -148,6 +171,17 @@ impl Region {
     }
 }
 
+/// A hole to check: its nominal geometry (reference frame, metres; axis unit),
+/// the band of its diameter's deviation from nominal, and its true-position
+/// tolerance (a diameter), mm.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct HoleSpec {
+    pub name: String,
+    pub geometry: HoleGeometry,
+    pub diameter_band: Band,
+    pub position_tolerance_mm: Option<f64>,
+}
+
 /// A validated spec, lengths in millimetres, boxes in metres.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Spec {
@@ -162,6 +196,7 @@ pub struct Spec {
     /// `None`: derived from the scan's point spacing).
     pub filter_radius_mm: Option<f64>,
     pub regions: Vec<Region>,
+    pub holes: Vec<HoleSpec>,
 }
 
 /// Default minimum defect area, mm².
@@ -184,6 +219,7 @@ impl Spec {
             coverage_radius_mm: None,
             filter_radius_mm: None,
             regions: Vec::new(),
+            holes: Vec::new(),
         })
     }
 
@@ -295,6 +331,55 @@ impl Spec {
                 flatness_mm: positive(r.flatness, &format!("{at}.flatness"))?.map(|f| f * u),
             });
         }
+        let mut holes = Vec::new();
+        for (i, h) in f.holes.iter().enumerate() {
+            let at = format!("holes[{i}]");
+            if h.name.trim().is_empty() {
+                return Err(format!("field `{at}.name`: empty"));
+            }
+            if f.holes[..i].iter().any(|o| o.name == h.name) {
+                return Err(format!("field `{at}.name`: `{}` is used twice", h.name));
+            }
+            if !h.centre.iter().all(|v| v.is_finite()) {
+                return Err(format!(
+                    "field `{at}.centre`: not finite, got {:?}",
+                    h.centre
+                ));
+            }
+            let axis = nalgebra::Vector3::from(h.axis.unwrap_or([0.0, 0.0, 1.0]));
+            let Some(axis) = axis
+                .iter()
+                .all(|v| v.is_finite())
+                .then(|| axis.try_normalize(1e-12))
+                .flatten()
+            else {
+                return Err(format!(
+                    "field `{at}.axis`: needs a finite non-zero direction, got {:?}",
+                    h.axis
+                ));
+            };
+            let diameter = positive(Some(h.diameter), &format!("{at}.diameter"))?.unwrap_or(0.0);
+            let diameter_band = band(&h.diameter_tolerance, &format!("{at}.diameter_tolerance"))?;
+            if diameter_band.lower_mm <= -diameter * u {
+                return Err(format!(
+                    "field `{at}.diameter_tolerance.minus`: reaches a diameter ≤ 0"
+                ));
+            }
+            holes.push(HoleSpec {
+                name: h.name.clone(),
+                geometry: HoleGeometry {
+                    centre_m: Point3::from(h.centre.map(|v| v * u * 1e-3)),
+                    axis,
+                    diameter_mm: diameter * u,
+                },
+                diameter_band,
+                position_tolerance_mm: positive(
+                    h.position_tolerance,
+                    &format!("{at}.position_tolerance"),
+                )?
+                .map(|t| t * u),
+            });
+        }
         Ok(Spec {
             band: global,
             rule: f.decision_rule,
@@ -311,6 +396,7 @@ impl Spec {
                 r => r.map(|r| r * u),
             },
             regions,
+            holes,
         })
     }
 }
@@ -343,6 +429,25 @@ mod tests {
         assert!(r.contains(&Point3::new(0.03, 0.02, 0.02)));
         assert_eq!(s.band_at(&Point3::new(0.03, 0.02, 0.02)).1, Some(0));
         assert_eq!(s.band_at(&Point3::new(0.0, 0.0, 0.0)).1, None);
+    }
+
+    /// A hole whose `diameter_tolerance` has an unknown key (`extra`).
+    const HOLE: &str = "units: mm\ntolerance: {minus: 0.1, plus: 0.1}\nholes:\n  - {name: bore, centre: [30, 20, 5], \
+        diameter: 10, diameter_tolerance: {minus: 0.1, plus: 0.1, extra: 1}}\n";
+
+    #[test]
+    fn a_hole_parses_into_millimetres_and_a_unit_axis() {
+        let s = Spec::parse(&HOLE.replace(", extra: 1", "").replace(
+            "diameter: 10,",
+            "diameter: 10, axis: [0, 0, 2], position_tolerance: 0.2,",
+        ))
+        .unwrap();
+        let h = &s.holes[0];
+        assert_eq!(h.geometry.centre_m, Point3::new(0.03, 0.02, 0.005));
+        assert_eq!(h.geometry.axis, nalgebra::Vector3::z());
+        assert_eq!(h.geometry.diameter_mm, 10.0);
+        assert_eq!(h.diameter_band, Band::symmetric(0.1));
+        assert_eq!(h.position_tolerance_mm, Some(0.2));
     }
 
     #[test]
@@ -381,6 +486,26 @@ mod tests {
                 "filter_radius",
             ),
             ("units: mm\ntolerance: {minus: 0.1, plus: 0.1\n", "line"),
+            (HOLE, "extra"),
+            (
+                &HOLE
+                    .replace(", extra: 1", "")
+                    .replace("diameter: 10", "diameter: -1"),
+                "holes[0].diameter",
+            ),
+            (
+                &HOLE
+                    .replace(", extra: 1", "")
+                    .replace("diameter: 10", "diameter: 10, axis: [0, 0, 0]"),
+                "holes[0].axis",
+            ),
+            (
+                &HOLE.replace(
+                    "{minus: 0.1, plus: 0.1, extra: 1}",
+                    "{minus: 11, plus: 0.1}",
+                ),
+                "holes[0].diameter_tolerance.minus",
+            ),
         ];
         for (yaml, field) in cases {
             let e = Spec::parse(yaml).unwrap_err();

@@ -67,9 +67,50 @@ pub fn stepped_block(length: f64, width: f64, height: f64, step_height: f64) -> 
         (h, height),
         (0.0, height),
     ];
+    // Caps: the L triangulated without T-junctions (indices into prof).
+    extrude_profile(&prof, &[[5, 0, 1], [5, 1, 3], [1, 2, 3], [5, 3, 4]], width)
+}
+
+/// An L bracket (profile in x-z extruded along y over `width`): a base plate
+/// `length` long and `thickness` thick on z = 0, and a flange of the same
+/// thickness at x ∈ [0, thickness] rising to `flange_height`. The profile has a
+/// vertex at the flange's root on its outer face, (0, thickness), so a bend of
+/// the flange about its root (`bend:` in [`crate::defect`]) moves whole
+/// triangles. Closed, outward normals; 24 triangles.
+///
+/// ```
+/// let m = inspect::synthetic::bracket(0.06, 0.04, 0.003, 0.03);
+/// assert_eq!(m.triangles.len(), 24);
+/// let (lo, hi) = m.bounds().unwrap();
+/// assert_eq!(((hi - lo).x, (hi - lo).z), (0.06, 0.03));
+/// // Area: two L caps, then the profile's perimeter times the width.
+/// let cap = 0.06 * 0.003 + 0.003 * (0.03 - 0.003);
+/// let want = 2.0 * cap + 0.04 * 2.0 * (0.06 + 0.03);
+/// assert!((m.area_m2() - want).abs() < 1e-12);
+/// ```
+pub fn bracket(length: f64, width: f64, thickness: f64, flange_height: f64) -> Mesh {
+    let t = thickness;
+    let prof = [
+        (0.0, 0.0),
+        (length, 0.0),
+        (length, t),
+        (t, t),
+        (t, flange_height),
+        (0.0, flange_height),
+        (0.0, t),
+    ];
+    // A fan from the inner corner (t, t), which sees every other vertex.
+    let fan = [[3, 4, 5], [3, 5, 6], [3, 6, 0], [3, 0, 1], [3, 1, 2]];
+    extrude_profile(&prof, &fan, width)
+}
+
+/// A closed solid from a simple polygon in (x, z), counter-clockwise seen from
+/// −y, extruded from y = 0 to `width`; `cap` triangulates the polygon
+/// (indices into `prof`, counter-clockwise).
+fn extrude_profile(prof: &[(f64, f64)], cap: &[[u32; 3]], width: f64) -> Mesh {
     let mut m = Mesh::default();
     for y in [0.0, width] {
-        for (x, z) in prof {
+        for &(x, z) in prof {
             m.vertices_m.push(Point3::new(x, y, z));
         }
     }
@@ -80,11 +121,97 @@ pub fn stepped_block(length: f64, width: f64, height: f64, step_height: f64) -> 
         m.triangles.push([a, a + n, b + n]);
         m.triangles.push([a, b + n, b]);
     }
-    // Caps: the L triangulated without T-junctions (indices into prof).
-    let cap = [[5, 0, 1], [5, 1, 3], [1, 2, 3], [5, 3, 4]];
     for t in cap {
         m.triangles.push([t[0], t[1], t[2]]); // y = 0, normal -y
         m.triangles.push([t[0] + n, t[2] + n, t[1] + n]); // y = width, normal +y
+    }
+    m
+}
+
+/// A rectangular plate `length × width × thickness` on z ∈ [0, thickness] with
+/// a through hole of `hole_diameter` along z at its centre, the bore a
+/// polygon of at least `segments` sides (vertices on the circle). The faces
+/// are rings from the bore to the plate's edge, with the plate's corners as
+/// vertices; closed, outward normals, no T-junctions.
+///
+/// ```
+/// let m = inspect::synthetic::plate_with_hole(0.06, 0.04, 0.005, 0.01, 128);
+/// // Area: two faces with the hole, the outer walls and the bore (a polygon
+/// // of 132 sides: 128 and the 4 corners' directions).
+/// let (tops, bore) = {
+///     let (mut a, mut p) = (0.0, 0.0);
+///     let mut t: Vec<f64> = (0..128).map(|k| k as f64 / 128.0 * std::f64::consts::TAU).collect();
+///     for (x, y) in [(0.03, 0.02), (-0.03, 0.02), (-0.03, -0.02), (0.03, -0.02)] {
+///         t.push(f64::atan2(y, x).rem_euclid(std::f64::consts::TAU));
+///     }
+///     t.sort_by(f64::total_cmp);
+///     for k in 0..t.len() {
+///         let d = t[(k + 1) % t.len()] - t[k];
+///         let d = d.rem_euclid(std::f64::consts::TAU);
+///         a += 0.5 * 0.005f64.powi(2) * d.sin();
+///         p += 2.0 * 0.005 * (d / 2.0).sin();
+///     }
+///     (2.0 * (0.06 * 0.04 - a), p * 0.005)
+/// };
+/// let want = tops + 2.0 * (0.06 + 0.04) * 0.005 + bore;
+/// assert!((m.area_m2() - want).abs() < 1e-12, "{} {want}", m.area_m2());
+/// ```
+pub fn plate_with_hole(
+    length: f64,
+    width: f64,
+    thickness: f64,
+    hole_diameter: f64,
+    segments: usize,
+) -> Mesh {
+    let (hx, hy) = (length / 2.0, width / 2.0);
+    let r = hole_diameter / 2.0;
+    let tau = std::f64::consts::TAU;
+    let mut angles: Vec<f64> = (0..segments.max(8))
+        .map(|k| k as f64 / segments.max(8) as f64 * tau)
+        .collect();
+    for (x, y) in [(hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy)] {
+        angles.push(y.atan2(x).rem_euclid(tau));
+    }
+    angles.sort_by(f64::total_cmp);
+    angles.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+    let n = angles.len() as u32;
+    let mut m = Mesh::default();
+    // Vertex index: (z ring: 0 bottom, 1 top) × (0 bore, 1 edge) × angle.
+    let idx = |top: u32, edge: u32, k: u32| (top * 2 + edge) * n + k % n;
+    for z in [0.0, thickness] {
+        for edge in [false, true] {
+            for &a in &angles {
+                let (c, s) = (a.cos(), a.sin());
+                let rho = if edge {
+                    (hx / c.abs().max(1e-300)).min(hy / s.abs().max(1e-300))
+                } else {
+                    r
+                };
+                m.vertices_m
+                    .push(Point3::new(hx + rho * c, hy + rho * s, z));
+            }
+        }
+    }
+    for k in 0..n {
+        let k1 = k + 1;
+        // Top (+z) and bottom (−z) rings.
+        m.triangles
+            .push([idx(1, 0, k), idx(1, 1, k), idx(1, 1, k1)]);
+        m.triangles
+            .push([idx(1, 0, k), idx(1, 1, k1), idx(1, 0, k1)]);
+        m.triangles
+            .push([idx(0, 0, k), idx(0, 1, k1), idx(0, 1, k)]);
+        m.triangles
+            .push([idx(0, 0, k), idx(0, 0, k1), idx(0, 1, k1)]);
+        // Outer walls (outward) and the bore (facing the axis).
+        m.triangles
+            .push([idx(0, 1, k), idx(0, 1, k1), idx(1, 1, k1)]);
+        m.triangles
+            .push([idx(0, 1, k), idx(1, 1, k1), idx(1, 1, k)]);
+        m.triangles
+            .push([idx(0, 0, k), idx(1, 0, k1), idx(0, 0, k1)]);
+        m.triangles
+            .push([idx(0, 0, k), idx(1, 0, k), idx(1, 0, k1)]);
     }
     m
 }
@@ -193,10 +320,9 @@ mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
 
-    #[test]
-    fn stepped_block_is_closed_and_outward() {
-        let m = stepped_block(0.06, 0.04, 0.03, 0.015);
-        // Divergence theorem: sum of (centroid · n) area / 3 = volume.
+    /// Divergence theorem: sum of (a · (b × c)) / 6 over triangles = volume;
+    /// every edge shared by exactly two triangles, in opposite directions.
+    fn assert_closed_with_volume(m: &Mesh, want: f64) {
         let vol: f64 = m
             .triangles
             .iter()
@@ -205,9 +331,7 @@ mod tests {
                 a.dot(&b.cross(&c)) / 6.0
             })
             .sum();
-        let want = 0.03 * 0.04 * 0.03 + 0.03 * 0.04 * 0.015;
         assert!((vol - want).abs() < 1e-12, "{vol} vs {want}");
-        // Every edge is shared by exactly two triangles, in opposite directions.
         let mut edges = std::collections::HashMap::new();
         for t in &m.triangles {
             for k in 0..3 {
@@ -218,6 +342,45 @@ mod tests {
             assert_eq!(c, 1);
             assert_eq!(edges.get(&(b, a)), Some(&1), "edge {a}-{b} unmatched");
         }
+    }
+
+    #[test]
+    fn bracket_and_plate_with_hole_are_closed_and_outward() {
+        assert_closed_with_volume(
+            &bracket(0.06, 0.04, 0.003, 0.03),
+            0.04 * (0.06 * 0.003 + 0.003 * 0.027),
+        );
+        let m = plate_with_hole(0.06, 0.04, 0.005, 0.01, 8);
+        // 8 directions and the 4 corners', the bore a 12-gon with its vertices on
+        // the circle: area Σ r² sin(Δθ) / 2.
+        let mut t: Vec<f64> = (0..8)
+            .map(|k| k as f64 * std::f64::consts::FRAC_PI_4)
+            .collect();
+        for (x, y) in [
+            (0.03f64, 0.02f64),
+            (-0.03, 0.02),
+            (-0.03, -0.02),
+            (0.03, -0.02),
+        ] {
+            t.push(y.atan2(x).rem_euclid(std::f64::consts::TAU));
+        }
+        t.sort_by(f64::total_cmp);
+        let bore: f64 = (0..t.len())
+            .map(|k| {
+                let d = (t[(k + 1) % t.len()] - t[k]).rem_euclid(std::f64::consts::TAU);
+                0.5 * 0.005f64.powi(2) * d.sin()
+            })
+            .sum();
+        assert_eq!(m.vertices_m.len(), 4 * 12);
+        assert_closed_with_volume(&m, (0.06 * 0.04 - bore) * 0.005);
+    }
+
+    #[test]
+    fn stepped_block_is_closed_and_outward() {
+        assert_closed_with_volume(
+            &stepped_block(0.06, 0.04, 0.03, 0.015),
+            0.03 * 0.04 * 0.03 + 0.03 * 0.04 * 0.015,
+        );
     }
 
     #[test]

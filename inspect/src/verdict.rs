@@ -5,6 +5,7 @@
 use serde::Serialize;
 
 use crate::defects::{Defect, DefectDecision};
+use crate::hole::HoleReport;
 use crate::spec::{DecisionRule, Spec};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -86,18 +87,20 @@ fn where_(d: &Defect) -> String {
     )
 }
 
-/// Decides. Order: a proven defect fails the part; then an uncertainty the
+/// Decides. Order: a missing hole fails the part, then a proven defect, a
+/// flatness or a hole out of tolerance; then an uncertainty the
 /// band cannot accommodate (U ≥ half the band: the conformance zone is empty),
 /// short coverage of a critical region, or a defect only in the uncertainty
-/// zone make it uncertain; otherwise it passes.
+/// zone, or a flatness or hole within its uncertainty of a limit (or not
+/// measured) make it uncertain; otherwise it passes.
 ///
 /// ```
 /// use inspect::{spec::Spec, verdict::{decide, Decision}};
 /// let s = Spec::parse("units: mm\ntolerance: {minus: 0.02, plus: 0.02}\ndecision_rule: guard_banded\nuncertainty: 0.03\n").unwrap();
-/// let v = decide(&s, &[], &[], 4.0);
+/// let v = decide(&s, &[], &[], &[], 4.0);
 /// assert_eq!(v.decision, Decision::Uncertain);
 /// assert!(v.reason.contains("cannot resolve"), "{}", v.reason);
-/// let v = decide(&Spec::symmetric(0.1).unwrap(), &[], &[], 4.0);
+/// let v = decide(&Spec::symmetric(0.1).unwrap(), &[], &[], &[], 4.0);
 /// assert_eq!(v.decision, Decision::Pass);
 /// ```
 /// `min_area_mm2` is the minimum defect area the defects were found with.
@@ -105,8 +108,20 @@ pub fn decide(
     spec: &Spec,
     defects: &[Defect],
     regions: &[RegionCheck],
+    holes: &[HoleReport],
     min_area_mm2: f64,
 ) -> Verdict {
+    let failed_hole = |missing: bool| {
+        holes.iter().find(|h| {
+            h.decision == Decision::Fail && (h.measured.present == Some(false)) == missing
+        })
+    };
+    if let Some(h) = failed_hole(true) {
+        return Verdict {
+            decision: Decision::Fail,
+            reason: h.reason.clone(),
+        };
+    }
     let fails: Vec<&Defect> = defects
         .iter()
         .filter(|d| d.decision == DefectDecision::Fail)
@@ -134,6 +149,12 @@ pub fn decide(
                 };
             }
         }
+    }
+    if let Some(h) = failed_hole(false) {
+        return Verdict {
+            decision: Decision::Fail,
+            reason: h.reason.clone(),
+        };
     }
     if spec.rule == DecisionRule::GuardBanded {
         let u = spec.uncertainty_mm;
@@ -194,6 +215,12 @@ pub fn decide(
             _ => {}
         }
     }
+    if let Some(h) = holes.iter().find(|h| h.decision == Decision::Uncertain) {
+        return Verdict {
+            decision: Decision::Uncertain,
+            reason: h.reason.clone(),
+        };
+    }
     if let Some(d) = defects.first() {
         return Verdict {
             decision: Decision::Uncertain,
@@ -242,7 +269,7 @@ mod tests {
     #[test]
     fn fail_beats_uncertain_and_coverage_gates_pass() {
         let s = Spec::symmetric(0.1).unwrap();
-        let v = decide(&s, &[defect(DefectDecision::Fail, -0.5)], &[], 4.0);
+        let v = decide(&s, &[defect(DefectDecision::Fail, -0.5)], &[], &[], 4.0);
         assert_eq!(v.decision, Decision::Fail);
         assert!(
             v.reason.contains("-0.500 mm") && v.reason.contains("(10.0, 20.0, 30.0) mm"),
@@ -256,7 +283,7 @@ mod tests {
             min_coverage: Some(0.9),
             ..Default::default()
         };
-        let v = decide(&s, &[], std::slice::from_ref(&short), 4.0);
+        let v = decide(&s, &[], std::slice::from_ref(&short), &[], 4.0);
         assert_eq!(v.decision, Decision::Uncertain);
         assert!(
             v.reason.contains("`boss` is 40.0 % covered"),
@@ -264,9 +291,15 @@ mod tests {
             v.reason
         );
         // A proven defect still fails a part with short coverage.
-        let v = decide(&s, &[defect(DefectDecision::Fail, 0.3)], &[short], 4.0);
+        let v = decide(&s, &[defect(DefectDecision::Fail, 0.3)], &[short], &[], 4.0);
         assert_eq!(v.decision, Decision::Fail);
-        let v = decide(&s, &[defect(DefectDecision::Uncertain, 0.11)], &[], 4.0);
+        let v = decide(
+            &s,
+            &[defect(DefectDecision::Uncertain, 0.11)],
+            &[],
+            &[],
+            4.0,
+        );
         assert_eq!(v.decision, Decision::Uncertain);
     }
 
@@ -279,7 +312,7 @@ mod tests {
             ..Default::default()
         };
         let simple = Spec::symmetric(0.1).unwrap();
-        let v = decide(&simple, &[], &[flat(Some(0.06))], 4.0);
+        let v = decide(&simple, &[], &[flat(Some(0.06))], &[], 4.0);
         assert_eq!(v.decision, Decision::Fail);
         assert!(
             v.reason
@@ -288,11 +321,11 @@ mod tests {
             v.reason
         );
         assert_eq!(
-            decide(&simple, &[], &[flat(Some(0.04))], 4.0).decision,
+            decide(&simple, &[], &[flat(Some(0.04))], &[], 4.0).decision,
             Decision::Pass
         );
         // Too few points to measure it: the part cannot be passed.
-        let v = decide(&simple, &[], &[flat(None)], 4.0);
+        let v = decide(&simple, &[], &[flat(None)], &[], 4.0);
         assert_eq!(v.decision, Decision::Uncertain);
         assert!(v.reason.contains("not measured"), "{}", v.reason);
         // Guard bands, U = 0.02 mm: 0.06 lies in (0.03, 0.07], uncertain;
@@ -302,15 +335,15 @@ mod tests {
         )
         .unwrap();
         assert_eq!(
-            decide(&guarded, &[], &[flat(Some(0.06))], 4.0).decision,
+            decide(&guarded, &[], &[flat(Some(0.06))], &[], 4.0).decision,
             Decision::Uncertain
         );
         assert_eq!(
-            decide(&guarded, &[], &[flat(Some(0.08))], 4.0).decision,
+            decide(&guarded, &[], &[flat(Some(0.08))], &[], 4.0).decision,
             Decision::Fail
         );
         assert_eq!(
-            decide(&guarded, &[], &[flat(Some(0.02))], 4.0).decision,
+            decide(&guarded, &[], &[flat(Some(0.02))], &[], 4.0).decision,
             Decision::Pass
         );
         // A region without a flatness tolerance is not checked.
@@ -319,7 +352,7 @@ mod tests {
             ..flat(Some(9.0))
         };
         assert_eq!(
-            decide(&simple, &[], &[unchecked], 4.0).decision,
+            decide(&simple, &[], &[unchecked], &[], 4.0).decision,
             Decision::Pass
         );
     }

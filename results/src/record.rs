@@ -70,7 +70,10 @@ fn feature(name: &str, value: f64, unit: &str, lsl: Option<f64>, usl: Option<f64
 /// `robust_sigma_mm`, `alignment_rms_mm`, `overlap`, `coverage`, `defects`
 /// without limits; per region `region.NAME.max_abs_mm` (upper: its band's
 /// larger half), `region.NAME.coverage` (lower: its minimum coverage) and,
-/// with a flatness tolerance, `region.NAME.flatness_mm` (upper: the tolerance).
+/// with a flatness tolerance, `region.NAME.flatness_mm` (upper: the tolerance);
+/// per hole `hole.NAME.present` (1 or 0; lower: 1), `hole.NAME.diameter_mm`
+/// (limits: nominal + its band) and `hole.NAME.position_mm` (upper: its
+/// tolerance), where measured.
 pub fn features(r: &Inspection) -> Vec<Feature> {
     let b = r.spec.band;
     let half_max = b.upper_mm.max(-b.lower_mm);
@@ -136,6 +139,35 @@ pub fn features(r: &Inspection) -> Vec<Feature> {
                 "mm",
                 None,
                 g.flatness_tolerance_mm,
+            ));
+        }
+    }
+    for h in &r.features {
+        if let Some(p) = h.measured.present {
+            f.push(feature(
+                &format!("hole.{}.present", h.name),
+                if p { 1.0 } else { 0.0 },
+                "1",
+                Some(1.0),
+                None,
+            ));
+        }
+        if let Some(d) = h.measured.diameter_mm {
+            f.push(feature(
+                &format!("hole.{}.diameter_mm", h.name),
+                d,
+                "mm",
+                Some(h.nominal_diameter_mm + h.diameter_band.lower_mm),
+                Some(h.nominal_diameter_mm + h.diameter_band.upper_mm),
+            ));
+        }
+        if let Some(p) = h.measured.position_mm {
+            f.push(feature(
+                &format!("hole.{}.position_mm", h.name),
+                p,
+                "mm",
+                None,
+                h.position_tolerance_mm,
             ));
         }
     }
@@ -227,5 +259,59 @@ impl PartRecord {
             .iter()
             .find(|f| f.name == name)
             .map(|f| f.value)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+    use inspect::synthetic::{ortho_scan, plate_with_hole};
+
+    fn hole_features(part: &scan::scene::Mesh) -> Vec<Feature> {
+        let plate = plate_with_hole(0.06, 0.04, 0.005, 0.01, 128);
+        let reference = inspect::reference::Reference::from_mesh(plate).unwrap();
+        let spec = inspect::spec::Spec::parse(
+            "units: mm\ntolerance: {minus: 0.1, plus: 0.1}\nholes:\n  - {name: bore, centre: [30, 20, 5], \
+             diameter: 10, diameter_tolerance: {minus: 0.5, plus: 0.4}, position_tolerance: 1}\n",
+        )
+        .unwrap();
+        let scan = ortho_scan(part, nalgebra::Vector3::new(0.3, 0.4, -1.0), 2e-4);
+        let opt = inspect::InspectOptions {
+            reference_from_scan_guess: Some(nalgebra::Isometry3::identity()),
+            ..Default::default()
+        };
+        let (r, _) = inspect::inspect(&scan, &reference, &spec, &opt).unwrap();
+        features(&r)
+            .into_iter()
+            .filter(|f| f.name.starts_with("hole."))
+            .collect()
+    }
+
+    #[test]
+    fn a_holes_figures_are_features_with_the_specs_limits() {
+        let f = hole_features(&plate_with_hole(0.06, 0.04, 0.005, 0.01, 128));
+        let names: Vec<&str> = f.iter().map(|x| x.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "hole.bore.present",
+                "hole.bore.diameter_mm",
+                "hole.bore.position_mm"
+            ]
+        );
+        assert_eq!((f[0].value, f[0].lsl, f[0].usl), (1.0, Some(1.0), None));
+        // Limits: nominal 10 mm with its band [-0.5, +0.4].
+        assert_eq!((f[1].lsl, f[1].usl), (Some(9.5), Some(10.4)));
+        assert!((f[1].value - 10.0).abs() < 0.7, "{:?}", f[1]);
+        assert_eq!((f[2].lsl, f[2].usl), (None, Some(1.0)));
+        // Capped: present 0, and nothing measured beyond that.
+        let capped =
+            inspect::defect::Defect::parse("missing_hole:centre_mm=30,20,5,diameter_mm=10")
+                .unwrap()
+                .apply(&plate_with_hole(0.06, 0.04, 0.005, 0.01, 128));
+        let f = hole_features(&capped);
+        assert_eq!(f.len(), 1, "{f:?}");
+        assert_eq!((f[0].name.as_str(), f[0].value), ("hole.bore.present", 0.0));
     }
 }

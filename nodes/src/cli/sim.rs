@@ -25,7 +25,10 @@ pub struct SimArgs {
     /// Simulated defect pressed into --mesh before scanning:
     /// "dent|bump:centre=x,y,z,radius_mm=R,depth_mm=D" (centre in metres in the mesh's
     /// frame after --mesh-scale, or centre_mm=…), or the whole part scaled (shrinkage):
-    /// "scale:percent=P[,centre_mm=x,y,z]" (about the bounding box's centre by default);
+    /// "scale:percent=P[,centre_mm=x,y,z]" (about the bounding box's centre by default),
+    /// a hole capped flush with its entry face: "missing_hole:centre_mm=x,y,z,diameter_mm=D[,axis=ax,ay,az]",
+    /// or a flange bent about a hinge:
+    /// "bend:hinge_mm=x,y,z,axis=ax,ay,az,side=sx,sy,sz,angle_deg=A";
     /// the reference to inspect against stays nominal.
     #[arg(long, value_name = "SPEC", requires = "mesh")]
     pub defect: Option<String>,
