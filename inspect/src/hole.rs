@@ -18,9 +18,10 @@
 //! fitted diameter is not below the edge's (noise aside) and at most 2 √2 s
 //! above it, and the centre moves by at most the samples' spread √2 s. The
 //! diameter is reported as fitted, and both it and the true position (twice
-//! the centre's offset) carry the sampling bound `2 √2 s`, which enters the
-//! guard-banded decision as the feature's U when larger than the spec's. The
-//! bound is one-sided for the diameter; it is applied both ways.
+//! the centre's offset) carry the sampling bound `2 √2 s`, which is the
+//! decision's U (under either rule; the spec's U when that is larger under
+//! guard bands, [`check_hole`]). The bound is one-sided for the diameter; it is
+//! applied both ways.
 //!
 //! **Presence.** Points of the face found well inside the nominal bore (within
 //! half its radius of the axis, in the slab) mean material where the hole
@@ -288,8 +289,7 @@ pub struct HoleReport {
     pub diameter_band: Band,
     pub position_tolerance_mm: Option<f64>,
     pub measured: HoleMeasurement,
-    /// The uncertainty the decision used for the diameter and the position, mm
-    /// (0 under the simple rule).
+    /// The uncertainty the decision used for the diameter and the position, mm.
     pub diameter_u_mm: f64,
     pub position_u_mm: f64,
     pub decision: Decision,
@@ -317,9 +317,13 @@ fn worse(a: Decision, b: Decision) -> bool {
     rank(a) > rank(b)
 }
 
-/// Decides one hole under the spec's rule. With guard bands the uncertainty of
-/// the diameter (position) is the larger of the spec's U and the sampling
-/// bound of [`HoleMeasurement`]; the simple rule uses none.
+/// Decides one hole. Its uncertainty U for the diameter (the position) is the
+/// sampling bound of [`HoleMeasurement`], or the spec's U when that is larger
+/// under guard bands: the sampling bound applies under the simple rule too, as
+/// it is a systematic limit of the scan (samples lie outside the edge, by up to
+/// a grid diagonal), not the random error simple acceptance sets aside. So a
+/// hole the scan's sampling cannot resolve is UNCERTAIN, never a guessed PASS
+/// or FAIL.
 ///
 /// ```
 /// use inspect::hole::{check_hole, HoleGeometry, HoleMeasurement};
@@ -338,17 +342,12 @@ fn worse(a: Decision, b: Decision) -> bool {
 /// assert!(check_hole(&spec, &spec.holes[0], m).reason.contains("missing"));
 /// ```
 pub fn check_hole(spec: &Spec, h: &HoleSpec, m: HoleMeasurement) -> HoleReport {
-    let guard = spec.rule == DecisionRule::GuardBanded;
-    let du = if guard {
-        spec.uncertainty_mm.max(m.diameter_sampling_u_mm)
-    } else {
-        0.0
+    let spec_u = match spec.rule {
+        DecisionRule::GuardBanded => spec.uncertainty_mm,
+        DecisionRule::Simple => 0.0,
     };
-    let pu = if guard {
-        spec.uncertainty_mm.max(m.position_sampling_u_mm)
-    } else {
-        0.0
-    };
+    let du = spec_u.max(m.diameter_sampling_u_mm);
+    let pu = spec_u.max(m.position_sampling_u_mm);
     let nominal = h.geometry.diameter_mm;
     let (decision, reason) = match (m.present, m.diameter_mm) {
         (Some(false), _) => (

@@ -52,7 +52,7 @@ fn plate_view() -> Vector3<f64> {
 fn hole_spec(diameter: f64, band: f64, x_mm: f64, extra: &str) -> Spec {
     Spec::parse(&format!(
         "units: mm\ntolerance: {{minus: 0.1, plus: 0.1}}\n{extra}holes:\n  - name: bore\n    centre: [{x_mm}, 20, 5]\n    \
-         diameter: {diameter}\n    diameter_tolerance: {{minus: {band}, plus: {band}}}\n    position_tolerance: 1.0\n"
+         diameter: {diameter}\n    diameter_tolerance: {{minus: {band}, plus: {band}}}\n    position_tolerance: 1.5\n"
     ))
     .unwrap()
 }
@@ -64,10 +64,12 @@ fn a_hole_is_measured_within_its_sampling_bound_and_checked_against_the_spec() {
     let (r, _) = inspect(
         &scan,
         &reference,
-        &hole_spec(10.0, 0.5, 30.0, ""),
+        &hole_spec(10.0, 1.5, 30.0, ""),
         &plate_options(),
     )
     .unwrap();
+    // The decision's U is the sampling bound 2√2 s ≤ 0.64 mm: Ø10 ± 1.5 with
+    // ⌖ 1.5 holds every measurement the bounds below allow, shrunk by it.
     assert_eq!(r.verdict, Decision::Pass, "{}", r.reason);
     let h = &r.features[0];
     assert_eq!(h.decision, Decision::Pass, "{}", h.reason);
@@ -93,7 +95,7 @@ fn a_hole_is_measured_within_its_sampling_bound_and_checked_against_the_spec() {
     assert!(m.position_mm.unwrap() < bound, "{m:?}");
 
     // Nominal Ø12 ± 0.5: the measured diameter, below 10 mm + 2√2 s = 10.64 mm,
-    // is below the band's 11.5 mm.
+    // is below the band's 11.5 mm grown by U ≤ 0.64 mm.
     let (r, _) = inspect(
         &scan,
         &reference,
@@ -104,12 +106,12 @@ fn a_hole_is_measured_within_its_sampling_bound_and_checked_against_the_spec() {
     assert_eq!(r.verdict, Decision::Fail, "{}", r.reason);
     assert!(r.reason.contains("hole `bore`: diameter"), "{}", r.reason);
 
-    // The nominal axis 1.5 mm off in x: the true position ≈ 3 mm ≫ 1 mm + the
-    // position bound.
+    // The nominal axis 1.5 mm off in x: the true position, within 0.64 mm of
+    // 3 mm, is beyond 1.5 mm + U.
     let (r, _) = inspect(
         &scan,
         &reference,
-        &hole_spec(10.0, 0.5, 31.5, ""),
+        &hole_spec(10.0, 1.5, 31.5, ""),
         &plate_options(),
     )
     .unwrap();
@@ -118,26 +120,24 @@ fn a_hole_is_measured_within_its_sampling_bound_and_checked_against_the_spec() {
     let p = r.features[0].measured.position_mm.unwrap();
     assert!((p - 3.0).abs() < 2.0 * std::f64::consts::SQRT_2 * s, "{p}");
 
-    // Guard bands: ±0.3 mm is narrower than the sampling bound 2√2 s ≥ 0.57 mm
-    // can resolve, so the hole is UNCERTAIN, not a guessed PASS.
-    let (r, _) = inspect(
-        &scan,
-        &reference,
-        &hole_spec(
-            10.0,
-            0.3,
-            30.0,
-            "decision_rule: guard_banded\nuncertainty: 0.02\n",
-        ),
-        &plate_options(),
-    )
-    .unwrap();
-    assert_eq!(r.verdict, Decision::Uncertain, "{}", r.reason);
-    assert!(r.reason.contains("hole `bore`"), "{}", r.reason);
-    assert_eq!(
-        r.features[0].diameter_u_mm,
-        r.features[0].measured.diameter_sampling_u_mm
-    );
+    // ±0.3 mm is narrower than the sampling bound 2√2 s ≥ 0.57 mm can resolve,
+    // so the hole is UNCERTAIN, not a guessed PASS: under the simple rule too
+    // (the bound is the scan's systematic limit), and under guard bands.
+    for extra in ["", "decision_rule: guard_banded\nuncertainty: 0.02\n"] {
+        let (r, _) = inspect(
+            &scan,
+            &reference,
+            &hole_spec(10.0, 0.3, 30.0, extra),
+            &plate_options(),
+        )
+        .unwrap();
+        assert_eq!(r.verdict, Decision::Uncertain, "{extra}: {}", r.reason);
+        assert!(r.reason.contains("hole `bore`"), "{}", r.reason);
+        assert_eq!(
+            r.features[0].diameter_u_mm,
+            r.features[0].measured.diameter_sampling_u_mm
+        );
+    }
 }
 
 #[test]
