@@ -196,10 +196,10 @@ fn icp(
     };
     let mut anneal_m: Option<f64> = None;
     for it in 0..iterations {
-        // Correspondences: (point in the reference frame, unit normal, residual, distance).
-        let mut opposed = 0usize;
-        let corr: Vec<(Point3<f64>, Vector3<f64>, f64, f64)> = points
-            .iter()
+        // Correspondences: (point in the reference frame, unit normal, residual,
+        // distance), or None for a pair whose normals face opposite ways.
+        let all: Vec<Option<(Point3<f64>, Vector3<f64>, f64, f64)>> = points
+            .par_iter()
             .enumerate()
             .filter_map(|(i, s)| {
                 let q = iso.transform_point(s);
@@ -208,13 +208,19 @@ fn icp(
                 if let Some(ns) = normals.map(|v| v[i]) {
                     if ns != Vector3::zeros() && (iso.rotation * ns).dot(&n) < NORMAL_COMPATIBLE_COS
                     {
-                        opposed += 1;
-                        return None;
+                        return Some(None);
                     }
                 }
-                Some((q, n, n.dot(&(q - c.point_m)), (q - c.point_m).norm()))
+                Some(Some((
+                    q,
+                    n,
+                    n.dot(&(q - c.point_m)),
+                    (q - c.point_m).norm(),
+                )))
             })
             .collect();
+        let opposed = all.iter().filter(|c| c.is_none()).count();
+        let corr: Vec<(Point3<f64>, Vector3<f64>, f64, f64)> = all.into_iter().flatten().collect();
         state.opposed = opposed as f64 / (opposed + corr.len()).max(1) as f64;
         if corr.len() < 6 {
             break;

@@ -1,6 +1,8 @@
 //! `linematch bench inspect`: alignment and deviation of a full-size scan
 //! (≈ 250 k points) against a ≈ 100 k-triangle CAD, beside brute-force closest
-//! points (every triangle per query) measured in the same run.
+//! points (every triangle per query) and Open3D (point-to-plane ICP and its
+//! RaycastingScene's closest points, `tests/peers/inspect_open3d.py`), the class
+//! of algorithm CloudCompare and scripted inspection use, measured in the same run.
 
 use std::time::Instant;
 
@@ -27,6 +29,85 @@ pub struct BenchInspectArgs {
     /// Queries for the brute-force peer.
     #[arg(long, default_value_t = 200)]
     pub brute_queries: usize,
+    /// Python with Open3D for the Open3D peer (default: $LINEMATCH_PEERS_PYTHON;
+    /// `bash scripts/python-env.sh tests/peers/requirements.txt` makes one).
+    #[arg(long, value_name = "PYTHON")]
+    pub peer_python: Option<std::path::PathBuf>,
+}
+
+/// What the Open3D peer measured (`tests/peers/inspect_open3d.py`).
+#[derive(serde::Deserialize, Debug)]
+struct Open3dRun {
+    open3d: String,
+    target_s: [f64; 2],
+    icp_s: [f64; 2],
+    icp_points: usize,
+    icp_rmse_mm: f64,
+    icp_max_point_error_mm: f64,
+    scene_build_s: [f64; 2],
+    distance_s: [f64; 2],
+}
+
+struct PeerJob<'a> {
+    cad: &'a scan::scene::Mesh,
+    scan: &'a scan::scene::Mesh,
+    guess: Isometry3<f64>,
+    truth: Isometry3<f64>,
+    aligned: Isometry3<f64>,
+    runs: usize,
+    max_points: usize,
+}
+
+/// Runs the Open3D peer on the same CAD and scan; its figures and the unsigned
+/// distance of every scan point after `aligned`.
+fn open3d_peer(py: &std::path::Path, job: &PeerJob) -> anyhow::Result<(Open3dRun, Vec<f64>)> {
+    use anyhow::Context;
+    let dir = tempfile::tempdir()?;
+    let (cad_path, scan_path) = (dir.path().join("cad.ply"), dir.path().join("scan.ply"));
+    scan::io::write_mesh(&cad_path, job.cad, scan::io::MeshFormat::PlyBinary)?;
+    scan::io::write_mesh(&scan_path, job.scan, scan::io::MeshFormat::PlyBinary)?;
+    let job_path = dir.path().join("job.json");
+    std::fs::write(
+        &job_path,
+        serde_json::to_string(&serde_json::json!({
+            "runs": job.runs,
+            "guess": inspect::align::matrix_rows(&job.guess),
+            "truth": inspect::align::matrix_rows(&job.truth),
+            "aligned": inspect::align::matrix_rows(&job.aligned),
+            "max_points": job.max_points,
+            // Our first iterations reach as far (the CAD's diagonal); 10 mm holds
+            // the 5 mm / 5° start's points.
+            "gate_m": 0.01,
+        }))?,
+    )?;
+    let dist_path = dir.path().join("dist.f64");
+    let script =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/peers/inspect_open3d.py");
+    let out = std::process::Command::new(py)
+        .env("OMP_NUM_THREADS", rayon::current_num_threads().to_string())
+        .arg(&script)
+        .args([&cad_path, &scan_path, &job_path, &dist_path])
+        .output()
+        .with_context(|| format!("running {} {}", py.display(), script.display()))?;
+    if !out.status.success() {
+        anyhow::bail!(
+            "the Open3D peer failed ({}): {}",
+            out.status,
+            String::from_utf8_lossy(&out.stderr)
+                .lines()
+                .last()
+                .unwrap_or("")
+        );
+    }
+    let text = String::from_utf8_lossy(&out.stdout);
+    let run: Open3dRun = serde_json::from_str(text.lines().last().unwrap_or(""))
+        .with_context(|| format!("the Open3D peer's output: {text}"))?;
+    let bytes = std::fs::read(&dist_path)?;
+    let dist = bytes
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8])))
+        .collect();
+    Ok((run, dist))
 }
 
 fn timed<T>(runs: usize, mut f: impl FnMut() -> T) -> (T, f64, f64) {
@@ -164,5 +245,65 @@ pub fn run(a: BenchInspectArgs) -> anyhow::Result<()> {
         "alignment + deviation (guess): {:.3} s (minimum runs)",
         g_min + d_min
     );
+    let python = a
+        .peer_python
+        .clone()
+        .or_else(|| std::env::var_os("LINEMATCH_PEERS_PYTHON").map(Into::into));
+    let Some(py) = python else {
+        println!(
+            "\nOpen3D peer not run: no Python given (--peer-python, or LINEMATCH_PEERS_PYTHON=$(bash scripts/python-env.sh tests/peers/requirements.txt)/bin/python)"
+        );
+        return Ok(());
+    };
+    let job = PeerJob {
+        cad: &cad,
+        scan: &scan,
+        guess: off,
+        truth,
+        aligned: guided.reference_from_scan,
+        runs: a.runs,
+        max_points: p.max_points,
+    };
+    match open3d_peer(&py, &job) {
+        Ok((o, dist)) => {
+            let diff = dist
+                .iter()
+                .zip(&dev)
+                .filter(|(_, d)| d.is_finite())
+                .map(|(o, d)| (o * 1e3 - d.abs()).abs())
+                .fold(0.0, f64::max);
+            println!(
+                "\nOpen3D {} in the same run ({} threads; point-to-plane ICP on the same {} points from the same guess, target the CAD sampled at one point per scan point with its faces' normals; RaycastingScene closest points, float32):",
+                o.open3d, threads, o.icp_points
+            );
+            println!("| step | ours min (s) | Open3D min (s) | Open3D median (s) | ours / Open3D | Open3D result |\n|---|---|---|---|---|---|");
+            println!(
+                "| target: BVH build / CAD sampling | {r_min:.3} | {:.3} | {:.3} | {:.2} | |",
+                o.target_s[0],
+                o.target_s[1],
+                r_min / o.target_s[0].max(1e-12)
+            );
+            println!(
+                "| align from the 5 mm / 5° guess | {g_min:.3} | {:.3} | {:.3} | {:.2} | inlier rmse {:.4} mm, max point error {:.4} mm (ours {:.4}) |",
+                o.icp_s[0], o.icp_s[1], g_min / o.icp_s[0].max(1e-12), o.icp_rmse_mm, o.icp_max_point_error_mm,
+                err(&guided.reference_from_scan)
+            );
+            println!(
+                "| closest-point structure (parry BVH / Embree scene) | {r_min:.3} | {:.3} | {:.3} | {:.2} | |",
+                o.scene_build_s[0], o.scene_build_s[1], r_min / o.scene_build_s[0].max(1e-12)
+            );
+            println!(
+                "| distance of every point | {d_min:.3} | {:.3} | {:.3} | {:.2} | max difference to ours {diff:.2e} mm (unsigned) |",
+                o.distance_s[0], o.distance_s[1], d_min / o.distance_s[0].max(1e-12)
+            );
+            println!(
+                "alignment + deviation (guess): ours {:.3} s, Open3D {:.3} s (ICP + distances, its target and scene builds apart): {:.2}×",
+                g_min + d_min,
+                o.icp_s[0] + o.distance_s[0],
+                (g_min + d_min) / (o.icp_s[0] + o.distance_s[0]).max(1e-12)
+            );
+        }
+        Err(e) => println!("\nOpen3D peer failed: {e:#}"),
+    }
     Ok(())
 }
