@@ -59,6 +59,10 @@ pub struct Alignment {
     pub iterations: usize,
     /// Coarse starts tried (1 with a pose guess).
     pub starts: usize,
+    /// With RPS datums in the spec: each datum after the alignment on them
+    /// ([`crate::rps`]); `reference_from_scan` is then theirs, `rms_mm` and
+    /// `overlap` the best fit's.
+    pub datums: Vec<crate::rps::DatumReport>,
 }
 
 fn ser_iso<S: serde::Serializer>(iso: &Isometry3<f64>, s: S) -> Result<S::Ok, S::Error> {
@@ -416,6 +420,7 @@ pub fn align_oriented(
         converged: fine.converged,
         iterations: fine.iterations,
         starts: starts.len(),
+        datums: Vec::new(),
     })
 }
 

@@ -184,7 +184,7 @@ pub fn inspect(
         )));
     }
     check_sizes(&finite, reference)?;
-    let alignment = align_oriented(
+    let mut alignment = align_oriented(
         reference,
         &scan.vertices_m,
         Some(&vertex_normals(scan)),
@@ -199,6 +199,18 @@ pub fn inspect(
             opt.align.overlap_distance_m * 1e3,
             100.0 * opt.min_overlap
         )));
+    }
+    if !spec.datums.is_empty() {
+        let datums: Vec<&crate::spec::Region> =
+            spec.datums.iter().map(|&k| &spec.regions[k]).collect();
+        let (iso, reports) = crate::rps::align_on_datums(
+            reference,
+            &scan.vertices_m,
+            &datums,
+            alignment.reference_from_scan,
+        )?;
+        alignment.reference_from_scan = iso;
+        alignment.datums = reports;
     }
     let iso = alignment.reference_from_scan;
     let points: Vec<Point3<f64>> = scan

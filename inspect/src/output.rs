@@ -114,6 +114,12 @@ pub fn report_markdown(r: &Inspection, scan_name: &str, reference_name: &str) ->
         r.filter_radius_mm,
         r.min_defect_area_mm2,
     );
+    if !a.datums.is_empty() {
+        md += &format!(
+            "| then aligned on datums (RPS) | {} |\n",
+            crate::report_html::datums_cell(a)
+        );
+    }
     if !r.defects.is_empty() {
         md += "\n## Defects\n\n| # | decision | centre (mm, reference) | peak (mm) | area (mm²) | region |\n|---|---|---|---|---|---|\n";
         for (i, x) in r.defects.iter().enumerate() {

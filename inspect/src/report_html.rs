@@ -211,6 +211,13 @@ pub fn report_html(r: &Inspection, inp: &HtmlInputs) -> String {
             a.starts
         ),
     );
+    if !a.datums.is_empty() {
+        row(
+            &mut s,
+            "then on datums (RPS)",
+            &crate::report_html::datums_cell(a),
+        );
+    }
     s += "</table></div>\n";
 
     let d = &r.deviation;
@@ -331,4 +338,18 @@ pub(crate) fn hole_cells(h: &crate::hole::HoleReport) -> [String; 6] {
         },
         format!("{} of {}", m.rim_sectors, m.sectors),
     ]
+}
+
+/// "A (3 DOF, rms 0.0001 mm), B (2 DOF, …)": the datums the part was aligned on.
+pub(crate) fn datums_cell(a: &crate::align::Alignment) -> String {
+    a.datums
+        .iter()
+        .map(|d| {
+            format!(
+                "{} ({} DOF, {} points, rms {:.4} mm)",
+                d.name, d.fixed_dof, d.points, d.rms_mm
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }

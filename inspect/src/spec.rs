@@ -17,6 +17,8 @@
 //!     tolerance: {minus: 0.05, plus: 0.05}   # optional, default the global band
 //!     critical: true          # needs min_coverage
 //!     min_coverage: 0.8       # share of the region's reference area
+//! alignment:                  # optional: RPS (3-2-1) on datum regions after the best fit
+//!   datums: [step]            # region names: primary, then secondary, tertiary (inspect::rps)
 //! holes:                      # cylindrical holes (GD&T-lite, see inspect::hole)
 //!   - name: bore
 //!     centre: [30, 20, 5]     # on the axis, in the entry face
@@ -105,6 +107,12 @@ pub struct HoleFile {
     pub position_tolerance: Option<f64>,
 }
 
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AlignmentFile {
+    pub datums: Vec<String>,
+}
+
 /// The file as written.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -125,6 +133,8 @@ pub struct SpecFile {
     pub regions: Vec<RegionFile>,
     #[serde(default)]
     pub holes: Vec<HoleFile>,
+    #[serde(default)]
+    pub alignment: Option<AlignmentFile>,
 }
 
 /// A tolerance band in millimetres: deviation ∈ [lower_mm, upper_mm].
@@ -197,6 +207,8 @@ pub struct Spec {
     pub filter_radius_mm: Option<f64>,
     pub regions: Vec<Region>,
     pub holes: Vec<HoleSpec>,
+    /// RPS datums: indices into `regions`, primary first (empty: best fit only).
+    pub datums: Vec<usize>,
 }
 
 /// Default minimum defect area, mm².
@@ -220,6 +232,7 @@ impl Spec {
             filter_radius_mm: None,
             regions: Vec::new(),
             holes: Vec::new(),
+            datums: Vec::new(),
         })
     }
 
@@ -380,6 +393,28 @@ impl Spec {
                 .map(|t| t * u),
             });
         }
+        let mut datums = Vec::new();
+        if let Some(a) = &f.alignment {
+            if a.datums.is_empty() || a.datums.len() > 3 {
+                return Err(format!(
+                    "field `alignment.datums`: needs 1 to 3 region names (primary, secondary, tertiary), got {}",
+                    a.datums.len()
+                ));
+            }
+            for (i, name) in a.datums.iter().enumerate() {
+                let Some(k) = regions.iter().position(|r| &r.name == name) else {
+                    return Err(format!(
+                        "field `alignment.datums[{i}]`: no region is named `{name}`"
+                    ));
+                };
+                if datums.contains(&k) {
+                    return Err(format!(
+                        "field `alignment.datums[{i}]`: `{name}` is given twice"
+                    ));
+                }
+                datums.push(k);
+            }
+        }
         Ok(Spec {
             band: global,
             rule: f.decision_rule,
@@ -397,6 +432,7 @@ impl Spec {
             },
             regions,
             holes,
+            datums,
         })
     }
 }
@@ -487,6 +523,18 @@ mod tests {
             ),
             ("units: mm\ntolerance: {minus: 0.1, plus: 0.1\n", "line"),
             (HOLE, "extra"),
+            (
+                &format!("{FULL}alignment: {{datums: [side]}}\n"),
+                "alignment.datums[0]",
+            ),
+            (
+                &format!("{FULL}alignment: {{datums: [step, step]}}\n"),
+                "alignment.datums[1]",
+            ),
+            (
+                &format!("{FULL}alignment: {{datums: []}}\n"),
+                "alignment.datums",
+            ),
             (
                 &HOLE
                     .replace(", extra: 1", "")
