@@ -35,6 +35,11 @@ fn main() -> std::io::Result<()> {
             inspect::synthetic::plate_with_hole(0.06, 0.04, 0.005, 0.01, 128),
         ),
         (
+            "stepped_block_large.stl",
+            "stepped_block_120x80x40mm_step20mm",
+            inspect::synthetic::stepped_block(0.12, 0.08, 0.04, 0.02),
+        ),
+        (
             "bracket.stl",
             "bracket_60x40mm_flange30mm_t3mm",
             inspect::synthetic::bracket(0.06, 0.04, 0.003, 0.03),

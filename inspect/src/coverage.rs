@@ -49,8 +49,14 @@ fn key(p: &Point3<f64>, cell: f64) -> [i64; 3] {
 /// Area-weighted sample points of a mesh surface, about `spacing_m` apart
 /// (a triangular lattice in barycentric coordinates per triangle): (point, area m²).
 pub fn surface_samples(mesh: &Mesh, spacing_m: f64) -> Vec<(Point3<f64>, f64)> {
+    surface_samples_indexed(mesh, spacing_m).0
+}
+
+/// [`surface_samples`] and, for each sample, the index of its triangle.
+pub fn surface_samples_indexed(mesh: &Mesh, spacing_m: f64) -> (Vec<(Point3<f64>, f64)>, Vec<u32>) {
     let mut out = Vec::new();
-    for t in &mesh.triangles {
+    let mut tri = Vec::new();
+    for (ti, t) in mesh.triangles.iter().enumerate() {
         let [a, b, c] = t.map(|i| mesh.vertices_m[i as usize]);
         let area = (b - a).cross(&(c - a)).norm() * 0.5;
         if area <= 0.0 {
@@ -72,13 +78,14 @@ pub fn surface_samples(mesh: &Mesh, spacing_m: f64) -> Vec<(Point3<f64>, f64)> {
         let w = area / pts.len() as f64;
         for (u, v) in pts {
             out.push((a + (b - a) * u + (c - a) * v, w));
+            tri.push(ti as u32);
         }
     }
-    out
+    (out, tri)
 }
 
-/// Covered share of the area of the samples that `select` accepts; `None`
-/// when it accepts none.
+/// Covered share of the area of the samples that `select` accepts (given the
+/// sample's index and point); `None` when it accepts none.
 ///
 /// ```
 /// use inspect::coverage::{covered_share, surface_samples, PointGrid};
@@ -89,18 +96,20 @@ pub fn surface_samples(mesh: &Mesh, spacing_m: f64) -> Vec<(Point3<f64>, f64)> {
 /// let pts = (0..=60).flat_map(|i| (0..=40).map(move |j| nalgebra::Point3::new(i as f64 * 1e-3, j as f64 * 1e-3, 0.02)));
 /// let grid = PointGrid::new(pts, 1.5e-3);
 /// let s = surface_samples(&m, 0.5e-3);
-/// let c = covered_share(&s, &grid, |_| true).unwrap();
+/// let c = covered_share(&s, &grid, |_, _| true).unwrap();
 /// assert!((c - (0.0024 + 0.2 * 0.0015) / 0.0088).abs() < 0.005, "{c}");
 /// ```
 pub fn covered_share(
     samples: &[(Point3<f64>, f64)],
     grid: &PointGrid,
-    select: impl Fn(&Point3<f64>) -> bool + Sync,
+    select: impl Fn(usize, &Point3<f64>) -> bool + Sync,
 ) -> Option<f64> {
     use rayon::prelude::*;
     let (covered, total) = samples
         .par_iter()
-        .filter(|(p, _)| select(p))
+        .enumerate()
+        .filter(|(i, (p, _))| select(*i, p))
+        .map(|(_, s)| s)
         .map(|(p, w)| (if grid.any_within(p) { *w } else { 0.0 }, *w))
         .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
     (total > 0.0).then(|| covered / total)

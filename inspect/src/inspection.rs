@@ -6,12 +6,13 @@ use scan::scene::Mesh;
 use serde::Serialize;
 
 use crate::align::{align_oriented, vertex_normals, AlignParams, Alignment};
-use crate::coverage::{covered_share, surface_samples, PointGrid};
+use crate::coverage::{covered_share, surface_samples_indexed, PointGrid};
 use crate::defects::{boundary_band, classify, find_defects, Defect, DefectParams, PointClass};
 use crate::deviation::{signed_deviations_mm, stats, DeviationStats};
 use crate::filter::smooth_deviations;
 use crate::hole::{check_hole, measure_hole, HoleReport};
 use crate::reference::Reference;
+use crate::region_map::RegionMap;
 use crate::spec::{Band, DecisionRule, Spec};
 use crate::verdict::{decide, Decision, RegionCheck};
 use crate::{Error, Result};
@@ -74,6 +75,12 @@ pub struct RegionReport {
     pub points: usize,
     pub in_tolerance_share: Option<f64>,
     pub max_abs_mm: Option<f64>,
+    /// The measurement's expanded uncertainty U (k = 2) over the region's
+    /// points, mm: the median and the largest of what the decision rule applied
+    /// per point under guard bands (the spec's U, or 2σ of the point when the
+    /// scanner gave σ and that is larger); 0 under the simple rule.
+    pub uncertainty_median_mm: Option<f64>,
+    pub uncertainty_max_mm: Option<f64>,
     /// The spec's flatness tolerance, mm, when it has one.
     pub flatness_tolerance_mm: Option<f64>,
     /// The region's measured flatness, mm ([`crate::flatness`]), when its
@@ -200,13 +207,14 @@ pub fn inspect(
             100.0 * opt.min_overlap
         )));
     }
+    let map = RegionMap::new(spec, reference)?;
     if !spec.datums.is_empty() {
-        let datums: Vec<&crate::spec::Region> =
-            spec.datums.iter().map(|&k| &spec.regions[k]).collect();
         let (iso, reports) = crate::rps::align_on_datums(
             reference,
             &scan.vertices_m,
-            &datums,
+            &map,
+            &spec.regions,
+            &spec.datums,
             alignment.reference_from_scan,
         )?;
         alignment.reference_from_scan = iso;
@@ -219,8 +227,28 @@ pub fn inspect(
         .map(|p| iso.transform_point(p))
         .collect();
     let dev = signed_deviations_mm(reference, &scan.vertices_m, &iso);
-    let (bands, region_idx): (Vec<Band>, Vec<Option<usize>>) =
-        points.iter().map(|p| spec.band_at(p)).unzip();
+    // Each point's closest CAD triangle, for face-group regions.
+    let triangles: Vec<Option<u32>> = if map.needs_triangles() {
+        use rayon::prelude::*;
+        points
+            .par_iter()
+            .map(|p| {
+                reference
+                    .closest(p, crate::deviation::SEARCH_LIMIT_M)
+                    .map(|c| c.triangle)
+            })
+            .collect()
+    } else {
+        vec![None; points.len()]
+    };
+    let (bands, region_idx): (Vec<Band>, Vec<Option<usize>>) = points
+        .iter()
+        .zip(&triangles)
+        .map(|(p, t)| match map.first(p, *t) {
+            Some(k) => (spec.regions[k].band, Some(k)),
+            None => (spec.band, None),
+        })
+        .unzip();
     let in_band: Vec<bool> = dev
         .iter()
         .zip(&bands)
@@ -294,10 +322,15 @@ pub fn inspect(
     // Samples half a radius apart, but at most ~COVERAGE_SAMPLES of them: the
     // share is then known to a fraction of a percent.
     let spacing_m = (radius_mm * 0.5e-3).max((reference.mesh.area_m2() / COVERAGE_SAMPLES).sqrt());
-    let samples = surface_samples(&reference.mesh, spacing_m);
+    let (samples, sample_triangles) = surface_samples_indexed(&reference.mesh, spacing_m);
     let coverage = CoverageReport {
-        reference_share: covered_share(&samples, &grid, |_| true).unwrap_or(0.0),
+        reference_share: covered_share(&samples, &grid, |_, _| true).unwrap_or(0.0),
         radius_mm,
+    };
+    // What the decision rule applied at point i (0 under the simple rule).
+    let applied_u = |i: usize| match spec.rule {
+        DecisionRule::GuardBanded => expanded_uncertainty_mm(spec, opt, i),
+        DecisionRule::Simple => 0.0,
     };
     let mut regions = Vec::new();
     let mut region_cov = Vec::new();
@@ -305,15 +338,18 @@ pub fn inspect(
         let mine: Vec<usize> = (0..dev.len())
             .filter(|&i| region_idx[i] == Some(k) && dev[i].is_finite())
             .collect();
-        let cov = covered_share(&samples, &grid, |p| r.contains(p));
+        let cov = covered_share(&samples, &grid, |i, p| {
+            map.contains(k, p, Some(sample_triangles[i]))
+        });
         // Every measured point in the box, also those an earlier region's
         // band took.
         let flat = r.flatness_mm.and_then(|_| {
             let pts: Vec<Point3<f64>> = points
                 .iter()
                 .zip(&dev)
-                .filter(|(p, d)| d.is_finite() && r.contains(p))
-                .map(|(p, _)| *p)
+                .zip(&triangles)
+                .filter(|((p, d), t)| d.is_finite() && map.contains(k, p, **t))
+                .map(|((p, _), _)| *p)
                 .collect();
             crate::flatness::flatness_mm(&pts)
         });
@@ -327,6 +363,14 @@ pub fn inspect(
             in_tolerance_share: (!mine.is_empty())
                 .then(|| mine.iter().filter(|&&i| in_band[i]).count() as f64 / mine.len() as f64),
             max_abs_mm: mine.iter().map(|&i| dev[i].abs()).reduce(f64::max),
+            uncertainty_median_mm: {
+                let mut u: Vec<f64> = mine.iter().map(|&i| applied_u(i)).collect();
+                (!u.is_empty()).then(|| {
+                    let m = u.len() / 2;
+                    *u.select_nth_unstable_by(m, f64::total_cmp).1
+                })
+            },
+            uncertainty_max_mm: mine.iter().map(|&i| applied_u(i)).reduce(f64::max),
             flatness_tolerance_mm: r.flatness_mm,
             flatness_mm: flat,
         });

@@ -4,6 +4,7 @@
 //! |---|---|
 //! | [`reference`] | load the CAD (STL/PLY/OBJ), unit given or detected; signed closest points (parry BVH) |
 //! | [`align`] | coarse starts (pose guess or many rotations), point-to-plane ICP, Tukey kernel, trimming |
+//! | [`region_map`] | which spec region a point is in: boxes, CAD face groups, mask meshes |
 //! | [`rps`] | RPS (3-2-1) alignment on datum regions after the best fit |
 //! | [`deviation`] | signed deviation of every scan point, statistics |
 //! | [`spec`] | the tolerance spec (YAML): bands, regions, critical coverage, decision rule |
@@ -39,6 +40,7 @@ pub mod inspection;
 pub mod missing_hole;
 pub mod output;
 pub mod reference;
+pub mod region_map;
 pub mod render;
 pub mod rps;
 pub mod report_html;

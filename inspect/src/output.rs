@@ -138,10 +138,10 @@ pub fn report_markdown(r: &Inspection, scan_name: &str, reference_name: &str) ->
         }
     }
     if !r.regions.is_empty() {
-        md += "\n## Regions\n\n| region | critical | coverage | minimum | in tolerance | flatness / tolerance |\n|---|---|---|---|---|---|\n";
+        md += "\n## Regions\n\n| region | critical | coverage | minimum | in tolerance | flatness / tolerance | U median / max (k = 2) |\n|---|---|---|---|---|---|---|\n";
         for x in &r.regions {
             md += &format!(
-                "| {} | {} | {} | {} | {} | {} |\n",
+                "| {} | {} | {} | {} | {} | {} | {} |\n",
                 x.name,
                 x.critical,
                 x.coverage
@@ -151,6 +151,7 @@ pub fn report_markdown(r: &Inspection, scan_name: &str, reference_name: &str) ->
                 x.in_tolerance_share
                     .map_or("-".into(), |c| format!("{:.2} %", 100.0 * c)),
                 crate::report_html::flatness_cell(x),
+                crate::report_html::uncertainty_cell(x),
             );
         }
     }

@@ -269,12 +269,12 @@ pub fn report_html(r: &Inspection, inp: &HtmlInputs) -> String {
     );
     s += "</table>\n";
     if !r.regions.is_empty() {
-        s += "<table id=\"regions\"><tr><th>region</th><th>critical</th><th>coverage</th><th>minimum</th><th>in tolerance</th><th>max |dev|</th><th>flatness / tolerance</th></tr>\n";
+        s += "<table id=\"regions\"><tr><th>region</th><th>critical</th><th>coverage</th><th>minimum</th><th>in tolerance</th><th>max |dev|</th><th>flatness / tolerance</th><th>U median / max</th></tr>\n";
         for x in &r.regions {
             let o = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map_or("-".to_string(), f);
             let _ = writeln!(
                 s,
-                "<tr><td>{}</td><td>{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td></tr>",
+                "<tr><td>{}</td><td>{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td></tr>",
                 escape(&x.name),
                 if x.critical { "yes" } else { "no" },
                 o(x.coverage, &pct),
@@ -282,6 +282,7 @@ pub fn report_html(r: &Inspection, inp: &HtmlInputs) -> String {
                 o(x.in_tolerance_share, &|v| format!("{:.2} %", 100.0 * v)),
                 o(x.max_abs_mm, &|v| format!("{v:.3} mm")),
                 flatness_cell(x),
+                uncertainty_cell(x),
             );
         }
         s += "</table>\n";
@@ -352,4 +353,12 @@ pub(crate) fn datums_cell(a: &crate::align::Alignment) -> String {
         })
         .collect::<Vec<_>>()
         .join(", ")
+}
+
+/// "median / max mm" of the U the decision applied in a region; "-" without points.
+pub(crate) fn uncertainty_cell(x: &crate::inspection::RegionReport) -> String {
+    match (x.uncertainty_median_mm, x.uncertainty_max_mm) {
+        (Some(m), Some(u)) => format!("{m:.3} / {u:.3} mm"),
+        _ => "-".into(),
+    }
 }

@@ -17,6 +17,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::reference::Reference;
+use crate::region_map::RegionMap;
 use crate::spec::Region;
 use crate::{Error, Result};
 
@@ -53,7 +54,8 @@ pub struct DatumReport {
 fn rows(
     reference: &Reference,
     points: &[Point3<f64>],
-    region: &Region,
+    map: &RegionMap,
+    region: usize,
     iso: &Isometry3<f64>,
     centre: &Point3<f64>,
     radius_m: f64,
@@ -62,10 +64,10 @@ fn rows(
         .par_iter()
         .filter_map(|s| {
             let q = iso.transform_point(s);
-            if !region.contains(&q) {
+            let c = reference.closest(&q, GATE_M)?;
+            if !map.contains(region, &q, Some(c.triangle)) {
                 return None;
             }
-            let c = reference.closest(&q, GATE_M)?;
             let n = reference.normals[c.triangle as usize];
             let x = (q - centre).cross(&n) / radius_m;
             Some((
@@ -118,44 +120,52 @@ fn solve_within(
     (Vector6::from_fn(|r, _| full[r]), remaining, fixed)
 }
 
-/// Aligns on `datums` (regions, primary first) from `start` (the best fit):
+/// Aligns on `datums` (indices into `regions`, bound in `map`; primary first)
+/// from `start` (the best fit):
 /// the new reference_from_scan and a report per datum. Fails, naming the
 /// datum, when one has fewer than [`MIN_DATUM_POINTS`] scan points or fixes no
 /// degree of freedom that the datums before it left free.
 pub fn align_on_datums(
     reference: &Reference,
     scan_points: &[Point3<f64>],
-    datums: &[&Region],
+    map: &RegionMap,
+    regions: &[Region],
+    datums: &[usize],
     start: Isometry3<f64>,
 ) -> Result<(Isometry3<f64>, Vec<DatumReport>)> {
+    // A scan point (scan frame) in datum region `k` under `iso`: its closest
+    // CAD point within the gate, in the region.
+    let inside = |k: usize, iso: &Isometry3<f64>, s: &Point3<f64>| {
+        let q = iso.transform_point(s);
+        reference
+            .closest(&q, GATE_M)
+            .is_some_and(|c| map.contains(k, &q, Some(c.triangle)))
+    };
     let finite: Vec<Point3<f64>> = scan_points
         .iter()
         .filter(|p| p.coords.iter().all(|c| c.is_finite()))
         .copied()
         .collect();
     let mut iso = start;
-    let count = |iso: &Isometry3<f64>, r: &Region| {
-        finite
-            .par_iter()
-            .filter(|s| r.contains(&iso.transform_point(s)))
-            .count()
-    };
-    let counts: Vec<usize> = datums.iter().map(|r| count(&iso, r)).collect();
-    for (r, &n) in datums.iter().zip(&counts) {
+    let counts: Vec<usize> = datums
+        .iter()
+        .map(|&k| finite.par_iter().filter(|s| inside(k, &iso, s)).count())
+        .collect();
+    for (&k, &n) in datums.iter().zip(&counts) {
         if n < MIN_DATUM_POINTS {
             return Err(Error::Alignment(format!(
                 "datum `{}` holds {n} scan points after the best fit ({MIN_DATUM_POINTS} needed): \
                  the scan does not measure it, so the part cannot be aligned on its datums",
-                r.name
+                regions[k].name
             )));
         }
     }
     let mut fixed = vec![0usize; datums.len()];
     for _ in 0..MAX_ITERATIONS {
         let all: Vec<Point3<f64>> = finite
-            .iter()
+            .par_iter()
+            .filter(|s| datums.iter().any(|&k| inside(k, &iso, s)))
             .map(|s| iso.transform_point(s))
-            .filter(|q| datums.iter().any(|r| r.contains(q)))
             .collect();
         let centre = Point3::from(
             all.iter().map(|p| p.coords).sum::<Vector3<f64>>() / all.len().max(1) as f64,
@@ -167,8 +177,8 @@ pub fn align_on_datums(
             .max(1e-6);
         let systems: Vec<(Matrix6<f64>, Vector6<f64>)> = datums
             .iter()
-            .map(|r| {
-                let rows = rows(reference, &finite, r, &iso, &centre, radius);
+            .map(|&k| {
+                let rows = rows(reference, &finite, map, k, &iso, &centre, radius);
                 let mut a = Matrix6::zeros();
                 let mut b = Vector6::zeros();
                 for (j, res) in &rows {
@@ -201,7 +211,7 @@ pub fn align_on_datums(
             return Err(Error::Alignment(format!(
                 "datum `{}` fixes no degree of freedom the datums before it left free \
                  (parallel to them?): choose datums that hold the part 3-2-1",
-                datums[k].name
+                regions[datums[k]].name
             )));
         }
         let w = Vector3::new(step[0], step[1], step[2]) / radius;
@@ -216,13 +226,13 @@ pub fn align_on_datums(
     let reports = datums
         .iter()
         .zip(&fixed)
-        .map(|(r, &dof)| {
-            let res: Vec<f64> = rows(reference, &finite, r, &iso, &Point3::origin(), 1.0)
+        .map(|(&k, &dof)| {
+            let res: Vec<f64> = rows(reference, &finite, map, k, &iso, &Point3::origin(), 1.0)
                 .iter()
                 .map(|(_, res)| *res)
                 .collect();
             DatumReport {
-                name: r.name.clone(),
+                name: regions[k].name.clone(),
                 points: res.len(),
                 fixed_dof: dof,
                 rms_mm: 1e3

@@ -1,6 +1,6 @@
-//! The tolerance spec (YAML): units, a global band, per-region bands as boxes
-//! in reference coordinates, critical regions with a minimum coverage, and the
-//! decision rule. Parsed strictly (unknown fields are errors) and validated
+//! The tolerance spec (YAML): units, a global band, per-region bands (a box in
+//! reference coordinates, a group of CAD faces, or a mask mesh), critical
+//! regions with a minimum coverage, and the decision rule. Parsed strictly (unknown fields are errors) and validated
 //! with errors that name the field.
 //!
 //! ```yaml
@@ -13,10 +13,15 @@
 //! filter_radius: 3            # defects are found on deviations averaged over this radius (0 = raw)
 //! regions:                    # first listed region containing a point sets its band
 //!   - name: step
-//!     box: {min: [25, -1, 10], max: [35, 41, 31]}
+//!     box: {min: [25, -1, 10], max: [35, 41, 31]}   # or faces: or mask: (one of the three)
 //!     tolerance: {minus: 0.05, plus: 0.05}   # optional, default the global band
 //!     critical: true          # needs min_coverage
 //!     min_coverage: 0.8       # share of the region's reference area
+//!   - name: upper_top
+//!     faces: {seed: [15, 20, 30], max_angle: 10}   # the CAD face at the seed, and its neighbours within 10°
+//!   - name: pocket
+//!     mask: pocket.stl        # a mesh in reference coordinates and `units`, beside the spec file
+//!     mask_distance: 1        # points within this of the mask's surface (default 1 mm)
 //! alignment:                  # optional: RPS (3-2-1) on datum regions after the best fit
 //!   datums: [step]            # region names: primary, then secondary, tertiary (inspect::rps)
 //! holes:                      # cylindrical holes (GD&T-lite, see inspect::hole)
@@ -79,10 +84,28 @@ pub struct BoxFile {
 
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
+pub struct FacesFile {
+    pub seed: [f64; 3],
+    /// Neighbouring faces join across edges whose dihedral angle is at most
+    /// this, degrees (default 10).
+    #[serde(default)]
+    pub max_angle: Option<f64>,
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RegionFile {
     pub name: String,
-    #[serde(rename = "box")]
-    pub bounds: BoxFile,
+    #[serde(rename = "box", default)]
+    pub bounds: Option<BoxFile>,
+    #[serde(default)]
+    pub faces: Option<FacesFile>,
+    /// A mesh file (STL, PLY, OBJ) in reference coordinates and `units`,
+    /// relative to the spec file's folder.
+    #[serde(default)]
+    pub mask: Option<std::path::PathBuf>,
+    #[serde(default)]
+    pub mask_distance: Option<f64>,
     #[serde(default)]
     pub tolerance: Option<BandFile>,
     #[serde(default)]
@@ -161,24 +184,46 @@ impl Band {
     }
 }
 
-/// A region: a box in reference coordinates (metres).
+/// Default dihedral angle a face group grows across, degrees.
+pub const DEFAULT_FACE_ANGLE_DEG: f64 = 10.0;
+
+/// Default thickness of a mask region about its mesh, mm.
+pub const DEFAULT_MASK_DISTANCE_MM: f64 = 1.0;
+
+/// Where a region is, in reference coordinates (metres).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RegionShape {
+    /// An axis-aligned box.
+    Box { min_m: [f64; 3], max_m: [f64; 3] },
+    /// The CAD triangles connected to the one nearest `seed_m` across edges
+    /// whose dihedral angle is at most `max_angle_deg` (a face, or a smooth
+    /// patch); a point belongs when its closest CAD triangle does
+    /// ([`crate::region_map`]).
+    Faces {
+        seed_m: [f64; 3],
+        max_angle_deg: f64,
+    },
+    /// Points within `distance_m` of a mask mesh's surface.
+    Mask {
+        path: std::path::PathBuf,
+        distance_m: f64,
+        #[serde(skip)]
+        mesh: std::sync::Arc<scan::scene::Mesh>,
+    },
+}
+
+/// A region of the spec.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Region {
     pub name: String,
-    pub min_m: [f64; 3],
-    pub max_m: [f64; 3],
+    pub shape: RegionShape,
     pub band: Band,
     pub critical: bool,
     pub min_coverage: Option<f64>,
     /// Flatness tolerance, mm: the region's points must lie within it of their
     /// least-squares plane ([`crate::flatness`]).
     pub flatness_mm: Option<f64>,
-}
-
-impl Region {
-    pub fn contains(&self, p: &Point3<f64>) -> bool {
-        (0..3).all(|k| p[k] >= self.min_m[k] && p[k] <= self.max_m[k])
-    }
 }
 
 /// A hole to check: its nominal geometry (reference frame, metres; axis unit),
@@ -236,22 +281,14 @@ impl Spec {
         })
     }
 
-    /// The band of a point at `p` (reference frame): the first region's that
-    /// contains it, else the global one; with the region's index.
-    pub fn band_at(&self, p: &Point3<f64>) -> (Band, Option<usize>) {
-        match self.regions.iter().position(|r| r.contains(p)) {
-            Some(i) => (self.regions[i].band, Some(i)),
-            None => (self.band, None),
-        }
-    }
-
-    /// Loads and validates a spec file.
+    /// Loads and validates a spec file (mask meshes relative to its folder).
     pub fn load(path: &Path) -> Result<Spec> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::Spec {
             path: path.to_path_buf(),
             reason: e.to_string(),
         })?;
-        Spec::parse(&text).map_err(|reason| Error::Spec {
+        let dir = path.parent().unwrap_or(Path::new("."));
+        Spec::parse_in(&text, dir).map_err(|reason| Error::Spec {
             path: path.to_path_buf(),
             reason,
         })
@@ -266,6 +303,11 @@ impl Spec {
     /// assert!(e.contains("colour"), "{e}");
     /// ```
     pub fn parse(text: &str) -> std::result::Result<Spec, String> {
+        Spec::parse_in(text, Path::new("."))
+    }
+
+    /// [`Spec::parse`], mask meshes relative to `dir`.
+    pub fn parse_in(text: &str, dir: &Path) -> std::result::Result<Spec, String> {
         let f: SpecFile = serde_yaml_ng::from_str(text).map_err(|e| e.to_string())?;
         let u = f.units.mm();
         let band = |b: &BandFile, field: &str| -> std::result::Result<Band, String> {
@@ -309,14 +351,68 @@ impl Spec {
             if f.regions[..i].iter().any(|o| o.name == r.name) {
                 return Err(format!("field `{at}.name`: `{}` is used twice", r.name));
             }
-            let b = &r.bounds;
-            if (0..3)
-                .any(|k| !(b.min[k].is_finite() && b.max[k].is_finite() && b.min[k] < b.max[k]))
-            {
-                return Err(format!(
-                    "field `{at}.box`: needs finite min < max on every axis, got min {:?} max {:?}",
-                    b.min, b.max
-                ));
+            let shape = match (&r.bounds, &r.faces, &r.mask) {
+                (Some(b), None, None) => {
+                    if (0..3).any(|k| {
+                        !(b.min[k].is_finite() && b.max[k].is_finite() && b.min[k] < b.max[k])
+                    }) {
+                        return Err(format!(
+                            "field `{at}.box`: needs finite min < max on every axis, got min {:?} max {:?}",
+                            b.min, b.max
+                        ));
+                    }
+                    RegionShape::Box {
+                        min_m: b.min.map(|v| v * u * 1e-3),
+                        max_m: b.max.map(|v| v * u * 1e-3),
+                    }
+                }
+                (None, Some(fg), None) => {
+                    if !fg.seed.iter().all(|v| v.is_finite()) {
+                        return Err(format!(
+                            "field `{at}.faces.seed`: not finite, got {:?}",
+                            fg.seed
+                        ));
+                    }
+                    let angle = fg.max_angle.unwrap_or(DEFAULT_FACE_ANGLE_DEG);
+                    if !(angle.is_finite() && (0.0..90.0).contains(&angle)) {
+                        return Err(format!(
+                            "field `{at}.faces.max_angle`: must be in [0, 90) degrees, got {angle}"
+                        ));
+                    }
+                    RegionShape::Faces {
+                        seed_m: fg.seed.map(|v| v * u * 1e-3),
+                        max_angle_deg: angle,
+                    }
+                }
+                (None, None, Some(file)) => {
+                    let path = dir.join(file);
+                    let mesh = scan::scene::load_mesh(&path, u * 1e-3)
+                        .map_err(|e| format!("field `{at}.mask`: {e}"))?;
+                    if mesh.triangles.is_empty() {
+                        return Err(format!(
+                            "field `{at}.mask`: {} has no triangles",
+                            path.display()
+                        ));
+                    }
+                    let d = positive(
+                        Some(r.mask_distance.unwrap_or(DEFAULT_MASK_DISTANCE_MM / u)),
+                        &format!("{at}.mask_distance"),
+                    )?
+                    .unwrap_or(DEFAULT_MASK_DISTANCE_MM / u);
+                    RegionShape::Mask {
+                        path,
+                        distance_m: d * u * 1e-3,
+                        mesh: std::sync::Arc::new(mesh),
+                    }
+                }
+                _ => {
+                    return Err(format!(
+                        "field `{at}`: give exactly one of `box`, `faces` or `mask`"
+                    ))
+                }
+            };
+            if r.mask_distance.is_some() && r.mask.is_none() {
+                return Err(format!("field `{at}.mask_distance`: only with `mask`"));
             }
             let min_coverage = match r.min_coverage {
                 Some(c) if !(0.0..=1.0).contains(&c) => {
@@ -333,8 +429,7 @@ impl Spec {
             };
             regions.push(Region {
                 name: r.name.clone(),
-                min_m: b.min.map(|v| v * u * 1e-3),
-                max_m: b.max.map(|v| v * u * 1e-3),
+                shape,
                 band: match &r.tolerance {
                     Some(t) => band(t, &format!("{at}.tolerance"))?,
                     None => global,
@@ -460,11 +555,14 @@ mod tests {
         assert_eq!(s.uncertainty_mm, 0.02);
         assert_eq!(s.min_defect_area_mm2, 6.0);
         let r = &s.regions[0];
-        assert_eq!(r.min_m, [0.025, -0.001, 0.01]);
+        assert_eq!(
+            r.shape,
+            RegionShape::Box {
+                min_m: [0.025, -0.001, 0.01],
+                max_m: [0.035, 0.041, 0.031]
+            }
+        );
         assert_eq!(r.band, Band::symmetric(0.05));
-        assert!(r.contains(&Point3::new(0.03, 0.02, 0.02)));
-        assert_eq!(s.band_at(&Point3::new(0.03, 0.02, 0.02)).1, Some(0));
-        assert_eq!(s.band_at(&Point3::new(0.0, 0.0, 0.0)).1, None);
     }
 
     /// A hole whose `diameter_tolerance` has an unknown key (`extra`).
@@ -516,6 +614,34 @@ mod tests {
                 "regions[0].min_coverage",
             ),
             (&FULL.replace("max: [35", "max: [20"), "regions[0].box"),
+            (
+                &FULL.replace(
+                    "box: {min: [25, -1, 10], max: [35, 41, 31]}",
+                    "faces: {seed: [1, 2, 3]}\n    box: {min: [0, 0, 0], max: [1, 1, 1]}",
+                ),
+                "exactly one of",
+            ),
+            (
+                &FULL.replace(
+                    "box: {min: [25, -1, 10], max: [35, 41, 31]}",
+                    "faces: {seed: [1, 2, 3], max_angle: 95}",
+                ),
+                "regions[0].faces.max_angle",
+            ),
+            (
+                &FULL.replace(
+                    "box: {min: [25, -1, 10], max: [35, 41, 31]}",
+                    "mask: no_such_mask.stl",
+                ),
+                "regions[0].mask",
+            ),
+            (
+                &FULL.replace(
+                    "tolerance: {minus: 0.05",
+                    "mask_distance: 2\n    tolerance: {minus: 0.05",
+                ),
+                "regions[0].mask_distance",
+            ),
             ("units: mm\ntolerance: [0.1]\n", "tolerance"),
             (
                 "units: mm\ntolerance: {minus: 0.1, plus: 0.1}\nfilter_radius: -1\n",

@@ -1,8 +1,8 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 //! The CAD files in `config/parts/` are the synthetic parts they say they are
 //! (written by `cargo run -p linematch-inspect --example write_parts`): same
-//! triangles, vertices within the STL reader's f32 rounding (coordinates ≤ 60 mm:
-//! 60 mm × 2⁻²⁴ = 3.6 nm per coordinate, 6.2 nm per vertex; bound 10 nm).
+//! triangles, vertices within the STL reader's f32 rounding (coordinates ≤ 120 mm:
+//! 120 mm × 2⁻²⁴ = 7.2 nm per coordinate, 12.4 nm per vertex; bound 20 nm).
 
 use std::path::Path;
 
@@ -16,18 +16,22 @@ fn same(file: &str, want: &scan::scene::Mesh) {
     for (tg, tw) in got.triangles.iter().zip(&want.triangles) {
         for k in 0..3 {
             let (a, b) = (got.vertices_m[tg[k] as usize], want.vertices_m[tw[k] as usize]);
-            assert!((a - b).norm() < 1e-8, "{file}: {a} vs {b}");
+            assert!((a - b).norm() < 2e-8, "{file}: {a} vs {b}");
         }
     }
 }
 
 #[test]
-fn the_plate_and_bracket_files_are_the_synthetic_parts() {
+fn the_plate_bracket_and_large_block_files_are_the_synthetic_parts() {
     same(
         "plate_with_hole.stl",
         &inspect::synthetic::plate_with_hole(0.06, 0.04, 0.005, 0.01, 128),
     );
     same("bracket.stl", &inspect::synthetic::bracket(0.06, 0.04, 0.003, 0.03));
+    same(
+        "stepped_block_large.stl",
+        &inspect::synthetic::stepped_block(0.12, 0.08, 0.04, 0.02),
+    );
 }
 
 #[test]
