@@ -163,9 +163,8 @@ pub const ANNEAL_RATE: f64 = 0.8;
 /// Point-to-plane ICP from `start`. `robust`: Tukey kernel (fine stage) or
 /// plain least squares (coarse stage); both trimmed.
 ///
-/// The fine stage anneals: it starts with every correspondence within the
-/// first iteration's trimming distance kept, and a kernel that wide, and
-/// narrows both by [`ANNEAL_RATE`] per iteration down to the trimmed share and
+/// The fine stage anneals: it starts with every correspondence kept (up to
+/// the first iteration's farthest), and a kernel that wide, and narrows both by [`ANNEAL_RATE`] per iteration down to the trimmed share and
 /// the residuals' own kernel. Without that, a part whose large face fits
 /// before its small ones (a plate, whose walls alone fix its turn in its
 /// plane) converges with the small faces trimmed and down-weighted, and the
@@ -233,7 +232,11 @@ fn icp(
         let k = ((d.len() as f64 * p.trim_keep) as usize).clamp(1, d.len() - 1);
         let cut = *d.select_nth_unstable_by(k, f64::total_cmp).1;
         let anneal = if robust {
-            let a = anneal_m.map_or(cut, |a| a * ANNEAL_RATE);
+            // The first iteration keeps every correspondence: a face whose
+            // points start farthest (the one that alone fixes a direction) must
+            // be in before the trimming narrows.
+            let farthest = d.iter().copied().fold(0.0, f64::max);
+            let a = anneal_m.map_or(farthest, |a| a * ANNEAL_RATE);
             anneal_m = Some(a);
             a
         } else {
