@@ -2,7 +2,7 @@
 # process (scanner_container): stereo_capture renders the stepped block of
 # config/parts/stepped_block.stl with a 0.5 mm deep, 10 mm radius dent pressed
 # into its top face, line_matcher (spacetime) → gan_refiner (the shipped model,
-# rough pixels only) → mesh_publisher → inspector, which aligns each scan's
+# rough pixels only, corrections bounded to 0.1 px) → mesh_publisher → inspector, which aligns each scan's
 # points to the part's nominal CAD and publishes the verdict on
 # /scanner/inspection/verdict (PASS / FAIL / UNCERTAIN, linematch_msgs/
 # InspectionVerdict) and the deviation-coloured cloud on
@@ -41,6 +41,12 @@ launch:
         - { name: line_matcher.method, value: spacetime }
         - { name: gan_refiner.scans, value: 1 }
         - { name: gan_refiner.model, value: models/linematchgan.onnx }
+        # The inspection profile bounds each rough pixel's correction to 0.1 px:
+        # unbounded, the refiner's moves on faces it never saw in training (the
+        # block's riser at grazing view) made false defects on nominal parts at
+        # scale 0.5, bounded none, with every true defect found at the same place
+        # (docs/inspect.md, detection table). 0 = unbounded.
+        - { name: gan_refiner.max_correction_px, value: 0.1 }
         - { name: mesh_publisher.scans, value: 1 }
         - { name: mesh_publisher.output_dir, value: out/inspect }
         - { name: inspector.scans, value: 1 }
