@@ -96,6 +96,11 @@ fn cyclonedds_receives_the_demo_scan() {
             "300",
             "--until",
             "flow/rough,flow/refined,points,mesh",
+            // The products are published once, volatile: Cyclone's readers must be
+            // matched with their writers before the scan (a mesh writer matched late,
+            // its discovery repaired under load, lost the mesh in 2 of about 9 runs).
+            "--gate-on",
+            "flow/rough,flow/refined,points,mesh",
         ],
         domain,
     );

@@ -12,7 +12,10 @@ matched and --settle seconds have passed (so Cyclone has had a HEARTBEAT from ea
 of them). stereo_capture waits for its scan_events subscribers before it scans, so
 with `wait_for_subscribers` counting this peer no frame is sent before Cyclone is in
 sync with the frame writers (a volatile Cyclone reader matched only just before
-the first frame can otherwise miss the first ones).
+the first frame can otherwise miss the first ones). `--gate-on` adds topics whose
+writers must be matched too: a scan's products are published once, volatile, so a
+reader matched only after that (its writer's discovery repaired late under load)
+misses them; gating on them makes the scan wait for that match as well.
 
 Measured here (2 cores under load, scale 0.25, 40 line positions): with frames
 paced at 120 Hz Cyclone's reliable readers lost 1–16 of the 40 frames per side
@@ -201,6 +204,9 @@ def main() -> int:
                          "past --drain until each has a sample, for at most --drain-max seconds")
     ap.add_argument("--drain-max", type=float, default=15.0,
                     help="upper bound in seconds on the drain that --until extends")
+    ap.add_argument("--gate-on", default="",
+                    help="comma-separated topics (relative) whose writers must be matched, besides the frames', "
+                         "before the scan_events reader is created")
     ap.add_argument("--settle", type=float, default=2.5,
                     help="seconds between matching the frame writers and creating the scan_events reader")
     args = ap.parse_args()
@@ -222,7 +228,7 @@ def main() -> int:
     for entry in Topics.LIST:
         if entry is not gate_entry:
             add_reader(*entry)
-    gated = {resolve(args.namespace, n) for n in GATED}
+    gated = {resolve(args.namespace, n) for n in GATED + [x for x in args.gate_on.split(",") if x]}
     frame_readers = [r for full, _, r in readers if full in gated]
 
     stop = threading.Event()
