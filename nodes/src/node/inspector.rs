@@ -548,6 +548,29 @@ fn write_report(
     out.commit().map_err(|e| e.to_string())
 }
 
+/// Per spec hole: `hole.NAME.present` (1 or 0), `hole.NAME.diameter` and
+/// `hole.NAME.position` (mm), where measured (as the results database's features).
+fn hole_metrics(r: &inspect::inspection::Inspection) -> Vec<Metric> {
+    let mut out = Vec::new();
+    for h in &r.features {
+        let m = &h.measured;
+        if let Some(p) = m.present {
+            out.push(metric(
+                &format!("hole.{}.present", h.name),
+                f64::from(u8::from(p)),
+                "1",
+            ));
+        }
+        if let Some(d) = m.diameter_mm {
+            out.push(metric(&format!("hole.{}.diameter", h.name), d, "mm"));
+        }
+        if let Some(p) = m.position_mm {
+            out.push(metric(&format!("hole.{}.position", h.name), p, "mm"));
+        }
+    }
+    out
+}
+
 /// The verdict message of an inspection.
 pub fn verdict_msg(
     header: Header,
@@ -572,7 +595,10 @@ pub fn verdict_msg(
             metric("in_tolerance_share", d.in_tolerance_share, "1"),
             metric("coverage", r.coverage.reference_share, "1"),
             metric("defects", r.defects.len() as f64, "1"),
-        ],
+        ]
+        .into_iter()
+        .chain(hole_metrics(r))
+        .collect(),
         defect_centres: r
             .defects
             .iter()
@@ -655,5 +681,41 @@ impl Inspector {
             );
         }
         st
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+
+    #[test]
+    fn the_verdict_message_carries_each_holes_figures_as_metrics() {
+        let plate = inspect::synthetic::plate_with_hole(0.06, 0.04, 0.005, 0.01, 128);
+        let reference = inspect::reference::Reference::from_mesh(plate.clone()).unwrap();
+        let spec = inspect::spec::Spec::parse(
+            "units: mm\ntolerance: {minus: 0.1, plus: 0.1}\nholes:\n  - {name: bore, centre: [30, 20, 5], \
+             diameter: 10, diameter_tolerance: {minus: 1.5, plus: 1.5}, position_tolerance: 1.5}\n",
+        )
+        .unwrap();
+        let scan =
+            inspect::synthetic::ortho_scan(&plate, nalgebra::Vector3::new(0.3, 0.4, -1.0), 2e-4);
+        let opt = inspect::InspectOptions {
+            reference_from_scan_guess: Some(nalgebra::Isometry3::identity()),
+            ..Default::default()
+        };
+        let (r, _) = inspect::inspect(&scan, &reference, &spec, &opt).unwrap();
+        let v = verdict_msg(Header::default(), "scan_0000", &r, None);
+        let get = |n: &str| {
+            v.metrics
+                .iter()
+                .find(|m| m.name == n)
+                .map(|m| (m.value, m.unit.clone()))
+        };
+        assert_eq!(get("hole.bore.present"), Some((1.0, "1".to_string())));
+        let (d, unit) = get("hole.bore.diameter").unwrap();
+        assert_eq!(unit, "mm");
+        assert_eq!(d, r.features[0].measured.diameter_mm.unwrap());
+        assert!(get("hole.bore.position").is_some());
     }
 }
