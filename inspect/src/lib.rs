@@ -7,6 +7,7 @@
 //! | [`region_map`] | which spec region a point is in: boxes, CAD face groups, mask meshes |
 //! | [`rps`] | RPS (3-2-1) alignment on datum regions after the best fit |
 //! | [`deviation`] | signed deviation of every scan point, statistics |
+//! | [`spec_file`] | the spec file as written (serde structs, unknown fields refused) |
 //! | [`spec`] | the tolerance spec (YAML): bands, regions, critical coverage, decision rule |
 //! | [`filter`] | moving-average filter of the deviations before defect detection |
 //! | [`defects`] | connected out-of-tolerance regions on the scan mesh |
@@ -46,6 +47,7 @@ pub mod rps;
 pub mod report_html;
 pub mod scale_error;
 pub mod spec;
+pub mod spec_file;
 pub mod synthetic;
 pub mod verdict;
 
