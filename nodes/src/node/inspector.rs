@@ -571,6 +571,25 @@ fn hole_metrics(r: &inspect::inspection::Inspection) -> Vec<Metric> {
     out
 }
 
+/// Per RPS datum (the spec's `alignment.datums`): `datum.NAME.fixed_dof` and
+/// `datum.NAME.rms` (mm), as `inspection.json`'s `alignment.datums`.
+fn datum_metrics(r: &inspect::inspection::Inspection) -> Vec<Metric> {
+    r.alignment
+        .datums
+        .iter()
+        .flat_map(|d| {
+            [
+                metric(
+                    &format!("datum.{}.fixed_dof", d.name),
+                    d.fixed_dof as f64,
+                    "1",
+                ),
+                metric(&format!("datum.{}.rms", d.name), d.rms_mm, "mm"),
+            ]
+        })
+        .collect()
+}
+
 /// The verdict message of an inspection.
 pub fn verdict_msg(
     header: Header,
@@ -598,6 +617,7 @@ pub fn verdict_msg(
         ]
         .into_iter()
         .chain(hole_metrics(r))
+        .chain(datum_metrics(r))
         .collect(),
         defect_centres: r
             .defects
@@ -717,5 +737,45 @@ mod tests {
         assert_eq!(unit, "mm");
         assert_eq!(d, r.features[0].measured.diameter_mm.unwrap());
         assert!(get("hole.bore.position").is_some());
+    }
+
+    #[test]
+    fn the_verdict_message_carries_each_datums_fit_as_metrics() {
+        let reference = inspect::reference::Reference::from_mesh(
+            inspect::synthetic::stepped_block(0.06, 0.04, 0.03, 0.015),
+        )
+        .unwrap();
+        // The datums of inspect/tests/datums.rs: the lower top, a side, the end.
+        let spec = inspect::spec::Spec::parse(
+            "units: mm\ntolerance: {minus: 0.1, plus: 0.1}\nregions:\n\
+             \x20 - {name: A, box: {min: [31, 1, 14.5], max: [59, 39, 15.5]}}\n\
+             \x20 - {name: B, box: {min: [1, -0.5, 1], max: [59, 0.5, 14]}}\n\
+             \x20 - {name: C, box: {min: [-0.5, 1, 1], max: [0.5, 39, 28]}}\n\
+             alignment: {datums: [A, B, C]}\n",
+        )
+        .unwrap();
+        let scan = inspect::synthetic::ortho_scan(
+            &inspect::synthetic::stepped_block(0.06, 0.04, 0.03, 0.015),
+            nalgebra::Vector3::new(0.3, 0.4, -1.0),
+            5e-4,
+        );
+        let (r, _) = inspect::inspect(
+            &scan,
+            &reference,
+            &spec,
+            &inspect::InspectOptions::default(),
+        )
+        .unwrap();
+        let v = verdict_msg(Header::default(), "scan_0000", &r, None);
+        let get = |n: &str| v.metrics.iter().find(|m| m.name == n).map(|m| m.value);
+        assert_eq!(
+            [
+                get("datum.A.fixed_dof"),
+                get("datum.B.fixed_dof"),
+                get("datum.C.fixed_dof")
+            ],
+            [Some(3.0), Some(2.0), Some(1.0)]
+        );
+        assert_eq!(get("datum.A.rms"), Some(r.alignment.datums[0].rms_mm));
     }
 }
