@@ -116,14 +116,9 @@ pub fn spread_rotations(n: usize) -> Vec<UnitQuaternion<f64>> {
 }
 
 /// Every `k`-th point so that at most `max` remain.
-fn subsample(points: &[Point3<f64>], max: usize) -> Vec<Point3<f64>> {
+fn subsample<T: Copy>(points: &[T], max: usize) -> Vec<T> {
     let step = points.len().div_ceil(max.max(1)).max(1);
     points.iter().step_by(step).copied().collect()
-}
-
-fn subsample_vectors(v: &[Vector3<f64>], max: usize) -> Vec<Vector3<f64>> {
-    let step = v.len().div_ceil(max.max(1)).max(1);
-    v.iter().step_by(step).copied().collect()
 }
 
 fn centroid(points: &[Point3<f64>]) -> Point3<f64> {
@@ -335,9 +330,12 @@ pub fn vertex_normals(mesh: &scan::scene::Mesh) -> Vec<Vector3<f64>> {
 
 /// [`align`], with the scan points' normals (`scan_normals[i]` of
 /// `scan_points[i]`, zero for unknown): the fine stages then leave out
-/// correspondences whose normals face opposite ways ([`NORMAL_COMPATIBLE_COS`]). A scan
-/// mesh may wind its triangles either way: its normals are flipped when most
-/// correspondences at the fine stage's start face against the reference's.
+/// correspondences whose normals face opposite ways ([`NORMAL_COMPATIBLE_COS`]).
+/// The normals face the scanner (as `grid_mesh` and
+/// [`crate::synthetic::ortho_scan`] wind their triangles); should most of the
+/// last fine iteration's correspondences face opposite ways (a mesh wound the
+/// other way), the fine alignment is run again with them flipped, and the run
+/// with fewer such correspondences is kept.
 pub fn align_oriented(
     reference: &Reference,
     scan_points: &[Point3<f64>],
@@ -359,8 +357,7 @@ pub fn align_oriented(
         )));
     }
     let fine_points = subsample(&finite, p.max_points);
-    let fine_normals = normals_given.map(|_| subsample_vectors(&finite_normals, p.max_points));
-    let more_normals = normals_given.map(|_| subsample_vectors(&finite_normals, 1500));
+    let fine_normals = normals_given.map(|_| subsample(&finite_normals, p.max_points));
     let starts: Vec<Isometry3<f64>> = match reference_from_scan_guess {
         Some(g) => vec![g],
         None => {
@@ -385,6 +382,7 @@ pub fn align_oriented(
             .collect();
         ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
         let more = subsample(&finite, 1500);
+        let more_normals = normals_given.map(|_| subsample(&finite_normals, 1500));
         let tau = p.overlap_distance_m * 3.0;
         ranked
             .par_iter()

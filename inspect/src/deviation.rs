@@ -28,17 +28,27 @@ pub fn signed_deviations_mm(
     scan_points: &[Point3<f64>],
     reference_from_scan: &Isometry3<f64>,
 ) -> Vec<f64> {
+    signed_deviations_and_triangles(reference, scan_points, reference_from_scan).0
+}
+
+/// [`signed_deviations_mm`] and each point's closest reference triangle (`None`
+/// where the deviation is NaN), from the same closest-point queries.
+pub fn signed_deviations_and_triangles(
+    reference: &Reference,
+    scan_points: &[Point3<f64>],
+    reference_from_scan: &Isometry3<f64>,
+) -> (Vec<f64>, Vec<Option<u32>>) {
     scan_points
         .par_iter()
         .map(|p| {
             if !p.coords.iter().all(|c| c.is_finite()) {
-                return f64::NAN;
+                return (f64::NAN, None);
             }
             reference
                 .closest(&reference_from_scan.transform_point(p), SEARCH_LIMIT_M)
-                .map_or(f64::NAN, |c| c.signed_m * 1e3)
+                .map_or((f64::NAN, None), |c| (c.signed_m * 1e3, Some(c.triangle)))
         })
-        .collect()
+        .unzip()
 }
 
 /// Summary of deviations.

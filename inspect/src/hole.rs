@@ -54,6 +54,7 @@ use nalgebra::{Matrix3, Point3, Vector3};
 use scan::scene::Mesh;
 use serde::Serialize;
 
+use crate::basis::plane_basis;
 use crate::spec::{Band, DecisionRule, HoleSpec, Spec};
 use crate::verdict::Decision;
 
@@ -103,17 +104,6 @@ pub struct HoleMeasurement {
     pub diameter_sampling_u_mm: f64,
     /// The sampling bound on the true position, mm (2 √2 s).
     pub position_sampling_u_mm: f64,
-}
-
-/// Two unit vectors spanning the plane normal to `axis` (unit).
-fn plane_basis(axis: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-    let helper = if axis.x.abs() < 0.9 {
-        Vector3::x()
-    } else {
-        Vector3::y()
-    };
-    let e1 = axis.cross(&helper).normalize();
-    (e1, axis.cross(&e1))
 }
 
 /// Least-squares circle through 2-D points (mm): Kåsa's algebraic fit, then

@@ -8,7 +8,7 @@ use serde::Serialize;
 use crate::align::{align_oriented, vertex_normals, AlignParams, Alignment};
 use crate::coverage::{covered_share, surface_samples_indexed, PointGrid};
 use crate::defects::{boundary_band, classify, find_defects, Defect, DefectParams, PointClass};
-use crate::deviation::{signed_deviations_mm, stats, DeviationStats};
+use crate::deviation::{signed_deviations_and_triangles, stats, DeviationStats};
 use crate::filter::smooth_deviations;
 use crate::hole::{check_hole, measure_hole, HoleReport};
 use crate::reference::Reference;
@@ -226,21 +226,8 @@ pub fn inspect(
         .iter()
         .map(|p| iso.transform_point(p))
         .collect();
-    let dev = signed_deviations_mm(reference, &scan.vertices_m, &iso);
-    // Each point's closest CAD triangle, for face-group regions.
-    let triangles: Vec<Option<u32>> = if map.needs_triangles() {
-        use rayon::prelude::*;
-        points
-            .par_iter()
-            .map(|p| {
-                reference
-                    .closest(p, crate::deviation::SEARCH_LIMIT_M)
-                    .map(|c| c.triangle)
-            })
-            .collect()
-    } else {
-        vec![None; points.len()]
-    };
+    // Each point's closest CAD triangle too, for face-group regions.
+    let (dev, triangles) = signed_deviations_and_triangles(reference, &scan.vertices_m, &iso);
     let (bands, region_idx): (Vec<Band>, Vec<Option<usize>>) = points
         .iter()
         .zip(&triangles)

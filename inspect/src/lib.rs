@@ -3,6 +3,7 @@
 //! | module | role |
 //! |---|---|
 //! | [`reference`] | load the CAD (STL/PLY/OBJ), unit given or detected; signed closest points (parry BVH) |
+//! | [`basis`] | an orthonormal basis of the plane normal to a direction |
 //! | [`align`] | coarse starts (pose guess or many rotations), point-to-plane ICP, Tukey kernel, trimming |
 //! | [`region_map`] | which spec region a point is in: boxes, CAD face groups, mask meshes |
 //! | [`rps`] | RPS (3-2-1) alignment on datum regions after the best fit |
@@ -27,6 +28,7 @@
 //! | [`synthetic`] | parts and scans with answers known by construction |
 
 pub mod align;
+pub mod basis;
 pub mod bend;
 pub mod coverage;
 pub mod defect;
@@ -43,8 +45,8 @@ pub mod output;
 pub mod reference;
 pub mod region_map;
 pub mod render;
-pub mod rps;
 pub mod report_html;
+pub mod rps;
 pub mod scale_error;
 pub mod spec;
 pub mod spec_file;

@@ -89,13 +89,7 @@ impl MissingHole {
             triangles: mesh.triangles.clone(),
             uvs: None,
         };
-        let helper = if self.axis.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        };
-        let e1 = self.axis.cross(&helper).normalize();
-        let e2 = self.axis.cross(&e1);
+        let (e1, e2) = crate::basis::plane_basis(&self.axis);
         let r = 0.5 * self.diameter_m * CAP_OVERSIZE;
         let centre = m.vertices_m.len() as u32;
         m.vertices_m.push(self.centre_m);

@@ -1,8 +1,8 @@
 //! Which spec region a point is in, with the regions bound to the reference:
 //! boxes as given, face groups grown over the CAD's triangles from their seed,
 //! masks as meshes with a distance. A point of a face group is one whose
-//! closest CAD triangle is in the group, so the callers pass that triangle when
-//! [`RegionMap::needs_triangles`] says so.
+//! closest CAD triangle is in the group, so the callers pass that triangle
+//! (the deviation's query finds it: `deviation::signed_deviations_and_triangles`).
 //!
 //! ```
 //! use inspect::{reference::Reference, region_map::RegionMap, spec::Spec, synthetic::stepped_block};
@@ -144,11 +144,6 @@ impl RegionMap {
             });
         }
         Ok(RegionMap { bound })
-    }
-
-    /// Whether some region needs each point's closest CAD triangle.
-    pub fn needs_triangles(&self) -> bool {
-        self.bound.iter().any(|b| matches!(b, Bound::Faces { .. }))
     }
 
     /// Triangles in face group `k` (`None`: not a face group).

@@ -227,13 +227,7 @@ pub fn ortho_scan(mesh: &Mesh, dir: Vector3<f64>, spacing_m: f64) -> Mesh {
     let Some(d) = dir.try_normalize(0.0) else {
         return Mesh::default();
     };
-    let helper = if d.x.abs() < 0.9 {
-        Vector3::x()
-    } else {
-        Vector3::y()
-    };
-    let u = d.cross(&helper).normalize();
-    let v = d.cross(&u);
+    let (u, v) = crate::basis::plane_basis(&d);
     let Some((lo, hi)) = mesh.bounds() else {
         return Mesh::default();
     };
