@@ -89,7 +89,10 @@ fn metrics_from_the_ground_truth_topics_equal_the_folder_modes_exactly() {
     let mut cap_f = capture("folder", &dir.path().join("samples"));
     let mut ch_f = chain(&dir.path().join("out_folder"));
     let batch_f = run(&mut cap_f, &mut ch_f, |b| b);
-    assert_eq!(on(&batch_f, topics::GT_FLOW) + on(&batch_f, topics::GT_MESH), 0);
+    assert_eq!(
+        on(&batch_f, topics::GT_FLOW) + on(&batch_f, topics::GT_MESH),
+        0
+    );
     assert!(start_event(&batch_f).message.ends_with("scan_0000"));
     // Topics mode, no folder anywhere: the same scene, the same frames.
     let mut cap_t = capture("topics", Path::new(""));
@@ -117,7 +120,11 @@ fn metrics_from_the_ground_truth_topics_equal_the_folder_modes_exactly() {
         serde_json::to_string(ef).unwrap(),
         serde_json::to_string(et).unwrap()
     );
-    assert!(et.epe.mean_px > 0.0 && et.epe.mean_px < 0.2, "EPE {}", et.epe.mean_px);
+    assert!(
+        et.epe.mean_px > 0.0 && et.epe.mean_px < 0.2,
+        "EPE {}",
+        et.epe.mean_px
+    );
     assert!(et.surface.mean_mm > 0.0, "SD {}", et.surface.mean_mm);
     eprintln!(
         "folder and topics: EPE {:.6} px, SD {:.6} mm, {} points",
@@ -144,7 +151,10 @@ fn a_mesh_publisher_with_no_folder_of_the_capture_gets_metrics_from_the_topics()
         b
     });
     let r = &ch.mesh.reports[0];
-    assert!(r.evaluation.is_some(), "no metrics without the shared folder");
+    assert!(
+        r.evaluation.is_some(),
+        "no metrics without the shared folder"
+    );
     let m: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("scan_0000/metrics.json")).unwrap())
             .unwrap();
@@ -208,7 +218,10 @@ fn the_recorder_records_the_ground_truth_when_told_and_a_bag_source_replays_it()
         gt,
         [
             ("/scanner/ground_truth/flow", "sensor_msgs/msg/Image"),
-            ("/scanner/ground_truth/mesh", "visualization_msgs/msg/Marker")
+            (
+                "/scanner/ground_truth/mesh",
+                "visualization_msgs/msg/Marker"
+            )
         ]
     );
     let mut rec = Recorder::new(params, list).unwrap();
@@ -291,9 +304,15 @@ fn a_restarted_capture_never_reuses_a_scan_id() {
     std::thread::sleep(std::time::Duration::from_millis(5));
     let mut restarted = small(Path::new(""));
     let b = one_scan(&mut restarted);
-    assert!(a[0].ends_with("Z_0000") && a[1].ends_with("Z_0001"), "{a:?}");
+    assert!(
+        a[0].ends_with("Z_0000") && a[1].ends_with("Z_0001"),
+        "{a:?}"
+    );
     assert!(b.ends_with("Z_0000"), "{b}");
-    assert!(a[0] < a[1] && a[1] < b, "ids sort in the order taken: {a:?} {b}");
+    assert!(
+        a[0] < a[1] && a[1] < b,
+        "ids sort in the order taken: {a:?} {b}"
+    );
     assert_ne!(a[0], b);
     // With an output folder: the counter goes on after the ids there.
     let dir = tempfile::tempdir().unwrap();
@@ -309,4 +328,66 @@ fn a_restarted_capture_never_reuses_a_scan_id() {
         "scan_20261218T172037.123Z_0007"
     );
     assert_eq!(scan_id("scan_", None, 7), "scan_0007");
+}
+
+/// Regression (a fresh-clone CI run of netns.rs: "no metrics from the
+/// ground-truth topics"): the truth is published once, at START, and a
+/// mesh_publisher whose reader matched after that, as discovery across hosts
+/// allows, never got it from a volatile writer. Over RustDDS, between two
+/// participants: a writer with the suite's QoS of `ground_truth/flow` publishes
+/// before any reader exists; a reader created afterwards gets the sample.
+/// End condition: the sample, or 20 s (discovery on one host takes well under
+/// a second; the margin is for a loaded 2-core machine).
+#[test]
+fn a_ground_truth_reader_that_matches_after_start_still_gets_the_truth() {
+    use linematch_nodes::node::ros::qos_for;
+    use msgs::sensor_msgs::Image;
+    use msgs::RosMessage;
+    use ros2_client::{Context, ContextOptions, Name, NodeName, NodeOptions};
+
+    let domain = (17 + (std::process::id() * 13) % 200) as u16;
+    let name = Name::new("/late_gt_test/ground_truth", "flow").unwrap();
+    let qos = qos_for(topics::GT_FLOW);
+    let node_in = |ctx: &Context, n: &str| {
+        ctx.new_node(
+            NodeName::new("/late_gt_test", n).unwrap(),
+            NodeOptions::new(),
+        )
+        .unwrap()
+    };
+    let writer_ctx = Context::with_options(ContextOptions::new().domain_id(domain)).unwrap();
+    let mut writer_node = node_in(&writer_ctx, "capture");
+    let t = writer_node
+        .create_topic(&name, Image::message_type_name(), &qos)
+        .unwrap();
+    let publisher = writer_node.create_publisher::<Image>(&t, None).unwrap();
+    let truth = Image {
+        height: 1,
+        width: 2,
+        encoding: "32FC2".into(),
+        step: 16,
+        data: vec![7; 16],
+        ..Image::default()
+    };
+    publisher.publish(truth.clone()).unwrap();
+
+    let reader_ctx = Context::with_options(ContextOptions::new().domain_id(domain)).unwrap();
+    let mut reader_node = node_in(&reader_ctx, "mesh_publisher");
+    let t = reader_node
+        .create_topic(&name, Image::message_type_name(), &qos)
+        .unwrap();
+    let sub = reader_node.create_subscription::<Image>(&t, None).unwrap();
+    let t0 = std::time::Instant::now();
+    let got = loop {
+        if let Ok(Some((m, _))) = sub.take() {
+            break Some(m);
+        }
+        if t0.elapsed().as_secs() >= 20 {
+            break None;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let got = got.expect("the late reader got no ground truth in 20 s");
+    assert_eq!((got.width, got.encoding.as_str()), (2, "32FC2"));
+    assert_eq!(got.data, truth.data);
 }

@@ -166,18 +166,19 @@ impl Player {
                 continue;
             }
             map.push(Some(topics.len()));
-            let qos = t
+            let recorded = t
                 .qos
                 .first()
                 .cloned()
                 .unwrap_or_else(|| bag::QosDesc::reliable(64));
+            let name = remap
+                .get(&t.name)
+                .cloned()
+                .unwrap_or_else(|| t.name.clone());
             topics.push(PlayedTopic {
-                name: remap
-                    .get(&t.name)
-                    .cloned()
-                    .unwrap_or_else(|| t.name.clone()),
+                qos: super::raw::played_qos(&name, &recorded),
+                name,
                 type_name: t.type_name.clone(),
-                qos,
             });
         }
         let mut order = Vec::new();
