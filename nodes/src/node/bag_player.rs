@@ -176,7 +176,7 @@ impl Player {
                 .cloned()
                 .unwrap_or_else(|| t.name.clone());
             topics.push(PlayedTopic {
-                qos: super::raw::played_qos(&name, &recorded),
+                qos: super::qos::played_qos(&name, &recorded),
                 name,
                 type_name: t.type_name.clone(),
             });

@@ -19,8 +19,9 @@ use msgs::linematch_msgs::ScanEvent;
 use msgs::RosMessage;
 use serde::{Deserialize, Serialize};
 
+use super::msg_types::known_type;
 use super::params::{NodeParams, ParamSpec, Range};
-use super::raw::{known_type, qos_desc_for};
+use super::qos::qos_desc_for;
 use super::scan_ledger::{header_stamp_ns, Missing, Product, ScanLedger};
 use super::{topics, NodeError};
 

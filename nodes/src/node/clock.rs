@@ -24,8 +24,7 @@ use msgs::rosgraph_msgs::Clock;
 
 use super::NodeError;
 
-/// `use_sim_time`, the parameter every rclcpp node has.
-pub const USE_SIM_TIME: &str = "use_sim_time";
+pub use super::params::USE_SIM_TIME;
 
 /// The latest `/clock` time, shared between the thread that reads `/clock` and
 /// the node's loops.

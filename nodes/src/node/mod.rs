@@ -1,10 +1,41 @@
-//! The four nodes of the suite as pure step functions, and what they share:
-//! parameters ([`params`]), outgoing messages ([`Out`]), topic names ([`topics`]),
-//! drop counters ([`Drops`]).
+//! The suite's nodes: pure step functions, and the DDS runtime that runs them.
 //!
-//! A node here never touches DDS: its inputs are `on_*` calls with a message (and,
-//! where it stamps anything, the current time), its outputs are [`Out`] values that
-//! the executable (`nodes/src/bin/*.rs`, through [`ros`]) publishes.
+//! **Steps** (no DDS: tests drive them directly): `stereo_capture`,
+//! `line_matcher`, `gan_refiner`, `mesh_publisher`, `inspector`, `bag_recorder`,
+//! `bag_player`, with `chain` (the container's in-process hand-off), `ground_truth`,
+//! `input_deadlines`, `lifecycle`, `scan_ledger`, `sim_scene`; and what they share:
+//! each node's parameters ([`params`]: the struct, YAML, `--help`),
+//! outgoing messages ([`Out`], [`Msg`]), topic names ([`topics`]), their QoS table
+//! ([`qos`]), the message types by name ([`msg_types`]), drop counters ([`Drops`]).
+//! A step's inputs are `on_*` calls with a message (and, where it stamps
+//! anything, the current time); its outputs are [`Out`] values.
+//!
+//! **DDS runtime** (ros2-client): [`ros`] (participants, typed publishers,
+//! services), [`raw`] (topics of run-time types), [`param_services`] and
+//! [`param_table`], [`lifecycle_services`], [`managed`], [`scan_action`],
+//! [`matcher_end`], [`capture_loop`], [`container`], [`clock`], [`diagnostics`],
+//! [`ground_truth_subs`], [`rig_subs`], [`wake`].
+//! Imports run one way: the runtime uses the steps, never the reverse.
+
+/// The message types the nodes publish, written once: each `Variant(Type)` of
+/// [`Msg`]. `suite_messages!(m)` hands the list to the macro `m`; [`Msg`] with
+/// its CDR encoding (here) and the typed publishers of [`ros`] are made from it,
+/// so a new type is one line. (Defined before the modules so they can use it.)
+macro_rules! suite_messages {
+    ($m:ident) => {
+        $m! {
+            Image(msgs::sensor_msgs::Image),
+            CameraInfo(msgs::sensor_msgs::CameraInfo),
+            Tf(msgs::tf2_msgs::TFMessage),
+            ScanEvent(msgs::linematch_msgs::ScanEvent),
+            FrameInfo(msgs::linematch_msgs::FrameInfo),
+            Cloud(msgs::sensor_msgs::PointCloud2),
+            Mesh(msgs::shape_msgs::Mesh),
+            Marker(msgs::visualization_msgs::Marker),
+            Verdict(msgs::linematch_msgs::InspectionVerdict),
+        }
+    };
+}
 
 pub mod bag_player;
 pub mod bag_recorder;
@@ -16,7 +47,6 @@ pub mod diagnostics;
 pub mod gan_refiner;
 pub mod ground_truth;
 pub mod ground_truth_subs;
-pub mod rig_subs;
 pub mod input_deadlines;
 pub mod inspector;
 pub mod lifecycle;
@@ -25,9 +55,13 @@ pub mod line_matcher;
 pub mod managed;
 pub mod matcher_end;
 pub mod mesh_publisher;
+pub mod rig_subs;
+#[macro_use]
+pub mod msg_types;
 pub mod param_services;
 pub mod param_table;
 pub mod params;
+pub mod qos;
 pub mod raw;
 pub mod ros;
 pub mod scan_action;
@@ -40,11 +74,8 @@ use std::collections::BTreeMap;
 
 use msgs::builtin_interfaces::Time;
 use msgs::diagnostic_msgs::{DiagnosticStatus, KeyValue};
-use msgs::linematch_msgs::{FrameInfo, InspectionVerdict, ScanEvent};
-use msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
-use msgs::shape_msgs::Mesh;
+use msgs::sensor_msgs::CameraInfo;
 use msgs::tf2_msgs::TFMessage;
-use msgs::visualization_msgs::Marker;
 
 /// Topic names, relative to the node's namespace (default `/scanner`) unless absolute.
 pub mod topics {
@@ -109,37 +140,28 @@ impl NodeError {
     }
 }
 
-/// A message to publish.
-#[derive(Clone, Debug)]
-pub enum Msg {
-    Image(Image),
-    CameraInfo(CameraInfo),
-    Tf(TFMessage),
-    ScanEvent(ScanEvent),
-    FrameInfo(FrameInfo),
-    Cloud(PointCloud2),
-    Mesh(Mesh),
-    Marker(Marker),
-    Verdict(InspectionVerdict),
+/// [`Msg`] and its CDR encoding, from [`suite_messages!`]'s list.
+macro_rules! define_msg {
+    ($($variant:ident($ty:ty),)*) => {
+        /// A message to publish: one of the suite's types ([`suite_messages!`]).
+        #[derive(Clone, Debug)]
+        pub enum Msg {
+            $($variant($ty),)*
+        }
+
+        impl Msg {
+            /// The message as a CDR payload (encapsulation header + little-endian
+            /// CDR), as DDS and the bags carry it.
+            pub fn to_cdr(&self) -> Result<Vec<u8>, msgs::CdrError> {
+                match self {
+                    $(Msg::$variant(m) => msgs::to_cdr_payload(m),)*
+                }
+            }
+        }
+    };
 }
 
-impl Msg {
-    /// The message as a CDR payload (encapsulation header + little-endian CDR),
-    /// as DDS and the bags carry it.
-    pub fn to_cdr(&self) -> Result<Vec<u8>, msgs::CdrError> {
-        match self {
-            Msg::Image(m) => msgs::to_cdr_payload(m),
-            Msg::CameraInfo(m) => msgs::to_cdr_payload(m),
-            Msg::Tf(m) => msgs::to_cdr_payload(m),
-            Msg::ScanEvent(m) => msgs::to_cdr_payload(m),
-            Msg::FrameInfo(m) => msgs::to_cdr_payload(m),
-            Msg::Cloud(m) => msgs::to_cdr_payload(m),
-            Msg::Mesh(m) => msgs::to_cdr_payload(m),
-            Msg::Marker(m) => msgs::to_cdr_payload(m),
-            Msg::Verdict(m) => msgs::to_cdr_payload(m),
-        }
-    }
-}
+suite_messages!(define_msg);
 
 /// A message and the topic (see [`topics`]) it goes to.
 #[derive(Clone, Debug)]
@@ -341,5 +363,95 @@ pub fn free_dir(dir: &std::path::Path, node: &str) -> std::path::PathBuf {
             return d;
         }
         k += 1;
+    }
+}
+
+#[cfg(test)]
+mod layering {
+    /// The step modules (the module doc's **Steps**).
+    const STEPS: &[&str] = &[
+        "bag_player",
+        "bag_recorder",
+        "chain",
+        "gan_refiner",
+        "ground_truth",
+        "input_deadlines",
+        "inspector",
+        "lifecycle",
+        "line_matcher",
+        "mesh_publisher",
+        "msg_types",
+        "params",
+        "qos",
+        "scan_ledger",
+        "sim_scene",
+        "stereo_capture",
+    ];
+
+    /// The DDS runtime's modules (the module doc's **DDS runtime**).
+    const RUNTIME: &[&str] = &[
+        "ros",
+        "raw",
+        "param_services",
+        "param_table",
+        "lifecycle_services",
+        "managed",
+        "scan_action",
+        "matcher_end",
+        "capture_loop",
+        "container",
+        "clock",
+        "diagnostics",
+        "ground_truth_subs",
+        "rig_subs",
+        "wake",
+    ];
+
+    /// Issue 19 ("the pure bag_recorder.rs imports raw"): no step module, and not
+    /// this file, names ros2-client, RustDDS or a runtime module in its code
+    /// (comments aside: a doc link to the runtime is no import). Every module
+    /// file is one of the two lists, so a new one must be placed.
+    #[test]
+    fn the_steps_import_nothing_of_the_dds_runtime() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/node");
+        let mut files: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter_map(|e| e.ok()?.file_name().into_string().ok())
+            .filter_map(|n| n.strip_suffix(".rs").map(str::to_string))
+            .filter(|n| n != "mod")
+            .collect();
+        files.sort();
+        for f in &files {
+            assert!(
+                STEPS.contains(&f.as_str()) ^ RUNTIME.contains(&f.as_str()),
+                "src/node/{f}.rs is in neither or both of STEPS and RUNTIME"
+            );
+        }
+        let mut forbidden: Vec<String> = vec!["ros2_client".into(), "rustdds".into()];
+        for m in RUNTIME {
+            forbidden.extend([format!("super::{m}::"), format!("node::{m}::")]);
+        }
+        for f in STEPS.iter().copied().chain(["mod"]) {
+            let text = std::fs::read_to_string(dir.join(format!("{f}.rs"))).unwrap();
+            // The code before this test module (mod.rs declares every module).
+            let text = text
+                .split("#[cfg(test)]\nmod layering")
+                .next()
+                .unwrap_or("");
+            for (i, line) in text.lines().enumerate() {
+                let code = line.split("//").next().unwrap_or("");
+                if code.trim_start().starts_with("pub mod ") || code.trim_start().starts_with("#[")
+                {
+                    continue;
+                }
+                for w in &forbidden {
+                    assert!(
+                        !code.contains(w.as_str()),
+                        "src/node/{f}.rs:{}: a step names `{w}`: {line}",
+                        i + 1
+                    );
+                }
+            }
+        }
     }
 }

@@ -18,7 +18,7 @@ use ros2_client::parameters::{raw, ParameterValue};
 use ros2_client::rcl_interfaces::{ListParametersRequest, ListParametersResult};
 use serde_json::Value;
 
-use super::params::{check_range, spec_values, NodeParams, ParamSpec, Range};
+use super::params::{check_range, NodeParams, ParamSpec, Range};
 use super::NodeError;
 
 /// `use_sim_time`, which every rclcpp node has (see [`super::clock`]): listed
@@ -369,6 +369,32 @@ impl ParamTable {
             .map_err(|e| NodeError::param("parameters", e.to_string()))
     }
 }
+
+/// Each spec of a loaded struct with its value as a ROS 2 parameter value, in
+/// spec order (what the parameter services serve).
+fn spec_values<P: NodeParams>(p: &P) -> Vec<(ParamSpec, ros2_client::ParameterValue)> {
+    use ros2_client::ParameterValue as PV;
+    let Ok(Value::Object(obj)) = serde_json::to_value(p) else {
+        return Vec::new();
+    };
+    P::specs()
+        .iter()
+        .filter_map(|s| {
+            let v = obj.get(s.name)?;
+            let pv = match v {
+                Value::Bool(b) => PV::Boolean(*b),
+                Value::Number(n) if n.is_i64() || n.is_u64() => {
+                    PV::Integer(n.as_i64().unwrap_or(i64::MAX))
+                }
+                Value::Number(n) => PV::Double(n.as_f64().unwrap_or(f64::NAN)),
+                Value::String(t) => PV::String(t.clone()),
+                _ => PV::NotSet,
+            };
+            Some((*s, pv))
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used)]

@@ -11,8 +11,10 @@ use std::path::Path;
 use serde::{de::DeserializeOwned, Serialize};
 use serde_json::{Map, Value};
 
-use super::clock::USE_SIM_TIME;
 use super::NodeError;
+
+/// `use_sim_time`, the parameter every rclcpp node has.
+pub const USE_SIM_TIME: &str = "use_sim_time";
 
 /// Allowed values of a parameter.
 #[derive(Clone, Copy, Debug)]
@@ -335,29 +337,4 @@ pub fn check_range(spec: &ParamSpec, v: &Value) -> Result<(), NodeError> {
             )),
         },
     }
-}
-
-/// Each spec of a loaded struct with its value as a ROS 2 parameter value, in
-/// spec order (what the parameter services serve).
-pub fn spec_values<P: NodeParams>(p: &P) -> Vec<(ParamSpec, ros2_client::ParameterValue)> {
-    use ros2_client::ParameterValue as PV;
-    let Ok(Value::Object(obj)) = serde_json::to_value(p) else {
-        return Vec::new();
-    };
-    P::specs()
-        .iter()
-        .filter_map(|s| {
-            let v = obj.get(s.name)?;
-            let pv = match v {
-                Value::Bool(b) => PV::Boolean(*b),
-                Value::Number(n) if n.is_i64() || n.is_u64() => {
-                    PV::Integer(n.as_i64().unwrap_or(i64::MAX))
-                }
-                Value::Number(n) => PV::Double(n.as_f64().unwrap_or(f64::NAN)),
-                Value::String(t) => PV::String(t.clone()),
-                _ => PV::NotSet,
-            };
-            Some((*s, pv))
-        })
-        .collect()
 }

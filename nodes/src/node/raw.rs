@@ -1,6 +1,6 @@
 //! Topics handled as CDR payloads of a type named at run time (the recorder and
-//! the player): one dispatch over every type of [`msgs`], raw subscriptions and
-//! publishers, and the QoS of each topic as rosbag2 describes it.
+//! the player): raw subscriptions and publishers over DDS, through the dispatch
+//! of [`super::msg_types`], with the QoS of [`super::qos`] as ros2-client's.
 
 use msgs::RosMessage;
 use ros2_client::dds::rustdds::mio1::event::Source;
@@ -9,63 +9,7 @@ use ros2_client::{Publisher, QosProfile, Subscription};
 use std::time::Duration;
 
 use super::ros::{create_topic, topic_name, RosNode};
-use super::{topics, NodeError};
-
-/// The QoS each of the suite's topics is offered with (see docs/nodes.md): the one
-/// table that both the nodes' publishers ([`super::ros::qos_for`]) and the bags'
-/// `offered_qos_profiles` come from.
-pub fn qos_desc_for(topic: &str) -> bag::QosDesc {
-    match topic {
-        topics::TF_STATIC | topics::LEFT_INFO | topics::RIGHT_INFO | topics::PROJECTOR_INFO => {
-            bag::QosDesc::latched(1)
-        }
-        topics::LEFT_IMAGE | topics::RIGHT_IMAGE => bag::QosDesc::reliable(64),
-        // Viewers' stream: a late or slow viewer loses frames, never the pipeline.
-        topics::LEFT_PREVIEW | topics::RIGHT_PREVIEW => bag::QosDesc {
-            reliability: bag::qos::Reliability::BestEffort,
-            ..bag::QosDesc::reliable(4)
-        },
-        topics::FRAME_INFO => bag::QosDesc::reliable(256),
-        topics::SCAN_EVENTS | topics::SCAN_ENDS | topics::VERDICT => bag::QosDesc::reliable(32),
-        // Published once per scan, at START: transient local, so a measuring node
-        // whose reader matches after START (discovery across hosts can take
-        // seconds) still gets the scan's truth while the capture lives.
-        topics::GT_FLOW | topics::GT_MESH => bag::QosDesc::latched(4),
-        // rclcpp::ClockQoS (what rclcpp's TimeSource reads and rosbag2's player
-        // writes /clock with): best effort, keep last 1.
-        topics::CLOCK => bag::QosDesc {
-            reliability: bag::qos::Reliability::BestEffort,
-            ..bag::QosDesc::reliable(1)
-        },
-        _ => bag::QosDesc::reliable(4),
-    }
-}
-
-/// The QoS a player offers on `name` for a recording made with `recorded`: the
-/// recorded profile, made transient local where the suite's readers of that
-/// topic ask for it ([`qos_desc_for`] of the name's last segments). A transient
-/// local writer matches volatile readers too, so the floor loses no match, and
-/// a bag recorded before a topic became latched still reaches today's readers
-/// (a transient-local reader does not match a volatile writer).
-pub fn played_qos(name: &str, recorded: &bag::QosDesc) -> bag::QosDesc {
-    let suite = [
-        topics::TF_STATIC,
-        topics::LEFT_INFO,
-        topics::RIGHT_INFO,
-        topics::PROJECTOR_INFO,
-        topics::GT_FLOW,
-        topics::GT_MESH,
-    ]
-    .into_iter()
-    .find(|t| name == *t || name.ends_with(&format!("/{}", t.trim_start_matches('/'))));
-    match suite.map(qos_desc_for) {
-        Some(d) if d.durability == bag::qos::Durability::TransientLocal => bag::QosDesc {
-            durability: bag::qos::Durability::TransientLocal,
-            ..recorded.clone()
-        },
-        _ => recorded.clone(),
-    }
-}
+use super::NodeError;
 
 /// A ros2-client QoS profile from a rosbag2 description (unknown and system-default
 /// kinds become reliable / volatile / keep last; depth at least 1).
@@ -133,45 +77,6 @@ impl<M: RosMessage + 'static> RawPublisher for Publisher<M> {
     }
 }
 
-/// Calls `$f::<T>($args…)` with the type whose full name is `$name`, or evaluates
-/// `$unknown` when no type of msgs has that name.
-macro_rules! with_type {
-    ($name:expr, $f:ident, ($($args:expr),*), $unknown:expr) => {{
-        use msgs::*;
-        let n: &str = $name;
-        if n == <sensor_msgs::Image as RosMessage>::TYPE_NAME { $f::<sensor_msgs::Image>($($args),*) }
-        else if n == <sensor_msgs::CameraInfo as RosMessage>::TYPE_NAME { $f::<sensor_msgs::CameraInfo>($($args),*) }
-        else if n == <sensor_msgs::CompressedImage as RosMessage>::TYPE_NAME { $f::<sensor_msgs::CompressedImage>($($args),*) }
-        else if n == <sensor_msgs::PointCloud2 as RosMessage>::TYPE_NAME { $f::<sensor_msgs::PointCloud2>($($args),*) }
-        else if n == <sensor_msgs::RegionOfInterest as RosMessage>::TYPE_NAME { $f::<sensor_msgs::RegionOfInterest>($($args),*) }
-        else if n == <sensor_msgs::PointField as RosMessage>::TYPE_NAME { $f::<sensor_msgs::PointField>($($args),*) }
-        else if n == <tf2_msgs::TFMessage as RosMessage>::TYPE_NAME { $f::<tf2_msgs::TFMessage>($($args),*) }
-        else if n == <shape_msgs::Mesh as RosMessage>::TYPE_NAME { $f::<shape_msgs::Mesh>($($args),*) }
-        else if n == <shape_msgs::MeshTriangle as RosMessage>::TYPE_NAME { $f::<shape_msgs::MeshTriangle>($($args),*) }
-        else if n == <visualization_msgs::Marker as RosMessage>::TYPE_NAME { $f::<visualization_msgs::Marker>($($args),*) }
-        else if n == <visualization_msgs::MeshFile as RosMessage>::TYPE_NAME { $f::<visualization_msgs::MeshFile>($($args),*) }
-        else if n == <visualization_msgs::UVCoordinate as RosMessage>::TYPE_NAME { $f::<visualization_msgs::UVCoordinate>($($args),*) }
-        else if n == <diagnostic_msgs::DiagnosticArray as RosMessage>::TYPE_NAME { $f::<diagnostic_msgs::DiagnosticArray>($($args),*) }
-        else if n == <diagnostic_msgs::DiagnosticStatus as RosMessage>::TYPE_NAME { $f::<diagnostic_msgs::DiagnosticStatus>($($args),*) }
-        else if n == <diagnostic_msgs::KeyValue as RosMessage>::TYPE_NAME { $f::<diagnostic_msgs::KeyValue>($($args),*) }
-        else if n == <linematch_msgs::ScanEvent as RosMessage>::TYPE_NAME { $f::<linematch_msgs::ScanEvent>($($args),*) }
-        else if n == <linematch_msgs::FrameInfo as RosMessage>::TYPE_NAME { $f::<linematch_msgs::FrameInfo>($($args),*) }
-        else if n == <linematch_msgs::InspectionVerdict as RosMessage>::TYPE_NAME { $f::<linematch_msgs::InspectionVerdict>($($args),*) }
-        else if n == <linematch_msgs::Metric as RosMessage>::TYPE_NAME { $f::<linematch_msgs::Metric>($($args),*) }
-        else if n == <std_msgs::Header as RosMessage>::TYPE_NAME { $f::<std_msgs::Header>($($args),*) }
-        else if n == <std_msgs::ColorRGBA as RosMessage>::TYPE_NAME { $f::<std_msgs::ColorRGBA>($($args),*) }
-        else if n == <geometry_msgs::Point as RosMessage>::TYPE_NAME { $f::<geometry_msgs::Point>($($args),*) }
-        else if n == <geometry_msgs::Vector3 as RosMessage>::TYPE_NAME { $f::<geometry_msgs::Vector3>($($args),*) }
-        else if n == <geometry_msgs::Quaternion as RosMessage>::TYPE_NAME { $f::<geometry_msgs::Quaternion>($($args),*) }
-        else if n == <geometry_msgs::Pose as RosMessage>::TYPE_NAME { $f::<geometry_msgs::Pose>($($args),*) }
-        else if n == <geometry_msgs::Transform as RosMessage>::TYPE_NAME { $f::<geometry_msgs::Transform>($($args),*) }
-        else if n == <geometry_msgs::TransformStamped as RosMessage>::TYPE_NAME { $f::<geometry_msgs::TransformStamped>($($args),*) }
-        else if n == <builtin_interfaces::Time as RosMessage>::TYPE_NAME { $f::<builtin_interfaces::Time>($($args),*) }
-        else if n == <builtin_interfaces::Duration as RosMessage>::TYPE_NAME { $f::<builtin_interfaces::Duration>($($args),*) }
-        else { $unknown }
-    }};
-}
-
 fn unknown(type_name: &str) -> NodeError {
     NodeError::other(
         "message type",
@@ -203,14 +108,6 @@ fn make_pub<M: RosMessage + 'static>(
         .create_publisher(&topic, None)
         .map_err(|e| NodeError::other(format!("publisher {full}"), format!("{e:?}")))?;
     Ok(Box::new(p))
-}
-
-/// Whether `type_name` is one of msgs' types.
-pub fn known_type(type_name: &str) -> bool {
-    fn yes<M: RosMessage>() -> bool {
-        !M::TYPE_NAME.is_empty()
-    }
-    with_type!(type_name, yes, (), false)
 }
 
 /// A raw subscription of the absolute topic `full` of type `type_name`.
@@ -316,34 +213,4 @@ pub fn publisher_raw_acked(
         (ros, full, qos),
         Err(unknown(type_name))
     )
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// A bag recorded while `ground_truth/*` was volatile: played transient
-    /// local, as today's readers request (a volatile writer would not match
-    /// them); everything else of the recorded profile is kept.
-    #[test]
-    fn a_bag_recorded_with_volatile_ground_truth_is_played_transient_local() {
-        let recorded = bag::QosDesc::reliable(4);
-        for name in ["/ground_truth/flow", "/scanner/ground_truth/mesh"] {
-            let q = played_qos(name, &recorded);
-            assert_eq!(q.durability, bag::qos::Durability::TransientLocal, "{name}");
-            assert_eq!(
-                (q.depth, q.reliability),
-                (4, recorded.reliability),
-                "{name}"
-            );
-        }
-        // Not latched in the suite: played as recorded.
-        let best_effort = bag::QosDesc {
-            reliability: bag::qos::Reliability::BestEffort,
-            ..bag::QosDesc::reliable(8)
-        };
-        assert_eq!(played_qos("/left/image_raw", &best_effort), best_effort);
-        // A name that merely ends like a suite topic is not one.
-        assert_eq!(played_qos("/other_ground_truth/flow", &recorded), recorded);
-    }
 }

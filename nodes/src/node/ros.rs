@@ -289,9 +289,9 @@ pub fn use_sim_time_of(args: &NodeArgs, default_name: &str) -> Result<bool, Node
 }
 
 /// The QoS of each topic (see docs/nodes.md for the reasons; the table is
-/// [`super::raw::qos_desc_for`], which the bags' `offered_qos_profiles` use too).
+/// [`super::qos::qos_desc_for`], which the bags' `offered_qos_profiles` use too).
 pub fn qos_for(topic: &str) -> QosProfile {
-    super::raw::qos_from_desc(&super::raw::qos_desc_for(topic))
+    super::raw::qos_from_desc(&super::qos::qos_desc_for(topic))
 }
 
 /// The longest a node waits, before it exits, for its reliable samples to be
@@ -330,34 +330,52 @@ pub fn shutdown_flag() -> Result<Arc<AtomicBool>, NodeError> {
     .map_err(|e| NodeError::other("signal handler", e))
 }
 
-enum AnyPub {
-    Image(Publisher<msgs::sensor_msgs::Image>),
-    CameraInfo(Publisher<msgs::sensor_msgs::CameraInfo>),
-    Tf(Publisher<msgs::tf2_msgs::TFMessage>),
-    ScanEvent(Publisher<msgs::linematch_msgs::ScanEvent>),
-    FrameInfo(Publisher<msgs::linematch_msgs::FrameInfo>),
-    Cloud(Publisher<msgs::sensor_msgs::PointCloud2>),
-    Mesh(Publisher<msgs::shape_msgs::Mesh>),
-    Marker(Publisher<msgs::visualization_msgs::Marker>),
-    Verdict(Publisher<msgs::linematch_msgs::InspectionVerdict>),
-}
+/// `AnyPub`, a typed publisher of one of [`Msg`]'s types, from
+/// [`suite_messages!`]'s list.
+macro_rules! define_any_pub {
+    ($($variant:ident($ty:ty),)*) => {
+        enum AnyPub {
+            $($variant(Publisher<$ty>),)*
+        }
 
-/// `$e` with `$p` bound to the typed publisher, whatever its message type.
-macro_rules! on_pub {
-    ($any:expr, $p:ident => $e:expr) => {
-        match $any {
-            AnyPub::Image($p) => $e,
-            AnyPub::CameraInfo($p) => $e,
-            AnyPub::Tf($p) => $e,
-            AnyPub::ScanEvent($p) => $e,
-            AnyPub::FrameInfo($p) => $e,
-            AnyPub::Cloud($p) => $e,
-            AnyPub::Mesh($p) => $e,
-            AnyPub::Marker($p) => $e,
-            AnyPub::Verdict($p) => $e,
+        impl AnyPub {
+            /// The publisher of `topic` for messages like `sample`.
+            fn new(ros: &mut RosNode, topic: &str, sample: &Msg) -> Result<AnyPub, NodeError> {
+                Ok(match sample {
+                    $(Msg::$variant(_) => AnyPub::$variant(ros.publisher(topic)?),)*
+                })
+            }
+
+            /// Publishes `msg`; an error names the cause (also a message of
+            /// another type than the publisher's).
+            fn publish(&self, msg: Msg) -> Result<(), String> {
+                match (self, msg) {
+                    $((AnyPub::$variant(p), Msg::$variant(m)) => {
+                        p.publish(m).map_err(|e| format!("{e:?}"))
+                    })*
+                    #[allow(unreachable_patterns)]
+                    _ => Err("the message's type is not the topic's".into()),
+                }
+            }
+
+            fn subscription_count(&self, node: &Node) -> usize {
+                match self {
+                    $(AnyPub::$variant(p) => p.get_subscription_count(node),)*
+                }
+            }
+
+            fn wait_for_acknowledgments(&self, max_wait: Duration) -> Result<bool, String> {
+                match self {
+                    $(AnyPub::$variant(p) => {
+                        p.wait_for_acknowledgments(max_wait).map_err(|e| format!("{e:?}"))
+                    })*
+                }
+            }
         }
     };
 }
+
+suite_messages!(define_any_pub);
 
 /// A running ros2-client node.
 pub struct RosNode {
@@ -555,17 +573,7 @@ impl RosNode {
         if self.pubs.contains_key(topic) {
             return Ok(());
         }
-        let p = match sample {
-            Msg::Image(_) => AnyPub::Image(self.publisher(topic)?),
-            Msg::CameraInfo(_) => AnyPub::CameraInfo(self.publisher(topic)?),
-            Msg::Tf(_) => AnyPub::Tf(self.publisher(topic)?),
-            Msg::ScanEvent(_) => AnyPub::ScanEvent(self.publisher(topic)?),
-            Msg::FrameInfo(_) => AnyPub::FrameInfo(self.publisher(topic)?),
-            Msg::Cloud(_) => AnyPub::Cloud(self.publisher(topic)?),
-            Msg::Mesh(_) => AnyPub::Mesh(self.publisher(topic)?),
-            Msg::Marker(_) => AnyPub::Marker(self.publisher(topic)?),
-            Msg::Verdict(_) => AnyPub::Verdict(self.publisher(topic)?),
-        };
+        let p = AnyPub::new(self, topic, sample)?;
         self.pubs.insert(topic, p);
         Ok(())
     }
@@ -576,7 +584,7 @@ impl RosNode {
             return 0;
         };
         let n = &self.node;
-        on_pub!(p, p => p.get_subscription_count(n))
+        p.subscription_count(n)
     }
 
     /// Publishes each message on its topic (creating publishers on first use);
@@ -588,24 +596,7 @@ impl RosNode {
             let Some(p) = self.pubs.get(o.topic) else {
                 continue;
             };
-            let r = match (p, o.msg) {
-                (AnyPub::Image(p), Msg::Image(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
-                (AnyPub::CameraInfo(p), Msg::CameraInfo(m)) => {
-                    p.publish(m).map_err(|e| format!("{e:?}"))
-                }
-                (AnyPub::Tf(p), Msg::Tf(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
-                (AnyPub::ScanEvent(p), Msg::ScanEvent(m)) => {
-                    p.publish(m).map_err(|e| format!("{e:?}"))
-                }
-                (AnyPub::FrameInfo(p), Msg::FrameInfo(m)) => {
-                    p.publish(m).map_err(|e| format!("{e:?}"))
-                }
-                (AnyPub::Cloud(p), Msg::Cloud(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
-                (AnyPub::Mesh(p), Msg::Mesh(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
-                (AnyPub::Marker(p), Msg::Marker(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
-                (AnyPub::Verdict(p), Msg::Verdict(m)) => p.publish(m).map_err(|e| format!("{e:?}")),
-                _ => Err(format!("message type does not match the topic {}", o.topic)),
-            };
+            let r = p.publish(o.msg);
             if let Err(e) = r {
                 failed += 1;
                 eprintln!(
@@ -688,7 +679,7 @@ impl RosNode {
         let mut late = Vec::new();
         for (topic, p) in &self.pubs {
             let left = end.saturating_duration_since(Instant::now());
-            let acked = on_pub!(p, p => p.wait_for_acknowledgments(left));
+            let acked = p.wait_for_acknowledgments(left);
             if !matches!(acked, Ok(true)) {
                 let name = self.resolve(topic);
                 eprintln!(
