@@ -89,6 +89,9 @@ pub enum Rejection {
     },
     /// Found by this camera only, and the solve uses views both cameras found.
     OtherCameraMissed,
+    /// Views both cameras found, corners both identified (`stereo_views_only`):
+    /// too few of them, or all in one row or column.
+    TooFewCommonCorners { common: usize, min: usize },
     /// The board is seen too obliquely (decided after the initial poses).
     TooOblique { angle_deg: f64, limit_deg: f64 },
 }
@@ -127,6 +130,11 @@ impl std::fmt::Display for Rejection {
             Rejection::OtherCameraMissed => {
                 write!(f, "the other camera missed the board (stereo views only)")
             }
+            Rejection::TooFewCommonCorners { common, min } => write!(
+                f,
+                "{common} corners identified by both cameras: fewer than {min}, or all in one \
+                 row or column (stereo views only)"
+            ),
             Rejection::TooOblique {
                 angle_deg,
                 limit_deg,

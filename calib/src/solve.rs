@@ -18,7 +18,7 @@ use nalgebra::{
 use rayon::prelude::*;
 use scan::rig::{rig_to_yaml, Camera, Rig};
 
-use crate::board::load_board;
+use crate::board::{load_board, Board};
 use crate::bundle::Bundle;
 use crate::capture::{image_names, load_manifest, Manifest};
 use crate::detect::{detect, DetectOptions, Detection, Rejection};
@@ -34,8 +34,8 @@ pub struct SolveOptions {
     /// Views whose board normal is further than this from the line of sight are
     /// dropped: foreshortening squeezes the squares and the corners' windows.
     pub max_obliquity_deg: f64,
-    /// Use only views that both cameras detected (the problem OpenCV's
-    /// `stereoCalibrate` solves).
+    /// Use only views that both cameras detected, and in them only the corners
+    /// both identified (the problem OpenCV's `stereoCalibrate` solves).
     pub stereo_views_only: bool,
 }
 
@@ -194,6 +194,7 @@ pub fn solve(
                     *side = Err(Rejection::OtherCameraMissed);
                 }
             }
+            keep_common_corners(d, &board, opts.detect.min_corners);
         }
     }
     // Zhang per camera, obliquity check, again without the oblique views.
@@ -499,4 +500,53 @@ pub fn solve(
         report,
         corners,
     })
+}
+
+/// With `stereo_views_only`: in a view both cameras detected, only the corners
+/// both identified (a partial charuco view differs between the cameras), which
+/// is the problem OpenCV's `stereoCalibrate` solves, pairing points by position.
+/// Fewer than `min` of them, or all in one row or column, rejects the view from
+/// both cameras. A chessboard view has every corner in both: unchanged.
+fn keep_common_corners(
+    d: &mut [std::result::Result<Detection, Rejection>; 2],
+    board: &Board,
+    min: usize,
+) {
+    let [Ok(l), Ok(r)] = &*d else {
+        return;
+    };
+    let common: Vec<usize> = l
+        .corner_ids
+        .iter()
+        .copied()
+        .filter(|k| r.corner_ids.binary_search(k).is_ok())
+        .collect();
+    let distinct = |coord: fn(&Point2<f64>) -> f64| {
+        let mut v: Vec<f64> = common
+            .iter()
+            .map(|&k| coord(&board.corner_board_m(k).xy()))
+            .collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+        v.len()
+    };
+    if common.len() < min.max(4) || distinct(|p| p.x) < 2 || distinct(|p| p.y) < 2 {
+        let why = Rejection::TooFewCommonCorners {
+            common: common.len(),
+            min,
+        };
+        *d = [Err(why.clone()), Err(why)];
+        return;
+    }
+    for side in d.iter_mut().flatten() {
+        let (ids, px): (Vec<usize>, Vec<[f64; 2]>) = side
+            .corner_ids
+            .iter()
+            .zip(&side.corners_px)
+            .filter(|(k, _)| common.binary_search(k).is_ok())
+            .map(|(&k, &p)| (k, p))
+            .unzip();
+        side.corner_ids = ids;
+        side.corners_px = px;
+    }
 }

@@ -14,8 +14,8 @@
 //!   (pinhole without skew, plumb_bob k1 k2 p1 p2 k3), so they must reach the
 //!   same minimum: every parameter within one of our standard deviations
 //!   (the criterion; convergence differences are orders smaller), and the
-//!   RMS equal to 0.1 % (the cost at one minimum; the solvers' stopping
-//!   tolerances move it by far less).
+//!   RMS: ours no higher than OpenCV's, OpenCV's above ours by at most what a
+//!   solution one σ away in every parameter costs (derived at `check_stereo`).
 //! - Mono: `calibrateCamera` solves each camera alone, without the stereo
 //!   constraint, so its estimate differs from our joint one by an error of
 //!   variance σ_mono² − σ_joint² ≤ σ_mono²: within 4 σ_mono. σ_mono is OpenCV's
@@ -25,8 +25,8 @@
 //!   on a 8 mm lens's field — so OpenCV's k3 σ cannot be right. Its RMS cannot
 //!   exceed ours (the unconstrained minimum
 //!   of the same residuals is at most the constrained one).
-//! - Charuco, partial views: the mono comparison alone, on each camera's
-//!   identified corners (see `opencv_agrees_on_partial_charuco_views`).
+//! - Charuco, partial views: both comparisons; the stereo one on the corners
+//!   both cameras identified (see `opencv_agrees_on_partial_charuco_views`).
 
 #![allow(clippy::unwrap_used)]
 
@@ -92,10 +92,15 @@ fn opencv_agrees_with_our_calibration() {
     };
     let cal = solve(&dir, &opts, &|s| eprintln!("{s}")).unwrap();
     let cv = opencv(&py, &cal, tmp.path());
-    let r = &cal.report;
+    check_stereo(&cv, &cal.report);
+    check_mono(&cv, &cal.report);
+}
+
+/// `stereoCalibrate` against our solve with `stereo_views_only` (see the module
+/// doc): the same views and corners, so the same minimum.
+fn check_stereo(cv: &Value, r: &calib::report::Report) {
     let ours: Vec<f64> = r.parameters.iter().map(|p| p.value).collect();
     let std: Vec<f64> = r.parameters.iter().map(|p| p.std).collect();
-    // Stereo.
     let s = &cv["stereo"];
     assert_eq!(s["views"].as_u64().unwrap() as usize, r.stereo_views_used);
     let mut theirs = camera_params(&s["K1"], &s["D1"]);
@@ -111,13 +116,31 @@ fn opencv_agrees_with_our_calibration() {
         assert!(z.abs() < 1.0, "{}: {z:.2} σ apart", r.parameters[k].name);
     }
     let rms_cv = f(&s["rms_px"]);
-    eprintln!("stereo RMS ours {} opencv {rms_cv}", r.rms.stereo_px);
-    assert!(
-        (rms_cv - r.rms.stereo_px).abs() < 1e-3 * rms_cv,
-        "stereo RMS ours {} opencv {rms_cv}",
-        r.rms.stereo_px
+    let rms_ours = r.rms.stereo_px;
+    // The same cost over the same residuals: ours must reach the minimum at least
+    // as well (float noise aside), and OpenCV's may lie above it by what a
+    // solution within the estimate's own uncertainty costs. A displacement of
+    // Mahalanobis distance D from the minimum raises the sum of squares S by
+    // D² s², s² = S / (m − n) (m residuals, n parameters, as our covariance is
+    // scaled), so the RMS by the fraction D² / (2 (m − n)); D² ≤ n (one σ in
+    // every parameter at once, the "within their standard deviations").
+    let m = 2 * r.observations;
+    let n = r.parameters.len() + 6 * r.stereo_views_used;
+    let allowance = n as f64 / (2.0 * (m - n) as f64);
+    eprintln!(
+        "stereo RMS ours {rms_ours} opencv {rms_cv} (OpenCV above by {:.4} %, allowance {:.3} %)",
+        100.0 * (rms_cv / rms_ours - 1.0),
+        100.0 * allowance
     );
-    check_mono(&cv, r);
+    assert!(
+        rms_ours <= rms_cv * (1.0 + 1e-9),
+        "stereo RMS ours {rms_ours} above OpenCV's {rms_cv}: our solve stopped short"
+    );
+    assert!(
+        rms_cv <= rms_ours * (1.0 + allowance),
+        "stereo RMS OpenCV {rms_cv} above ours {rms_ours} by more than {:.3} %",
+        100.0 * allowance
+    );
 }
 
 /// `calibrateCamera` per camera against our joint solve (see the module doc).
@@ -151,9 +174,10 @@ fn check_mono(cv: &Value, r: &calib::report::Report) {
 
 /// The ChArUco-like board with many partial views: OpenCV's `calibrateCamera` on
 /// each camera's identified corners (different corners per view, board points by
-/// id) agrees with our joint solve as above. The stereo run is not compared: with
-/// partial views `stereoCalibrate` sees only the corners both cameras found, a
-/// different problem from ours.
+/// id) and `stereoCalibrate` agree with our solve as above. `stereoCalibrate`
+/// pairs the cameras' points by position, so it sees only the corners both
+/// cameras identified: our `stereo_views_only` solve keeps just those, the same
+/// problem (before it did, the stereo run could not be compared).
 #[test]
 fn opencv_agrees_on_partial_charuco_views() {
     let Some(py) = peers_python() else {
@@ -173,7 +197,11 @@ fn opencv_agrees_on_partial_charuco_views() {
         ..SimParams::default()
     };
     capture(&rig, &board, &poses, 6, &params, &dir, &mut |_, _| {}).unwrap();
-    let cal = solve(&dir, &SolveOptions::default(), &|s| eprintln!("{s}")).unwrap();
+    let opts = SolveOptions {
+        stereo_views_only: true,
+        ..SolveOptions::default()
+    };
+    let cal = solve(&dir, &opts, &|s| eprintln!("{s}")).unwrap();
     let partial = cal
         .report
         .per_image
@@ -182,5 +210,6 @@ fn opencv_agrees_on_partial_charuco_views() {
         .count();
     assert!(partial >= 4, "only {partial} partial images");
     let cv = opencv(&py, &cal, tmp.path());
+    check_stereo(&cv, &cal.report);
     check_mono(&cv, &cal.report);
 }

@@ -72,7 +72,7 @@ pub struct SolveArgs {
     /// Least identified corners for a view of a charuco board (a chessboard view needs them all).
     #[arg(long, default_value_t = calib::detect::DEFAULT_MIN_CORNERS, value_name = "N")]
     pub min_corners: usize,
-    /// Use only views both cameras detected (the problem OpenCV's stereoCalibrate solves).
+    /// Use only views both cameras detected, and in them the corners both identified (the problem OpenCV's stereoCalibrate solves).
     #[arg(long)]
     pub stereo_only: bool,
 }
