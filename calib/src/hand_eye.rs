@@ -342,7 +342,9 @@ fn normal(seed: u64, view: u64, k: u64) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
 }
 
-fn perturb(
+/// `p` moved by a random rotation and translation of `noise` (one σ per axis),
+/// drawn from (seed, view, salt).
+pub fn perturb(
     p: &Isometry3<f64>,
     noise: &PoseNoise,
     seed: u64,

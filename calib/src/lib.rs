@@ -25,6 +25,7 @@ mod error;
 mod fimage;
 mod grid;
 pub mod hand_eye;
+pub mod hand_eye_capture;
 mod lm;
 pub mod markers;
 pub mod model;

@@ -55,6 +55,11 @@ pub struct Calibration {
     pub rig: Rig,
     pub report: Report,
     pub corners: CornersFile,
+    /// Each view's board pose in the left camera's frame as the bundle adjustment
+    /// estimated it (index = view; `None`: the view was not used): the scanner's
+    /// measurement of the board, which hand-eye calibration pairs with the
+    /// robot's flange poses ([`crate::hand_eye_capture`]).
+    pub left_from_board: Vec<Option<Isometry3<f64>>>,
 }
 
 impl Calibration {
@@ -495,10 +500,15 @@ pub fn solve(
         report.baseline_mm.std,
         report.epipolar.rms_px
     ));
+    let mut left_from_board = vec![None; n];
+    for (slot, &v) in used.iter().enumerate() {
+        left_from_board[v] = Some(p.left_from_board(slot));
+    }
     Ok(Calibration {
         rig,
         report,
         corners,
+        left_from_board,
     })
 }
 

@@ -139,7 +139,10 @@ fn too_few_views_one_axis_or_nan_are_refused_with_the_cause() {
 }
 
 fn peers_python() -> Option<std::path::PathBuf> {
-    testenv::peer_python(testenv::PEERS, "OpenCV does not check the hand-eye calibration")
+    testenv::peer_python(
+        testenv::PEERS,
+        "OpenCV does not check the hand-eye calibration",
+    )
 }
 
 fn pose_json(p: &Isometry3<f64>) -> Value {
@@ -165,6 +168,17 @@ fn opencv_calibrate_hand_eye_agrees_on_the_same_views() {
     let (x, y) = truth();
     let views = simulate_views(&x, &y, 20, 11, &ROBOT, &MEASURED);
     let est = solve_hand_eye(&views, &outline(&Board::standard())).unwrap();
+    check_opencv(&py, &views, &x, &est);
+}
+
+/// OpenCV's `calibrateHandEye` (PARK, TSAI, DANIILIDIS) on `views`: each within
+/// 4 of our refinement's σ of the truth `x`, and PARK equal to our closed form.
+fn check_opencv(
+    py: &std::path::Path,
+    views: &[HandEyeView],
+    x: &Isometry3<f64>,
+    est: &calib::hand_eye::HandEye,
+) {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("views.json");
     let doc = json!({"views": views.iter().map(|v| json!({
@@ -179,7 +193,7 @@ fn opencv_calibrate_hand_eye_agrees_on_the_same_views() {
     let cv: Value = serde_json::from_slice(&o.stdout).unwrap();
     for method in ["park", "tsai", "daniilidis"] {
         let theirs = pose_from_json(&cv[method]);
-        let (r, t) = error(&theirs, &x);
+        let (r, t) = error(&theirs, x);
         for k in 0..3 {
             assert!(
                 r[k].abs() < 4.0 * est.rotation_std_rad[k],
@@ -190,10 +204,13 @@ fn opencv_calibrate_hand_eye_agrees_on_the_same_views() {
                 "OpenCV {method} translation {k}: {t:?}"
             );
         }
-        let (dr, dt) = error(&theirs, &park_martin(&views).unwrap());
+        let (dr, dt) = error(&theirs, &park_martin(views).unwrap());
         if method == "park" {
             // The same closed form over the same pairs: equal up to rounding.
-            assert!(dr.iter().chain(&dt).all(|v| v.abs() < 1e-9), "{dr:?} {dt:?}");
+            assert!(
+                dr.iter().chain(&dt).all(|v| v.abs() < 1e-9),
+                "{dr:?} {dt:?}"
+            );
         }
         eprintln!(
             "OpenCV {} {method} vs our Park–Martin: rotation {:?} µrad, translation {:?} µm",
@@ -202,4 +219,112 @@ fn opencv_calibrate_hand_eye_agrees_on_the_same_views() {
             dt.map(|v| v * 1e6)
         );
     }
+}
+
+/// Hand-eye from rendered board images (issue 15: "the simulator gives the
+/// robot poses"): the scanner (paper rig at scale 0.5) on the flange at X sweeps
+/// a charuco board at Y; the images are rendered with the simulator's physics,
+/// one solve of them gives the rig and each view's board pose, and the robot
+/// reports its flange poses with the stated repeatability (ROBOT). So the board
+/// poses carry detection and calibration errors, not stated noise. Tolerance as
+/// above: X within 4 of the refinement's standard deviations per component, and
+/// those under 0.5 mm and 0.05° (what a cell needs to place a scan on a part).
+#[test]
+fn hand_eye_from_rendered_board_images_recovers_the_mount() {
+    use calib::hand_eye::perturb;
+    use calib::hand_eye_capture::{
+        load_robot_poses, robot_poses_for, turned_about_the_view_axis, views_from_calibration,
+        write_robot_poses, RobotMount,
+    };
+    use calib::solve::SolveOptions;
+    use calib::{capture, solve, working_volume_poses, PoseRanges};
+    use scan::rig::Rig;
+    use scan::sim::SimParams;
+
+    let (x, y) = truth();
+    let mount = RobotMount {
+        flange_from_camera: x,
+        base_from_board: y,
+    };
+    let rig = Rig::table1().scaled(0.5);
+    let board = Board::standard_charuco();
+    let seed = 21;
+    let poses = turned_about_the_view_axis(&working_volume_poses(
+        &board,
+        12,
+        seed,
+        &PoseRanges::default(),
+    ));
+    let reported: Vec<Isometry3<f64>> = robot_poses_for(&rig, &mount, &poses)
+        .iter()
+        .enumerate()
+        .map(|(i, f)| perturb(f, &ROBOT, seed, i as u64, 0x51))
+        .collect();
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("capture");
+    let params = SimParams {
+        supersample: 4,
+        ..SimParams::default()
+    };
+    capture(&rig, &board, &poses, seed, &params, &dir, &mut |_, _| {}).unwrap();
+    write_robot_poses(&dir, &reported).unwrap();
+    let cal = solve(&dir, &SolveOptions::default(), &|s| eprintln!("{s}")).unwrap();
+    let (views, ids) = views_from_calibration(&cal, &load_robot_poses(&dir).unwrap()).unwrap();
+    // Poses that do not match the views one to one: refused, not paired wrongly.
+    let e = views_from_calibration(&cal, &reported[..11])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("11 flange poses for a capture of 12 views"),
+        "{e}"
+    );
+    assert!(views.len() >= 10, "only views {ids:?} were used");
+    let est = solve_hand_eye(&views, &outline(&board)).unwrap();
+    let (r, t) = error(&est.flange_from_camera, &x);
+    eprintln!(
+        "rendered: {} views; X error rotation {:?} mrad (σ {:?}), translation {:?} mm (σ {:?}); loop RMS {:.4} mm",
+        views.len(),
+        r.map(|v| v * 1e3),
+        est.rotation_std_rad.map(|v| v * 1e3),
+        t.map(|v| v * 1e3),
+        est.translation_std_m.map(|v| v * 1e3),
+        est.rms_m * 1e3
+    );
+    for k in 0..3 {
+        let (sr, st) = (est.rotation_std_rad[k], est.translation_std_m[k]);
+        assert!(
+            r[k].abs() < 4.0 * sr,
+            "rotation {k}: {:.3e} rad, σ {sr:.3e}",
+            r[k]
+        );
+        assert!(
+            t[k].abs() < 4.0 * st,
+            "translation {k}: {:.3e} m, σ {st:.3e}",
+            t[k]
+        );
+        assert!(st < 5e-4 && sr < 0.05f64.to_radians(), "σ {st} m, {sr} rad");
+    }
+    // OpenCV on the same image-derived views (under CI the peer is required).
+    if let Some(py) = peers_python() {
+        check_opencv(&py, &views, &x, &est);
+    }
+}
+
+/// A robot poses file whose rotation is no rotation is refused, naming the pose.
+#[test]
+fn a_robot_poses_file_with_a_bad_rotation_is_refused_naming_the_pose() {
+    use calib::hand_eye_capture::{load_robot_poses, write_robot_poses, ROBOT_POSES_FILE};
+    let tmp = tempfile::tempdir().unwrap();
+    write_robot_poses(tmp.path(), &[Isometry3::identity(); 3]).unwrap();
+    assert_eq!(load_robot_poses(tmp.path()).unwrap().len(), 3);
+    std::fs::write(
+        tmp.path().join(ROBOT_POSES_FILE),
+        r#"{"base_from_flange": [{"r": [[1,0,0],[0,1,0],[0,0,2]], "t": [0,0,0]}]}"#,
+    )
+    .unwrap();
+    let e = load_robot_poses(tmp.path()).unwrap_err().to_string();
+    assert!(
+        e.contains("base_from_flange[0]") && e.contains("not a rotation"),
+        "{e}"
+    );
 }

@@ -88,3 +88,78 @@ fn a_views_file_without_rotations_is_refused_with_exit_2() {
         assert!(!d.join("x.json").exists());
     }
 }
+
+/// The image path: `calibrate capture --robot-mounted` renders a charuco sweep
+/// from the flange (scale 0.5, 12 views) and writes the robot's reported poses;
+/// `calibrate hand-eye --capture DIR` solves the rig from the images and then
+/// the mount. Same tolerance: 4 of the estimate's own σ, per translation axis.
+#[test]
+fn a_robot_mounted_capture_gives_the_true_flange_pose_from_its_images() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let board = root.join("calib/boards/charuco_9x6_30mm.yaml");
+    let o = linematch(
+        d,
+        &[
+            "calibrate",
+            "capture",
+            "--robot-mounted",
+            "--scale",
+            "0.5",
+            "--poses",
+            "12",
+            "--seed",
+            "21",
+            "--board",
+            board.to_str().unwrap(),
+            "--out",
+            "cap",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = linematch(
+        d,
+        &[
+            "calibrate",
+            "hand-eye",
+            "--capture",
+            "cap",
+            "--out",
+            "x.json",
+        ],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let (truth, est) = (
+        read(&d.join("cap/truth/hand_eye.json")),
+        read(&d.join("x.json")),
+    );
+    for k in 0..3 {
+        let t = truth["flange_from_camera"]["t"][k].as_f64().unwrap();
+        let e = est["flange_from_camera"]["t"][k].as_f64().unwrap();
+        let s = est["translation_std_m"][k].as_f64().unwrap();
+        assert!(
+            (e - t).abs() < 4.0 * s,
+            "axis {k}: {e} vs {t} (σ {s})\n{err}"
+        );
+    }
+    assert!(est["views"].as_u64().unwrap() >= 10, "{err}");
+    // Without robot poses the capture is refused, naming the file.
+    std::fs::remove_file(d.join("cap/robot_poses.json")).unwrap();
+    let o = linematch(
+        d,
+        &[
+            "calibrate",
+            "hand-eye",
+            "--capture",
+            "cap",
+            "--out",
+            "y.json",
+        ],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_ne!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("robot_poses.json"), "{err}");
+    assert!(!d.join("y.json").exists());
+}

@@ -51,6 +51,18 @@ pub struct CaptureArgs {
     /// Extra Gaussian blur beyond the optics' (diffraction + defocus), camera pixels.
     #[arg(long, default_value_t = 0.0, value_name = "PX")]
     pub extra_blur: f64,
+    /// Render as a robot-mounted scanner sweeping a fixed board: the poses also turn about the
+    /// rig's axis, and DIR/robot_poses.json gets each view's flange pose as the robot reports
+    /// it (the true one moved by the robot's repeatability, --robot-noise-*), the true mount
+    /// DIR/truth/hand_eye.json. Then `linematch calibrate hand-eye --capture DIR`.
+    #[arg(long)]
+    pub robot_mounted: bool,
+    /// With --robot-mounted: the robot's repeatability, one σ per axis, translation, mm.
+    #[arg(long, default_value_t = 0.03, value_name = "MM")]
+    pub robot_noise_mm: f64,
+    /// With --robot-mounted: the robot's repeatability, one σ per axis, rotation, degrees.
+    #[arg(long, default_value_t = 0.005, value_name = "DEG")]
+    pub robot_noise_deg: f64,
     /// Output directory.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
@@ -121,7 +133,14 @@ fn capture(a: CaptureArgs) -> anyhow::Result<()> {
         lateral_m: (x_mm * 1e-3, y_mm * 1e-3),
         ..calib::PoseRanges::default()
     };
-    let poses = calib::working_volume_poses(&board, a.poses, a.seed, &ranges);
+    let mut poses = calib::working_volume_poses(&board, a.poses, a.seed, &ranges);
+    let robot_noise = a
+        .robot_mounted
+        .then(|| super::hand_eye::noise(a.robot_noise_mm, a.robot_noise_deg, "--robot-noise"))
+        .transpose()?;
+    if a.robot_mounted {
+        poses = calib::hand_eye_capture::turned_about_the_view_axis(&poses);
+    }
     eprintln!(
         "calibrate capture: {} poses of a {:?} {}×{} board ({} mm squares), {}×{} px, into {}",
         a.poses,
@@ -151,6 +170,15 @@ fn capture(a: CaptureArgs) -> anyhow::Result<()> {
         a.poses,
         t0.elapsed().as_secs_f64()
     );
+    if let Some(noise) = robot_noise {
+        let path = super::hand_eye::write_robot_capture(&rig, &poses, a.seed, &noise, &a.out)?;
+        eprintln!(
+            "wrote {} (robot repeatability {} mm, {}° per axis) and truth/hand_eye.json",
+            path.display(),
+            a.robot_noise_mm,
+            a.robot_noise_deg
+        );
+    }
     Ok(())
 }
 

@@ -5,17 +5,28 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use calib::hand_eye::{outline, simulate_views, solve_hand_eye, PoseNoise, PoseRt, ViewsFile};
+use calib::hand_eye::{
+    outline, perturb, simulate_views, solve_hand_eye, HandEyeView, PoseNoise, PoseRt, ViewsFile,
+};
+use calib::hand_eye_capture::{
+    load_robot_poses, robot_poses_for, views_from_calibration, write_robot_poses, RobotMount,
+};
 use clap::Args;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
 #[derive(Args, Debug)]
+#[command(group(clap::ArgGroup::new("input").required(true).args(["views", "capture"])))]
 pub struct HandEyeArgs {
     /// Views file (JSON): {"views": [{"base_from_flange": {"r": [[3×3]], "t": [x,y,z]},
     /// "camera_from_board": {…}}, …]}, metres; the flange poses as the robot reports
     /// them, the board poses as the calibrated scanner measured them.
     #[arg(long, value_name = "FILE")]
-    pub views: PathBuf,
+    pub views: Option<PathBuf>,
+    /// Or a capture directory of board images with robot_poses.json (`calibrate capture
+    /// --robot-mounted`, or a real sweep laid out the same way): solved for the rig first, each
+    /// used view's board pose then paired with its flange pose.
+    #[arg(long, value_name = "DIR")]
+    pub capture: Option<PathBuf>,
     /// Output JSON: flange_from_camera (and its standard deviations), base_from_board,
     /// Park–Martin's closed form, loop RMS and per-view RMS.
     #[arg(long, value_name = "FILE")]
@@ -47,7 +58,7 @@ pub struct HandEyeSimArgs {
     pub out: PathBuf,
 }
 
-fn noise(mm: f64, deg: f64, what: &str) -> anyhow::Result<PoseNoise> {
+pub(super) fn noise(mm: f64, deg: f64, what: &str) -> anyhow::Result<PoseNoise> {
     if !(mm.is_finite() && mm >= 0.0 && deg.is_finite() && deg >= 0.0) {
         return Err(calib::Error::invalid(
             what,
@@ -106,10 +117,65 @@ pub fn sim(a: HandEyeSimArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// After a `--robot-mounted` capture of `rig_from_board` views: the flange poses
+/// as the robot reports them (`noise` on the true ones) in DIR/robot_poses.json,
+/// and the true mount in DIR/truth/hand_eye.json.
+pub(super) fn write_robot_capture(
+    rig: &scan::rig::Rig,
+    rig_from_board: &[Isometry3<f64>],
+    seed: u64,
+    noise: &PoseNoise,
+    dir: &std::path::Path,
+) -> anyhow::Result<PathBuf> {
+    let (x, y) = sim_truth();
+    let mount = RobotMount {
+        flange_from_camera: x,
+        base_from_board: y,
+    };
+    let reported: Vec<Isometry3<f64>> = robot_poses_for(rig, &mount, rig_from_board)
+        .iter()
+        .enumerate()
+        .map(|(i, f)| perturb(f, noise, seed, i as u64, 0x51))
+        .collect();
+    let path = write_robot_poses(dir, &reported)?;
+    let truth = dir.join("truth/hand_eye.json");
+    let t = serde_json::json!({
+        "flange_from_camera": PoseRt::from_isometry(&x),
+        "base_from_board": PoseRt::from_isometry(&y),
+        "robot_noise": noise,
+    });
+    std::fs::write(&truth, serde_json::to_string_pretty(&t)?)
+        .with_context(|| format!("writing {}", truth.display()))?;
+    Ok(path)
+}
+
+/// The views and the board of `a`: a views file's (the standard board's outline
+/// for the residuals), or a capture's, solved for the rig first.
+fn load_views(a: &HandEyeArgs) -> anyhow::Result<(Vec<HandEyeView>, calib::Board, PathBuf)> {
+    if let Some(dir) = &a.capture {
+        let board = calib::load_board(&dir.join("board.yaml"))?;
+        let robot = load_robot_poses(dir)?;
+        let cal = calib::solve(dir, &calib::solve::SolveOptions::default(), &|line| {
+            eprintln!("  {line}")
+        })
+        .with_context(|| format!("solving the calibration of {}", dir.display()))?;
+        let (views, used) = views_from_calibration(&cal, &robot)?;
+        let r = &cal.report;
+        eprintln!(
+            "calibration: {} of {} views used, stereo RMS {:.4} px, baseline {:.3} ± {:.3} mm; \
+             hand-eye on views {used:?}",
+            r.views_used, r.views, r.rms.stereo_px, r.baseline_mm.value, r.baseline_mm.std
+        );
+        return Ok((views, board, dir.clone()));
+    }
+    let path = a.views.clone().unwrap_or_default();
+    Ok((ViewsFile::load(&path)?, calib::Board::standard(), path))
+}
+
 pub fn solve(a: HandEyeArgs) -> anyhow::Result<()> {
-    let views = ViewsFile::load(&a.views)?;
-    let est = solve_hand_eye(&views, &outline(&calib::Board::standard()))
-        .with_context(|| format!("solving the hand-eye calibration of {}", a.views.display()))?;
+    let (views, board, source) = load_views(&a)?;
+    let est = solve_hand_eye(&views, &outline(&board))
+        .with_context(|| format!("solving the hand-eye calibration of {}", source.display()))?;
     let x = &est.flange_from_camera;
     let out = serde_json::json!({
         "flange_from_camera": PoseRt::from_isometry(x),
