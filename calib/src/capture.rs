@@ -196,6 +196,14 @@ fn yaml<T: Serialize>(v: &T) -> String {
     serde_yaml_ng::to_string(v).unwrap_or_default()
 }
 
+/// Writes `capture.yaml` and `board.yaml` of a calibration directory whose
+/// images come from elsewhere (the `calibrator` node's views of real cameras).
+pub fn write_manifest(dir: &Path, manifest: &Manifest, board: &Board) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    write(&dir.join("capture.yaml"), &yaml(manifest))?;
+    write(&dir.join("board.yaml"), &board.to_yaml())
+}
+
 /// Reads `capture.yaml` of a calibration directory.
 pub fn load_manifest(dir: &Path) -> Result<Manifest> {
     let path = dir.join("capture.yaml");

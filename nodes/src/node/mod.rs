@@ -1,8 +1,8 @@
 //! The suite's nodes: pure step functions, and the DDS runtime that runs them.
 //!
 //! **Steps** (no DDS: tests drive them directly): `stereo_capture`,
-//! `line_matcher`, `gan_refiner`, `mesh_publisher`, `inspector`, `bag_recorder`,
-//! `bag_player`, with `chain` (the container's in-process hand-off), `ground_truth`,
+//! `line_matcher`, `gan_refiner`, `mesh_publisher`, `inspector`, `calibrator`,
+//! `bag_recorder`, `bag_player`, with `chain` (the container's in-process hand-off), `ground_truth`,
 //! `input_deadlines`, `lifecycle`, `scan_ledger`, `sim_scene`; and what they share:
 //! each node's parameters ([`params`]: the struct, YAML, `--help`),
 //! outgoing messages ([`Out`], [`Msg`]), topic names ([`topics`]), their QoS table
@@ -39,6 +39,7 @@ macro_rules! suite_messages {
 
 pub mod bag_player;
 pub mod bag_recorder;
+pub mod calibrator;
 pub mod capture_loop;
 pub mod chain;
 pub mod clock;
@@ -372,6 +373,7 @@ mod layering {
     const STEPS: &[&str] = &[
         "bag_player",
         "bag_recorder",
+        "calibrator",
         "chain",
         "gan_refiner",
         "ground_truth",
