@@ -51,6 +51,26 @@ fn error(est: &Isometry3<f64>, x: &Isometry3<f64>) -> ([f64; 3], [f64; 3]) {
     ([r.x, r.y, r.z], [t.x, t.y, t.z])
 }
 
+/// Every component of X's error within 4 of the refinement's σ, and those σ
+/// under 0.5 mm and 0.05° (what a cell needs to place a scan on a part).
+fn assert_x_within_four_sigma(est: &calib::hand_eye::HandEye, x: &Isometry3<f64>) {
+    let (r, t) = error(&est.flange_from_camera, x);
+    for k in 0..3 {
+        let (sr, st) = (est.rotation_std_rad[k], est.translation_std_m[k]);
+        assert!(
+            r[k].abs() < 4.0 * sr,
+            "rotation {k}: error {:.3e} rad, σ {sr:.3e}",
+            r[k]
+        );
+        assert!(
+            t[k].abs() < 4.0 * st,
+            "translation {k}: error {:.3e} m, σ {st:.3e}",
+            t[k]
+        );
+        assert!(st < 5e-4 && sr < 0.05f64.to_radians(), "σ {st} m, {sr} rad");
+    }
+}
+
 #[test]
 fn exact_views_give_x_and_the_board_exactly() {
     let (x, y) = truth();
@@ -70,22 +90,8 @@ fn noisy_views_give_x_within_four_of_its_standard_deviations() {
     let (x, y) = truth();
     let views = simulate_views(&x, &y, 20, 11, &ROBOT, &MEASURED);
     let est = solve_hand_eye(&views, &outline(&Board::standard())).unwrap();
-    let (r, t) = error(&est.flange_from_camera, &x);
-    for k in 0..3 {
-        let (sr, st) = (est.rotation_std_rad[k], est.translation_std_m[k]);
-        assert!(
-            r[k].abs() < 4.0 * sr,
-            "rotation {k}: error {:.3e} rad, σ {sr:.3e}",
-            r[k]
-        );
-        assert!(
-            t[k].abs() < 4.0 * st,
-            "translation {k}: error {:.3e} m, σ {st:.3e}",
-            t[k]
-        );
-        // The noise is tens of µm: X to well under a millimetre and 0.05°.
-        assert!(st < 5e-4 && sr < 0.05f64.to_radians(), "σ {st} m, {sr} rad");
-    }
+    // The noise is tens of µm: X to well under a millimetre and 0.05°.
+    assert_x_within_four_sigma(&est, &x);
     let (r, t) = error(&est.park_martin, &x);
     for k in 0..3 {
         assert!(
@@ -290,20 +296,7 @@ fn hand_eye_from_rendered_board_images_recovers_the_mount() {
         est.translation_std_m.map(|v| v * 1e3),
         est.rms_m * 1e3
     );
-    for k in 0..3 {
-        let (sr, st) = (est.rotation_std_rad[k], est.translation_std_m[k]);
-        assert!(
-            r[k].abs() < 4.0 * sr,
-            "rotation {k}: {:.3e} rad, σ {sr:.3e}",
-            r[k]
-        );
-        assert!(
-            t[k].abs() < 4.0 * st,
-            "translation {k}: {:.3e} m, σ {st:.3e}",
-            t[k]
-        );
-        assert!(st < 5e-4 && sr < 0.05f64.to_radians(), "σ {st} m, {sr} rad");
-    }
+    assert_x_within_four_sigma(&est, &x);
     // OpenCV on the same image-derived views (under CI the peer is required).
     if let Some(py) = peers_python() {
         check_opencv(&py, &views, &x, &est);

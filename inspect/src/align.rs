@@ -310,24 +310,6 @@ pub fn align(
     align_oriented(reference, scan_points, None, reference_from_scan_guess, p)
 }
 
-/// Unit normals of a mesh's vertices (area-weighted over their triangles;
-/// zero where a vertex has none), as [`align_oriented`] takes them.
-pub fn vertex_normals(mesh: &scan::scene::Mesh) -> Vec<Vector3<f64>> {
-    let mut n = vec![Vector3::zeros(); mesh.vertices_m.len()];
-    for t in &mesh.triangles {
-        let [a, b, c] = t.map(|i| mesh.vertices_m[i as usize]);
-        let f = (b - a).cross(&(c - a));
-        if f.iter().all(|v| v.is_finite()) {
-            for &i in t {
-                n[i as usize] += f;
-            }
-        }
-    }
-    n.iter()
-        .map(|v| v.try_normalize(0.0).unwrap_or_default())
-        .collect()
-}
-
 /// [`align`], with the scan points' normals (`scan_normals[i]` of
 /// `scan_points[i]`, zero for unknown): the fine stages then leave out
 /// correspondences whose normals face opposite ways ([`NORMAL_COMPATIBLE_COS`]).

@@ -21,8 +21,8 @@
 use nalgebra::{Point3, Rotation3, Unit, Vector3};
 use scan::scene::Mesh;
 
-use crate::defect::{key_values, point_field};
-use crate::{Error, Result};
+use crate::defect_spec::DefectSpec;
+use crate::Result;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Bend {
@@ -38,47 +38,22 @@ impl Bend {
     /// Parses `bend:hinge=x,y,z|hinge_mm=x,y,z,axis=…,side=…,angle_deg=A`,
     /// A in [−45°, 45°] and not 0; `side` not along `axis`.
     pub fn parse(s: &str) -> Result<Bend> {
-        let bad = |reason: String| {
-            Error::invalid(
-                "--defect",
-                format!(
-                    "{reason} (in `{s}`; expected bend:hinge_mm=x,y,z,axis=ax,ay,az,side=sx,sy,sz,angle_deg=A)"
-                ),
-            )
-        };
-        let rest = s
-            .strip_prefix("bend:")
-            .ok_or_else(|| bad("not a `bend:` defect".into()))?;
-        let fields = key_values(rest).map_err(bad)?;
-        if let Some((k, _)) = fields.iter().find(|(k, _)| {
-            !["hinge", "hinge_mm", "axis", "side", "angle_deg"].contains(&k.as_str())
-        }) {
-            return Err(bad(format!("unknown key `{k}`")));
-        }
-        let hinge_m = point_field(&fields, "hinge")
-            .map_err(bad)?
-            .ok_or_else(|| bad("give one of hinge= (m) or hinge_mm=".into()))?;
-        let get = |k: &str| fields.iter().find(|f| f.0 == k).map(|f| f.1.clone());
-        let direction = |k: &str| -> Result<Vector3<f64>> {
-            match get(k).as_deref() {
-                Some([x, y, z]) => Ok(Vector3::new(*x, *y, *z)),
-                Some(v) => Err(bad(format!("`{k}` needs 3 numbers, got {}", v.len()))),
-                None => Err(bad(format!("missing `{k}`"))),
-            }
-        };
-        let axis =
-            Unit::try_new(direction("axis")?, 1e-12).ok_or_else(|| bad("`axis` is zero".into()))?;
-        let side = direction("side")?;
+        let f = DefectSpec::parse(
+            s,
+            "bend",
+            "bend:hinge_mm=x,y,z,axis=ax,ay,az,side=sx,sy,sz,angle_deg=A",
+            &["hinge", "hinge_mm", "axis", "side", "angle_deg"],
+        )?;
+        let hinge_m = f.required_point("hinge")?;
+        let axis = Unit::try_new(f.required_vector("axis")?, 1e-12)
+            .ok_or_else(|| f.error("`axis` is zero"))?;
+        let side = f.required_vector("side")?;
         let side = Unit::try_new(side - axis.into_inner() * axis.dot(&side), 1e-9)
-            .ok_or_else(|| bad("`side` is zero or along `axis`".into()))?;
-        let angle_deg = match get("angle_deg").as_deref() {
+            .ok_or_else(|| f.error("`side` is zero or along `axis`"))?;
+        let angle_deg = match f.get("angle_deg") {
             Some([a]) if *a != 0.0 && a.abs() <= 45.0 => *a,
-            Some(_) => {
-                return Err(bad(
-                    "`angle_deg` needs one number in [-45, 45], not 0".into()
-                ))
-            }
-            None => return Err(bad("missing `angle_deg`".into())),
+            Some(_) => return Err(f.error("`angle_deg` needs one number in [-45, 45], not 0")),
+            None => return Err(f.error("missing `angle_deg`")),
         };
         Ok(Bend {
             hinge_m,

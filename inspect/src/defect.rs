@@ -7,16 +7,17 @@
 
 use std::collections::HashMap;
 
-use nalgebra::{Point3, Vector3};
+use nalgebra::Point3;
 use parry3d_f64::math::Vector as PVec;
 use parry3d_f64::query::PointQuery;
 use parry3d_f64::shape::Triangle;
 use scan::scene::Mesh;
 
 use crate::bend::Bend;
+use crate::defect_spec::{self, DefectSpec};
 use crate::missing_hole::MissingHole;
 use crate::scale_error::ScaleError;
-use crate::{Error, Result};
+use crate::Result;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DefectKind {
@@ -47,47 +48,29 @@ impl SimDefect {
     /// assert!(SimDefect::parse("dent:centre=0,0,0,radius_mm=8").unwrap_err().to_string().contains("depth_mm"));
     /// ```
     pub fn parse(s: &str) -> Result<SimDefect> {
-        let bad = |reason: String| {
-            Error::invalid(
-                "--defect",
-                format!(
-                    "{reason} (in `{s}`; expected dent|bump:centre=x,y,z,radius_mm=R,depth_mm=D)"
-                ),
-            )
-        };
-        let (kind, rest) = s.split_once(':').ok_or_else(|| bad("no `kind:`".into()))?;
+        const SYNTAX: &str = "dent|bump:centre=x,y,z,radius_mm=R,depth_mm=D";
+        let (kind, rest) = s
+            .split_once(':')
+            .ok_or_else(|| defect_spec::error(s, SYNTAX, "no `kind:`".into()))?;
         let kind = match kind.trim() {
             "dent" => DefectKind::Dent,
             "bump" => DefectKind::Bump,
             k => {
-                return Err(bad(format!(
-                    "unknown defect kind `{k}` (dent, bump, scale, missing_hole or bend)"
-                )))
+                return Err(defect_spec::error(
+                    s,
+                    SYNTAX,
+                    format!("unknown defect kind `{k}` (dent, bump, scale, missing_hole or bend)"),
+                ))
             }
         };
-        let fields = key_values(rest).map_err(bad)?;
-        let get = |k: &str| fields.iter().find(|f| f.0 == k).map(|f| f.1.clone());
-        if let Some(f) = fields
-            .iter()
-            .find(|f| !["centre", "centre_mm", "radius_mm", "depth_mm"].contains(&f.0.as_str()))
-        {
-            return Err(bad(format!("unknown key `{}`", f.0)));
-        }
-        let centre_m = point_field(&fields, "centre")
-            .map_err(bad)?
-            .ok_or_else(|| bad("give one of centre= (m) or centre_mm=".into()))?;
-        let one = |k: &str| -> Result<f64> {
-            match get(k).as_deref() {
-                Some([v]) if *v > 0.0 => Ok(*v * 1e-3),
-                Some(_) => Err(bad(format!("`{k}` needs one positive number"))),
-                None => Err(bad(format!("missing `{k}`"))),
-            }
-        };
+        let keys = ["centre", "centre_mm", "radius_mm", "depth_mm"];
+        let spec = DefectSpec::fields(s, rest, SYNTAX, &keys);
+        let f = spec?;
         Ok(SimDefect {
             kind,
-            centre_m,
-            radius_m: one("radius_mm")?,
-            depth_m: one("depth_mm")?,
+            centre_m: f.required_point("centre")?,
+            radius_m: f.positive_mm("radius_mm")?,
+            depth_m: f.positive_mm("depth_mm")?,
         })
     }
 
@@ -188,19 +171,11 @@ impl SimDefect {
             }
             m.triangles = tris;
         }
-        // Area-weighted vertex normals.
-        let mut normals = vec![Vector3::zeros(); m.vertices_m.len()];
-        for t in &m.triangles {
-            let [a, b, cc] = t.map(|i| m.vertices_m[i as usize]);
-            let n = (b - a).cross(&(cc - a));
-            for &i in t {
-                normals[i as usize] += n;
-            }
-        }
+        let normals = m.vertex_normals();
         for (v, n) in m.vertices_m.iter_mut().zip(&normals) {
             let d = self.displacement_m((*v - self.centre_m).norm());
             if d != 0.0 {
-                *v += n.try_normalize(0.0).unwrap_or_default() * d;
+                *v += n * d;
             }
         }
         m
@@ -251,50 +226,6 @@ impl Defect {
             Defect::MissingHole(d) => d.apply(mesh),
             Defect::Bend(d) => d.apply(mesh),
         }
-    }
-}
-
-/// `key=v[,v…],key=v…` as (key, values): a value without a key extends the
-/// key before it (`centre=1,2,3`). Every value must be a finite number.
-pub(crate) fn key_values(s: &str) -> std::result::Result<Vec<(String, Vec<f64>)>, String> {
-    let mut fields: Vec<(String, Vec<f64>)> = Vec::new();
-    for tok in s.split(',') {
-        let (key, val) = match tok.split_once('=') {
-            Some((k, v)) => (Some(k.trim().to_string()), v),
-            None => (None, tok),
-        };
-        let v: f64 = val
-            .trim()
-            .parse()
-            .map_err(|_| format!("`{}` is not a number", val.trim()))?;
-        if !v.is_finite() {
-            return Err(format!("`{v}` is not finite"));
-        }
-        match (key, fields.last_mut()) {
-            (Some(k), _) => fields.push((k, vec![v])),
-            (None, Some(last)) => last.1.push(v),
-            (None, None) => return Err("a value without a key".into()),
-        }
-    }
-    Ok(fields)
-}
-
-/// The point `KEY=x,y,z` (metres) or `KEY_mm=x,y,z` of `fields`; `None`
-/// when neither is given.
-pub(crate) fn point_field(
-    fields: &[(String, Vec<f64>)],
-    key: &str,
-) -> std::result::Result<Option<Point3<f64>>, String> {
-    let get = |k: &str| fields.iter().find(|f| f.0 == k).map(|f| f.1.clone());
-    let v = match (get(key), get(&format!("{key}_mm"))) {
-        (None, None) => return Ok(None),
-        (Some(c), None) => c,
-        (None, Some(c)) => c.iter().map(|v| v * 1e-3).collect(),
-        _ => return Err(format!("give at most one of {key}= (m) or {key}_mm=")),
-    };
-    match v[..] {
-        [x, y, z] => Ok(Some(Point3::new(x, y, z))),
-        _ => Err(format!("{key} needs 3 numbers, got {}", v.len())),
     }
 }
 

@@ -5,7 +5,7 @@ use nalgebra::{Isometry3, Point3};
 use scan::scene::Mesh;
 use serde::Serialize;
 
-use crate::align::{align_oriented, vertex_normals, AlignParams, Alignment};
+use crate::align::{align_oriented, AlignParams, Alignment};
 use crate::coverage::{covered_share, surface_samples_indexed, PointGrid};
 use crate::defects::{boundary_band, classify, find_defects, Defect, DefectParams, PointClass};
 use crate::deviation::{signed_deviations_and_triangles, stats, DeviationStats};
@@ -194,7 +194,7 @@ pub fn inspect(
     let mut alignment = align_oriented(
         reference,
         &scan.vertices_m,
-        Some(&vertex_normals(scan)),
+        Some(&scan.vertex_normals()),
         opt.reference_from_scan_guess,
         &opt.align,
     )?;

@@ -32,6 +32,7 @@ pub mod basis;
 pub mod bend;
 pub mod coverage;
 pub mod defect;
+mod defect_spec;
 pub mod defects;
 pub mod deviation;
 mod error;

@@ -17,8 +17,8 @@
 use nalgebra::{Point3, Vector3};
 use scan::scene::Mesh;
 
-use crate::defect::{key_values, point_field};
-use crate::{Error, Result};
+use crate::defect_spec::DefectSpec;
+use crate::Result;
 
 /// The cap's sides.
 pub const CAP_SEGMENTS: usize = 64;
@@ -40,39 +40,19 @@ impl MissingHole {
     /// Parses `missing_hole:centre=x,y,z|centre_mm=x,y,z,diameter_mm=D` with an
     /// optional `axis=ax,ay,az` (default +z).
     pub fn parse(s: &str) -> Result<MissingHole> {
-        let bad = |reason: String| {
-            Error::invalid(
-                "--defect",
-                format!(
-                    "{reason} (in `{s}`; expected missing_hole:centre_mm=x,y,z,diameter_mm=D[,axis=ax,ay,az])"
-                ),
-            )
-        };
-        let rest = s
-            .strip_prefix("missing_hole:")
-            .ok_or_else(|| bad("not a `missing_hole:` defect".into()))?;
-        let fields = key_values(rest).map_err(bad)?;
-        if let Some((k, _)) = fields
-            .iter()
-            .find(|(k, _)| !["centre", "centre_mm", "diameter_mm", "axis"].contains(&k.as_str()))
-        {
-            return Err(bad(format!("unknown key `{k}`")));
-        }
-        let centre_m = point_field(&fields, "centre")
-            .map_err(bad)?
-            .ok_or_else(|| bad("give one of centre= (m) or centre_mm=".into()))?;
-        let get = |k: &str| fields.iter().find(|f| f.0 == k).map(|f| f.1.clone());
-        let diameter_m = match get("diameter_mm").as_deref() {
-            Some([d]) if *d > 0.0 => d * 1e-3,
-            Some(_) => return Err(bad("`diameter_mm` needs one positive number".into())),
-            None => return Err(bad("missing `diameter_mm`".into())),
-        };
-        let axis = match get("axis").as_deref() {
+        let f = DefectSpec::parse(
+            s,
+            "missing_hole",
+            "missing_hole:centre_mm=x,y,z,diameter_mm=D[,axis=ax,ay,az]",
+            &["centre", "centre_mm", "diameter_mm", "axis"],
+        )?;
+        let centre_m = f.required_point("centre")?;
+        let diameter_m = f.positive_mm("diameter_mm")?;
+        let axis = match f.vector("axis")? {
             None => Vector3::z(),
-            Some([x, y, z]) => Vector3::new(*x, *y, *z)
+            Some(a) => a
                 .try_normalize(1e-12)
-                .ok_or_else(|| bad("`axis` is zero".into()))?,
-            Some(a) => return Err(bad(format!("`axis` needs 3 numbers, got {}", a.len()))),
+                .ok_or_else(|| f.error("`axis` is zero"))?,
         };
         Ok(MissingHole {
             centre_m,

@@ -18,7 +18,8 @@
 use nalgebra::Point3;
 use scan::scene::Mesh;
 
-use crate::{Error, Result};
+use crate::defect_spec::DefectSpec;
+use crate::Result;
 
 /// A uniform scale of `1 + percent / 100` about `centre_m` (mesh frame, metres;
 /// `None`: the centre of the mesh's bounding box).
@@ -32,31 +33,18 @@ impl ScaleError {
     /// Parses `scale:percent=P` with an optional `centre=x,y,z` (metres) or
     /// `centre_mm=x,y,z`; P in (−50, 50) and not 0.
     pub fn parse(s: &str) -> Result<ScaleError> {
-        let bad = |reason: String| {
-            Error::invalid(
-                "--defect",
-                format!(
-                    "{reason} (in `{s}`; expected scale:percent=P[,centre=x,y,z|centre_mm=x,y,z])"
-                ),
-            )
-        };
-        let rest = s
-            .strip_prefix("scale:")
-            .ok_or_else(|| bad("not a `scale:` defect".into()))?;
-        let fields = crate::defect::key_values(rest).map_err(bad)?;
-        if let Some((k, _)) = fields
-            .iter()
-            .find(|(k, _)| !["percent", "centre", "centre_mm"].contains(&k.as_str()))
-        {
-            return Err(bad(format!("unknown key `{k}`")));
-        }
-        let get = |k: &str| fields.iter().find(|f| f.0 == k).map(|f| f.1.clone());
-        let percent = match get("percent").as_deref() {
+        let f = DefectSpec::parse(
+            s,
+            "scale",
+            "scale:percent=P[,centre=x,y,z|centre_mm=x,y,z]",
+            &["percent", "centre", "centre_mm"],
+        )?;
+        let percent = match f.get("percent") {
             Some([p]) if p.abs() < 50.0 && *p != 0.0 => *p,
-            Some(_) => return Err(bad("`percent` needs one number in (-50, 50), not 0".into())),
-            None => return Err(bad("missing `percent`".into())),
+            Some(_) => return Err(f.error("`percent` needs one number in (-50, 50), not 0")),
+            None => return Err(f.error("missing `percent`")),
         };
-        let centre_m = crate::defect::point_field(&fields, "centre").map_err(bad)?;
+        let centre_m = f.point("centre")?;
         Ok(ScaleError { percent, centre_m })
     }
 

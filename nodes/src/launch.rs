@@ -255,27 +255,13 @@ pub fn rerun_node(
     overrides: &[String],
     sink: &str,
 ) -> (NodeEntry, Vec<String>) {
-    use crate::node::mesh_publisher::MeshParamsNode;
     use crate::node::stereo_capture::CaptureParams;
-    let out_dir = node_params::<MeshParamsNode>(f, base, overrides, "mesh_publisher")
-        .map(|p| p.output_dir)
-        .filter(|d| !d.is_empty())
-        .unwrap_or_else(|| "out".into());
     let capture = node_params::<CaptureParams>(f, base, overrides, "stereo_capture");
-    let value = |name: &str, v: serde_yaml_ng::Value| ParamEntry {
-        from: None,
-        name: Some(name.into()),
-        value: Some(v),
-    };
     let mut param = vec![value("sink", sink.into())];
     if sink == "rrd" {
         param.push(value(
             "rrd_path",
-            Path::new(&out_dir)
-                .join("scan.rrd")
-                .display()
-                .to_string()
-                .into(),
+            products_file(f, base, overrides, "scan.rrd"),
         ));
     }
     if let Some(c) = &capture {
@@ -285,6 +271,31 @@ pub fn rerun_node(
         ));
     }
     added_node(f, base, overrides, "rerun_bridge", param)
+}
+
+/// An inline parameter of a node the launcher adds.
+fn value(name: &str, v: serde_yaml_ng::Value) -> ParamEntry {
+    ParamEntry {
+        from: None,
+        name: Some(name.into()),
+        value: Some(v),
+    }
+}
+
+/// `<mesh_publisher's output_dir, else out>/FILE`: where the files of the nodes
+/// that `--rerun` / `--record` add go, beside the scans' products.
+fn products_file(
+    f: &LaunchFile,
+    base: &Path,
+    overrides: &[String],
+    file: &str,
+) -> serde_yaml_ng::Value {
+    use crate::node::mesh_publisher::MeshParamsNode;
+    let out_dir = node_params::<MeshParamsNode>(f, base, overrides, "mesh_publisher")
+        .map(|p| p.output_dir)
+        .filter(|d| !d.is_empty())
+        .unwrap_or_else(|| "out".into());
+    Path::new(&out_dir).join(file).display().to_string().into()
 }
 
 /// A node that `--rerun` / `--record` add: named after its executable, in the
@@ -339,25 +350,11 @@ pub fn record_node(
     overrides: &[String],
     file: &str,
 ) -> (NodeEntry, Vec<String>) {
-    use crate::node::mesh_publisher::MeshParamsNode;
-    let value = |name: &str, v: serde_yaml_ng::Value| ParamEntry {
-        from: None,
-        name: Some(name.into()),
-        value: Some(v),
-    };
     let mut param = Vec::new();
     if file.is_empty() {
-        let out_dir = node_params::<MeshParamsNode>(f, base, overrides, "mesh_publisher")
-            .map(|p| p.output_dir)
-            .filter(|d| !d.is_empty())
-            .unwrap_or_else(|| "out".into());
         param.push(value(
             "output",
-            Path::new(&out_dir)
-                .join("scan.mcap")
-                .display()
-                .to_string()
-                .into(),
+            products_file(f, base, overrides, "scan.mcap"),
         ));
         param.push(value("overwrite", true.into()));
     } else {
@@ -583,4 +580,45 @@ pub fn run_with(
         let _ = t.join();
     }
     Ok(code)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    fn param(node: &NodeEntry, name: &str) -> Option<String> {
+        node.param
+            .iter()
+            .find(|p| p.name.as_deref() == Some(name))
+            .and_then(|p| p.value.as_ref())
+            .map(|v| scalar(v))
+    }
+
+    /// `--record` and `--rerun=rrd` write beside the products: mesh_publisher's
+    /// output_dir as the demo launch gives it, or as an override moves it, else
+    /// `out`; `stereo_capture` waiting for 2 subscribers waits for one more.
+    #[test]
+    fn the_added_nodes_write_into_mesh_publishers_output_dir() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let path = root.join("config/launch/demo.yaml");
+        let f = file::read(&path).unwrap();
+        let base = root.as_path();
+        let (rec, extra) = record_node(&f, base, &[], "");
+        assert_eq!(param(&rec, "output").as_deref(), Some("out/demo/scan.mcap"));
+        assert_eq!(param(&rec, "overwrite").as_deref(), Some("true"));
+        assert_eq!(
+            extra,
+            vec!["stereo_capture.wait_for_subscribers:=3".to_string()]
+        );
+        let moved = ["mesh_publisher.output_dir:=elsewhere".to_string()];
+        let (rr, _) = rerun_node(&f, base, &moved, "rrd");
+        assert_eq!(
+            param(&rr, "rrd_path").as_deref(),
+            Some("elsewhere/scan.rrd")
+        );
+        let (named, _) = record_node(&f, base, &[], "my.mcap");
+        assert_eq!(param(&named, "output").as_deref(), Some("my.mcap"));
+        assert_eq!(param(&named, "overwrite"), None);
+    }
 }

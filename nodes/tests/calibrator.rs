@@ -12,6 +12,10 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+#[path = "common/kill_on_drop.rs"]
+mod kill_on_drop;
+use kill_on_drop::KillOnDrop;
+
 #[path = "common/logs.rs"]
 mod logs;
 
@@ -145,16 +149,6 @@ fn board_views_from_the_cameras_give_the_same_calibration_as_calibrate_solve() {
     let written = scan::rig::load_rig(&solved.rig_file).unwrap();
     assert_eq!(written.left.width_px, rig.left.width_px);
     assert!(cal.status("c").message.starts_with("calibrated"));
-}
-
-/// A node a failed test leaves behind is killed.
-struct KillOnDrop(std::process::Child);
-
-impl Drop for KillOnDrop {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
 }
 
 #[test]

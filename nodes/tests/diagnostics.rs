@@ -16,6 +16,10 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+#[path = "common/kill_on_drop.rs"]
+mod kill_on_drop;
+use kill_on_drop::KillOnDrop;
+
 #[path = "common/logs.rs"]
 mod logs;
 
@@ -44,16 +48,6 @@ const NODES: [&str; 5] = [
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-/// The launch is stopped when the test ends, also by a failed assertion.
-struct KillOnDrop(std::process::Child);
-
-impl Drop for KillOnDrop {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
 }
 
 #[test]

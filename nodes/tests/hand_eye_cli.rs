@@ -21,6 +21,19 @@ fn read(p: &std::path::Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 
+/// The estimate's translation within 4 of its σ of the truth, per axis.
+fn assert_translation_within_four_sigma(truth: &Value, est: &Value, log: &str) {
+    for k in 0..3 {
+        let t = truth["flange_from_camera"]["t"][k].as_f64().unwrap();
+        let e = est["flange_from_camera"]["t"][k].as_f64().unwrap();
+        let s = est["translation_std_m"][k].as_f64().unwrap();
+        assert!(
+            (e - t).abs() < 4.0 * s,
+            "axis {k}: {e} vs {t} (σ {s})\n{log}"
+        );
+    }
+}
+
 #[test]
 fn simulated_views_give_the_true_flange_pose_within_its_standard_deviations() {
     let dir = tempfile::tempdir().unwrap();
@@ -52,12 +65,7 @@ fn simulated_views_give_the_true_flange_pose_within_its_standard_deviations() {
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let (truth, est) = (read(&d.join("views.truth.json")), read(&d.join("x.json")));
-    for k in 0..3 {
-        let t = truth["flange_from_camera"]["t"][k].as_f64().unwrap();
-        let e = est["flange_from_camera"]["t"][k].as_f64().unwrap();
-        let s = est["translation_std_m"][k].as_f64().unwrap();
-        assert!((e - t).abs() < 4.0 * s, "axis {k}: {e} vs {t} (σ {s})");
-    }
+    assert_translation_within_four_sigma(&truth, &est, "");
     assert_eq!(est["views"], 20);
     assert_eq!(est["view_rms_m"].as_array().unwrap().len(), 20);
 }
@@ -135,15 +143,7 @@ fn a_robot_mounted_capture_gives_the_true_flange_pose_from_its_images() {
         read(&d.join("cap/truth/hand_eye.json")),
         read(&d.join("x.json")),
     );
-    for k in 0..3 {
-        let t = truth["flange_from_camera"]["t"][k].as_f64().unwrap();
-        let e = est["flange_from_camera"]["t"][k].as_f64().unwrap();
-        let s = est["translation_std_m"][k].as_f64().unwrap();
-        assert!(
-            (e - t).abs() < 4.0 * s,
-            "axis {k}: {e} vs {t} (σ {s})\n{err}"
-        );
-    }
+    assert_translation_within_four_sigma(&truth, &est, &err);
     assert!(est["views"].as_u64().unwrap() >= 10, "{err}");
     // Without robot poses the capture is refused, naming the file.
     std::fs::remove_file(d.join("cap/robot_poses.json")).unwrap();

@@ -7,6 +7,10 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+#[path = "common/kill_on_drop.rs"]
+mod kill_on_drop;
+use kill_on_drop::KillOnDrop;
+
 #[path = "common/logs.rs"]
 mod logs;
 
@@ -222,14 +226,4 @@ fn parameters_are_listed_with_their_values_and_a_set_is_refused_with_the_reason(
         ParameterValue::from(v[0].clone()),
         ParameterValue::Integer(20)
     );
-}
-
-/// The node under test, stopped when the test ends, also by a failed assertion.
-struct KillOnDrop(std::process::Child);
-
-impl Drop for KillOnDrop {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
 }

@@ -17,6 +17,10 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+#[path = "common/kill_on_drop.rs"]
+mod kill_on_drop;
+use kill_on_drop::KillOnDrop;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -57,16 +61,6 @@ fn take<M: 'static + serde::de::DeserializeOwned>(s: &Subscription<M>) -> Vec<M>
         v.push(m);
     }
     v
-}
-
-/// The launch is stopped when the test ends, also by a failed assertion.
-struct KillOnDrop(std::process::Child);
-
-impl Drop for KillOnDrop {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
 }
 
 #[test]

@@ -1,6 +1,6 @@
 //! Indexed triangle meshes (metres) with optional per-vertex UVs.
 
-use nalgebra::{Isometry3, Point3};
+use nalgebra::{Isometry3, Point3, Vector3};
 
 use crate::{Error, Result};
 
@@ -59,6 +59,42 @@ impl Mesh {
     }
 
     /// Axis-aligned bounds `(min, max)`; `None` for an empty mesh.
+    /// Unit normals of the vertices, area-weighted over their triangles (which
+    /// face outward when wound counter-clockwise); zero where a vertex has no
+    /// triangle or its triangles are degenerate or not finite.
+    ///
+    /// ```
+    /// use nalgebra::{Point3, Vector3};
+    /// let m = scan::scene::Mesh {
+    ///     vertices_m: vec![
+    ///         Point3::new(0.0, 0.0, 0.0),
+    ///         Point3::new(1.0, 0.0, 0.0),
+    ///         Point3::new(0.0, 1.0, 0.0),
+    ///         Point3::new(5.0, 5.0, 5.0),
+    ///     ],
+    ///     triangles: vec![[0, 1, 2]],
+    ///     uvs: None,
+    /// };
+    /// let n = m.vertex_normals();
+    /// assert_eq!(n[0], Vector3::z());
+    /// assert_eq!(n[3], Vector3::zeros()); // in no triangle
+    /// ```
+    pub fn vertex_normals(&self) -> Vec<Vector3<f64>> {
+        let mut n = vec![Vector3::zeros(); self.vertices_m.len()];
+        for t in &self.triangles {
+            let [a, b, c] = t.map(|i| self.vertices_m[i as usize]);
+            let f = (b - a).cross(&(c - a));
+            if f.iter().all(|v| v.is_finite()) {
+                for &i in t {
+                    n[i as usize] += f;
+                }
+            }
+        }
+        n.iter()
+            .map(|v| v.try_normalize(0.0).unwrap_or_default())
+            .collect()
+    }
+
     pub fn bounds(&self) -> Option<(Point3<f64>, Point3<f64>)> {
         let first = *self.vertices_m.first()?;
         Some(
