@@ -16,7 +16,7 @@ use nalgebra::{Isometry3, Matrix6, Point3, Translation3, UnitQuaternion, Vector3
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::reference::Reference;
+use crate::reference::{Closest, Reference};
 use crate::region_map::RegionMap;
 use crate::spec::Region;
 use crate::{Error, Result};
@@ -48,32 +48,48 @@ pub struct DatumReport {
     pub rms_mm: f64,
 }
 
-/// Point-to-plane rows of the points of `region` under `iso`: (J, r), the
+/// Each point under `iso` with its closest CAD point within the gate: one
+/// query per point, which every datum's membership and rows then share.
+fn closest_all(
+    reference: &Reference,
+    points: &[Point3<f64>],
+    iso: &Isometry3<f64>,
+) -> Vec<Option<(Point3<f64>, Closest)>> {
+    points
+        .par_iter()
+        .map(|s| {
+            let q = iso.transform_point(s);
+            reference.closest(&q, GATE_M).map(|c| (q, c))
+        })
+        .collect()
+}
+
+/// Whether a point (with its closest CAD point) lies in datum region `region`.
+fn in_region(map: &RegionMap, region: usize, hit: &(Point3<f64>, Closest)) -> bool {
+    map.contains(region, &hit.0, Some(hit.1.triangle))
+}
+
+/// Point-to-plane rows of the points of `region` among `hits`: (J, r), the
 /// rotation part of J divided by `radius_m` (so a step's rotation is in metres
 /// at that radius, comparable with its translation).
 fn rows(
     reference: &Reference,
-    points: &[Point3<f64>],
+    hits: &[Option<(Point3<f64>, Closest)>],
     map: &RegionMap,
     region: usize,
-    iso: &Isometry3<f64>,
     centre: &Point3<f64>,
     radius_m: f64,
 ) -> Vec<(Vector6<f64>, f64)> {
-    points
-        .par_iter()
-        .filter_map(|s| {
-            let q = iso.transform_point(s);
-            let c = reference.closest(&q, GATE_M)?;
-            if !map.contains(region, &q, Some(c.triangle)) {
-                return None;
-            }
+    hits.iter()
+        .flatten()
+        .filter(|h| in_region(map, region, h))
+        .map(|(q, c)| {
             let n = reference.normals[c.triangle as usize];
             let x = (q - centre).cross(&n) / radius_m;
-            Some((
+            (
                 Vector6::new(x.x, x.y, x.z, n.x, n.y, n.z),
                 n.dot(&(q - c.point_m)),
-            ))
+            )
         })
         .collect()
 }
@@ -133,23 +149,21 @@ pub fn align_on_datums(
     datums: &[usize],
     start: Isometry3<f64>,
 ) -> Result<(Isometry3<f64>, Vec<DatumReport>)> {
-    // A scan point (scan frame) in datum region `k` under `iso`: its closest
-    // CAD point within the gate, in the region.
-    let inside = |k: usize, iso: &Isometry3<f64>, s: &Point3<f64>| {
-        let q = iso.transform_point(s);
-        reference
-            .closest(&q, GATE_M)
-            .is_some_and(|c| map.contains(k, &q, Some(c.triangle)))
-    };
     let finite: Vec<Point3<f64>> = scan_points
         .iter()
         .filter(|p| p.coords.iter().all(|c| c.is_finite()))
         .copied()
         .collect();
     let mut iso = start;
+    let mut hits = closest_all(reference, &finite, &iso);
     let counts: Vec<usize> = datums
         .iter()
-        .map(|&k| finite.par_iter().filter(|s| inside(k, &iso, s)).count())
+        .map(|&k| {
+            hits.iter()
+                .flatten()
+                .filter(|h| in_region(map, k, h))
+                .count()
+        })
         .collect();
     for (&k, &n) in datums.iter().zip(&counts) {
         if n < MIN_DATUM_POINTS {
@@ -161,11 +175,15 @@ pub fn align_on_datums(
         }
     }
     let mut fixed = vec![0usize; datums.len()];
-    for _ in 0..MAX_ITERATIONS {
-        let all: Vec<Point3<f64>> = finite
-            .par_iter()
-            .filter(|s| datums.iter().any(|&k| inside(k, &iso, s)))
-            .map(|s| iso.transform_point(s))
+    for iteration in 0..MAX_ITERATIONS {
+        if iteration > 0 {
+            hits = closest_all(reference, &finite, &iso);
+        }
+        let all: Vec<Point3<f64>> = hits
+            .iter()
+            .flatten()
+            .filter(|h| datums.iter().any(|&k| in_region(map, k, h)))
+            .map(|h| h.0)
             .collect();
         let centre = Point3::from(
             all.iter().map(|p| p.coords).sum::<Vector3<f64>>() / all.len().max(1) as f64,
@@ -178,7 +196,7 @@ pub fn align_on_datums(
         let systems: Vec<(Matrix6<f64>, Vector6<f64>)> = datums
             .iter()
             .map(|&k| {
-                let rows = rows(reference, &finite, map, k, &iso, &centre, radius);
+                let rows = rows(reference, &hits, map, k, &centre, radius);
                 let mut a = Matrix6::zeros();
                 let mut b = Vector6::zeros();
                 for (j, res) in &rows {
@@ -223,11 +241,12 @@ pub fn align_on_datums(
             break;
         }
     }
+    let hits = closest_all(reference, &finite, &iso);
     let reports = datums
         .iter()
         .zip(&fixed)
         .map(|(&k, &dof)| {
-            let res: Vec<f64> = rows(reference, &finite, map, k, &iso, &Point3::origin(), 1.0)
+            let res: Vec<f64> = rows(reference, &hits, map, k, &Point3::origin(), 1.0)
                 .iter()
                 .map(|(_, res)| *res)
                 .collect();

@@ -240,6 +240,12 @@ impl Calibrator {
                 if let Some(p) = self.pending.remove(&o) {
                     if o == k {
                         pair = Some(p);
+                    } else {
+                        self.drops.drop(
+                            NODE,
+                            "superseded by a newer pair",
+                            "the stream outran the board detection",
+                        );
                     }
                 }
             }
