@@ -342,9 +342,13 @@ fn normal(seed: u64, view: u64, k: u64) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
 }
 
+/// The salt of the robot's noise draws ([`perturb`]), apart from the board
+/// poses' measurement noise.
+pub(crate) const ROBOT_SALT: u64 = 0x51;
+
 /// `p` moved by a random rotation and translation of `noise` (one σ per axis),
 /// drawn from (seed, view, salt).
-pub fn perturb(
+pub(crate) fn perturb(
     p: &Isometry3<f64>,
     noise: &PoseNoise,
     seed: u64,
@@ -382,7 +386,7 @@ pub fn simulate_views(
             let c = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), turn) * c;
             let flange = base_from_board * c.inverse() * flange_from_camera.inverse();
             HandEyeView {
-                base_from_flange: perturb(&flange, robot, seed, i as u64, 0x51),
+                base_from_flange: perturb(&flange, robot, seed, i as u64, ROBOT_SALT),
                 camera_from_board: perturb(&c, measurement, seed, i as u64, 0xA7),
             }
         })

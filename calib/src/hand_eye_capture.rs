@@ -21,7 +21,7 @@ use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use scan::rig::Rig;
 use serde::{Deserialize, Serialize};
 
-use crate::hand_eye::{HandEyeView, PoseRt};
+use crate::hand_eye::{perturb, HandEyeView, PoseNoise, PoseRt, ROBOT_SALT};
 use crate::{Calibration, Error, Result};
 
 /// The robot poses' file in a capture directory.
@@ -77,6 +77,23 @@ pub fn robot_poses_for(
             let camera_from_board = left_from_rig * p;
             mount.base_from_board * camera_from_board.inverse() * mount.flange_from_camera.inverse()
         })
+        .collect()
+}
+
+/// The flange poses the robot reports at each view: [`robot_poses_for`]'s true
+/// ones, each moved by the robot's repeatability `noise` (drawn from `seed` and
+/// the view, as [`crate::hand_eye::simulate_views`] draws its robot noise).
+pub fn reported_robot_poses(
+    rig: &Rig,
+    mount: &RobotMount,
+    rig_from_board: &[Isometry3<f64>],
+    noise: &PoseNoise,
+    seed: u64,
+) -> Vec<Isometry3<f64>> {
+    robot_poses_for(rig, mount, rig_from_board)
+        .iter()
+        .enumerate()
+        .map(|(i, f)| perturb(f, noise, seed, i as u64, ROBOT_SALT))
         .collect()
 }
 

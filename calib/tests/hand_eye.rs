@@ -237,9 +237,8 @@ fn check_opencv(
 /// those under 0.5 mm and 0.05° (what a cell needs to place a scan on a part).
 #[test]
 fn hand_eye_from_rendered_board_images_recovers_the_mount() {
-    use calib::hand_eye::perturb;
     use calib::hand_eye_capture::{
-        load_robot_poses, robot_poses_for, turned_about_the_view_axis, views_from_calibration,
+        load_robot_poses, reported_robot_poses, turned_about_the_view_axis, views_from_calibration,
         write_robot_poses, RobotMount,
     };
     use calib::solve::SolveOptions;
@@ -261,11 +260,7 @@ fn hand_eye_from_rendered_board_images_recovers_the_mount() {
         seed,
         &PoseRanges::default(),
     ));
-    let reported: Vec<Isometry3<f64>> = robot_poses_for(&rig, &mount, &poses)
-        .iter()
-        .enumerate()
-        .map(|(i, f)| perturb(f, &ROBOT, seed, i as u64, 0x51))
-        .collect();
+    let reported = reported_robot_poses(&rig, &mount, &poses, &ROBOT, seed);
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("capture");
     let params = SimParams {

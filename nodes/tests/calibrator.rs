@@ -199,6 +199,15 @@ fn too_few_views_at_the_timeout_give_up_saying_how_many() {
     .unwrap()
     .to_string();
     assert!(e.contains("min_views"), "{e}");
+    let e = Calibrator::new(CalibratorParams {
+        rig_file: tmp.path().join("no_such_rig.yaml").display().to_string(),
+        output_dir: tmp.path().join("cal3").display().to_string(),
+        ..CalibratorParams::default()
+    })
+    .err()
+    .unwrap()
+    .to_string();
+    assert!(e.contains("rig_file"), "{e}");
 }
 
 /// Over DDS: the node's binary subscribes to the cameras' topics; the test

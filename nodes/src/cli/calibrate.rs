@@ -138,7 +138,7 @@ fn capture(a: CaptureArgs) -> anyhow::Result<()> {
         .robot_mounted
         .then(|| super::hand_eye::noise(a.robot_noise_mm, a.robot_noise_deg, "--robot-noise"))
         .transpose()?;
-    if a.robot_mounted {
+    if robot_noise.is_some() {
         poses = calib::hand_eye_capture::turned_about_the_view_axis(&poses);
     }
     eprintln!(

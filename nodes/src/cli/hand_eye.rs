@@ -6,10 +6,10 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use calib::hand_eye::{
-    outline, perturb, simulate_views, solve_hand_eye, HandEyeView, PoseNoise, PoseRt, ViewsFile,
+    outline, simulate_views, solve_hand_eye, HandEyeView, PoseNoise, PoseRt, ViewsFile,
 };
 use calib::hand_eye_capture::{
-    load_robot_poses, robot_poses_for, views_from_calibration, write_robot_poses, RobotMount,
+    load_robot_poses, reported_robot_poses, views_from_calibration, write_robot_poses, RobotMount,
 };
 use clap::Args;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
@@ -132,11 +132,7 @@ pub(super) fn write_robot_capture(
         flange_from_camera: x,
         base_from_board: y,
     };
-    let reported: Vec<Isometry3<f64>> = robot_poses_for(rig, &mount, rig_from_board)
-        .iter()
-        .enumerate()
-        .map(|(i, f)| perturb(f, noise, seed, i as u64, 0x51))
-        .collect();
+    let reported = reported_robot_poses(rig, &mount, rig_from_board, noise, seed);
     let path = write_robot_poses(dir, &reported)?;
     let truth = dir.join("truth/hand_eye.json");
     let t = serde_json::json!({

@@ -110,6 +110,8 @@ pub enum Outcome {
 pub struct Calibrator {
     pub params: CalibratorParams,
     board: Board,
+    /// `rig_file`'s rig, loaded at start (`None`: Table 1 scaled to the images).
+    nominal: Option<Rig>,
     detect: DetectOptions,
     /// The folder of the views (created at the first view taken).
     dir: PathBuf,
@@ -148,8 +150,13 @@ impl Calibrator {
                 "a folder for the views is needed",
             ));
         }
+        let nominal = (!params.rig_file.is_empty())
+            .then(|| load_rig(Path::new(&params.rig_file)))
+            .transpose()
+            .map_err(|e| NodeError::param("rig_file", e.to_string()))?;
         let dir = free_dir(Path::new(&params.output_dir), NODE);
         Ok(Calibrator {
+            nominal,
             detect: DetectOptions {
                 max_edge_sigma_px: params.max_blur_px,
                 min_corners: params.min_corners as usize,
@@ -234,20 +241,16 @@ impl Calibrator {
             .map(|(k, _)| *k);
         let mut considered = false;
         if let Some(k) = newest {
-            let older: Vec<i64> = self.pending.range(..=k).map(|(k, _)| *k).collect();
-            let mut pair = None;
-            for o in older {
-                if let Some(p) = self.pending.remove(&o) {
-                    if o == k {
-                        pair = Some(p);
-                    } else {
-                        self.drops.drop(
-                            NODE,
-                            "superseded by a newer pair",
-                            "the stream outran the board detection",
-                        );
-                    }
-                }
+            // The newest complete pair, and every older one it supersedes.
+            let newer = self.pending.split_off(&(k + 1));
+            let mut older = std::mem::replace(&mut self.pending, newer);
+            let pair = older.remove(&k);
+            for _ in older {
+                self.drops.drop(
+                    NODE,
+                    "superseded by a newer pair",
+                    "the stream outran the board detection",
+                );
             }
             if let Some((Some(l), Some(r))) = pair {
                 considered = true;
@@ -317,13 +320,7 @@ impl Calibrator {
             }
         }
         let dl = detect(&gl, &self.board, &self.detect).map_err(|e| format!("left: {e}"))?;
-        let dr = detect(&gr, &self.board, &self.detect).map_err(|e| format!("right: {e}"))?;
-        let corners: Vec<(usize, [f64; 2])> = dl
-            .corner_ids
-            .iter()
-            .copied()
-            .zip(dl.corners_px.iter().copied())
-            .collect();
+        // Before the right image's detection: a board held still costs one.
         if let Some(moved) = self.least_move_px(&dl) {
             if moved < self.params.min_move_px {
                 return Err(format!(
@@ -332,6 +329,13 @@ impl Calibrator {
                 ));
             }
         }
+        let dr = detect(&gr, &self.board, &self.detect).map_err(|e| format!("right: {e}"))?;
+        let corners: Vec<(usize, [f64; 2])> = dl
+            .corner_ids
+            .iter()
+            .copied()
+            .zip(dl.corners_px.iter().copied())
+            .collect();
         let v = self.taken.len();
         let (ln, rn) = image_names(v);
         std::fs::create_dir_all(&self.dir)
@@ -397,12 +401,10 @@ impl Calibrator {
         let Some((w, h)) = self.size else {
             return Err("no views taken".into());
         };
-        let nominal = if self.params.rig_file.is_empty() {
+        let nominal = self.nominal.clone().unwrap_or_else(|| {
             let t = Rig::table1();
             t.scaled(w as f64 / t.left.width_px as f64)
-        } else {
-            load_rig(Path::new(&self.params.rig_file)).map_err(|e| format!("rig_file: {e}"))?
-        };
+        });
         if (nominal.left.width_px, nominal.left.height_px) != (w, h) {
             return Err(format!(
                 "rig_file is for {}×{} px images, the cameras send {w}×{h} px",

@@ -24,8 +24,6 @@ use msgs::rosgraph_msgs::Clock;
 
 use super::NodeError;
 
-pub use super::params::USE_SIM_TIME;
-
 /// The latest `/clock` time, shared between the thread that reads `/clock` and
 /// the node's loops.
 #[derive(Debug, Default)]

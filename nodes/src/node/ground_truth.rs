@@ -254,10 +254,7 @@ mod tests {
         feed(&mut book, &outs[..1]);
         assert!(book.take(5).is_none(), "no mesh came");
         for k in 0..10 {
-            feed(
-                &mut book,
-                &messages(&flow(), &mesh(), header(100 + k)).unwrap(),
-            );
+            feed(&mut book, &messages(&flow(), &mesh(), header(100 + k)).unwrap());
         }
         assert_eq!(book.len(), GroundTruthBook::CAP);
         assert!(book.take(100).is_none(), "the oldest went first");
@@ -272,10 +269,7 @@ mod tests {
         assert!(for_scan(&mut book, 7, &named).is_none(), "an empty folder");
         std::fs::write(dir.path().join("B.exr"), b"").unwrap();
         std::fs::write(dir.path().join("mesh.ply"), b"").unwrap();
-        assert!(matches!(
-            for_scan(&mut book, 7, &named),
-            Some(GroundTruth::Folder(_))
-        ));
+        assert!(matches!(for_scan(&mut book, 7, &named), Some(GroundTruth::Folder(_))));
         feed(&mut book, &messages(&flow(), &mesh(), header(7)).unwrap());
         assert!(matches!(
             for_scan(&mut book, 7, &named),
@@ -286,18 +280,9 @@ mod tests {
 
     #[test]
     fn the_mode_parses_its_three_choices() {
-        assert_eq!(
-            GroundTruthMode::parse("topics").unwrap(),
-            GroundTruthMode::Topics
-        );
-        assert_eq!(
-            GroundTruthMode::parse("folder").unwrap(),
-            GroundTruthMode::Folder
-        );
-        assert_eq!(
-            GroundTruthMode::parse("none").unwrap(),
-            GroundTruthMode::None
-        );
+        assert_eq!(GroundTruthMode::parse("topics").unwrap(), GroundTruthMode::Topics);
+        assert_eq!(GroundTruthMode::parse("folder").unwrap(), GroundTruthMode::Folder);
+        assert_eq!(GroundTruthMode::parse("none").unwrap(), GroundTruthMode::None);
         assert!(GroundTruthMode::parse("file").is_err());
     }
 }

@@ -2,11 +2,12 @@
 //!
 //! **Steps** (no DDS: tests drive them directly): `stereo_capture`,
 //! `line_matcher`, `gan_refiner`, `mesh_publisher`, `inspector`, `calibrator`,
-//! `bag_recorder`, `bag_player`, with `chain` (the container's in-process hand-off), `ground_truth`,
-//! `input_deadlines`, `lifecycle`, `scan_ledger`, `sim_scene`; and what they share:
-//! each node's parameters ([`params`]: the struct, YAML, `--help`),
-//! outgoing messages ([`Out`], [`Msg`]), topic names ([`topics`]), their QoS table
-//! ([`qos`]), the message types by name ([`msg_types`]), drop counters ([`Drops`]).
+//! `bag_recorder`, `bag_player`, with `chain` (the container's in-process
+//! hand-off), `ground_truth`, `input_deadlines`, `lifecycle`, `scan_ledger`,
+//! `sim_scene`; and what they share: each node's parameters ([`params`]: the
+//! struct, YAML, `--help`), outgoing messages ([`Out`], [`Msg`]), topic names
+//! ([`topics`]), their QoS table ([`qos`]), the message types by name
+//! ([`msg_types`]), drop counters ([`Drops`]).
 //! A step's inputs are `on_*` calls with a message (and, where it stamps
 //! anything, the current time); its outputs are [`Out`] values.
 //!

@@ -23,7 +23,7 @@ use super::NodeError;
 
 /// `use_sim_time`, which every rclcpp node has (see [`super::clock`]): listed
 /// with the value the node started with; read only (the clock is chosen at start).
-pub use super::clock::USE_SIM_TIME;
+pub use super::params::USE_SIM_TIME;
 /// `managed`, listed after `use_sim_time` (read only: a node is managed or not
 /// from its start, [`super::ros::MANAGED_PARAM`]).
 pub use super::ros::MANAGED_PARAM as MANAGED;

@@ -235,15 +235,11 @@ fn read_bag_scans(path: &Path) -> Result<(Rig, Vec<BagScan>), NodeError> {
             }
         } else if let Some((s, tex, frames)) = open.as_mut() {
             if ends(&name, topics::GT_FLOW) {
-                s.truth.push(Out::new(
-                    topics::GT_FLOW,
-                    Msg::Image(bag.decode(m).map_err(d)?),
-                ));
+                s.truth
+                    .push(Out::new(topics::GT_FLOW, Msg::Image(bag.decode(m).map_err(d)?)));
             } else if ends(&name, topics::GT_MESH) {
-                s.truth.push(Out::new(
-                    topics::GT_MESH,
-                    Msg::Marker(bag.decode(m).map_err(d)?),
-                ));
+                s.truth
+                    .push(Out::new(topics::GT_MESH, Msg::Marker(bag.decode(m).map_err(d)?)));
             } else if let Some(i) = [topics::LEFT_TEXTURE, topics::RIGHT_TEXTURE]
                 .iter()
                 .position(|t| ends(&name, t))
@@ -440,15 +436,13 @@ impl Capture {
                 }
                 Some(Box::new(est))
             }
-            (_, _) => {
-                return Err(NodeError::param(
-                    "calibration_file",
-                    format!(
+            (_, _) => return Err(NodeError::param(
+                "calibration_file",
+                format!(
                     "applies to source sim; source {} announces the rig its frames were taken with",
                     params.source
                 ),
-                ))
-            }
+            )),
         };
         let ground_truth = GroundTruthMode::parse(&params.ground_truth)?;
         if ground_truth == GroundTruthMode::Folder
@@ -461,10 +455,7 @@ impl Capture {
             ));
         }
         let first_id = next_free_id(&params.output_dir, &params.scan_id_prefix);
-        let run_id = params
-            .output_dir
-            .is_empty()
-            .then(|| run_id(chrono::Utc::now()));
+        let run_id = params.output_dir.is_empty().then(|| run_id(chrono::Utc::now()));
         Ok(Capture {
             params,
             source,
@@ -707,11 +698,7 @@ impl Capture {
                     GroundTruthMode::Topics => ground_truth::sim_messages(scan, gt_header)?,
                     _ => Vec::new(),
                 };
-                (
-                    [scan.texture(Side::Left), scan.texture(Side::Right)],
-                    dir,
-                    truth,
-                )
+                ([scan.texture(Side::Left), scan.texture(Side::Right)], dir, truth)
             }
             Source::Dataset { dir, .. } => {
                 let t: [RgbImage; 2] = [
