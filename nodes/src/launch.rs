@@ -58,7 +58,7 @@ pub fn command_for(
     }
     let mut c = Command::new(exe);
     if n.lifecycle {
-        c.arg(crate::node::ros::MANAGED_FLAG);
+        c.arg(crate::node::node_args::MANAGED_FLAG);
     }
     c.arg("--name").arg(&name);
     if let Some(ns) = &n.namespace {
@@ -239,7 +239,7 @@ fn node_params<P: crate::node::params::NodeParams>(
             }
         }
     }
-    load_skipping(&name, &files, &values, &[crate::node::ros::MANAGED_PARAM]).ok()
+    load_skipping(&name, &files, &values, &[crate::node::node_args::MANAGED_PARAM]).ok()
 }
 
 /// The `rerun_bridge` entry of `--rerun[=SINK]`: in the namespace of the file's

@@ -2,7 +2,8 @@
 //!
 //! - [`node`]: one module per node — a parameter struct and a pure step function
 //!   (messages in, messages out, time passed in, no DDS) that tests drive directly —
-//!   plus [`node::ros`], the ros2-client runtime the node executables share.
+//!   plus the ros2-client runtime the node executables share ([`node::ros`],
+//!   [`node::dds`], …) and their command line ([`node::node_args`]).
 //! - [`launch`]: `linematch launch FILE`, starting the nodes as processes from a
 //!   ROS-2-YAML-launch-shaped file.
 

@@ -8,7 +8,7 @@ use linematch_nodes::node::bag_player::{Player, PlayerParams};
 use linematch_nodes::node::bag_recorder::{
     recorded_topics, Recorder, RecorderParams, SUITE_TOPICS,
 };
-use linematch_nodes::node::ros::resolve;
+use linematch_nodes::node::dds::resolve;
 use linematch_nodes::node::stereo_capture::{Capture, CaptureParams};
 use linematch_nodes::node::Out;
 use msgs::builtin_interfaces::Time;

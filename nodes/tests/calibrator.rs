@@ -216,7 +216,7 @@ fn too_few_views_at_the_timeout_give_up_saying_how_many() {
 /// for the node's subscriptions to match, 120 s for it to exit.
 #[test]
 fn the_calibrator_node_collects_views_over_dds_and_writes_the_rig() {
-    use linematch_nodes::node::ros::{qos_for, topic_name};
+    use linematch_nodes::node::dds::{qos_for, topic_name};
     use linematch_nodes::node::topics;
     use msgs::RosMessage;
     use ros2_client::{Context, ContextOptions, NodeName, NodeOptions};

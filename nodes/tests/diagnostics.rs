@@ -28,7 +28,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use linematch_nodes::node::ros::qos_for;
+use linematch_nodes::node::dds::qos_for;
 use linematch_nodes::node::topics;
 use msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus};
 use msgs::RosMessage;

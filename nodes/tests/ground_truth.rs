@@ -14,7 +14,7 @@ use linematch_nodes::node::chain::Chain;
 use linematch_nodes::node::gan_refiner::{GanRefiner, RefinerParams};
 use linematch_nodes::node::line_matcher::{LineMatcher, MatcherParams};
 use linematch_nodes::node::mesh_publisher::{MeshParamsNode, MeshPublisher};
-use linematch_nodes::node::ros::resolve;
+use linematch_nodes::node::dds::resolve;
 use linematch_nodes::node::stereo_capture::{run_id, scan_id, Capture, CaptureParams};
 use linematch_nodes::node::{topics, Msg, Out};
 use msgs::builtin_interfaces::Time;
@@ -340,7 +340,7 @@ fn a_restarted_capture_never_reuses_a_scan_id() {
 /// a second; the margin is for a loaded 2-core machine).
 #[test]
 fn a_ground_truth_reader_that_matches_after_start_still_gets_the_truth() {
-    use linematch_nodes::node::ros::qos_for;
+    use linematch_nodes::node::dds::qos_for;
     use msgs::sensor_msgs::Image;
     use msgs::RosMessage;
     use ros2_client::{Context, ContextOptions, Name, NodeName, NodeOptions};

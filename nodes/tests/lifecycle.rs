@@ -217,7 +217,7 @@ fn a_failing_configure_goes_through_errorprocessing_to_unconfigured() {
 /// once deactivated.
 #[test]
 fn gan_refiner_processes_only_while_active() {
-    use linematch_nodes::node::ros::{qos_for, topic_name};
+    use linematch_nodes::node::dds::{qos_for, topic_name};
     use linematch_nodes::node::topics;
 
     let dom = (190 + std::process::id() % 10) as u16;
@@ -376,7 +376,7 @@ fn gan_refiner_processes_only_while_active() {
 #[test]
 fn stereo_capture_scans_only_while_active_and_a_deactivate_aborts_the_scan() {
     use linematch_nodes::node::capture_loop::DEACTIVATED;
-    use linematch_nodes::node::ros::{qos_for, topic_name};
+    use linematch_nodes::node::dds::{qos_for, topic_name};
     use linematch_nodes::node::topics;
     use msgs::linematch_msgs::ScanEvent;
 

@@ -63,7 +63,7 @@ fn flow(sec: i32) -> Image {
 
 #[test]
 fn an_autostarted_lifecycle_node_becomes_active_and_refines() {
-    use linematch_nodes::node::ros::{qos_for, topic_name};
+    use linematch_nodes::node::dds::{qos_for, topic_name};
     use linematch_nodes::node::topics;
     let dir = tempfile::tempdir().unwrap();
     let dom = domain(1);

@@ -106,7 +106,7 @@ fn mesh_publisher_meshes_only_once_active_and_goes_down_cleanly() {
 /// complete MCAP holding the same messages).
 #[test]
 fn bag_recorder_keeps_what_it_recorded_across_deactivate_and_closes_on_cleanup() {
-    use linematch_nodes::node::ros::{qos_for, topic_name};
+    use linematch_nodes::node::dds::{qos_for, topic_name};
     use linematch_nodes::node::topics;
     use msgs::sensor_msgs::Image;
     let tmp = tempfile::tempdir().unwrap();
@@ -211,7 +211,7 @@ fn bag_recorder_keeps_what_it_recorded_across_deactivate_and_closes_on_cleanup()
 /// paused (no message skipped), and the player exits 0 when the bag is done.
 #[test]
 fn bag_player_plays_only_while_active_and_resumes_after_a_pause() {
-    use linematch_nodes::node::ros::{qos_for, topic_name};
+    use linematch_nodes::node::dds::{qos_for, topic_name};
     use linematch_nodes::node::topics;
     use msgs::sensor_msgs::Image;
     let dom = domain(3);
@@ -290,7 +290,7 @@ fn bag_player_plays_only_while_active_and_resumes_after_a_pause() {
 /// then deactivate, cleanup, shutdown.
 #[test]
 fn inspector_gives_a_verdict_once_active_and_goes_down_cleanly() {
-    use linematch_nodes::node::ros::{qos_for, topic_name};
+    use linematch_nodes::node::dds::{qos_for, topic_name};
     use linematch_nodes::node::topics;
     use msgs::linematch_msgs::InspectionVerdict;
     let out = tempfile::tempdir().unwrap();

@@ -403,7 +403,7 @@ fn a_complete_before_the_last_pairs_waits_for_them() {
 
 #[test]
 fn a_kernel_receive_limit_below_the_dds_request_is_warned_about() {
-    use linematch_nodes::node::ros::{socket_buffer_warning, DDS_RECEIVE_BUFFER_BYTES};
+    use linematch_nodes::node::dds::{socket_buffer_warning, DDS_RECEIVE_BUFFER_BYTES};
     // The threshold is what RustDDS asks for (8 MiB); Linux grants at most rmem_max.
     let w = socket_buffer_warning(Some(4_194_304)).unwrap();
     assert!(

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use linematch_nodes::node::ros::EXIT_ACK_WAIT;
+use linematch_nodes::node::dds::EXIT_ACK_WAIT;
 
 fn bin(n: &str) -> PathBuf {
     Path::new(env!("CARGO_BIN_EXE_linematch")).with_file_name(n)

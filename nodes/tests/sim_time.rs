@@ -26,7 +26,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use linematch_nodes::node::ros::qos_for;
+use linematch_nodes::node::dds::qos_for;
 use linematch_nodes::node::topics;
 use msgs::builtin_interfaces::Time;
 use msgs::diagnostic_msgs::DiagnosticArray;

@@ -11,11 +11,13 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use linematch_nodes::node::bag_player::{Player, PlayerParams};
+use linematch_nodes::node::dds::exit_code;
+use linematch_nodes::node::dds::qos_from_desc;
 use linematch_nodes::node::lifecycle_services::LifecycleServices;
 use linematch_nodes::node::managed::{self, state_kv, ManagedNode, Round};
 use linematch_nodes::node::params::NodeParams;
-use linematch_nodes::node::raw::{publisher_raw, publisher_raw_acked, qos_from_desc, RawPublisher};
-use linematch_nodes::node::ros::{exit_code, RosNode};
+use linematch_nodes::node::raw::{publisher_raw, publisher_raw_acked, RawPublisher};
+use linematch_nodes::node::ros::RosNode;
 use linematch_nodes::node::{topics, NodeError};
 use msgs::builtin_interfaces::Time;
 use msgs::diagnostic_msgs::KeyValue;

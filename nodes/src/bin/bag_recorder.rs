@@ -10,11 +10,13 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use linematch_nodes::node::bag_recorder::{recorded_topics, Recorder, RecorderParams};
+use linematch_nodes::node::dds::exit_code;
+use linematch_nodes::node::dds::qos_from_desc;
 use linematch_nodes::node::lifecycle_services::LifecycleServices;
 use linematch_nodes::node::managed::{self, state_kv, ManagedNode, Round};
 use linematch_nodes::node::params::NodeParams;
-use linematch_nodes::node::raw::{qos_from_desc, subscribe_raw, RawSubscription};
-use linematch_nodes::node::ros::{exit_code, RosNode};
+use linematch_nodes::node::raw::{subscribe_raw, RawSubscription};
+use linematch_nodes::node::ros::RosNode;
 use linematch_nodes::node::NodeError;
 use msgs::diagnostic_msgs::{DiagnosticStatus, KeyValue};
 use ros2_client::dds::rustdds::mio1::event::Source;

@@ -8,10 +8,11 @@
 use std::process::ExitCode;
 
 use linematch_nodes::node::calibrator::{Calibrator, CalibratorParams, Outcome};
+use linematch_nodes::node::dds::{exit_code, take_all};
 use linematch_nodes::node::lifecycle_services::{LifecycleServices, STATE_KEY};
 use linematch_nodes::node::managed::{self, ManagedNode, Round};
 use linematch_nodes::node::params::NodeParams;
-use linematch_nodes::node::ros::{exit_code, take_all, RosNode};
+use linematch_nodes::node::ros::RosNode;
 use linematch_nodes::node::{topics, NodeError};
 use msgs::diagnostic_msgs::KeyValue;
 use msgs::sensor_msgs::Image;

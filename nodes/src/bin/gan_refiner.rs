@@ -6,11 +6,12 @@
 
 use std::process::ExitCode;
 
+use linematch_nodes::node::dds::{exit_code, take_all};
 use linematch_nodes::node::gan_refiner::{GanRefiner, RefinerParams};
 use linematch_nodes::node::lifecycle_services::LifecycleServices;
 use linematch_nodes::node::managed::{self, state_kv, ManagedNode, Round};
 use linematch_nodes::node::params::NodeParams;
-use linematch_nodes::node::ros::{exit_code, take_all, RosNode};
+use linematch_nodes::node::ros::RosNode;
 use linematch_nodes::node::{topics, Msg, NodeError};
 use msgs::diagnostic_msgs::KeyValue;
 use msgs::linematch_msgs::ScanEvent;

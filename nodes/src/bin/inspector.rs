@@ -8,12 +8,13 @@
 
 use std::process::ExitCode;
 
+use linematch_nodes::node::dds::{exit_code, take_all};
 use linematch_nodes::node::inspector::{Inspector, InspectorParams};
 use linematch_nodes::node::lifecycle_services::{LifecycleServices, STATE_KEY};
 use linematch_nodes::node::managed::{self, ManagedNode, Round};
 use linematch_nodes::node::params::NodeParams;
 use linematch_nodes::node::rig_subs::RigSubs;
-use linematch_nodes::node::ros::{exit_code, take_all, RosNode};
+use linematch_nodes::node::ros::RosNode;
 use linematch_nodes::node::{topics, Msg, NodeError};
 use msgs::diagnostic_msgs::KeyValue;
 use msgs::linematch_msgs::ScanEvent;

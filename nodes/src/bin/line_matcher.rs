@@ -8,12 +8,13 @@
 
 use std::process::ExitCode;
 
+use linematch_nodes::node::dds::{exit_code, take_all, take_all_stamped};
 use linematch_nodes::node::lifecycle_services::LifecycleServices;
 use linematch_nodes::node::line_matcher::{LineMatcher, MatcherParams};
 use linematch_nodes::node::managed::{self, state_kv, ManagedNode, Round};
 use linematch_nodes::node::params::NodeParams;
 use linematch_nodes::node::rig_subs::RigSubs;
-use linematch_nodes::node::ros::{exit_code, take_all, take_all_stamped, RosNode};
+use linematch_nodes::node::ros::RosNode;
 use linematch_nodes::node::{topics, Msg, NodeError};
 use msgs::builtin_interfaces::Time;
 use msgs::diagnostic_msgs::KeyValue;

@@ -7,8 +7,10 @@ use std::process::ExitCode;
 use clap::{CommandFactory, FromArgMatches};
 use linematch_nodes::node::capture_loop::run_capture;
 use linematch_nodes::node::container::{self, ContainerParams};
+use linematch_nodes::node::dds::exit_code;
+use linematch_nodes::node::node_args::{load_params, NodeArgs};
 use linematch_nodes::node::params::{self, NodeParams};
-use linematch_nodes::node::ros::{exit_code, load_params, NodeArgs, RosNode};
+use linematch_nodes::node::ros::RosNode;
 use linematch_nodes::node::stereo_capture::{Capture, CaptureParams};
 use linematch_nodes::node::NodeError;
 
@@ -23,7 +25,7 @@ fn run() -> Result<(), NodeError> {
         .name(ContainerParams::NODE)
         .about("The scanner's nodes composed in one process, with in-memory hand-off")
         .after_help(help);
-    let argv = linematch_nodes::node::ros::ros_args_to_ours(std::env::args().collect())?;
+    let argv = linematch_nodes::node::node_args::ros_args_to_ours(std::env::args().collect())?;
     let args = NodeArgs::from_arg_matches(&cmd.get_matches_from(argv))
         .map_err(|e| NodeError::param("arguments", e.to_string()))?;
     if args.print_params {

@@ -8,11 +8,12 @@
 use std::process::ExitCode;
 
 use linematch_nodes::node::capture_loop::{run_capture, run_capture_while, DdsSink};
+use linematch_nodes::node::dds::exit_code;
 use linematch_nodes::node::lifecycle::{CallbackReturn, State};
 use linematch_nodes::node::lifecycle_services::LifecycleServices;
 use linematch_nodes::node::managed::{self, ManagedNode, Round};
 use linematch_nodes::node::params::NodeParams;
-use linematch_nodes::node::ros::{exit_code, RosNode};
+use linematch_nodes::node::ros::RosNode;
 use linematch_nodes::node::stereo_capture::{Capture, CaptureParams};
 use linematch_nodes::node::NodeError;
 

@@ -17,7 +17,7 @@ use msgs::std_msgs::Header;
 use msgs::RosMessage;
 use ros2_client::{Context, ContextOptions, Node, NodeName, NodeOptions, Publisher, Subscription};
 
-use linematch_nodes::node::ros::{qos_for, topic_name};
+use linematch_nodes::node::dds::{qos_for, topic_name};
 use linematch_nodes::node::topics;
 use linematch_nodes::node::wake::{Wake, IDLE_WAIT};
 
@@ -195,7 +195,7 @@ pub fn run(a: BenchProductsArgs) -> anyhow::Result<()> {
         "products benchmark: {} products of {mb:.1} MB ({}x{} 32FC2, QoS of flow/rough) every {} s between two participants; beside them full-size frame pairs at {} pairs/s into the sending participant (QoS of image_raw)",
         a.products, a.width, a.height, a.period_s, a.fps
     );
-    println!("  {}", linematch_nodes::node::ros::socket_limit_line());
+    println!("  {}", linematch_nodes::node::dds::socket_limit_line());
     for (label, fps) in [("no frames", 0.0), ("with frames", a.fps)] {
         let (d, frames) = run_once(&a, fps)?;
         let got: Vec<f64> = d.iter().flatten().copied().collect();

@@ -20,7 +20,7 @@ use msgs::RosMessage;
 use ros2_client::{Context, ContextOptions, NodeName, NodeOptions, Subscription};
 
 use linematch_nodes::launch::{run_with, LaunchOptions};
-use linematch_nodes::node::ros::{qos_for, topic_name};
+use linematch_nodes::node::dds::{qos_for, topic_name};
 use linematch_nodes::node::topics;
 use linematch_nodes::node::wake::{Wake, IDLE_WAIT};
 
@@ -201,7 +201,7 @@ pub fn run(a: BenchSuiteArgs) -> anyhow::Result<()> {
         a.domain,
         a.launch.display()
     );
-    println!("  {}", linematch_nodes::node::ros::socket_limit_line());
+    println!("  {}", linematch_nodes::node::dds::socket_limit_line());
     let started = Instant::now();
     let mut scans: Vec<ScanSeen> = Vec::new();
     // COMPLETE seen, mesh not yet: the next mesh is the oldest of these.

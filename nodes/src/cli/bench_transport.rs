@@ -19,7 +19,7 @@ use msgs::std_msgs::Header;
 use msgs::RosMessage;
 use ros2_client::{Context, ContextOptions, NodeName, NodeOptions};
 
-use linematch_nodes::node::ros::{qos_for, topic_name};
+use linematch_nodes::node::dds::{qos_for, topic_name};
 use linematch_nodes::node::topics;
 
 #[derive(Args, Debug)]
@@ -71,7 +71,7 @@ pub fn run(a: BenchTransportArgs) -> anyhow::Result<()> {
         "  memcpy of a frame, one core: {memcpy_fps:.0} frames/s ({:.1} GB/s)",
         memcpy_fps * frame as f64 / 1e9
     );
-    println!("  {}", linematch_nodes::node::ros::socket_limit_line());
+    println!("  {}", linematch_nodes::node::dds::socket_limit_line());
     println!(
         "  {:>8} {:>8} {:>10} {:>8} {:>10} {:>10} {:>10} {:>10} {:>11}",
         "pairs/s",

@@ -12,7 +12,7 @@ use msgs::{RosAction, RosService};
 use ros2_client::action::{ActionClientQosPolicies, GoalStatusEnum};
 use ros2_client::{Context, ContextOptions, Name, NodeName, NodeOptions};
 
-use linematch_nodes::node::ros::{scan_action_topic_qos, service_mapping, service_qos};
+use linematch_nodes::node::dds::{scan_action_topic_qos, service_mapping, service_qos};
 
 #[derive(Subcommand, Debug)]
 pub enum RequestCommand {
@@ -60,7 +60,7 @@ impl Caller {
     fn new(t: &TargetArgs) -> anyhow::Result<Caller> {
         let domain = match t.domain_id {
             Some(d) => d,
-            None => linematch_nodes::node::ros::domain_id()?,
+            None => linematch_nodes::node::dds::domain_id()?,
         };
         let ctx = Context::with_options(ContextOptions::new().domain_id(domain))
             .map_err(|e| anyhow::anyhow!("DDS context: {e:?}"))?;

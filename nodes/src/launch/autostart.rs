@@ -27,7 +27,7 @@ use msgs::lifecycle_msgs::{
 use msgs::RosService;
 use ros2_client::{Client, Context, ContextOptions, Message, Name, NodeName, NodeOptions};
 
-use crate::node::ros::{service_mapping_for, service_qos};
+use crate::node::dds::{service_mapping_for, service_qos};
 
 /// The default of `linematch launch --autostart-timeout`: how long the launcher
 /// waits for a node's lifecycle services and for each transition.

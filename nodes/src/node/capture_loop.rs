@@ -13,7 +13,8 @@ use ros2_client::builtin_interfaces::Time as RosTime;
 use ros2_client::Subscription;
 
 use super::matcher_end::{CapturedScan, EndWait, MatcherEnds, Waited};
-use super::ros::{take_all, CaptureServer, RosNode};
+use super::dds::take_all;
+use super::ros::{CaptureServer, RosNode};
 use super::scan_action::ScanActionPort;
 use super::stereo_capture::{Capture, CaptureParams};
 use super::{topics, Drops, Msg, NodeError, Out};

@@ -36,7 +36,8 @@ use super::inspector::{Inspector, InspectorParams};
 use super::line_matcher::{LineMatcher, MatcherParams};
 use super::mesh_publisher::{MeshParamsNode, MeshPublisher};
 use super::params::{NodeParams, ParamSpec, Range};
-use super::ros::{NodeArgs, RosNode};
+use super::node_args::NodeArgs;
+use super::ros::RosNode;
 use super::wake::IDLE_WAIT;
 use super::{topics, Msg, NodeError, Out};
 
@@ -199,7 +200,7 @@ pub fn own_args(args: &NodeArgs) -> Result<NodeArgs, NodeError> {
 /// Loads hosted node `P`'s parameters from `args`.
 pub fn load_hosted<P: NodeParams>(args: &NodeArgs) -> Result<(NodeArgs, P), NodeError> {
     let a = hosted_args(args, P::NODE);
-    let p = super::ros::load_params::<P>(&a)?;
+    let p = super::node_args::load_params::<P>(&a)?;
     Ok((a, p))
 }
 
@@ -424,10 +425,10 @@ pub fn run_chain(
         }
     };
     for ros in [&ros_m, &ros_r, &ros_mesh] {
-        ros.wait_acknowledged(super::ros::EXIT_ACK_WAIT);
+        ros.wait_acknowledged(super::dds::EXIT_ACK_WAIT);
     }
     if let Some((_, ros_i)) = &inspector {
-        ros_i.wait_acknowledged(super::ros::EXIT_ACK_WAIT);
+        ros_i.wait_acknowledged(super::dds::EXIT_ACK_WAIT);
     }
     let linger = pm.linger_s.max(pr.linger_s).max(pmesh.linger_s);
     ros_mesh.pause_serving(linger, || {});

@@ -12,7 +12,8 @@ use ros2_client::dds::rustdds::mio1::event::Source;
 use ros2_client::Subscription;
 
 use super::mesh_publisher::MeshPublisher;
-use super::ros::{take_all, RosNode};
+use super::dds::take_all;
+use super::ros::RosNode;
 use super::{topics, NodeError};
 
 /// Subscriptions of `ground_truth/flow` and `ground_truth/mesh` (reliable, as

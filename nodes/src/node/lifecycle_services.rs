@@ -28,7 +28,8 @@ use ros2_client::{Publisher, QosProfile, Server};
 
 use super::lifecycle::{Available, Callback, CallbackReturn, State, StateMachine, Step};
 use super::param_services::answer;
-use super::ros::{service_mapping, service_qos, RosNode};
+use super::dds::{service_mapping, service_qos};
+use super::ros::RosNode;
 use super::NodeError;
 
 /// The lifecycle services and `~/transition_event` of one node.
@@ -126,7 +127,7 @@ impl LifecycleServices {
         let transitions = server!("get_available_transitions", lm::GetAvailableTransitions);
         let graph = server!("get_transition_graph", lm::GetAvailableTransitions);
         let name = ros.private_name("transition_event")?;
-        let topic = super::ros::create_topic::<TransitionEvent>(
+        let topic = super::dds::create_topic::<TransitionEvent>(
             &ros.node,
             &ros.participant(),
             &name,

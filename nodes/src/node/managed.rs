@@ -29,7 +29,8 @@ use ros2_client::dds::rustdds::mio1::event::Source;
 use super::lifecycle::{Callback, CallbackReturn, State};
 use super::lifecycle_services::{idle_status, LifecycleServices, STATE_KEY};
 use super::params::NodeParams;
-use super::ros::{parse_managed_args, RosNode};
+use super::node_args::parse_managed_args;
+use super::ros::RosNode;
 use super::wake::{Wake, IDLE_WAIT};
 use super::NodeError;
 

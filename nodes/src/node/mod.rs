@@ -7,16 +7,20 @@
 //! `sim_scene`; and what they share: each node's parameters ([`params`]: the
 //! struct, YAML, `--help`), outgoing messages ([`Out`], [`Msg`]), topic names
 //! ([`topics`]), their QoS table ([`qos`]), the message types by name
-//! ([`msg_types`]), drop counters ([`Drops`]).
+//! ([`msg_types`]), the executables' command line ([`node_args`]), drop
+//! counters ([`Drops`]).
 //! A step's inputs are `on_*` calls with a message (and, where it stamps
 //! anything, the current time); its outputs are [`Out`] values.
 //!
-//! **DDS runtime** (ros2-client): [`ros`] (participants, typed publishers,
-//! services), [`raw`] (topics of run-time types), [`param_services`] and
+//! **DDS runtime** (ros2-client): [`dds`] (names, QoS, typed topics, service
+//! mappings: the base, importing no other runtime module), [`ros`] (a running
+//! node: participant, typed publishers, services), [`raw`] (topics of run-time
+//! types), [`param_services`] and
 //! [`param_table`], [`lifecycle_services`], [`managed`], [`scan_action`],
 //! [`matcher_end`], [`capture_loop`], [`container`], [`clock`], [`diagnostics`],
 //! [`ground_truth_subs`], [`rig_subs`], [`wake`].
-//! Imports run one way: the runtime uses the steps, never the reverse.
+//! Imports run one way: the runtime uses the steps, never the reverse; and
+//! inside the runtime no two modules import each other, even by way of others.
 
 /// The message types the nodes publish, written once: each `Variant(Type)` of
 /// [`Msg`]. `suite_messages!(m)` hands the list to the macro `m`; [`Msg`] with
@@ -45,6 +49,7 @@ pub mod capture_loop;
 pub mod chain;
 pub mod clock;
 pub mod container;
+pub mod dds;
 pub mod diagnostics;
 pub mod gan_refiner;
 pub mod ground_truth;
@@ -57,6 +62,7 @@ pub mod line_matcher;
 pub mod managed;
 pub mod matcher_end;
 pub mod mesh_publisher;
+pub mod node_args;
 pub mod rig_subs;
 #[macro_use]
 pub mod msg_types;
@@ -384,6 +390,7 @@ mod layering {
         "line_matcher",
         "mesh_publisher",
         "msg_types",
+        "node_args",
         "params",
         "qos",
         "scan_ledger",
@@ -393,6 +400,7 @@ mod layering {
 
     /// The DDS runtime's modules (the module doc's **DDS runtime**).
     const RUNTIME: &[&str] = &[
+        "dds",
         "ros",
         "raw",
         "param_services",
@@ -456,5 +464,83 @@ mod layering {
                 }
             }
         }
+    }
+
+    /// The runtime modules a runtime module's code names (`super::m…`,
+    /// `node::m…`, and each item of a `super::{…}` group; comments and its own
+    /// test module aside).
+    fn runtime_imports(dir: &std::path::Path, module: &str) -> Vec<&'static str> {
+        let text = std::fs::read_to_string(dir.join(format!("{module}.rs"))).unwrap();
+        let text = text.split("#[cfg(test)]\nmod ").next().unwrap_or("");
+        let code: String = text
+            .lines()
+            .map(|l| l.split("//").next().unwrap_or(""))
+            .collect::<Vec<_>>()
+            .join("\n");
+        let mut named: Vec<String> = Vec::new();
+        for prefix in ["super::", "node::"] {
+            for (at, _) in code.match_indices(prefix) {
+                let rest = &code[at + prefix.len()..];
+                if let Some(group) = rest.strip_prefix('{') {
+                    let group = &group[..group.find('}').unwrap_or(group.len())];
+                    named.extend(group.split(',').map(|s| s.trim().to_string()));
+                } else {
+                    named.push(rest.to_string());
+                }
+            }
+        }
+        RUNTIME
+            .iter()
+            .copied()
+            .filter(|m| *m != module)
+            .filter(|m| {
+                named.iter().any(|n| {
+                    n.strip_prefix(m)
+                        .is_some_and(|r| !r.starts_with(|c: char| c.is_alphanumeric() || c == '_'))
+                })
+            })
+            .collect()
+    }
+
+    /// Issue 19 ("`ros.rs` ↔ `raw.rs` ↔ `param_services.rs` import each other in
+    /// a circle"): the runtime's modules import each other without a cycle, so
+    /// each can be read (and replaced) standing on the ones below it.
+    #[test]
+    fn the_runtime_modules_import_each_other_without_a_cycle() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/node");
+        let edges: Vec<(&str, Vec<&str>)> = RUNTIME
+            .iter()
+            .map(|m| (*m, runtime_imports(&dir, m)))
+            .collect();
+        assert!(
+            edges.iter().any(|(m, to)| *m == "raw" && to.contains(&"ros")),
+            "the import scan must see raw's `use super::ros::RosNode`: {edges:?}"
+        );
+        // Depth-first search; a module met again on the current path is a cycle.
+        fn visit<'a>(
+            m: &'a str,
+            edges: &[(&'a str, Vec<&'a str>)],
+            path: &mut Vec<&'a str>,
+            done: &mut Vec<&'a str>,
+        ) {
+            if done.contains(&m) {
+                return;
+            }
+            if let Some(at) = path.iter().position(|p| *p == m) {
+                panic!("runtime import cycle: {} -> {m}", path[at..].join(" -> "));
+            }
+            path.push(m);
+            for to in edges.iter().find(|(n, _)| *n == m).map_or(&[][..], |(_, t)| t) {
+                visit(to, edges, path, done);
+            }
+            path.pop();
+            done.push(m);
+        }
+        let mut done = Vec::new();
+        for (m, _) in &edges {
+            visit(m, &edges, &mut Vec::new(), &mut done);
+        }
+        let (_, below_dds) = edges.iter().find(|(m, _)| *m == "dds").unwrap();
+        assert!(below_dds.is_empty(), "dds imports {below_dds:?}");
     }
 }

@@ -36,7 +36,7 @@ use ros2_client::{Name, Node, Publisher, QosProfile, Server, ServiceTypeName};
 
 use super::clock::NodeClock;
 pub use super::param_table::{not_applied_reason, read_only_reason, ParamTable, USE_SIM_TIME};
-use super::ros::service_mapping;
+use super::dds::service_mapping;
 use super::NodeError;
 
 /// The table shared by the services' thread and the node.

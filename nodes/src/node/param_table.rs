@@ -25,8 +25,8 @@ use super::NodeError;
 /// with the value the node started with; read only (the clock is chosen at start).
 pub use super::params::USE_SIM_TIME;
 /// `managed`, listed after `use_sim_time` (read only: a node is managed or not
-/// from its start, [`super::ros::MANAGED_PARAM`]).
-pub use super::ros::MANAGED_PARAM as MANAGED;
+/// from its start, [`super::node_args::MANAGED_PARAM`]).
+pub use super::node_args::MANAGED_PARAM as MANAGED;
 
 /// One parameter: its spec, the value the node runs with, whether it may change.
 #[derive(Clone, Debug)]

@@ -1,7 +1,7 @@
 //! The QoS each of the suite's topics is offered with, as rosbag2 describes it
 //! ([`bag::QosDesc`]): the one table that the nodes' publishers
-//! ([`super::ros::qos_for`]), the bags' `offered_qos_profiles` and the player
-//! ([`played_qos`]) use. Pure: no DDS here ([`super::raw::qos_from_desc`] makes
+//! ([`super::dds::qos_for`]), the bags' `offered_qos_profiles` and the player
+//! ([`played_qos`]) use. Pure: no DDS here ([`super::dds::qos_from_desc`] makes
 //! ros2-client's profile of it).
 
 use super::topics;

@@ -4,32 +4,12 @@
 
 use msgs::RosMessage;
 use ros2_client::dds::rustdds::mio1::event::Source;
-use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{Publisher, QosProfile, Subscription};
 use std::time::Duration;
 
-use super::ros::{create_topic, topic_name, RosNode};
+use super::dds::{create_topic, topic_name};
+use super::ros::RosNode;
 use super::NodeError;
-
-/// A ros2-client QoS profile from a rosbag2 description (unknown and system-default
-/// kinds become reliable / volatile / keep last; depth at least 1).
-pub fn qos_from_desc(d: &bag::QosDesc) -> QosProfile {
-    let mut q = QosProfile::publisher_default();
-    q = match d.reliability {
-        bag::qos::Reliability::BestEffort => q.reliability_best_effort(),
-        _ => q.reliability_reliable(WhenFull::Wait(Duration::from_millis(500))),
-    };
-    q = q.durability(match d.durability {
-        bag::qos::Durability::TransientLocal => Durability::TransientLocal,
-        _ => Durability::Volatile,
-    });
-    q.history(match d.history {
-        bag::qos::History::KeepAll => History::KeepAll,
-        _ => History::KeepLast {
-            depth: d.depth.max(1) as usize,
-        },
-    })
-}
 
 /// Messages taken from a subscription as CDR payloads with the publisher's source
 /// time (ns since the epoch, when the sample carries one).

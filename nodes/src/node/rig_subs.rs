@@ -13,7 +13,8 @@ use msgs::tf2_msgs::TFMessage;
 use ros2_client::dds::rustdds::mio1::event::Source;
 use ros2_client::Subscription;
 
-use super::ros::{take_all, RosNode};
+use super::dds::take_all;
+use super::ros::RosNode;
 use super::{topics, NodeError, RigSource};
 
 /// Subscriptions of the left, right and projector camera_info, and `/tf_static`.

@@ -5,7 +5,9 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use linematch_nodes::node::params::NodeParams;
-use linematch_nodes::node::ros::{exit_code, parse_args, take_all, RosNode};
+use linematch_nodes::node::dds::{exit_code, take_all};
+use linematch_nodes::node::node_args::parse_args;
+use linematch_nodes::node::ros::RosNode;
 use linematch_nodes::node::wake::{Wake, IDLE_WAIT};
 use linematch_nodes::node::{topics, NodeError};
 use linematch_rerun::{log_bag, open_recording, BridgeParams, FlowKind, RerunBridge, NODE};
