@@ -27,81 +27,23 @@
 //! LifecycleNode action in the YAML frontend, Jazzy); the launcher drives an
 //! autostarted node through its lifecycle services ([`autostart`]).
 
+mod added_nodes;
 pub mod autostart;
+mod command;
 mod file;
 
-use file::scalar;
+pub use added_nodes::{record_node, rerun_node};
+use command::node_params;
+pub use command::command_for;
+
 pub use file::{read, Entry, LaunchError, LaunchFile, NodeEntry, ParamEntry, Remap};
 
 use std::io::{BufRead, BufReader, Read};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::path::Path;
+use std::process::{Child, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-
-/// The command line of one node. `overrides` are `NODE.NAME:=VALUE` strings; those
-/// naming this node are appended as `-p NAME:=VALUE`.
-pub fn command_for(
-    n: &NodeEntry,
-    bin_dir: &Path,
-    base: &Path,
-    overrides: &[String],
-) -> Result<Command, LaunchError> {
-    let name = n.display_name();
-    let exe = bin_dir.join(&n.exec);
-    if !exe.is_file() {
-        return Err(LaunchError::Node {
-            node: name,
-            reason: format!("executable {} not found (pkg {})", exe.display(), n.pkg),
-        });
-    }
-    let mut c = Command::new(exe);
-    if n.lifecycle {
-        c.arg(crate::node::node_args::MANAGED_FLAG);
-    }
-    c.arg("--name").arg(&name);
-    if let Some(ns) = &n.namespace {
-        c.arg("--namespace").arg(ns);
-    }
-    for p in &n.param {
-        match (&p.from, &p.name, &p.value) {
-            (Some(f), None, None) => {
-                let path = if Path::new(f).exists() {
-                    PathBuf::from(f)
-                } else {
-                    base.join(f)
-                };
-                c.arg("--params-file").arg(path);
-            }
-            (None, Some(k), Some(v)) => {
-                c.arg("-p").arg(format!("{k}:={}", scalar(v)));
-            }
-            _ => {
-                return Err(LaunchError::Node {
-                    node: name,
-                    reason: "each `param` entry needs either `from` or `name` and `value`".into(),
-                })
-            }
-        }
-    }
-    for r in &n.remap {
-        c.arg("--remap").arg(format!("{}:={}", r.from, r.to));
-    }
-    for o in overrides {
-        if let Some((node, rest)) = o.split_once('.') {
-            if node == name {
-                c.arg("-p").arg(rest);
-            } else if n.exec == "scanner_container"
-                && crate::node::container::HOSTED.contains(&node)
-            {
-                // A container takes its hosted nodes' overrides as they are.
-                c.arg("-p").arg(o);
-            }
-        }
-    }
-    Ok(c)
-}
 
 fn forward(
     name: String,
@@ -188,180 +130,6 @@ pub struct LaunchOptions {
 
 /// Node names and process ids, shared with whoever watches the nodes.
 pub type NodePids = Arc<std::sync::Mutex<Vec<(String, u32)>>>;
-
-/// The parameters node `exec` of the launch file would load (its parameter files,
-/// inline values, then the `NODE.NAME:=VALUE` overrides); `None` if it is absent
-/// or its parameters do not load (the node itself will say why).
-fn node_params<P: crate::node::params::NodeParams>(
-    f: &LaunchFile,
-    base: &Path,
-    overrides: &[String],
-    exec: &str,
-) -> Option<P> {
-    use crate::node::params::{load_skipping, parse_override};
-    // A node hosted by a `scanner_container` entry: its section of the
-    // container's files, the container's `exec.NAME` values and the overrides.
-    let (n, name, prefix) = match f.launch.iter().find(|e| e.node.exec == exec) {
-        Some(e) => (&e.node, e.node.display_name(), None),
-        None if crate::node::container::HOSTED.contains(&exec) => {
-            let e = f
-                .launch
-                .iter()
-                .find(|e| e.node.exec == "scanner_container")?;
-            (&e.node, exec.to_string(), Some(format!("{exec}.")))
-        }
-        None => return None,
-    };
-    let mut files = Vec::new();
-    let mut values = Vec::new();
-    for p in &n.param {
-        match (&p.from, &p.name, &p.value) {
-            (Some(f), None, None) => files.push(if Path::new(f).exists() {
-                PathBuf::from(f)
-            } else {
-                base.join(f)
-            }),
-            (None, Some(k), Some(v)) => match &prefix {
-                None => values.push(parse_override(&format!("{k}:={}", scalar(v))).ok()?),
-                Some(pre) => {
-                    if let Some(k) = k.strip_prefix(pre.as_str()) {
-                        values.push(parse_override(&format!("{k}:={}", scalar(v))).ok()?)
-                    }
-                }
-            },
-            _ => return None,
-        }
-    }
-    for o in overrides {
-        if let Some((node, rest)) = o.split_once('.') {
-            if node == name {
-                values.push(parse_override(rest).ok()?);
-            }
-        }
-    }
-    load_skipping(&name, &files, &values, &[crate::node::node_args::MANAGED_PARAM]).ok()
-}
-
-/// The `rerun_bridge` entry of `--rerun[=SINK]`: in the namespace of the file's
-/// first node; with sink `rrd` it records to `<mesh_publisher's output_dir, else
-/// out>/scan.rrd`; it exits after as many scans as `stereo_capture` captures (0 =
-/// until stopped). Also returns the overrides it needs: a `stereo_capture` that
-/// waits for N > 0 subscribers of `scan_events` waits for N + 1 (the bridge), so
-/// the bridge sees the scan from its START. `-p rerun_bridge.NAME:=VALUE` still
-/// overrides every parameter.
-pub fn rerun_node(
-    f: &LaunchFile,
-    base: &Path,
-    overrides: &[String],
-    sink: &str,
-) -> (NodeEntry, Vec<String>) {
-    use crate::node::stereo_capture::CaptureParams;
-    let capture = node_params::<CaptureParams>(f, base, overrides, "stereo_capture");
-    let mut param = vec![value("sink", sink.into())];
-    if sink == "rrd" {
-        param.push(value(
-            "rrd_path",
-            products_file(f, base, overrides, "scan.rrd"),
-        ));
-    }
-    if let Some(c) = &capture {
-        param.push(value(
-            "scans",
-            serde_yaml_ng::Value::Number(u64::from(c.scans).into()),
-        ));
-    }
-    added_node(f, base, overrides, "rerun_bridge", param)
-}
-
-/// An inline parameter of a node the launcher adds.
-fn value(name: &str, v: serde_yaml_ng::Value) -> ParamEntry {
-    ParamEntry {
-        from: None,
-        name: Some(name.into()),
-        value: Some(v),
-    }
-}
-
-/// `<mesh_publisher's output_dir, else out>/FILE`: where the files of the nodes
-/// that `--rerun` / `--record` add go, beside the scans' products.
-fn products_file(
-    f: &LaunchFile,
-    base: &Path,
-    overrides: &[String],
-    file: &str,
-) -> serde_yaml_ng::Value {
-    use crate::node::mesh_publisher::MeshParamsNode;
-    let out_dir = node_params::<MeshParamsNode>(f, base, overrides, "mesh_publisher")
-        .map(|p| p.output_dir)
-        .filter(|d| !d.is_empty())
-        .unwrap_or_else(|| "out".into());
-    Path::new(&out_dir).join(file).display().to_string().into()
-}
-
-/// A node that `--rerun` / `--record` add: named after its executable, in the
-/// namespace of the file's first node; with the override that makes a
-/// `stereo_capture` waiting for N > 0 subscribers of `scan_events` wait for one
-/// more (the overrides so far already hold the other added nodes' increments).
-fn added_node(
-    f: &LaunchFile,
-    base: &Path,
-    overrides: &[String],
-    exec: &str,
-    param: Vec<ParamEntry>,
-) -> (NodeEntry, Vec<String>) {
-    use crate::node::stereo_capture::CaptureParams;
-    let mut extra = Vec::new();
-    if let Some(c) = node_params::<CaptureParams>(f, base, overrides, "stereo_capture") {
-        if c.wait_for_subscribers > 0 {
-            let name = f
-                .launch
-                .iter()
-                .find(|e| e.node.exec == "stereo_capture")
-                .map_or_else(|| "stereo_capture".to_string(), |e| e.node.display_name());
-            extra.push(format!(
-                "{name}.wait_for_subscribers:={}",
-                c.wait_for_subscribers + 1
-            ));
-        }
-    }
-    let node = NodeEntry {
-        pkg: "linematch".into(),
-        exec: exec.into(),
-        name: Some(exec.into()),
-        namespace: f.launch.first().and_then(|e| e.node.namespace.clone()),
-        param,
-        remap: Vec::new(),
-        autostart: None,
-        lifecycle: false,
-    };
-    (node, extra)
-}
-
-/// The `bag_recorder` entry of `--record[=FILE]`: in the namespace of the file's
-/// first node, recording everything the suite publishes to FILE (empty: `<mesh_publisher's
-/// output_dir, else out>/scan.mcap`, replaced if it exists). It runs until every
-/// other node has finished (then the launcher stops it with SIGTERM, which closes
-/// the bag). Like [`rerun_node`] it returns the override that makes a waiting
-/// `stereo_capture` wait for it too. `-p bag_recorder.NAME:=VALUE`
-/// overrides every parameter.
-pub fn record_node(
-    f: &LaunchFile,
-    base: &Path,
-    overrides: &[String],
-    file: &str,
-) -> (NodeEntry, Vec<String>) {
-    let mut param = Vec::new();
-    if file.is_empty() {
-        param.push(value(
-            "output",
-            products_file(f, base, overrides, "scan.mcap"),
-        ));
-        param.push(value("overwrite", true.into()));
-    } else {
-        param.push(value("output", file.into()));
-    }
-    added_node(f, base, overrides, "bag_recorder", param)
-}
 
 /// Every `NODE.NAME:=VALUE` override must name a node of the file (or one its
 /// `scanner_container` hosts): one that names none was silently ignored.
@@ -580,45 +348,4 @@ pub fn run_with(
         let _ = t.join();
     }
     Ok(code)
-}
-
-#[cfg(test)]
-mod tests {
-    #![allow(clippy::unwrap_used)]
-    use super::*;
-
-    fn param(node: &NodeEntry, name: &str) -> Option<String> {
-        node.param
-            .iter()
-            .find(|p| p.name.as_deref() == Some(name))
-            .and_then(|p| p.value.as_ref())
-            .map(|v| scalar(v))
-    }
-
-    /// `--record` and `--rerun=rrd` write beside the products: mesh_publisher's
-    /// output_dir as the demo launch gives it, or as an override moves it, else
-    /// `out`; `stereo_capture` waiting for 2 subscribers waits for one more.
-    #[test]
-    fn the_added_nodes_write_into_mesh_publishers_output_dir() {
-        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-        let path = root.join("config/launch/demo.yaml");
-        let f = file::read(&path).unwrap();
-        let base = root.as_path();
-        let (rec, extra) = record_node(&f, base, &[], "");
-        assert_eq!(param(&rec, "output").as_deref(), Some("out/demo/scan.mcap"));
-        assert_eq!(param(&rec, "overwrite").as_deref(), Some("true"));
-        assert_eq!(
-            extra,
-            vec!["stereo_capture.wait_for_subscribers:=3".to_string()]
-        );
-        let moved = ["mesh_publisher.output_dir:=elsewhere".to_string()];
-        let (rr, _) = rerun_node(&f, base, &moved, "rrd");
-        assert_eq!(
-            param(&rr, "rrd_path").as_deref(),
-            Some("elsewhere/scan.rrd")
-        );
-        let (named, _) = record_node(&f, base, &[], "my.mcap");
-        assert_eq!(param(&named, "output").as_deref(), Some("my.mcap"));
-        assert_eq!(param(&named, "overwrite"), None);
-    }
 }
