@@ -51,8 +51,9 @@ fn t(ns: i64) -> Time {
 fn scan(cap: &mut Capture) -> (Vec<Vec<u8>>, Vec<[f32; 3]>, Vec<Out>) {
     let mut ch = chain();
     let statics = cap.static_messages(t(0));
-    let mut published = ch.feed_and_flush(statics.clone());
-    published.extend(ch.feed_and_flush(cap.start_scan(t(1_000)).unwrap()));
+    let mut published = ch.feed_and_flush(statics.clone(), std::time::Instant::now());
+    published
+        .extend(ch.feed_and_flush(cap.start_scan(t(1_000)).unwrap(), std::time::Instant::now()));
     let mut frames = Vec::new();
     let mut k = 0;
     while cap.scanning() {
@@ -62,7 +63,7 @@ fn scan(cap: &mut Capture) -> (Vec<Vec<u8>>, Vec<[f32; 3]>, Vec<Out>) {
                 frames.push(i.data.clone());
             }
         }
-        published.extend(ch.feed_and_flush(outs));
+        published.extend(ch.feed_and_flush(outs, std::time::Instant::now()));
         k += 1;
     }
     let cloud = published

@@ -11,10 +11,10 @@ use std::path::Path;
 
 use linematch_nodes::node::bag_recorder::{recorded_topics, Recorder, RecorderParams};
 use linematch_nodes::node::chain::Chain;
+use linematch_nodes::node::dds::resolve;
 use linematch_nodes::node::gan_refiner::{GanRefiner, RefinerParams};
 use linematch_nodes::node::line_matcher::{LineMatcher, MatcherParams};
 use linematch_nodes::node::mesh_publisher::{MeshParamsNode, MeshPublisher};
-use linematch_nodes::node::dds::resolve;
 use linematch_nodes::node::stereo_capture::{run_id, scan_id, Capture, CaptureParams};
 use linematch_nodes::node::{topics, Msg, Out};
 use msgs::builtin_interfaces::Time;
@@ -57,12 +57,15 @@ fn t(ns: i64) -> Time {
 /// capture's START event, ground truth and textures). Returns the capture's
 /// START batch as sent.
 fn run(cap: &mut Capture, ch: &mut Chain, start: impl FnOnce(Vec<Out>) -> Vec<Out>) -> Vec<Out> {
-    ch.feed_and_flush(cap.static_messages(t(0)));
+    ch.feed_and_flush(cap.static_messages(t(0)), std::time::Instant::now());
     let batch = start(cap.start_scan(t(1_000)).unwrap());
-    ch.feed_and_flush(batch.clone());
+    ch.feed_and_flush(batch.clone(), std::time::Instant::now());
     let mut k = 0i64;
     while cap.scanning() {
-        ch.feed_and_flush(cap.step(t(1_000_000 + k * 8_333_333)).unwrap());
+        ch.feed_and_flush(
+            cap.step(t(1_000_000 + k * 8_333_333)).unwrap(),
+            std::time::Instant::now(),
+        );
         k += 1;
     }
     batch

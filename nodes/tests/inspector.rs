@@ -90,9 +90,9 @@ fn scan_through_nodes(cad: &Path, defect: &str, dir: &Path, insp: &mut Inspector
     );
     let mut all = Vec::new();
     let mut feed = |outs: Vec<Out>, all: &mut Vec<Out>| {
-        let mut produced = insp.feed(&outs);
-        let chained = chain.feed(outs.clone());
-        produced.extend(insp.feed(&chained));
+        let mut produced = insp.feed(&outs, std::time::Instant::now());
+        let chained = chain.feed(outs.clone(), std::time::Instant::now());
+        produced.extend(insp.feed(&chained, std::time::Instant::now()));
         produced.extend(chained);
         all.extend(outs);
         all.extend(produced);
@@ -229,7 +229,7 @@ fn a_dented_part_fails_at_the_dent_and_the_nominal_part_passes() {
         .into_iter()
         .filter(|o| o.topic != topics::VERDICT && o.topic != topics::DEVIATION)
         .collect();
-    let v = verdicts(&other.feed(&replay));
+    let v = verdicts(&other.feed(&replay, std::time::Instant::now()));
     assert_eq!(v.len(), 1);
     assert_ne!(v[0].verdict, InspectionVerdict::PASS, "{}", v[0].summary);
 }
@@ -322,7 +322,9 @@ fn a_scan_whose_points_never_come_gets_an_uncertain_verdict_after_input_timeout_
     assert_eq!(v[0].header.stamp, t(9));
     assert!(v[0].summary.contains("no points came"), "{}", v[0].summary);
     assert_eq!(insp.scans_done(), 1);
-    assert!(insp.tick(after + std::time::Duration::from_secs(100)).is_empty());
+    assert!(insp
+        .tick(after + std::time::Duration::from_secs(100))
+        .is_empty());
 }
 
 #[test]

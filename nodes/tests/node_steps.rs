@@ -63,8 +63,9 @@ fn run_scan(
     chain: &mut Chain,
     mut mangle: impl FnMut(usize, Out) -> Option<Out>,
 ) -> Vec<Out> {
-    let mut published = chain.feed_and_flush(cap.static_messages(t(0)));
-    published.extend(chain.feed_and_flush(cap.start_scan(t(1_000)).unwrap()));
+    let mut published = chain.feed_and_flush(cap.static_messages(t(0)), std::time::Instant::now());
+    published
+        .extend(chain.feed_and_flush(cap.start_scan(t(1_000)).unwrap(), std::time::Instant::now()));
     let mut k = 0;
     while cap.scanning() {
         let outs = cap.step(t(1_000_000 + k as i64 * 8_333_333)).unwrap();
@@ -78,7 +79,7 @@ fn run_scan(
                 }
             })
             .collect();
-        published.extend(chain.feed_and_flush(outs));
+        published.extend(chain.feed_and_flush(outs, std::time::Instant::now()));
         k += 1;
     }
     published
@@ -266,9 +267,9 @@ fn frames_of_the_next_scan_before_its_start_are_kept_for_it() {
     })
     .unwrap();
     let mut chain = new_chain("");
-    chain.feed_and_flush(cap.static_messages(t(0)));
+    chain.feed_and_flush(cap.static_messages(t(0)), std::time::Instant::now());
     // First scan: everything but its COMPLETE, which is held back.
-    chain.feed_and_flush(cap.start_scan(t(1_000)).unwrap());
+    chain.feed_and_flush(cap.start_scan(t(1_000)).unwrap(), std::time::Instant::now());
     let mut complete = Vec::new();
     let mut k = 0;
     while cap.scanning() {
@@ -277,7 +278,7 @@ fn frames_of_the_next_scan_before_its_start_are_kept_for_it() {
             .into_iter()
             .partition(|o| o.topic == topics::SCAN_EVENTS);
         complete.extend(ev);
-        chain.feed_and_flush(frames);
+        chain.feed_and_flush(frames, std::time::Instant::now());
         k += 1;
     }
     assert_eq!(complete.len(), 1);
@@ -287,7 +288,7 @@ fn frames_of_the_next_scan_before_its_start_are_kept_for_it() {
     let (events, textures): (Vec<Out>, Vec<Out>) = start
         .into_iter()
         .partition(|o| o.topic == topics::SCAN_EVENTS);
-    chain.feed_and_flush(textures);
+    chain.feed_and_flush(textures, std::time::Instant::now());
     let mut held = Some([complete, events].concat());
     let mut k = 0;
     let mut fifth = Vec::new();
@@ -296,10 +297,10 @@ fn frames_of_the_next_scan_before_its_start_are_kept_for_it() {
         if k == 5 {
             fifth = out.clone();
         }
-        chain.feed_and_flush(out);
+        chain.feed_and_flush(out, std::time::Instant::now());
         k += 1;
         if k == 3 {
-            chain.feed_and_flush(held.take().unwrap());
+            chain.feed_and_flush(held.take().unwrap(), std::time::Instant::now());
         }
     }
     assert_eq!(chain.matcher.reports.len(), 2);
@@ -309,7 +310,7 @@ fn frames_of_the_next_scan_before_its_start_are_kept_for_it() {
     assert_eq!(chain.matcher.drops.total(), 0);
 
     // A frame pair of a scan that has ended is late: dropped, not held.
-    chain.feed_and_flush(fifth);
+    chain.feed_and_flush(fifth, std::time::Instant::now());
     assert_eq!(chain.matcher.drops.count("late frame"), 1);
 }
 

@@ -82,8 +82,12 @@ enum Drop {
 /// Runs one scan from `t0_s` at 100 pairs/s through the chain, with `drop`.
 /// Returns everything the chain published.
 fn scan(cap: &mut Capture, chain: &mut Chain, t0_s: f64, drop: Drop) -> Vec<Out> {
-    let mut published = chain.feed_and_flush(cap.static_messages(sec(t0_s)));
-    published.extend(chain.feed_and_flush(cap.start_scan(sec(t0_s)).unwrap()));
+    let mut published =
+        chain.feed_and_flush(cap.static_messages(sec(t0_s)), std::time::Instant::now());
+    published.extend(chain.feed_and_flush(
+        cap.start_scan(sec(t0_s)).unwrap(),
+        std::time::Instant::now(),
+    ));
     let mut k = 0u32;
     while cap.scanning() {
         let now = sec(t0_s + 0.01 * f64::from(k + 1));
@@ -95,10 +99,10 @@ fn scan(cap: &mut Capture, chain: &mut Chain, t0_s: f64, drop: Drop) -> Vec<Out>
             Drop::From(n) => k < n,
         };
         if keep {
-            published.extend(chain.feed_and_flush(outs));
+            published.extend(chain.feed_and_flush(outs, std::time::Instant::now()));
         }
         let ticked = chain_tick(chain, now);
-        published.extend(chain.feed_and_flush(ticked));
+        published.extend(chain.feed_and_flush(ticked, std::time::Instant::now()));
         k += 1;
     }
     published
@@ -173,7 +177,7 @@ fn a_capture_killed_mid_scan_ends_the_scan_after_idle_timeout_with_its_loss() {
     assert!(!r.aborted);
     assert_eq!((r.frames_received, r.frames_lost), (30, 10));
     // The flow goes on through the chain: a mesh, and every node's scan count.
-    let downstream = ch.feed_and_flush(ended);
+    let downstream = ch.feed_and_flush(ended, std::time::Instant::now());
     assert!(downstream.iter().any(|o| o.topic == topics::POINTS));
     assert!(ch.matcher.finished() && ch.refiner.finished() && ch.mesh.finished());
 }
@@ -201,7 +205,7 @@ fn a_scan_below_min_coverage_is_aborted_and_still_ends_downstream() {
     assert!(flow.data.iter().all(|f| f[0].is_nan() && f[1].is_nan()));
     let r = &ch.matcher.reports[0];
     assert!(r.aborted && r.ended == ScanEnd::IdleTimeout);
-    let downstream = ch.feed_and_flush(ended);
+    let downstream = ch.feed_and_flush(ended, std::time::Instant::now());
     assert!(
         !downstream.iter().any(|o| o.topic == topics::POINTS),
         "no mesh from an aborted scan"
@@ -227,14 +231,17 @@ fn a_restarted_capture_reusing_a_scan_id_gets_its_scan_matched() {
     assert_eq!(events(&ended)[0].event, ScanEvent::ABORT);
     let mut second = capture_in(1, d2.path());
     let mut late_end = Some(ended);
-    ch.feed_and_flush(second.static_messages(sec(20.0)));
-    ch.feed_and_flush(second.start_scan(sec(20.0)).unwrap());
+    ch.feed_and_flush(second.static_messages(sec(20.0)), std::time::Instant::now());
+    ch.feed_and_flush(
+        second.start_scan(sec(20.0)).unwrap(),
+        std::time::Instant::now(),
+    );
     let mut k = 0;
     while second.scanning() {
         let outs = second.step(sec(20.0 + 0.01 * f64::from(k + 1))).unwrap();
-        ch.feed_and_flush(outs);
+        ch.feed_and_flush(outs, std::time::Instant::now());
         if k == 5 {
-            ch.feed_and_flush(late_end.take().unwrap());
+            ch.feed_and_flush(late_end.take().unwrap(), std::time::Instant::now());
         }
         k += 1;
     }
@@ -637,15 +644,17 @@ fn a_scan_whose_flow_came_is_not_given_up_and_a_lost_start_still_ends() {
     let later = t0 + std::time::Duration::from_secs(10);
     // Flow first (pass-through: published at once), end after it.
     let a = matcher_end("scan_0001", 1.0);
-    let flow = msgs::convert::flow_to_image(&scan::io::FlowImage::new_invalid(8, 6), a.header.clone())
-        .unwrap();
+    let flow =
+        msgs::convert::flow_to_image(&scan::io::FlowImage::new_invalid(8, 6), a.header.clone())
+            .unwrap();
     assert_eq!(refiner.on_rough(flow).len(), 1);
     refiner.on_scan_end(&a, t0);
     // End first, flow within the timeout.
     let b = matcher_end("scan_0002", 2.0);
     refiner.on_scan_end(&b, t0);
-    let flow = msgs::convert::flow_to_image(&scan::io::FlowImage::new_invalid(8, 6), b.header.clone())
-        .unwrap();
+    let flow =
+        msgs::convert::flow_to_image(&scan::io::FlowImage::new_invalid(8, 6), b.header.clone())
+            .unwrap();
     assert_eq!(refiner.on_rough(flow).len(), 1);
     refiner.tick(later);
     assert_eq!(refiner.given_up, 0);

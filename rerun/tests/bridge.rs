@@ -89,7 +89,7 @@ impl Chain {
             self.record(o);
             self.route_to_bridge(o);
         }
-        for o in &self.nodes.feed_and_flush(outs) {
+        for o in &self.nodes.feed_and_flush(outs, std::time::Instant::now()) {
             self.record(o);
             self.route_to_bridge(o);
         }

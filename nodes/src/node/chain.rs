@@ -14,9 +14,6 @@ pub struct Chain {
     pub matcher: LineMatcher,
     pub refiner: GanRefiner,
     pub mesh: MeshPublisher,
-    /// The time of the last [`Chain::tick`]: when the scan ends delivered since
-    /// were heard.
-    now: Instant,
 }
 
 impl Chain {
@@ -25,15 +22,12 @@ impl Chain {
             matcher,
             refiner,
             mesh,
-            now: Instant::now(),
         }
     }
 
     /// The refiner's and the mesh publisher's input timeouts at `now`
-    /// ([`GanRefiner::tick`], [`MeshPublisher::tick`]); ends delivered after it
-    /// count from `now`.
+    /// ([`GanRefiner::tick`], [`MeshPublisher::tick`]).
     pub fn tick(&mut self, now: Instant) {
-        self.now = now;
         self.refiner.tick(now);
         self.mesh.tick(now);
     }
@@ -41,14 +35,15 @@ impl Chain {
     /// Delivers `outs` (what the capture published) to the nodes that subscribe to
     /// their topics, then what those publish, and so on until nothing is left.
     /// Returns everything the three nodes published, breadth first: the order in
-    /// which a subscriber to every topic would see it after `outs`.
-    pub fn feed(&mut self, outs: Vec<Out>) -> Vec<Out> {
+    /// which a subscriber to every topic would see it after `outs`. `now` is
+    /// when they arrive (the scan ends' input timeouts count from it).
+    pub fn feed(&mut self, outs: Vec<Out>, now: Instant) -> Vec<Out> {
         let mut published = Vec::new();
         let mut queue = outs;
         while !queue.is_empty() {
             let mut next = Vec::new();
             for o in queue {
-                next.extend(self.deliver(o));
+                next.extend(self.deliver(o, now));
             }
             published.extend(next.iter().cloned());
             queue = next;
@@ -64,14 +59,14 @@ impl Chain {
 
     /// [`Chain::feed`] then [`Chain::flush`], for callers that publish nothing
     /// in between (tests, tools).
-    pub fn feed_and_flush(&mut self, outs: Vec<Out>) -> Vec<Out> {
-        let published = self.feed(outs);
+    pub fn feed_and_flush(&mut self, outs: Vec<Out>, now: Instant) -> Vec<Out> {
+        let published = self.feed(outs, now);
         self.flush();
         published
     }
 
     /// One message to its subscribers; returns what they publish.
-    fn deliver(&mut self, o: Out) -> Vec<Out> {
+    fn deliver(&mut self, o: Out, now: Instant) -> Vec<Out> {
         let mut next = Vec::new();
         match (o.topic, o.msg) {
             (t, Msg::CameraInfo(ci)) => {
@@ -93,8 +88,8 @@ impl Chain {
                 next.extend(self.matcher.on_scan_event(ev));
             }
             (topics::SCAN_ENDS, Msg::ScanEvent(ev)) => {
-                self.refiner.on_scan_end(&ev, self.now);
-                self.mesh.on_scan_end(&ev, self.now);
+                self.refiner.on_scan_end(&ev, now);
+                self.mesh.on_scan_end(&ev, now);
             }
             (_, Msg::FrameInfo(fi)) => next.extend(self.matcher.on_frame_info(fi)),
             (topics::LEFT_IMAGE, Msg::Image(i)) => next.extend(self.matcher.on_image(0, i)),

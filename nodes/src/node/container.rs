@@ -35,8 +35,8 @@ use super::gan_refiner::{GanRefiner, RefinerParams};
 use super::inspector::{Inspector, InspectorParams};
 use super::line_matcher::{LineMatcher, MatcherParams};
 use super::mesh_publisher::{MeshParamsNode, MeshPublisher};
-use super::params::{NodeParams, ParamSpec, Range};
 use super::node_args::NodeArgs;
+use super::params::{NodeParams, ParamSpec, Range};
 use super::ros::RosNode;
 use super::wake::IDLE_WAIT;
 use super::{topics, Msg, NodeError, Out};
@@ -311,28 +311,29 @@ pub fn run_chain(
         let mut produced = Vec::new();
         // Woken by the capture's next batch; at most IDLE_WAIT for the
         // matcher's timeouts (complete_wait_s, idle_timeout_s) and signals.
-        match rx.recv_timeout(IDLE_WAIT) {
+        let received = rx.recv_timeout(IDLE_WAIT);
+        let now = std::time::Instant::now();
+        match received {
             Ok(batch) => {
                 capture_scan.see(&batch);
                 record_outs(&batch);
                 if let Some((insp, _)) = &mut inspector {
-                    produced.extend(insp.feed(&batch));
+                    produced.extend(insp.feed(&batch, now));
                 }
-                produced.extend(chain.feed(batch));
+                produced.extend(chain.feed(batch, now));
                 // Whatever else is already waiting, without blocking.
                 while let Ok(batch) = rx.try_recv() {
                     capture_scan.see(&batch);
                     record_outs(&batch);
                     if let Some((insp, _)) = &mut inspector {
-                        produced.extend(insp.feed(&batch));
+                        produced.extend(insp.feed(&batch, now));
                     }
-                    produced.extend(chain.feed(batch));
+                    produced.extend(chain.feed(batch, now));
                 }
             }
             Err(RecvTimeoutError::Timeout) => {}
             Err(RecvTimeoutError::Disconnected) => capture_done = true,
         }
-        let now = std::time::Instant::now();
         chain.tick(now);
         if let Some((insp, _)) = &mut inspector {
             produced.extend(insp.tick(now));
@@ -340,10 +341,10 @@ pub fn run_chain(
         let ticked = chain.matcher.tick(Time::now());
         if !ticked.is_empty() {
             produced.extend(ticked.iter().cloned());
-            produced.extend(chain.feed(ticked));
+            produced.extend(chain.feed(ticked, now));
         }
         if let Some((insp, _)) = &mut inspector {
-            let verdicts = insp.feed(&produced);
+            let verdicts = insp.feed(&produced, now);
             produced.extend(verdicts);
         }
         if !produced.is_empty() {

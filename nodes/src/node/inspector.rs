@@ -133,8 +133,6 @@ pub struct Inspector {
     /// When to give up waiting for the points of the scans whose end
     /// `line_matcher` announced (their end event kept, for the verdict's header).
     deadlines: InputDeadlines<ScanEvent>,
-    /// The time of the last [`Inspector::tick`], for the ends [`Inspector::feed`] routes.
-    now: Instant,
 }
 
 fn decision_code(d: Decision) -> u8 {
@@ -205,7 +203,6 @@ impl Inspector {
             db_failures: 0,
             db_last_error: None,
             deadlines: InputDeadlines::default(),
-            now: Instant::now(),
         })
     }
 
@@ -243,7 +240,6 @@ impl Inspector {
     /// UNCERTAIN verdicts on the scans whose points did not come within
     /// `input_timeout_s` of `line_matcher`'s end; they count toward `scans`.
     pub fn tick(&mut self, now: Instant) -> Vec<Out> {
-        self.now = now;
         let mut out = Vec::new();
         for (key, end) in self.deadlines.due(now) {
             let id = self
@@ -644,8 +640,9 @@ pub fn verdict_msg(
 impl Inspector {
     /// Routes messages as a subscriber to camera_info, /tf_static,
     /// scan_events, scan_ends and points would get them (in-process hand-off in
-    /// `scanner_container`); returns what the inspector published.
-    pub fn feed(&mut self, outs: &[Out]) -> Vec<Out> {
+    /// `scanner_container`), arriving at `now`; returns what the inspector
+    /// published.
+    pub fn feed(&mut self, outs: &[Out], now: Instant) -> Vec<Out> {
         let mut produced = Vec::new();
         for o in outs {
             match (o.topic, &o.msg) {
@@ -656,7 +653,7 @@ impl Inspector {
                 (topics::SCAN_EVENTS, Msg::ScanEvent(ev)) => {
                     produced.extend(self.on_scan_event(ev.clone()))
                 }
-                (topics::SCAN_ENDS, Msg::ScanEvent(ev)) => self.on_scan_end(ev, self.now),
+                (topics::SCAN_ENDS, Msg::ScanEvent(ev)) => self.on_scan_end(ev, now),
                 (topics::POINTS, Msg::Cloud(pc)) => produced.extend(self.on_points(pc)),
                 _ => {}
             }
