@@ -147,6 +147,9 @@ fn camera(name: &str, m: &Manifest, i: &Intrinsics, rig_from_camera: Isometry3<f
     }
 }
 
+/// Each view's detection in the left and the right image, or why there is none.
+pub type ViewDetections = Vec<[std::result::Result<Detection, Rejection>; 2]>;
+
 /// Solves the calibration of the directory `dir`. `progress` gets one line per
 /// stage.
 pub fn solve(
@@ -156,6 +159,18 @@ pub fn solve(
 ) -> Result<Calibration> {
     let manifest = load_manifest(dir)?;
     let board = load_board(&dir.join("board.yaml"))?;
+    let det = detect_views(dir, &manifest, &board, &opts.detect, progress)?;
+    solve_detections(&manifest, &board, det, opts, progress)
+}
+
+/// Detects the board in every image of the directory `dir` (in parallel).
+pub fn detect_views(
+    dir: &Path,
+    manifest: &Manifest,
+    board: &Board,
+    detect_opts: &DetectOptions,
+    progress: &(dyn Fn(&str) + Sync),
+) -> Result<ViewDetections> {
     let n = manifest.views;
     // Detection of every image, in parallel.
     let jobs: Vec<(usize, Cam)> = (0..n)
@@ -180,7 +195,7 @@ pub fn solve(
                     ),
                 });
             }
-            let d = detect(&img, &board, &opts.detect);
+            let d = detect(&img, board, detect_opts);
             let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             if k.is_multiple_of(10) || k == jobs.len() {
                 progress(&format!("detected {k}/{} images", jobs.len()));
@@ -188,10 +203,30 @@ pub fn solve(
             Ok(d)
         })
         .collect::<Result<_>>()?;
-    let mut det: Vec<[std::result::Result<Detection, Rejection>; 2]> = detections
+    Ok(detections
         .chunks(2)
         .map(|c| [c[0].clone(), c[1].clone()])
-        .collect();
+        .collect())
+}
+
+/// Solves the calibration from views already detected (`det[v]`: view `v`'s
+/// left and right detections with `board`, in images of `manifest`'s size), as
+/// [`solve`] does after its detection: a node that detected each view when it
+/// took it need not detect it again.
+pub fn solve_detections(
+    manifest: &Manifest,
+    board: &Board,
+    mut det: ViewDetections,
+    opts: &SolveOptions,
+    progress: &(dyn Fn(&str) + Sync),
+) -> Result<Calibration> {
+    let n = manifest.views;
+    if det.len() != n {
+        return Err(Error::invalid(
+            "detections",
+            format!("{} views detected, the manifest has {n}", det.len()),
+        ));
+    }
     if opts.stereo_views_only {
         for d in det.iter_mut() {
             if d[0].is_ok() != d[1].is_ok() {

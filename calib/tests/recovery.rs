@@ -80,4 +80,16 @@ fn recovers_the_rig_from_rendered_images() {
     assert!((back.left.fx_px - cal.rig.left.fx_px).abs() < 1e-9);
     assert!((back.stereo().baseline_m() - cal.rig.stereo().baseline_m()).abs() < 1e-12);
     assert!(report.exists() && corners.exists());
+    // Detections that are not the manifest's views are refused, with both counts.
+    let manifest = calib::capture::load_manifest(&dir).unwrap();
+    let e = calib::solve::solve_detections(
+        &manifest,
+        &board,
+        Vec::new(),
+        &SolveOptions::default(),
+        &|_| {},
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("0 views detected, the manifest has 12"), "{e}");
 }

@@ -117,8 +117,9 @@ pub struct Calibrator {
     dir: PathBuf,
     /// Images waiting for their other camera's, by stamp: left, right.
     pending: BTreeMap<i64, (Option<Image>, Option<Image>)>,
-    /// Left corners (id, px) of each view taken, for the movement test.
-    taken: Vec<Vec<(usize, [f64; 2])>>,
+    /// Each view taken, its left and right detections: the movement test looks
+    /// at the left corners, the solve takes both (no second detection).
+    taken: Vec<[Detection; 2]>,
     /// Image size of the first image (every other must match).
     size: Option<(u32, u32)>,
     /// The first tick or image: where `timeout_s` counts from.
@@ -330,12 +331,6 @@ impl Calibrator {
             }
         }
         let dr = detect(&gr, &self.board, &self.detect).map_err(|e| format!("right: {e}"))?;
-        let corners: Vec<(usize, [f64; 2])> = dl
-            .corner_ids
-            .iter()
-            .copied()
-            .zip(dl.corners_px.iter().copied())
-            .collect();
         let v = self.taken.len();
         let (ln, rn) = image_names(v);
         std::fs::create_dir_all(&self.dir)
@@ -343,15 +338,15 @@ impl Calibrator {
             .and_then(|()| gr.save(self.dir.join(&rn)).map_err(std::io::Error::other))
             .map_err(|e| format!("writing view {v} to {}: {e}", self.dir.display()))?;
         self.size = Some(size);
-        self.taken.push(corners);
         eprintln!(
             "[{NODE}] view {}/{} taken ({} corners left, {} right) → {}",
-            self.taken.len(),
+            self.taken.len() + 1,
             self.params.views,
             dl.corners_px.len(),
             dr.corners_px.len(),
             self.dir.join(&ln).display()
         );
+        self.taken.push([dl, dr]);
         Ok(())
     }
 
@@ -360,11 +355,12 @@ impl Calibrator {
     fn least_move_px(&self, d: &Detection) -> Option<f64> {
         self.taken
             .iter()
-            .map(|t| {
+            .map(|[t, _]| {
                 let mut sum = 0.0;
                 let mut n = 0usize;
                 for (id, p) in d.corner_ids.iter().zip(&d.corners_px) {
-                    if let Some((_, q)) = t.iter().find(|(k, _)| k == id) {
+                    let at = t.corner_ids.iter().position(|k| k == id);
+                    if let Some(q) = at.map(|i| t.corners_px[i]) {
                         sum += ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt();
                         n += 1;
                     }
@@ -425,8 +421,21 @@ impl Calibrator {
             detect: self.detect,
             ..calib::solve::SolveOptions::default()
         };
-        let cal = calib::solve(&self.dir, &opts, &|line| eprintln!("[{NODE}]   {line}"))
-            .map_err(|e| format!("solving {}: {e}", self.dir.display()))?;
+        // The views as they were detected when taken: the images written are
+        // those, so `calibrate solve` on the folder detects the same.
+        let detections = self
+            .taken
+            .iter()
+            .map(|[l, r]| [Ok(l.clone()), Ok(r.clone())])
+            .collect();
+        let cal = calib::solve::solve_detections(
+            &manifest,
+            &self.board,
+            detections,
+            &opts,
+            &|line| eprintln!("[{NODE}]   {line}"),
+        )
+        .map_err(|e| format!("solving {}: {e}", self.dir.display()))?;
         let rig_file = if self.params.output_file.is_empty() {
             self.dir.join("est.yaml")
         } else {
