@@ -24,8 +24,9 @@ rm -rf out/demo out/inspect
 #    in-process to out/demo/scan.mcap.
 ./target/release/linematch launch config/launch/container.yaml "$@"
 # 2. The rerun recording, from that bag with the bridge's own step functions
-#    (an outside DDS reader of the container does not receive its full-size
-#    flows and clouds: README, Known limits).
+#    (the bag holds every message; an outside DDS reader of the container at
+#    120 fps gets the products but only part of the raw frames: README, Known
+#    limits).
 ./target/release/rerun_bridge -p bag:=out/demo/scan.mcap -p rrd_path:=out/demo/scan.rrd
 # 3. A part with a simulated 0.5 mm dent against its nominal CAD, scan to verdict
 #    in one process with the inspector hosted (config/launch/inspect.yaml).

@@ -40,6 +40,12 @@ pub struct BenchProductsArgs {
     /// Longest wait for a product after the last was sent, s.
     #[arg(long, default_value_t = 30.0)]
     pub wait_s: f64,
+    /// Stream the frames into the products' receiver instead of their sender,
+    /// as they reach a reader outside `scanner_container` that records or
+    /// shows both (frames from the capture's participant, products from
+    /// another).
+    #[arg(long)]
+    pub frames_into_receiver: bool,
     /// ROS domain of the benchmark.
     #[arg(long, default_value_t = 45)]
     pub domain: u16,
@@ -87,9 +93,15 @@ fn run_once(a: &BenchProductsArgs, fps: f64) -> anyhow::Result<(Vec<Option<f64>>
         image_pub(&mut cam, topics::LEFT_IMAGE)?,
         image_pub(&mut cam, topics::RIGHT_IMAGE)?,
     ];
+    // Taken on the middle's thread either way; only the participant differs.
+    let frames_into = if a.frames_into_receiver {
+        &mut end
+    } else {
+        &mut mid
+    };
     let frame_subs = [
-        image_sub(&mut mid, topics::LEFT_IMAGE)?,
-        image_sub(&mut mid, topics::RIGHT_IMAGE)?,
+        image_sub(frames_into, topics::LEFT_IMAGE)?,
+        image_sub(frames_into, topics::RIGHT_IMAGE)?,
     ];
     let product_pub = image_pub(&mut mid, topics::FLOW_ROUGH)?;
     let mut product_sub = image_sub(&mut end, topics::FLOW_ROUGH)?;
@@ -192,8 +204,17 @@ fn run_once(a: &BenchProductsArgs, fps: f64) -> anyhow::Result<(Vec<Option<f64>>
 pub fn run(a: BenchProductsArgs) -> anyhow::Result<()> {
     let mb = f64::from(a.width * a.height * 8) / 1e6;
     println!(
-        "products benchmark: {} products of {mb:.1} MB ({}x{} 32FC2, QoS of flow/rough) every {} s between two participants; beside them full-size frame pairs at {} pairs/s into the sending participant (QoS of image_raw)",
-        a.products, a.width, a.height, a.period_s, a.fps
+        "products benchmark: {} products of {mb:.1} MB ({}x{} 32FC2, QoS of flow/rough) every {} s between two participants; beside them full-size frame pairs at {} pairs/s into the {} participant (QoS of image_raw)",
+        a.products,
+        a.width,
+        a.height,
+        a.period_s,
+        a.fps,
+        if a.frames_into_receiver {
+            "receiving"
+        } else {
+            "sending"
+        }
     );
     println!("  {}", linematch_nodes::node::dds::socket_limit_line());
     for (label, fps) in [("no frames", 0.0), ("with frames", a.fps)] {
@@ -204,7 +225,7 @@ pub fn run(a: BenchProductsArgs) -> anyhow::Result<()> {
             .map(|v| v.map_or("never".to_string(), |s| format!("{s:.2} s")))
             .collect();
         println!(
-            "  {label:>12}: {} of {} delivered; delivery time each: {}; frames taken by the sender: {frames}",
+            "  {label:>12}: {} of {} delivered; delivery time each: {}; frames taken: {frames}",
             got.len(),
             d.len(),
             each.join(", ")

@@ -39,6 +39,25 @@ pub const REPAIR_INTERVAL_MAX: Duration = Duration::from_millis(100);
 // one reader. A round always sends at least one sample, even a larger one.
 pub const REPAIR_BATCH_MAX_BYTES: usize = 8192;
 
+// LineMatch patch: most bytes of requested fragments (NACK_FRAG) one repair
+// round sends to one reader, packed into DATAFRAGs that fill its datagram
+// budget: at the 10 ms repair interval, 3.2 MB/s of repair per reader. 0.15.1
+// sent 8 fragments of 256 B a round, one per datagram (200 KB/s), so an 11 MB
+// sample that a full socket had dropped took about a minute. Flow control
+// stays with the Control queue (a backlogged one skips the round). Measured
+// (patches/rustdds/PATCH.md): 128 KiB with 32 windows delivered the products
+// but starved a 120 fps frame stream to the same reader; 32 KiB with 8 windows
+// delivered both.
+pub const REPAIR_FRAGS_MAX_BYTES: usize = 32 * 1024;
+
+// LineMatch patch: most NACK_FRAG submessages a reader sends for one sample in
+// answer to one HEARTBEAT. Each covers at most 256 fragment numbers (RTPS
+// FragmentNumberSet); 0.15.1 sent one, so at most 256 fragments (64 KiB) of a
+// sample were requested per heartbeat period (100 ms while repairing). 8
+// windows request up to 2048 fragments (512 KiB), what REPAIR_FRAGS_MAX_BYTES
+// repairs in 160 ms.
+pub const NACKFRAG_WINDOWS_MAX: usize = 8;
+
 // Periodic HEARTBEAT period for reliable Writers. The period is adaptive: while
 // some matched reader is behind (has unacknowledged samples), heartbeats are
 // sent at the FAST period to prompt prompt repair (some peers rely on a

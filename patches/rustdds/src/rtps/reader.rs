@@ -1,5 +1,5 @@
 use std::{
-  collections::BTreeMap,
+  collections::{BTreeMap, BTreeSet},
   fmt, iter,
   rc::Rc,
   sync::{Arc, Mutex, MutexGuard},
@@ -1016,11 +1016,17 @@ impl Reader {
           // send NackFrags, if any
           let mut nackfrags = Vec::new();
           for sn in partially_received {
-            let count = writer_proxy.next_ack_nack_sequence_number();
-            let mut missing_frags = this.missing_frags_for(writer_guid, sn);
-            let first_missing = missing_frags.next();
-            if let Some(first) = first_missing {
-              let missing_frags_set = iter::once(first).chain(missing_frags).collect(); // "undo" the .next() above
+            // LineMatch patch: the missing fragments in windows of 256 fragment
+            // numbers (a FragmentNumberSet's reach), up to NACKFRAG_WINDOWS_MAX
+            // NACK_FRAGs for the sample, each with its own count; 0.15.1 sent
+            // the first window only.
+            let windows = nackfrag_windows(this.missing_frags_for(writer_guid, sn));
+            if windows.is_empty() {
+              error!("The dog ate my missing fragments.");
+              // Really, this should not happen, as we are above checking
+              // that this SN is really partially (and not fully) received.
+            }
+            for (first, missing_frags_set) in windows {
               let nf = NackFrag {
                 reader_id,
                 writer_id: writer_proxy.remote_writer_guid.entity_id,
@@ -1029,13 +1035,9 @@ impl Reader {
                   first,
                   &missing_frags_set,
                 ),
-                count,
+                count: writer_proxy.next_ack_nack_sequence_number(),
               };
               nackfrags.push(nf);
-            } else {
-              error!("The dog ate my missing fragments.");
-              // Really, this should not happen, as we are above checking
-              // that this SN is really partially (and not fully) received.
             }
           }
 
@@ -1481,6 +1483,26 @@ impl fmt::Debug for Reader {
       .field("received_heartbeat_count", &self.received_heartbeat_count)
       .finish()
   }
+}
+
+/// LineMatch patch: `missing` (ascending fragment numbers) as NACK_FRAG
+/// windows, each a base and the missing numbers within 256 of it, at most
+/// `NACKFRAG_WINDOWS_MAX` of them (the lowest first).
+fn nackfrag_windows(
+  missing: impl Iterator<Item = FragmentNumber>,
+) -> Vec<(FragmentNumber, BTreeSet<FragmentNumber>)> {
+  let mut windows: Vec<(FragmentNumber, BTreeSet<FragmentNumber>)> = Vec::new();
+  for f in missing {
+    let full = windows.len() == crate::rtps::constant::NACKFRAG_WINDOWS_MAX;
+    match windows.last_mut() {
+      Some((base, set)) if u32::from(f) - u32::from(*base) < 256 => {
+        set.insert(f);
+      }
+      _ if full => break,
+      _ => windows.push((f, BTreeSet::from([f]))),
+    }
+  }
+  windows
 }
 
 #[cfg(test)]

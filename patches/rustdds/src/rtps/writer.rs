@@ -29,6 +29,7 @@ use crate::{
   rtps::{
     constant::{
       DEFAULT_WRITER_MAX_SAMPLES, FALLBACK_MAX_AGGREGATED_DATAGRAM_SIZE, FRAGMENT_SIZE,
+      REPAIR_FRAGS_MAX_BYTES,
       HEARTBEAT_PERIOD_FAST, HEARTBEAT_PERIOD_SLOW, HEARTBEAT_SUBMESSAGE_SERIALIZED_SIZE,
       NACK_RESPONSE_DELAY, NACK_SUPPRESSION_DURATION, REPAIR_BATCH_MAX_BYTES,
       REPAIR_INTERVAL_DEFAULT, REPAIR_INTERVAL_MAX, REPAIR_INTERVAL_MIN,
@@ -1582,74 +1583,97 @@ impl Writer {
     reader_proxy: &mut RtpsReaderProxy, /* This is mutable proxy temporarily detached from the
                                          * set of reader proxies */
   ) {
-    // Decide the (max) number of frags to be sent
-    let max_send_count = 8;
-
+    // LineMatch patch: one round sends up to REPAIR_FRAGS_MAX_BYTES of the
+    // requested fragments, each contiguous run of them packed into DATAFRAGs
+    // that fill the datagram budget. (0.15.1 sent 8 fragments a round, one per
+    // datagram: 2 KiB per repair interval, so a sample whose fragments were
+    // mostly lost took minutes to repair.)
     let reader_guid = reader_proxy.remote_reader_guid;
-
-    // Get (an iterator to) frags requested but not yet sent
-    // reader_proxy.
-    // Iterate over frags to be sent
-    for (seq_num, frag_num) in reader_proxy.frags_requested_iterator().take(max_send_count) {
-      // Sanity check request
-      // ^^^ TODO
-
-      if let Some(cache_change) = self.send_buffer.get_by_sn(seq_num) {
-        // If the data is meant for a single reader only, make sure it is the one we're
-        // about to send frags to.
-        if let Some(single_reader_guid) = cache_change.write_options.to_single_reader() {
-          if single_reader_guid != reader_guid {
-            error!(
-              "We were asked to send datafrags meant for the reader {single_reader_guid:?} to a \
-               different reader {reader_guid:?}. Not gonna happen."
-            );
-            return;
-          }
-        }
-
-        // Generate datafrag message
-        let mut message_builder = MessageBuilder::new();
-        if let Some(src_ts) = cache_change.write_options.source_timestamp() {
-          message_builder = message_builder.ts_msg(self.endianness, Some(src_ts));
-        }
-
-        let fragment_size: u32 = FRAGMENT_SIZE as u32;
-        let data_size: u32 = cache_change.data_value.payload_size() as u32; // TODO: overflow check
-
-        message_builder = message_builder.data_frag_msg(
-          &cache_change,
-          reader_guid.entity_id, // reader
-          self.my_guid,          // writer
-          frag_num,
-          // Repair responds to specifically-NACKed fragment numbers (possibly
-          // non-contiguous), so retransmit one fragment per submessage.
-          1,
-          fragment_size as u16, // TODO: overflow check
-          data_size,
-          self.endianness,
-          self.security_plugins.as_ref(),
-        );
-
-        // Repair frags are a reliability action (response to a NACK_FRAG), so
-        // they must actually reach the reader. Use the never-dropped `Control`
-        // queue: dropping repair on WouldBlock livelocks under sustained send
-        // congestion (reader re-NACKs, retransmit dropped again, forever).
-        let _blocked = self.send_message_to_readers(
-          DeliveryMode::Unicast,
-          message_builder.add_header_and_build(self.my_guid.prefix),
-          &mut std::iter::once(&*reader_proxy),
-          TrafficClass::Control,
-        );
-      } else {
+    let requested: Vec<(SequenceNumber, FragmentNumber)> =
+      reader_proxy.frags_requested_iterator().collect();
+    let mut sent_bytes = 0usize;
+    let mut i = 0;
+    while i < requested.len() && sent_bytes < REPAIR_FRAGS_MAX_BYTES {
+      let (seq_num, frag_num) = requested[i];
+      let Some(cache_change) = self.send_buffer.get_by_sn(seq_num) else {
         error!(
           "handle_repair_frags_send_worker: {:?} missing from send buffer. topic={:?}",
           seq_num, self.my_topic_name
         );
         // TODO: Should we send a GAP message then?
+        for (s, f) in &requested[i..] {
+          reader_proxy.mark_frag_sent(*s, f);
+        }
+        return;
+      };
+      // If the data is meant for a single reader only, make sure it is the one we're
+      // about to send frags to.
+      if let Some(single_reader_guid) = cache_change.write_options.to_single_reader() {
+        if single_reader_guid != reader_guid {
+          error!(
+            "We were asked to send datafrags meant for the reader {single_reader_guid:?} to a \
+             different reader {reader_guid:?}. Not gonna happen."
+          );
+          return;
+        }
       }
 
-      reader_proxy.mark_frag_sent(seq_num, &frag_num);
-    } // for
+      // Generate datafrag message
+      let mut message_builder = MessageBuilder::new();
+      if let Some(src_ts) = cache_change.write_options.source_timestamp() {
+        message_builder = message_builder.ts_msg(self.endianness, Some(src_ts));
+      }
+
+      let data_size = cache_change.data_value.payload_size();
+      let (num_frags, fragment_size) = self.num_frags_and_frag_size(data_size);
+      // The run of requested fragments from `frag_num` on, as many as one
+      // datagram of this reader's budget holds.
+      let fits = frags_per_datafrag(
+        message_builder.len_serialized(),
+        self.datagram_budget(Some(&*reader_proxy)),
+        u32::from(frag_num),
+        num_frags,
+        fragment_size,
+        data_size,
+      );
+      let mut k = 1u32;
+      while k < fits
+        && requested
+          .get(i + k as usize)
+          .is_some_and(|(s, f)| *s == seq_num && u32::from(*f) == u32::from(frag_num) + k)
+      {
+        k += 1;
+      }
+
+      message_builder = message_builder.data_frag_msg(
+        &cache_change,
+        reader_guid.entity_id, // reader
+        self.my_guid,          // writer
+        frag_num,
+        k as u16,
+        fragment_size,
+        data_size as u32, // TODO: overflow check
+        self.endianness,
+        self.security_plugins.as_ref(),
+      );
+
+      // Repair frags are a reliability action (response to a NACK_FRAG), so
+      // they must actually reach the reader. Use the never-dropped `Control`
+      // queue: dropping repair on WouldBlock livelocks under sustained send
+      // congestion (reader re-NACKs, retransmit dropped again, forever).
+      let _blocked = self.send_message_to_readers(
+        DeliveryMode::Unicast,
+        message_builder.add_header_and_build(self.my_guid.prefix),
+        &mut std::iter::once(&*reader_proxy),
+        TrafficClass::Control,
+      );
+
+      for (s, f) in &requested[i..i + k as usize] {
+        reader_proxy.mark_frag_sent(*s, f);
+      }
+      sent_bytes += k as usize * usize::from(fragment_size);
+      i += k as usize;
+    }
   } // fn
 
   /// Removes permanently cacheChanges from DDSCache.
