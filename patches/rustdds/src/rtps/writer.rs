@@ -1589,20 +1589,24 @@ impl Writer {
     // datagram: 2 KiB per repair interval, so a sample whose fragments were
     // mostly lost took minutes to repair.)
     let reader_guid = reader_proxy.remote_reader_guid;
-    let requested: Vec<(SequenceNumber, FragmentNumber)> =
-      reader_proxy.frags_requested_iterator().collect();
+    // The iterator holds its own copy of the request bitmap: fragments are
+    // marked sent on the proxy as they go out, and only what one round sends
+    // is walked.
+    let mut requested = reader_proxy.frags_requested_iterator().peekable();
     let mut sent_bytes = 0usize;
-    let mut i = 0;
-    while i < requested.len() && sent_bytes < REPAIR_FRAGS_MAX_BYTES {
-      let (seq_num, frag_num) = requested[i];
+    while sent_bytes < REPAIR_FRAGS_MAX_BYTES {
+      let Some((seq_num, frag_num)) = requested.next() else {
+        break;
+      };
       let Some(cache_change) = self.send_buffer.get_by_sn(seq_num) else {
         error!(
           "handle_repair_frags_send_worker: {:?} missing from send buffer. topic={:?}",
           seq_num, self.my_topic_name
         );
         // TODO: Should we send a GAP message then?
-        for (s, f) in &requested[i..] {
-          reader_proxy.mark_frag_sent(*s, f);
+        reader_proxy.mark_frag_sent(seq_num, &frag_num);
+        for (s, f) in requested {
+          reader_proxy.mark_frag_sent(s, &f);
         }
         return;
       };
@@ -1639,8 +1643,8 @@ impl Writer {
       let mut k = 1u32;
       while k < fits
         && requested
-          .get(i + k as usize)
-          .is_some_and(|(s, f)| *s == seq_num && u32::from(*f) == u32::from(frag_num) + k)
+          .next_if(|(s, f)| *s == seq_num && u32::from(*f) == u32::from(frag_num) + k)
+          .is_some()
       {
         k += 1;
       }
@@ -1668,11 +1672,10 @@ impl Writer {
         TrafficClass::Control,
       );
 
-      for (s, f) in &requested[i..i + k as usize] {
-        reader_proxy.mark_frag_sent(*s, f);
+      for j in 0..k {
+        reader_proxy.mark_frag_sent(seq_num, &FragmentNumber::new(u32::from(frag_num) + j));
       }
       sent_bytes += k as usize * usize::from(fragment_size);
-      i += k as usize;
     }
   } // fn
 
