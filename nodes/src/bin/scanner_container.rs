@@ -4,11 +4,10 @@
 
 use std::process::ExitCode;
 
-use clap::{CommandFactory, FromArgMatches};
 use linematch_nodes::node::capture_loop::run_capture;
 use linematch_nodes::node::container::{self, ContainerParams};
 use linematch_nodes::node::dds::exit_code;
-use linematch_nodes::node::node_args::{load_params, NodeArgs};
+use linematch_nodes::node::node_args::{load_params, node_args_from, ros_args_to_ours};
 use linematch_nodes::node::params::{self, NodeParams};
 use linematch_nodes::node::ros::RosNode;
 use linematch_nodes::node::stereo_capture::{Capture, CaptureParams};
@@ -21,13 +20,12 @@ fn run() -> Result<(), NodeError> {
          -p NODE.NAME:=VALUE; the container's own (-p NAME:=VALUE):\n\n{}",
         params::help_table::<ContainerParams>()
     );
-    let cmd = NodeArgs::command()
-        .name(ContainerParams::NODE)
-        .about("The scanner's nodes composed in one process, with in-memory hand-off")
-        .after_help(help);
-    let argv = linematch_nodes::node::node_args::ros_args_to_ours(std::env::args().collect())?;
-    let args = NodeArgs::from_arg_matches(&cmd.get_matches_from(argv))
-        .map_err(|e| NodeError::param("arguments", e.to_string()))?;
+    let args = node_args_from(
+        ContainerParams::NODE,
+        "The scanner's nodes composed in one process, with in-memory hand-off",
+        help,
+        ros_args_to_ours(std::env::args().collect())?,
+    )?;
     if args.print_params {
         print!("{}", params::defaults_yaml::<ContainerParams>()?);
         return Ok(());

@@ -103,6 +103,20 @@ pub fn ros_args_to_ours(args: Vec<String>) -> Result<Vec<String>, NodeError> {
     Ok(out)
 }
 
+/// `argv` (ours, after [`ros_args_to_ours`]) as the command line of executable
+/// `name`, whose `--help` shows `about` and then `help`; `--help` and `--version`
+/// print and exit, as clap does.
+pub fn node_args_from(
+    name: &'static str,
+    about: &'static str,
+    help: String,
+    argv: Vec<String>,
+) -> Result<NodeArgs, NodeError> {
+    let cmd = NodeArgs::command().name(name).about(about).after_help(help);
+    NodeArgs::from_arg_matches(&cmd.get_matches_from(argv))
+        .map_err(|e| NodeError::param("arguments", e.to_string()))
+}
+
 /// Parses the command line of node `P::NODE`, prints `--print-params`, loads the
 /// parameters. `Ok(None)` when the program should exit 0 (printing done).
 pub fn parse_args<P: NodeParams>(about: &'static str) -> Result<Option<(NodeArgs, P)>, NodeError> {
@@ -110,13 +124,12 @@ pub fn parse_args<P: NodeParams>(about: &'static str) -> Result<Option<(NodeArgs
         "Parameters (set in a --params-file or with -p NAME:=VALUE):\n\n{}",
         params::help_table::<P>()
     );
-    let cmd = NodeArgs::command()
-        .name(P::NODE)
-        .about(about)
-        .after_help(help);
-    let matches = cmd.get_matches_from(ros_args_to_ours(std::env::args().collect())?);
-    let args = NodeArgs::from_arg_matches(&matches)
-        .map_err(|e| NodeError::param("arguments", e.to_string()))?;
+    let args = node_args_from(
+        P::NODE,
+        about,
+        help,
+        ros_args_to_ours(std::env::args().collect())?,
+    )?;
     if args.print_params {
         print!("{}", params::defaults_yaml::<P>()?);
         return Ok(None);
@@ -220,13 +233,7 @@ pub fn parse_managed_args<P: NodeParams>(
         "{MANAGED_FLAG} (or -p {MANAGED_PARAM}:=true): start as a managed (lifecycle) node: unconfigured until `ros2 lifecycle set NODE configure`, processing only once `activate`d (docs/nodes.md, \"Lifecycle\").\n\nParameters (set in a --params-file or with -p NAME:=VALUE):\n\n{}",
         params::help_table::<P>()
     );
-    let cmd = NodeArgs::command()
-        .name(P::NODE)
-        .about(about)
-        .after_help(help);
-    let matches = cmd.get_matches_from(argv);
-    let args = NodeArgs::from_arg_matches(&matches)
-        .map_err(|e| NodeError::param("arguments", e.to_string()))?;
+    let args = node_args_from(P::NODE, about, help, argv)?;
     if args.print_params {
         print!("{}", params::defaults_yaml::<P>()?);
         return Ok(None);
