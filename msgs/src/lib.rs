@@ -38,6 +38,7 @@
 //! Large byte arrays (`uint8[] data`) are `Vec<u8>` serialised with `serde_bytes`,
 //! one length prefix and a block copy instead of a sequence of single bytes.
 
+pub mod action_msgs;
 pub mod builtin_interfaces;
 pub mod cdr;
 pub mod convert;

@@ -60,7 +60,10 @@ fn definitions() -> Vec<&'static MessageDefinition> {
 }
 
 fn peers_python() -> Option<std::path::PathBuf> {
-    testenv::peer_python(testenv::PEERS, "the type hashes are not compared with rosbags")
+    testenv::peer_python(
+        testenv::PEERS,
+        "the type hashes are not compared with rosbags",
+    )
 }
 
 fn script() -> PathBuf {
@@ -68,7 +71,10 @@ fn script() -> PathBuf {
 }
 
 /// `type name -> (rosbags on our schema, rosbags' Jazzy store or "-")`.
-fn rosbags_hashes(py: &std::path::Path, defs: &[&MessageDefinition]) -> BTreeMap<String, (String, String)> {
+fn rosbags_hashes(
+    py: &std::path::Path,
+    defs: &[&MessageDefinition],
+) -> BTreeMap<String, (String, String)> {
     let mut input = String::new();
     for d in defs {
         input.push_str(&format!("%%%% {}\n", d.type_name));
@@ -383,5 +389,163 @@ fn every_type_of_the_crate_has_a_distinct_hash() {
     assert_eq!(
         Time::type_hash().unwrap(),
         type_hash(Time::DEFINITION).unwrap()
+    );
+}
+
+/// RIHS01 hashes rosidl generated for the types an action and a service put on
+/// their endpoints (the request and response messages; for an action also the
+/// feedback message, `action_msgs/msg/GoalStatusArray` and the `CancelGoal`
+/// service's parts): micro-ROS's generated sources in github.com/hpmicro/hpm_sdk
+/// at a52d08d1e9d2, files `middleware/microros/kilted/include/{std_srvs,action_msgs,
+/// unique_identifier_msgs,example_interfaces}/…/detail/*__description.c` (the
+/// 32 bytes of each `{1, {0x.., …}}` as hex; Kilted, and these types are the
+/// same in Jazzy).
+const PUBLISHED_SERVICE_AND_ACTION_PARTS: &[(&str, &str)] = &[
+    (
+        "std_srvs/srv/Trigger_Request",
+        "d010825374ce8918e72bfd826c82603e60f45419e932ea976f807b74a863a199",
+    ),
+    (
+        "std_srvs/srv/Trigger_Response",
+        "2d946c21e2fc3f1e9ca6986a8191d85fcc70097a8bb7771a053564bc47009cdf",
+    ),
+    (
+        "unique_identifier_msgs/msg/UUID",
+        "1b8e8aca958cbea28fe6ef60bf6c19b683c97a9ef60bb34752067d0f2f7ab437",
+    ),
+    (
+        "action_msgs/msg/GoalInfo",
+        "6398fe763154554353930716b225947f93b672f0fb2e49fdd01bb7a7e37933e9",
+    ),
+    (
+        "action_msgs/msg/GoalStatus",
+        "32f4cfd717735d17657e1178f24431c1ce996c878c515230f6c5b3476819dbb9",
+    ),
+    (
+        "action_msgs/msg/GoalStatusArray",
+        "6c1684b00f177d37438febe6e709fc4e2b0d4248dca4854946f9ed8b30cda83e",
+    ),
+    (
+        "action_msgs/srv/CancelGoal_Request",
+        "3d3c84653c1f96918086887e1dcb236faec88b81a5b14fd4cf4840065bcdf8af",
+    ),
+    (
+        "action_msgs/srv/CancelGoal_Response",
+        "35e682cf3f510e83c70a82a4aac888496dedee56773bf9d8e5e0aa81f9e1c960",
+    ),
+    (
+        "example_interfaces/action/Fibonacci_Goal",
+        "226cb437e4355dcd3e914f930382a3b0cc1da81545bd319ed554e95a03255f51",
+    ),
+    (
+        "example_interfaces/action/Fibonacci_SendGoal_Request",
+        "3d088942b413247db536576f0286768c6be8fcd5d0c9a5d544f359fba090a238",
+    ),
+    (
+        "example_interfaces/action/Fibonacci_SendGoal_Response",
+        "d8c07bb3d5b766fe4b43159c9a5222af5214e2fcc29229b991d826166c512be1",
+    ),
+    (
+        "example_interfaces/action/Fibonacci_GetResult_Request",
+        "c8a4f5e7d13b81286ee1043e2ecd084281cecf1ff06aaa799464f5f15479f003",
+    ),
+    (
+        "example_interfaces/action/Fibonacci_GetResult_Response",
+        "6021dc98ab9b4bbe395e48aa4de81ee5f68eb570f88358affcc648146668b24f",
+    ),
+    (
+        "example_interfaces/action/Fibonacci_FeedbackMessage",
+        "c1de71afd52e49a89c53d8262366884185bc0a02f78ce051c4e46b0a7fe59bb2",
+    ),
+];
+
+/// `example_interfaces/action/Fibonacci` (`int32 order` --- `int32[] sequence`
+/// --- `int32[] sequence`), to check `action_parts!` on an action whose parts
+/// rosidl generated.
+static FIBONACCI_GOAL: MessageDefinition = MessageDefinition {
+    package: "example_interfaces",
+    interface: "action",
+    name: "Fibonacci_Goal",
+    type_name: "example_interfaces/action/Fibonacci_Goal",
+    schema_name: "example_interfaces/Fibonacci_Goal",
+    text: "int32 order\n",
+    dependencies: &[],
+};
+static FIBONACCI_RESULT: MessageDefinition = MessageDefinition {
+    package: "example_interfaces",
+    interface: "action",
+    name: "Fibonacci_Result",
+    type_name: "example_interfaces/action/Fibonacci_Result",
+    schema_name: "example_interfaces/Fibonacci_Result",
+    text: "int32[] sequence\n",
+    dependencies: &[],
+};
+static FIBONACCI_FEEDBACK: MessageDefinition = MessageDefinition {
+    package: "example_interfaces",
+    interface: "action",
+    name: "Fibonacci_Feedback",
+    type_name: "example_interfaces/action/Fibonacci_Feedback",
+    schema_name: "example_interfaces/Fibonacci_Feedback",
+    text: "int32[] sequence\n",
+    dependencies: &[],
+};
+static FIBONACCI_PARTS: msgs::action_msgs::ActionParts = msgs::action_parts!(
+    "example_interfaces",
+    "Fibonacci",
+    &FIBONACCI_GOAL,
+    &FIBONACCI_RESULT,
+    &FIBONACCI_FEEDBACK
+);
+
+#[test]
+fn service_and_action_parts_hash_as_rosidl_generated_them() {
+    let mut defs = all_definitions();
+    defs.extend(msgs::action_msgs::definitions());
+    defs.push(&FIBONACCI_GOAL);
+    defs.extend(FIBONACCI_PARTS.all());
+    for (name, hex) in PUBLISHED_SERVICE_AND_ACTION_PARTS {
+        let d = defs
+            .iter()
+            .find(|d| d.type_name == *name)
+            .unwrap_or_else(|| panic!("{name} is not a definition here"));
+        assert_eq!(
+            type_hash(d).unwrap().to_string(),
+            format!("RIHS01_{hex}"),
+            "{name}"
+        );
+    }
+}
+
+/// The Scan action's parts are built by the same macro as Fibonacci's, which
+/// the test above checks; here: they name the Scan action's own types.
+#[test]
+fn the_scan_actions_parts_nest_its_goal_result_and_feedback() {
+    let parts = &msgs::action_msgs::SCAN_PARTS;
+    let nested = |d: &MessageDefinition| -> Vec<String> {
+        describe(d)
+            .unwrap()
+            .type_description
+            .fields
+            .iter()
+            .map(|f| f.field_type.nested_type_name.clone())
+            .collect()
+    };
+    assert_eq!(
+        nested(&parts.send_goal_request),
+        [
+            "unique_identifier_msgs/msg/UUID",
+            "linematch_msgs/action/Scan_Goal"
+        ]
+    );
+    assert_eq!(
+        nested(&parts.get_result_response),
+        ["", "linematch_msgs/action/Scan_Result"]
+    );
+    assert_eq!(
+        nested(&parts.feedback_message),
+        [
+            "unique_identifier_msgs/msg/UUID",
+            "linematch_msgs/action/Scan_Feedback"
+        ]
     );
 }

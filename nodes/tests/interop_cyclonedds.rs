@@ -930,12 +930,23 @@ fn rosbags_hashes(
 /// left/image_raw (sensor_msgs/msg/Image) and scan_events
 /// (linematch_msgs/msg/ScanEvent) and its reader of scan_ends; their USER_DATA
 /// carries the hashes rosbags computes (tests/peers/type_hashes.py): from its own
-/// Jazzy definition of Image, and from our schema of ScanEvent.
+/// Jazzy definition of Image, and from our schema of ScanEvent. The endpoints
+/// ros2-client makes itself carry theirs too (patches/ros2-client,
+/// `endpoint_user_data`): the `~/capture` service's request reader and reply
+/// writer (std_srvs/srv/Trigger_Request, _Response: as rmw_cyclonedds_cpp and
+/// rmw_fastrtps_cpp give a service's endpoints the hash of their own message),
+/// and the `~/scan` action's goal, result and cancel services and its feedback
+/// and status writers (Scan_SendGoal_Request …, action_msgs' CancelGoal_Request
+/// and GoalStatusArray), each against rosbags' hash of our schema of it.
 #[test]
 fn cyclonedds_reads_the_type_hash_in_our_endpoints_user_data() {
+    use msgs::action_msgs::{
+        CANCEL_GOAL_REQUEST, CANCEL_GOAL_RESPONSE, GOAL_STATUS_ARRAY, SCAN_PARTS,
+    };
     use msgs::linematch_msgs::ScanEvent;
     use msgs::sensor_msgs::Image;
-    use msgs::RosMessage;
+    use msgs::std_srvs::{TriggerRequest, TriggerResponse};
+    use msgs::{ros2msg_schema, MessageDefinition, RosMessage};
 
     let Some(python) = interop_python() else {
         return;
@@ -946,23 +957,90 @@ fn cyclonedds_reads_the_type_hash_in_our_endpoints_user_data() {
     ) else {
         return;
     };
-    let theirs = rosbags_hashes(
-        &peers,
-        &[
-            (Image::TYPE_NAME, Image::schema_text()),
-            (ScanEvent::TYPE_NAME, ScanEvent::schema_text()),
-        ],
-    );
-    let image = &theirs[Image::TYPE_NAME].1;
-    let scan_event = &theirs[ScanEvent::TYPE_NAME].0;
-    assert!(
-        image.starts_with("RIHS01_"),
-        "rosbags' Jazzy Image: {image}"
-    );
-    assert!(
-        scan_event.starts_with("RIHS01_"),
-        "rosbags on ScanEvent: {scan_event}"
-    );
+    // (kind, DDS topic, DDS type, definition) of every endpoint checked.
+    let cap = "scanner/stereo_capture/capture";
+    let act = "scanner/stereo_capture/scan/_action";
+    let checked: Vec<(&str, String, &MessageDefinition)> = vec![
+        (
+            "writer",
+            "rt/scanner/left/image_raw".into(),
+            Image::DEFINITION,
+        ),
+        (
+            "writer",
+            "rt/scanner/scan_events".into(),
+            ScanEvent::DEFINITION,
+        ),
+        (
+            "reader",
+            "rt/scanner/scan_ends".into(),
+            ScanEvent::DEFINITION,
+        ),
+        (
+            "reader",
+            format!("rq/{cap}Request"),
+            TriggerRequest::DEFINITION,
+        ),
+        (
+            "writer",
+            format!("rr/{cap}Reply"),
+            TriggerResponse::DEFINITION,
+        ),
+        (
+            "reader",
+            format!("rq/{act}/send_goalRequest"),
+            &SCAN_PARTS.send_goal_request,
+        ),
+        (
+            "writer",
+            format!("rr/{act}/send_goalReply"),
+            &SCAN_PARTS.send_goal_response,
+        ),
+        (
+            "reader",
+            format!("rq/{act}/get_resultRequest"),
+            &SCAN_PARTS.get_result_request,
+        ),
+        (
+            "writer",
+            format!("rr/{act}/get_resultReply"),
+            &SCAN_PARTS.get_result_response,
+        ),
+        (
+            "reader",
+            format!("rq/{act}/cancel_goalRequest"),
+            &CANCEL_GOAL_REQUEST,
+        ),
+        (
+            "writer",
+            format!("rr/{act}/cancel_goalReply"),
+            &CANCEL_GOAL_RESPONSE,
+        ),
+        (
+            "writer",
+            format!("rt/{act}/feedback"),
+            &SCAN_PARTS.feedback_message,
+        ),
+        ("writer", format!("rt/{act}/status"), &GOAL_STATUS_ARRAY),
+    ];
+    let mut schemas: Vec<(&str, String)> = checked
+        .iter()
+        .map(|(_, _, d)| (d.type_name, ros2msg_schema(d)))
+        .collect();
+    schemas.sort();
+    schemas.dedup();
+    let theirs = rosbags_hashes(&peers, &schemas);
+    // Image: rosbags' own Jazzy definition; every other: rosbags on our schema.
+    let hash_of = |d: &MessageDefinition| -> String {
+        let (ours, store) = &theirs[d.type_name];
+        let h = if d.type_name == Image::TYPE_NAME {
+            store
+        } else {
+            ours
+        };
+        assert!(h.starts_with("RIHS01_"), "rosbags on {}: {h}", d.type_name);
+        h.clone()
+    };
 
     let _serial = serial();
     // A domain of its own (the other tests here use 10–129 and 230–232).
@@ -975,13 +1053,21 @@ fn cyclonedds_reads_the_type_hash_in_our_endpoints_user_data() {
         .stderr(logs.to("stereo_capture"))
         .spawn()
         .unwrap();
+    let list = |kind: &str| -> String {
+        checked
+            .iter()
+            .filter(|(k, _, _)| *k == kind)
+            .map(|(_, t, _)| t.as_str())
+            .collect::<Vec<_>>()
+            .join(",")
+    };
     let o = Command::new(&python)
         .arg(root().join("tests/interop/endpoint_user_data.py"))
         .args([
             "--writers",
-            "rt/scanner/left/image_raw,rt/scanner/scan_events",
+            &list("writer"),
             "--readers",
-            "rt/scanner/scan_ends",
+            &list("reader"),
             "--timeout",
             "60",
         ])
@@ -999,33 +1085,16 @@ fn cyclonedds_reads_the_type_hash_in_our_endpoints_user_data() {
     let r: Value = serde_json::from_str(stdout.trim()).unwrap();
     assert_eq!(r["missing"], serde_json::json!([]), "not discovered: {r}");
     let endpoints = r["endpoints"].as_array().unwrap();
-    for (kind, topic, type_name, hash) in [
-        (
-            "writer",
-            "rt/scanner/left/image_raw",
-            "sensor_msgs::msg::dds_::Image_",
-            image,
-        ),
-        (
-            "writer",
-            "rt/scanner/scan_events",
-            "linematch_msgs::msg::dds_::ScanEvent_",
-            scan_event,
-        ),
-        (
-            "reader",
-            "rt/scanner/scan_ends",
-            "linematch_msgs::msg::dds_::ScanEvent_",
-            scan_event,
-        ),
-    ] {
+    for (kind, topic, def) in &checked {
+        let type_name = format!("{}::{}::dds_::{}_", def.package, def.interface, def.name);
+        let hash = hash_of(def);
         let mine: Vec<&Value> = endpoints
             .iter()
-            .filter(|e| e["kind"] == kind && e["topic"] == topic)
+            .filter(|e| e["kind"] == *kind && e["topic"] == topic.as_str())
             .collect();
         assert!(!mine.is_empty(), "no {kind} of {topic}: {r}");
         for e in mine {
-            assert_eq!(e["type"], type_name, "{e}");
+            assert_eq!(e["type"], type_name.as_str(), "{e}");
             assert_eq!(
                 e["user_data"].as_str(),
                 Some(format!("typehash={hash};").as_str()),

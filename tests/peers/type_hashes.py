@@ -58,12 +58,19 @@ def parse_schema(text: str, name: str) -> dict:
     # Keyed by the name we gave: rosbags 0.11 files an empty definition of a
     # srv part under another name (std_srvs/srv/msg/Trigger_Request).
     types = {name: next(iter(root.values()))}
+    # A dependency's `MSG: pkg/Name` is a message (`pkg/msg/Name`), unless a part
+    # names it with its interface, as an action's derived messages name the
+    # action's goal, result and feedback (`pkg/action/Name_Goal goal`).
+    spelled = {w.split("[")[0] for part in parts for line in part.splitlines()
+               for w in line.split()[:1] if w.count("/") == 2}
     for part in parts[1:]:
         first, _, body = part.partition("\n")
         if not first.startswith("MSG: "):
             raise ValueError(f"{name}: schema part starts with {first!r}, not 'MSG: '")
         pkg, short = first[5:].split("/")
-        types.update(get_types_from_msg(body, f"{pkg}/msg/{short}"))
+        full = next((f for f in sorted(spelled)
+                     if f.split("/")[0] == pkg and f.split("/")[2] == short), f"{pkg}/msg/{short}")
+        types.update(get_types_from_msg(body, full))
     return types
 
 

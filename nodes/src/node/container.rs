@@ -425,11 +425,15 @@ pub fn run_chain(
             }
         }
     };
+    // One deadline for every hosted writer: their repairs run side by side, so
+    // waiting for each in turn with its own full wait would only add up.
+    let ack_wait = super::dds::EXIT_ACK_WAIT;
+    let ack_end = Instant::now() + ack_wait;
     for ros in [&ros_m, &ros_r, &ros_mesh] {
-        ros.wait_acknowledged(super::dds::EXIT_ACK_WAIT);
+        ros.wait_acknowledged_until(ack_end, ack_wait);
     }
     if let Some((_, ros_i)) = &inspector {
-        ros_i.wait_acknowledged(super::dds::EXIT_ACK_WAIT);
+        ros_i.wait_acknowledged_until(ack_end, ack_wait);
     }
     let linger = pm.linger_s.max(pr.linger_s).max(pmesh.linger_s);
     ros_mesh.pause_serving(linger, || {});

@@ -48,10 +48,20 @@ pub fn qos_for(topic: &str) -> QosProfile {
     qos_from_desc(&super::qos::qos_desc_for(topic))
 }
 
-/// The longest a node waits, before it exits, for its reliable samples to be
-/// acknowledged by every matched subscription (RustDDS repairs a large sample's
-/// lost fragments only while its writer lives).
-pub const EXIT_ACK_WAIT: Duration = Duration::from_secs(10);
+/// The longest a process waits, before it exits, for its reliable samples to be
+/// acknowledged by every matched subscription: one deadline for all its writers
+/// (RustDDS repairs a large sample's lost fragments only while its writer lives).
+///
+/// It equals `bag_recorder`'s default `product_wait_s` (30 s), the longest the
+/// suite's own reader waits for a scan's products: a writer that gave up sooner
+/// left an outside recorder without them. At the patched repair's 3.2 MB/s per
+/// reader (patches/rustdds/PATCH.md) the 22 MB cloud and the 27 MB marker of a
+/// full-size scan take about 15 s when they arrive only through repair; 10 s
+/// lost them in 3 of 6 runs (docs/nodes.md, "An outside reader of the
+/// container"). The wait ends early once everything is acknowledged, so it
+/// costs only where a reader is slow, or was killed and is still matched until
+/// its lease runs out.
+pub const EXIT_ACK_WAIT: Duration = Duration::from_secs(30);
 
 /// `ROS_DOMAIN_ID` (0 when unset); a value that is not 0–232 is an error.
 pub fn domain_id() -> Result<u16, NodeError> {
@@ -160,6 +170,35 @@ pub fn socket_limit_line() -> String {
 /// rmw_fastrtps_cpp put in every DataWriter's and DataReader's USER_DATA QoS).
 pub fn type_hash_user_data(hash: &msgs::TypeHash) -> Vec<u8> {
     format!("typehash={hash};").into_bytes()
+}
+
+/// The DDS type name of a definition, as ros2-client and the rmw layers spell it:
+/// `std_srvs::srv::dds_::Trigger_Request_`.
+pub fn dds_type_name(d: &msgs::MessageDefinition) -> String {
+    format!("{}::{}::dds_::{}_", d.package, d.interface, d.name)
+}
+
+/// [`type_hash_user_data`] of every type the suite puts on the wire, keyed by
+/// [`dds_type_name`], for ros2-client's `ContextOptions::endpoint_user_data`
+/// (patches/ros2-client): the endpoints ros2-client makes itself then carry it
+/// too, as Jazzy's RMWs do. Those are the request and reply topics of the
+/// services (each endpoint the hash of its own `_Request` or `_Response`
+/// message, as rmw_cyclonedds_cpp's `rmw_init_cs` and rmw_fastrtps_cpp's
+/// `rmw_create_service` put them), and the `~/scan` action's: its goal, result
+/// and cancel services (`Scan_SendGoal_Request` …, `action_msgs/srv/CancelGoal_*`)
+/// and its feedback and status topics (`Scan_FeedbackMessage`,
+/// `action_msgs/msg/GoalStatusArray`).
+pub fn endpoint_user_data() -> HashMap<String, Vec<u8>> {
+    let mut defs = msgs::all_definitions();
+    defs.extend(msgs::action_msgs::definitions());
+    defs.into_iter()
+        .filter_map(|d| {
+            // Every definition of the crate has a description (msgs' tests);
+            // one that had none would only go without its hash.
+            let hash = msgs::type_hash::type_hash(d).ok()?;
+            Some((dds_type_name(d), type_hash_user_data(&hash)))
+        })
+        .collect()
 }
 
 /// ros2-client's `Node::create_topic` for messages `M`, the topic's QoS with `M`'s
@@ -333,6 +372,144 @@ mod tests {
             "the writer's USER_DATA"
         );
         assert_eq!(text(&reader), Some(want_text), "the reader's USER_DATA");
+    }
+
+    /// The endpoints ros2-client makes itself, for a service (`std_srvs/Trigger`)
+    /// and the `~/scan` action, carry the type hash of their own message in their
+    /// discovery data, as Jazzy's RMWs give them: a service's request endpoints
+    /// the `_Request`'s, its reply endpoints the `_Response`'s; the action's
+    /// three services likewise, its feedback and status topics their messages'.
+    /// A second RustDDS participant discovers them over the wire. Fails without
+    /// the ros2-client patch's `ContextOptions::endpoint_user_data` (no USER_DATA
+    /// on those endpoints).
+    #[test]
+    #[allow(clippy::unwrap_used)]
+    fn services_and_the_actions_endpoints_carry_their_messages_type_hashes() {
+        use msgs::{RosAction, RosService};
+        use ros2_client::{Context, ContextOptions, Name, NodeName, NodeOptions};
+        use std::collections::BTreeMap;
+        use std::time::{Duration, Instant};
+
+        let domain = (212 + (std::process::id() + 9) % 18) as u16;
+        let table = super::endpoint_user_data();
+        let context = Context::with_options(
+            ContextOptions::new()
+                .domain_id(domain)
+                .endpoint_user_data(table.clone()),
+        )
+        .unwrap();
+        let mut node = context
+            .new_node(
+                NodeName::new("/test", "service_hashes").unwrap(),
+                NodeOptions::new(),
+            )
+            .unwrap();
+        let base = format!("hashes_{}", std::process::id());
+        let qos = super::service_qos();
+        let _server = node
+            .create_server::<msgs::std_srvs::TriggerRequest, msgs::std_srvs::TriggerResponse>(
+                super::service_mapping(),
+                &Name::new("/test", &format!("{base}_capture")).unwrap(),
+                &msgs::std_srvs::Trigger::service_type_name(),
+                qos.clone(),
+                qos,
+            )
+            .unwrap();
+        let (feedback, status) = super::scan_action_topic_qos();
+        let _action = node
+            .create_action_server::<msgs::linematch_msgs::ScanGoal, msgs::linematch_msgs::ScanResult, msgs::linematch_msgs::ScanFeedback>(
+                super::service_mapping(),
+                &Name::new("/test", &format!("{base}_scan")).unwrap(),
+                &msgs::linematch_msgs::Scan::action_type_name(),
+                ros2_client::action::ActionServerQosPolicies {
+                    goal_service: super::service_qos(),
+                    result_service: super::service_qos(),
+                    cancel_service: super::service_qos(),
+                    feedback_publisher: feedback,
+                    status_publisher: status,
+                },
+            )
+            .unwrap();
+
+        // What the endpoints should carry, by DDS type name: each message's
+        // hash from msgs (checked against rosidl's in msgs' tests).
+        let hash_of = |d: &msgs::MessageDefinition| {
+            super::type_hash_user_data(&msgs::type_hash::type_hash(d).unwrap())
+        };
+        let parts = &msgs::action_msgs::SCAN_PARTS;
+        let mut want: BTreeMap<String, Vec<u8>> = [
+            <msgs::std_srvs::TriggerRequest as msgs::RosMessage>::DEFINITION,
+            <msgs::std_srvs::TriggerResponse as msgs::RosMessage>::DEFINITION,
+            &parts.send_goal_request,
+            &parts.send_goal_response,
+            &parts.get_result_request,
+            &parts.get_result_response,
+            &parts.feedback_message,
+            &msgs::action_msgs::CANCEL_GOAL_REQUEST,
+            &msgs::action_msgs::CANCEL_GOAL_RESPONSE,
+            &msgs::action_msgs::GOAL_STATUS_ARRAY,
+        ]
+        .into_iter()
+        .map(|d| (super::dds_type_name(d), hash_of(d)))
+        .collect();
+        assert_eq!(
+            table.get("std_srvs::srv::dds_::Trigger_Request_"),
+            want.get("std_srvs::srv::dds_::Trigger_Request_")
+        );
+
+        let observer = ros2_client::dds::rustdds::DomainParticipant::new(domain).unwrap();
+        // (type name, is a writer) → USER_DATA, of every endpoint of the test's names.
+        let mut seen: BTreeMap<(String, bool), Vec<u8>> = BTreeMap::new();
+        let end = Instant::now() + Duration::from_secs(30);
+        while seen.len() < want.len() && Instant::now() < end {
+            for w in observer.discovered_writers() {
+                let t = &w.publication_topic_data;
+                if t.topic_name.contains(&base) {
+                    seen.insert((t.type_name.clone(), true), w.user_data.clone());
+                }
+            }
+            for r in observer.discovered_readers() {
+                let t = &r.subscription_topic_data;
+                if t.topic_name().contains(&base) {
+                    seen.insert((t.type_name().clone(), false), r.user_data.clone());
+                }
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        // The server reads requests and writes replies; the action server also
+        // writes feedback and status (no readers of its own for those).
+        for ((type_name, _writer), user_data) in &seen {
+            let w = want.get(type_name).unwrap_or_else(|| {
+                panic!("an endpoint of type {type_name}, which the test did not expect")
+            });
+            assert_eq!(
+                String::from_utf8_lossy(user_data),
+                String::from_utf8_lossy(w),
+                "USER_DATA of the endpoint of {type_name}"
+            );
+        }
+        let kinds: Vec<(String, bool)> = seen.keys().cloned().collect();
+        let request = |t: &str| (t.to_string(), false);
+        let reply = |t: &str| (t.to_string(), true);
+        for k in [
+            request("std_srvs::srv::dds_::Trigger_Request_"),
+            reply("std_srvs::srv::dds_::Trigger_Response_"),
+            request("linematch_msgs::action::dds_::Scan_SendGoal_Request_"),
+            reply("linematch_msgs::action::dds_::Scan_SendGoal_Response_"),
+            request("linematch_msgs::action::dds_::Scan_GetResult_Request_"),
+            reply("linematch_msgs::action::dds_::Scan_GetResult_Response_"),
+            request("action_msgs::srv::dds_::CancelGoal_Request_"),
+            reply("action_msgs::srv::dds_::CancelGoal_Response_"),
+            reply("linematch_msgs::action::dds_::Scan_FeedbackMessage_"),
+            reply("action_msgs::msg::dds_::GoalStatusArray_"),
+        ] {
+            assert!(
+                kinds.contains(&k),
+                "no endpoint {k:?} discovered in 30 s: {kinds:?}"
+            );
+            want.remove(&k.0);
+        }
+        assert!(want.is_empty(), "{want:?}");
     }
 
     #[test]

@@ -98,8 +98,12 @@ impl RosNode {
     pub fn new<P: NodeParams>(args: &NodeArgs, p: &P) -> Result<RosNode, NodeError> {
         let shutdown = shutdown_flag()?;
         let domain = domain_id()?;
-        let context = Context::with_options(ContextOptions::new().domain_id(domain))
-            .map_err(|e| err("DDS context", e))?;
+        let context = Context::with_options(
+            ContextOptions::new()
+                .domain_id(domain)
+                .endpoint_user_data(super::dds::endpoint_user_data()),
+        )
+        .map_err(|e| err("DDS context", e))?;
         let name = args.name.clone().unwrap_or_else(|| P::NODE.to_string());
         let ns = args.namespace.trim_end_matches('/');
         let namespace = if ns.is_empty() {
@@ -369,7 +373,12 @@ impl RosNode {
     /// returns the topics still unacknowledged (each warned about). A reader that
     /// was killed stays matched until its lease runs out, hence the bound.
     pub fn wait_acknowledged(&self, max_wait: Duration) -> Vec<String> {
-        let end = Instant::now() + max_wait;
+        self.wait_acknowledged_until(Instant::now() + max_wait, max_wait)
+    }
+
+    /// As [`RosNode::wait_acknowledged`], up to the instant `end` (one deadline
+    /// shared by the nodes of a container); `max_wait` is what the warnings name.
+    pub fn wait_acknowledged_until(&self, end: Instant, max_wait: Duration) -> Vec<String> {
         let mut late = Vec::new();
         for (topic, p) in &self.pubs {
             let left = end.saturating_duration_since(Instant::now());
@@ -377,7 +386,7 @@ impl RosNode {
             if !matches!(acked, Ok(true)) {
                 let name = self.resolve(topic);
                 eprintln!(
-                    "[{}] warning: {name}: not acknowledged by every subscriber within {:.0} s of exiting ({acked:?})",
+                    "[{}] warning: {name}: not acknowledged by every subscriber within {:.0} s of exiting ({acked:?}); a reader that has not got it never will",
                     self.name,
                     max_wait.as_secs_f64()
                 );

@@ -50,6 +50,7 @@ struct SecurityConfig {
 /// Builder for configuring a `Context`
 pub struct ContextOptions {
   domain_id: u16,
+  endpoint_user_data: HashMap<String, Vec<u8>>,
   #[cfg(feature = "security")]
   security_config: Option<SecurityConfig>,
 }
@@ -58,9 +59,22 @@ impl ContextOptions {
   pub fn new() -> Self {
     Self {
       domain_id: 0,
+      endpoint_user_data: HashMap::new(),
       #[cfg(feature = "security")]
       security_config: None,
     }
+  }
+
+  /// USER_DATA QoS for the DDS endpoints of the given DDS types, keyed by DDS
+  /// type name (`std_srvs::srv::dds_::Trigger_Request_`): every topic this
+  /// Context creates for such a type, for publishers and subscriptions, and the
+  /// request and reply topics of services and actions, carries it, so their
+  /// writers and readers announce it in discovery. ROS 2 Jazzy's RMWs put
+  /// `typehash=RIHS01_<hex>;` there (rmw_dds_common's
+  /// `encode_type_hash_for_user_data_qos`).
+  pub fn endpoint_user_data(mut self, by_dds_type: HashMap<String, Vec<u8>>) -> Self {
+    self.endpoint_user_data = by_dds_type;
+    self
   }
 
   /// Set the DDS Domain Id.
@@ -107,6 +121,7 @@ impl Default for ContextOptions {
 #[derive(Clone)]
 pub struct Context {
   inner: Arc<Mutex<ContextInner>>,
+  endpoint_user_data: Arc<HashMap<String, Vec<u8>>>,
 }
 
 impl Context {
@@ -132,7 +147,9 @@ impl Context {
       }
     }
 
-    Self::from_domain_participant(dpb.build()?)
+    let mut context = Self::from_domain_participant(dpb.build()?)?;
+    context.endpoint_user_data = Arc::new(opt.endpoint_user_data);
+    Ok(context)
   }
 
   /// Create a new Context from an existing [`DomainParticipant`].
@@ -145,6 +162,7 @@ impl Context {
     let i = ContextInner::from_domain_participant(domain_participant)?;
     Ok(Context {
       inner: Arc::new(Mutex::new(i)),
+      endpoint_user_data: Arc::new(HashMap::new()),
     })
   }
 
@@ -226,16 +244,29 @@ impl Context {
     qos: &QosProfile,
   ) -> CreateResult<Topic> {
     info!("Creating topic, DDS name: {topic_dds_name}");
-    let dds_qos: QosPolicies = qos.into();
+    let dds_type = type_name.dds_msg_type();
+    let dds_qos = self.topic_qos(qos, &dds_type);
     let topic = self.domain_participant().create_topic(
       topic_dds_name,
-      type_name.dds_msg_type(),
+      dds_type,
       &dds_qos,
       TopicKind::NoKey,
     )?;
     // ROS2 does not use WithKey topics, so always NoKey
     info!("Created topic");
     Ok(topic)
+  }
+
+  /// The DDS QoS of a topic of `dds_type`: `qos`, with the USER_DATA that
+  /// [`ContextOptions::endpoint_user_data`] gives that type, if any.
+  pub(crate) fn topic_qos(&self, qos: &QosProfile, dds_type: &str) -> QosPolicies {
+    let dds_qos: QosPolicies = qos.into();
+    match self.endpoint_user_data.get(dds_type) {
+      Some(value) => dds_qos.with_user_data(policy::UserData {
+        value: value.clone(),
+      }),
+      None => dds_qos,
+    }
   }
 
   pub(crate) fn create_publisher<M>(
