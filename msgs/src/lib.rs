@@ -47,6 +47,7 @@ pub mod geometry_msgs;
 pub mod ground_truth;
 pub mod lifecycle_msgs;
 pub mod linematch_msgs;
+pub mod rcl_interfaces;
 pub mod rosgraph_msgs;
 pub mod sensor_msgs;
 pub mod shape_msgs;

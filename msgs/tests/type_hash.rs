@@ -549,3 +549,135 @@ fn the_scan_actions_parts_nest_its_goal_result_and_feedback() {
         ]
     );
 }
+
+/// The rcl_interfaces messages (parameter services, `/parameter_events`,
+/// `/rosout`) against rosbags' own ROS 2 Jazzy definitions of them (its bundled
+/// store), and rosbags on our schemas of every rcl_interfaces definition.
+#[test]
+fn rcl_interfaces_hash_as_rosbags_jazzy_store_has_them() {
+    let Some(py) = peers_python() else {
+        return;
+    };
+    let defs = msgs::rcl_interfaces::definitions();
+    let theirs = rosbags_hashes(&py, &defs);
+    let mut in_store = 0;
+    for d in &defs {
+        let ours = type_hash(d).unwrap().to_string();
+        let (from_schema, from_jazzy) = &theirs[d.type_name];
+        assert_eq!(&ours, from_schema, "{}: rosbags on our schema", d.type_name);
+        if d.interface == "msg" {
+            assert_eq!(&ours, from_jazzy, "{}: rosbags' Jazzy store", d.type_name);
+            in_store += 1;
+        }
+    }
+    assert_eq!(
+        in_store, 9,
+        "rcl_interfaces messages compared with the Jazzy store"
+    );
+}
+
+/// RIHS01 hashes rosidl generated for rcl_interfaces (the parameter services'
+/// requests and responses and the messages they use, `ParameterEvent`
+/// included): micro-ROS's generated sources in github.com/hpmicro/hpm_sdk at
+/// a52d08d1e9d2, files
+/// `middleware/microros/kilted/include/rcl_interfaces/rcl_interfaces/{msg,srv}/detail/*__description.c`
+/// (Kilted; the messages equal rosbags' Jazzy store, test above).
+const PUBLISHED_RCL_INTERFACES: &[(&str, &str)] = &[
+    (
+        "rcl_interfaces/srv/DescribeParameters_Request",
+        "05dd1c2bc87dec2627105c8070d6f9725c781a4f2ab852975bf105462b82b644",
+    ),
+    (
+        "rcl_interfaces/srv/DescribeParameters_Response",
+        "ad6747319613c6131589e062e095b469a46cc764f7d0f12a001a49e6cd893995",
+    ),
+    (
+        "rcl_interfaces/srv/GetParameterTypes_Request",
+        "87d7ec5ef545d4daa289d500025d31fb2437bc8b8365ca367161c4dac4be33fd",
+    ),
+    (
+        "rcl_interfaces/srv/GetParameterTypes_Response",
+        "ac1335dce67c478e669434f6ac2fbff34fcd529580f272d3006785ba8b54e47f",
+    ),
+    (
+        "rcl_interfaces/srv/GetParameters_Request",
+        "135a9e1c3d7cebef792f6687d7ddf99949b21a0bd9a320d863a9110a3f5cf4d6",
+    ),
+    (
+        "rcl_interfaces/srv/GetParameters_Response",
+        "9fa773b46e39cc5d02db6224d8fd520bb9caeeffc2b27c96c1e59431baba9f2a",
+    ),
+    (
+        "rcl_interfaces/srv/ListParameters_Request",
+        "a1b0b5d6b967a5b8ac5bc8563c3ea678f349e312a6a4967227c5a96bc5ce38df",
+    ),
+    (
+        "rcl_interfaces/srv/ListParameters_Response",
+        "31b937b82de3612426be79f231e386259f97e8dc843e3f2845288b4bfa296bdd",
+    ),
+    (
+        "rcl_interfaces/srv/SetParametersAtomically_Request",
+        "db0bd950ed5ed867a0e90b225e44dea382d762c0762ff3e0ee842190042a59e5",
+    ),
+    (
+        "rcl_interfaces/srv/SetParametersAtomically_Response",
+        "31b1a38c5b0b9d893ee24da45f69638f4561c78461d82d52750f429b534502b8",
+    ),
+    (
+        "rcl_interfaces/srv/SetParameters_Request",
+        "130d46386b7e84ea9ecf60608a4d83cbe5e5cb7c6cc5b712b7a4e3a6c254e932",
+    ),
+    (
+        "rcl_interfaces/srv/SetParameters_Response",
+        "7a0e8140a0b8d98308fa81a5403a766e610af29a239caf54b7553227906fc266",
+    ),
+    (
+        "rcl_interfaces/msg/FloatingPointRange",
+        "e6af23a23c177fee5f3075c8b1e435162a9b63c863d78c06017460b49684262d",
+    ),
+    (
+        "rcl_interfaces/msg/IntegerRange",
+        "f7b7fdc0f65f07702e099218e13288c3963bcb9345bde78b560e6cd19800fc5a",
+    ),
+    (
+        "rcl_interfaces/msg/ListParametersResult",
+        "237ae3428413dcbcfb452b510c42355f3a2b021dc091afa3e18526d57022f1cd",
+    ),
+    (
+        "rcl_interfaces/msg/Parameter",
+        "ddfe6442cffc462317adb5c92536a7b6dd55858c5c3e1e328165a6b73c2831af",
+    ),
+    (
+        "rcl_interfaces/msg/ParameterDescriptor",
+        "52175dbfda6c51153101d33d2a9da05743f66f02d5ab2ca9ec4709b46b73d704",
+    ),
+    (
+        "rcl_interfaces/msg/ParameterEvent",
+        "043e627780fcad87a22d225bc2a037361dba713fca6a6b9f4b869a5aa0393204",
+    ),
+    (
+        "rcl_interfaces/msg/ParameterValue",
+        "115fc089a387e23c7ecd3525c9189c379109119d6ab82e8dfbde0fdf6a7f9b68",
+    ),
+    (
+        "rcl_interfaces/msg/SetParametersResult",
+        "cfcc0fb0371ee5159b403960ef4300f8f9d2f1fd6117c8666b7f9654d528a9b1",
+    ),
+];
+
+#[test]
+fn rcl_interfaces_hash_as_rosidl_generated_them() {
+    let defs = msgs::rcl_interfaces::definitions();
+    assert_eq!(PUBLISHED_RCL_INTERFACES.len(), 21 - 1, "every definition but Log");
+    for (name, hex) in PUBLISHED_RCL_INTERFACES {
+        let d = defs
+            .iter()
+            .find(|d| d.type_name == *name)
+            .unwrap_or_else(|| panic!("{name} is not an rcl_interfaces definition here"));
+        assert_eq!(
+            type_hash(d).unwrap().to_string(),
+            format!("RIHS01_{hex}"),
+            "{name}"
+        );
+    }
+}

@@ -937,13 +937,16 @@ fn rosbags_hashes(
 /// rmw_fastrtps_cpp give a service's endpoints the hash of their own message),
 /// and the `~/scan` action's goal, result and cancel services and its feedback
 /// and status writers (Scan_SendGoal_Request …, action_msgs' CancelGoal_Request
-/// and GoalStatusArray), each against rosbags' hash of our schema of it.
+/// and GoalStatusArray), the six parameter services' endpoints, and the
+/// `/parameter_events` and `/rosout` writers (rcl_interfaces), each against
+/// rosbags' hash of our schema of it.
 #[test]
 fn cyclonedds_reads_the_type_hash_in_our_endpoints_user_data() {
     use msgs::action_msgs::{
         CANCEL_GOAL_REQUEST, CANCEL_GOAL_RESPONSE, GOAL_STATUS_ARRAY, SCAN_PARTS,
     };
     use msgs::linematch_msgs::ScanEvent;
+    use msgs::rcl_interfaces as rcl;
     use msgs::sensor_msgs::Image;
     use msgs::std_srvs::{TriggerRequest, TriggerResponse};
     use msgs::{ros2msg_schema, MessageDefinition, RosMessage};
@@ -960,7 +963,7 @@ fn cyclonedds_reads_the_type_hash_in_our_endpoints_user_data() {
     // (kind, DDS topic, DDS type, definition) of every endpoint checked.
     let cap = "scanner/stereo_capture/capture";
     let act = "scanner/stereo_capture/scan/_action";
-    let checked: Vec<(&str, String, &MessageDefinition)> = vec![
+    let mut checked: Vec<(&str, String, &MessageDefinition)> = vec![
         (
             "writer",
             "rt/scanner/left/image_raw".into(),
@@ -1022,7 +1025,49 @@ fn cyclonedds_reads_the_type_hash_in_our_endpoints_user_data() {
             &SCAN_PARTS.feedback_message,
         ),
         ("writer", format!("rt/{act}/status"), &GOAL_STATUS_ARRAY),
+        (
+            "writer",
+            "rt/parameter_events".into(),
+            &rcl::PARAMETER_EVENT,
+        ),
+        ("writer", "rt/rosout".into(), &rcl::LOG),
     ];
+    let node = "scanner/stereo_capture";
+    for (service, request, response) in [
+        (
+            "list_parameters",
+            &rcl::LIST_PARAMETERS_REQUEST,
+            &rcl::LIST_PARAMETERS_RESPONSE,
+        ),
+        (
+            "get_parameters",
+            &rcl::GET_PARAMETERS_REQUEST,
+            &rcl::GET_PARAMETERS_RESPONSE,
+        ),
+        (
+            "get_parameter_types",
+            &rcl::GET_PARAMETER_TYPES_REQUEST,
+            &rcl::GET_PARAMETER_TYPES_RESPONSE,
+        ),
+        (
+            "describe_parameters",
+            &rcl::DESCRIBE_PARAMETERS_REQUEST,
+            &rcl::DESCRIBE_PARAMETERS_RESPONSE,
+        ),
+        (
+            "set_parameters",
+            &rcl::SET_PARAMETERS_REQUEST,
+            &rcl::SET_PARAMETERS_RESPONSE,
+        ),
+        (
+            "set_parameters_atomically",
+            &rcl::SET_PARAMETERS_ATOMICALLY_REQUEST,
+            &rcl::SET_PARAMETERS_ATOMICALLY_RESPONSE,
+        ),
+    ] {
+        checked.push(("reader", format!("rq/{node}/{service}Request"), request));
+        checked.push(("writer", format!("rr/{node}/{service}Reply"), response));
+    }
     let mut schemas: Vec<(&str, String)> = checked
         .iter()
         .map(|(_, _, d)| (d.type_name, ros2msg_schema(d)))

@@ -187,10 +187,13 @@ pub fn dds_type_name(d: &msgs::MessageDefinition) -> String {
 /// `rmw_create_service` put them), and the `~/scan` action's: its goal, result
 /// and cancel services (`Scan_SendGoal_Request` …, `action_msgs/srv/CancelGoal_*`)
 /// and its feedback and status topics (`Scan_FeedbackMessage`,
-/// `action_msgs/msg/GoalStatusArray`).
+/// `action_msgs/msg/GoalStatusArray`), the six parameter services
+/// (`rcl_interfaces/srv/*_Request`, `_Response`), `/parameter_events`
+/// (`rcl_interfaces/msg/ParameterEvent`) and `/rosout` (`rcl_interfaces/msg/Log`).
 pub fn endpoint_user_data() -> HashMap<String, Vec<u8>> {
     let mut defs = msgs::all_definitions();
     defs.extend(msgs::action_msgs::definitions());
+    defs.extend(msgs::rcl_interfaces::definitions());
     defs.into_iter()
         .filter_map(|d| {
             // Every definition of the crate has a description (msgs' tests);

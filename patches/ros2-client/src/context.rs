@@ -147,22 +147,30 @@ impl Context {
       }
     }
 
-    let mut context = Self::from_domain_participant(dpb.build()?)?;
-    context.endpoint_user_data = Arc::new(opt.endpoint_user_data);
-    Ok(context)
+    Self::from_domain_participant_with(dpb.build()?, opt.endpoint_user_data)
   }
 
   /// Create a new Context from an existing [`DomainParticipant`].
   pub fn from_domain_participant(domain_participant: DomainParticipant) -> CreateResult<Context> {
+    Self::from_domain_participant_with(domain_participant, HashMap::new())
+  }
+
+  /// As [`Self::from_domain_participant`], with the endpoints' USER_DATA of
+  /// [`ContextOptions::endpoint_user_data`] (also on `/parameter_events` and
+  /// `/rosout`, which the Context creates here).
+  fn from_domain_participant_with(
+    domain_participant: DomainParticipant,
+    endpoint_user_data: HashMap<String, Vec<u8>>,
+  ) -> CreateResult<Context> {
     // Check the runtime ROS_DISTRO against the distribution we were compiled
     // for. Guarded so it logs only once per process even with many Contexts.
     static ROS_DISTRO_CHECK: std::sync::Once = std::sync::Once::new();
     ROS_DISTRO_CHECK.call_once(crate::distributions::verify_ros_distro_env);
 
-    let i = ContextInner::from_domain_participant(domain_participant)?;
+    let i = ContextInner::from_domain_participant(domain_participant, &endpoint_user_data)?;
     Ok(Context {
       inner: Arc::new(Mutex::new(i)),
-      endpoint_user_data: Arc::new(HashMap::new()),
+      endpoint_user_data: Arc::new(endpoint_user_data),
     })
   }
 
@@ -378,7 +386,14 @@ impl ContextInner {
   // "new"
   pub fn from_domain_participant(
     domain_participant: DomainParticipant,
+    endpoint_user_data: &HashMap<String, Vec<u8>>,
   ) -> CreateResult<ContextInner> {
+    let with_user_data = |qos: &QosPolicies, dds_type: &str| match endpoint_user_data.get(dds_type) {
+      Some(value) => qos.clone().with_user_data(policy::UserData {
+        value: value.clone(),
+      }),
+      None => qos.clone(),
+    };
     let ros_default_publisher =
       domain_participant.create_publisher(&QosPolicies::from(DEFAULT_PUBLISHER_QOS))?;
     let ros_default_subscriber =
@@ -395,14 +410,17 @@ impl ContextInner {
     let ros_parameter_events_topic = domain_participant.create_topic(
       builtin_topics::parameter_events::TOPIC_NAME.to_string(),
       builtin_topics::parameter_events::TYPE_NAME.to_string(),
-      &builtin_topics::parameter_events::QOS,
+      &with_user_data(
+        &builtin_topics::parameter_events::QOS,
+        builtin_topics::parameter_events::TYPE_NAME,
+      ),
       TopicKind::NoKey,
     )?;
 
     let ros_rosout_topic = domain_participant.create_topic(
       builtin_topics::rosout::TOPIC_NAME.to_string(),
       builtin_topics::rosout::TYPE_NAME.to_string(),
-      &builtin_topics::rosout::QOS,
+      &with_user_data(&builtin_topics::rosout::QOS, builtin_topics::rosout::TYPE_NAME),
       TopicKind::NoKey,
     )?;
 
