@@ -357,6 +357,93 @@ fn the_recorder_says_which_products_of_a_scan_it_missed() {
     );
 }
 
+/// Regression: an outside recorder of the container got 68–400 of the 640 raw
+/// frames per camera, and part of camera_info and frame_info, and said nothing
+/// of it (only products were accounted). Now a scan whose COMPLETE announced N
+/// pairs and that has fewer than N of a recorded per-frame topic is reported
+/// short of them, with both counts; a whole recording is `ok`.
+#[test]
+fn regression_the_recorder_said_nothing_of_the_frames_it_lost() {
+    let tmp = tempfile::tempdir().unwrap();
+    // Everything the capture publishes in one scan, in order (static messages,
+    // START, PAIRS frame pairs with their camera_info and frame_info, COMPLETE).
+    let mut c = capture(1);
+    let mut outs = c.static_messages(sec(1.0));
+    outs.extend(c.start_scan(sec(1.0)).unwrap());
+    let mut k = 0;
+    while c.scanning() {
+        k += 1;
+        outs.extend(c.step(sec(1.0 + 0.01 * f64::from(k))).unwrap());
+    }
+    let left_frames = outs
+        .iter()
+        .filter(|o| o.topic == topics::LEFT_IMAGE)
+        .count();
+    assert_eq!(left_frames, PAIRS as usize, "one left frame per pair");
+    let record = |name: &str, drop_left: usize, drop_info: usize| {
+        let p = RecorderParams {
+            output: tmp.path().join(name).display().to_string(),
+            scans: 1,
+            product_wait_s: 0.0,
+            ..RecorderParams::default()
+        };
+        let topics_ = recorded_topics(&p, |t: &str| {
+            if t.starts_with('/') {
+                t.to_string()
+            } else {
+                format!("/scanner/{t}")
+            }
+        })
+        .unwrap();
+        let mut rec = Recorder::new(p, topics_.clone()).unwrap();
+        let (mut left, mut info) = (0, 0);
+        for o in &outs {
+            if o.topic == topics::LEFT_IMAGE {
+                left += 1;
+                if left <= drop_left {
+                    continue; // lost on the way, as a lagging reader loses them
+                }
+            }
+            if o.topic == topics::FRAME_INFO {
+                info += 1;
+                if info <= drop_info {
+                    continue;
+                }
+            }
+            let Some(i) = topics_
+                .iter()
+                .position(|t| t.name == format!("/scanner/{}", o.topic) || t.name == o.topic)
+            else {
+                continue;
+            };
+            rec.on_message(i, &o.msg.to_cdr().unwrap(), 5, 5).unwrap();
+        }
+        assert_eq!(rec.scans_complete(), 1);
+        let text: Vec<String> = rec
+            .write_account()
+            .unwrap()
+            .iter()
+            .map(ToString::to_string)
+            .collect();
+        rec.finish().unwrap();
+        text
+    };
+    // No products were fed, so those are missing too; the frames are the point.
+    let whole = record("whole.mcap", 0, 0);
+    assert_eq!(whole.len(), 1, "{whole:?}");
+    assert!(!whole[0].contains(" of "), "no frame short: {whole:?}");
+    let short = record("short.mcap", 7, 3);
+    assert_eq!(short.len(), 1, "{short:?}");
+    assert!(
+        short[0].ends_with(&format!(
+            "; left/image_raw {} of {PAIRS}; frame_info {} of {PAIRS}",
+            PAIRS - 7,
+            PAIRS - 3
+        )),
+        "{short:?}"
+    );
+}
+
 /// The recorder's ledger counts a scan once however many ends it hears (the
 /// capture's COMPLETE after the matcher's own), a reused id after a capture
 /// restart as a new scan, and a capture's own ABORT (not stamped with the

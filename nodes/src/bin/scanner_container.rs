@@ -58,7 +58,7 @@ fn run() -> Result<(), NodeError> {
         summary
             .recorded
             .map(|(n, missing)| format!(
-                ", {n} messages recorded, {} scans short of a product",
+                ", {n} messages recorded, {} scans short of a product or of frames",
                 missing.len()
             ))
             .unwrap_or_default()

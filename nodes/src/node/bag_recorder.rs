@@ -10,8 +10,9 @@
 //! ended, the recorder waits up to `product_wait_s` for that scan's products among
 //! the recorded topics (rough and refined flow, cloud, mesh, marker), also when
 //! asked to stop, and then writes an MCAP Metadata record `linematch_scans` (per
-//! scan: `ok`, or the products it never received) and says the same on stderr
-//! and `/diagnostics`. It never stops silently short.
+//! scan: `ok`, or the products it never received and the per-frame topics it
+//! has fewer of than the scan's frame pairs) and says the same on stderr and
+//! `/diagnostics`. It never stops silently short.
 
 use std::path::PathBuf;
 
@@ -22,7 +23,7 @@ use serde::{Deserialize, Serialize};
 use super::msg_types::known_type;
 use super::params::{NodeParams, ParamSpec, Range};
 use super::qos::qos_desc_for;
-use super::scan_ledger::{header_stamp_ns, Missing, Product, ScanLedger};
+use super::scan_ledger::{header_stamp_ns, FrameTopic, Missing, Product, ScanLedger};
 use super::{topics, NodeError};
 
 /// Parameters of `bag_recorder`.
@@ -198,6 +199,8 @@ pub struct Recorder {
     scan_events: Option<usize>,
     /// The product each recorded topic carries, if any.
     products: Vec<Option<Product>>,
+    /// The per-frame topic each recorded topic is, if any.
+    frames: Vec<Option<FrameTopic>>,
     topics: Vec<RecordedTopic>,
     ledger: ScanLedger,
     /// Recording stopped by a write error (the file keeps every finished chunk).
@@ -239,14 +242,22 @@ impl Recorder {
         let mut expected: Vec<Product> = products.iter().flatten().copied().collect();
         expected.sort();
         expected.dedup();
+        let frames: Vec<Option<FrameTopic>> = topics
+            .iter()
+            .map(|t| FrameTopic::of_topic(&t.name))
+            .collect();
+        let mut frame_topics: Vec<FrameTopic> = frames.iter().flatten().copied().collect();
+        frame_topics.sort();
+        frame_topics.dedup();
         Ok(Recorder {
             params,
             writer: Some(writer),
             ids,
             scan_events,
             products,
+            frames,
             topics,
-            ledger: ScanLedger::new(expected),
+            ledger: ScanLedger::new(expected).with_frames(frame_topics),
             failed: None,
         })
     }
@@ -279,12 +290,16 @@ impl Recorder {
         if let Some(p) = self.products.get(topic).copied().flatten() {
             self.ledger.on_product(p, header_stamp_ns(cdr));
         }
+        if let Some(f) = self.frames.get(topic).copied().flatten() {
+            self.ledger.on_frame(f, header_stamp_ns(cdr));
+        }
         if Some(topic) == self.scan_events {
             if let Ok(ev) = msgs::from_cdr_payload::<ScanEvent>(cdr) {
                 let stamp = ev.header.stamp.to_nanos();
                 match ev.event {
                     ScanEvent::START => self.ledger.on_start(&ev.scan_id, stamp),
                     ScanEvent::COMPLETE => {
+                        self.ledger.on_frames_announced(&ev.scan_id, ev.frame_count);
                         self.ledger.on_complete(&ev.scan_id, log_time_ns);
                         if let Err(e) = w.flush() {
                             self.failed = Some(e.to_string());
@@ -327,13 +342,14 @@ impl Recorder {
 
     /// Whether the wait for the ended scans' products is over at `now_ns` (the
     /// clock of `log_time_ns`): every product is in, or `product_wait_s` has passed
-    /// since the last scan ended.
+    /// since the last scan ended. (Frames a scan is short of do not hold it up:
+    /// they are reported, [`Missing::frames`].)
     pub fn products_settled(&self, now_ns: u64) -> bool {
         let waited = self
             .ledger
             .last_end_ns()
             .is_none_or(|t| now_ns.saturating_sub(t) as f64 >= self.params.product_wait_s * 1e9);
-        waited || self.ledger.missing().is_empty()
+        waited || self.ledger.missing().iter().all(|m| m.products.is_empty())
     }
 
     /// Whether `scans` scans are recorded (never with `scans` 0): ended, and
@@ -386,10 +402,14 @@ impl Recorder {
             }
         };
         for m in &missing {
-            eprintln!(
-                "[{name}] warning: the bag misses products of {m} (waited {} s; product_wait_s)",
-                self.params.product_wait_s
-            );
+            if m.products.is_empty() {
+                eprintln!("[{name}] warning: the bag misses frames of {m}");
+            } else {
+                eprintln!(
+                    "[{name}] warning: the bag misses products of {m} (waited {} s; product_wait_s)",
+                    self.params.product_wait_s
+                );
+            }
         }
         let files = self.finish()?;
         let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();

@@ -9,6 +9,14 @@
 //! follow); a scan (an id and its START stamp) is counted once. A capture's own ABORT (a canceled goal, stamped
 //! when it stopped) ends the scan without counting it, as everywhere in the suite.
 //!
+//! Per-frame topics ([`FrameTopic`]: the raw images, camera_info and
+//! frame_info) are counted too: each message belongs to the scan with the
+//! latest START stamp at or before its header stamp, and a scan that ended with
+//! a COMPLETE announcing `frame_count` pairs and has fewer of one of them is
+//! short of frames ([`Missing::frames`]). A reader that cannot keep up (an
+//! outside recorder taking 120 fps frames from the container) loses frames the
+//! writers' keep-last histories overwrote; the account says how many.
+//!
 //! ```
 //! use linematch_nodes::node::scan_ledger::{Product, ScanLedger};
 //! let mut l = ScanLedger::new(vec![Product::Points]);
@@ -64,6 +72,55 @@ impl Product {
     }
 }
 
+/// A per-frame topic: one message per frame pair of a scan.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum FrameTopic {
+    LeftImage,
+    RightImage,
+    LeftInfo,
+    RightInfo,
+    FrameInfo,
+}
+
+impl FrameTopic {
+    /// The per-frame topic a topic name (relative suffix of the suite's topics) is.
+    pub fn of_topic(name: &str) -> Option<FrameTopic> {
+        [
+            FrameTopic::LeftImage,
+            FrameTopic::RightImage,
+            FrameTopic::LeftInfo,
+            FrameTopic::RightInfo,
+            FrameTopic::FrameInfo,
+        ]
+        .into_iter()
+        .find(|f| {
+            let suffix = f.topic();
+            name == suffix || name.ends_with(&format!("/{suffix}"))
+        })
+    }
+
+    pub fn topic(self) -> &'static str {
+        use super::topics as t;
+        match self {
+            FrameTopic::LeftImage => t::LEFT_IMAGE,
+            FrameTopic::RightImage => t::RIGHT_IMAGE,
+            FrameTopic::LeftInfo => t::LEFT_INFO,
+            FrameTopic::RightInfo => t::RIGHT_INFO,
+            FrameTopic::FrameInfo => t::FRAME_INFO,
+        }
+    }
+}
+
+/// A per-frame topic of a scan with fewer messages than the scan's pairs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FramesShort {
+    pub topic: FrameTopic,
+    /// Messages recorded.
+    pub got: u64,
+    /// Frame pairs the scan's COMPLETE announced.
+    pub of: u64,
+}
+
 /// An ended scan and whether its products must follow.
 #[derive(Clone, Debug)]
 struct Ended {
@@ -76,17 +133,29 @@ struct Ended {
     aborted: bool,
 }
 
-/// A scan whose products did not all arrive.
+/// A scan whose products, or some of whose frames, did not all arrive.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Missing {
     pub scan_id: String,
     pub products: Vec<Product>,
+    /// Per-frame topics with fewer messages than the scan's frame pairs.
+    pub frames: Vec<FramesShort>,
 }
 
 impl std::fmt::Display for Missing {
+    /// `scan_0000: no points, mesh_marker; left/image_raw 407 of 640`.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let names: Vec<&str> = self.products.iter().map(|p| p.topic()).collect();
-        write!(f, "{}: no {}", self.scan_id, names.join(", "))
+        let mut parts = Vec::new();
+        if !self.products.is_empty() {
+            let names: Vec<&str> = self.products.iter().map(|p| p.topic()).collect();
+            parts.push(format!("no {}", names.join(", ")));
+        }
+        parts.extend(
+            self.frames
+                .iter()
+                .map(|s| format!("{} {} of {}", s.topic.topic(), s.got, s.of)),
+        );
+        write!(f, "{}: {}", self.scan_id, parts.join("; "))
     }
 }
 
@@ -101,6 +170,14 @@ pub struct ScanLedger {
     seen: BTreeMap<i64, BTreeSet<Product>>,
     meshes: u64,
     ended: Vec<Ended>,
+    /// The per-frame topics being recorded.
+    frame_topics: Vec<FrameTopic>,
+    /// START stamps, for attributing a frame to its scan (bounded).
+    start_stamps: BTreeSet<i64>,
+    /// Per-frame messages by START stamp (bounded).
+    frames: BTreeMap<i64, BTreeMap<FrameTopic, u64>>,
+    /// Frame pairs announced by the scan's COMPLETE, by START stamp.
+    announced: BTreeMap<i64, u64>,
 }
 
 const KEEP: usize = 1024;
@@ -114,14 +191,53 @@ impl ScanLedger {
         }
     }
 
+    /// Counts the per-frame topics `topics` too (those being recorded).
+    pub fn with_frames(mut self, topics: Vec<FrameTopic>) -> ScanLedger {
+        self.frame_topics = topics;
+        self
+    }
+
     pub fn on_start(&mut self, id: &str, stamp_ns: i64) {
         if self.starts.insert(id.to_string(), stamp_ns).is_none() {
             self.start_order.push_back(id.to_string());
         }
+        self.start_stamps.insert(stamp_ns);
         while self.start_order.len() > KEEP {
             if let Some(old) = self.start_order.pop_front() {
                 self.starts.remove(&old);
             }
+        }
+        while self.start_stamps.len() > KEEP {
+            self.start_stamps.pop_first();
+        }
+    }
+
+    /// A per-frame message; `stamp_ns` its header stamp. Counted for the scan
+    /// with the latest START stamp at or before it (none: not counted).
+    pub fn on_frame(&mut self, topic: FrameTopic, stamp_ns: Option<i64>) {
+        let Some(start) = stamp_ns.and_then(|s| self.start_stamps.range(..=s).next_back()) else {
+            return;
+        };
+        *self
+            .frames
+            .entry(*start)
+            .or_default()
+            .entry(topic)
+            .or_default() += 1;
+        while self.frames.len() > KEEP {
+            self.frames.pop_first();
+        }
+    }
+
+    /// A COMPLETE of scan `id` announcing `frame_count` pairs (the capture's:
+    /// every pair it published; the largest count heard is kept).
+    pub fn on_frames_announced(&mut self, id: &str, frame_count: u32) {
+        if let Some(start) = self.starts.get(id) {
+            let n = self.announced.entry(*start).or_default();
+            *n = (*n).max(u64::from(frame_count));
+        }
+        while self.announced.len() > KEEP {
+            self.announced.pop_first();
         }
     }
 
@@ -179,7 +295,7 @@ impl ScanLedger {
         self.ended.iter().filter(|e| e.aborted).count() as u32
     }
 
-    /// The ended scans still lacking a product.
+    /// The ended scans still lacking a product, or short of frames.
     pub fn missing(&self) -> Vec<Missing> {
         let mut out = Vec::new();
         let mut published = 0u64;
@@ -198,14 +314,38 @@ impl ScanLedger {
                     p => !seen.is_some_and(|s| s.contains(p)),
                 })
                 .collect();
-            if !products.is_empty() {
+            let frames = self.frames_short(e.start_ns);
+            if !products.is_empty() || !frames.is_empty() {
                 out.push(Missing {
                     scan_id: e.id.clone(),
                     products,
+                    frames,
                 });
             }
         }
         out
+    }
+
+    /// The per-frame topics of the scan started at `start_ns` with fewer
+    /// messages than its COMPLETE announced pairs (none when no count was heard).
+    fn frames_short(&self, start_ns: Option<i64>) -> Vec<FramesShort> {
+        let Some(start) = start_ns else {
+            return Vec::new();
+        };
+        let of = self.announced.get(&start).copied().unwrap_or(0);
+        if of == 0 {
+            return Vec::new();
+        }
+        let counts = self.frames.get(&start);
+        self.frame_topics
+            .iter()
+            .map(|&topic| FramesShort {
+                topic,
+                got: counts.and_then(|c| c.get(&topic)).copied().unwrap_or(0),
+                of,
+            })
+            .filter(|s| s.got < s.of)
+            .collect()
     }
 
     /// The ended scans' ids, in the order they ended.
