@@ -208,18 +208,7 @@ const PUBLISHED: &[(&str, &str)] = &[
 
 #[test]
 fn standard_types_hash_as_rosidl_generated_them() {
-    let defs = all_definitions();
-    for (name, hex) in PUBLISHED {
-        let d = defs
-            .iter()
-            .find(|d| d.type_name == *name)
-            .unwrap_or_else(|| panic!("{name} is not a type of the crate"));
-        assert_eq!(
-            type_hash(d).unwrap().to_string(),
-            format!("RIHS01_{hex}"),
-            "{name}"
-        );
-    }
+    assert_hashes_are(&all_definitions(), PUBLISHED);
 }
 
 /// RIHS01 hashes rosidl (`rosidl_generator_c`, `idl__description.c.em`) generated
@@ -259,20 +248,25 @@ const PUBLISHED_LIFECYCLE: &[(&str, &str)] = &[
     ),
 ];
 
-#[test]
-fn lifecycle_msgs_hash_as_rosidl_generated_them() {
-    let defs = all_definitions();
-    for (name, hex) in PUBLISHED_LIFECYCLE {
+/// Asserts that each `(type name, hex)` of `published` names one of `defs` whose
+/// hash is `RIHS01_<hex>`.
+fn assert_hashes_are(defs: &[&MessageDefinition], published: &[(&str, &str)]) {
+    for (name, hex) in published {
         let d = defs
             .iter()
             .find(|d| d.type_name == *name)
-            .unwrap_or_else(|| panic!("{name} is not a type of the crate"));
+            .unwrap_or_else(|| panic!("{name} is not a definition here"));
         assert_eq!(
             type_hash(d).unwrap().to_string(),
             format!("RIHS01_{hex}"),
             "{name}"
         );
     }
+}
+
+#[test]
+fn lifecycle_msgs_hash_as_rosidl_generated_them() {
+    assert_hashes_are(&all_definitions(), PUBLISHED_LIFECYCLE);
 }
 
 #[test]
@@ -503,17 +497,7 @@ fn service_and_action_parts_hash_as_rosidl_generated_them() {
     defs.extend(msgs::action_msgs::definitions());
     defs.push(&FIBONACCI_GOAL);
     defs.extend(FIBONACCI_PARTS.all());
-    for (name, hex) in PUBLISHED_SERVICE_AND_ACTION_PARTS {
-        let d = defs
-            .iter()
-            .find(|d| d.type_name == *name)
-            .unwrap_or_else(|| panic!("{name} is not a definition here"));
-        assert_eq!(
-            type_hash(d).unwrap().to_string(),
-            format!("RIHS01_{hex}"),
-            "{name}"
-        );
-    }
+    assert_hashes_are(&defs, PUBLISHED_SERVICE_AND_ACTION_PARTS);
 }
 
 /// The Scan action's parts are built by the same macro as Fibonacci's, which
@@ -669,15 +653,5 @@ const PUBLISHED_RCL_INTERFACES: &[(&str, &str)] = &[
 fn rcl_interfaces_hash_as_rosidl_generated_them() {
     let defs = msgs::rcl_interfaces::definitions();
     assert_eq!(PUBLISHED_RCL_INTERFACES.len(), 21 - 1, "every definition but Log");
-    for (name, hex) in PUBLISHED_RCL_INTERFACES {
-        let d = defs
-            .iter()
-            .find(|d| d.type_name == *name)
-            .unwrap_or_else(|| panic!("{name} is not an rcl_interfaces definition here"));
-        assert_eq!(
-            type_hash(d).unwrap().to_string(),
-            format!("RIHS01_{hex}"),
-            "{name}"
-        );
-    }
+    assert_hashes_are(&defs, PUBLISHED_RCL_INTERFACES);
 }
