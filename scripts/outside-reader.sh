@@ -46,7 +46,7 @@ for name in ("inside", "outside"):
     c = counts(name)
     get = lambda k: c.get(f"/scanner/{k}", 0)
     row[name] = {k: get(k) for k in products + others}
-missing = [l.strip() for l in open(f"{d}/launch.log", errors="replace") if "misses products" in l]
+missing = [l.strip() for l in open(f"{d}/launch.log", errors="replace") if "misses products" in l or "misses frames" in l]
 gave_up = [l.strip() for l in open(f"{d}/launch.log", errors="replace") if "not acknowledged by every subscriber" in l]
 o, i = row["outside"], row["inside"]
 got = sum(1 for k in products if o[k] > 0)

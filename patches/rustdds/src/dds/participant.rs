@@ -93,7 +93,8 @@ impl DomainParticipantBuilder {
       domain_id,
       only_networks: None,
       same_host_loopback: true,
-      socket_receive_buffer_size: Self::DEFAULT_SOCKET_RECEIVE_BUFFER_SIZE,
+      socket_receive_buffer_size: Self::receive_buffer_size_from_env()
+        .unwrap_or(Self::DEFAULT_SOCKET_RECEIVE_BUFFER_SIZE),
       socket_send_buffer_size: Self::DEFAULT_SOCKET_SEND_BUFFER_SIZE,
       #[cfg(feature = "security")]
       security_plugins: None,
@@ -144,6 +145,18 @@ impl DomainParticipantBuilder {
   ///   so the 8 MiB default here is already at the cap unless you raise it).
   /// - Linux: `sudo sysctl -w net.core.rmem_max=<bytes>` (note Linux reports
   ///   back roughly twice the requested size due to internal bookkeeping).
+  /// `RUSTDDS_SOCKET_RECEIVE_BUFFER_SIZE` (bytes, > 0), when set: the default
+  /// receive buffer request of every participant of the process, e.g. a stock
+  /// kernel's 212992 to see how a program fares where `net.core.rmem_max` was
+  /// never raised, without lowering it for the whole machine (Linux keeps it
+  /// global). Unset, empty or unparsable: the built-in default.
+  fn receive_buffer_size_from_env() -> Option<usize> {
+    std::env::var("RUSTDDS_SOCKET_RECEIVE_BUFFER_SIZE")
+      .ok()
+      .and_then(|v| v.trim().parse::<usize>().ok())
+      .filter(|&v| v > 0)
+  }
+
   pub fn socket_receive_buffer_size(mut self, size: usize) -> Self {
     self.socket_receive_buffer_size = size;
     self
