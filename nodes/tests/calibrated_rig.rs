@@ -225,6 +225,17 @@ fn a_calibrated_dataset_keeps_the_true_rig_apart_and_evaluates_with_the_calibrat
     }
     let manifest = std::fs::read_to_string(d.join("ds/dataset.json")).unwrap();
     assert!(manifest.contains("calibrated rig"), "{manifest}");
+    // `eval` of it says its figures are a calibrated rig's.
+    let split = sample
+        .parent()
+        .and_then(|p| p.file_name())
+        .and_then(|n| n.to_str())
+        .unwrap()
+        .to_string();
+    let o = linematch(d, &["eval", "--dataset", "ds", "--split", &split]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(d.join(format!("ds/eval_{split}.md"))).unwrap();
+    assert!(md.contains("Rig: calibrated"), "{md}");
 }
 
 /// `--calibration-board` names the board `--calibrate-first` renders: the

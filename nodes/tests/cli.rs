@@ -347,7 +347,14 @@ fn the_shipped_model_beats_its_classical_base_on_common_pixels() {
     let t = tempfile::tempdir().unwrap();
     let sample = t.path().join("sphere");
     let o = linematch(&[
-        "scan", "--object", "sphere", "--scale", "0.2", "--method", "spacetime", "--out",
+        "scan",
+        "--object",
+        "sphere",
+        "--scale",
+        "0.2",
+        "--method",
+        "spacetime",
+        "--out",
         sample.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -369,9 +376,13 @@ fn the_shipped_model_beats_its_classical_base_on_common_pixels() {
         scan::io::read_flow_exr(&out.join("B_hat.exr")).unwrap()
     };
     let truth = scan::io::read_flow_exr(&sample.join("B.exr")).unwrap();
-    let (shipped, base) = (refined("linematchgan.onnx"), refined("ablations/lm-st-base-f1.onnx"));
+    let (shipped, base) = (
+        refined("linematchgan.onnx"),
+        refined("ablations/lm-st-base-f1.onnx"),
+    );
     let ok = |f: [f32; 2]| f[0].is_finite() && f[1].is_finite();
-    let err = |f: [f32; 2], t: [f32; 2]| (((f[0] - t[0]).powi(2) + (f[1] - t[1]).powi(2)) as f64).sqrt();
+    let err =
+        |f: [f32; 2], t: [f32; 2]| (((f[0] - t[0]).powi(2) + (f[1] - t[1]).powi(2)) as f64).sqrt();
     let (mut n, mut e_shipped, mut e_base) = (0usize, 0.0, 0.0);
     for k in 0..truth.data.len() {
         let (t, s, b) = (truth.data[k], shipped.data[k], base.data[k]);
@@ -511,7 +522,11 @@ fn eval_prints_table2_and_names_corrupt_files() {
             assert!(m["epe_own"]["count"].as_u64().unwrap() >= counts[0]);
         }
     }
-    assert!(ds.join("eval_test.md").is_file());
+    let md = std::fs::read_to_string(ds.join("eval_test.md")).unwrap();
+    assert!(
+        md.contains("Rig: perfect"),
+        "a dataset without true_rig.yaml: {md}"
+    );
     // Corrupt one rough flow: a clear error naming the file, exit status 2.
     let sample = std::fs::read_dir(ds.join("test"))
         .unwrap()

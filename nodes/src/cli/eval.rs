@@ -499,9 +499,10 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         "# Evaluation: split `{}` of {}\n\nMean over samples of each sample's mean. Pixel sets: `common` = valid in the \
          ground truth and in every method of this table; `own` = valid in the ground truth and in this method; `all` = \
          every ground-truth pixel, from a refiner's unmasked output; edge band = `common` within 0.5 mm of an albedo \
-         edge (edge_band.png), off edge = the rest of `common`. SD common / own: mean distance to the ground-truth mesh (mm) of the triangulated points on common pixels / of every point the method publishes (its whole masked flow, pixels outside the ground truth included). {}\n\n{table}",
+         edge (edge_band.png), off edge = the rest of `common`. SD common / own: mean distance to the ground-truth mesh (mm) of the triangulated points on common pixels / of every point the method publishes (its whole masked flow, pixels outside the ground truth included). {} {}\n\n{table}",
         split.name(),
         a.dataset.display(),
+        rig_note(&a.dataset),
         if a.complete_holes.complete_holes {
             "Refiners' completion included (`--complete-holes`): `own` and coverage count the pixels the rough input lacks."
         } else {
@@ -601,4 +602,16 @@ fn tune(a: &EvalArgs, samples: &[String], stem: &Path) -> anyhow::Result<()> {
     let path = PathBuf::from(format!("{}_tune.json", stem.display()));
     write_file_atomic(&path, serde_json::to_string_pretty(&json)?.as_bytes())?;
     Ok(())
+}
+
+/// Whether a dataset's figures are for a perfect or a calibrated rig, as every
+/// accuracy claim must say: `dataset generate --calibrated-rig / --calibrate-first`
+/// writes `true_rig.yaml` (the rig the scenes were rendered with) beside `rig.yaml`
+/// (the calibration the flows were matched and triangulated with).
+fn rig_note(dataset: &std::path::Path) -> &'static str {
+    if dataset.join("true_rig.yaml").is_file() {
+        "Rig: calibrated: rendered with the dataset's true_rig.yaml, matched and triangulated with its rig.yaml, a calibration."
+    } else {
+        "Rig: perfect: rendered, matched and triangulated with the same rig.yaml."
+    }
 }
