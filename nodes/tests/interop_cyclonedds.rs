@@ -1131,7 +1131,7 @@ fn cyclonedds_reads_the_type_hash_in_our_endpoints_user_data() {
     assert_eq!(r["missing"], serde_json::json!([]), "not discovered: {r}");
     let endpoints = r["endpoints"].as_array().unwrap();
     for (kind, topic, def) in &checked {
-        let type_name = format!("{}::{}::dds_::{}_", def.package, def.interface, def.name);
+        let type_name = linematch_nodes::node::dds::dds_type_name(def);
         let hash = hash_of(def);
         let mine: Vec<&Value> = endpoints
             .iter()
