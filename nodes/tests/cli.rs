@@ -505,6 +505,8 @@ fn eval_prints_table2_and_names_corrupt_files() {
             "spacetime+nc",
             "paper+planefit",
             "spacetime+planefit",
+            "paper+quadfit",
+            "spacetime+quadfit",
         ] {
             assert!(names.contains(&want), "{names:?} lacks {want}");
         }

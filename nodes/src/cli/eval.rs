@@ -11,7 +11,7 @@ use scan::dataset::Split;
 use scan::io::{read_flow_exr, read_gray_png, read_rgb_png, write_file_atomic, FlowImage};
 use scan::metrics::{score_methods, surface_distance, FlowScores, HoleBin, MethodFlow, SetEpe};
 use scan::recon::triangulate_flow;
-use scan::refine::{PlaneFitParams, RefineModel, Refiner};
+use scan::refine::{PlaneFitParams, QuadricFitParams, RefineModel, Refiner};
 use scan::rig::{load_rig, Rig};
 use scan::scene::{load_mesh, Tracer};
 
@@ -30,7 +30,7 @@ pub struct EvalArgs {
     /// model (models/linematchgan.onnx).
     #[arg(long, value_name = "MODEL", num_args = 0..=1, default_missing_value = "models/linematchgan.onnx")]
     pub refine: Vec<PathBuf>,
-    /// Leave out the classical filters (normalised convolution, plane fit).
+    /// Leave out the classical filters (normalised convolution, plane fit, quadric fit).
     #[arg(long)]
     pub no_classical: bool,
     /// Plane-fit parameters `SIGMA_PX,RANGE_SIGMA_PX,TEXTURE_WEIGHT,FILL_MIN_SUPPORT`
@@ -436,6 +436,11 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
             label: "planefit".into(),
             rough: None,
             refiner: Refiner::PlaneFit(a.plane_fit.unwrap_or_default()),
+        });
+        rows.push(Row {
+            label: "quadfit".into(),
+            rough: None,
+            refiner: Refiner::QuadricFit(QuadricFitParams::default()),
         });
     }
     for path in &a.refine {

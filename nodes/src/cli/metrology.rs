@@ -16,7 +16,7 @@ use scan::metrics::MAX_REJECTED_FRACTION;
 use scan::pipeline::match_scan;
 use scan::recon::triangulate_flow;
 use scan::refine::restrict::PublishRule;
-use scan::refine::{PlaneFitParams, RefineModel, Refiner};
+use scan::refine::{PlaneFitParams, QuadricFitParams, RefineModel, Refiner};
 use scan::scene::artefacts::{
     Artefact, BALL_BAR_LENGTH_M, BALL_BAR_SPHERE_DIAMETER_M, PLANE_SIZE_M, SPHERE_DIAMETER_M,
 };
@@ -64,6 +64,11 @@ pub struct MetrologyArgs {
     /// model's own classical base.
     #[arg(long)]
     pub classical: bool,
+    /// Also measure the robust local quadric fit (scan::refine::quadric, default
+    /// parameters) of the rough flow and of the published refinement, on their own
+    /// pixels: the variants <method>-quadfit and <method>-refined-quadfit.
+    #[arg(long)]
+    pub quadric: bool,
     /// Artefact positions: full = the guideline's (sphere 10, ball bar 7, plane 6),
     /// small = 2 of each (a quick check).
     #[arg(long, value_enum, default_value_t = PositionsArg::Full)]
@@ -224,6 +229,12 @@ pub fn run(a: MetrologyArgs) -> anyhow::Result<()> {
     if a.classical {
         variants.push(format!("{rough_name}-planefit"));
     }
+    if a.quadric {
+        variants.push(format!("{rough_name}-quadfit"));
+        if model.is_some() {
+            variants.push(format!("{rough_name}-refined-quadfit"));
+        }
+    }
     let mut artefacts: Vec<Artefact> = Vec::new();
     for x in &a.artefacts {
         if !artefacts.contains(&x.artefact()) {
@@ -269,7 +280,7 @@ pub fn run(a: MetrologyArgs) -> anyhow::Result<()> {
             .flow;
         let mut flows: Vec<FlowImage> = vec![rough.clone()];
         // The refiners' inputs, rendered once for both.
-        let textures = (model.is_some() || a.classical)
+        let textures = (model.is_some() || a.classical || a.quadric)
             .then(|| (sim.texture(Side::Left), sim.texture(Side::Right)));
         // A refiner's output as it is published by default: on the rough flow's
         // pixels, bounded to `max_correction_px` when given.
@@ -309,6 +320,19 @@ pub fn run(a: MetrologyArgs) -> anyhow::Result<()> {
                 .apply(&rough, left, right)
                 .with_context(|| format!("plane fit of {label}"))?;
             flows.push(publish(fitted, None)?);
+        }
+        if let (true, Some((left, right))) = (a.quadric, &textures) {
+            let mut quadric = Refiner::QuadricFit(QuadricFitParams::default());
+            let mut inputs = vec![rough.clone()];
+            if model.is_some() {
+                inputs.push(flows[1].clone());
+            }
+            for input in &inputs {
+                let fitted = quadric
+                    .apply(input, left, right)
+                    .with_context(|| format!("quadric fit of {label}"))?;
+                flows.push(fitted.flow);
+            }
         }
         // The true geometry in the left-camera frame as the rig that triangulates
         // knows it, the points' frame (segmentation only: the figures are fits).

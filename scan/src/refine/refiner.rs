@@ -6,7 +6,10 @@ use image::RgbImage;
 use crate::io::FlowImage;
 use crate::Result;
 
-use super::{normalized_convolution, plane_fit, texture_gradient, PlaneFitParams, RefineModel};
+use super::{
+    normalized_convolution, plane_fit, quadric_fit, texture_gradient, PlaneFitParams,
+    QuadricFitParams, RefineModel,
+};
 
 /// A refiner of rough flow.
 pub enum Refiner {
@@ -14,6 +17,8 @@ pub enum Refiner {
     NormalizedConvolution { sigma_px: f64 },
     /// Edge-aware local plane fit with completion.
     PlaneFit(PlaneFitParams),
+    /// Robust local quadric fit on the flow's own pixels (no completion).
+    QuadricFit(QuadricFitParams),
     /// A LineMatchGAN model (ONNX).
     Model(Box<RefineModel>),
 }
@@ -27,11 +32,12 @@ pub struct RefinerOutput {
 }
 
 impl Refiner {
-    /// Short name for tables and folders (`nc`, `planefit`, `gan`).
+    /// Short name for tables and folders (`nc`, `planefit`, `quadfit`, `gan`).
     pub fn kind(&self) -> &'static str {
         match self {
             Refiner::NormalizedConvolution { .. } => "nc",
             Refiner::PlaneFit(_) => "planefit",
+            Refiner::QuadricFit(_) => "quadfit",
             Refiner::Model(_) => "gan",
         }
     }
@@ -52,6 +58,13 @@ impl Refiner {
                 let grad = (p.texture_weight > 0.0).then(|| texture_gradient(left));
                 RefinerOutput {
                     flow: plane_fit(rough, grad.as_deref(), p),
+                    unmasked: None,
+                }
+            }
+            Refiner::QuadricFit(p) => {
+                let grad = (p.texture_weight > 0.0).then(|| texture_gradient(left));
+                RefinerOutput {
+                    flow: quadric_fit(rough, grad.as_deref(), p),
                     unmasked: None,
                 }
             }
