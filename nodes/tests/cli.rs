@@ -911,3 +911,43 @@ fn regression_scan_refine_publishes_no_completed_points_by_default() {
         "the restriction changed pixels the rough flow has"
     );
 }
+
+#[test]
+fn scan_quadric_smooths_each_rough_flow_on_its_own_pixels() {
+    // `--quadric`: results/<method>-quadfit/ for every matcher, on exactly the rough
+    // flow's pixels, and with a lower EPE on them: on a smooth surface the fit pools
+    // the rough flow's noise (its centre value keeps 0.23 of the noise RMS,
+    // scan::refine::quadric) while the curvature is in its span.
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("sphere");
+    let o = linematch(&[
+        "scan",
+        "--object",
+        "sphere",
+        "--scale",
+        "0.2",
+        "--quadric",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for method in ["paper", "spacetime"] {
+        let epe = |dir: &str| {
+            let m: serde_json::Value = serde_json::from_slice(
+                &std::fs::read(out.join("results").join(dir).join("metrics.json")).unwrap(),
+            )
+            .unwrap();
+            (
+                m["epe"]["mean_px"].as_f64().unwrap(),
+                m["epe"]["count"].as_u64().unwrap(),
+            )
+        };
+        let (rough, n_rough) = epe(method);
+        let (fitted, n_fitted) = epe(&format!("{method}-quadfit"));
+        assert_eq!(n_fitted, n_rough, "{method}: the fit changed the pixel set");
+        assert!(
+            fitted < rough,
+            "{method}: quadric {fitted} px, rough {rough} px"
+        );
+    }
+}

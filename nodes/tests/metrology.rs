@@ -70,6 +70,7 @@ fn metrology_small_run_reports_bounded_figures_and_restricted_refinement() {
         "--refine",
         model.to_str().unwrap(),
         "--classical",
+        "--quadric",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let stdout = String::from_utf8_lossy(&o.stdout);
@@ -89,7 +90,9 @@ fn metrology_small_run_reports_bounded_figures_and_restricted_refinement() {
             "spacetime",
             "spacetime-refined",
             "spacetime-refined-complete",
-            "spacetime-planefit"
+            "spacetime-planefit",
+            "spacetime-quadfit",
+            "spacetime-refined-quadfit"
         ]
     );
     let scans = j["scans"].as_array().unwrap();
@@ -103,7 +106,7 @@ fn metrology_small_run_reports_bounded_figures_and_restricted_refinement() {
             s["position"].as_u64().unwrap()
         );
         let vs = s["variants"].as_array().unwrap();
-        assert_eq!(vs.len(), 4, "{name}");
+        assert_eq!(vs.len(), 6, "{name}");
         for v in vs {
             let (points, rejected) = (
                 v["points"].as_u64().unwrap(),
@@ -136,6 +139,18 @@ fn metrology_small_run_reports_bounded_figures_and_restricted_refinement() {
         let c = mask(&dir.join("spacetime-refined-complete_valid.png"));
         // The plane fit (--classical) too is published on the rough flow's pixels only.
         let p = mask(&dir.join("spacetime-planefit_valid.png"));
+        // The quadric fit (--quadric) keeps its input's pixels exactly: the rough
+        // flow's, and the restricted refinement's.
+        let q = mask(&dir.join("spacetime-quadfit_valid.png"));
+        let qr = mask(&dir.join("spacetime-refined-quadfit_valid.png"));
+        assert_eq!(
+            q, r,
+            "{name}: the quadric fit of the rough flow changed its pixels"
+        );
+        assert_eq!(
+            qr, f,
+            "{name}: the quadric fit of the refinement changed its pixels"
+        );
         for i in 0..r.len() {
             assert_eq!(f[i], r[i] && c[i], "{name}: pixel {i}");
             assert!(

@@ -838,3 +838,66 @@ fn mesh_publisher_publishes_only_the_points_within_max_uncertainty_mm() {
     assert_eq!(in_file, published);
     assert_eq!(in_mesh.vertices_m.len(), kept);
 }
+
+#[test]
+fn refiner_without_a_model_runs_the_quadric_fit_on_request_at_once_and_on_the_rough_pixels() {
+    // `classical: quadric`: the rough flow alone is enough (no texture comes), the
+    // output keeps the rough flow's pixels exactly, and noise on a plane of flow is
+    // pooled (the quadric's centre value keeps 0.23 of the noise RMS under its
+    // default window, scan::refine::quadric; < 1/2 leaves room for the border).
+    let (w, h) = (48usize, 40usize);
+    let clean = |k: usize| -100.0 + 0.05 * (k % w) as f32 + 0.02 * (k / w) as f32;
+    let noise = |k: usize| if (k * 7919) % 13 < 6 { 0.03 } else { -0.03 };
+    let mut rough = scan::io::FlowImage {
+        width: w,
+        height: h,
+        data: (0..w * h).map(|k| [clean(k) + noise(k), 0.0]).collect(),
+    };
+    for k in 0..w * h {
+        if (k % w) < 4 {
+            rough.data[k] = [f32::NAN; 2];
+        }
+    }
+    let header = msgs::std_msgs::Header {
+        stamp: t(5),
+        frame_id: "scanner_left_optical".into(),
+    };
+    let mut r = GanRefiner::new(RefinerParams {
+        classical: "quadric".into(),
+        ..RefinerParams::default()
+    })
+    .unwrap();
+    assert_eq!(r.mode(), "quadfit");
+    let out = r.on_rough(msgs::convert::flow_to_image(&rough, header.clone()).unwrap());
+    assert_eq!(out.len(), 1, "published without waiting for textures");
+    let Msg::Image(img) = &out[0].msg else {
+        panic!("not an image")
+    };
+    let fitted = msgs::convert::image_to_flow(img).unwrap();
+    let (mut e_in, mut e_out, mut n) = (0.0f64, 0.0f64, 0);
+    for k in 0..w * h {
+        assert_eq!(
+            fitted.data[k][0].is_finite(),
+            rough.data[k][0].is_finite(),
+            "pixel {k}: the fit changed which pixels have flow"
+        );
+        let (x, y) = (k % w, k / w);
+        if (12..w - 8).contains(&x) && (8..h - 8).contains(&y) {
+            e_in += f64::from(rough.data[k][0] - clean(k)).powi(2);
+            e_out += f64::from(fitted.data[k][0] - clean(k)).powi(2);
+            n += 1;
+        }
+    }
+    let (e_in, e_out) = ((e_in / n as f64).sqrt(), (e_out / n as f64).sqrt());
+    assert!(e_out < 0.5 * e_in, "noise RMS in {e_in}, out {e_out}");
+    // The default is still the pass-through, and a wrong name is a clear error.
+    let pass = GanRefiner::new(RefinerParams::default()).unwrap();
+    assert_eq!(pass.mode(), "pass-through");
+    let Err(e) = GanRefiner::new(RefinerParams {
+        classical: "cubic".into(),
+        ..RefinerParams::default()
+    }) else {
+        panic!("`cubic` accepted")
+    };
+    assert!(e.to_string().contains("classical"), "{e}");
+}

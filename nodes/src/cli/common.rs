@@ -266,6 +266,11 @@ pub struct RefineOptions {
     /// point more; default unbounded.
     #[arg(long, value_name = "PX")]
     pub max_correction_px: Option<f32>,
+    /// Also smooth each rough flow with the robust local quadric fit
+    /// (scan::refine::quadric, on the rough flow's own pixels, no model): writes
+    /// results/<method>-quadfit/.
+    #[arg(long)]
+    pub quadric: bool,
 }
 
 impl RefineOptions {

@@ -10,6 +10,7 @@ use scan::pipeline::{
     write_method_results, write_refined_results, Evaluation,
 };
 use scan::recon::MeshParams;
+use scan::refine::{QuadricFitParams, Refiner};
 use scan::scene::Tracer;
 use scan::sim::Scan;
 
@@ -137,6 +138,36 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
         evaluations.push(rec.evaluation);
         let rough_index = flows.len();
         flows.push((method.name().to_string(), result.flow.clone(), None, None));
+        if a.refine.quadric {
+            let started = std::time::Instant::now();
+            let fitted = Refiner::QuadricFit(QuadricFitParams::default())
+                .apply(&raw_rough, &textures.0, &textures.1)
+                .context("quadric fit of the rough flow")?;
+            let name = format!("{}-quadfit", method.name());
+            eprintln!(
+                "quadric fit of the {} flow in {:.2} s",
+                method.name(),
+                started.elapsed().as_secs_f64()
+            );
+            let flow = a.uncertainty.apply(&rig, &name, fitted.flow, &raw_rough)?;
+            let rec = reconstruct_and_measure(
+                &rig,
+                &name,
+                &flow,
+                &truth,
+                &reference,
+                &MeshParams::default(),
+            )?;
+            write_refined_results(
+                &out.path().join("results").join(&name),
+                &flow,
+                &truth,
+                &rec,
+                &a.matching.mesh_formats(),
+            )?;
+            evaluations.push(rec.evaluation);
+            flows.push((name, flow, None, Some(rough_index)));
+        }
         if let Some(m) = model
             .as_mut()
             .filter(|m| m.contract().rough_method == method.name())

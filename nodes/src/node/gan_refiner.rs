@@ -1,9 +1,12 @@
 //! `gan_refiner`: pairs each `flow/rough` with the scan's two textures (same
 //! stamp: every per-scan product carries the scan's START stamp), runs the
 //! LineMatchGAN model ([`scan::refine::RefineModel`]) and publishes
-//! `flow/refined` with the same header. Without a model (`model` empty) it is a
-//! flagged pass-through: the rough flow is republished unchanged at once, and
-//! `/diagnostics` says `mode: pass-through`.
+//! `flow/refined` with the same header. Without a model (`model` empty) it runs
+//! the classical refiner `classical` names: by default `none`, a flagged
+//! pass-through (the rough flow republished unchanged), or `quadric`, the robust
+//! local quadric fit ([`scan::refine::quadric`]: on the rough flow's own pixels, no
+//! textures needed, published as soon as the rough flow is in). `/diagnostics`
+//! says which (`mode: gan | quadfit | pass-through`).
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -13,7 +16,7 @@ use image::RgbImage;
 use msgs::convert::{flow_to_image, image_to_flow, image_to_rgb};
 use msgs::linematch_msgs::ScanEvent;
 use msgs::sensor_msgs::Image;
-use scan::refine::{RefineModel, Refiner, MAX_VALID_THRESHOLD_LOGIT};
+use scan::refine::{QuadricFitParams, RefineModel, Refiner, MAX_VALID_THRESHOLD_LOGIT};
 use serde::{Deserialize, Serialize};
 
 use super::input_deadlines::InputDeadlines;
@@ -25,6 +28,7 @@ use super::{bounded_insert, stamp_key, topics, Drops, Msg, NodeError, Out};
 #[serde(default, deny_unknown_fields)]
 pub struct RefinerParams {
     pub model: String,
+    pub classical: String,
     pub threads: u32,
     pub complete_holes: bool,
     pub valid_threshold_logit: f64,
@@ -39,6 +43,7 @@ impl Default for RefinerParams {
     fn default() -> Self {
         RefinerParams {
             model: String::new(),
+            classical: "none".into(),
             threads: 2,
             complete_holes: false,
             valid_threshold_logit: 0.0,
@@ -62,7 +67,8 @@ impl NodeParams for RefinerParams {
     ];
     fn specs() -> &'static [ParamSpec] {
         const S: &[ParamSpec] = &[
-            ParamSpec { name: "model", description: "LineMatchGAN ONNX model (e.g. models/linematchgan.onnx); empty = pass-through (rough flow republished unchanged, flagged in /diagnostics)", unit: "path", range: Range::Any },
+            ParamSpec { name: "model", description: "LineMatchGAN ONNX model (e.g. models/linematchgan.onnx); empty = the classical refiner `classical` names", unit: "path", range: Range::Any },
+            ParamSpec { name: "classical", description: "without a model: none = pass-through (rough flow republished unchanged, flagged in /diagnostics); quadric = the robust local quadric fit of the rough flow on its own pixels (scan::refine::quadric; no textures needed; in README Metrology never worse than the rough flow at any position and the lowest worst-case PF, PS and SD of every variant)", unit: "-", range: Range::Choice(&["quadric", "none"]) },
             ParamSpec { name: "threads", description: "ONNX Runtime intra-op threads, 0 = its default", unit: "1", range: Range::Num(0.0, 256.0) },
             ParamSpec { name: "complete_holes", description: "publish the model's completion of pixels the rough flow lacks (off: refined flow only where the rough flow is valid; the shipped model's error over all pixels is 4.5-6x its error where the rough flow is valid at the training scale and 11-17x at full size (n = 20), models/README.md)", unit: "bool", range: Range::Any },
             ParamSpec { name: "valid_threshold_logit", description: "a refined pixel is valid where the model's validity logit exceeds this (0 = probability 0.5, the training's boundary; higher = fewer spurious points, lower coverage; the trade-off on the validation split is in models/README.md)", unit: "logit", range: Range::Num(-(MAX_VALID_THRESHOLD_LOGIT as f64), MAX_VALID_THRESHOLD_LOGIT as f64) },
@@ -101,7 +107,16 @@ const NODE: &str = "gan_refiner";
 impl GanRefiner {
     pub fn new(params: RefinerParams) -> Result<GanRefiner, NodeError> {
         let refiner = if params.model.is_empty() {
-            None
+            match params.classical.as_str() {
+                "quadric" => Some(Refiner::QuadricFit(QuadricFitParams::default())),
+                "none" => None,
+                other => {
+                    return Err(NodeError::param(
+                        "classical",
+                        format!("`{other}` is not a classical refiner (quadric, none)"),
+                    ))
+                }
+            }
         } else {
             let mut m = RefineModel::load(Path::new(&params.model), params.threads as usize)?;
             m.set_valid_threshold_logit(params.valid_threshold_logit as f32)?;
@@ -153,9 +168,9 @@ impl GanRefiner {
         for (key, id) in self.deadlines.due(now) {
             let had_flow = self.flows.remove(&key).is_some();
             let textures = self.textures.remove(&key);
-            // A pass-through needs no textures.
+            // A pass-through and the default quadric fit need no textures.
             let (left, right) = match textures {
-                _ if self.refiner.is_none() => (true, true),
+                _ if !self.needs_textures() => (true, true),
                 Some(t) => (t.left.is_some(), t.right.is_some()),
                 None => (false, false),
             };
@@ -196,9 +211,20 @@ impl GanRefiner {
         self.params.scans > 0 && self.published + self.given_up >= self.params.scans
     }
 
+    /// Whether the refiner reads the textures (a model does; the quadric fit with
+    /// its default, texture-blind weights and a pass-through do not).
+    fn needs_textures(&self) -> bool {
+        match &self.refiner {
+            Some(Refiner::Model(_)) => true,
+            Some(Refiner::QuadricFit(p)) => p.texture_weight > 0.0,
+            Some(Refiner::PlaneFit(_)) => true,
+            Some(Refiner::NormalizedConvolution { .. }) | None => false,
+        }
+    }
+
     /// A texture, left (`side` 0) or right (1).
     pub fn on_texture(&mut self, side: usize, img: Image) -> Vec<Out> {
-        if self.refiner.is_none() {
+        if !self.needs_textures() {
             return Vec::new();
         }
         let rgb = match image_to_rgb(&img) {
@@ -267,23 +293,28 @@ impl GanRefiner {
     }
 
     fn try_refine(&mut self, key: i64) -> Vec<Out> {
+        let needs_textures = self.needs_textures();
         let ready = self.flows.contains_key(&key)
-            && self
-                .textures
-                .get(&key)
-                .is_some_and(|t| t.left.is_some() && t.right.is_some());
+            && (!needs_textures
+                || self
+                    .textures
+                    .get(&key)
+                    .is_some_and(|t| t.left.is_some() && t.right.is_some()));
         if !ready {
             return Vec::new();
         }
-        let (
-            Some(img),
+        let Some(img) = self.flows.remove(&key) else {
+            return Vec::new();
+        };
+        let textures = self.textures.remove(&key);
+        let (l, r) = match textures {
             Some(Textures {
                 left: Some(l),
                 right: Some(r),
-            }),
-        ) = (self.flows.remove(&key), self.textures.remove(&key))
-        else {
-            return Vec::new();
+            }) => (l, r),
+            // A refiner that reads no texture gets empty ones.
+            _ if !needs_textures => (RgbImage::new(0, 0), RgbImage::new(0, 0)),
+            _ => return Vec::new(),
         };
         let Some(refiner) = self.refiner.as_mut() else {
             return Vec::new();
@@ -295,7 +326,9 @@ impl GanRefiner {
                 return Vec::new();
             }
         };
-        if (l.width() as usize, l.height() as usize) != (rough.width, rough.height) {
+        if needs_textures
+            && (l.width() as usize, l.height() as usize) != (rough.width, rough.height)
+        {
             self.drops.drop(
                 NODE,
                 "size mismatch",
