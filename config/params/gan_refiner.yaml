@@ -3,7 +3,7 @@ gan_refiner:
   ros__parameters:
     # LineMatchGAN ONNX model (e.g. models/linematchgan.onnx); empty = the classical refiner `classical` names [unit: path; range: any]
     model: ""
-    # without a model: none = pass-through (rough flow republished unchanged, flagged in /diagnostics); quadric = the robust local quadric fit of the rough flow on its own pixels (scan::refine::quadric; no textures needed; in README Metrology never worse than the rough flow at any position and the lowest worst-case PF, PS and SD of every variant) [unit: -; range: quadric / none]
+    # without a model: none = pass-through (rough flow republished unchanged, flagged in /diagnostics); quadric = the robust local quadric fit of the rough flow on its own pixels (scan::refine::quadric; no textures needed; in README Metrology, at full size, never worse than the rough flow at any position and the lowest worst-case PF, PS and SD of every variant) [unit: -; range: quadric / none]
     classical: "none"
     # ONNX Runtime intra-op threads, 0 = its default [unit: 1; range: 0 – 256]
     threads: 2

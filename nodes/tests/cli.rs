@@ -950,4 +950,24 @@ fn scan_quadric_smooths_each_rough_flow_on_its_own_pixels() {
             "{method}: quadric {fitted} px, rough {rough} px"
         );
     }
+    // A window outside its range, or a missing number, is refused before any work.
+    for bad in ["0.1,0.5,0.1,2,0.6", "2,0.5,0.1", "2,0.5,0.1,2,0.6,3"] {
+        let o = linematch(&[
+            "scan",
+            "--object",
+            "sphere",
+            "--quadric",
+            "--quadric-params",
+            bad,
+            "--out",
+            t.path().join("bad").to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{bad}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("--quadric-params"),
+            "{bad}: {}",
+            stderr(&o)
+        );
+        assert!(!t.path().join("bad").exists());
+    }
 }

@@ -844,8 +844,9 @@ fn refiner_without_a_model_runs_the_quadric_fit_on_request_at_once_and_on_the_ro
     // `classical: quadric`: the rough flow alone is enough (no texture comes), the
     // output keeps the rough flow's pixels exactly, and noise on a plane of flow is
     // pooled (the quadric's centre value keeps 0.23 of the noise RMS under its
-    // default window, scan::refine::quadric; < 1/2 leaves room for the border).
-    let (w, h) = (48usize, 40usize);
+    // default window, σ = 2 px at the rig's full width, scan::refine::quadric; < 1/2
+    // leaves room for the border).
+    let (w, h) = (1328usize, 40usize);
     let clean = |k: usize| -100.0 + 0.05 * (k % w) as f32 + 0.02 * (k / w) as f32;
     let noise = |k: usize| if (k * 7919) % 13 < 6 { 0.03 } else { -0.03 };
     let mut rough = scan::io::FlowImage {

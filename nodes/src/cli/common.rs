@@ -271,6 +271,62 @@ pub struct RefineOptions {
     /// results/<method>-quadfit/.
     #[arg(long)]
     pub quadric: bool,
+    #[command(flatten)]
+    pub quadric_params: QuadricParamsArg,
+}
+
+/// `--quadric-params` of `scan`, `metrology` and `eval`.
+#[derive(Args, Debug, Clone, Default)]
+pub struct QuadricParamsArg {
+    /// Quadric-fit parameters `SIGMA_PX,RANGE_SIGMA_PX,RESIDUAL_SIGMA_PX,ITERATIONS,MIN_SUPPORT[,REFERENCE_WIDTH_PX]`
+    /// (scan::refine::QuadricFitParams; default 2,0.5,0.1,2,0.6,1328: SIGMA_PX applies
+    /// at 1328 px wide and scales with the image, to at least 1 px; 0 = as given).
+    #[arg(long, value_name = "S,R,E,N,M[,W]", value_parser = parse_quadric_params)]
+    pub quadric_params: Option<scan::refine::QuadricFitParams>,
+}
+
+impl QuadricParamsArg {
+    /// The given parameters, or the defaults.
+    pub fn get(&self) -> scan::refine::QuadricFitParams {
+        self.quadric_params.unwrap_or_default()
+    }
+}
+
+fn parse_quadric_params(s: &str) -> Result<scan::refine::QuadricFitParams, String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>().map_err(|e| format!("`{x}`: {e}")))
+        .collect::<Result<_, _>>()?;
+    let (reference_width_px, v) = match v[..] {
+        [.., w] if v.len() == 6 => (w, &v[..5]),
+        _ => (scan::refine::quadric::FULL_WIDTH_PX, &v[..]),
+    };
+    let [sigma_px, range_sigma_px, residual_sigma_px, iterations, min_support] = v[..] else {
+        return Err("expected five or six comma-separated numbers".into());
+    };
+    let positive = |x: f64| x.is_finite() && x > 0.0;
+    if !(0.3..=10.0).contains(&sigma_px)
+        || !positive(range_sigma_px)
+        || !positive(residual_sigma_px)
+        || !(0.0..=10.0).contains(&iterations)
+        || iterations.fract() != 0.0
+        || !(0.0..=1.0).contains(&min_support)
+        || !(reference_width_px == 0.0 || (16.0..=100_000.0).contains(&reference_width_px))
+    {
+        return Err(
+            "sigma 0.3–10 px, range and residual sigma > 0 px, iterations 0–10 (whole), support 0–1, reference width 0 or 16–100000 px"
+                .into(),
+        );
+    }
+    Ok(scan::refine::QuadricFitParams {
+        sigma_px,
+        range_sigma_px,
+        residual_sigma_px,
+        iterations: iterations as usize,
+        texture_weight: 0.0,
+        min_support,
+        reference_width_px,
+    })
 }
 
 impl RefineOptions {

@@ -11,7 +11,7 @@ use scan::dataset::Split;
 use scan::io::{read_flow_exr, read_gray_png, read_rgb_png, write_file_atomic, FlowImage};
 use scan::metrics::{score_methods, surface_distance, FlowScores, HoleBin, MethodFlow, SetEpe};
 use scan::recon::triangulate_flow;
-use scan::refine::{PlaneFitParams, QuadricFitParams, RefineModel, Refiner};
+use scan::refine::{PlaneFitParams, RefineModel, Refiner};
 use scan::rig::{load_rig, Rig};
 use scan::scene::{load_mesh, Tracer};
 
@@ -37,6 +37,8 @@ pub struct EvalArgs {
     /// (default: the values chosen on the validation split).
     #[arg(long, value_name = "S,R,T,F", value_parser = parse_plane_fit)]
     pub plane_fit: Option<PlaneFitParams>,
+    #[command(flatten)]
+    pub quadric_params: super::common::QuadricParamsArg,
     /// Grid-search the plane fit's parameters on this split (use `--split val`) and
     /// print the table; the rows are also written to STEM_tune.json.
     #[arg(long)]
@@ -440,7 +442,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         rows.push(Row {
             label: "quadfit".into(),
             rough: None,
-            refiner: Refiner::QuadricFit(QuadricFitParams::default()),
+            refiner: Refiner::QuadricFit(a.quadric_params.get()),
         });
     }
     for path in &a.refine {

@@ -16,7 +16,7 @@ use scan::metrics::MAX_REJECTED_FRACTION;
 use scan::pipeline::match_scan;
 use scan::recon::triangulate_flow;
 use scan::refine::restrict::PublishRule;
-use scan::refine::{PlaneFitParams, QuadricFitParams, RefineModel, Refiner};
+use scan::refine::{PlaneFitParams, RefineModel, Refiner};
 use scan::scene::artefacts::{
     Artefact, BALL_BAR_LENGTH_M, BALL_BAR_SPHERE_DIAMETER_M, PLANE_SIZE_M, SPHERE_DIAMETER_M,
 };
@@ -69,6 +69,8 @@ pub struct MetrologyArgs {
     /// pixels: the variants <method>-quadfit and <method>-refined-quadfit.
     #[arg(long)]
     pub quadric: bool,
+    #[command(flatten)]
+    pub quadric_params: super::common::QuadricParamsArg,
     /// Artefact positions: full = the guideline's (sphere 10, ball bar 7, plane 6),
     /// small = 2 of each (a quick check).
     #[arg(long, value_enum, default_value_t = PositionsArg::Full)]
@@ -322,7 +324,7 @@ pub fn run(a: MetrologyArgs) -> anyhow::Result<()> {
             flows.push(publish(fitted, None)?);
         }
         if let (true, Some((left, right))) = (a.quadric, &textures) {
-            let mut quadric = Refiner::QuadricFit(QuadricFitParams::default());
+            let mut quadric = Refiner::QuadricFit(a.quadric_params.get());
             let mut inputs = vec![rough.clone()];
             if model.is_some() {
                 inputs.push(flows[1].clone());
@@ -396,6 +398,7 @@ pub fn run(a: MetrologyArgs) -> anyhow::Result<()> {
         "sim_params": a.render.params(a.seed),
         "model": model.as_ref().map(|m| m.path().display().to_string()),
         "valid_threshold_logit": a.valid_threshold.valid_threshold,
+        "quadric_params": a.quadric.then(|| a.quadric_params.get()),
         "variants": variants,
         "max_rejected_fraction": MAX_REJECTED_FRACTION,
         "segment_band_mm": SEGMENT_BAND_M * 1e3,

@@ -10,7 +10,7 @@ use scan::pipeline::{
     write_method_results, write_refined_results, Evaluation,
 };
 use scan::recon::MeshParams;
-use scan::refine::{QuadricFitParams, Refiner};
+use scan::refine::Refiner;
 use scan::scene::Tracer;
 use scan::sim::Scan;
 
@@ -140,7 +140,7 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
         flows.push((method.name().to_string(), result.flow.clone(), None, None));
         if a.refine.quadric {
             let started = std::time::Instant::now();
-            let fitted = Refiner::QuadricFit(QuadricFitParams::default())
+            let fitted = Refiner::QuadricFit(a.refine.quadric_params.get())
                 .apply(&raw_rough, &textures.0, &textures.1)
                 .context("quadric fit of the rough flow")?;
             let name = format!("{}-quadfit", method.name());
