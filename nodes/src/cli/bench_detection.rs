@@ -26,6 +26,7 @@ use scan::matching::{MatchParams, Method};
 use scan::pipeline::match_scan_methods;
 use scan::recon::{grid_mesh, triangulate_flow, MeshParams};
 use scan::refine::restrict::PublishRule;
+use scan::refine::QuadricFitParams;
 use scan::scene::{load_mesh, Material, Pattern, Pose, Scene};
 use scan::sim::{Scan, Side};
 use serde::Serialize;
@@ -77,6 +78,11 @@ pub struct BenchDetectionArgs {
     /// column pair, `bounded`.
     #[arg(long, value_name = "PX")]
     pub max_correction_px: Option<f32>,
+    /// Also inspect the robust local quadric fit of the rough flow
+    /// (`scan::refine::quadric`, default parameters, on the rough flow's pixels): a
+    /// column pair `quadric`.
+    #[arg(long)]
+    pub quadric: bool,
     /// ONNX Runtime threads.
     #[arg(long, default_value_t = 2, value_name = "N")]
     pub threads: usize,
@@ -120,6 +126,19 @@ pub struct Trial {
     pub refined: Outcome,
     /// The refinement bounded by `--max-correction-px`, when given.
     pub bounded: Option<Outcome>,
+    /// The quadric fit of the rough flow (`--quadric`), when asked for.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub quadric: Option<Outcome>,
+}
+
+impl Trial {
+    /// The optional columns' outcomes, by name, in table order.
+    fn extras(&self) -> [(&'static str, Option<&Outcome>); 2] {
+        [
+            ("bounded", self.bounded.as_ref()),
+            ("quadric", self.quadric.as_ref()),
+        ]
+    }
 }
 
 fn bad(what: &str, reason: String) -> anyhow::Error {
@@ -173,15 +192,21 @@ pub fn table_markdown(trials: &[Trial], tolerance_mm: f64) -> String {
         );
         groups.entry(key).or_default().push(t);
     }
-    let with_bounded = trials.iter().all(|t| t.bounded.is_some()) && !trials.is_empty();
+    // The optional columns every trial has.
+    let extras: Vec<usize> = (0..2)
+        .filter(|&i| !trials.is_empty() && trials.iter().all(|t| t.extras()[i].1.is_some()))
+        .collect();
     let mut md = String::from(
         "| case | depth (mm) | radius (mm) | scans | rough: detected | rough: centre error (mm) | refined: detected | refined: centre error (mm) |",
     );
-    if with_bounded {
-        md += " bounded: detected | bounded: centre error (mm) |\n|---|---|---|---|---|---|---|---|---|---|\n";
-    } else {
-        md += "\n|---|---|---|---|---|---|---|---|\n";
+    let names = trials.first().map(Trial::extras);
+    for &i in &extras {
+        let name = names.as_ref().map_or("", |n| n[i].0);
+        md += &format!(" {name}: detected | {name}: centre error (mm) |");
     }
+    md += "\n|---|---|---|---|---|---|---|---|";
+    md += &"---|---|".repeat(extras.len());
+    md += "\n";
     let mut uncertain: Vec<String> = Vec::new();
     for ((kind, _, _), ts) in &groups {
         let n = ts.len();
@@ -224,16 +249,20 @@ pub fn table_markdown(trials: &[Trial], tolerance_mm: f64) -> String {
             kind.trim().to_string()
         };
         md += &format!("| {case} | {depth} | {radius} | {n} | {rd} | {re} | {fd} | {fe} |");
-        if with_bounded {
-            let (bd, be) = cell(&|t| t.bounded.as_ref().unwrap_or(&t.refined));
+        for &i in &extras {
+            let (bd, be) = cell(&|t| t.extras()[i].1.unwrap_or(&t.refined));
             md += &format!(" {bd} | {be} |");
         }
         md += "\n";
         for t in ts {
-            let b = t.bounded.as_ref().map(|b| ("bounded", b));
+            let extra: Vec<(&str, &Outcome)> = t
+                .extras()
+                .into_iter()
+                .filter_map(|(name, o)| o.map(|o| (name, o)))
+                .collect();
             for (flow, o) in [("rough", &t.rough), ("refined", &t.refined)]
                 .into_iter()
-                .chain(b)
+                .chain(extra)
             {
                 if o.verdict == "UNCERTAIN" {
                     uncertain.push(format!(
@@ -363,6 +392,9 @@ pub fn run(a: BenchDetectionArgs) -> anyhow::Result<()> {
                 };
                 let refined = publish(None)?;
                 let bounded = a.max_correction_px.map(|b| publish(Some(b))).transpose()?;
+                let quadric = a
+                    .quadric
+                    .then(|| scan::refine::quadric_fit(&rough, None, &QuadricFitParams::default()));
                 let truth = case.map(|d| {
                     (
                         d.centre_m,
@@ -388,6 +420,7 @@ pub fn run(a: BenchDetectionArgs) -> anyhow::Result<()> {
                     rough: inspect_flow(&rough)?,
                     refined: inspect_flow(&refined)?,
                     bounded: bounded.as_ref().map(&inspect_flow).transpose()?,
+                    quadric: quadric.as_ref().map(&inspect_flow).transpose()?,
                 };
                 eprintln!(
                     "[{}/{total}] {} {:.2} mm × {:.0} mm, pose {pi}, seed {seed}: rough {}{}, refined {}{}{} ({:.0} s)",
@@ -399,11 +432,14 @@ pub fn run(a: BenchDetectionArgs) -> anyhow::Result<()> {
                     if t.rough.detected { " (found)" } else { "" },
                     t.refined.verdict,
                     if t.refined.detected { " (found)" } else { "" },
-                    t.bounded.as_ref().map_or(String::new(), |b| format!(
-                        ", bounded {}{}",
-                        b.verdict,
-                        if b.detected { " (found)" } else { "" }
-                    )),
+                    t.extras()
+                        .iter()
+                        .filter_map(|(name, o)| o.map(|b| format!(
+                            ", {name} {}{}",
+                            b.verdict,
+                            if b.detected { " (found)" } else { "" }
+                        )))
+                        .collect::<String>(),
                     started.elapsed().as_secs_f64()
                 );
                 trials.push(t);
@@ -432,7 +468,8 @@ pub fn run(a: BenchDetectionArgs) -> anyhow::Result<()> {
         serde_json::to_string_pretty(&serde_json::json!({
             "part": a.part, "tolerance_mm": a.tolerance_mm, "place_mm": a.place_mm,
             "width_px": rig.left.width_px, "height_px": rig.left.height_px,
-            "model": a.model, "max_correction_px": a.max_correction_px, "trials": trials,
+            "model": a.model, "max_correction_px": a.max_correction_px,
+            "quadric_params": a.quadric.then(QuadricFitParams::default), "trials": trials,
         }))?,
     )
     .context("writing detection.json")?;
@@ -469,6 +506,7 @@ mod tests {
             rough,
             refined,
             bounded: None,
+            quadric: None,
         };
         let md = table_markdown(
             &[
@@ -508,6 +546,7 @@ mod tests {
             rough: o("PASS", false, None),
             refined: o("PASS", false, None),
             bounded: None,
+            quadric: None,
         };
         let md = table_markdown(&[trial(0.1), trial(0.2)], 0.1);
         let lines: Vec<&str> = md.lines().collect();
@@ -529,13 +568,28 @@ mod tests {
             rough: o("PASS", false, None),
             refined: o("FAIL", false, None),
             bounded: Some(o("PASS", false, None)),
+            quadric: None,
         };
-        let md = table_markdown(&[trial], 0.1);
+        let md = table_markdown(&[trial.clone()], 0.1);
         let lines: Vec<&str> = md.lines().collect();
         assert!(lines[0].ends_with("| bounded: detected | bounded: centre error (mm) |"));
         assert_eq!(lines[1].matches("---").count(), 10);
         assert!(lines[2].ends_with(
             "| 0 PASS, 1 false alarm, 0 UNCERTAIN | – | 1 PASS, 0 false alarm, 0 UNCERTAIN | – |"
+        ));
+        // With the quadric fit too: a fourth pair, after the bounded one.
+        let both = Trial {
+            quadric: Some(o("FAIL", false, None)),
+            ..trial
+        };
+        let md = table_markdown(&[both], 0.1);
+        let lines: Vec<&str> = md.lines().collect();
+        assert!(lines[0].ends_with(
+            "| bounded: detected | bounded: centre error (mm) | quadric: detected | quadric: centre error (mm) |"
+        ));
+        assert_eq!(lines[1].matches("---").count(), 12);
+        assert!(lines[2].ends_with(
+            "| 1 PASS, 0 false alarm, 0 UNCERTAIN | – | 0 PASS, 1 false alarm, 0 UNCERTAIN | – |"
         ));
     }
 }
