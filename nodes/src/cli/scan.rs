@@ -32,6 +32,31 @@ pub struct ScanArgs {
     pub uncertainty: UncertaintyOptions,
 }
 
+/// Where and against what a flow derived from a rough one (refined, fitted) is
+/// measured and written.
+struct Derived<'a> {
+    results: std::path::PathBuf,
+    rig: &'a scan::rig::Rig,
+    truth: &'a FlowImage,
+    reference: &'a Tracer,
+    formats: Vec<scan::io::MeshFormat>,
+}
+
+/// Reconstructs and measures output `name`, writes results/<name>/, and returns
+/// its evaluation.
+fn write_derived(d: &Derived<'_>, name: &str, flow: &FlowImage) -> anyhow::Result<Evaluation> {
+    let rec = reconstruct_and_measure(
+        d.rig,
+        name,
+        flow,
+        d.truth,
+        d.reference,
+        &MeshParams::default(),
+    )?;
+    write_refined_results(&d.results.join(name), flow, d.truth, &rec, &d.formats)?;
+    Ok(rec.evaluation)
+}
+
 pub fn run(a: ScanArgs) -> anyhow::Result<()> {
     let rig = a.sim.rig.load()?;
     let calibrated = a.calibration.load_given(&rig)?;
@@ -108,6 +133,13 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
     );
     // Every method's flow, for the pixel-set table: (name, masked, unmasked, index of the rough flow refined).
     let mut flows: Vec<(String, FlowImage, Option<FlowImage>, Option<usize>)> = Vec::new();
+    let derived = Derived {
+        results: out.path().join("results"),
+        rig: &rig,
+        truth: &truth,
+        reference: &reference,
+        formats: a.matching.mesh_formats(),
+    };
     for (i, mut result) in results.into_iter().enumerate() {
         let method = result.method;
         // The refiner gets the matcher's whole flow; what is published and measured
@@ -150,22 +182,7 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
                 started.elapsed().as_secs_f64()
             );
             let flow = a.uncertainty.apply(&rig, &name, fitted.flow, &raw_rough)?;
-            let rec = reconstruct_and_measure(
-                &rig,
-                &name,
-                &flow,
-                &truth,
-                &reference,
-                &MeshParams::default(),
-            )?;
-            write_refined_results(
-                &out.path().join("results").join(&name),
-                &flow,
-                &truth,
-                &rec,
-                &a.matching.mesh_formats(),
-            )?;
-            evaluations.push(rec.evaluation);
+            evaluations.push(write_derived(&derived, &name, &flow)?);
             flows.push((name, flow, None, Some(rough_index)));
         }
         if let Some(m) = model
@@ -195,22 +212,7 @@ pub fn run(a: ScanArgs) -> anyhow::Result<()> {
                 flow: a.uncertainty.apply(&rig, &name, refined.flow, &raw_rough)?,
                 unmasked: refined.unmasked,
             };
-            let rec = reconstruct_and_measure(
-                &rig,
-                &name,
-                &refined.flow,
-                &truth,
-                &reference,
-                &MeshParams::default(),
-            )?;
-            write_refined_results(
-                &out.path().join("results").join(&name),
-                &refined.flow,
-                &truth,
-                &rec,
-                &a.matching.mesh_formats(),
-            )?;
-            evaluations.push(rec.evaluation);
+            evaluations.push(write_derived(&derived, &name, &refined.flow)?);
             flows.push((name, refined.flow, refined.unmasked, Some(rough_index)));
         }
     }
