@@ -131,13 +131,13 @@ pub struct Trial {
     pub quadric: Option<Outcome>,
 }
 
+/// The optional column pairs' names, in table order ([`Trial::extras`]).
+const EXTRA_COLUMNS: [&str; 2] = ["bounded", "quadric"];
+
 impl Trial {
-    /// The optional columns' outcomes, by name, in table order.
-    fn extras(&self) -> [(&'static str, Option<&Outcome>); 2] {
-        [
-            ("bounded", self.bounded.as_ref()),
-            ("quadric", self.quadric.as_ref()),
-        ]
+    /// The optional columns' outcomes, in the order of [`EXTRA_COLUMNS`].
+    fn extras(&self) -> [Option<&Outcome>; 2] {
+        [self.bounded.as_ref(), self.quadric.as_ref()]
     }
 }
 
@@ -194,14 +194,13 @@ pub fn table_markdown(trials: &[Trial], tolerance_mm: f64) -> String {
     }
     // The optional columns every trial has.
     let extras: Vec<usize> = (0..2)
-        .filter(|&i| !trials.is_empty() && trials.iter().all(|t| t.extras()[i].1.is_some()))
+        .filter(|&i| !trials.is_empty() && trials.iter().all(|t| t.extras()[i].is_some()))
         .collect();
     let mut md = String::from(
         "| case | depth (mm) | radius (mm) | scans | rough: detected | rough: centre error (mm) | refined: detected | refined: centre error (mm) |",
     );
-    let names = trials.first().map(Trial::extras);
     for &i in &extras {
-        let name = names.as_ref().map_or("", |n| n[i].0);
+        let name = EXTRA_COLUMNS[i];
         md += &format!(" {name}: detected | {name}: centre error (mm) |");
     }
     md += "\n|---|---|---|---|---|---|---|---|";
@@ -250,14 +249,14 @@ pub fn table_markdown(trials: &[Trial], tolerance_mm: f64) -> String {
         };
         md += &format!("| {case} | {depth} | {radius} | {n} | {rd} | {re} | {fd} | {fe} |");
         for &i in &extras {
-            let (bd, be) = cell(&|t| t.extras()[i].1.unwrap_or(&t.refined));
+            let (bd, be) = cell(&|t| t.extras()[i].unwrap_or(&t.refined));
             md += &format!(" {bd} | {be} |");
         }
         md += "\n";
         for t in ts {
-            let extra: Vec<(&str, &Outcome)> = t
-                .extras()
+            let extra: Vec<(&str, &Outcome)> = EXTRA_COLUMNS
                 .into_iter()
+                .zip(t.extras())
                 .filter_map(|(name, o)| o.map(|o| (name, o)))
                 .collect();
             for (flow, o) in [("rough", &t.rough), ("refined", &t.refined)]
@@ -432,8 +431,9 @@ pub fn run(a: BenchDetectionArgs) -> anyhow::Result<()> {
                     if t.rough.detected { " (found)" } else { "" },
                     t.refined.verdict,
                     if t.refined.detected { " (found)" } else { "" },
-                    t.extras()
+                    EXTRA_COLUMNS
                         .iter()
+                        .zip(t.extras())
                         .filter_map(|(name, o)| o.map(|b| format!(
                             ", {name} {}{}",
                             b.verdict,

@@ -16,7 +16,7 @@ use scan::metrics::MAX_REJECTED_FRACTION;
 use scan::pipeline::match_scan;
 use scan::recon::triangulate_flow;
 use scan::refine::restrict::PublishRule;
-use scan::refine::{PlaneFitParams, RefineModel, Refiner};
+use scan::refine::{quadric_fit, PlaneFitParams, RefineModel, Refiner};
 use scan::scene::artefacts::{
     Artefact, BALL_BAR_LENGTH_M, BALL_BAR_SPHERE_DIAMETER_M, PLANE_SIZE_M, SPHERE_DIAMETER_M,
 };
@@ -64,9 +64,10 @@ pub struct MetrologyArgs {
     /// model's own classical base.
     #[arg(long)]
     pub classical: bool,
-    /// Also measure the robust local quadric fit (scan::refine::quadric, default
-    /// parameters) of the rough flow and of the published refinement, on their own
-    /// pixels: the variants <method>-quadfit and <method>-refined-quadfit.
+    /// Also measure the robust local quadric fit (scan::refine::quadric, with
+    /// --quadric-params or its defaults) of the rough flow and of the published
+    /// refinement, on their own pixels: the variants <method>-quadfit and
+    /// <method>-refined-quadfit.
     #[arg(long)]
     pub quadric: bool,
     #[command(flatten)]
@@ -282,7 +283,7 @@ pub fn run(a: MetrologyArgs) -> anyhow::Result<()> {
             .flow;
         let mut flows: Vec<FlowImage> = vec![rough.clone()];
         // The refiners' inputs, rendered once for both.
-        let textures = (model.is_some() || a.classical || a.quadric)
+        let textures = (model.is_some() || a.classical)
             .then(|| (sim.texture(Side::Left), sim.texture(Side::Right)));
         // A refiner's output as it is published by default: on the rough flow's
         // pixels, bounded to `max_correction_px` when given.
@@ -323,18 +324,14 @@ pub fn run(a: MetrologyArgs) -> anyhow::Result<()> {
                 .with_context(|| format!("plane fit of {label}"))?;
             flows.push(publish(fitted, None)?);
         }
-        if let (true, Some((left, right))) = (a.quadric, &textures) {
-            let mut quadric = Refiner::QuadricFit(a.quadric_params.get());
-            let mut inputs = vec![rough.clone()];
-            if model.is_some() {
-                inputs.push(flows[1].clone());
-            }
-            for input in &inputs {
-                let fitted = quadric
-                    .apply(input, left, right)
-                    .with_context(|| format!("quadric fit of {label}"))?;
-                flows.push(fitted.flow);
-            }
+        if a.quadric {
+            // Texture-blind (the CLI's parameters have no texture weight): the fit
+            // needs no textures, so none are rendered for it.
+            let p = a.quadric_params.get();
+            let of_rough = quadric_fit(&rough, None, &p);
+            let of_refined = model.is_some().then(|| quadric_fit(&flows[1], None, &p));
+            flows.push(of_rough);
+            flows.extend(of_refined);
         }
         // The true geometry in the left-camera frame as the rig that triangulates
         // knows it, the points' frame (segmentation only: the figures are fits).
