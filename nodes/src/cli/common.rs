@@ -9,7 +9,7 @@ use scan::io::MeshFormat;
 use scan::matching::Method;
 use scan::rig::{load_rig, rig_to_yaml, Rig};
 use scan::scene::BuiltinObject;
-use scan::sim::SimParams;
+use scan::sim::{Effect, SimParams};
 
 /// Rig selection.
 #[derive(Args, Debug, Clone)]
@@ -66,11 +66,36 @@ pub struct RenderArgs {
     /// Disable sensor noise (shot + read), e.g. for reference renders.
     #[arg(long)]
     pub no_noise: bool,
+    /// Physics preset: `default`, or `field` (every effect of `--effect` at its field
+    /// value; docs/simulator.md, "Effects").
+    #[arg(long, value_enum, default_value_t = PhysicsPreset::Default, value_name = "PRESET")]
+    pub physics_preset: PhysicsPreset,
+    /// Adds an effect of a real scanner, at its field value or at MAGNITUDE:
+    /// subsurface (mean free path, mm), interreflection (rays per pixel), speckle
+    /// (contrast), fixed-pattern (PRNU fraction), black-level (DN), motion (vibration
+    /// amplitude, mm). Repeatable; applied after the preset.
+    #[arg(long = "effect", value_name = "NAME[=MAGNITUDE]", value_parser = parse_effect)]
+    pub effects: Vec<(Effect, Option<f64>)>,
+}
+
+/// Physics preset of the simulator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum PhysicsPreset {
+    Default,
+    Field,
+}
+
+fn parse_effect(text: &str) -> Result<(Effect, Option<f64>), String> {
+    Effect::parse(text).map_err(|e| e.to_string())
 }
 
 impl RenderArgs {
     pub fn params(&self, seed: u64) -> SimParams {
-        SimParams {
+        let base = match self.physics_preset {
+            PhysicsPreset::Default => SimParams::default(),
+            PhysicsPreset::Field => SimParams::field(),
+        };
+        let mut params = SimParams {
             supersample: self.supersample,
             line_positions: self.line_positions,
             stripe_width_proj_px: self.stripe_width,
@@ -78,8 +103,12 @@ impl RenderArgs {
             ambient_fraction: self.ambient,
             noise: !self.no_noise,
             seed,
-            ..SimParams::default()
+            ..base
+        };
+        for (effect, magnitude) in &self.effects {
+            effect.apply(&mut params, *magnitude);
         }
+        params
     }
 }
 

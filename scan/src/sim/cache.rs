@@ -26,7 +26,20 @@ pub struct LineSample {
     pub level: u16,
     /// Supersample offset index `b · S + a`.
     pub offset: u16,
+    /// Blur of the line's multiply scattered light, projector pixels (sigma; 0
+    /// unless subsurface scattering is simulated).
+    pub lateral_sigma_proj: f32,
+    /// Change of `u_proj` per metre deeper along the camera ray (0 unless subsurface
+    /// scattering or motion is simulated).
+    pub depth_rate_proj_per_m: f32,
+    /// Change of `u_proj` per metre the part moves along the motion direction (0
+    /// unless motion is simulated).
+    pub motion_rate_proj_per_m: f32,
 }
+
+/// Largest ratio of the surface's slide along a camera ray to the part's motion;
+/// bounds the first-order motion model at grazing view.
+const MAX_SLIDE_PER_MOTION: f64 = 10.0;
 
 /// Everything one camera needs to synthesise frames.
 pub struct CameraCache {
@@ -36,6 +49,15 @@ pub struct CameraCache {
     pub samples: Vec<LineSample>,
     /// Largest `sigma_proj` of any sample.
     pub max_sigma_proj: f64,
+    /// Largest |`depth_rate_proj_per_m`| of any sample.
+    pub max_depth_rate_proj_per_m: f64,
+    /// Largest |`motion_rate_proj_per_m`| of any sample.
+    pub max_motion_rate_proj_per_m: f64,
+    /// Light of the line reaching each pixel by one interreflection, sorted by the
+    /// projector column that lights it (empty unless simulated).
+    pub indirect: Vec<super::interreflection::IndirectSample>,
+    /// Largest `sigma_proj` of any indirect sample.
+    pub max_indirect_sigma_proj: f64,
     /// Ambient-only image (DN, noiseless, blurred): the line-off ("black") frame.
     pub ambient_dn: Vec<f32>,
     /// Mono image under full projector illumination plus ambient ("white" frame).
@@ -59,6 +81,9 @@ struct Sub {
     level: u16,
     hit: bool,
     lit: bool,
+    lateral_sigma: f32,
+    depth_rate: f32,
+    motion_rate: f32,
 }
 
 /// Projector visibility of a rig-frame point: `(u, v)` projector pixel and the
@@ -108,6 +133,10 @@ impl CameraCache {
         let tris = &scene.mesh_object.triangles;
         let verts = &scene.mesh_object.vertices_m;
         let centre = camera.centre_rig();
+        let subsurface_m = params.subsurface_mm * 1e-3;
+        let motion = params.vibration_mm != 0.0 || params.drift_mm_per_s != 0.0;
+        let rates = subsurface_m > 0.0 || motion;
+        let motion_unit = params.motion_unit_rig();
         // Dense grid of supersamples, row-major at S× resolution.
         let sw = w * ss;
         let kernels_ref = &kernels;
@@ -149,8 +178,31 @@ impl CameraCache {
                             .rig_from_camera
                             .inverse_transform_point(&hit.point)
                             .z;
-                        s.sigma_proj =
-                            params.projector_sigma_px(z_proj, rig.projector.fx_px) as f32;
+                        let sigma = params.projector_sigma_px(z_proj, rig.projector.fx_px);
+                        s.sigma_proj = sigma as f32;
+                        if subsurface_m > 0.0 {
+                            // Lateral spread of multiply scattered light: one mean free
+                            // path on the surface, in projector pixels.
+                            s.lateral_sigma =
+                                sigma.hypot(subsurface_m * rig.projector.fx_px / z_proj) as f32;
+                        }
+                        if rates {
+                            let eps_m = 1e-4;
+                            if let Some(deeper) = rig
+                                .projector
+                                .project_rig(&(hit.point + d.into_inner() * eps_m))
+                            {
+                                let g = (deeper.x - pp.x) / eps_m;
+                                s.depth_rate = g as f32;
+                                let slide =
+                                    hit.normal.dot(&motion_unit) / hit.normal.dot(&d.into_inner());
+                                if motion && slide.is_finite() {
+                                    s.motion_rate = (g * slide
+                                        .clamp(-MAX_SLIDE_PER_MOTION, MAX_SLIDE_PER_MOTION))
+                                        as f32;
+                                }
+                            }
+                        }
                         s.light_dn = (peak * irr * gain) as f32;
                         s.line_dn = (peak * irr * gray * gain) as f32;
                     }
@@ -169,7 +221,7 @@ impl CameraCache {
         let r = gather(&|s| lit_colour(s, 0));
         let g = gather(&|s| lit_colour(s, 1));
         let b = gather(&|s| lit_colour(s, 2));
-        let texture_dn = (0..w * h).map(|i| [r[i], g[i], b[i]]).collect();
+        let texture_dn: Vec<[f32; 3]> = (0..w * h).map(|i| [r[i], g[i], b[i]]).collect();
 
         let mut samples: Vec<LineSample> = subs
             .iter()
@@ -184,15 +236,48 @@ impl CameraCache {
                     pixel: ((sy / ss) * w + sx / ss) as u32,
                     level: s.level,
                     offset: ((sy % ss) * ss + sx % ss) as u16,
+                    lateral_sigma_proj: s.lateral_sigma,
+                    depth_rate_proj_per_m: s.depth_rate,
+                    motion_rate_proj_per_m: s.motion_rate,
                 }
             })
             .collect();
         samples.par_sort_unstable_by(|a, b| a.u_proj.total_cmp(&b.u_proj));
         let max_sigma_proj = samples
             .iter()
+            .map(|s| f64::from(s.sigma_proj.max(s.lateral_sigma_proj)))
+            .fold(0.0, f64::max);
+        let max_abs = |f: &dyn Fn(&LineSample) -> f32| {
+            samples
+                .iter()
+                .map(|s| f64::from(f(s)).abs())
+                .fold(0.0, f64::max)
+        };
+        let max_depth_rate_proj_per_m = max_abs(&|s| s.depth_rate_proj_per_m);
+        let max_motion_rate_proj_per_m = max_abs(&|s| s.motion_rate_proj_per_m);
+        let mut white_dn = white_dn;
+        let mut texture_dn = texture_dn;
+        let indirect = if params.interreflection_rays > 0 {
+            let built = super::interreflection::build(rig, camera, scene, tracer, params);
+            for (i, rgb) in built.full_light_rgb_dn.iter().enumerate() {
+                white_dn[i] += luminance([rgb[0].into(), rgb[1].into(), rgb[2].into()]) as f32;
+                for c in 0..3 {
+                    texture_dn[i][c] += rgb[c];
+                }
+            }
+            built.samples
+        } else {
+            Vec::new()
+        };
+        let max_indirect_sigma_proj = indirect
+            .iter()
             .map(|s| f64::from(s.sigma_proj))
             .fold(0.0, f64::max);
         CameraCache {
+            max_depth_rate_proj_per_m,
+            max_motion_rate_proj_per_m,
+            indirect,
+            max_indirect_sigma_proj,
             max_sigma_proj,
             width: w,
             height: h,

@@ -1,7 +1,45 @@
 //! Synthesis of line frames from the per-camera cache, one frame at a time.
 
 use super::cache::CameraCache;
+use super::fixed_pattern::FixedPattern;
 use super::noise::{normal_cdf, row_key, SensorNoise};
+use super::speckle::Speckle;
+
+/// Gauss–Laguerre nodes and weights (4 points) for ∫₀^∞ e^(−x) f(x) dx: the mean of
+/// the line profile over the exponential depth at which light scattered under the
+/// surface leaves it.
+const LAGUERRE: [(f64, f64); 4] = [
+    (0.322_547_689_619_392, 0.603_154_104_341_634),
+    (1.745_761_101_158_347, 0.357_418_692_437_800),
+    (4.536_620_296_921_128, 0.038_887_908_515_005),
+    (9.395_070_912_301_133, 0.000_539_294_705_561),
+];
+
+/// The effects a frame is rendered with (all off: [`FrameEffects::NONE`]).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FrameEffects<'a> {
+    /// Mean free path of subsurface scattering, metres (0 = opaque).
+    pub subsurface_m: f64,
+    /// Share of the subsurface light that leaves after one scattering.
+    pub single_fraction: f64,
+    /// Displacement of the part along the motion direction at this frame, metres.
+    pub motion_m: f64,
+    /// Speckle of the line's light on this camera.
+    pub speckle: Option<Speckle>,
+    /// This camera's sensor pattern.
+    pub pattern: Option<&'a FixedPattern>,
+}
+
+impl FrameEffects<'_> {
+    /// An ideal, opaque, still scene under incoherent light.
+    pub const NONE: FrameEffects<'static> = FrameEffects {
+        subsurface_m: 0.0,
+        single_fraction: 0.0,
+        motion_m: 0.0,
+        speckle: None,
+        pattern: None,
+    };
+}
 
 /// Reusable per-camera working memory for frame synthesis.
 pub struct FrameScratch {
@@ -35,10 +73,16 @@ pub fn render_line_frame(
     column: f64,
     width_px: f64,
     key: (u64, u64, u64),
+    effects: &FrameEffects,
     out: &mut [u8],
 ) {
     let (w, h) = (cache.width, cache.height);
-    let half = width_px / 2.0 + 5.0 * cache.max_sigma_proj;
+    let sub_m = effects.subsurface_m;
+    let motion_m = effects.motion_m;
+    let half = width_px / 2.0
+        + 5.0 * cache.max_sigma_proj
+        + cache.max_depth_rate_proj_per_m * sub_m / 2.0 * LAGUERRE[3].0
+        + cache.max_motion_rate_proj_per_m * motion_m.abs();
     let lo = cache
         .samples
         .partition_point(|s| f64::from(s.u_proj) < column - half);
@@ -49,13 +93,23 @@ pub fn render_line_frame(
     let ss = cache.supersample;
     let norm = 1.0 / (ss * ss) as f32;
     for s in &cache.samples[lo..hi] {
-        let v = (f64::from(s.line_dn)
-            * line_profile(
-                f64::from(s.u_proj) - column,
-                width_px,
-                f64::from(s.sigma_proj),
-            )) as f32
-            * norm;
+        let du = f64::from(s.u_proj) + f64::from(s.motion_rate_proj_per_m) * motion_m - column;
+        let sigma = f64::from(s.sigma_proj);
+        let profile = if sub_m > 0.0 {
+            // Single scattering: light leaves from an exponential depth along the
+            // camera ray, of mean half the free path (attenuated going in and out).
+            let shift = f64::from(s.depth_rate_proj_per_m) * sub_m / 2.0;
+            let single: f64 = LAGUERRE
+                .iter()
+                .map(|(x, wt)| wt * line_profile(du + shift * x, width_px, sigma))
+                .sum();
+            let multiple = line_profile(du, width_px, f64::from(s.lateral_sigma_proj));
+            let f = effects.single_fraction;
+            f * single + (1.0 - f) * multiple
+        } else {
+            line_profile(du, width_px, sigma)
+        };
+        let v = (f64::from(s.line_dn) * profile) as f32 * norm;
         let (pj, pi) = (
             (s.pixel as usize / w) as isize,
             (s.pixel as usize % w) as isize,
@@ -80,13 +134,47 @@ pub fn render_line_frame(
             span.1 = span.1.max(i1 as u32 + 1);
         }
     }
+    if !cache.indirect.is_empty() {
+        let half = width_px / 2.0 + 5.0 * cache.max_indirect_sigma_proj;
+        let lo = cache
+            .indirect
+            .partition_point(|s| f64::from(s.u_proj) < column - half);
+        let hi = cache
+            .indirect
+            .partition_point(|s| f64::from(s.u_proj) <= column + half);
+        for s in &cache.indirect[lo..hi] {
+            let p = s.pixel as usize;
+            scratch.line_dn[p] += (f64::from(s.line_dn)
+                * line_profile(
+                    f64::from(s.u_proj) - column,
+                    width_px,
+                    f64::from(s.sigma_proj),
+                )) as f32;
+            let span = &mut scratch.spans[p / w];
+            span.0 = span.0.min((p % w) as u32);
+            span.1 = span.1.max((p % w) as u32 + 1);
+        }
+    }
+    if let Some(sp) = &effects.speckle {
+        for j in 0..h {
+            let (s0, s1) = scratch.spans[j];
+            for i in s0..s1.max(s0) {
+                let p = j * w + i as usize;
+                let l = &mut scratch.line_dn[p];
+                if *l != 0.0 {
+                    *l *= sp.factor(p, column) as f32;
+                }
+            }
+        }
+    }
     for j in 0..h {
         let row = j * w;
         let amb = &cache.ambient_dn[row..row + w];
         let line = &scratch.line_dn[row..row + w];
-        noise.quantise_row(
+        noise.quantise_row_with(
             amb.iter().zip(line).map(|(a, l)| a + l),
             row_key(key.0, key.1, key.2, j as u64),
+            effects.pattern.map(|p| p.row(j, w)),
             &mut out[row..row + w],
         );
         let (s0, s1) = scratch.spans[j];

@@ -4,23 +4,33 @@
 //! is then synthesised from the cached projector coordinates, so frames stream one
 //! pair at a time. Errors in later matching come only from physics: the finite
 //! line width, projector and lens blur, albedo varying across the line, shadows,
-//! and sensor noise.
+//! and sensor noise; and, when asked for ([`Effect`]), subsurface scattering,
+//! interreflection, speckle, the sensor's fixed pattern and black level, and motion
+//! of the part during the sweep.
 
 mod albedo_edges;
 mod blur;
 mod cache;
+mod effects;
+mod fixed_pattern;
 mod frames;
 mod ground_truth;
+mod interreflection;
 mod noise;
 mod params;
+mod speckle;
 
 pub use albedo_edges::{albedo_edge_band, EDGE_RELATIVE_CHANGE};
 pub use blur::blur_sigma_px;
 pub use cache::CameraCache;
-pub use frames::{line_profile, FrameScratch};
+pub use effects::Effect;
+pub use fixed_pattern::FixedPattern;
+pub use frames::{line_profile, FrameEffects, FrameScratch};
 pub use ground_truth::GroundTruth;
+pub use interreflection::IndirectSample;
 pub use noise::{normal_cdf, normal_quantile, SensorNoise};
 pub use params::SimParams;
+pub use speckle::Speckle;
 
 use image::{GrayImage, RgbImage};
 
@@ -48,6 +58,8 @@ pub struct Scan {
     /// The object mesh in the left-camera frame, metres.
     pub mesh_left: Mesh,
     noise: SensorNoise,
+    /// Each camera's sensor pattern, when simulated.
+    patterns: [Option<FixedPattern>; 2],
 }
 
 impl Scan {
@@ -70,6 +82,7 @@ impl Scan {
         let step = params.line_step_proj_px;
         let first = rig.projector.cx_px - (f64::from(n) - 1.0) / 2.0 * step;
         let line_columns: Vec<f64> = (0..n).map(|k| first + f64::from(k) * step).collect();
+        params.validate_sweep(line_columns.len())?;
         // Bound of the blur over the working volume (0.4–1.2 m).
         let max_sigma = [0.4, 0.7, 1.2]
             .iter()
@@ -83,7 +96,10 @@ impl Scan {
         let ground_truth =
             ground_truth::ground_truth(rig, &tracer, (first, last), params.reference_distance_m);
         let mesh_left = mesh_rig.transformed(&rig.left_from_rig());
+        let (w, h) = (rig.left.width_px as usize, rig.left.height_px as usize);
+        let patterns = [Side::Left, Side::Right].map(|s| FixedPattern::new(w, h, s, params));
         Ok(Scan {
+            patterns,
             rig: rig.clone(),
             params: params.clone(),
             scene: scene.clone(),
@@ -108,16 +124,42 @@ impl Scan {
     /// Renders frame `k` of one camera into `out` (mono8, row-major).
     pub fn frame_into(&self, side: Side, k: usize, scratch: &mut FrameScratch, out: &mut [u8]) {
         let cache = &self.cameras[side as usize];
-        let column = self.line_columns[k.min(self.line_columns.len() - 1)];
+        let k = k.min(self.line_columns.len() - 1);
+        let column = self.line_columns[k];
+        let p = &self.params;
+        let effects = FrameEffects {
+            subsurface_m: p.subsurface_mm * 1e-3,
+            single_fraction: p.subsurface_single_fraction,
+            motion_m: p.motion_m(k, self.line_columns.len()),
+            speckle: (p.speckle_contrast > 0.0).then(|| Speckle {
+                contrast: p.speckle_contrast,
+                decorrelation_proj_px: p.speckle_decorrelation_proj_px,
+                key: noise::row_key(p.seed ^ 0x05ec_c1e5, side as u64, 0, 0),
+            }),
+            pattern: self.patterns[side as usize].as_ref(),
+        };
         frames::render_line_frame(
             cache,
             scratch,
             &self.noise,
             column,
-            self.params.stripe_width_proj_px,
-            (self.params.seed, side as u64, k as u64),
+            p.stripe_width_proj_px,
+            (p.seed, side as u64, k as u64),
+            &effects,
             out,
         );
+    }
+
+    /// The displacement of the part along the motion direction at frame `k`, metres
+    /// (0 for a still part).
+    pub fn motion_m(&self, k: usize) -> f64 {
+        self.params.motion_m(k, self.line_columns.len())
+    }
+
+    /// Gain and offset of row `j` of `side`'s sensor pattern, if simulated.
+    fn pattern_row(&self, side: Side, j: usize) -> Option<(&[f32], &[f32])> {
+        let w = self.cameras[side as usize].width;
+        self.patterns[side as usize].as_ref().map(|p| p.row(j, w))
     }
 
     /// Renders frame `k` of one camera (allocates; see [`Scan::frame_into`]).
@@ -150,8 +192,12 @@ impl Scan {
                 let src = &cache.texture_dn[j * w..(j + 1) * w];
                 let key =
                     noise::row_key(self.params.seed ^ 0x7e47, side as u64, c as u64, j as u64);
-                self.noise
-                    .quantise_row(src.iter().map(|p| p[c]), key, &mut row);
+                self.noise.quantise_row_with(
+                    src.iter().map(|p| p[c]),
+                    key,
+                    self.pattern_row(side, j),
+                    &mut row,
+                );
                 for (i, v) in row.iter().enumerate() {
                     out[(j * w + i) * 3 + c] = *v;
                 }
@@ -170,8 +216,12 @@ impl Scan {
             let mut out = vec![0u8; w * cache.height];
             for (j, row) in out.chunks_mut(w).enumerate() {
                 let key = noise::row_key(self.params.seed, side as u64, frame, j as u64);
-                self.noise
-                    .quantise_row(src[j * w..(j + 1) * w].iter().copied(), key, row);
+                self.noise.quantise_row_with(
+                    src[j * w..(j + 1) * w].iter().copied(),
+                    key,
+                    self.pattern_row(side, j),
+                    row,
+                );
             }
             to_gray(cache, out)
         };

@@ -118,11 +118,29 @@ impl SensorNoise {
     /// Quantises a row of noiseless signals (DN) into 8-bit values, adding noise
     /// from the stream keyed by `key`.
     pub fn quantise_row(&self, signal_dn: impl Iterator<Item = f32>, key: u64, out: &mut [u8]) {
+        self.quantise_row_with(signal_dn, key, None, out);
+    }
+
+    /// [`SensorNoise::quantise_row`] through a sensor's fixed pattern: each signal is
+    /// multiplied by its pixel's gain before the shot noise, and its offset (DN) is
+    /// added after it. `None` is the ideal sensor, and gives the same values as
+    /// `quantise_row`.
+    pub fn quantise_row_with(
+        &self,
+        signal_dn: impl Iterator<Item = f32>,
+        key: u64,
+        pattern: Option<(&[f32], &[f32])>,
+        out: &mut [u8],
+    ) {
         let mut state = hash64(key);
         let mut bits = 0u64;
         let mut left = 0u32;
         let max_i = self.sigma_dn.len() - 1;
-        for (o, s) in out.iter_mut().zip(signal_dn) {
+        for (i, (o, s)) in out.iter_mut().zip(signal_dn).enumerate() {
+            let (s, offset) = match pattern {
+                Some((gain, offset)) => (s * gain[i], offset[i]),
+                None => (s, 0.0),
+            };
             let mut v = s;
             if self.enabled {
                 if left == 0 {
@@ -138,7 +156,7 @@ impl SensorNoise {
                 let si = ((s.max(0.0) * SIGNAL_STEPS_PER_DN) as usize).min(max_i);
                 v += self.sigma_dn[si] * self.z[zi];
             }
-            *o = (v + 0.5).clamp(0.0, 255.0) as u8;
+            *o = (v + offset + 0.5).clamp(0.0, 255.0) as u8;
         }
     }
 }
