@@ -21,6 +21,10 @@ stereo_capture:
     supersample: 2
     # sensor noise and texture seed; source sim [unit: 1; range: 0 – 1000000000000000]
     seed: 1
+    # simulator physics preset: default, or field (every effect at its field value: subsurface scattering, interreflection, speckle, fixed pattern, black level, vibration; docs/simulator.md); source sim [unit: -; range: default / field]
+    physics: "default"
+    # effects of a real scanner added after the preset, comma-separated NAME[=MAGNITUDE]: subsurface (mean free path, mm), interreflection (rays per pixel), speckle (contrast), fixed-pattern (PRNU fraction), black-level (DN), motion (vibration amplitude, mm; timed at rate_hz); empty = none; source sim [unit: -; range: any]
+    effects: ""
     # rig calibration YAML (empty = the built-in Table 1 rig, scaled); source sim [unit: path; range: any]
     rig_file: ""
     # rig calibration the cameras announce (camera_info, /tf_static), e.g. `linematch calibrate solve`'s est.yaml, while the simulator renders with rig_file, the true rig: the nodes downstream then match and triangulate with calibration error, as a real cell does; for the rendered image size (calibrate at the same scale); empty = rig_file; source sim [unit: path; range: any]

@@ -902,3 +902,59 @@ fn refiner_without_a_model_runs_the_quadric_fit_on_request_at_once_and_on_the_ro
     };
     assert!(e.to_string().contains("classical"), "{e}");
 }
+
+/// `physics` and `effects` reach the simulator the capture renders with; a bad
+/// name is an error that names the parameter and the name.
+#[test]
+fn the_capture_s_physics_and_effects_reach_the_simulator() {
+    use linematch_nodes::node::stereo_capture::sim_params;
+    use scan::sim::SimParams;
+    let field = sim_params(&CaptureParams {
+        physics: "field".into(),
+        rate_hz: 60.0,
+        ..CaptureParams::default()
+    })
+    .unwrap();
+    assert_eq!(
+        field,
+        SimParams {
+            seed: 1,
+            frame_rate_hz: 60.0,
+            ..SimParams::field()
+        }
+    );
+    let some = sim_params(&CaptureParams {
+        effects: "speckle=0.2, black-level".into(),
+        ..CaptureParams::default()
+    })
+    .unwrap();
+    assert_eq!((some.speckle_contrast, some.black_level_dn), (0.2, 4.0));
+    assert_eq!(some.subsurface_mm, 0.0, "the default preset has no subsurface scattering");
+    for (params, names) in [
+        (
+            CaptureParams {
+                effects: "speckle,glare".into(),
+                ..CaptureParams::default()
+            },
+            ["effects", "glare"],
+        ),
+        (
+            CaptureParams {
+                physics: "lab".into(),
+                ..CaptureParams::default()
+            },
+            ["physics", "lab"],
+        ),
+        (
+            CaptureParams {
+                effects: "speckle=3".into(),
+                ..CaptureParams::default()
+            },
+            ["effects", "speckle_contrast"],
+        ),
+    ] {
+        let e = sim_params(&params).unwrap_err().to_string();
+        assert!(names.iter().all(|n| e.contains(n)), "{names:?}: {e}");
+        assert!(Capture::new(params).is_err());
+    }
+}

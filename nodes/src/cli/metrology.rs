@@ -475,13 +475,14 @@ fn table_markdown(
     rig: &scan::rig::Rig,
 ) -> String {
     let mut s = format!(
-        "# VDI/VDE 2634-2 on virtual artefacts\n\n{}x{} px (scale {}), default physics unless options changed it, \
+        "# VDI/VDE 2634-2 on virtual artefacts\n\n{}x{} px (scale {}), default physics with {}, \
          seed {}. {} Worst case over positions (mm; PS and SD signed: the largest \
          magnitude). Least-squares fits after rejecting up to 0.3 % of the points; each sphere's and the plane's \
          points segmented within {} mm of the true surface.\n\n| figure (mm) |",
         rig.left.width_px,
         rig.left.height_px,
         a.rig.scale,
+        a.render.params(a.seed).effects_summary(),
         a.seed,
         a.calibration.note(),
         SEGMENT_BAND_M * 1e3

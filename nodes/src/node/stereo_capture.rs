@@ -22,7 +22,7 @@ use msgs::std_msgs::Header;
 use scan::io::{read_gray_png, read_rgb_png};
 use scan::rig::{load_rig, Rig};
 use scan::scene::BuiltinObject;
-use scan::sim::{FrameScratch, Scan, Side, SimParams};
+use scan::sim::{Effect, FrameScratch, Scan, Side, SimParams};
 use serde::{Deserialize, Serialize};
 
 use super::ground_truth::{self, GroundTruthMode};
@@ -43,6 +43,8 @@ pub struct CaptureParams {
     pub line_positions: u32,
     pub supersample: u32,
     pub seed: u64,
+    pub physics: String,
+    pub effects: String,
     pub rig_file: String,
     pub calibration_file: String,
     pub dataset_dir: String,
@@ -75,6 +77,8 @@ impl Default for CaptureParams {
             line_positions: 0,
             supersample: 2,
             seed: 1,
+            physics: "default".into(),
+            effects: String::new(),
             rig_file: String::new(),
             calibration_file: String::new(),
             dataset_dir: String::new(),
@@ -96,6 +100,25 @@ impl Default for CaptureParams {
     }
 }
 
+/// The simulator's parameters from the capture's (`source: sim`): the preset,
+/// then each of `effects`, with motion timed at the capture's frame rate.
+pub fn sim_params(params: &CaptureParams) -> Result<SimParams, NodeError> {
+    let mut sim = SimParams::preset(&params.physics)
+        .map_err(|e| NodeError::param("physics", e.to_string()))?;
+    sim.supersample = params.supersample;
+    sim.line_positions = params.line_positions;
+    sim.seed = params.seed;
+    sim.frame_rate_hz = params.rate_hz;
+    for item in params.effects.split(',').map(str::trim).filter(|t| !t.is_empty()) {
+        let (effect, magnitude) =
+            Effect::parse(item).map_err(|e| NodeError::param("effects", e.to_string()))?;
+        effect.apply(&mut sim, magnitude);
+    }
+    sim.validate()
+        .map_err(|e| NodeError::param("effects", e.to_string()))?;
+    Ok(sim)
+}
+
 impl NodeParams for CaptureParams {
     const NODE: &'static str = "stereo_capture";
     /// The pace of the next scan's frames (capture_loop.rs applies it).
@@ -112,6 +135,8 @@ impl NodeParams for CaptureParams {
             ParamSpec { name: "line_positions", description: "line positions (frame pairs) per scan, 0 = half the projector width; source sim", unit: "1", range: Range::Num(0.0, 4096.0) },
             ParamSpec { name: "supersample", description: "camera supersampling per pixel axis; source sim", unit: "1", range: Range::Num(1.0, 4.0) },
             ParamSpec { name: "seed", description: "sensor noise and texture seed; source sim", unit: "1", range: Range::Num(0.0, 1e15) },
+            ParamSpec { name: "physics", description: "simulator physics preset: default, or field (every effect at its field value: subsurface scattering, interreflection, speckle, fixed pattern, black level, vibration; docs/simulator.md); source sim", unit: "-", range: Range::Choice(&["default", "field"]) },
+            ParamSpec { name: "effects", description: "effects of a real scanner added after the preset, comma-separated NAME[=MAGNITUDE]: subsurface (mean free path, mm), interreflection (rays per pixel), speckle (contrast), fixed-pattern (PRNU fraction), black-level (DN), motion (vibration amplitude, mm; timed at rate_hz); empty = none; source sim", unit: "-", range: Range::Any },
             ParamSpec { name: "rig_file", description: "rig calibration YAML (empty = the built-in Table 1 rig, scaled); source sim", unit: "path", range: Range::Any },
             ParamSpec { name: "calibration_file", description: "rig calibration the cameras announce (camera_info, /tf_static), e.g. `linematch calibrate solve`'s est.yaml, while the simulator renders with rig_file, the true rig: the nodes downstream then match and triangulate with calibration error, as a real cell does; for the rendered image size (calibrate at the same scale); empty = rig_file; source sim", unit: "path", range: Range::Any },
             ParamSpec { name: "dataset_dir", description: "sample folder with S_l.png, S_r.png, rig.yaml, frames/left_NNNN.png …; source dataset", unit: "path", range: Range::Any },
@@ -330,12 +355,7 @@ impl Capture {
                     base.scaled(params.scale)
                 };
                 let scene = super::sim_scene::sim_scene(&params)?;
-                let sim = SimParams {
-                    supersample: params.supersample,
-                    line_positions: params.line_positions,
-                    seed: params.seed,
-                    ..SimParams::default()
-                };
+                let sim = sim_params(&params)?;
                 let scan = Scan::render(&rig, &scene, &sim)?;
                 let n = scan.cameras[0].width * scan.cameras[0].height;
                 let mut scratch = Box::new([scan.scratch(Side::Left), scan.scratch(Side::Right)]);

@@ -65,12 +65,12 @@ impl Effect {
     /// The magnitude of the `field` preset.
     pub fn field_magnitude(self) -> f64 {
         match self {
-            Effect::Subsurface => 0.3,
+            Effect::Subsurface => 0.5,
             Effect::Interreflection => 16.0,
             Effect::Speckle => 0.1,
             Effect::FixedPattern => 0.01,
             Effect::BlackLevel => 4.0,
-            Effect::Motion => 0.02,
+            Effect::Motion => 0.05,
         }
     }
 
@@ -81,7 +81,7 @@ impl Effect {
     /// let mut p = SimParams::default();
     /// Effect::Subsurface.apply(&mut p, Some(0.5));
     /// Effect::Motion.apply(&mut p, None);
-    /// assert_eq!((p.subsurface_mm, p.vibration_mm), (0.5, 0.02));
+    /// assert_eq!((p.subsurface_mm, p.vibration_mm), (0.5, 0.05));
     /// ```
     pub fn apply(self, params: &mut SimParams, magnitude: Option<f64>) {
         let m = magnitude.unwrap_or(self.field_magnitude());
@@ -150,6 +150,61 @@ impl SimParams {
             e.apply(&mut p, None);
         }
         p
+    }
+
+    /// The effects that are on, in words with their magnitudes, or "no effects".
+    ///
+    /// ```
+    /// use scan::sim::SimParams;
+    /// assert_eq!(SimParams::default().effects_summary(), "no effects");
+    /// let p = SimParams { black_level_dn: 4.0, vibration_mm: 0.05, ..SimParams::default() };
+    /// assert_eq!(p.effects_summary(), "black level 4 DN, vibration 0.05 mm at 12 Hz");
+    /// ```
+    pub fn effects_summary(&self) -> String {
+        let mut on = Vec::new();
+        if self.subsurface_mm > 0.0 {
+            on.push(format!(
+                "subsurface {} mm ({} % single)",
+                self.subsurface_mm,
+                self.subsurface_single_fraction * 100.0
+            ));
+        }
+        if self.interreflection_rays > 0 {
+            on.push(format!(
+                "interreflection {} rays",
+                self.interreflection_rays
+            ));
+        }
+        if self.speckle_contrast > 0.0 {
+            on.push(format!(
+                "speckle {} over {} px",
+                self.speckle_contrast, self.speckle_decorrelation_proj_px
+            ));
+        }
+        if self.prnu_fraction > 0.0 || self.dsnu_dn > 0.0 {
+            on.push(format!(
+                "PRNU {} % and DSNU {} DN",
+                self.prnu_fraction * 100.0,
+                self.dsnu_dn
+            ));
+        }
+        if self.black_level_dn > 0.0 {
+            on.push(format!("black level {} DN", self.black_level_dn));
+        }
+        if self.vibration_mm > 0.0 {
+            on.push(format!(
+                "vibration {} mm at {} Hz",
+                self.vibration_mm, self.vibration_hz
+            ));
+        }
+        if self.drift_mm_per_s != 0.0 {
+            on.push(format!("drift {} mm/s", self.drift_mm_per_s));
+        }
+        if on.is_empty() {
+            "no effects".to_string()
+        } else {
+            on.join(", ")
+        }
     }
 
     /// The named preset `default` or `field`.
