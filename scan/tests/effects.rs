@@ -336,3 +336,47 @@ fn out_of_range_effects_name_their_parameter() {
         assert!(e.contains(name), "{name}: {e}");
     }
 }
+
+#[test]
+fn randomised_field_physics_adds_effects_to_the_randomised_draw_and_nothing_else() {
+    use scan::dataset::{plan_samples, EffectRanges, Physics, PlanOptions};
+    let plan = |physics| {
+        plan_samples(
+            40,
+            7,
+            &PlanOptions {
+                physics,
+                ..PlanOptions::default()
+            },
+        )
+    };
+    let (randomised, field) = (plan(Physics::Randomised), plan(Physics::RandomisedField));
+    let r = EffectRanges::FIELD;
+    let inside = |v: f64, (lo, hi): (f64, f64)| (lo..=hi).contains(&v);
+    let mut with_bounce = 0;
+    for (a, b) in randomised.iter().zip(&field) {
+        // The same scene, the same base physics: only the effects are added, so a
+        // randomised dataset's manifest (which carries no effects) is unchanged.
+        let (pa, pb) = (a.physics.unwrap(), b.physics.unwrap());
+        assert_eq!(
+            (&a.object, a.pose, a.pattern, a.specular, a.noise_seed),
+            (&b.object, b.pose, b.pattern, b.specular, b.noise_seed)
+        );
+        assert!(pa.effects.is_none());
+        assert_eq!(scan::dataset::PhysicsDraw { effects: None, ..pb }, pa);
+        let e = pb.effects.unwrap();
+        assert!(inside(e.subsurface_mm, r.subsurface_mm));
+        assert!(inside(e.speckle_contrast, r.speckle_contrast));
+        assert!(inside(e.prnu_fraction, r.prnu_fraction));
+        assert!(inside(e.dsnu_dn, r.dsnu_dn));
+        assert!(inside(e.black_level_dn, r.black_level_dn));
+        assert!(inside(e.vibration_mm, r.vibration_mm));
+        let mut params = SimParams::default();
+        pb.apply(&mut params);
+        assert!(params.validate().is_ok());
+        assert_eq!(params.subsurface_mm, e.subsurface_mm);
+        with_bounce += usize::from(e.interreflection_rays > 0);
+    }
+    // Half of the samples by design: 40 draws put the count within 20 ± 3σ (σ = 3.2).
+    assert!((10..=30).contains(&with_bounce), "{with_bounce} of 40 with interreflection");
+}

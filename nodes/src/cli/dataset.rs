@@ -31,6 +31,10 @@ pub enum PhysicsArg {
     /// Each sample draws line width, projector blur, ambient, gloss, noise gain and
     /// exposure from the documented ranges (docs/simulator.md).
     Randomised,
+    /// As randomised, and each sample also draws the effects of a real scanner
+    /// (subsurface scattering, speckle, fixed pattern, black level, vibration, and
+    /// interreflection for half of them) from docs/simulator.md's ranges.
+    RandomisedField,
 }
 
 /// Procedural shape generator.
@@ -182,6 +186,7 @@ fn generate(a: GenerateArgs) -> anyhow::Result<()> {
         physics: match a.physics {
             PhysicsArg::Default => Physics::Default,
             PhysicsArg::Randomised => Physics::Randomised,
+            PhysicsArg::RandomisedField => Physics::RandomisedField,
         },
         procedural_fraction: a.procedural_fraction,
         shape_generator: match a.shapes {

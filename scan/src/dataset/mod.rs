@@ -22,7 +22,8 @@ mod sample;
 mod split;
 
 pub use sample::{
-    plan_samples, write_meta, write_sample, Physics, PhysicsDraw, PhysicsRanges, PlanOptions,
-    SampleMeta, SampleObject, SamplePlan, ShapeGenerator, EDGE_BAND_RADIUS_M, FORMAT_VERSION,
+    plan_samples, write_meta, write_sample, EffectDraw, EffectRanges, Physics, PhysicsDraw,
+    PhysicsRanges, PlanOptions, SampleMeta, SampleObject, SamplePlan, ShapeGenerator,
+    EDGE_BAND_RADIUS_M, FORMAT_VERSION,
 };
 pub use split::Split;

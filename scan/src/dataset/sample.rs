@@ -107,6 +107,50 @@ pub enum Physics {
     Default,
     /// Each sample draws its physics from [`PhysicsRanges::SCANNERS`].
     Randomised,
+    /// As `Randomised`, and each sample also draws the effects of a real scanner
+    /// from [`EffectRanges::FIELD`].
+    #[serde(rename = "randomised-field")]
+    RandomisedField,
+}
+
+/// Ranges of the effects of a real scanner (`crate::sim::Effect`) drawn per sample
+/// under [`Physics::RandomisedField`]: from none to a little past the `field`
+/// preset's value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EffectRanges {
+    pub subsurface_mm: (f64, f64),
+    pub speckle_contrast: (f64, f64),
+    pub prnu_fraction: (f64, f64),
+    pub dsnu_dn: (f64, f64),
+    pub black_level_dn: (f64, f64),
+    pub vibration_mm: (f64, f64),
+    /// Share of samples rendered with one bounce of interreflection.
+    pub interreflection_share: f64,
+}
+
+impl EffectRanges {
+    /// The documented ranges (`docs/simulator.md`, "Effects").
+    pub const FIELD: EffectRanges = EffectRanges {
+        subsurface_mm: (0.0, 0.6),
+        speckle_contrast: (0.0, 0.15),
+        prnu_fraction: (0.0, 0.015),
+        dsnu_dn: (0.0, 1.0),
+        black_level_dn: (0.0, 8.0),
+        vibration_mm: (0.0, 0.06),
+        interreflection_share: 0.5,
+    };
+}
+
+/// The effects one sample draws under [`Physics::RandomisedField`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EffectDraw {
+    pub subsurface_mm: f64,
+    pub speckle_contrast: f64,
+    pub prnu_fraction: f64,
+    pub dsnu_dn: f64,
+    pub black_level_dn: f64,
+    pub vibration_mm: f64,
+    pub interreflection_rays: u32,
 }
 
 /// Ranges that real line scanners span, drawn uniformly per sample under
@@ -152,11 +196,23 @@ pub struct PhysicsDraw {
     pub read_noise_e: f64,
     pub full_well_e: f64,
     pub line_peak_dn: f64,
+    /// The effects drawn under [`Physics::RandomisedField`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub effects: Option<EffectDraw>,
 }
 
 impl PhysicsDraw {
     /// Applies the draw to `params`.
     pub fn apply(&self, params: &mut crate::sim::SimParams) {
+        if let Some(e) = &self.effects {
+            params.subsurface_mm = e.subsurface_mm;
+            params.speckle_contrast = e.speckle_contrast;
+            params.prnu_fraction = e.prnu_fraction;
+            params.dsnu_dn = e.dsnu_dn;
+            params.black_level_dn = e.black_level_dn;
+            params.vibration_mm = e.vibration_mm;
+            params.interreflection_rays = e.interreflection_rays;
+        }
         params.stripe_width_proj_px = self.stripe_width_proj_px;
         params.projector_blur_proj_px = self.projector_blur_proj_px;
         params.ambient_fraction = self.ambient_fraction;
@@ -289,15 +345,30 @@ pub fn plan_samples(count: usize, seed: u64, options: &PlanOptions) -> Vec<Sampl
                 _ => patterns[(h(8) % patterns.len() as u64) as usize],
             };
             let r = PhysicsRanges::SCANNERS;
+            let e = EffectRanges::FIELD;
+            let effects = (options.physics == Physics::RandomisedField).then(|| EffectDraw {
+                subsurface_mm: lerp(e.subsurface_mm, unit(h(27))),
+                speckle_contrast: lerp(e.speckle_contrast, unit(h(28))),
+                prnu_fraction: lerp(e.prnu_fraction, unit(h(29))),
+                dsnu_dn: lerp(e.dsnu_dn, unit(h(30))),
+                black_level_dn: lerp(e.black_level_dn, unit(h(31))),
+                vibration_mm: lerp(e.vibration_mm, unit(h(32))),
+                interreflection_rays: if unit(h(33)) < e.interreflection_share {
+                    crate::sim::Effect::Interreflection.field_magnitude() as u32
+                } else {
+                    0
+                },
+            });
             let physics = match options.physics {
                 Physics::Default => None,
-                Physics::Randomised => Some(PhysicsDraw {
+                Physics::Randomised | Physics::RandomisedField => Some(PhysicsDraw {
                     stripe_width_proj_px: lerp(r.stripe_width_proj_px, unit(h(20))),
                     projector_blur_proj_px: lerp(r.projector_blur_proj_px, unit(h(21))),
                     ambient_fraction: lerp(r.ambient_fraction, unit(h(22))),
                     read_noise_e: lerp(r.read_noise_e, unit(h(23))),
                     full_well_e: lerp(r.full_well_e, unit(h(24))),
                     line_peak_dn: lerp(r.line_peak_dn, unit(h(25))),
+                    effects,
                 }),
             };
             let specular = match options.physics {
@@ -308,7 +379,7 @@ pub fn plan_samples(count: usize, seed: u64, options: &PlanOptions) -> Vec<Sampl
                         0.0
                     }
                 }
-                Physics::Randomised => lerp(r.specular, unit(h(26))),
+                Physics::Randomised | Physics::RandomisedField => lerp(r.specular, unit(h(26))),
             };
             SamplePlan {
                 index: i,
