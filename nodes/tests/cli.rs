@@ -139,6 +139,60 @@ fn unknown_object_exits_2_and_writes_nothing() {
     assert!(leftovers(t.path()).is_empty());
 }
 
+/// `--physics-preset` and `--effect` reach the renderer and its record in
+/// meta.json; an unknown effect or an out-of-range magnitude is exit 2, naming it,
+/// with nothing written.
+#[test]
+fn physics_preset_and_effects_are_rendered_and_recorded() {
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("s");
+    let o = linematch(&[
+        "sim",
+        "--object",
+        "vase",
+        "--scale",
+        "0.1",
+        "--line-positions",
+        "16",
+        "--physics-preset",
+        "field",
+        "--effect",
+        "speckle=0.2",
+        "--effect",
+        "interreflection=0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("meta.json")).unwrap()).unwrap();
+    let p = &meta["params"];
+    assert_eq!(p["speckle_contrast"], 0.2, "{p}");
+    assert_eq!(p["interreflection_rays"], 0, "the effect after the preset wins");
+    assert_eq!(p["subsurface_mm"], scan::sim::SimParams::field().subsurface_mm);
+    for (effect, says) in [
+        ("glare", "unknown effect `glare`; known: subsurface"),
+        ("speckle=-1", "magnitude must be a number"),
+        ("speckle=2", "speckle_contrast"),
+    ] {
+        let bad = t.path().join("bad");
+        let o = linematch(&[
+            "sim",
+            "--object",
+            "vase",
+            "--scale",
+            "0.1",
+            "--effect",
+            effect,
+            "--out",
+            bad.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{effect}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{effect}: {}", stderr(&o));
+        assert!(!bad.exists(), "{effect}: nothing written");
+    }
+}
+
 #[test]
 fn bad_rig_file_exits_2_naming_file_and_field() {
     let t = tempfile::tempdir().unwrap();
