@@ -64,6 +64,14 @@ pub fn line_profile(du: f64, width: f64, sigma: f64) -> f64 {
     normal_cdf((du + width / 2.0) / sigma) - normal_cdf((du - width / 2.0) / sigma)
 }
 
+/// The items of `sorted` (ascending in `u_proj`) whose projector column lies within
+/// `half` of `column`.
+fn in_band<T>(sorted: &[T], u_proj: impl Fn(&T) -> f32, column: f64, half: f64) -> &[T] {
+    let lo = sorted.partition_point(|s| f64::from(u_proj(s)) < column - half);
+    let hi = sorted.partition_point(|s| f64::from(u_proj(s)) <= column + half);
+    &sorted[lo..hi.max(lo)]
+}
+
 /// Renders the mono8 frame of one camera with the line at projector column `column`.
 #[allow(clippy::too_many_arguments)]
 pub fn render_line_frame(
@@ -83,16 +91,10 @@ pub fn render_line_frame(
         + 5.0 * cache.max_sigma_proj
         + cache.max_depth_rate_proj_per_m * sub_m / 2.0 * LAGUERRE[3].0
         + cache.max_motion_rate_proj_per_m * motion_m.abs();
-    let lo = cache
-        .samples
-        .partition_point(|s| f64::from(s.u_proj) < column - half);
-    let hi = cache
-        .samples
-        .partition_point(|s| f64::from(s.u_proj) <= column + half);
     let r = cache.kernels.radius as isize;
     let ss = cache.supersample;
     let norm = 1.0 / (ss * ss) as f32;
-    for s in &cache.samples[lo..hi] {
+    for s in in_band(&cache.samples, |s| s.u_proj, column, half) {
         let du = f64::from(s.u_proj) + f64::from(s.motion_rate_proj_per_m) * motion_m - column;
         let sigma = f64::from(s.sigma_proj);
         let profile = if sub_m > 0.0 {
@@ -136,13 +138,7 @@ pub fn render_line_frame(
     }
     if !cache.indirect.is_empty() {
         let half = width_px / 2.0 + 5.0 * cache.max_indirect_sigma_proj;
-        let lo = cache
-            .indirect
-            .partition_point(|s| f64::from(s.u_proj) < column - half);
-        let hi = cache
-            .indirect
-            .partition_point(|s| f64::from(s.u_proj) <= column + half);
-        for s in &cache.indirect[lo..hi] {
+        for s in in_band(&cache.indirect, |s| s.u_proj, column, half) {
             let p = s.pixel as usize;
             scratch.line_dn[p] += (f64::from(s.line_dn)
                 * line_profile(
