@@ -124,13 +124,14 @@ impl Scan {
     /// Renders frame `k` of one camera into `out` (mono8, row-major).
     pub fn frame_into(&self, side: Side, k: usize, scratch: &mut FrameScratch, out: &mut [u8]) {
         let cache = &self.cameras[side as usize];
-        let k = k.min(self.line_columns.len() - 1);
-        let column = self.line_columns[k];
+        // Past the sweep, the last line position (with frame k's own noise).
+        let position = k.min(self.line_columns.len() - 1);
+        let column = self.line_columns[position];
         let p = &self.params;
         let effects = FrameEffects {
             subsurface_m: p.subsurface_mm * 1e-3,
             single_fraction: p.subsurface_single_fraction,
-            motion_m: p.motion_m(k, self.line_columns.len()),
+            motion_m: p.motion_m(position, self.line_columns.len()),
             speckle: (p.speckle_contrast > 0.0).then(|| Speckle {
                 contrast: p.speckle_contrast,
                 decorrelation_proj_px: p.speckle_decorrelation_proj_px,
