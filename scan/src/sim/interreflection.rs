@@ -8,7 +8,8 @@
 //! With cosine-weighted rays, the irradiance at X is the mean of ρ_Y E_Y over the
 //! rays, so X adds ρ_X ρ_Y E_Y / K (in the DN units of the direct line) with the
 //! line profile at Y's projector column. Both surfaces are treated as Lambertian
-//! (gloss is ignored on the bounce), and ambient light is not interreflected.
+//! (gloss is ignored on the bounce), ambient light is not interreflected, and the
+//! bounce ignores the part's motion (`SimParams::vibration_mm`).
 
 use nalgebra::{Point2, Unit, Vector3};
 use rayon::prelude::*;
