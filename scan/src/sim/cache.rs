@@ -110,6 +110,32 @@ pub fn projector_light(
     Some((px, cos * (reference_distance_m / r).powi(2), l))
 }
 
+/// Albedo (linear RGB) of the scene's surface at rig-frame `point` on `triangle`,
+/// with the material's texture coordinates where the mesh has them.
+pub(crate) fn surface_albedo(
+    scene: &Scene,
+    object_from_rig: &nalgebra::Isometry3<f64>,
+    point: &nalgebra::Point3<f64>,
+    triangle: u32,
+) -> [f64; 3] {
+    let mesh = &scene.mesh_object;
+    let p_obj = object_from_rig.transform_point(point);
+    let uv = mesh
+        .uvs
+        .as_ref()
+        .map(|uv| barycentric_uv(&mesh.vertices_m, &mesh.triangles, uv, triangle, &p_obj));
+    scene.material.albedo_rgb(&p_obj, uv)
+}
+
+/// Depth of a rig-frame `point` along the projector axis, metres (what the line's
+/// defocus depends on).
+pub(crate) fn projector_depth_m(rig: &Rig, point: &nalgebra::Point3<f64>) -> f64 {
+    rig.projector
+        .rig_from_camera
+        .inverse_transform_point(point)
+        .z
+}
+
 impl CameraCache {
     /// Casts every supersample ray of `camera` and builds the cache.
     pub fn build(
@@ -129,9 +155,6 @@ impl CameraCache {
         let peak = params.line_peak_dn;
         let ambient = params.ambient_fraction * peak;
         let optics: &Optics = &rig.optics;
-        let uvs = scene.mesh_object.uvs.as_ref();
-        let tris = &scene.mesh_object.triangles;
-        let verts = &scene.mesh_object.vertices_m;
         let centre = camera.centre_rig();
         let subsurface_m = params.subsurface_mm * 1e-3;
         let motion = params.vibration_mm != 0.0 || params.drift_mm_per_s != 0.0;
@@ -154,9 +177,7 @@ impl CameraCache {
                         return s;
                     };
                     s.hit = true;
-                    let p_obj = object_from_rig.transform_point(&hit.point);
-                    let uv = uvs.map(|uv| barycentric_uv(verts, tris, uv, hit.triangle, &p_obj));
-                    let rgb = material.albedo_rgb(&p_obj, uv);
+                    let rgb = surface_albedo(scene, &object_from_rig, &hit.point, hit.triangle);
                     let gray = luminance(rgb);
                     let depth = camera_from_rig.transform_point(&hit.point).z;
                     s.level = kernels_ref.level(blur_sigma_px(optics, depth, params.extra_blur_px));
@@ -173,11 +194,7 @@ impl CameraCache {
                         let gain = 1.0 + material.gloss(&hit.normal, &to_light, &to_cam);
                         s.lit = true;
                         s.u_proj = pp.x as f32;
-                        let z_proj = rig
-                            .projector
-                            .rig_from_camera
-                            .inverse_transform_point(&hit.point)
-                            .z;
+                        let z_proj = projector_depth_m(rig, &hit.point);
                         let sigma = params.projector_sigma_px(z_proj, rig.projector.fx_px);
                         s.sigma_proj = sigma as f32;
                         if subsurface_m > 0.0 {
@@ -215,13 +232,13 @@ impl CameraCache {
             gather_blur(&subs, w, h, ss, &kernels, f)
         };
         let ambient_dn = gather(&|s| s.ambient_dn);
-        let white_dn = gather(&|s| s.ambient_dn + s.line_dn);
+        let mut white_dn = gather(&|s| s.ambient_dn + s.line_dn);
         let ambient = ambient as f32;
         let lit_colour = |s: &Sub, c: usize| (ambient + s.light_dn) * s.albedo[c];
         let r = gather(&|s| lit_colour(s, 0));
         let g = gather(&|s| lit_colour(s, 1));
         let b = gather(&|s| lit_colour(s, 2));
-        let texture_dn: Vec<[f32; 3]> = (0..w * h).map(|i| [r[i], g[i], b[i]]).collect();
+        let mut texture_dn: Vec<[f32; 3]> = (0..w * h).map(|i| [r[i], g[i], b[i]]).collect();
 
         let mut samples: Vec<LineSample> = subs
             .iter()
@@ -255,8 +272,6 @@ impl CameraCache {
         };
         let max_depth_rate_proj_per_m = max_abs(&|s| s.depth_rate_proj_per_m);
         let max_motion_rate_proj_per_m = max_abs(&|s| s.motion_rate_proj_per_m);
-        let mut white_dn = white_dn;
-        let mut texture_dn = texture_dn;
         let indirect = if params.interreflection_rays > 0 {
             let built = super::interreflection::build(rig, camera, scene, tracer, params);
             for (i, rgb) in built.full_light_rgb_dn.iter().enumerate() {

@@ -15,7 +15,7 @@ const LAGUERRE: [(f64, f64); 4] = [
     (9.395_070_912_301_133, 0.000_539_294_705_561),
 ];
 
-/// The effects a frame is rendered with (all off: [`FrameEffects::NONE`]).
+/// The effects a frame is rendered with (all off: `FrameEffects::default()`).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct FrameEffects<'a> {
     /// Mean free path of subsurface scattering, metres (0 = opaque).
@@ -28,17 +28,6 @@ pub struct FrameEffects<'a> {
     pub speckle: Option<Speckle>,
     /// This camera's sensor pattern.
     pub pattern: Option<&'a FixedPattern>,
-}
-
-impl FrameEffects<'_> {
-    /// An ideal, opaque, still scene under incoherent light.
-    pub const NONE: FrameEffects<'static> = FrameEffects {
-        subsurface_m: 0.0,
-        single_fraction: 0.0,
-        motion_m: 0.0,
-        speckle: None,
-        pattern: None,
-    };
 }
 
 /// Reusable per-camera working memory for frame synthesis.

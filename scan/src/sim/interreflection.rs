@@ -14,7 +14,7 @@
 use nalgebra::{Point2, Unit, Vector3};
 use rayon::prelude::*;
 
-use super::cache::{barycentric_uv, projector_light};
+use super::cache::{projector_depth_m, projector_light, surface_albedo};
 use super::SimParams;
 use crate::rig::{Camera, Rig};
 use crate::scene::{hash64, luminance, Scene, Tracer};
@@ -52,14 +52,8 @@ pub fn build(
     let (w, h) = (camera.width_px as usize, camera.height_px as usize);
     let k_rays = params.interreflection_rays.max(1);
     let object_from_rig = scene.rig_from_object().inverse();
-    let verts = &scene.mesh_object.vertices_m;
-    let tris = &scene.mesh_object.triangles;
-    let uvs = scene.mesh_object.uvs.as_ref();
-    let albedo = |p: &nalgebra::Point3<f64>, tri: u32| {
-        let p_obj = object_from_rig.transform_point(p);
-        let uv = uvs.map(|uv| barycentric_uv(verts, tris, uv, tri, &p_obj));
-        scene.material.albedo_rgb(&p_obj, uv)
-    };
+    let albedo =
+        |p: &nalgebra::Point3<f64>, tri: u32| surface_albedo(scene, &object_from_rig, p, tri);
     let peak = params.line_peak_dn;
     let per_pixel: Vec<(Vec<IndirectSample>, [f32; 3])> = (0..w * h)
         .into_par_iter()
@@ -101,15 +95,12 @@ pub fn build(
                 for c in 0..3 {
                     full[c] += (rho_x[c] * rho_y[c] * e_y) as f32;
                 }
-                let z_proj = rig
-                    .projector
-                    .rig_from_camera
-                    .inverse_transform_point(&y.point)
-                    .z;
                 out.push(IndirectSample {
                     u_proj: pp.x as f32,
                     line_dn: (luminance(rho_x) * luminance(rho_y) * e_y) as f32,
-                    sigma_proj: params.projector_sigma_px(z_proj, rig.projector.fx_px) as f32,
+                    sigma_proj: params
+                        .projector_sigma_px(projector_depth_m(rig, &y.point), rig.projector.fx_px)
+                        as f32,
                     pixel: pixel as u32,
                 });
             }

@@ -131,7 +131,7 @@ impl Scan {
         let effects = FrameEffects {
             subsurface_m: p.subsurface_mm * 1e-3,
             single_fraction: p.subsurface_single_fraction,
-            motion_m: p.motion_m(position, self.line_columns.len()),
+            motion_m: self.motion_m(position),
             speckle: (p.speckle_contrast > 0.0).then(|| Speckle {
                 contrast: p.speckle_contrast,
                 decorrelation_proj_px: p.speckle_decorrelation_proj_px,
