@@ -25,7 +25,9 @@
 //!
 //! `lifecycle_node` and its `autostart` are launch_ros's spelling (its
 //! LifecycleNode action in the YAML frontend, Jazzy); the launcher drives an
-//! autostarted node through its lifecycle services ([`autostart`]).
+//! autostarted node through its lifecycle services ([`autostart`]). An
+//! autostarted `scanner_container` entry is driven node by node: each node it
+//! hosts managed (`autostart_targets`).
 
 mod added_nodes;
 pub mod autostart;
@@ -130,6 +132,35 @@ pub struct LaunchOptions {
 
 /// Node names and process ids, shared with whoever watches the nodes.
 pub type NodePids = Arc<std::sync::Mutex<Vec<(String, u32)>>>;
+
+/// The lifecycle nodes an autostarted entry `n` puts up, by name and fully
+/// qualified name: the node itself, or each managed node a `scanner_container`
+/// hosts (the inspector when its `inspect` is set; its in-process recorder is
+/// not a lifecycle node).
+fn autostart_targets(
+    f: &LaunchFile,
+    base: &Path,
+    overrides: &[String],
+    n: &NodeEntry,
+) -> Vec<(String, String)> {
+    let name = n.display_name();
+    let ns = n.namespace.as_deref();
+    if n.exec != "scanner_container" {
+        return vec![(name.clone(), autostart::fully_qualified(ns, &name))];
+    }
+    let inspect = node_params::<crate::node::container::ContainerParams>(
+        f,
+        base,
+        overrides,
+        "scanner_container",
+    )
+    .is_some_and(|p| p.inspect);
+    crate::node::container::HOSTED
+        .iter()
+        .filter(|h| **h != "bag_recorder" && (**h != "inspector" || inspect))
+        .map(|h| (format!("{name}/{h}"), autostart::fully_qualified(ns, h)))
+        .collect()
+}
 
 /// Every `NODE.NAME:=VALUE` override must name a node of the file (or one its
 /// `scanner_container` hosts): one that names none was silently ignored.
@@ -254,19 +285,20 @@ pub fn run_with(
                 }
                 if let Some(e) = f.launch.iter().find(|e| e.node.display_name() == name) {
                     if e.node.lifecycle && e.node.autostart == Some(true) {
-                        let fq = autostart::fully_qualified(e.node.namespace.as_deref(), &name);
                         let secs = options
                             .autostart_timeout_s
                             .unwrap_or(autostart::DEFAULT_TIMEOUT_S);
-                        autostarts.push((
-                            name.clone(),
-                            autostart::spawn(
-                                fq,
-                                &options.env,
-                                Duration::from_secs_f64(secs.max(0.0)),
-                                Arc::clone(&autostart_stop),
-                            ),
-                        ));
+                        for (node, fq) in autostart_targets(&f, &base, overrides, &e.node) {
+                            autostarts.push((
+                                node,
+                                autostart::spawn(
+                                    fq,
+                                    &options.env,
+                                    Duration::from_secs_f64(secs.max(0.0)),
+                                    Arc::clone(&autostart_stop),
+                                ),
+                            ));
+                        }
                     }
                 }
                 children.push((name, child, None));

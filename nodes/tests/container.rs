@@ -2,8 +2,13 @@
 //! the same nodes as separate processes (config/launch/demo.yaml): the same step
 //! functions give bit-identical meshes; the in-process recorder holds every
 //! message of the scan; an outside reader still gets the products over DDS.
+//! Managed (`--managed`, a `lifecycle_node` entry), each hosted node is a
+//! lifecycle node of its own.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+#[path = "common/lifecycle_client.rs"]
+mod lifecycle_client;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -163,4 +168,119 @@ fn a_complete_sent_after_the_chain_finished_is_still_recorded() {
     assert!(log.contains("0 scans short of a product"), "{log}");
     // The recorder counts a scan at its COMPLETE.
     assert!(log.contains("(1 scans)"), "{log}");
+}
+
+/// Issue 16 ("scanner_container hosts its nodes unmanaged"): `scanner_container
+/// --managed` hosts lifecycle nodes as rclcpp_components hosts rclcpp_lifecycle
+/// nodes. Each hosted node answers its own lifecycle services, starts
+/// unconfigured and does nothing until it is configured and activated: no scan
+/// runs while the capture is not active, and once all four are active the scan
+/// goes through to a mesh and the container ends (every node's `scans` done).
+#[test]
+fn the_managed_container_s_nodes_start_unconfigured_and_scan_once_active() {
+    use lifecycle_client::{exit_within, start, wait_for, LcClient};
+    let out = tempfile::tempdir().unwrap();
+    let dom = (101 + std::process::id() % 30) as u16;
+    let mut args: Vec<String> = vec![
+        "--managed".into(),
+        "-p".into(),
+        format!("mesh_publisher.output_dir:={}", out.path().display()),
+    ];
+    args.extend(SMALL.map(String::from));
+    for p in [
+        "gan_refiner.model:=",
+        "line_matcher.method:=spacetime",
+        "stereo_capture.wait_for_subscribers:=2",
+    ] {
+        args.extend(["-p".into(), p.into()]);
+    }
+    for node in [
+        "stereo_capture",
+        "line_matcher",
+        "gan_refiner",
+        "mesh_publisher",
+    ] {
+        args.extend(["-p".into(), format!("{node}.scans:=1")]);
+        args.extend(["-p".into(), format!("{node}.linger_s:=0.5")]);
+    }
+    let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+    let mut container = start("scanner_container", &argv, dom);
+    let lc = |node: &str| LcClient::new(dom, &format!("/scanner/{node}"));
+    let (capture, matcher, refiner, mesh) = (
+        lc("stereo_capture"),
+        lc("line_matcher"),
+        lc("gan_refiner"),
+        lc("mesh_publisher"),
+    );
+    for (name, node) in [
+        ("stereo_capture", &capture),
+        ("line_matcher", &matcher),
+        ("gan_refiner", &refiner),
+        ("mesh_publisher", &mesh),
+    ] {
+        assert_eq!(node.state(), "unconfigured", "{name}");
+    }
+    // `ros2 param get /scanner/line_matcher managed`.
+    assert_eq!(matcher.param_bool("managed"), Some(true));
+    matcher.bring_up();
+    refiner.bring_up();
+    mesh.bring_up();
+    // The capture is not configured: no scan, so no mesh, however long.
+    std::thread::sleep(std::time::Duration::from_secs(2));
+    assert!(
+        std::fs::read_dir(out.path()).unwrap().next().is_none(),
+        "the mesh publisher wrote something before the capture was active"
+    );
+    capture.bring_up();
+    // The scan's folder is named by its id (a run id, unique across restarts).
+    let meshed = || {
+        std::fs::read_dir(out.path())
+            .unwrap()
+            .filter_map(Result::ok)
+            .any(|e| e.path().join("mesh.ply").is_file())
+    };
+    assert!(
+        wait_for(120, meshed),
+        "no mesh once every hosted node was active"
+    );
+    let st = exit_within(&mut container.0, 60).expect("the container ends after its scan");
+    assert!(st.success(), "exit status {st:?}");
+}
+
+/// A `lifecycle_node` entry of the container with `autostart: true`: the
+/// launcher drives each hosted node to active (launch_ros's LifecycleNode does
+/// one node; here one per hosted node), and the scan goes through.
+#[test]
+fn an_autostarted_container_entry_puts_each_hosted_node_up() {
+    let dir = tempfile::tempdir().unwrap();
+    let dom = 131 + std::process::id() % 30;
+    let (container, out_c) = launch_file(dir.path(), "container");
+    let text = std::fs::read_to_string(&container).unwrap();
+    let managed = text.replacen(
+        "  - node:\n      pkg: linematch\n      exec: scanner_container\n",
+        "  - lifecycle_node:\n      pkg: linematch\n      exec: scanner_container\n      autostart: true\n",
+        1,
+    );
+    assert_ne!(
+        managed, text,
+        "the container entry of config/launch/container.yaml"
+    );
+    std::fs::write(&container, managed).unwrap();
+    let log = launch(&container, dom, &[]);
+    for node in [
+        "stereo_capture",
+        "line_matcher",
+        "gan_refiner",
+        "mesh_publisher",
+    ] {
+        assert!(
+            log.contains(&format!(
+                "[{node}] lifecycle: activate from inactive [2]: success -> active [3]"
+            )),
+            "{node} was not activated\n{log}"
+        );
+    }
+    assert!(log.contains("80 frame pairs, 0 lost"), "{log}");
+    assert!(out_c.join("scan_0000/mesh.ply").is_file(), "{log}");
+    assert!(log.contains("0 scans short of a product"), "{log}");
 }

@@ -119,7 +119,14 @@ pub(super) fn node_params<P: crate::node::params::NodeParams>(
         None => return None,
     };
     let (files, inline) = param_sources(n, base).ok()?;
+    let hosted_value = |v: &str| {
+        let key = v.split_once(":=").map_or(v, |(k, _)| k);
+        key.split_once('.')
+            .is_some_and(|(node, _)| crate::node::container::HOSTED.contains(&node))
+    };
     let inline = inline.iter().filter_map(|v| match &prefix {
+        // The container's own values, not its hosted nodes'.
+        None if n.exec == "scanner_container" && hosted_value(v) => None,
         None => Some(v.as_str()),
         Some(pre) => v.strip_prefix(pre.as_str()),
     });
@@ -234,5 +241,31 @@ mod tests {
                 .contains("either `from` or `name` and `value`"),
             "{e}"
         );
+    }
+
+    /// A container entry's own parameters (its `inspect`, which tells the
+    /// launcher's autostart whether the inspector is hosted) are read past the
+    /// values of its hosted nodes, which are not its own parameters.
+    #[test]
+    fn a_containers_own_parameters_are_read_past_its_hosted_nodes_values() {
+        use crate::node::container::ContainerParams;
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("launch.yaml");
+        let inspect = |entry_values: &str, o: &[String]| {
+            std::fs::write(
+                &path,
+                format!("launch:\n  - node:\n      pkg: linematch\n      exec: scanner_container\n      name: scanner\n      param:\n        - {{ name: mesh_publisher.output_dir, value: x }}\n{entry_values}"),
+            )
+            .unwrap();
+            let f = file::read(&path).unwrap();
+            node_params::<ContainerParams>(&f, dir.path(), o, "scanner_container")
+                .map(|p| p.inspect)
+        };
+        assert_eq!(inspect("", &[]), Some(false));
+        assert_eq!(
+            inspect("        - { name: inspect, value: true }\n", &[]),
+            Some(true)
+        );
+        assert_eq!(inspect("", &["scanner.inspect:=true".into()]), Some(true));
     }
 }

@@ -38,17 +38,7 @@ impl Chain {
     /// which a subscriber to every topic would see it after `outs`. `now` is
     /// when they arrive (the scan ends' input timeouts count from it).
     pub fn feed(&mut self, outs: Vec<Out>, now: Instant) -> Vec<Out> {
-        let mut published = Vec::new();
-        let mut queue = outs;
-        while !queue.is_empty() {
-            let mut next = Vec::new();
-            for o in queue {
-                next.extend(self.deliver(o, now));
-            }
-            published.extend(next.iter().cloned());
-            queue = next;
-        }
-        published
+        feed_with(outs, |o| self.deliver(o, now))
     }
 
     /// The after-work of what [`Chain::feed`] published (the mesh publisher's
@@ -67,7 +57,51 @@ impl Chain {
 
     /// One message to its subscribers; returns what they publish.
     fn deliver(&mut self, o: Out, now: Instant) -> Vec<Out> {
+        let mut to = Targets {
+            matcher: Some(&mut self.matcher),
+            refiner: Some(&mut self.refiner),
+            mesh: Some(&mut self.mesh),
+        };
+        to.deliver(o, now)
+    }
+}
+
+/// Delivers `outs` with `deliver` (one message to its subscribers, returning
+/// what they publish), then what they publish, and so on until nothing is left;
+/// everything published, breadth first ([`Chain::feed`]).
+pub fn feed_with(outs: Vec<Out>, mut deliver: impl FnMut(Out) -> Vec<Out>) -> Vec<Out> {
+    let mut published = Vec::new();
+    let mut queue = outs;
+    while !queue.is_empty() {
         let mut next = Vec::new();
+        for o in queue {
+            next.extend(deliver(o));
+        }
+        published.extend(next.iter().cloned());
+        queue = next;
+    }
+    published
+}
+
+/// The downstream nodes a message can reach: each one that is there and
+/// processing (in a managed container, configured and active; `None` drops
+/// what it would have received, as an inactive lifecycle node does).
+pub struct Targets<'a> {
+    pub matcher: Option<&'a mut LineMatcher>,
+    pub refiner: Option<&'a mut GanRefiner>,
+    pub mesh: Option<&'a mut MeshPublisher>,
+}
+
+impl Targets<'_> {
+    /// One message to the targets that subscribe to its topic, as DDS routes
+    /// it between the separate nodes; returns what they publish.
+    pub fn deliver(&mut self, o: Out, now: Instant) -> Vec<Out> {
+        let mut next = Vec::new();
+        let (matcher, refiner, mesh) = (
+            self.matcher.as_deref_mut(),
+            self.refiner.as_deref_mut(),
+            self.mesh.as_deref_mut(),
+        );
         match (o.topic, o.msg) {
             (t, Msg::CameraInfo(ci)) => {
                 let which = match t {
@@ -76,36 +110,88 @@ impl Chain {
                     topics::PROJECTOR_INFO => 2,
                     _ => return next,
                 };
-                self.matcher.on_camera_info(which, ci.clone());
-                self.mesh.on_camera_info(which, ci);
+                if let Some(m) = matcher {
+                    m.on_camera_info(which, ci.clone());
+                }
+                if let Some(mesh) = mesh {
+                    mesh.on_camera_info(which, ci);
+                }
             }
             (_, Msg::Tf(tf)) => {
-                self.matcher.on_tf(tf.clone());
-                self.mesh.on_tf(tf);
+                if let Some(m) = matcher {
+                    m.on_tf(tf.clone());
+                }
+                if let Some(mesh) = mesh {
+                    mesh.on_tf(tf);
+                }
             }
             (topics::SCAN_EVENTS, Msg::ScanEvent(ev)) => {
-                self.mesh.on_scan_event(ev.clone());
-                next.extend(self.matcher.on_scan_event(ev));
+                if let Some(mesh) = mesh {
+                    mesh.on_scan_event(ev.clone());
+                }
+                if let Some(m) = matcher {
+                    next.extend(m.on_scan_event(ev));
+                }
             }
             (topics::SCAN_ENDS, Msg::ScanEvent(ev)) => {
-                self.refiner.on_scan_end(&ev, now);
-                self.mesh.on_scan_end(&ev, now);
+                if let Some(r) = refiner {
+                    r.on_scan_end(&ev, now);
+                }
+                if let Some(mesh) = mesh {
+                    mesh.on_scan_end(&ev, now);
+                }
             }
-            (_, Msg::FrameInfo(fi)) => next.extend(self.matcher.on_frame_info(fi)),
-            (topics::LEFT_IMAGE, Msg::Image(i)) => next.extend(self.matcher.on_image(0, i)),
-            (topics::RIGHT_IMAGE, Msg::Image(i)) => next.extend(self.matcher.on_image(1, i)),
+            (_, Msg::FrameInfo(fi)) => {
+                if let Some(m) = matcher {
+                    next.extend(m.on_frame_info(fi));
+                }
+            }
+            (topics::LEFT_IMAGE, Msg::Image(i)) => {
+                if let Some(m) = matcher {
+                    next.extend(m.on_image(0, i));
+                }
+            }
+            (topics::RIGHT_IMAGE, Msg::Image(i)) => {
+                if let Some(m) = matcher {
+                    next.extend(m.on_image(1, i));
+                }
+            }
             (topics::LEFT_TEXTURE, Msg::Image(i)) => {
-                self.mesh.on_left_texture(i.clone());
-                next.extend(self.refiner.on_texture(0, i));
+                if let Some(mesh) = mesh {
+                    mesh.on_left_texture(i.clone());
+                }
+                if let Some(r) = refiner {
+                    next.extend(r.on_texture(0, i));
+                }
             }
-            (topics::RIGHT_TEXTURE, Msg::Image(i)) => next.extend(self.refiner.on_texture(1, i)),
+            (topics::RIGHT_TEXTURE, Msg::Image(i)) => {
+                if let Some(r) = refiner {
+                    next.extend(r.on_texture(1, i));
+                }
+            }
             (topics::FLOW_ROUGH, Msg::Image(i)) => {
-                self.mesh.on_rough_flow(&i);
-                next.extend(self.refiner.on_rough(i));
+                if let Some(mesh) = mesh {
+                    mesh.on_rough_flow(&i);
+                }
+                if let Some(r) = refiner {
+                    next.extend(r.on_rough(i));
+                }
             }
-            (topics::FLOW_REFINED, Msg::Image(i)) => next.extend(self.mesh.on_flow(i)),
-            (topics::GT_FLOW, Msg::Image(i)) => self.mesh.on_ground_truth_flow(i),
-            (topics::GT_MESH, Msg::Marker(m)) => self.mesh.on_ground_truth_mesh(m),
+            (topics::FLOW_REFINED, Msg::Image(i)) => {
+                if let Some(mesh) = mesh {
+                    next.extend(mesh.on_flow(i));
+                }
+            }
+            (topics::GT_FLOW, Msg::Image(i)) => {
+                if let Some(mesh) = mesh {
+                    mesh.on_ground_truth_flow(i);
+                }
+            }
+            (topics::GT_MESH, Msg::Marker(m)) => {
+                if let Some(mesh) = mesh {
+                    mesh.on_ground_truth_mesh(m);
+                }
+            }
             _ => {}
         }
         next

@@ -16,25 +16,31 @@
 //!   `/tf_static`) always, the large ones (frames, flows, cloud, mesh) only while
 //!   a reader is matched, then with one copy. Each hosted node has its own ROS
 //!   node (name, parameter services, `/diagnostics`).
+//! - Managed (`--managed`), each hosted node but the recorder is a lifecycle
+//!   node of its own that starts unconfigured (`hosted.rs`); the chain thread
+//!   answers the lifecycle services of its nodes (`hosted_chain.rs`), the main
+//!   thread the capture's, and an inactive node gets nothing.
 //! - A hosted node subscribes to nothing over DDS: the container hosts every
 //!   producer of what its nodes consume. The matcher's scan ends go back to the
 //!   capture (its `~/scan` goals) through a channel of their own.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender, SyncSender};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use msgs::builtin_interfaces::Time;
-use msgs::diagnostic_msgs::KeyValue;
 use msgs::linematch_msgs::ScanEvent;
 use serde::{Deserialize, Serialize};
 
 use super::bag_recorder::{recorded_topics, Recorder, RecorderParams};
 use super::capture_loop::CaptureSink;
-use super::chain::Chain;
-use super::gan_refiner::{GanRefiner, RefinerParams};
-use super::inspector::{Inspector, InspectorParams};
-use super::line_matcher::{LineMatcher, MatcherParams};
-use super::mesh_publisher::{MeshParamsNode, MeshPublisher};
+use super::gan_refiner::RefinerParams;
+use super::hosted::Hosted;
+use super::hosted_chain::HostedChain;
+use super::inspector::InspectorParams;
+use super::line_matcher::MatcherParams;
+use super::mesh_publisher::MeshParamsNode;
 use super::node_args::NodeArgs;
 use super::params::{NodeParams, ParamSpec, Range};
 use super::ros::RosNode;
@@ -120,6 +126,28 @@ pub struct ContainerSink {
     tx: SyncSender<Vec<Out>>,
     ends: Receiver<ScanEvent>,
     chain_gone: bool,
+    readers: Arc<LocalReaders>,
+}
+
+/// Which in-process readers of the capture's topics process what they get (the
+/// chain thread sets it: always both unmanaged, managed while each is active).
+#[derive(Debug, Default)]
+pub struct LocalReaders {
+    matcher: AtomicBool,
+    mesh: AtomicBool,
+}
+
+impl LocalReaders {
+    fn set(&self, matcher: bool, mesh: bool) {
+        self.matcher.store(matcher, Ordering::Relaxed);
+        self.mesh.store(mesh, Ordering::Relaxed);
+    }
+    fn matcher(&self) -> bool {
+        self.matcher.load(Ordering::Relaxed)
+    }
+    fn mesh(&self) -> bool {
+        self.mesh.load(Ordering::Relaxed)
+    }
 }
 
 impl CaptureSink for ContainerSink {
@@ -144,14 +172,19 @@ impl CaptureSink for ContainerSink {
         }
     }
     fn matcher_present(&self, _ros: &RosNode) -> bool {
-        // The chain thread hosts the matcher until it has done its scans.
-        !self.chain_gone
+        // The chain thread hosts the matcher until it has done its scans
+        // (managed: while it is active).
+        !self.chain_gone && self.readers.matcher()
     }
     fn local_subscribers(&self, topic: &str) -> usize {
+        let (m, mesh) = (
+            usize::from(self.readers.matcher()),
+            usize::from(self.readers.mesh()),
+        );
         match topic {
             // line_matcher and mesh_publisher.
-            topics::SCAN_EVENTS => 2,
-            topics::LEFT_IMAGE | topics::RIGHT_IMAGE | topics::FRAME_INFO => 1,
+            topics::SCAN_EVENTS => m + mesh,
+            topics::LEFT_IMAGE | topics::RIGHT_IMAGE | topics::FRAME_INFO => m,
             _ => 0,
         }
     }
@@ -209,6 +242,7 @@ pub fn load_hosted<P: NodeParams>(args: &NodeArgs) -> Result<(NodeArgs, P), Node
 pub struct ChainPorts {
     pub rx: Receiver<Vec<Out>>,
     pub ends: Sender<ScanEvent>,
+    pub readers: Arc<LocalReaders>,
 }
 
 /// A channel from the capture to the chain and one back, and the capture's
@@ -216,13 +250,19 @@ pub struct ChainPorts {
 pub fn channel(depth: u32) -> (ContainerSink, ChainPorts) {
     let (tx, rx) = mpsc::sync_channel(depth.max(1) as usize);
     let (ends_tx, ends_rx) = mpsc::channel();
+    let readers = Arc::new(LocalReaders::default());
     (
         ContainerSink {
             tx,
             ends: ends_rx,
             chain_gone: false,
+            readers: Arc::clone(&readers),
         },
-        ChainPorts { rx, ends: ends_tx },
+        ChainPorts {
+            rx,
+            ends: ends_tx,
+            readers,
+        },
     )
 }
 
@@ -236,13 +276,15 @@ pub struct ChainSummary {
 
 /// The chain thread: matcher, refiner, mesh publisher (and the recorder) until
 /// each has done its `scans`, or the capture has ended and no scan is open, or a
-/// signal comes.
+/// signal comes. `managed`: each hosted node is a lifecycle node that starts
+/// unconfigured (`hosted.rs`).
 pub fn run_chain(
     args: &NodeArgs,
     ports: ChainPorts,
     cp: &ContainerParams,
+    managed: bool,
 ) -> Result<ChainSummary, NodeError> {
-    let ChainPorts { rx, ends } = ports;
+    let ChainPorts { rx, ends, readers } = ports;
     let record = cp.record.as_str();
     let (am, pm) = load_hosted::<MatcherParams>(args)?;
     let (ar, pr) = load_hosted::<RefinerParams>(args)?;
@@ -257,31 +299,29 @@ pub fn run_chain(
     ros_mesh.advertise(topics::POINTS, &Msg::Cloud(Default::default()))?;
     ros_mesh.advertise(topics::MESH, &Msg::Mesh(Default::default()))?;
     ros_mesh.advertise(topics::MESH_MARKER, &Msg::Marker(Default::default()))?;
-    let mut matcher = LineMatcher::new(pm.clone())?;
-    matcher.drops.quiet = false;
-    let mut chain = Chain::new(
-        matcher,
-        GanRefiner::new(pr.clone())?,
-        MeshPublisher::new(pmesh.clone())?,
-    );
-    eprintln!("[gan_refiner] mode: {}", chain.refiner.mode());
-    // The inspector (when hosted): fed what the capture and the chain publish.
-    let mut inspector = if cp.inspect {
+    let inspector = if cp.inspect {
         let (ai, pi) = load_hosted::<InspectorParams>(args)?;
         let mut ros_i = RosNode::new(&ai, &pi)?;
         ros_i.advertise(topics::VERDICT, &Msg::Verdict(Default::default()))?;
         ros_i.advertise(topics::DEVIATION, &Msg::Cloud(Default::default()))?;
-        eprintln!("[inspector] loading the reference {}…", pi.reference);
-        Some((Inspector::new(pi)?, ros_i))
+        Some(Hosted::start(ros_i, pi, managed)?)
     } else {
         None
     };
+    let mut hosted = HostedChain {
+        matcher: Hosted::start(ros_m, pm.clone(), managed)?,
+        refiner: Hosted::start(ros_r, pr.clone(), managed)?,
+        mesh: Hosted::start(ros_mesh, pmesh.clone(), managed)?,
+        inspector,
+    };
+    readers.set(hosted.matcher.is_active(), hosted.mesh.is_active());
     // The recorder, on its own thread: it serialises and writes what it is handed.
     let recorder = if record.is_empty() {
         None
     } else {
         let (_, mut pb) = load_hosted::<RecorderParams>(args)?;
         pb.output = record.to_string();
+        let ros_m = &hosted.matcher.ros;
         let list = recorded_topics(&pb, |t| ros_m.resolve(t))?;
         let index: Vec<(&'static str, usize)> = ALL_TOPICS
             .iter()
@@ -304,47 +344,48 @@ pub fn run_chain(
     let mut capture_done = false;
     let mut capture_scan = CaptureScan::default();
     let mut reported = 0usize;
+    let mut scans_meshed = 0u32;
+    let mut frames_lost = 0u32;
     loop {
-        if ros_m.stopping() {
+        if hosted.matcher.ros.stopping() {
             break;
+        }
+        if hosted.serve() {
+            readers.set(hosted.matcher.is_active(), hosted.mesh.is_active());
         }
         let mut produced = Vec::new();
         // Woken by the capture's next batch; at most IDLE_WAIT for the
-        // matcher's timeouts (complete_wait_s, idle_timeout_s) and signals.
+        // matcher's timeouts (complete_wait_s, idle_timeout_s), lifecycle
+        // requests and signals.
         let received = rx.recv_timeout(IDLE_WAIT);
         let now = std::time::Instant::now();
         match received {
             Ok(batch) => {
                 capture_scan.see(&batch);
                 record_outs(&batch);
-                if let Some((insp, _)) = &mut inspector {
-                    produced.extend(insp.feed(&batch, now));
-                }
-                produced.extend(chain.feed(batch, now));
+                produced.extend(hosted.feed(batch, now));
                 // Whatever else is already waiting, without blocking.
                 while let Ok(batch) = rx.try_recv() {
                     capture_scan.see(&batch);
                     record_outs(&batch);
-                    if let Some((insp, _)) = &mut inspector {
-                        produced.extend(insp.feed(&batch, now));
-                    }
-                    produced.extend(chain.feed(batch, now));
+                    produced.extend(hosted.feed(batch, now));
                 }
             }
             Err(RecvTimeoutError::Timeout) => {}
             Err(RecvTimeoutError::Disconnected) => capture_done = true,
         }
-        chain.tick(now);
-        if let Some((insp, _)) = &mut inspector {
-            produced.extend(insp.tick(now));
-        }
-        let ticked = chain.matcher.tick(Time::now());
+        produced.extend(hosted.tick(now));
+        let ticked = hosted
+            .matcher
+            .active()
+            .map(|m| m.node.tick(Time::now()))
+            .unwrap_or_default();
         if !ticked.is_empty() {
             produced.extend(ticked.iter().cloned());
-            produced.extend(chain.feed(ticked, now));
+            produced.extend(hosted.feed(ticked, now));
         }
-        if let Some((insp, _)) = &mut inspector {
-            let verdicts = insp.feed(&produced, now);
+        if let Some(insp) = hosted.inspector.as_mut().and_then(Hosted::active) {
+            let verdicts = insp.node.feed(&produced, now);
             produced.extend(verdicts);
         }
         if !produced.is_empty() {
@@ -356,39 +397,41 @@ pub fn run_chain(
             }
             record_outs(&produced);
             let (m, r, mesh, verdicts) = split4(produced);
-            if let Some((_, ros_i)) = &mut inspector {
-                publish_external(ros_i, &verdicts)?;
+            if let Some(i) = &mut hosted.inspector {
+                publish_external(&mut i.ros, &verdicts)?;
             }
-            publish_external(&mut ros_m, &m)?;
-            publish_external(&mut ros_r, &r)?;
-            publish_external(&mut ros_mesh, &mesh)?;
+            publish_external(&mut hosted.matcher.ros, &m)?;
+            publish_external(&mut hosted.refiner.ros, &r)?;
+            publish_external(&mut hosted.mesh.ros, &mesh)?;
             // The mesh publisher's files and metrics once its products are out.
-            chain.flush();
+            if let Some(mesh) = hosted.mesh.node_mut() {
+                mesh.node.finish_pending();
+                scans_meshed = scans_meshed.max(mesh.node.scans_done());
+            }
         }
-        for r in &chain.matcher.reports[reported..] {
-            eprintln!("[line_matcher] {r}");
+        match hosted.matcher.node() {
+            Some(m) => {
+                for r in m.node.reports.get(reported..).unwrap_or_default() {
+                    eprintln!("[line_matcher] {r}");
+                    frames_lost += r.frames_lost;
+                }
+                reported = m.node.reports.len();
+            }
+            // Cleaned up: a new configure starts its reports afresh.
+            None => reported = 0,
         }
-        reported = chain.matcher.reports.len();
-        diagnostics(&mut ros_m, &mut ros_r, &mut ros_mesh, &chain);
-        if let Some((insp, ros_i)) = &mut inspector {
-            let name = ros_i.name().to_string();
-            ros_i.diagnostics(|| insp.status(&name));
-        }
-        let inspected = inspector.as_ref().is_none_or(|(i, _)| i.finished());
-        let all_done = chain.matcher.finished()
-            && chain.refiner.finished()
-            && chain.mesh.finished()
-            && inspected;
-        if all_done || (capture_done && !chain.matcher.in_scan()) {
+        hosted.diagnostics();
+        let in_scan = hosted.matcher.node().is_some_and(|m| m.node.in_scan());
+        if hosted.all_done() || (capture_done && !in_scan) {
             break;
         }
     }
     // The chain's nodes may be done before the capture has ended its scan (its
     // COMPLETE follows the last pair by a frame period): the recording gets the
     // capture's messages up to that end.
-    if !ros_m.stopping() && !capture_done && capture_scan.open.is_some() {
+    if !hosted.matcher.ros.stopping() && !capture_done && capture_scan.open.is_some() {
         let deadline = Instant::now() + CAPTURE_END_WAIT;
-        while capture_scan.open.is_some() && !ros_m.stopping() {
+        while capture_scan.open.is_some() && !hosted.matcher.ros.stopping() {
             let left = deadline.saturating_duration_since(Instant::now());
             match rx.recv_timeout(left.min(Duration::from_millis(50))) {
                 Ok(batch) => {
@@ -408,8 +451,10 @@ pub fn run_chain(
             }
         }
     }
-    let summary_scans = chain.mesh.scans_done();
-    let lost = chain.matcher.reports.iter().map(|r| r.frames_lost).sum();
+    // No in-process reader any more: the capture stops waiting for this
+    // matcher's scan ends.
+    readers.set(false, false);
+    let cleaned = hosted.cleanup();
     let recorded = match recorder {
         None => None,
         Some((tx, handle)) => {
@@ -429,17 +474,24 @@ pub fn run_chain(
     // waiting for each in turn with its own full wait would only add up.
     let ack_wait = super::dds::EXIT_ACK_WAIT;
     let ack_end = Instant::now() + ack_wait;
-    for ros in [&ros_m, &ros_r, &ros_mesh] {
+    for ros in [&hosted.matcher.ros, &hosted.refiner.ros, &hosted.mesh.ros] {
         ros.wait_acknowledged_until(ack_end, ack_wait);
     }
-    if let Some((_, ros_i)) = &inspector {
-        ros_i.wait_acknowledged_until(ack_end, ack_wait);
+    if let Some(i) = &hosted.inspector {
+        i.ros.wait_acknowledged_until(ack_end, ack_wait);
     }
     let linger = pm.linger_s.max(pr.linger_s).max(pmesh.linger_s);
-    ros_mesh.pause_serving(linger, || {});
+    // Managed nodes answer `~/get_state` while the chain lingers; no
+    // transition is available any more.
+    let end = Instant::now() + Duration::from_secs_f64(linger.max(0.0));
+    while Instant::now() < end && !hosted.matcher.ros.stopping() {
+        hosted.refuse_transitions();
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    cleaned?;
     Ok(ChainSummary {
-        scans: summary_scans,
-        frames_lost: lost,
+        scans: scans_meshed,
+        frames_lost,
         recorded,
     })
 }
@@ -507,39 +559,6 @@ fn split4(outs: Vec<Out>) -> (Vec<Out>, Vec<Out>, Vec<Out>, Vec<Out>) {
         }
     }
     (m, r, mesh, insp)
-}
-
-fn diagnostics(ros_m: &mut RosNode, ros_r: &mut RosNode, ros_mesh: &mut RosNode, chain: &Chain) {
-    let name_m = ros_m.name().to_string();
-    ros_m.diagnostics(|| {
-        chain.matcher.status(
-            &name_m,
-            vec![KeyValue::new("container", "scanner_container")],
-        )
-    });
-    let name_r = ros_r.name().to_string();
-    let (mode, done) = (chain.refiner.mode(), chain.refiner.scans_done());
-    ros_r.diagnostics(|| {
-        chain.refiner.drops.status(
-            &name_r,
-            vec![
-                KeyValue::new("mode", mode),
-                KeyValue::new("flows published", done.to_string()),
-                KeyValue::new("scans given up", chain.refiner.given_up.to_string()),
-            ],
-        )
-    });
-    let name_mesh = ros_mesh.name().to_string();
-    let done = chain.mesh.scans_done();
-    ros_mesh.diagnostics(|| {
-        chain.mesh.drops.status(
-            &name_mesh,
-            vec![
-                KeyValue::new("scans published", done.to_string()),
-                KeyValue::new("scans given up", chain.mesh.given_up.to_string()),
-            ],
-        )
-    });
 }
 
 /// The in-process recorder: every message it is handed, in order, into the bag;

@@ -17,7 +17,7 @@
 //! node: participant, typed publishers, services), [`raw`] (topics of run-time
 //! types), [`param_services`] and
 //! [`param_table`], [`lifecycle_services`], [`managed`], [`scan_action`],
-//! [`matcher_end`], [`capture_loop`], [`container`], [`clock`], [`diagnostics`],
+//! [`matcher_end`], [`capture_loop`], [`container`], [`hosted`], [`hosted_chain`], [`clock`], [`diagnostics`],
 //! [`ground_truth_subs`], [`rig_subs`], [`wake`].
 //! Imports run one way: the runtime uses the steps, never the reverse; and
 //! inside the runtime no two modules import each other, even by way of others.
@@ -52,6 +52,8 @@ pub mod container;
 pub mod dds;
 pub mod diagnostics;
 pub mod gan_refiner;
+pub mod hosted;
+pub mod hosted_chain;
 pub mod ground_truth;
 pub mod ground_truth_subs;
 pub mod input_deadlines;
@@ -411,6 +413,8 @@ mod layering {
         "matcher_end",
         "capture_loop",
         "container",
+        "hosted",
+        "hosted_chain",
         "clock",
         "diagnostics",
         "ground_truth_subs",
