@@ -26,10 +26,11 @@ use serde_json::Value;
 
 const SCALE: f64 = 0.25;
 const LINE_POSITIONS: u64 = 40;
-/// Frame rate of the capture. At the default 120 Hz Cyclone's reliable readers lost
-/// frames in most runs (RustDDS's line_matcher none); at 20 Hz none were lost (see
-/// tests/interop/subscriber.py).
-const RATE_HZ: f64 = 20.0;
+/// Frame rate of the capture: the cameras' 120 Hz. Before the fourth RustDDS
+/// change (patches/rustdds/PATCH.md) Cyclone's reliable readers lost the first
+/// frames of the scan there (19 and 22 of 40 left frames in two runs), so this
+/// test ran at 20 Hz, where they lost 1-3.
+const RATE_HZ: f64 = 120.0;
 
 /// The two tests run one after the other: each runs a Cyclone peer beside our
 /// nodes, and on 2 cores two such pairs at once starve the Python peers (the CI
@@ -145,15 +146,13 @@ fn cyclonedds_receives_the_demo_scan() {
     // Frame pairs: every one, mono8, right size, identical stamps left and right.
     for side in ["left", "right"] {
         let img = &t[format!("/scanner/{side}/image_raw")];
-        // Known interop problem (docs/nodes.md): Cyclone's reliable reader misses a
-        // few of RustDDS's frames under load, which reliable QoS should not allow.
-        // Until it is fixed, up to 10 % may be missing; every frame that arrives is
-        // checked exactly.
+        // Every frame (issue 19): Cyclone's volatile reader of a non-Cyclone writer
+        // dropped the scan's first frames still incomplete at the first HEARTBEAT it
+        // saw, since an empty RustDDS writer never answered its preemptive ACKNACK
+        // (patches/rustdds/PATCH.md, "Fourth change"). Before that fix this allowed
+        // 10 % missing at 20 Hz.
         let count = img["count"].as_u64().unwrap();
-        assert!(
-            count * 10 >= LINE_POSITIONS * 9 && count <= LINE_POSITIONS,
-            "{side} frames: {img}"
-        );
+        assert_eq!(count, LINE_POSITIONS, "{side} frames: {img}");
         let shapes = img["shapes"].as_object().unwrap();
         assert_eq!(
             shapes.len(),

@@ -1274,8 +1274,18 @@ impl Writer {
           // everything means the reader does not know what we have, typically a
           // preemptive ACKNACK from a reader that matched us after our HEARTBEAT.
           // Answer now instead of at the next heartbeat period.
-          if an.reader_sn_state.iter().next().is_none() && reader_proxy.all_acked_before <= last_seq
-          {
+          //
+          // LineMatch patch (PATCH.md, "Fourth change"): answer it also when the
+          // reader has everything, e.g. a writer that has written nothing yet. Cyclone
+          // DDS repeats its preemptive ACKNACK until it has seen a HEARTBEAT of the
+          // writer; until then its volatile reader of a non-Cyclone writer does not know
+          // where live data starts, and the first HEARTBEAT makes it drop every sample
+          // still incomplete then: the first frames of a scan, in fragment repair. Such
+          // a writer never sent one, since it had nothing to announce. This answer is
+          // final (no ACKNACK asked for), so it cannot start a HEARTBEAT/ACKNACK
+          // ping-pong.
+          let reader_is_behind = reader_proxy.all_acked_before <= last_seq;
+          if an.reader_sn_state.iter().next().is_none() {
             let hb_message = MessageBuilder::new()
               .ts_msg(self.endianness, Some(Timestamp::now()))
               .heartbeat_msg(
@@ -1285,8 +1295,8 @@ impl Writer {
                 self.next_heartbeat_count(),
                 self.endianness,
                 reader_guid.entity_id,
-                false, // final_flag: request ACKNACK
-                false, // liveliness_flag
+                !reader_is_behind, // final_flag: request ACKNACK only from a reader behind
+                false,             // liveliness_flag
               )
               .add_header_and_build(self.my_guid.prefix);
             self.send_control_to_readers(
