@@ -331,7 +331,9 @@ pub fn run_chain(
             })
             .collect();
         let rec = Recorder::new(pb, list)?;
-        let (tx, rx) = mpsc::channel::<Vec<Out>>();
+        // Bounded: a recorder slower than the scans holds the chain back (and so
+        // the capture, through its channel) instead of queueing without end.
+        let (tx, rx) = mpsc::sync_channel::<Vec<Out>>(RECORDER_DEPTH);
         let handle = std::thread::spawn(move || record_thread(rec, rx, index));
         eprintln!("[bag_recorder] recording in-process to {record}");
         Some((tx, handle))
@@ -495,6 +497,12 @@ pub fn run_chain(
         recorded,
     })
 }
+
+/// Batches held for the in-process recorder before the chain waits for it: a
+/// batch is at most one capture step (a full-size frame pair is 2.8 MB, so about
+/// 0.7 GB at most) or one round of the chain's products. Unbounded, a recorder
+/// slower than the scans would queue without end (docs/nodes.md, "Back to back").
+const RECORDER_DEPTH: usize = 256;
 
 /// The longest the chain waits, once its nodes are done, for the capture to end
 /// its scan: one frame period at the slowest `rate_hz` allowed (0.1 Hz), plus 2 s.
