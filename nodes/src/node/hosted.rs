@@ -171,11 +171,6 @@ impl<N: ManagedNode> Hosted<N> {
         }
     }
 
-    /// The lifecycle services (managed).
-    pub fn lifecycle(&mut self) -> Option<&mut LifecycleServices> {
-        self.lifecycle.as_mut()
-    }
-
     /// The core while it processes (configured and active), else `None`.
     pub fn active(&mut self) -> Option<&mut N> {
         if self.state() == State::Active {
