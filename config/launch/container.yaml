@@ -6,6 +6,9 @@
 #   linematch launch config/launch/container.yaml [--rerun]
 # Each hosted node takes its own section of the parameter files; -p NODE.NAME:=VALUE
 # on the launch command line reaches it (e.g. -p stereo_capture.rate_hz:=60).
+# Managed: write the entry as `lifecycle_node:` with `autostart: true`, and the
+# launcher configures and activates each hosted node (docs/nodes.md, "Managed in
+# the container"); without `autostart` they wait for `ros2 lifecycle set`.
 launch:
   - node:
       pkg: linematch
