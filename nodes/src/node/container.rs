@@ -384,7 +384,9 @@ pub fn run_chain(
             .unwrap_or_default();
         if !ticked.is_empty() {
             produced.extend(ticked.iter().cloned());
-            produced.extend(hosted.feed(ticked, now));
+            // The chain only: the inspector gets the matcher's ends with the
+            // rest of `produced` below, once.
+            produced.extend(hosted.route(ticked, now));
         }
         if let Some(insp) = hosted.inspector.as_mut().and_then(Hosted::active) {
             let verdicts = insp.node.feed(&produced, now);

@@ -41,21 +41,29 @@ impl HostedChain {
         any
     }
 
-    /// `batch` (what the capture published) through the active nodes, as
-    /// [`super::chain::Chain::feed`] routes it, and to the active inspector;
-    /// everything they published.
+    /// `batch` (what the capture published) to the active inspector, then
+    /// through the active chain nodes ([`HostedChain::route`]); everything they
+    /// published.
     pub fn feed(&mut self, batch: Vec<Out>, now: Instant) -> Vec<Out> {
         let mut produced = Vec::new();
         if let Some(insp) = self.inspector.as_mut().and_then(Hosted::active) {
             produced.extend(insp.node.feed(&batch, now));
         }
+        produced.extend(self.route(batch, now));
+        produced
+    }
+
+    /// `outs` through the active matcher, refiner and mesh publisher only, as
+    /// [`super::chain::Chain::feed`] routes them (for what the chain published
+    /// itself: the inspector gets that once, from the caller); everything they
+    /// published.
+    pub fn route(&mut self, outs: Vec<Out>, now: Instant) -> Vec<Out> {
         let mut to = Targets {
             matcher: self.matcher.active().map(|m| &mut m.node),
             refiner: self.refiner.active().map(|r| &mut r.node),
             mesh: self.mesh.active().map(|m| &mut m.node),
         };
-        produced.extend(feed_with(batch, |o| to.deliver(o, now)));
-        produced
+        feed_with(outs, |o| to.deliver(o, now))
     }
 
     /// The input timeouts of the refiner, the mesh publisher and the inspector.
